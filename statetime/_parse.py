@@ -1,0 +1,135 @@
+"""Typed reading of one TOML table with key paths for error messages."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, NoReturn
+
+from statetime.errors import ScenarioError
+
+_MISSING = object()
+
+
+class Table:
+    """A view on one TOML table that checks types and remembers which keys were read.
+
+    Parameters
+    ----------
+    data : dict
+        The table's content (an empty dict for an absent table).
+    path : str
+        Key path of the table ("" for the top level, "craft" ...).
+    source : str
+        File name, for messages.
+    """
+
+    def __init__(self, data: Any, path: str, source: str) -> None:
+        if not isinstance(data, dict):
+            raise ScenarioError(source, path, f"must be a table, got {type(data).__name__}")
+        self.data = data
+        self.path = path
+        self.source = source
+        self._read: set[str] = set()
+
+    def key(self, name: str) -> str:
+        return f"{self.path}.{name}" if self.path else name
+
+    def fail(self, name: str, message: str) -> NoReturn:
+        raise ScenarioError(self.source, self.key(name), message)
+
+    def has(self, name: str) -> bool:
+        return name in self.data
+
+    def raw(self, name: str, default: Any = _MISSING, *, required: bool = False) -> Any:
+        self._read.add(name)
+        if name in self.data:
+            return self.data[name]
+        if required:
+            self.fail(name, "is required")
+        return default
+
+    def finish(self) -> None:
+        """Raise for the first key that nothing read (a typo or an unsupported key)."""
+        for name in self.data:
+            if name not in self._read:
+                self.fail(name, "unknown key")
+
+    def table(self, name: str, *, required: bool = False) -> Table:
+        value = self.raw(name, {}, required=required)
+        return Table(value, self.key(name), self.source)
+
+    def string(self, name: str, default: Any = _MISSING, *, required: bool = False) -> str:
+        value = self.raw(name, default, required=required)
+        if not isinstance(value, str):
+            self.fail(name, f"must be a string, got {type(value).__name__}")
+        return value
+
+    def choice(self, name: str, options: tuple[str, ...], default: str) -> str:
+        value = self.string(name, default)
+        if value not in options:
+            self.fail(name, f"must be one of {', '.join(repr(o) for o in options)}, got {value!r}")
+        return value
+
+    def string_list(self, name: str, default: list[str]) -> list[str]:
+        value = self.raw(name, default)
+        if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            self.fail(name, "must be a list of strings")
+        return value
+
+    def _check_number(self, key: str, value: Any, positive: bool, nonnegative: bool) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ScenarioError(self.source, key, f"must be a number, got {type(value).__name__}")
+        value = float(value)
+        if not math.isfinite(value):
+            raise ScenarioError(self.source, key, f"must be finite, got {value}")
+        if positive and value <= 0:
+            raise ScenarioError(self.source, key, f"must be > 0, got {value}")
+        if nonnegative and value < 0:
+            raise ScenarioError(self.source, key, f"must be >= 0, got {value}")
+        return value
+
+    def number(
+        self,
+        name: str,
+        default: Any = _MISSING,
+        *,
+        required: bool = False,
+        positive: bool = False,
+        nonnegative: bool = False,
+    ) -> Any:
+        value = self.raw(name, default, required=required)
+        if value is None and default is None and name not in self.data:
+            return None
+        return self._check_number(self.key(name), value, positive, nonnegative)
+
+    def integer(self, name: str, default: int, *, minimum: int | None = None) -> int:
+        value = self.raw(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            self.fail(name, f"must be an integer, got {type(value).__name__}")
+        if minimum is not None and value < minimum:
+            self.fail(name, f"must be >= {minimum}, got {value}")
+        return value
+
+    def number_list(self, name: str, default: Any = _MISSING, *, required: bool = False) -> list[float]:
+        value = self.raw(name, default, required=required)
+        if not isinstance(value, list):
+            self.fail(name, f"must be a list of numbers, got {type(value).__name__}")
+        return [self._check_number(f"{self.key(name)}[{i}]", v, False, False) for i, v in enumerate(value)]
+
+    def vector(self, name: str, size: int, default: Any = _MISSING, *, required: bool = False) -> list[float]:
+        values = self.number_list(name, default, required=required)
+        if len(values) != size:
+            self.fail(name, f"must have {size} entries, got {len(values)}")
+        return values
+
+    def matrix(self, name: str, rows: int, cols: int) -> list[list[float]]:
+        value = self.raw(name, required=True)
+        if not isinstance(value, list) or len(value) != rows:
+            self.fail(name, f"must be a {rows}x{cols} list of lists")
+        out = []
+        for i, row in enumerate(value):
+            key = f"{self.key(name)}[{i}]"
+            if not isinstance(row, list) or len(row) != cols:
+                raise ScenarioError(self.source, key, f"must have {cols} entries")
+            out.append([self._check_number(f"{key}[{j}]", v, False, False) for j, v in enumerate(row)])
+        return out

@@ -1,0 +1,121 @@
+"""Closed-form motion of an axisymmetric body without aerodynamics, pulses included.
+
+Between pulses the despun rates of a torque-free axisymmetric body keep omega1 and turn
+the transverse part at lambda = ((I1 - I2) omega1 + I1 spin_rate) / I2 (formulation.md,
+section 4). With Omega = omega(t_s+) + lambda d1 the attitude over a segment is
+
+    C(t_s + tau) = C(t_s) exp(tau [Omega x]) exp(-tau lambda [d1 x]),
+
+which satisfies C' = C [omega x] exactly. The mass centre flies a straight line (no gravity,
+the state-time solver's initial guess) or a parabola (``gravity=True``, the exact solution
+of the ``ballistic-pulses`` case). q is the integral of omega (the state-time angle
+unknowns), zero at t = 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.frames import rotation_exp
+from statetime.pulses import rate_jump, velocity_jump
+from statetime.sampling import breakpoints, interval_index
+
+
+@dataclass(frozen=True)
+class ClosedForm:
+    """States at the requested rows: x, v, q, omega (n, 3) and dcm (n, 3, 3)."""
+
+    x: NDArray
+    v: NDArray
+    q: NDArray
+    omega: NDArray
+    dcm: NDArray
+
+
+def transverse_rate(omega1: float, inertia: NDArray, spin_rate: float) -> float:
+    """lambda, rad/s: turning rate of (omega2, omega3) in D for a torque-free axisymmetric body."""
+    i1, i2 = inertia[0], inertia[1]
+    return ((i1 - i2) * omega1 + i1 * spin_rate) / i2
+
+
+def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: bool = False,
+                inertia: NDArray | None = None) -> ClosedForm:  # fmt: skip
+    """Evaluate the closed form at times ``t`` (post-pulse where ``side`` > 0).
+
+    Parameters
+    ----------
+    scenario : Scenario - aerodynamics are ignored.
+    t : ndarray, shape (n,) - s, inside [0, duration].
+    side : ndarray, shape (n,), optional - pulse-side flags as in trajectory.csv; rows at a
+        pulse time without a flag are taken as post-pulse (x, q and C are continuous there).
+    gravity : include -g n1 in the translation.
+    inertia : (3,) principal inertia to use; default the scenario's. A triaxial body is
+        not solved exactly: pass an axisymmetric approximation (I2 = I3) explicitly.
+    """
+    craft = scenario.craft
+    inertia = np.asarray(craft.inertia if inertia is None else inertia, dtype=float)
+    t = np.asarray(t, dtype=float)
+    pulse_times, linear, angular = scenario.pulses.arrays()
+    if side is None:
+        side = np.where(np.isin(t, pulse_times), 1, 0)
+    segment = interval_index(t, side, pulse_times)
+    g = np.array([-scenario.environment.gravity, 0.0, 0.0]) if gravity else np.zeros(3)
+    init = scenario.initial
+    x_s, v_s = np.array(init.position, float), np.array(init.velocity, float)
+    q_s, w_s, c_s = np.zeros(3), np.array(init.angular_velocity, float), np.array(init.dcm, float)
+    bounds = breakpoints(scenario)
+    out = {name: np.empty((len(t), 3)) for name in ("x", "v", "q", "omega")}
+    out["dcm"] = np.empty((len(t), 3, 3))
+    for s in range(len(bounds) - 1):
+        rows = segment == s
+        tau = t[rows] - bounds[s]
+        _segment(out, rows, tau, x_s, v_s, q_s, w_s, c_s, g, inertia, craft.spin_rate)
+        end = _segment_end(bounds[s + 1] - bounds[s], x_s, v_s, q_s, w_s, c_s, g, inertia, craft.spin_rate)
+        x_s, v_s, q_s, w_s, c_s = end
+        if s < len(pulse_times):
+            v_s = v_s + velocity_jump(c_s, linear[s], craft.mass)
+            w_s = w_s + rate_jump(angular[s], inertia)
+    return ClosedForm(**out)
+
+
+def _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
+    tau = np.atleast_1d(tau)
+    lam = transverse_rate(w_s[0], inertia, spin_rate)
+    x = x_s + v_s * tau[:, None] + 0.5 * g * tau[:, None] ** 2
+    v = v_s + g * tau[:, None]
+    z0 = w_s[1] + 1j * w_s[2]
+    phase = np.exp(1j * lam * tau)
+    z = z0 * phase
+    if abs(lam) * max(np.max(np.abs(tau), initial=0.0), 1e-300) < 1e-8:
+        zq = z0 * tau * (1 + 0.5j * lam * tau)
+    else:
+        zq = z0 * (phase - 1.0) / (1j * lam)
+    omega = np.column_stack((np.full(tau.shape, w_s[0]), z.real, z.imag))
+    q = q_s + np.column_stack((w_s[0] * tau, zq.real, zq.imag))
+    big_omega = w_s + np.array([lam, 0.0, 0.0])
+    turn_back = np.zeros((len(tau), 3))
+    turn_back[:, 0] = -lam * tau
+    dcm = c_s @ rotation_exp(tau[:, None] * big_omega) @ rotation_exp(turn_back)
+    return x, v, q, omega, dcm
+
+
+def _segment(out, rows, tau, *state):
+    if not np.any(rows):
+        return
+    x, v, q, omega, dcm = _motion(tau, *state)
+    out["x"][rows], out["v"][rows], out["q"][rows], out["omega"][rows], out["dcm"][rows] = x, v, q, omega, dcm
+
+
+def _segment_end(length, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
+    x, v, q, omega, dcm = _motion(np.array([length]), x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate)
+    return x[0], v[0], q[0], omega[0], dcm[0]
+
+
+def axisymmetric_approximation(inertia: NDArray) -> NDArray:
+    """(I1, Ibar, Ibar) with Ibar = (I2 + I3) / 2: the closest body with d1 as symmetry axis."""
+    inertia = np.asarray(inertia, dtype=float)
+    mean = 0.5 * (inertia[1] + inertia[2])
+    return np.array([inertia[0], mean, mean])

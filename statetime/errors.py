@@ -1,0 +1,31 @@
+"""Named exceptions of the project (one small module, as in pySDC ``core/errors.py``)."""
+
+
+class StatetimeError(Exception):
+    """Base class of every error raised on purpose by this project."""
+
+
+class ScenarioError(StatetimeError, ValueError):
+    """A scenario file is unreadable or a key is missing, mistyped or impossible.
+
+    The message always names the file and the key path, e.g. ``craft.inertia[1]``.
+    """
+
+    def __init__(self, source: str, key: str, message: str) -> None:
+        self.source = source
+        self.key = key
+        self.detail = message
+        where = f"{source}: {key}" if key else source
+        super().__init__(f"{where}: {message}")
+
+
+class ConvergenceError(StatetimeError, RuntimeError):
+    """A nonlinear solve did not converge; the partial result is not a trajectory."""
+
+
+class SolverError(StatetimeError, RuntimeError):
+    """A solver failed for a reason other than Newton convergence (integrator, linear algebra)."""
+
+
+class RunDataError(StatetimeError, ValueError):
+    """Saved run files (trajectory.csv, run.json) are missing or malformed."""

@@ -1,0 +1,207 @@
+"""Global residual and Jacobian of the state-time system, assembled straight into band
+storage.
+
+Row ordering: the equations of test index r (Newton, Euler, Poisson slot r) are rows
+15 r .. 15 r + 14, r = 0..N-1. Column ordering: unknown node n >= 1 at 15 (n - 1). An
+element entry (a, ci; b, cj) therefore sits on the band diagonal offset
+i - j = 15 (a - b + 1) + ci - cj, so kl = 15 (k + 1) + 14 and ku = 15 (k - 1) + 14.
+
+The sliding linearisation makes every element of an inter-pulse interval depend on the
+interval's expansion point (V_h, c_h), itself a function of the unknowns just after the
+pulse. That coupling is kept exact as a low-rank term: J = B + E S, with B banded,
+E (n x 2P) and S (2P x n) sparse.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+from numpy.typing import NDArray
+
+from statetime import aero as aero_model
+from statetime.fem.element import element_terms
+from statetime.fem.mesh import NODE_SIZE
+
+CHUNK_ELEMENTS = 4096  # elements per batch of element Jacobians (bounds temporary memory)
+
+
+def bandwidths(order: int) -> tuple[int, int]:
+    """(kl, ku) of the Jacobian for Lagrange degree ``order``."""
+    return NODE_SIZE * (order + 1) + NODE_SIZE - 1, NODE_SIZE * (order - 1) + NODE_SIZE - 1
+
+
+@dataclass
+class Jacobian:
+    """J = B + E S. ``band`` is LAPACK general-band storage with kl extra rows on top
+    (shape (2 kl + ku + 1, n)); ``low_rank`` is None or (E, S) as sparse matrices."""
+
+    band: NDArray
+    kl: int
+    ku: int
+    low_rank: tuple[sp.csc_matrix, sp.csr_matrix] | None
+
+    @property
+    def n(self) -> int:
+        return self.band.shape[1]
+
+    def banded_csr(self) -> sp.csr_matrix:
+        """B as CSR (for ILU and the sparse cross-check)."""
+        offsets = self.ku - np.arange(self.kl + self.ku + 1)
+        return sp.dia_matrix((self.band[self.kl :], offsets), shape=(self.n, self.n)).tocsr()
+
+    def csr(self) -> sp.csr_matrix:
+        """The whole J as CSR."""
+        b = self.banded_csr()
+        if self.low_rank is None:
+            return b
+        e, s = self.low_rank
+        return (b + e @ s).tocsr()
+
+    def matvec(self, x: NDArray) -> NDArray:
+        """J x without forming J."""
+        kl, ku, n = self.kl, self.ku, self.n
+        y = np.zeros(n)
+        for row in range(kl + ku + 1):
+            d = ku - (row)  # column offset j - i of this band row
+            data = self.band[kl + row]
+            if d >= 0:
+                y[: n - d] += data[d:] * x[d:]
+            else:
+                y[-d:] += data[: n + d] * x[: n + d]
+        if self.low_rank is not None:
+            e, s = self.low_rank
+            y += e @ (s @ x)
+        return y
+
+
+def expansion_points(problem, ac, nodal: NDArray) -> tuple[NDArray, NDArray, dict | None]:
+    """Sliding expansion point (v_h (3), c_h) of every interval and per element.
+
+    Interval 0 expands about the initial state; interval j >= 1 about the state just after
+    pulse j - 1: c_h = C11 at the pulse node and v_h = x' of the interpolant at the start of
+    the interval's first element.
+    """
+    mesh, tb = problem.mesh, problem.tables
+    first = mesh.interval_first_element
+    nodes = mesh.element_nodes[first]
+    v_h = np.einsum("b,jbi->ji", tb.dpsi_start, nodal[nodes, 0:3]) / mesh.lengths[first][:, None]
+    c_h = nodal[nodes[:, 0], 6].copy()
+    v_h[0], c_h[0] = problem.v0, problem.c0[0, 0]
+    point = aero_model.expansion_values(v_h, c_h, ac)
+    return v_h, c_h, point
+
+
+def nodal_values(problem, u: NDArray) -> NDArray:
+    """Unknown vector (15 N,) -> nodal array (N + 1, 15) with node 0 prescribed."""
+    return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, NODE_SIZE)))
+
+
+def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True) -> tuple[NDArray, Jacobian | None]:
+    """Residual vector (15 N,) and, optionally, the exact Jacobian at unknowns ``u``.
+
+    ``scale`` multiplies every aerodynamic coefficient (the continuation parameter).
+    """
+    mesh = problem.mesh
+    k, n_e, n_nodes = mesh.order, mesh.n_elements, mesh.n_nodes
+    nodal = nodal_values(problem, u)
+    ac = problem.aero(scale)
+    point_elem = None
+    if problem.sliding and ac.active:
+        v_h, c_h, point = expansion_points(problem, ac, nodal)
+        point_elem = {key: val[mesh.element_interval] for key, val in point.items()}
+    residual = np.zeros((n_nodes, NODE_SIZE))
+    kl, ku = bandwidths(k)
+    n = mesh.n_unknowns
+    band = np.zeros((2 * kl + ku + 1, n)) if jacobian else None
+    ext_blocks = []
+    for start in range(0, n_e, CHUNK_ELEMENTS):
+        sl = slice(start, min(start + CHUNK_ELEMENTS, n_e))
+        ye = nodal[mesh.element_nodes[sl]]
+        expansion = None if point_elem is None else {key: val[sl] for key, val in point_elem.items()}
+        re, je, je_ext = element_terms(problem, ac, ye, mesh.lengths[sl], expansion, jacobian=jacobian)
+        residual[k * sl.start : k * sl.stop] += re[:, :k].reshape(-1, NODE_SIZE)
+        residual[k * (sl.start + 1) : k * sl.stop + 1 : k] += re[:, k]
+        if jacobian:
+            _scatter(band, je, np.arange(sl.start, sl.stop), k, kl, ku, n_e)
+            if je_ext is not None:
+                ext_blocks.append((np.arange(sl.start, sl.stop), je_ext))
+    residual[0, 0:3] -= problem.mass * problem.v0
+    residual[0, 3:6] -= problem.inertia * problem.w0
+    pulse_nodes = mesh.pulse_nodes
+    if len(pulse_nodes):
+        c_pulse = nodal[pulse_nodes, 6:15].reshape(-1, 3, 3)
+        residual[pulse_nodes, 0:3] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse)
+        residual[pulse_nodes, 3:6] -= problem.angular_impulse
+        if jacobian:
+            rows = NODE_SIZE * pulse_nodes[:, None, None] + np.arange(3)[None, :, None]
+            cols = NODE_SIZE * (pulse_nodes[:, None, None] - 1) + 6 + 3 * np.arange(3)[None, :, None]
+            cols = cols + np.arange(3)[None, None, :]
+            vals = -np.broadcast_to(problem.linear_impulse[:, None, :], cols.shape)
+            rows = np.broadcast_to(rows, cols.shape)
+            band[kl + ku + rows - cols, cols] += vals
+    r = residual[:-1].ravel()
+    if not jacobian:
+        return r, None
+    low_rank = None
+    if ext_blocks:
+        low_rank = _low_rank(problem, ac, nodal, v_h, ext_blocks, n)
+    return r, Jacobian(band=band, kl=kl, ku=ku, low_rank=low_rank)
+
+
+def _scatter(band, je, elements, k, kl, ku, n_e):
+    """Add element Jacobians into band storage.
+
+    For one local entry (a, ci; b, cj) the band row is fixed,
+    kl + ku + 15 (a - b + 1) + ci - cj, and the column steps by 15 k from one element to
+    the next: each entry is one strided, duplicate-free vector add over the batch. The
+    prescribed node 0 (element 0, b = 0) and the missing test N (last element, a = k)
+    are skipped.
+    """
+    stride = NODE_SIZE * k
+    for a in range(k + 1):
+        for b in range(k + 1):
+            lo = 1 if (b == 0 and elements[0] == 0) else 0
+            hi = len(elements) - 1 if (a == k and elements[-1] == n_e - 1) else len(elements)
+            if hi <= lo:
+                continue
+            first_col = NODE_SIZE * (k * elements[lo] + b - 1)
+            block = je[lo:hi, a, :, b, :]
+            for ci in range(NODE_SIZE):
+                for cj in range(NODE_SIZE):
+                    col0 = first_col + cj
+                    row = kl + ku + NODE_SIZE * (a - b + 1) + ci - cj
+                    band[row, col0 : col0 + stride * (hi - lo) : stride] += block[:, ci, cj]
+
+
+def _low_rank(problem, ac, nodal, v_h, ext_blocks, n):
+    """E (n x 2P) and S (2P x n) of the expansion-point coupling (intervals j >= 1)."""
+    mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
+    e_rows, e_cols, e_vals = [], [], []
+    for elements, je_ext in ext_blocks:
+        interval = mesh.element_interval[elements]
+        keep = interval >= 1
+        els, blk, interval = elements[keep], je_ext[keep], interval[keep]
+        rows = NODE_SIZE * (k * els[:, None, None, None] + np.arange(k + 1)[None, :, None, None])
+        rows = rows + np.arange(NODE_SIZE)[None, None, :, None]
+        cols = 2 * (interval[:, None, None, None] - 1) + np.arange(2)[None, None, None, :]
+        rows, cols = np.broadcast_arrays(rows, cols)
+        ok = (rows < n) & (blk != 0.0)
+        e_rows.append(rows[ok])
+        e_cols.append(cols[ok])
+        e_vals.append(blk[ok])
+    n_ext = 2 * (len(mesh.interval_first_element) - 1)
+    e = sp.csc_matrix((np.concatenate(e_vals), (np.concatenate(e_rows), np.concatenate(e_cols))), shape=(n, n_ext))
+    first = mesh.interval_first_element[1:]
+    nodes = mesh.element_nodes[first]  # (P, k+1)
+    speed = np.linalg.norm(v_h[1:], axis=1)
+    unit = v_h[1:] / np.maximum(speed, aero_model.TINY_SPEED)[:, None]
+    dv = unit[:, None, :] * tb.dpsi_start[None, :, None] / mesh.lengths[first][:, None, None]  # (P, k+1, 3)
+    s_rows = np.broadcast_to(2 * np.arange(len(first))[:, None, None], dv.shape)
+    s_cols = NODE_SIZE * (nodes[:, :, None] - 1) + np.arange(3)[None, None, :]
+    rows = [s_rows.ravel(), 2 * np.arange(len(first)) + 1]
+    cols = [s_cols.ravel(), NODE_SIZE * (nodes[:, 0] - 1) + 6]
+    vals = [dv.ravel(), np.ones(len(first))]
+    s = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_ext, n))
+    return e, s

@@ -1,0 +1,79 @@
+"""Reference-element tables on [0, 1]: Gauss-Legendre rules, Lagrange shape functions on
+equally spaced nodes, and Legendre test polynomials (the ``galerkin`` kinematics tests)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import legendre
+from numpy.typing import NDArray
+
+
+def gauss_legendre(n: int) -> tuple[NDArray, NDArray]:
+    """n-point Gauss-Legendre rule on [0, 1]: points (n,), weights (n,) summing to 1.
+    Exact for polynomials of degree 2n - 1."""
+    x, w = legendre.leggauss(n)
+    return 0.5 * (x + 1.0), 0.5 * w
+
+
+def lagrange(order: int, xi: NDArray) -> tuple[NDArray, NDArray]:
+    """Lagrange shape functions of degree ``order`` on nodes a / order, a = 0..order.
+
+    Returns values and d/dxi at ``xi``, each of shape (len(xi), order + 1).
+    """
+    xi = np.atleast_1d(np.asarray(xi, dtype=float))
+    nodes = np.linspace(0.0, 1.0, order + 1)
+    values = np.ones((len(xi), order + 1))
+    derivs = np.zeros((len(xi), order + 1))
+    for a in range(order + 1):
+        others = [b for b in range(order + 1) if b != a]
+        denom = np.prod([nodes[a] - nodes[b] for b in others])
+        factors = np.stack([xi - nodes[b] for b in others], axis=1)
+        values[:, a] = np.prod(factors, axis=1) / denom
+        for skip in range(len(others)):
+            derivs[:, a] += np.prod(np.delete(factors, skip, axis=1), axis=1) / denom
+    return values, derivs
+
+
+def legendre_tests(order: int, xi: NDArray) -> NDArray:
+    """P_j(2 xi - 1), j = 0..order-1, shape (len(xi), order): the discontinuous degree
+    k - 1 test space of the ``galerkin`` Poisson equation."""
+    xi = np.atleast_1d(np.asarray(xi, dtype=float))
+    return np.stack([legendre.legval(2 * xi - 1, np.eye(order)[j]) for j in range(order)], axis=1)
+
+
+@dataclass(frozen=True)
+class ElementTables:
+    """Tables at the quadrature points of one element of degree ``order``.
+
+    weights (G,); psi, dpsi (G, k+1) - shape functions and d/dxi; tests (G, k+1) - the
+    Poisson test functions in the same slots as psi (``galerkin``: Legendre P_0..P_k-1 in
+    slots 0..k-1, slot k zero; ``paper``: psi itself); dpsi_start (k+1,) - d psi / dxi at
+    xi = 0; psi_end/dpsi_end at xi = 1.
+    """
+
+    order: int
+    weights: NDArray
+    psi: NDArray
+    dpsi: NDArray
+    tests: NDArray
+    dpsi_start: NDArray
+
+
+def element_tables(order: int, points: int, kinematics: str) -> ElementTables:
+    xi, w = gauss_legendre(points)
+    psi, dpsi = lagrange(order, xi)
+    if kinematics == "galerkin":
+        tests = np.zeros_like(psi)
+        tests[:, :order] = legendre_tests(order, xi)
+    else:
+        tests = psi.copy()
+    _, d0 = lagrange(order, np.array([0.0]))
+    return ElementTables(order=order, weights=w, psi=psi, dpsi=dpsi, tests=tests, dpsi_start=d0[0])
+
+
+def default_points(order: int) -> int:
+    """ceil((3k + 1) / 2) + 1 Gauss points: the polynomial terms exactly, one more for the
+    (non-polynomial) aerodynamic terms."""
+    return -(-(3 * order + 1) // 2) + 1

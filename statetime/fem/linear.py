@@ -1,0 +1,136 @@
+"""Linear solvers for the Newton steps J du = -R.
+
+- ``direct`` (default): LAPACK banded LU (dgbtrf/dgbtrs) of the banded part B. With the
+  sliding model J = B + E S; the small exact correction is then solved by GMRES
+  preconditioned with the banded LU, which converges in a few iterations because E S is
+  a weak coupling.
+- ``gmres``: the paper's choice, GMRES on J with an incomplete-LU preconditioner of B.
+- ``splu``: SciPy's sparse direct LU of J, a cross-check (SuperLU overflows its 32-bit
+  indices above a few million unknowns).
+
+Each solver is set up once per Jacobian (``factor``) and counts its work, so the cost of
+a solve is visible in run.json.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse.linalg as spla
+from scipy.linalg import lapack
+
+from statetime.errors import SolverError
+
+ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
+ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
+GMRES_RESTART = 200  # Krylov vectors kept between restarts
+CORRECTION_RTOL = 1e-13  # relative residual of the low-rank correction solve
+
+
+class _Counting:
+    def __init__(self) -> None:
+        self.factorizations = 0
+        self.solves = 0
+        self.krylov_iterations = 0
+
+    def release(self) -> None:
+        """Drop the factorisation and the Jacobian it was made from."""
+        for name in ("lu", "piv", "ilu", "jac"):
+            self.__dict__.pop(name, None)
+
+    def stats(self) -> dict:
+        return {"factorizations": self.factorizations, "solves": self.solves,
+                "krylov_iterations": self.krylov_iterations}  # fmt: skip
+
+    def _krylov(self, op, rhs, precond, rtol, maxiter):
+        count = [0]
+
+        def callback(_):
+            count[0] += 1
+
+        x, info = spla.gmres(op, rhs, M=precond, rtol=rtol, atol=0.0, restart=GMRES_RESTART, maxiter=maxiter,
+                             callback=callback, callback_type="pr_norm")  # fmt: skip
+        self.krylov_iterations += count[0]
+        if info != 0:
+            raise SolverError(f"GMRES did not reach rtol {rtol:g} in {count[0]} iterations")
+        return x
+
+
+class BandedLU(_Counting):
+    """LAPACK banded LU of B, reusable for many right-hand sides."""
+
+    def factor(self, jac) -> None:
+        self.jac = jac
+        lu, piv, info = lapack.dgbtrf(jac.band, jac.kl, jac.ku, overwrite_ab=jac.low_rank is None)
+        if info != 0:
+            raise SolverError(f"banded LU: the Jacobian is singular (dgbtrf info = {info})")
+        self.lu, self.piv = lu, piv
+        self.factorizations += 1
+
+    def _banded_solve(self, rhs):
+        x, info = lapack.dgbtrs(self.lu, self.jac.kl, self.jac.ku, rhs, self.piv)
+        if info != 0:
+            raise SolverError(f"banded LU solve failed (dgbtrs info = {info})")
+        return x
+
+    def solve(self, rhs):
+        self.solves += 1
+        x = self._banded_solve(rhs)
+        if self.jac.low_rank is None:
+            return x
+        n = self.jac.n
+        op = spla.LinearOperator((n, n), matvec=self.jac.matvec)
+        precond = spla.LinearOperator((n, n), matvec=self._banded_solve)
+        return self._krylov(op, rhs, precond, CORRECTION_RTOL, 50)
+
+
+class SparseLU(_Counting):
+    """SciPy SuperLU of the whole J (cross-check)."""
+
+    def factor(self, jac) -> None:
+        try:
+            self.lu = spla.splu(jac.csr().tocsc())
+        except (MemoryError, RuntimeError) as exc:
+            raise SolverError(f"sparse LU failed ({exc!r}); use linear_solver = 'direct'") from None
+        self.factorizations += 1
+
+    def solve(self, rhs):
+        self.solves += 1
+        return self.lu.solve(rhs)
+
+
+class GmresILU(_Counting):
+    """GMRES on J with an ILU preconditioner of B (the seed paper's choice)."""
+
+    def __init__(self, rtol: float = 1e-12, maxiter: int = 20) -> None:
+        super().__init__()
+        self.rtol = rtol
+        self.maxiter = maxiter
+
+    def factor(self, jac) -> None:
+        self.jac = jac
+        try:
+            self.ilu = spla.spilu(jac.banded_csr().tocsc(), drop_tol=ILU_DROP_TOL, fill_factor=ILU_FILL_FACTOR)
+        except RuntimeError as exc:
+            raise SolverError(f"incomplete LU failed ({exc})") from None
+        self.factorizations += 1
+
+    def solve(self, rhs):
+        self.solves += 1
+        n = self.jac.n
+        op = spla.LinearOperator((n, n), matvec=self.jac.matvec)
+        precond = spla.LinearOperator((n, n), matvec=self.ilu.solve)
+        return self._krylov(op, rhs, precond, self.rtol, self.maxiter)
+
+
+def make_linear_solver(name: str, gmres_tol: float = 1e-12):
+    if name == "direct":
+        return BandedLU()
+    if name == "splu":
+        return SparseLU()
+    if name == "gmres":
+        return GmresILU(rtol=gmres_tol)
+    raise ValueError(f"unknown linear solver {name!r}")
+
+
+def residual_norm(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else 0.0

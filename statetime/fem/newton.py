@@ -1,0 +1,91 @@
+"""Newton-Raphson with continuation (paper eq. 22-23) on the whole state-time system.
+
+Convergence is judged on the scaled residual: Newton rows divided by m V_ref, Euler rows
+by I_max W_ref, Poisson rows by h_e W_ref, so that every entry is a dimensionless
+relative imbalance. The step is reported scaled the same way (x by V_ref T, q by W_ref T).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.fem import assembly
+from statetime.fem.mesh import NODE_SIZE
+
+MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residual
+
+
+@dataclass
+class StageRecord:
+    scale: float
+    inertia: list[float]
+    iterations: int = 0
+    residuals: list[float] = field(default_factory=list)
+    steps: list[float] = field(default_factory=list)
+    converged: bool = False
+
+    def as_dict(self) -> dict:
+        return {"aero_scale": self.scale, "inertia": self.inertia, "iterations": self.iterations,
+                "residuals": self.residuals, "steps": self.steps, "converged": self.converged}  # fmt: skip
+
+
+def scales(problem) -> tuple[NDArray, NDArray]:
+    """Row scaling (15 N,) of the residual and column scaling (15 N,) of the step."""
+    sc, mesh = problem.scenario, problem.mesh
+    g_total = np.abs(problem.linear_impulse).sum() / problem.mass
+    v_ref = max(np.linalg.norm(problem.v0) + problem.gravity[0] * -1 * sc.duration + g_total, 1.0)
+    w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
+    n = mesh.n_nodes - 1
+    row_element = np.minimum(np.arange(n) // mesh.order, mesh.n_elements - 1)
+    rows = np.empty((n, NODE_SIZE))
+    rows[:, 0:3] = 1.0 / (problem.mass * v_ref)
+    rows[:, 3:6] = 1.0 / (problem.inertia.max() * w_ref)
+    rows[:, 6:15] = 1.0 / (mesh.lengths[row_element] * w_ref)[:, None]
+    cols = np.empty((n, NODE_SIZE))
+    cols[:, 0:3] = 1.0 / (v_ref * sc.duration)
+    cols[:, 3:6] = 1.0 / (w_ref * sc.duration)
+    cols[:, 6:15] = 1.0
+    return rows.ravel(), cols.ravel()
+
+
+def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
+                 record: StageRecord) -> NDArray:  # fmt: skip
+    """Run Newton at one continuation stage from ``u``; return the last iterate.
+
+    ``record`` receives the scaled residual before each step and the scaled step sizes.
+    """
+    row_scale, col_scale = scales(problem)
+    r, jac = assembly.evaluate(problem, u, scale)
+    res = float(np.max(np.abs(r * row_scale)))
+    record.residuals.append(res)
+    while res > tol and record.iterations < max_iter:
+        linear.factor(jac)
+        du = -linear.solve(r)
+        linear.release()  # the factorisation is not reused: free it before the next Jacobian
+        del jac
+        record.iterations += 1
+        step = 1.0
+        r_new, jac_new = assembly.evaluate(problem, u + du, scale)
+        res_new = float(np.max(np.abs(r_new * row_scale)))
+        if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
+            for _ in range(MAX_BACKTRACKS):
+                step *= 0.5
+                r_try, _ = assembly.evaluate(problem, u + step * du, scale, jacobian=False)
+                res_try = float(np.max(np.abs(r_try * row_scale)))
+                if np.isfinite(res_try) and res_try < res:
+                    break
+            else:
+                step = 1.0  # no decrease found: keep the full step and let the count decide
+            if step != 1.0:
+                r_new, jac_new = assembly.evaluate(problem, u + step * du, scale)
+                res_new = float(np.max(np.abs(r_new * row_scale)))
+        record.steps.append(float(np.max(np.abs(step * du * col_scale))))
+        u, r, jac, res = u + step * du, r_new, jac_new, res_new
+        record.residuals.append(res)
+        if not np.isfinite(res):
+            break
+    record.converged = bool(res <= tol)
+    return u

@@ -1,0 +1,59 @@
+"""Nodal velocities and rates by flux recovery (formulation.md, section 3).
+
+An element's own weak form tested with the shape function of its end node gives
+
+    m v(t_b-) = m INT_e x' psi_b' + INT_e (C F_D + m g_N) psi_b = -Rx_e[k]
+    I w(t_b-) = INT_e I q' psi_b' - INT_e (q' x h - M_D) psi_b = -Rq_e[k]
+
+and with the start node m v(t_a+) = Rx_e[0], I w(t_a+) = Rq_e[0]: the element residual
+contributions at its end slots, without the natural and impulse terms. These converge as
+O(h^2k), like the nodal positions; x' of the interpolant is a whole order k worse.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.fem import assembly
+from statetime.fem.element import element_terms
+
+
+def boundary_rates(problem, nodal: NDArray, scale: float = 1.0) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """Recovered one-sided limits at element boundaries.
+
+    Returns
+    -------
+    v_start, w_start : ndarray, shape (n_e, 3) - v(t_e+) (m/s, N) and omega(t_e+) (rad/s, D)
+        at the start of each element.
+    v_end, w_end : ndarray, shape (n_e, 3) - v(t_e+1 -) and omega(t_e+1 -) at its end.
+    """
+    mesh = problem.mesh
+    ac = problem.aero(scale)
+    expansion = None
+    if problem.sliding and ac.active:
+        _, _, point = assembly.expansion_points(problem, ac, nodal)
+        expansion = {key: val[mesh.element_interval] for key, val in point.items()}
+    ye = nodal[mesh.element_nodes]
+    re, _, _ = element_terms(problem, ac, ye, mesh.lengths, expansion, jacobian=False)
+    k = mesh.order
+    m, inertia = problem.mass, problem.inertia
+    return re[:, 0, 0:3] / m, re[:, 0, 3:6] / inertia, -re[:, k, 0:3] / m, -re[:, k, 3:6] / inertia
+
+
+def interpolate(problem, nodal: NDArray, times: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """x, v = x', omega = q' and C of the interpolant at ``times`` (inside elements)."""
+    from statetime.fem.basis import lagrange
+
+    mesh = problem.mesh
+    e = np.clip(np.searchsorted(mesh.boundaries, times, side="right") - 1, 0, mesh.n_elements - 1)
+    xi = (times - mesh.boundaries[e]) / mesh.lengths[e]
+    psi = np.empty((len(times), mesh.order + 1))
+    dpsi = np.empty_like(psi)
+    for i, value in enumerate(xi):  # sample rows only, not a hot path
+        p, d = lagrange(mesh.order, np.array([value]))
+        psi[i], dpsi[i] = p[0], d[0]
+    ye = nodal[mesh.element_nodes[e]]
+    vals = np.einsum("nb,nbc->nc", psi, ye)
+    ders = np.einsum("nb,nbc->nc", dpsi, ye) / mesh.lengths[e][:, None]
+    return vals[:, 0:3], ders[:, 0:3], ders[:, 3:6], vals[:, 6:15].reshape(-1, 3, 3)

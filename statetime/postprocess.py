@@ -1,0 +1,41 @@
+"""Build a :class:`Trajectory` from sampled states: aerodynamic columns at every row."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime import aero as aero_model
+from statetime.sampling import interval_index
+from statetime.trajectory import Trajectory
+
+
+def aero_at_samples(scenario, t, side, v, dcm, expansions: NDArray | None) -> NDArray:
+    """(L, D, M) at each sample, shape (n, 3).
+
+    ``expansions`` is None (exact model) or shape (P + 1, 4): per interval the sliding
+    expansion point (v_h (3), c_h).
+    """
+    ac = aero_model.AeroConstants.from_scenario(scenario)
+    if not ac.active:
+        return np.zeros((len(t), 3))
+    if not ac.sliding:
+        return aero_model.exact(v, dcm[:, 0, 0], ac)[0]
+    idx = interval_index(t, side, np.asarray(scenario.pulses.times))
+    point = aero_model.expansion_values(expansions[idx, :3], expansions[idx, 3], ac)
+    return aero_model.sliding(v, dcm[:, 0, 0], point)[0]
+
+
+def trajectory_from_states(scenario, solver, t, side, x, v, omega, dcm, *, expansions=None, info=None) -> Trajectory:
+    """Assemble a converged Trajectory (time-first arrays) with its aerodynamic columns."""
+    aero = aero_at_samples(scenario, t, side, v, dcm, expansions)
+    return Trajectory(
+        t=np.asarray(t, dtype=float), side=np.asarray(side, dtype=int), x=np.asarray(x), v=np.asarray(v),
+        omega=np.asarray(omega), dcm=np.asarray(dcm), aero=aero, solver=solver, info=dict(info or {}),
+    )  # fmt: skip
+
+
+def initial_expansion(scenario) -> NDArray:
+    """Expansion point of interval 0: the initial state (v0, C0_11), shape (4,)."""
+    init = scenario.initial
+    return np.array([*init.velocity, init.dcm[0][0]], dtype=float)

@@ -1,0 +1,72 @@
+"""The temporal mesh's breakpoints and the sample grid that every solver reports on.
+
+Breakpoints are 0, every pulse time and the final time. The state-time mesh puts
+``elements_per_interval`` equal elements between consecutive breakpoints; with
+``[output] sample = "nodes"`` every solver reports at those element boundaries, so the
+references can be compared with the state-time solution where it claims its accuracy.
+At each pulse time two rows are reported: the pre-pulse limit (side -1), then the
+post-pulse limit (side +1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+
+def breakpoints(scenario) -> NDArray:
+    """0, the pulse times and the duration, shape (P + 2,), in s."""
+    return np.concatenate(([0.0], np.asarray(scenario.pulses.times, dtype=float), [scenario.duration]))
+
+
+def element_boundaries(scenario, elements_per_interval: int | None = None) -> NDArray:
+    """Element boundary times, shape (n_e + 1,), each interval split evenly."""
+    m = elements_per_interval or scenario.statetime.elements_per_interval
+    b = breakpoints(scenario)
+    frac = np.arange(m) / m
+    inner = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * frac[None, :]).ravel()
+    return np.concatenate((inner, [b[-1]]))
+
+
+def sample_grid(scenario) -> tuple[NDArray, NDArray]:
+    """Sample times and sides for the scenario's ``[output] sample`` setting.
+
+    Returns
+    -------
+    t : ndarray, shape (n,) - s, non-decreasing; pulse times appear twice.
+    side : ndarray of int, shape (n,) - -1 pre-pulse, +1 post-pulse, 0 otherwise.
+    """
+    pulse_times = np.asarray(scenario.pulses.times, dtype=float)
+    if scenario.output.sample == "nodes":
+        base = element_boundaries(scenario)
+    else:
+        dt = float(scenario.output.sample)
+        count = int(np.floor(scenario.duration / dt + 1e-9))
+        base = np.union1d(np.arange(count + 1) * dt, np.concatenate((pulse_times, [scenario.duration])))
+        base = base[base <= scenario.duration]
+    return with_pulse_sides(base, pulse_times)
+
+
+def with_pulse_sides(times: NDArray, pulse_times: NDArray) -> tuple[NDArray, NDArray]:
+    """Duplicate every time that is a pulse time into a (-1, +1) pair of rows."""
+    times = np.asarray(times, dtype=float)
+    is_pulse = np.isin(times, pulse_times)
+    repeat = np.where(is_pulse, 2, 1)
+    t = np.repeat(times, repeat)
+    side = np.zeros(t.shape, dtype=int)
+    starts = np.cumsum(repeat) - repeat
+    side[starts[is_pulse]] = -1
+    side[starts[is_pulse] + 1] = 1
+    return t, side
+
+
+def interval_index(t: NDArray, side: NDArray, pulse_times: NDArray) -> NDArray:
+    """Index h of the inter-pulse interval (t_h, t_h+1] each sample belongs to.
+
+    Interval 0 runs from 0 to the first pulse; a post-pulse row belongs to the interval
+    that the pulse opens, a pre-pulse row to the one it closes.
+    """
+    t = np.asarray(t, dtype=float)
+    idx = np.searchsorted(pulse_times, t, side="left")
+    at_pulse = np.isin(t, pulse_times) & (np.asarray(side) > 0)
+    return idx + at_pulse.astype(int)

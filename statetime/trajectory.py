@@ -1,0 +1,157 @@
+"""The result type that every solver returns, and its files (contract.md, "Output files").
+
+Arrays are time-first: ``x[n, 3]``, ``dcm[n, 3, 3]``. A failed solve is a Trajectory with
+``status == "failed"`` and no samples; it is written as run.json only, never as a
+trajectory.csv.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.errors import RunDataError
+from statetime.frames import orthogonality_defect
+
+COLUMNS = (
+    "t", "side", "x1", "x2", "x3", "v1", "v2", "v3", "w1", "w2", "w3",
+    "C11", "C12", "C13", "C21", "C22", "C23", "C31", "C32", "C33",
+    "speed", "lift", "drag", "moment", "orth_defect",
+)  # fmt: skip
+CONVERGED, FAILED = "converged", "failed"
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Sampled solution of one scenario by one solver.
+
+    Attributes
+    ----------
+    t : ndarray, shape (n,) - s; a pulse time appears twice (pre-, then post-pulse).
+    side : ndarray of int, shape (n,) - -1, +1 at pulse limits, 0 otherwise.
+    x, v : ndarray, shape (n, 3) - position (m) and velocity (m/s) in N.
+    omega : ndarray, shape (n, 3) - angular velocity of D in N, D components, rad/s.
+    dcm : ndarray, shape (n, 3, 3) - C = ^N C^D.
+    aero : ndarray, shape (n, 3) - lift (N), drag (N), moment (N m).
+    status : "converged" or "failed"; message : what happened, for the user.
+    solver : solver name; info : run facts for run.json (settings, costs, iterations).
+    """
+
+    t: NDArray
+    side: NDArray
+    x: NDArray
+    v: NDArray
+    omega: NDArray
+    dcm: NDArray
+    aero: NDArray
+    solver: str
+    status: str = CONVERGED
+    message: str = ""
+    info: dict = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        return self.status == CONVERGED
+
+    @property
+    def speed(self) -> NDArray:
+        return np.linalg.norm(self.v, axis=-1)
+
+    @property
+    def orth_defect(self) -> NDArray:
+        return orthogonality_defect(self.dcm)
+
+    @property
+    def lift(self) -> NDArray:
+        return self.aero[:, 0]
+
+    @property
+    def drag(self) -> NDArray:
+        return self.aero[:, 1]
+
+    @property
+    def moment(self) -> NDArray:
+        return self.aero[:, 2]
+
+    @classmethod
+    def failed(cls, solver: str, message: str, info: dict | None = None) -> Trajectory:
+        """A failed solve: no samples, a message that says what to try."""
+        empty = np.zeros((0, 3))
+        return cls(
+            t=np.zeros(0), side=np.zeros(0, dtype=int), x=empty, v=empty, omega=empty,
+            dcm=np.zeros((0, 3, 3)), aero=empty, solver=solver, status=FAILED,
+            message=message, info=dict(info or {}),
+        )  # fmt: skip
+
+    def table(self) -> NDArray:
+        """The rows of trajectory.csv, shape (n, 25), in COLUMNS order."""
+        n = len(self.t)
+        return np.column_stack(
+            (
+                self.t, self.side, self.x, self.v, self.omega, self.dcm.reshape(n, 9),
+                self.speed, self.aero, self.orth_defect,
+            )
+        )  # fmt: skip
+
+    def write(self, directory: str | Path, scenario=None) -> Path:
+        """Write run.json and, for a converged solve, trajectory.csv into ``directory``."""
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        record = {"solver": self.solver, "status": self.status, "message": self.message}
+        if scenario is not None:
+            record["scenario"] = {"name": scenario.name, "content_hash": scenario.content_hash,
+                                  "source": scenario.source}  # fmt: skip
+        record.update(self.info)
+        csv_path = directory / "trajectory.csv"
+        if self.ok:
+            np.savetxt(csv_path, self.table(), delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+        elif csv_path.exists():
+            csv_path.unlink()
+        (directory / "run.json").write_text(json.dumps(_jsonable(record), indent=2) + "\n")
+        return directory
+
+    @classmethod
+    def read(cls, directory: str | Path) -> Trajectory:
+        """Read a run written by :meth:`write`."""
+        directory = Path(directory)
+        try:
+            record = json.loads((directory / "run.json").read_text())
+        except (OSError, json.JSONDecodeError) as exc:
+            raise RunDataError(f"{directory / 'run.json'}: cannot read ({exc})") from None
+        solver, status, message = record.pop("solver"), record.pop("status"), record.pop("message", "")
+        if status != CONVERGED:
+            return cls.failed(solver, message, record)
+        path = directory / "trajectory.csv"
+        try:
+            with path.open() as handle:
+                header = handle.readline().strip().split(",")
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except (OSError, ValueError) as exc:
+            raise RunDataError(f"{path}: cannot read ({exc})") from None
+        if tuple(header) != COLUMNS or data.shape[1] != len(COLUMNS):
+            raise RunDataError(f"{path}: header must be {','.join(COLUMNS)}")
+        return cls(
+            t=data[:, 0], side=data[:, 1].astype(int), x=data[:, 2:5], v=data[:, 5:8],
+            omega=data[:, 8:11], dcm=data[:, 11:20].reshape(-1, 3, 3), aero=data[:, 21:24],
+            solver=solver, status=status, message=message, info=record,
+        )  # fmt: skip
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        value = float(value)
+        return value if math.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    return value
