@@ -1,4 +1,8 @@
-"""Closed-form motion of an axisymmetric body without aerodynamics, pulses included.
+"""Closed-form motion of a rigid body without aerodynamics, pulses included.
+
+For a triaxial body without spin the rates are Jacobi elliptic functions and the attitude
+is built from them (see :mod:`statetime.torque_free`); the rest of this page is about the
+axisymmetric body.
 
 Between pulses the despun rates of a torque-free axisymmetric body keep omega1 and turn
 the transverse part at lambda = ((I1 - I2) omega1 + I1 spin_rate) / I2 (formulation.md,
@@ -19,9 +23,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.fem.basis import gauss_legendre
 from statetime.frames import rotation_exp
 from statetime.pulses import rate_jump, velocity_jump
 from statetime.sampling import breakpoints, interval_index
+from statetime.torque_free import attitude_from_rates, elliptic_rates
+
+QUADRATURE_POINTS = 8  # Gauss points per interval for q = INT omega of the elliptic rates
 
 
 @dataclass(frozen=True)
@@ -52,8 +60,7 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
     side : ndarray, shape (n,), optional - pulse-side flags as in trajectory.csv; rows at a
         pulse time without a flag are taken as post-pulse (x, q and C are continuous there).
     gravity : include -g n1 in the translation.
-    inertia : (3,) principal inertia to use; default the scenario's. A triaxial body is
-        not solved exactly: pass an axisymmetric approximation (I2 = I3) explicitly.
+    inertia : (3,) principal inertia to use; default the scenario's.
     """
     craft = scenario.craft
     inertia = np.asarray(craft.inertia if inertia is None else inertia, dtype=float)
@@ -83,6 +90,8 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
 
 def _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
     tau = np.atleast_1d(tau)
+    if inertia[1] != inertia[2]:
+        return _motion_triaxial(tau, x_s, v_s, q_s, w_s, c_s, g, inertia)
     lam = transverse_rate(w_s[0], inertia, spin_rate)
     x = x_s + v_s * tau[:, None] + 0.5 * g * tau[:, None] ** 2
     v = v_s + g * tau[:, None]
@@ -102,6 +111,24 @@ def _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
     return x, v, q, omega, dcm
 
 
+def _motion_triaxial(tau, x_s, v_s, q_s, w_s, c_s, g, inertia):
+    """Torque-free triaxial body (no spin): exact elliptic rates, q by Gauss quadrature of
+    the rates, C from the rates (``attitude_from_rates``)."""
+    x = x_s + v_s * tau[:, None] + 0.5 * g * tau[:, None] ** 2
+    v = v_s + g * tau[:, None]
+    omega = elliptic_rates(inertia, w_s, tau)
+    grid, inverse = np.unique(np.concatenate(([0.0], tau)), return_inverse=True)
+    xi, wq = gauss_legendre(QUADRATURE_POINTS)
+    lengths = np.diff(grid)
+    points = grid[:-1, None] + lengths[:, None] * xi[None, :]
+    rates = elliptic_rates(inertia, w_s, points.ravel()).reshape(points.shape + (3,))
+    increments = np.einsum("g,ngi->ni", wq, rates) * lengths[:, None]
+    q_grid = np.vstack((np.zeros(3), np.cumsum(increments, axis=0)))
+    c_grid = attitude_from_rates(c_s, grid, lambda t: elliptic_rates(inertia, w_s, t))
+    rows = inverse[1:]
+    return x, v, q_s + q_grid[rows], omega, c_grid[rows]
+
+
 def _segment(out, rows, tau, *state):
     if not np.any(rows):
         return
@@ -112,10 +139,3 @@ def _segment(out, rows, tau, *state):
 def _segment_end(length, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
     x, v, q, omega, dcm = _motion(np.array([length]), x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate)
     return x[0], v[0], q[0], omega[0], dcm[0]
-
-
-def axisymmetric_approximation(inertia: NDArray) -> NDArray:
-    """(I1, Ibar, Ibar) with Ibar = (I2 + I3) / 2: the closest body with d1 as symmetry axis."""
-    inertia = np.asarray(inertia, dtype=float)
-    mean = 0.5 * (inertia[1] + inertia[2])
-    return np.array([inertia[0], mean, mean])

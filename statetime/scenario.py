@@ -125,8 +125,7 @@ class StatetimeSettings:
     max_newton: int = 25
     linear_solver: str = "direct"
     quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
-    gmres_tol: float = 1e-12
-    asymmetry_stages: int = 0  # 0: automatic (only a triaxial body needs them)
+    gmres_tol: float = 1e-10  # relative; double precision stalls near cond(J) * eps (about 1e-12)
 
 
 @dataclass(frozen=True)
@@ -349,7 +348,6 @@ def _statetime(t: Table) -> StatetimeSettings:
         linear_solver=t.choice("linear_solver", LINEAR_SOLVERS, default=d.linear_solver),
         quadrature_points=t.integer("quadrature_points", default=d.quadrature_points, minimum=0),
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
-        asymmetry_stages=t.integer("asymmetry_stages", default=d.asymmetry_stages, minimum=0),
     )
     minimum = -(-(3 * order + 1) // 2)
     if 0 < settings.quadrature_points < minimum:

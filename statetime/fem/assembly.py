@@ -114,7 +114,7 @@ def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True) -> tup
     residual = np.zeros((n_nodes, NODE_SIZE))
     kl, ku = bandwidths(k)
     n = mesh.n_unknowns
-    band = np.zeros((2 * kl + ku + 1, n)) if jacobian else None
+    band = np.zeros((2 * kl + ku + 1, n), order="F") if jacobian else None  # LAPACK layout: no copy
     ext_blocks = []
     for start in range(0, n_e, CHUNK_ELEMENTS):
         sl = slice(start, min(start + CHUNK_ELEMENTS, n_e))
@@ -155,7 +155,7 @@ def _scatter(band, je, elements, k, kl, ku, n_e):
 
     For one local entry (a, ci; b, cj) the band row is fixed,
     kl + ku + 15 (a - b + 1) + ci - cj, and the column steps by 15 k from one element to
-    the next: each entry is one strided, duplicate-free vector add over the batch. The
+    the next: each (a, b, cj) is one strided, duplicate-free add of a 15-row block. The
     prescribed node 0 (element 0, b = 0) and the missing test N (last element, a = k)
     are skipped.
     """
@@ -168,11 +168,10 @@ def _scatter(band, je, elements, k, kl, ku, n_e):
                 continue
             first_col = NODE_SIZE * (k * elements[lo] + b - 1)
             block = je[lo:hi, a, :, b, :]
-            for ci in range(NODE_SIZE):
-                for cj in range(NODE_SIZE):
-                    col0 = first_col + cj
-                    row = kl + ku + NODE_SIZE * (a - b + 1) + ci - cj
-                    band[row, col0 : col0 + stride * (hi - lo) : stride] += block[:, ci, cj]
+            for cj in range(NODE_SIZE):  # rows ci = 0..14 of one column are adjacent (Fortran order)
+                col0 = first_col + cj
+                row0 = kl + ku + NODE_SIZE * (a - b + 1) - cj
+                band[row0 : row0 + NODE_SIZE, col0 : col0 + stride * (hi - lo) : stride] += block[:, :, cj].T
 
 
 def _low_rank(problem, ac, nodal, v_h, ext_blocks, n):

@@ -15,6 +15,7 @@ a solve is visible in run.json.
 from __future__ import annotations
 
 import numpy as np
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
@@ -23,7 +24,8 @@ from statetime.errors import SolverError
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
 GMRES_RESTART = 200  # Krylov vectors kept between restarts
-CORRECTION_RTOL = 1e-13  # relative residual of the low-rank correction solve
+CORRECTION_RTOL = 1e-15  # relative size of the last refinement correction (round-off)
+CORRECTION_MAXITER = 30  # refinement sweeps for the sliding coupling
 
 
 class _Counting:
@@ -34,7 +36,7 @@ class _Counting:
 
     def release(self) -> None:
         """Drop the factorisation and the Jacobian it was made from."""
-        for name in ("lu", "piv", "ilu", "jac"):
+        for name in ("lu", "piv", "ilu", "jac", "row_scale"):
             self.__dict__.pop(name, None)
 
     def stats(self) -> dict:
@@ -77,10 +79,18 @@ class BandedLU(_Counting):
         x = self._banded_solve(rhs)
         if self.jac.low_rank is None:
             return x
-        n = self.jac.n
-        op = spla.LinearOperator((n, n), matvec=self.jac.matvec)
-        precond = spla.LinearOperator((n, n), matvec=self._banded_solve)
-        return self._krylov(op, rhs, precond, CORRECTION_RTOL, 50)
+        # J = B + E S with a weak coupling E S: iterative refinement with B's factors,
+        # x <- x + B^-1 (rhs - J x), contracts by the spectral radius of B^-1 E S (1e-4 .. 1e-2).
+        previous = np.inf
+        for _ in range(CORRECTION_MAXITER):
+            dx = self._banded_solve(rhs - self.jac.matvec(x))
+            x = x + dx
+            self.krylov_iterations += 1
+            size = float(np.max(np.abs(dx)))
+            if size <= CORRECTION_RTOL * float(np.max(np.abs(x))) or size >= previous:
+                return x  # converged, or stagnating at round-off
+            previous = size
+        raise SolverError("the sliding-coupling correction did not converge; try linear_solver = 'splu'")
 
 
 class SparseLU(_Counting):
@@ -101,15 +111,19 @@ class SparseLU(_Counting):
 class GmresILU(_Counting):
     """GMRES on J with an ILU preconditioner of B (the seed paper's choice)."""
 
-    def __init__(self, rtol: float = 1e-12, maxiter: int = 20) -> None:
+    def __init__(self, rtol: float = 1e-10, maxiter: int = 5) -> None:
         super().__init__()
         self.rtol = rtol
         self.maxiter = maxiter
 
     def factor(self, jac) -> None:
         self.jac = jac
+        banded = jac.banded_csr()
+        # equilibrate rows (Newton, Euler and Poisson rows differ by orders of magnitude)
+        self.row_scale = 1.0 / np.maximum(abs(banded).max(axis=1).toarray().ravel(), np.finfo(float).tiny)
+        scaled = sp.diags(self.row_scale) @ banded
         try:
-            self.ilu = spla.spilu(jac.banded_csr().tocsc(), drop_tol=ILU_DROP_TOL, fill_factor=ILU_FILL_FACTOR)
+            self.ilu = spla.spilu(scaled.tocsc(), drop_tol=ILU_DROP_TOL, fill_factor=ILU_FILL_FACTOR)
         except RuntimeError as exc:
             raise SolverError(f"incomplete LU failed ({exc})") from None
         self.factorizations += 1
@@ -117,12 +131,13 @@ class GmresILU(_Counting):
     def solve(self, rhs):
         self.solves += 1
         n = self.jac.n
-        op = spla.LinearOperator((n, n), matvec=self.jac.matvec)
+        rhs = self.row_scale * rhs
+        op = spla.LinearOperator((n, n), matvec=lambda x: self.row_scale * self.jac.matvec(x))
         precond = spla.LinearOperator((n, n), matvec=self.ilu.solve)
         return self._krylov(op, rhs, precond, self.rtol, self.maxiter)
 
 
-def make_linear_solver(name: str, gmres_tol: float = 1e-12):
+def make_linear_solver(name: str, gmres_tol: float = 1e-10):
     if name == "direct":
         return BandedLU()
     if name == "splu":

@@ -21,14 +21,13 @@ MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residu
 @dataclass
 class StageRecord:
     scale: float
-    inertia: list[float]
     iterations: int = 0
     residuals: list[float] = field(default_factory=list)
     steps: list[float] = field(default_factory=list)
     converged: bool = False
 
     def as_dict(self) -> dict:
-        return {"aero_scale": self.scale, "inertia": self.inertia, "iterations": self.iterations,
+        return {"aero_scale": self.scale, "iterations": self.iterations,
                 "residuals": self.residuals, "steps": self.steps, "converged": self.converged}  # fmt: skip
 
 

@@ -38,7 +38,7 @@ class Problem:
 
     @classmethod
     def from_scenario(cls, scenario, *, order=None, elements_per_interval=None, kinematics=None,
-                      quadrature_points=None, inertia=None) -> Problem:  # fmt: skip
+                      quadrature_points=None) -> Problem:  # fmt: skip
         st = scenario.statetime
         mesh = TemporalMesh.from_scenario(scenario, order=order, elements_per_interval=elements_per_interval)
         points = quadrature_points or st.quadrature_points or default_points(mesh.order)
@@ -49,7 +49,7 @@ class Problem:
             mesh=mesh,
             tables=element_tables(mesh.order, points, kinematics or st.kinematics),
             mass=craft.mass,
-            inertia=np.asarray(craft.inertia if inertia is None else inertia, dtype=float),
+            inertia=np.asarray(craft.inertia, dtype=float),
             spin_rate=craft.spin_rate,
             gravity=gravity_vector(scenario),
             x0=np.asarray(init.position, dtype=float),

@@ -1,21 +1,21 @@
 """The state-time solver: one sparse nonlinear system over the whole flight.
 
 ``solve(scenario, **options) -> Trajectory``, the same shape as every reference solver.
-Stages: (for a triaxial body) continuation in the inertia asymmetry from the closest
-axisymmetric body, whose unforced motion is known in closed form; then the paper's
-continuation over the aerodynamic scale c0 = 0 .. cn = 1. Every stage runs Newton on all
-15 k n_e unknowns with the exact Jacobian.
+The initial guess is the analytic solution of the unforced problem (no gravity, no
+aerodynamics, pulses included; ``statetime.analytic``); then the paper's continuation over
+the aerodynamic scale c0 = 0 .. cn = 1. Every stage runs Newton on all 15 k n_e unknowns
+with the exact Jacobian.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.analytic import axisymmetric_approximation, closed_form
-from statetime.errors import ConvergenceError
+from statetime.analytic import closed_form
+from statetime.errors import ConvergenceError, SolverError
 from statetime.fem import assembly
 from statetime.fem.linear import make_linear_solver
 from statetime.fem.newton import StageRecord, newton_stage
@@ -27,7 +27,6 @@ from statetime.sampling import sample_grid
 from statetime.trajectory import Trajectory
 
 SOLVER = "statetime"
-AUTO_ASYMMETRY_STAGES = 4  # inertia-asymmetry stages for a triaxial body when the scenario says 0
 
 
 @dataclass(frozen=True)
@@ -59,33 +58,18 @@ def initial_guess(problem: Problem) -> NDArray:
     return nodal[1:].ravel()
 
 
-def stage_plan(scenario) -> list[tuple[NDArray, float]]:
-    """(inertia, aerodynamic scale) of every continuation stage."""
-    inertia = np.asarray(scenario.craft.inertia, dtype=float)
-    axi = axisymmetric_approximation(inertia)
-    plan = []
-    if not np.allclose(axi, inertia, rtol=1e-12, atol=0.0):
-        count = scenario.statetime.asymmetry_stages or AUTO_ASYMMETRY_STAGES
-        c0 = scenario.statetime.continuation[0]
-        plan += [(axi + s * (inertia - axi), c0) for s in np.linspace(0.0, 1.0, count + 1)[:-1]]
-    plan += [(inertia, c) for c in scenario.statetime.continuation]
-    return plan
-
-
 def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=None, linear_solver=None,
                 quadrature_points=None) -> StateTimeSolution:  # fmt: skip
     """Solve and return the nodal solution. Raises ConvergenceError if a stage fails."""
     st = scenario.statetime
     opts = {"order": order, "elements_per_interval": elements_per_interval, "kinematics": kinematics,
             "quadrature_points": quadrature_points}  # fmt: skip
-    plan = stage_plan(scenario)
-    problem = Problem.from_scenario(scenario, inertia=plan[0][0], **opts)
+    problem = Problem.from_scenario(scenario, **opts)
     linear = make_linear_solver(linear_solver or st.linear_solver, st.gmres_tol)
     u = initial_guess(problem)
     records = []
-    for inertia, scale in plan:
-        problem = replace(problem, inertia=np.asarray(inertia))
-        record = StageRecord(scale=float(scale), inertia=[float(i) for i in inertia])
+    for scale in st.continuation:
+        record = StageRecord(scale=float(scale))
         records.append(record)
         u = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record)
         if not record.converged:
@@ -115,7 +99,7 @@ def solve(scenario, *, throw: bool = False, **options) -> Trajectory:
     try:
         with measured(info, trace_memory=True):
             solution = solve_nodal(scenario, **options)
-    except ConvergenceError as exc:
+    except (ConvergenceError, SolverError) as exc:
         if throw:
             raise
         return Trajectory.failed(SOLVER, str(exc), info)

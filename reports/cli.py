@@ -1,0 +1,108 @@
+"""Command line: ``statetime run | suite | report | verify | bench`` (contract.md).
+
+Exit codes: 0 success, 1 a gate failed or a solver did not converge, 2 bad input. Errors
+are one line on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from statetime.errors import RunDataError, ScenarioError, StatetimeError
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's default exit code is 2 as well; keep one line
+        self.print_usage(sys.stderr)
+        print(f"statetime: error: {message}", file=sys.stderr)
+        raise SystemExit(EXIT_BAD_INPUT)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from reports.solvers import SOLVERS
+
+    parser = _Parser(prog="statetime", description="State-time simulation of impulse-driven spinning rigid bodies.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    run = sub.add_parser("run", help="solve one scenario with one solver")
+    run.add_argument("scenario", type=Path, help="scenario TOML file")
+    run.add_argument("--solver", choices=sorted(SOLVERS), default="statetime")
+    run.add_argument("--out", type=Path, default=None, help="output folder (default out/NAME/SOLVER)")
+
+    suite = sub.add_parser("suite", help="run scenarios with every solver, compare, report, gate")
+    suite.add_argument("paths", nargs="*", type=Path, help="scenario files or folders (default scenarios/)")
+    suite.add_argument("--tag", default=None, help="only scenarios with this tag")
+    suite.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), default=None)
+    suite.add_argument("--out", type=Path, default=Path("out/suite"))
+    suite.add_argument("--jobs", type=int, default=1, help="scenarios solved in parallel processes")
+
+    report = sub.add_parser("report", help="rebuild the report pages from saved runs")
+    report.add_argument("directory", type=Path)
+
+    verify = sub.add_parser("verify", help="refinement sweeps: observed orders of convergence")
+    verify.add_argument("--out", type=Path, default=Path("out/verify"))
+    verify.add_argument("--quick", action="store_true", help="fewer refinement levels")
+
+    bench = sub.add_parser("bench", help="wall time and memory of the solvers")
+    bench.add_argument("scenario", type=Path)
+    bench.add_argument("--elements", type=int, nargs="+", default=None, help="elements_per_interval values")
+    bench.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), default=["statetime"])
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        if args.command == "run":
+            return _run(args)
+        if args.command == "suite":
+            from reports.suite import run_suite
+
+            return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs)
+        if args.command == "report":
+            from reports.suite import rebuild_reports
+
+            return rebuild_reports(args.directory)
+        if args.command == "verify":
+            from reports.verify import run_verification
+
+            return run_verification(args.out, quick=args.quick)
+        if args.command == "bench":
+            from reports.bench import run_bench
+
+            return run_bench(args.scenario, elements=args.elements, solvers=args.solvers)
+    except (ScenarioError, RunDataError) as exc:
+        print(f"statetime: error: {exc}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except StatetimeError as exc:
+        print(f"statetime: failed: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        print("statetime: interrupted", file=sys.stderr)
+        return 130
+    return EXIT_BAD_INPUT
+
+
+def _run(args) -> int:
+    from reports.solvers import run_solver
+    from statetime.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    out = args.out or Path("out") / scenario.name / args.solver
+    trajectory = run_solver(args.solver, scenario)
+    trajectory.write(out, scenario)
+    if not trajectory.ok:
+        print(f"statetime: {args.solver} failed on {scenario.name}: {trajectory.message}", file=sys.stderr)
+        print(f"wrote {out / 'run.json'} (status failed)", file=sys.stderr)
+        return EXIT_FAILED
+    wall = trajectory.info.get("wall_time_s", float("nan"))
+    print(f"{scenario.name}: {args.solver} converged in {wall:.2f} s; x1(T) = {trajectory.x[-1, 0]:.6f} m; wrote {out}")
+    return EXIT_OK
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,59 @@
+"""Command line: files written, exit codes 0 / 1 / 2, one-line errors without tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from conftest import MINIMAL, SCENARIOS
+
+from reports.cli import main
+
+
+def run_cli(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "reports.cli", *map(str, args)], capture_output=True, text=True,
+                          cwd=cwd)  # fmt: skip
+
+
+@pytest.mark.parametrize("solver", ("scipy", "exudyn", "statetime"))
+def test_run_writes_contract_files(tmp_path, solver):
+    out = tmp_path / solver
+    code = main(["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", solver, "--out", str(out)])
+    assert code == 0
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "converged" and record["solver"] == solver
+    assert (out / "trajectory.csv").read_text().startswith("t,side,x1,x2,x3,v1")
+
+
+def test_bad_input_exit_2_one_line(write_toml):
+    path = write_toml(MINIMAL.replace("mass = 0.05", "mass = -0.05"))
+    proc = run_cli("run", path, "--solver", "scipy")
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "craft.mass" in lines[0] and str(path) in lines[0]
+
+
+def test_unknown_option_exit_2(tmp_path):
+    proc = run_cli("run", SCENARIOS / "ballistic-pulses.toml", "--solver", "autolev")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_failed_solve_exit_1(write_toml, tmp_path):
+    text = MINIMAL + "[statetime]\nmax_newton = 1\nnewton_tol = 1e-30\n"
+    path = write_toml(text)
+    out = tmp_path / "failed"
+    proc = run_cli("run", path, "--solver", "statetime", "--out", out)
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr
+    assert "did not converge" in proc.stderr
+    assert json.loads((out / "run.json").read_text())["status"] == "failed"
+    assert not (out / "trajectory.csv").exists()
+
+
+def test_help():
+    proc = run_cli("--help")
+    assert proc.returncode == 0 and "run" in proc.stdout and "suite" in proc.stdout
+    for sub in ("run", "suite", "report", "verify", "bench"):
+        assert run_cli(sub, "--help").returncode == 0

@@ -1,0 +1,168 @@
+"""State-time solver: basis and quadrature, exact Jacobian, unknown counts, closed forms,
+observed orders from refinement sweeps, the paper's case."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+from conftest import scenario, solved
+
+from reports.verify import refinement_sweep, study_scenario
+from statetime.analytic import closed_form
+from statetime.fem import assembly
+from statetime.fem.basis import default_points, gauss_legendre, lagrange, legendre_tests
+from statetime.fem.mesh import TemporalMesh
+from statetime.fem.problem import Problem
+from statetime.fem.solver import initial_guess, solve
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
+def test_gauss_legendre_exactness(n):
+    x, w = gauss_legendre(n)
+    for degree in range(2 * n):
+        assert np.isclose(np.sum(w * x**degree), 1.0 / (degree + 1), rtol=1e-13)
+    assert not np.isclose(np.sum(w * x ** (2 * n)), 1.0 / (2 * n + 1), rtol=1e-13)
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_lagrange_basis(k):
+    nodes = np.linspace(0, 1, k + 1)
+    psi, dpsi = lagrange(k, nodes)
+    assert np.allclose(psi, np.eye(k + 1))
+    xi = np.linspace(0, 1, 17)
+    psi, dpsi = lagrange(k, xi)
+    assert np.allclose(psi.sum(axis=1), 1.0) and np.allclose(dpsi.sum(axis=1), 0.0, atol=1e-12)
+    for degree in range(k + 1):  # reproduces polynomials up to degree k, and their derivatives
+        assert np.allclose(psi @ nodes**degree, xi**degree)
+        assert np.allclose(dpsi @ nodes**degree, degree * xi ** max(degree - 1, 0) if degree else 0.0)
+    x, w = gauss_legendre(default_points(k))
+    tests = legendre_tests(k, x)
+    assert np.allclose((w[:, None] * tests).T @ tests, np.diag(1.0 / (2 * np.arange(k) + 1)))
+
+
+def small_problem(linearization="exact", kinematics="galerkin", order=2):
+    sc = study_scenario(linearization, kinematics, order, 2)
+    return Problem.from_scenario(sc)
+
+
+@pytest.mark.parametrize("linearization", ["exact", "sliding"])
+@pytest.mark.parametrize("kinematics", ["galerkin", "paper"])
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_jacobian_against_finite_differences(linearization, kinematics, order):
+    problem = small_problem(linearization, kinematics, order)
+    rng = np.random.default_rng(11)
+    u = initial_guess(problem) + 1e-3 * rng.standard_normal(problem.mesh.n_unknowns)
+    r, jac = assembly.evaluate(problem, u, 0.7)
+    dense = jac.csr().toarray()
+    eps = 1e-6
+    fd = np.empty_like(dense)
+    for j in range(len(u)):
+        du = np.zeros(len(u))
+        du[j] = eps
+        fd[:, j] = (assembly.evaluate(problem, u + du, 0.7, jacobian=False)[0]
+                    - assembly.evaluate(problem, u - du, 0.7, jacobian=False)[0]) / (2 * eps)  # fmt: skip
+    assert np.abs(dense - fd).max() < 1e-7 * np.abs(fd).max()
+    if linearization == "sliding":
+        assert jac.low_rank is not None and abs(jac.low_rank[0]).max() > 0
+    x = np.random.default_rng(1).standard_normal(len(u))
+    assert np.allclose(jac.matvec(x), dense @ x, rtol=1e-12, atol=1e-12)
+
+
+def test_unknown_counts():
+    sc = scenario("type200-reduced-spin")
+    mesh = TemporalMesh.from_scenario(sc)
+    assert mesh.n_elements == 13 * 38 == 494
+    assert mesh.n_unknowns == 15 * 2 * mesh.n_elements == 14820  # "15,000 equations" in the paper
+    for k in (1, 2, 3):
+        m = TemporalMesh.from_scenario(sc, order=k, elements_per_interval=5)
+        assert m.n_unknowns == 15 * k * m.n_elements
+        assert set(m.boundaries[m.pulse_nodes // k]) == set(sc.pulses.times)  # pulses on boundaries
+
+
+def test_ballistic_pulses_exact_to_round_off():
+    sc = scenario("ballistic-pulses")
+    traj = solved("ballistic-pulses", "statetime")
+    cf = closed_form(sc, traj.t, traj.side, gravity=True)
+    assert np.abs(traj.x - cf.x).max() < 1e-12
+    assert np.abs(traj.v - cf.v).max() < 1e-11
+    assert np.abs(traj.dcm - cf.dcm).max() < 1e-13
+
+
+def test_torque_free_top_closed_form():
+    sc = scenario("torque-free-top")
+    traj = solved("torque-free-top", "statetime")
+    cf = closed_form(sc, traj.t, traj.side, gravity=True)
+    assert np.abs(traj.omega - cf.omega).max() < 1e-3  # measured 6.3e-4 rad/s with h = 0.01 s
+    assert np.abs(traj.dcm - cf.dcm).max() < 5e-5  # measured 2.0e-5
+    assert np.abs(traj.x - cf.x).max() < 1e-12  # a parabola: exact
+
+
+def test_tumbling_brick_against_scipy():
+    a, b = solved("tumbling-brick", "statetime"), solved("tumbling-brick", "scipy")
+    assert np.abs(a.omega - b.omega).max() < 1e-7  # measured 1.1e-8 rad/s
+    assert np.abs(a.dcm - b.dcm).max() < 5e-6  # measured 5.9e-7
+    assert a.info["newton_iterations"][0] <= 2  # the elliptic closed form is an excellent guess
+
+
+EXPECTED = {("galerkin", 1): 2, ("galerkin", 2): 4, ("galerkin", 3): 6}
+LEVELS = {1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4]}
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_observed_orders_galerkin(order):
+    sweep = refinement_sweep(order, LEVELS[order], kinematics="galerkin")
+    for quantity, observed in sweep.observed_orders().items():  # nodal errors, least-squares slope
+        assert abs(observed - 2 * order) < 0.3, (quantity, observed, sweep.errors[quantity])
+
+
+def test_paper_kinematics_lower_order_for_quadratics():
+    sweep = refinement_sweep(2, [4, 8, 16], kinematics="paper")
+    orders = sweep.last_orders()
+    for quantity in ("position", "velocity", "attitude"):
+        assert abs(orders[quantity] - 2.0) < 0.3, (quantity, orders[quantity])  # measured 2.0, against 4
+    assert abs(orders["angular_rate"] - 4.0) < 0.3  # Euler's equation does not see the Poisson test space
+
+
+def test_type200_3s_paper_settings_within_gates():
+    sc = scenario("type200-3s")
+    st, ref = solved("type200-3s", "statetime"), solved("type200-3s", "scipy")
+    assert sc.statetime.order == 2 and sc.statetime.continuation == (0.0, 0.5, 1.0)
+    assert np.abs(st.x[:, 0] - ref.x[:, 0]).max() < sc.gates.height
+    assert np.abs(st.v - ref.v).max() < sc.gates.velocity
+    assert np.abs(st.drag - ref.drag).max() / np.abs(ref.drag).max() < sc.gates.drag
+    assert np.abs(st.omega - ref.omega).max() < sc.gates.angular_rate
+    iterations = st.info["newton_iterations"]
+    assert len(iterations) == 3 and max(iterations) <= 5  # the paper: 2-3, never more than 5
+    assert st.info["unknowns"] == 15 * 2 * st.info["elements"]
+    assert st.info["max_orth_defect"] < 1e-9
+
+
+@pytest.mark.parametrize("linear_solver", ["gmres", "splu"])
+def test_linear_solvers_agree(linear_solver):
+    sc = scenario("type200-reduced-spin").with_statetime(elements_per_interval=8)
+    a = solve(sc, throw=True)
+    b = solve(sc, linear_solver=linear_solver, throw=True)
+    assert np.abs(a.x - b.x).max() < 1e-10 and np.abs(a.omega - b.omega).max() < 1e-8
+    assert b.info["linear"]["factorizations"] == sum(b.info["newton_iterations"])
+
+
+def test_sliding_solver_matches_sliding_reference():
+    from reference import solve_scipy
+
+    sc = scenario("type200-reduced-spin")
+    sc = sc.replace(aero=dataclasses.replace(sc.aero, linearization="sliding"))
+    a, b = solve(sc, throw=True), solve_scipy(sc, throw=True)
+    assert np.abs(a.x[:, 0] - b.x[:, 0]).max() < 1e-5 and np.abs(a.v - b.v).max() < 1e-4
+    assert max(a.info["newton_iterations"]) <= 5
+
+
+def test_failed_solve_is_reported_not_returned():
+    sc = scenario("type200-reduced-spin").with_statetime(max_newton=1, newton_tol=1e-30)
+    traj = solve(sc)
+    assert traj.status == "failed" and "did not converge" in traj.message and len(traj.t) == 0
+    from statetime.errors import ConvergenceError
+
+    with pytest.raises(ConvergenceError):
+        solve(sc, throw=True)
