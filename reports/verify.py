@@ -66,6 +66,7 @@ class Sweep:
     order: int
     kinematics: str
     linearization: str
+    reference: str  # the reference's aerodynamic linearisation
     elements: list[int]
     h: list[float]
     errors: dict[str, list[float]]
@@ -81,9 +82,11 @@ class Sweep:
         return {q: float(np.log(self.errors[q][-2] / self.errors[q][-1]) / np.log(r)) for q in QUANTITIES}
 
 
-def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "galerkin",
-                     linearization: str = "exact") -> Sweep:  # fmt: skip
-    """Solve the study problem on ``elements`` (per interval) and measure nodal errors."""
+def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "galerkin", linearization: str = "exact",
+                     reference: str | None = None) -> Sweep:  # fmt: skip
+    """Solve the study problem on ``elements`` (per interval) and measure nodal errors
+    against SciPy solving the study problem with aerodynamics ``reference`` (default: the
+    same linearisation as the state-time solve)."""
     from reference.scipy_ref import solve as solve_scipy
     from statetime.fem.solver import solve
 
@@ -92,11 +95,11 @@ def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "gale
     for epi in elements:
         sc = study_scenario(linearization, kinematics, order, epi)
         st = solve(sc, throw=True)
-        ref = solve_scipy(sc, throw=True)
+        ref = solve_scipy(study_scenario(reference or linearization, kinematics, order, epi), throw=True)
         for q, value in nodal_errors(st, ref).items():
             errors[q].append(value)
         h.append(0.05 / epi)
-    return Sweep(order, kinematics, linearization, list(elements), h, errors)
+    return Sweep(order, kinematics, linearization, reference or linearization, list(elements), h, errors)
 
 
 # Levels chosen so that the finest errors stay well above the reference's error floor.
@@ -112,7 +115,7 @@ def run_verification(out, *, quick: bool = False) -> int:
     for kinematics in ("galerkin", "paper"):
         for order in (1, 2, 3):
             sweeps.append(refinement_sweep(order, levels[order], kinematics=kinematics))
-    for order in (2,):
-        sweeps.append(refinement_sweep(order, levels[order], linearization="sliding"))
+    sweeps.append(refinement_sweep(2, levels[2], linearization="sliding"))
+    sweeps.append(refinement_sweep(2, levels[2], linearization="sliding", reference="exact"))
     write_verification_report(sweeps, out)
     return 0

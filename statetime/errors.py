@@ -18,6 +18,9 @@ class ScenarioError(StatetimeError, ValueError):
         where = f"{source}: {key}" if key else source
         super().__init__(f"{where}: {message}")
 
+    def __reduce__(self):  # picklable across worker processes
+        return (type(self), (self.source, self.key, self.detail))
+
 
 class ConvergenceError(StatetimeError, RuntimeError):
     """A nonlinear solve did not converge; the partial result is not a trajectory."""

@@ -189,6 +189,15 @@ class Scenario:
         content.pop("source")
         return content
 
+    def to_document(self) -> dict:
+        """The normalised content as a TOML-like document (lists, no None) that
+        :func:`scenario_from_dict` reads back into an equal scenario."""
+        content = json.loads(json.dumps(self.to_dict()))
+        content["gates"] = {k: v for k, v in content["gates"].items() if v is not None}
+        if not content["pulses"]["times"]:
+            del content["pulses"]
+        return content
+
     @functools.cached_property
     def content_hash(self) -> str:
         """SHA-256 (first 16 hex digits) of the normalised scenario content."""

@@ -1,0 +1,30 @@
+"""``statetime bench``: wall time and peak memory of the solvers, printed as a table.
+
+Timings are measured in one process, one after the other, so that their ratios are
+meaningful on a shared machine; nothing here is asserted by the tests.
+"""
+
+from __future__ import annotations
+
+from reports.solvers import run_solver
+from statetime.scenario import load_scenario
+
+
+def run_bench(path, *, elements=None, solvers=("statetime",)) -> int:
+    scenario = load_scenario(path)
+    print(f"{'solver':10s} {'elements/interval':>18s} {'unknowns':>10s} {'wall [s]':>9s} {'peak MiB':>9s} "
+          f"{'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
+    status = 0
+    for solver in solvers:
+        levels = elements if (solver == "statetime" and elements) else [scenario.statetime.elements_per_interval]
+        for epi in levels:
+            sc = scenario.with_statetime(elements_per_interval=epi)
+            traj = run_solver(solver, sc)
+            info = traj.info
+            x1 = f"{traj.x[-1, 0]:.9f}" if traj.ok else "failed"
+            status |= 0 if traj.ok else 1
+            print(f"{solver:10s} {epi if solver == 'statetime' else '-':>18} {info.get('unknowns', '-'):>10} "
+                  f"{info.get('wall_time_s', float('nan')):9.2f} "
+                  f"{info.get('peak_memory_mb', info.get('peak_rss_mb', float('nan'))):9.0f} "
+                  f"{str(info.get('newton_iterations', '-')):>10s} {x1:>14s}")  # fmt: skip
+    return status

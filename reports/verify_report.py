@@ -1,0 +1,74 @@
+"""The verification report: observed-order table and log-log error figure."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from reports.pages import write_page  # noqa: E402
+from reports.verify import QUANTITIES  # noqa: E402
+
+
+def expected_order(sweep, quantity: str) -> float | None:
+    """The order the theory predicts for a nodal quantity (None: no convergence expected)."""
+    if sweep.linearization != sweep.reference:
+        return None  # converges to the linearisation error, not to zero
+    if sweep.kinematics == "paper" and quantity != "angular_rate":
+        return 2.0 if sweep.order == 2 else None  # measured, not predicted, for k = 1, 3
+    return 2.0 * sweep.order
+
+
+def order_table(sweeps) -> pd.DataFrame:
+    rows = []
+    for s in sweeps:
+        fit, last = s.observed_orders(), s.last_orders()
+        for q in QUANTITIES:
+            rows.append({"kinematics": s.kinematics, "aero": s.linearization, "reference": s.reference,
+                         "order_k": s.order, "quantity": q, "elements_per_interval": s.elements,
+                         "errors": [float(e) for e in s.errors[q]], "observed_fit": round(fit[q], 2),
+                         "observed_finest": round(last[q], 2), "expected": expected_order(s, q)})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def write_verification_report(sweeps, out) -> Path:
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    table = order_table(sweeps)
+    table.to_csv(out / "orders.csv", index=False)
+    fig, axes = plt.subplots(2, 2, figsize=(10, 8))
+    for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
+        for s in sweeps:
+            style = "-o" if s.kinematics == "galerkin" else "--s"
+            label = f"k={s.order} {s.kinematics}" + ("" if s.linearization == "exact" else f" {s.linearization}")
+            if s.reference != s.linearization:
+                label += f" vs {s.reference}"
+            ax.loglog(s.h, s.errors[q], style, ms=3, label=label)
+        ax.set(title=f"nodal {q} error", xlabel="element length h [s]", ylabel="max error")
+        ax.grid(alpha=0.3, which="both")
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    figure = out / "orders.png"
+    fig.savefig(figure, dpi=110)
+    plt.close(fig)
+    pivot = table.pivot_table(index=["kinematics", "aero", "reference", "order_k"], columns="quantity",
+                              values="observed_fit", aggfunc="first").reset_index()  # fmt: skip
+    blocks = [
+        ("p", "Refinement sweeps on the study problem (a reduced-spin lightcraft with aerodynamics, three "
+              "pulses, coning; 0.2 s). Errors are nodal (element boundaries) against SciPy DOP853 at rtol "
+              "1e-13; velocities and rates are the flux-recovered values. Orders are least-squares slopes."),
+        ("h", 2, "Observed orders"),
+        ("table", list(pivot.columns), pivot.values.tolist(), None),
+        ("h", 2, "All levels"),
+        ("table", ["kinematics", "aero", "reference", "k", "quantity", "elements per interval", "errors",
+                   "fit", "finest", "expected"], table.values.tolist(), None),
+        ("figure", figure, "Nodal errors against element length (log-log)"),
+    ]  # fmt: skip
+    write_page(out, "verification", "statetime verification: observed orders of convergence", blocks)
+    print(pivot.to_string(index=False))
+    print(f"wrote {out / 'verification.html'}")
+    return out

@@ -1,0 +1,150 @@
+"""Suite runner, metrics, gates, report pages, report rebuild, and the page in a browser."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+from conftest import SCENARIOS
+
+from reports.metrics import pair_metrics
+from reports.suite import rebuild_reports, run_suite
+
+FAST = [SCENARIOS / "ballistic-pulses.toml", SCENARIOS / "torque-free-top.toml"]
+
+
+@pytest.fixture(scope="module")
+def suite_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("suite")
+    code = run_suite(FAST, out=out, jobs=1)
+    assert code == 0
+    return out
+
+
+def test_suite_writes_reports(suite_dir):
+    for name in ("ballistic-pulses", "torque-free-top"):
+        d = suite_dir / name
+        for f in ("report.html", "report.md", "metrics.csv", "gates.csv", "scenario.json", "figures/height.png",
+                  "figures/velocity_drag.png", "figures/rates.png", "figures/errors.png"):  # fmt: skip
+            assert (d / f).exists(), f
+        for solver in ("statetime", "scipy", "exudyn"):
+            assert (d / solver / "trajectory.csv").exists()
+        metrics = pd.read_csv(d / "metrics.csv")
+        assert set(metrics["pair"]) == {"statetime-scipy", "statetime-exudyn", "exudyn-scipy"}
+        assert {"height", "vertical_velocity", "velocity", "drag", "angular_rate", "transverse_rate", "attitude",
+                "orth_defect"} <= set(metrics["quantity"])  # fmt: skip
+        assert {"max_abs", "rms", "final", "relative", "t_worst"} <= set(metrics.columns)
+        gates = pd.read_csv(d / "gates.csv")
+        assert len(gates) and gates["passed"].all()
+    index = (suite_dir / "index.html").read_text()
+    assert "ballistic-pulses/report.html" in index and "PASS" in index
+    assert (suite_dir / "index.md").read_text().count("![") == 2
+    assert "data:image/png;base64," in (suite_dir / "torque-free-top" / "report.html").read_text()
+
+
+def test_metrics_measure_known_offsets():
+    from dataclasses import replace
+
+    from conftest import solved
+
+    ref = solved("torque-free-top", "scipy")
+    shifted = replace(ref, x=ref.x + np.array([1e-3, 0.0, 0.0]), solver="statetime")
+    m = pair_metrics(shifted, ref).set_index("quantity")
+    assert np.isclose(m.loc["height", "max_abs"], 1e-3) and np.isclose(m.loc["height", "rms"], 1e-3)
+    assert m.loc["velocity", "max_abs"] == 0.0 and m.loc["attitude", "max_abs"] == 0.0
+
+
+def test_impossible_gate_fails_and_is_marked(tmp_path):
+    text = (SCENARIOS / "ballistic-pulses.toml").read_text()
+    text = re.sub(r"\[gates\][^\[]*", "[gates]\nheight = 1.0e-30\nvelocity = 1.0e-10\n", text)
+    path = tmp_path / "impossible.toml"
+    path.write_text(text.replace('name = "ballistic-pulses"', 'name = "impossible-gate"'))
+    out = tmp_path / "out"
+    assert run_suite([path], out=out, solvers=["statetime", "scipy"]) == 1
+    gates = pd.read_csv(out / "impossible-gate" / "gates.csv").set_index("gate")
+    assert not gates.loc["height", "passed"] and gates.loc["velocity", "passed"]
+    page = (out / "impossible-gate" / "report.html").read_text()
+    assert re.search(r"<tr class='fail'><td>height</td>.*?<td>FAIL</td>", page)
+    assert "verdict-fail" in (out / "index.html").read_text()
+
+
+def test_failed_solve_is_recorded_and_suite_goes_on(tmp_path):
+    text = (
+        (SCENARIOS / "torque-free-top.toml")
+        .read_text()
+        .replace("[statetime]", "[statetime]\nmax_newton = 1\nnewton_tol = 1e-30")
+    )
+    path = tmp_path / "no-convergence.toml"
+    path.write_text(text.replace('name = "torque-free-top"', 'name = "no-convergence"'))
+    out = tmp_path / "out"
+    assert run_suite([path, FAST[0]], out=out) == 1
+    page = (out / "no-convergence" / "report.html").read_text()
+    assert "failed" in page and "did not converge" in page
+    assert not (out / "no-convergence" / "statetime" / "trajectory.csv").exists()
+    assert (out / "no-convergence" / "exudyn" / "trajectory.csv").exists()  # the others still ran
+    assert (out / "ballistic-pulses" / "report.html").exists()
+
+
+def test_report_rebuilds_without_solving(suite_dir, tmp_path, monkeypatch):
+    copy = tmp_path / "copy"
+    shutil.copytree(suite_dir, copy)
+    for page in copy.rglob("*.html"):
+        page.unlink()
+
+    def no_solving(*args, **kwargs):
+        raise AssertionError("statetime report must not solve")
+
+    monkeypatch.setattr("reports.solvers.run_solver", no_solving)
+    assert rebuild_reports(copy) == 0
+    assert (copy / "index.html").exists() and (copy / "torque-free-top" / "report.html").exists()
+    a = pd.read_csv(suite_dir / "torque-free-top" / "metrics.csv")
+    b = pd.read_csv(copy / "torque-free-top" / "metrics.csv")
+    pd.testing.assert_frame_equal(a, b)
+
+
+def test_cli_suite_parallel_tag_and_bad_input(tmp_path):
+    out = tmp_path / "par"
+    cmd = [sys.executable, "-m", "reports.cli", "suite", *map(str, FAST), "--tag", "verification", "--jobs", "2",
+           "--solvers", "statetime", "scipy", "--out", str(out)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    assert "0 failed gates" in proc.stdout and not (out / "torque-free-top" / "exudyn").exists()
+    proc = subprocess.run([sys.executable, "-m", "reports.cli", "suite", str(tmp_path / "nowhere")],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr and "nowhere" in proc.stderr
+    proc = subprocess.run([sys.executable, "-m", "reports.cli", "report", str(tmp_path / "empty")],
+                          capture_output=True, text=True)  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        if shutil.which(name):
+            return shutil.which(name)
+    return None
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
+def test_report_figures_load_in_headless_chromium(suite_dir, tmp_path):
+    browser = chromium()
+    assert browser, "CI must run the browser test: scripts/setup.sh --browser installs Debian's chromium"
+    for page in (suite_dir / "index.html", suite_dir / "torque-free-top" / "report.html"):
+        proc = subprocess.run(
+            [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+             "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
+             "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
+            capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        body = re.search(r"<body[^>]*>", proc.stdout)
+        assert body, proc.stderr[-2000:]
+        total = re.search(r'data-images-total="(\d+)"', body.group(0))
+        loaded = re.search(r'data-images-loaded="(\d+)"', body.group(0))
+        assert total and loaded, body.group(0)
+        assert int(total.group(1)) >= 2 and loaded.group(1) == total.group(1)
