@@ -98,6 +98,7 @@ def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.Da
         value = float(sel[statistic].iloc[0]) if len(sel) else np.nan
         missing = [s for s in ("statetime", "scipy") if s not in trajectories or not trajectories[s].ok]
         passed = bool(len(sel) and np.isfinite(value) and value <= limit)
+        note = f"no converged {', '.join(missing)} run" if missing else ""
         rows.append({"gate": gate, "quantity": quantity, "statistic": statistic, "value": value, "limit": limit,
-                     "passed": passed, "note": f"no converged {', '.join(missing)} run" if missing else ""})  # fmt: skip
+                     "passed": passed, "note": note})  # fmt: skip
     return pd.DataFrame(rows, columns=["gate", "quantity", "statistic", "value", "limit", "passed", "note"])

@@ -62,7 +62,7 @@ def build_scenario_report(directory: Path) -> dict:
 
 
 def _scenario_blocks(scenario, runs, metrics, gates, figures) -> list:
-    sc, st = scenario, scenario.statetime
+    sc = scenario
     failed = [s for s, r in runs.items() if not r.ok]
     gate_fail = not bool(gates["passed"].all()) if len(gates) else False
     verdict = "FAIL" if failed or gate_fail else "PASS"
