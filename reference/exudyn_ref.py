@@ -18,6 +18,7 @@ import numpy as np
 from statetime import aero as aero_model
 from statetime.errors import SolverError
 from statetime.frames import rotation_about_axis1
+from statetime.pointwise import PointAero
 from statetime.postprocess import initial_expansion, trajectory_from_states
 from statetime.pulses import rate_jump
 from statetime.runinfo import measured
@@ -78,7 +79,8 @@ class _Model:
         craft, init = scenario.craft, scenario.initial
         self.spin = craft.spin_rate
         self.ac = aero_model.AeroConstants.from_scenario(scenario)
-        self.expansion = None
+        self.point_aero = PointAero(self.ac)
+        self._torque_cache = (None, [0.0, 0.0, 0.0])
         self.step = step
         self.sc = exu.SystemContainer()
         mbs = self.mbs = self.sc.AddSystem()
@@ -113,21 +115,25 @@ class _Model:
             ss.timeIntegration.absoluteTolerance = rtol * ATOL_PER_RTOL
             ss.timeIntegration.minimumStepSize = 1e-12
 
-    # -- loads: D-frame aerodynamics turned into body components, B = D turned by spin t
-    def _loads(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        out = self.exu.OutputVariableType
-        v = np.asarray(self.mbs.GetNodeOutput(self.node, out.Velocity))
-        c11 = self.mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]
-        q = aero_model.evaluate(v, c11, self.ac, self.expansion)
-        force, moment = aero_model.force_and_moment(q)
-        to_body = rotation_about_axis1(self.spin * t).T
-        return to_body @ force, to_body @ moment
-
+    # -- loads: D-frame aerodynamics turned into body components, B = D turned by spin t.
+    # Exudyn evaluates the force, then the torque, at each stage: the force call computes
+    # both and leaves the torque for the call that follows at the same time and state.
     def _force(self, mbs, t, load):
-        return list(self._loads(t)[0])
+        out = self.exu.OutputVariableType
+        vx, vy, vz = mbs.GetNodeOutput(self.node, out.Velocity)
+        c11 = mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]
+        lift, drag, moment = self.point_aero(vx, vy, vz, c11)
+        c, s = math.cos(self.spin * t), math.sin(self.spin * t)
+        # R1(spin t)^T applied to F_D = (-D, -L, 0) and M_D = (0, 0, M)
+        self._torque_cache = (t, [0.0, s * moment, c * moment])
+        return [-drag, -c * lift, s * lift]
 
     def _torque(self, mbs, t, load):
-        return list(self._loads(t)[1])
+        cached_t, torque = self._torque_cache
+        if cached_t != t:
+            self._force(mbs, t, load)
+            torque = self._torque_cache[1]
+        return torque
 
     # -- time integration
     def advance(self, t0: float, t1: float) -> None:
@@ -173,7 +179,8 @@ def _simulate(scenario, integrator: str, step: float, rtol: float):
     dcm = np.empty((n, 3, 3))
     expansions = np.empty((len(pulse_times) + 1, 4))
     expansions[0] = initial_expansion(scenario)
-    model.expansion = (expansions[0, :3], expansions[0, 3]) if model.ac.sliding else None
+    if model.ac.sliding and model.ac.active:
+        model.point_aero.set_expansion(expansions[0, :3], expansions[0, 3])
     now, pulse = 0.0, 0
     for i in range(n):
         if t[i] > now:
@@ -185,6 +192,6 @@ def _simulate(scenario, integrator: str, step: float, rtol: float):
         x[i], v[i], omega[i], dcm[i] = model.despun_state(now)
         if side[i] > 0:
             expansions[pulse] = [*v[i], dcm[i, 0, 0]]
-            if model.ac.sliding:
-                model.expansion = (expansions[pulse, :3], expansions[pulse, 3])
+            if model.ac.sliding and model.ac.active:
+                model.point_aero.set_expansion(expansions[pulse, :3], expansions[pulse, 3])
     return t, side, x, v, omega, dcm, expansions

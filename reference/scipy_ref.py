@@ -11,8 +11,8 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from statetime import aero as aero_model
-from statetime.dynamics import state_derivative
 from statetime.errors import SolverError
+from statetime.pointwise import DespunRHS
 from statetime.postprocess import initial_expansion, trajectory_from_states
 from statetime.pulses import rate_jump, velocity_jump
 from statetime.runinfo import measured
@@ -60,6 +60,7 @@ def _integrate(scenario, rtol: float, method: str):
     craft = scenario.craft
     inertia = np.asarray(craft.inertia)
     ac = aero_model.AeroConstants.from_scenario(scenario)
+    rhs = DespunRHS(scenario, ac)
     pulse_times, linear, angular = scenario.pulses.arrays()
     bounds = breakpoints(scenario)
     t, side = sample_grid(scenario)
@@ -76,10 +77,10 @@ def _integrate(scenario, rtol: float, method: str):
             y[3:6] += velocity_jump(dcm, linear[s - 1], craft.mass)
             y[15:18] += rate_jump(angular[s - 1], inertia)
             expansions[s] = [*y[3:6], dcm[0, 0]]
-        expansion = (expansions[s, :3], expansions[s, 3]) if ac.sliding else None
+        if ac.sliding and ac.active:
+            rhs.aero.set_expansion(expansions[s, :3], expansions[s, 3])
         sol = solve_ivp(
-            lambda _t, yy, e=expansion: state_derivative(yy, scenario, ac, e),
-            (bounds[s], bounds[s + 1]), y, method=method, rtol=rtol, atol=rtol * ATOL_PER_RTOL,
+            rhs, (bounds[s], bounds[s + 1]), y, method=method, rtol=rtol, atol=rtol * ATOL_PER_RTOL,
             dense_output=True,
         )  # fmt: skip
         if sol.status != 0:

@@ -90,3 +90,24 @@ def test_elliptic_rates_for_random_triaxial_bodies():
         sol = solve_ivp(lambda _t, w, i=inertia: -np.cross(w, i * w) / i, (0, 15), w0, rtol=1e-12, atol=1e-14,
                         t_eval=t)  # fmt: skip
         assert np.abs(elliptic_rates(inertia, w0, t) - sol.y.T).max() < 1e-9
+
+
+def test_pointwise_rhs_matches_vectorised_physics():
+    import dataclasses
+
+    from statetime.dynamics import state_derivative
+    from statetime.pointwise import DespunRHS
+
+    rng = np.random.default_rng(5)
+    base = scenario("type200-3s")
+    for linearization in ("exact", "sliding"):
+        sc = base.replace(aero=dataclasses.replace(base.aero, linearization=linearization))
+        ac = aero.AeroConstants.from_scenario(sc, 0.8)
+        rhs = DespunRHS(sc, ac)
+        v_h, c_h = np.array([5.0, 0.4, -0.1]), 0.98
+        rhs.aero.set_expansion(v_h, c_h)
+        for _ in range(5):
+            y = rng.normal(size=18)
+            y[6:15] = rotation_exp(rng.normal(size=3)).ravel()
+            expected = state_derivative(y, sc, ac, (v_h, c_h) if linearization == "sliding" else None)
+            assert np.allclose(rhs(0.0, y), expected, rtol=1e-13, atol=1e-13)

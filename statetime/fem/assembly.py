@@ -14,6 +14,7 @@ E (n x 2P) and S (2P x n) sparse.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,7 +25,8 @@ from statetime import aero as aero_model
 from statetime.fem.element import element_terms
 from statetime.fem.mesh import NODE_SIZE
 
-CHUNK_ELEMENTS = 4096  # elements per batch of element Jacobians (bounds temporary memory)
+SCATTER_ELEMENTS = 256  # elements per band-scatter sub-batch (its slab buffer stays in cache)
+CHUNK_ELEMENTS = 1024  # elements per batch of element Jacobians (bounds temporary memory)
 
 
 def bandwidths(order: int) -> tuple[int, int]:
@@ -98,10 +100,13 @@ def nodal_values(problem, u: NDArray) -> NDArray:
     return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, NODE_SIZE)))
 
 
-def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True) -> tuple[NDArray, Jacobian | None]:
+def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True,
+             workspace: dict | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
     """Residual vector (15 N,) and, optionally, the exact Jacobian at unknowns ``u``.
 
     ``scale`` multiplies every aerodynamic coefficient (the continuation parameter).
+    ``workspace`` (a dict kept by the caller) lends its band and slab buffers to the new
+    Jacobian: memory already paged in, reused once the previous Jacobian is spent.
     """
     mesh = problem.mesh
     k, n_e, n_nodes = mesh.order, mesh.n_elements, mesh.n_nodes
@@ -114,7 +119,12 @@ def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True) -> tup
     residual = np.zeros((n_nodes, NODE_SIZE))
     kl, ku = bandwidths(k)
     n = mesh.n_unknowns
-    band = np.zeros((2 * kl + ku + 1, n), order="F") if jacobian else None  # LAPACK layout: no copy
+    work = workspace if workspace is not None else {}
+    band = None
+    if jacobian:
+        band = work.get("band")
+        if band is None or band.shape != (2 * kl + ku + 1, n):
+            band = work["band"] = np.empty((2 * kl + ku + 1, n), order="F")  # LAPACK layout: no copy
     ext_blocks = []
     for start in range(0, n_e, CHUNK_ELEMENTS):
         sl = slice(start, min(start + CHUNK_ELEMENTS, n_e))
@@ -124,7 +134,7 @@ def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True) -> tup
         residual[k * sl.start : k * sl.stop] += re[:, :k].reshape(-1, NODE_SIZE)
         residual[k * (sl.start + 1) : k * sl.stop + 1 : k] += re[:, k]
         if jacobian:
-            _scatter(band, je, np.arange(sl.start, sl.stop), k, kl, ku, n_e)
+            _scatter(band, je, np.arange(sl.start, sl.stop), k, kl, ku, n_e, work)
             if je_ext is not None:
                 ext_blocks.append((np.arange(sl.start, sl.stop), je_ext))
     residual[0, 0:3] -= problem.mass * problem.v0
@@ -150,28 +160,55 @@ def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True) -> tup
     return r, Jacobian(band=band, kl=kl, ku=ku, low_rank=low_rank)
 
 
-def _scatter(band, je, elements, k, kl, ku, n_e):
-    """Add element Jacobians into band storage.
+@functools.cache
+def _slab_maps(k: int, kl: int, ku: int):
+    """Where each element-Jacobian entry (a, ci, b, cj) lands in band storage.
 
-    For one local entry (a, ci; b, cj) the band row is fixed,
-    kl + ku + 15 (a - b + 1) + ci - cj, and the column steps by 15 k from one element to
-    the next: each (a, b, cj) is one strided, duplicate-free add of a 15-row block. The
-    prescribed node 0 (element 0, b = 0) and the missing test N (last element, a = k)
-    are skipped.
+    In LAPACK's (Fortran-ordered) band, the columns of element e's nodes 1..k form one
+    contiguous slab of 15 k columns x (2 kl + ku + 1) rows. Entries with b >= 1 land in
+    the element's own slab, entries with b = 0 in the last 15 columns of the previous
+    element's slab. Returns (own_src, own_dst, prev_src, prev_dst): flat indices into the
+    element Jacobian and into the slab (own) or its last 15 columns (prev).
     """
-    stride = NODE_SIZE * k
-    for a in range(k + 1):
-        for b in range(k + 1):
-            lo = 1 if (b == 0 and elements[0] == 0) else 0
-            hi = len(elements) - 1 if (a == k and elements[-1] == n_e - 1) else len(elements)
-            if hi <= lo:
-                continue
-            first_col = NODE_SIZE * (k * elements[lo] + b - 1)
-            block = je[lo:hi, a, :, b, :]
-            for cj in range(NODE_SIZE):  # rows ci = 0..14 of one column are adjacent (Fortran order)
-                col0 = first_col + cj
-                row0 = kl + ku + NODE_SIZE * (a - b + 1) - cj
-                band[row0 : row0 + NODE_SIZE, col0 : col0 + stride * (hi - lo) : stride] += block[:, :, cj].T
+    rows = 2 * kl + ku + 1
+    a, ci, b, cj = np.meshgrid(np.arange(k + 1), np.arange(NODE_SIZE), np.arange(k + 1), np.arange(NODE_SIZE),
+                               indexing="ij")  # fmt: skip
+    src = np.ravel_multi_index((a, ci, b, cj), (k + 1, NODE_SIZE, k + 1, NODE_SIZE))
+    band_row = kl + ku + NODE_SIZE * (a - b + 1) + ci - cj
+    own = b >= 1
+    own_dst = (NODE_SIZE * (b - 1) + cj) * rows + band_row
+    prev_dst = cj * rows + band_row
+    return src[own], own_dst[own], src[~own], prev_dst[~own]
+
+
+def _scatter(band, je, elements, k, kl, ku, n_e, work):
+    """Add element Jacobians (n, k+1, 15, k+1, 15) into band storage: one gather into
+    contiguous column slabs, then contiguous adds. The prescribed node 0 (element 0,
+    b = 0) and the missing test N (last element, a = k) are dropped.
+
+    Each element's own slab is written whole (assignment, its zeros included), so the band
+    buffer needs no clearing and can be reused from one Newton iteration to the next;
+    ``work`` keeps the slab buffers, whose non-structural positions stay zero."""
+    own_src, own_dst, prev_src, prev_dst = _slab_maps(k, kl, ku)
+    rows = band.shape[0]
+    slabs = band.T.reshape(n_e, NODE_SIZE * k, rows)  # a view: band is Fortran-ordered
+    if elements[-1] == n_e - 1:
+        je[-1, k] = 0.0  # test N does not exist
+    flat = je.reshape(len(elements), -1)
+    step = SCATTER_ELEMENTS
+    if "own" not in work:
+        work["own"] = np.zeros((step, NODE_SIZE * k * rows))
+        work["prev"] = np.zeros((step, NODE_SIZE * rows))
+    for lo in range(0, len(elements), step):  # sub-batches small enough to stay in cache
+        part = flat[lo : lo + step]
+        n = len(part)
+        e0 = elements[lo]
+        own, prev = work["own"][:n], work["prev"][:n]
+        own[:, own_dst] = part[:, own_src]
+        slabs[e0 : e0 + n] = own.reshape(n, NODE_SIZE * k, rows)
+        prev[:, prev_dst] = part[:, prev_src]
+        first = 1 if e0 == 0 else 0  # element 0's node 0 is prescribed
+        slabs[e0 - 1 + first : e0 + n - 1, NODE_SIZE * (k - 1) :] += prev[first:].reshape(-1, NODE_SIZE, rows)
 
 
 def _low_rank(problem, ac, nodal, v_h, ext_blocks, n):

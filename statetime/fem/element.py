@@ -24,6 +24,15 @@ from statetime.frames import cross_matrix
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)
 
 
+def _integrate(weights: NDArray, pointwise: NDArray) -> NDArray:
+    """sum_g weights[g, a, b] pointwise[e, g, ...] -> (e, a, b, ...), as one batched matmul
+    (about 10x faster than the equivalent three-operand einsum)."""
+    g, na, nb = weights.shape
+    n, rest = pointwise.shape[0], pointwise.shape[2:]
+    out = np.matmul(weights.reshape(g, na * nb).T, pointwise.reshape(n, g, -1))
+    return out.reshape((n, na, nb) + rest)
+
+
 def _aero_terms(problem, ac, v, cmat, expansion):
     """Force F_D, moment M_3 and their derivatives at the Gauss points."""
     shape = v.shape[:-1]
@@ -90,14 +99,18 @@ def element_terms(problem, ac, ye: NDArray, lengths: NDArray, expansion: dict | 
 
     wd, wp, wt = w[:, None] * dpsi, w[:, None] * psi, w[:, None] * tests
     re = np.empty(ye.shape[:1] + (tb.order + 1, NODE_SIZE))
-    re[..., 0:3] = -m * np.einsum("ga,egi->eai", wd, v) - np.einsum("ga,egi->eai", wp, h * f)
-    re[..., 3:6] = -np.einsum("ga,egi->eai", wd, inertia * om) + np.einsum("ga,egi->eai", wp, h * gyro)
-    re[..., 6:15] = np.einsum("ga,egi->eai", wt, h * poisson)
+    re[..., 0:3] = -m * (wd.T @ v) - wp.T @ (h * f)
+    re[..., 3:6] = -(wd.T @ (inertia * om)) + wp.T @ (h * gyro)
+    re[..., 6:15] = wt.T @ (h * poisson)
     if not jacobian:
         return re, None, None
 
     n, k1 = ye.shape[0], tb.order + 1
     hh = lengths[:, None, None, None, None]
+    w_pd = np.einsum("ga,gb->gab", wp, dpsi)  # test psi_a, trial derivative psi_b'
+    w_pp = np.einsum("ga,gb->gab", wp, psi)
+    w_td = np.einsum("ga,gb->gab", wt, dpsi)
+    w_tp = np.einsum("ga,gb->gab", wt, psi)
     stiff = np.einsum("ga,gb->ab", wd, dpsi)  # INT psi_a' psi_b' dxi
     je = np.zeros((n, k1, NODE_SIZE, k1, NODE_SIZE))
     eye3 = np.eye(3)
@@ -105,20 +118,20 @@ def element_terms(problem, ac, ye: NDArray, lengths: NDArray, expansion: dict | 
     je[:, :, 0:3, :, 0:3] = -m * stiff[None, :, None, :, None] * eye3[None, None, :, None, :] / hh
     if ad is not None:
         df_dv = np.einsum("egij,egjk->egik", cmat, ad["dF_dv"])
-        je[:, :, 0:3, :, 0:3] -= np.einsum("ga,gb,egij->eaibj", wp, dpsi, df_dv)
+        je[:, :, 0:3, :, 0:3] -= _integrate(w_pd, df_dv).transpose(0, 1, 3, 2, 4)
     df_dc = np.zeros(cq.shape[:2] + (3, 9))
     for i in range(3):
         df_dc[..., i, 3 * i : 3 * i + 3] = force
     if ad is not None:
         df_dc[..., :, 0] += np.einsum("egij,egj->egi", cmat, ad["dF_dc"])
-    je[:, :, 0:3, :, 6:15] = -np.einsum("ga,gb,egic->eaibc", wp, psi, h[..., None] * df_dc)
+    je[:, :, 0:3, :, 6:15] = -_integrate(w_pp, h[..., None] * df_dc).transpose(0, 1, 3, 2, 4)
     # Euler rows
     dg_dw = wx * inertia[None, None, None, :] - cross_matrix(hvec)
     je[:, :, 3:6, :, 3:6] = -stiff[None, :, None, :, None] * np.diag(inertia)[None, None, :, None, :] / hh
-    je[:, :, 3:6, :, 3:6] += np.einsum("ga,gb,egij->eaibj", wp, dpsi, dg_dw)
+    je[:, :, 3:6, :, 3:6] += _integrate(w_pd, dg_dw).transpose(0, 1, 3, 2, 4)
     if ad is not None:
-        je[:, :, 5, :, 0:3] -= np.einsum("ga,gb,egj->eabj", wp, dpsi, ad["dM_dv"])
-        je[:, :, 5, :, 6] -= np.einsum("ga,gb,eg->eab", wp, psi, lengths[:, None] * ad["dM_dc"])
+        je[:, :, 5, :, 0:3] -= _integrate(w_pd, ad["dM_dv"])
+        je[:, :, 5, :, 6] -= _integrate(w_pp, lengths[:, None] * ad["dM_dc"])
     # Poisson rows: d/dC' = identity, d/dC = -kron(I3, [w x]^T), d/dw_k = -C E_k
     mass_t = np.einsum("ga,gb->ab", wt, dpsi)
     je[:, :, 6:15, :, 6:15] = mass_t[None, :, None, :, None] * np.eye(9)[None, None, :, None, :]
@@ -126,14 +139,14 @@ def element_terms(problem, ac, ye: NDArray, lengths: NDArray, expansion: dict | 
     wxt = np.swapaxes(wx, -1, -2)
     for i in range(3):
         dp_dc[..., 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = -wxt
-    je[:, :, 6:15, :, 6:15] += np.einsum("ga,gb,egcd->eacbd", wt, psi, h[..., None] * dp_dc)
+    je[:, :, 6:15, :, 6:15] += _integrate(w_tp, h[..., None] * dp_dc).transpose(0, 1, 3, 2, 4)
     dp_dw = -np.einsum("egij,kjl->egilk", cmat, GENERATORS).reshape(cq.shape[:2] + (9, 3))
-    je[:, :, 6:15, :, 3:6] = np.einsum("ga,gb,egck->eacbk", wt, dpsi, dp_dw)
+    je[:, :, 6:15, :, 3:6] = _integrate(w_td, dp_dw).transpose(0, 1, 3, 2, 4)
 
     je_ext = None
     if ad is not None and "dF_dext" in ad:
         je_ext = np.zeros((n, k1, NODE_SIZE, 2))
         df_dext = np.einsum("egij,egjk->egik", cmat, ad["dF_dext"])
         je_ext[:, :, 0:3, :] = -np.einsum("ga,egik->eaik", wp, h[..., None] * df_dext)
-        je_ext[:, :, 5, :] = -np.einsum("ga,egk->eak", wp, h * ad["dM_dext"])
+        je_ext[:, :, 5, :] = -(wp.T @ (h * ad["dM_dext"]))
     return re, je, je_ext

@@ -57,7 +57,8 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
     ``record`` receives the scaled residual before each step and the scaled step sizes.
     """
     row_scale, col_scale = scales(problem)
-    r, jac = assembly.evaluate(problem, u, scale)
+    workspace: dict = {}  # one band buffer for every Jacobian of the stage
+    r, jac = assembly.evaluate(problem, u, scale, workspace=workspace)
     res = float(np.max(np.abs(r * row_scale)))
     record.residuals.append(res)
     while res > tol and record.iterations < max_iter:
@@ -67,7 +68,7 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
         del jac
         record.iterations += 1
         step = 1.0
-        r_new, jac_new = assembly.evaluate(problem, u + du, scale)
+        r_new, jac_new = assembly.evaluate(problem, u + du, scale, workspace=workspace)
         res_new = float(np.max(np.abs(r_new * row_scale)))
         if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
             for _ in range(MAX_BACKTRACKS):
@@ -79,10 +80,11 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
             else:
                 step = 1.0  # no decrease found: keep the full step and let the count decide
             if step != 1.0:
-                r_new, jac_new = assembly.evaluate(problem, u + step * du, scale)
+                r_new, jac_new = assembly.evaluate(problem, u + step * du, scale, workspace=workspace)
                 res_new = float(np.max(np.abs(r_new * row_scale)))
         record.steps.append(float(np.max(np.abs(step * du * col_scale))))
         u, r, jac, res = u + step * du, r_new, jac_new, res_new
+        del r_new, jac_new  # one Jacobian alive at a time
         record.residuals.append(res)
         if not np.isfinite(res):
             break

@@ -48,11 +48,7 @@ def interpolate(problem, nodal: NDArray, times: NDArray) -> tuple[NDArray, NDArr
     mesh = problem.mesh
     e = np.clip(np.searchsorted(mesh.boundaries, times, side="right") - 1, 0, mesh.n_elements - 1)
     xi = (times - mesh.boundaries[e]) / mesh.lengths[e]
-    psi = np.empty((len(times), mesh.order + 1))
-    dpsi = np.empty_like(psi)
-    for i, value in enumerate(xi):  # sample rows only, not a hot path
-        p, d = lagrange(mesh.order, np.array([value]))
-        psi[i], dpsi[i] = p[0], d[0]
+    psi, dpsi = lagrange(mesh.order, xi)
     ye = nodal[mesh.element_nodes[e]]
     vals = np.einsum("nb,nbc->nc", psi, ye)
     ders = np.einsum("nb,nbc->nc", dpsi, ye) / mesh.lengths[e][:, None]
