@@ -26,6 +26,7 @@ AERO_MODELS = ("none", "paper")
 LINEARIZATIONS = ("exact", "sliding")
 KINEMATICS = ("galerkin", "paper")
 LINEAR_SOLVERS = ("direct", "gmres", "splu")
+NEWTON_VARIANTS = ("full", "modified")
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
     "RK44",
@@ -126,6 +127,7 @@ class StatetimeSettings:
     linear_solver: str = "direct"
     quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
     gmres_tol: float = 1e-10  # relative; double precision stalls near cond(J) * eps (about 1e-12)
+    newton: str = "full"  # "modified": keep the factorisation while the residual contracts fast
 
 
 @dataclass(frozen=True)
@@ -357,6 +359,7 @@ def _statetime(t: Table) -> StatetimeSettings:
         linear_solver=t.choice("linear_solver", LINEAR_SOLVERS, default=d.linear_solver),
         quadrature_points=t.integer("quadrature_points", default=d.quadrature_points, minimum=0),
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
+        newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
     )
     minimum = -(-(3 * order + 1) // 2)
     if 0 < settings.quadrature_points < minimum:

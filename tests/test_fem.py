@@ -166,3 +166,13 @@ def test_failed_solve_is_reported_not_returned():
 
     with pytest.raises(ConvergenceError):
         solve(sc, throw=True)
+
+
+def test_modified_newton_reuses_factorisations():
+    sc = scenario("type200-reduced-spin")
+    full = solved("type200-reduced-spin", "statetime")
+    modified = solve(sc, newton="modified", throw=True)
+    assert modified.info["linear"]["factorizations"] < modified.info["linear"]["solves"]
+    # both stop at newton_tol = 1e-10 (scaled residual): they agree to that level, not to round-off
+    assert np.abs(modified.x - full.x).max() < 1e-8 and np.abs(modified.omega - full.omega).max() < 1e-6
+    assert max(modified.info["newton_iterations"]) <= sc.statetime.max_newton

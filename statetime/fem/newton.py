@@ -16,6 +16,7 @@ from statetime.fem import assembly
 from statetime.fem.mesh import NODE_SIZE
 
 MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residual
+REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
 
 
 @dataclass
@@ -51,10 +52,13 @@ def scales(problem) -> tuple[NDArray, NDArray]:
 
 
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
-                 record: StageRecord) -> NDArray:  # fmt: skip
+                 record: StageRecord, reuse: bool = False) -> NDArray:  # fmt: skip
     """Run Newton at one continuation stage from ``u``; return the last iterate.
 
     ``record`` receives the scaled residual before each step and the scaled step sizes.
+    With ``reuse`` (modified Newton) the factorisation is kept from step to step and the
+    Jacobian is evaluated and factored again only when a step reduces the scaled residual
+    by less than REFACTOR_RATIO.
     """
     row_scale, col_scale = scales(problem)
     workspace: dict = {}  # one band buffer for every Jacobian of the stage
@@ -62,13 +66,15 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
     res = float(np.max(np.abs(r * row_scale)))
     record.residuals.append(res)
     while res > tol and record.iterations < max_iter:
-        linear.factor(jac)
+        if jac is not None:
+            linear.factor(jac)
         du = -linear.solve(r)
-        linear.release()  # the factorisation is not reused: free it before the next Jacobian
+        if not reuse:
+            linear.release()  # the factorisation is not reused: free it before the next Jacobian
         del jac
         record.iterations += 1
         step = 1.0
-        r_new, jac_new = assembly.evaluate(problem, u + du, scale, workspace=workspace)
+        r_new, jac_new = assembly.evaluate(problem, u + du, scale, jacobian=not reuse, workspace=workspace)
         res_new = float(np.max(np.abs(r_new * row_scale)))
         if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
             for _ in range(MAX_BACKTRACKS):
@@ -80,13 +86,17 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
             else:
                 step = 1.0  # no decrease found: keep the full step and let the count decide
             if step != 1.0:
-                r_new, jac_new = assembly.evaluate(problem, u + step * du, scale, workspace=workspace)
+                r_new, jac_new = assembly.evaluate(problem, u + step * du, scale, jacobian=not reuse,
+                                                   workspace=workspace)  # fmt: skip
                 res_new = float(np.max(np.abs(r_new * row_scale)))
+        if reuse and not res_new <= REFACTOR_RATIO * res and res_new > tol:
+            _, jac_new = assembly.evaluate(problem, u + step * du, scale, workspace=workspace)  # refactor next
         record.steps.append(float(np.max(np.abs(step * du * col_scale))))
         u, r, jac, res = u + step * du, r_new, jac_new, res_new
         del r_new, jac_new  # one Jacobian alive at a time
         record.residuals.append(res)
         if not np.isfinite(res):
             break
+    linear.release()
     record.converged = bool(res <= tol)
     return u

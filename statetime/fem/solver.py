@@ -59,7 +59,7 @@ def initial_guess(problem: Problem) -> NDArray:
 
 
 def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=None, linear_solver=None,
-                quadrature_points=None) -> StateTimeSolution:  # fmt: skip
+                quadrature_points=None, newton=None) -> StateTimeSolution:  # fmt: skip
     """Solve and return the nodal solution. Raises ConvergenceError if a stage fails."""
     st = scenario.statetime
     opts = {"order": order, "elements_per_interval": elements_per_interval, "kinematics": kinematics,
@@ -71,7 +71,8 @@ def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=
     for scale in st.continuation:
         record = StageRecord(scale=float(scale))
         records.append(record)
-        u = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record)
+        u = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
+                         reuse=(newton or st.newton) == "modified")  # fmt: skip
         if not record.converged:
             raise ConvergenceError(
                 f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
@@ -86,14 +87,15 @@ def solve(scenario, *, throw: bool = False, **options) -> Trajectory:
     """Solve ``scenario`` by the state-time method and sample it on the scenario's grid.
 
     Options (keyword-only) override ``[statetime]``: order, elements_per_interval,
-    kinematics, linear_solver, quadrature_points. With ``throw=False`` (default) a solve
+    kinematics, linear_solver, quadrature_points, newton ("full" or "modified"). With ``throw=False`` (default) a solve
     that does not converge returns a failed Trajectory with the reason; ``throw=True``
     raises :class:`ConvergenceError`.
     """
     st = scenario.statetime
     settings = {"order": st.order, "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
                 "continuation": list(st.continuation), "newton_tol": st.newton_tol, "max_newton": st.max_newton,
-                "linear_solver": st.linear_solver, "aero_linearization": scenario.aero.linearization}  # fmt: skip
+                "linear_solver": st.linear_solver, "newton": st.newton,
+                "aero_linearization": scenario.aero.linearization}  # fmt: skip
     settings.update({k: v for k, v in options.items() if v is not None})
     info: dict = {"settings": settings}
     try:
