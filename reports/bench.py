@@ -12,8 +12,9 @@ from statetime.scenario import load_scenario
 
 def run_bench(path, *, elements=None, solvers=("statetime",)) -> int:
     scenario = load_scenario(path)
-    print(f"{'solver':10s} {'elements/interval':>18s} {'unknowns':>10s} {'wall [s]':>9s} {'peak MiB':>9s} "
-          f"{'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
+    print("traced MiB: peak of the solve's own allocations (state-time); process MiB: peak resident size")
+    print(f"{'solver':10s} {'elements/interval':>18s} {'unknowns':>10s} {'wall [s]':>9s} {'traced MiB':>11s} "
+          f"{'process MiB':>12s} {'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
     status = 0
     for solver in solvers:
         levels = elements if (solver == "statetime" and elements) else [scenario.statetime.elements_per_interval]
@@ -25,6 +26,6 @@ def run_bench(path, *, elements=None, solvers=("statetime",)) -> int:
             status |= 0 if traj.ok else 1
             print(f"{solver:10s} {epi if solver == 'statetime' else '-':>18} {info.get('unknowns', '-'):>10} "
                   f"{info.get('wall_time_s', float('nan')):9.2f} "
-                  f"{info.get('peak_memory_mb', info.get('peak_rss_mb', float('nan'))):9.0f} "
+                  f"{info.get('peak_memory_mb', float('nan')):11.0f} {info.get('peak_rss_mb', float('nan')):12.0f} "
                   f"{str(info.get('newton_iterations', '-')):>10s} {x1:>14s}")  # fmt: skip
     return status

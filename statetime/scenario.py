@@ -126,7 +126,7 @@ class StatetimeSettings:
     max_newton: int = 25
     linear_solver: str = "direct"
     quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
-    gmres_tol: float = 1e-10  # relative; double precision stalls near cond(J) * eps (about 1e-12)
+    gmres_tol: float = 1e-8  # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
     newton: str = "full"  # "modified": keep the factorisation while the residual contracts fast
 
 

@@ -24,6 +24,7 @@ from statetime.errors import SolverError
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
 GMRES_RESTART = 200  # Krylov vectors kept between restarts
+GMRES_ACCEPT = 10.0  # a true relative residual within this factor of rtol is accepted at the floor
 CORRECTION_RTOL = 1e-15  # relative size of the last refinement correction (round-off)
 CORRECTION_MAXITER = 30  # refinement sweeps for the sliding coupling
 
@@ -52,8 +53,10 @@ class _Counting:
         x, info = spla.gmres(op, rhs, M=precond, rtol=rtol, atol=0.0, restart=GMRES_RESTART, maxiter=maxiter,
                              callback=callback, callback_type="pr_norm")  # fmt: skip
         self.krylov_iterations += count[0]
-        if info != 0:
-            raise SolverError(f"GMRES did not reach rtol {rtol:g} in {count[0]} iterations")
+        if info != 0:  # judge by the true residual: double precision floors near cond(J) * eps
+            true = float(np.linalg.norm(rhs - op.matvec(x)) / max(np.linalg.norm(rhs), np.finfo(float).tiny))
+            if not true <= GMRES_ACCEPT * rtol:
+                raise SolverError(f"GMRES did not reach rtol {rtol:g} in {count[0]} iterations (residual {true:.2g})")
         return x
 
 
@@ -111,7 +114,7 @@ class SparseLU(_Counting):
 class GmresILU(_Counting):
     """GMRES on J with an ILU preconditioner of B (the seed paper's choice)."""
 
-    def __init__(self, rtol: float = 1e-10, maxiter: int = 5) -> None:
+    def __init__(self, rtol: float = 1e-8, maxiter: int = 5) -> None:
         super().__init__()
         self.rtol = rtol
         self.maxiter = maxiter
@@ -137,7 +140,7 @@ class GmresILU(_Counting):
         return self._krylov(op, rhs, precond, self.rtol, self.maxiter)
 
 
-def make_linear_solver(name: str, gmres_tol: float = 1e-10):
+def make_linear_solver(name: str, gmres_tol: float = 1e-8):
     if name == "direct":
         return BandedLU()
     if name == "splu":

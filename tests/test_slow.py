@@ -1,0 +1,50 @@
+"""Slow studies (``pytest -m slow``, ``make slow``): the full refinement sweeps and a
+refinement of the paper's 3 s case. Not part of CI's default run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import scenario, solved
+
+from reports.verify import DEFAULT_LEVELS, refinement_sweep
+from statetime.fem.solver import solve
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_full_sweeps_galerkin(order):
+    sweep = refinement_sweep(order, DEFAULT_LEVELS[order])
+    for quantity, observed in sweep.observed_orders().items():
+        assert abs(observed - 2 * order) < 0.3, (quantity, observed)
+
+
+def test_full_sweeps_paper_kinematics():
+    measured = {1: 2.0, 2: 2.0, 3: 4.0}  # nodal position/attitude orders measured with the paper's tests
+    for order, expected in measured.items():
+        last = refinement_sweep(order, DEFAULT_LEVELS[order], kinematics="paper").last_orders()
+        for quantity in ("position", "velocity", "attitude"):
+            assert abs(last[quantity] - expected) < 0.3, (order, quantity, last[quantity])
+
+
+def test_sliding_converges_to_its_own_model_not_to_the_exact_one():
+    own = refinement_sweep(2, DEFAULT_LEVELS[2], linearization="sliding")
+    against_exact = refinement_sweep(2, DEFAULT_LEVELS[2], linearization="sliding", reference="exact")
+    assert own.errors["position"][-1] < 1e-7
+    plateau = against_exact.errors["position"]
+    assert plateau[-1] > 0.5 * plateau[-2] and plateau[-1] > 100 * own.errors["position"][-1]
+
+
+def test_type200_3s_refinement_is_fourth_order():
+    sc = scenario("type200-3s")
+    ref = solved("type200-3s", "scipy")  # sampled on the bundled (fine) mesh
+    coarse = solve(sc.with_statetime(elements_per_interval=96), throw=True)
+    fine = solved("type200-3s", "statetime")  # 192 elements per interval
+    from reference.scipy_ref import solve as solve_scipy
+    from reports.metrics import error_series
+
+    ref_coarse = solve_scipy(sc.with_statetime(elements_per_interval=96), throw=True)
+    e1 = np.abs(error_series(coarse, ref_coarse)["height"][0]).max()
+    e2 = np.abs(error_series(fine, ref)["height"][0]).max()
+    assert abs(np.log2(e1 / e2) - 4.0) < 0.5, (e1, e2)
