@@ -11,11 +11,10 @@ import pandas as pd
 from reports.figures import FIGURES, scenario_figures
 from reports.metrics import evaluate_gates, scenario_metrics
 from reports.pages import fmt, link, write_page
+from reports.solvers import SOLVER_ORDER
 from statetime.errors import RunDataError
 from statetime.scenario import scenario_from_dict
 from statetime.trajectory import Trajectory
-
-SOLVER_ORDER = ("statetime", "scipy", "exudyn")
 
 
 def save_scenario(scenario, directory: Path) -> Path:

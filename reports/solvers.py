@@ -23,6 +23,7 @@ def _exudyn(scenario, **options):
 
 
 SOLVERS = {"statetime": _statetime, "exudyn": _exudyn, "scipy": _scipy}
+SOLVER_ORDER = ("statetime", "scipy", "exudyn")  # run and report order
 REFERENCE = "scipy"  # the gates compare the state-time solution against this one
 
 

@@ -11,12 +11,11 @@ from pathlib import Path
 from tqdm import tqdm
 
 from reports.report import build_index, build_scenario_report, load_saved_scenario, save_scenario
-from reports.solvers import SOLVERS
+from reports.solvers import SOLVER_ORDER, SOLVERS
 from statetime.errors import RunDataError, ScenarioError
 from statetime.scenario import load_scenario, scenario_from_dict
 
 DEFAULT_PATHS = (Path("scenarios"),)
-SOLVER_ORDER = ("statetime", "scipy", "exudyn")
 
 
 def discover(paths) -> list:

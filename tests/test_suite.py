@@ -148,3 +148,16 @@ def test_report_figures_load_in_headless_chromium(suite_dir, tmp_path):
         loaded = re.search(r'data-images-loaded="(\d+)"', body.group(0))
         assert total and loaded, body.group(0)
         assert int(total.group(1)) >= 2 and loaded.group(1) == total.group(1)
+
+
+def test_verify_writes_order_table(tmp_path, monkeypatch):
+    import reports.verify as verify
+
+    monkeypatch.setattr(verify, "QUICK_LEVELS", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
+    assert verify.run_verification(tmp_path, quick=True) == 0
+    table = pd.read_csv(tmp_path / "orders.csv")
+    assert set(table["kinematics"]) == {"galerkin", "paper"} and set(table["order_k"]) == {1, 2, 3}
+    assert set(table["aero"]) == {"exact", "sliding"}
+    galerkin = table[(table["kinematics"] == "galerkin") & (table["aero"] == "exact")]
+    assert np.allclose(galerkin["observed_fit"], 2 * galerkin["order_k"], atol=0.35)
+    assert (tmp_path / "verification.html").exists() and (tmp_path / "orders.png").exists()

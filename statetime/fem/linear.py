@@ -148,7 +148,3 @@ def make_linear_solver(name: str, gmres_tol: float = 1e-8):
     if name == "gmres":
         return GmresILU(rtol=gmres_tol)
     raise ValueError(f"unknown linear solver {name!r}")
-
-
-def residual_norm(x: np.ndarray) -> float:
-    return float(np.max(np.abs(x))) if x.size else 0.0
