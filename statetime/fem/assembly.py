@@ -48,10 +48,14 @@ class Jacobian:
     def n(self) -> int:
         return self.band.shape[1]
 
+    def banded_dia(self) -> sp.dia_matrix:
+        """B as a SciPy DIA matrix (a copy of the band's data: C-level products)."""
+        offsets = self.ku - np.arange(self.kl + self.ku + 1)
+        return sp.dia_matrix((np.ascontiguousarray(self.band[self.kl :]), offsets), shape=(self.n, self.n))
+
     def banded_csr(self) -> sp.csr_matrix:
         """B as CSR (for ILU and the sparse cross-check)."""
-        offsets = self.ku - np.arange(self.kl + self.ku + 1)
-        return sp.dia_matrix((self.band[self.kl :], offsets), shape=(self.n, self.n)).tocsr()
+        return self.banded_dia().tocsr()
 
     def csr(self) -> sp.csr_matrix:
         """The whole J as CSR."""
@@ -61,21 +65,18 @@ class Jacobian:
         e, s = self.low_rank
         return (b + e @ s).tocsr()
 
+    def operator(self):
+        """x -> J x without forming J (B as DIA, plus E (S x)); valid after the band is
+        factored in place, since it holds its own copy of B."""
+        b = self.banded_dia()
+        if self.low_rank is None:
+            return b.dot
+        e, s = self.low_rank
+        return lambda x: b.dot(x) + e @ (s @ x)
+
     def matvec(self, x: NDArray) -> NDArray:
         """J x without forming J."""
-        kl, ku, n = self.kl, self.ku, self.n
-        y = np.zeros(n)
-        for row in range(kl + ku + 1):
-            d = ku - (row)  # column offset j - i of this band row
-            data = self.band[kl + row]
-            if d >= 0:
-                y[: n - d] += data[d:] * x[d:]
-            else:
-                y[-d:] += data[: n + d] * x[: n + d]
-        if self.low_rank is not None:
-            e, s = self.low_rank
-            y += e @ (s @ x)
-        return y
+        return self.operator()(x)
 
 
 def expansion_points(problem, ac, nodal: NDArray) -> tuple[NDArray, NDArray, dict | None]:

@@ -25,7 +25,7 @@ ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
 GMRES_RESTART = 200  # Krylov vectors kept between restarts
 GMRES_ACCEPT = 10.0  # a true relative residual within this factor of rtol is accepted at the floor
-CORRECTION_RTOL = 1e-15  # relative size of the last refinement correction (round-off)
+CORRECTION_RTOL = 1e-13  # relative size of the last refinement correction (far below newton_tol)
 CORRECTION_MAXITER = 30  # refinement sweeps for the sliding coupling
 
 
@@ -37,7 +37,7 @@ class _Counting:
 
     def release(self) -> None:
         """Drop the factorisation and the Jacobian it was made from."""
-        for name in ("lu", "piv", "ilu", "jac", "row_scale"):
+        for name in ("lu", "piv", "ilu", "jac", "row_scale", "apply", "op"):
             self.__dict__.pop(name, None)
 
     def stats(self) -> dict:
@@ -65,7 +65,9 @@ class BandedLU(_Counting):
 
     def factor(self, jac) -> None:
         self.jac = jac
-        lu, piv, info = lapack.dgbtrf(jac.band, jac.kl, jac.ku, overwrite_ab=jac.low_rank is None)
+        # the sliding coupling's refinement needs J x: take B's product before the band is overwritten
+        self.apply = jac.operator() if jac.low_rank is not None else None
+        lu, piv, info = lapack.dgbtrf(jac.band, jac.kl, jac.ku, overwrite_ab=True)
         if info != 0:
             raise SolverError(f"banded LU: the Jacobian is singular (dgbtrf info = {info})")
         self.lu, self.piv = lu, piv
@@ -86,7 +88,7 @@ class BandedLU(_Counting):
         # x <- x + B^-1 (rhs - J x), contracts by the spectral radius of B^-1 E S (1e-4 .. 1e-2).
         previous = np.inf
         for _ in range(CORRECTION_MAXITER):
-            dx = self._banded_solve(rhs - self.jac.matvec(x))
+            dx = self._banded_solve(rhs - self.apply(x))
             x = x + dx
             self.krylov_iterations += 1
             size = float(np.max(np.abs(dx)))
@@ -121,6 +123,7 @@ class GmresILU(_Counting):
 
     def factor(self, jac) -> None:
         self.jac = jac
+        self.op = jac.operator()
         banded = jac.banded_csr()
         # equilibrate rows (Newton, Euler and Poisson rows differ by orders of magnitude)
         self.row_scale = 1.0 / np.maximum(abs(banded).max(axis=1).toarray().ravel(), np.finfo(float).tiny)
@@ -135,7 +138,7 @@ class GmresILU(_Counting):
         self.solves += 1
         n = self.jac.n
         rhs = self.row_scale * rhs
-        op = spla.LinearOperator((n, n), matvec=lambda x: self.row_scale * self.jac.matvec(x))
+        op = spla.LinearOperator((n, n), matvec=lambda x: self.row_scale * self.op(x))
         precond = spla.LinearOperator((n, n), matvec=self.ilu.solve)
         return self._krylov(op, rhs, precond, self.rtol, self.maxiter)
 
