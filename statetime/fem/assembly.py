@@ -75,7 +75,7 @@ class Jacobian:
         return lambda x: b.dot(x) + e @ (s @ x)
 
     def matvec(self, x: NDArray) -> NDArray:
-        """J x without forming J."""
+        """J x without forming J (builds the operator each call: for checks, not loops)."""
         return self.operator()(x)
 
 
@@ -157,7 +157,7 @@ def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True,
         return r, None
     low_rank = None
     if ext_blocks:
-        low_rank = _low_rank(problem, ac, nodal, v_h, ext_blocks, n)
+        low_rank = _low_rank(problem, v_h, ext_blocks, n)
     return r, Jacobian(band=band, kl=kl, ku=ku, low_rank=low_rank)
 
 
@@ -212,7 +212,7 @@ def _scatter(band, je, elements, k, kl, ku, n_e, work):
         slabs[e0 - 1 + first : e0 + n - 1, NODE_SIZE * (k - 1) :] += prev[first:].reshape(-1, NODE_SIZE, rows)
 
 
-def _low_rank(problem, ac, nodal, v_h, ext_blocks, n):
+def _low_rank(problem, v_h, ext_blocks, n):
     """E (n x 2P) and S (2P x n) of the expansion-point coupling (intervals j >= 1)."""
     mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
     e_rows, e_cols, e_vals = [], [], []

@@ -36,7 +36,7 @@ def scales(problem) -> tuple[NDArray, NDArray]:
     """Row scaling (15 N,) of the residual and column scaling (15 N,) of the step."""
     sc, mesh = problem.scenario, problem.mesh
     g_total = np.abs(problem.linear_impulse).sum() / problem.mass
-    v_ref = max(np.linalg.norm(problem.v0) + problem.gravity[0] * -1 * sc.duration + g_total, 1.0)
+    v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * sc.duration + g_total, 1.0)
     w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
     n = mesh.n_nodes - 1
     row_element = np.minimum(np.arange(n) // mesh.order, mesh.n_elements - 1)
