@@ -13,6 +13,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+SNAP = 1e-9  # relative distance (of the duration) under which a grid time is a pulse time
+
 
 def breakpoints(scenario) -> NDArray:
     """0, the pulse times and the duration, shape (P + 2,), in s."""
@@ -42,7 +44,13 @@ def sample_grid(scenario) -> tuple[NDArray, NDArray]:
     else:
         dt = float(scenario.output.sample)
         count = int(np.floor(scenario.duration / dt + 1e-9))
-        base = np.union1d(np.arange(count + 1) * dt, np.concatenate((pulse_times, [scenario.duration])))
+        marks = np.concatenate((pulse_times, [scenario.duration]))
+        grid = np.arange(count + 1) * dt
+        # a grid point within rounding of a pulse (0.3 against 0.30000000000000004) is that pulse:
+        # otherwise it would become an extra, two-valued "ordinary" row at the pulse time
+        nearest = marks[np.abs(grid[:, None] - marks[None, :]).argmin(axis=1)]
+        grid = np.where(np.abs(grid - nearest) <= SNAP * scenario.duration, nearest, grid)
+        base = np.union1d(grid, marks)
         base = base[base <= scenario.duration]
     return with_pulse_sides(base, pulse_times)
 

@@ -46,3 +46,27 @@ def test_failed_run_writes_no_trajectory(tmp_path):
     assert not (tmp_path / "trajectory.csv").exists()
     back = Trajectory.read(tmp_path)
     assert back.status == "failed" and "Newton" in back.message
+
+
+def test_spacing_grid_snaps_to_pulse_times():
+    from statetime.scenario import OutputSettings
+
+    sc = scenario("type200-reduced-spin").replace(output=OutputSettings(sample=0.005))
+    t, side = sample_grid(sc)
+    gaps = np.diff(t)
+    assert np.all((gaps > 0) | ((gaps == 0) & (side[:-1] == -1) & (side[1:] == 1)))  # repeats: (-1, +1) pairs
+    for tp in sc.pulses.times:
+        close = np.abs(t - tp) < 1e-9
+        assert side[close].tolist() == [-1, 1]
+    assert t[0] == 0.0 and t[-1] == sc.duration and len(t) == 101 + 12
+
+
+def test_spacing_sampled_solvers_agree():
+    from reports.solvers import run_solver
+    from statetime.scenario import OutputSettings
+
+    sc = scenario("type200-reduced-spin").replace(output=OutputSettings(sample=0.005))
+    st, ref = run_solver("statetime", sc), run_solver("scipy", sc)
+    assert np.array_equal(st.t, ref.t) and np.array_equal(st.side, ref.side)
+    # between nodes the interpolant is used: O(h^(k+1)) values, O(h^k) derivatives
+    assert np.abs(st.x - ref.x).max() < 1e-6 and np.abs(st.v - ref.v).max() < 1e-4
