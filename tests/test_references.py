@@ -95,3 +95,13 @@ def test_sliding_references_agree():
     assert np.abs(a.x - b.x).max() < 1e-8 and np.abs(a.omega - b.omega).max() < 1e-5
     exact = solved("type200-reduced-spin", "scipy")
     assert np.abs(b.x[:, 0] - exact.x[:, 0]).max() > 1e-6  # the linearisation does change the flight
+
+
+@pytest.mark.parametrize(("integrator", "step", "bound"), [("DOPRI5", 1e-3, 1e-11), ("GeneralizedAlpha", 1e-5, 1e-8)])
+def test_exudyn_other_integrators(integrator, step, bound):
+    from reference import solve_exudyn
+
+    sc = scenario("type200-reduced-spin")
+    a, b = solve_exudyn(sc, integrator=integrator, step=step, throw=True), solved("type200-reduced-spin", "scipy")
+    assert a.info["settings"]["integrator"] == integrator
+    assert np.abs(a.x - b.x).max() < bound  # measured 5.8e-13 (DOPRI5, rtol 1e-10), 2.1e-9 (implicit, h = 1e-5 s)
