@@ -51,6 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("scenario", type=Path)
     bench.add_argument("--elements", type=int, nargs="+", default=None, help="elements_per_interval values")
     bench.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), default=["statetime"])
+    bench.add_argument("--threads", type=int, nargs="+", default=None, help="assembly thread counts to compare")
     return parser
 
 
@@ -74,7 +75,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "bench":
             from reports.bench import run_bench
 
-            return run_bench(args.scenario, elements=args.elements, solvers=args.solvers)
+            return run_bench(args.scenario, elements=args.elements, solvers=args.solvers, threads=args.threads)
     except (ScenarioError, RunDataError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

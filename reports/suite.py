@@ -3,6 +3,7 @@ gates and report pages. ``statetime suite`` and ``statetime report``."""
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -89,7 +90,8 @@ def _run_tasks(tasks, jobs: int) -> list:
             bar.set_postfix_str(f"{task[0]['name']} / {task[2]}")
             results.append(_solve_task(*task))
             bar.update()
-    else:
+    else:  # processes share the cores: one assembly thread each unless the user says otherwise
+        os.environ.setdefault("STATETIME_THREADS", "1")
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             futures = {pool.submit(_solve_task, *task): task for task in tasks}
             for future in as_completed(futures):

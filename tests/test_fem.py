@@ -176,3 +176,17 @@ def test_modified_newton_reuses_factorisations():
     # both stop at newton_tol = 1e-10 (scaled residual): they agree to that level, not to round-off
     assert np.abs(modified.x - full.x).max() < 1e-8 and np.abs(modified.omega - full.omega).max() < 1e-6
     assert max(modified.info["newton_iterations"]) <= sc.statetime.max_newton
+
+
+def test_threaded_assembly_in_small_batches_is_identical(monkeypatch):
+    """Chunk and sub-batch boundaries (and threads) must not change a single entry."""
+    problem = small_problem("sliding", "galerkin", 2)
+    u = initial_guess(problem) + 1e-3 * np.random.default_rng(2).standard_normal(problem.mesh.n_unknowns)
+    r_ref, j_ref = assembly.evaluate(problem, u, 1.0, threads=1)
+    band_ref = j_ref.band.copy()
+    monkeypatch.setattr(assembly, "CHUNK_ELEMENTS", 3)
+    monkeypatch.setattr(assembly, "SCATTER_ELEMENTS", 2)
+    r, jac = assembly.evaluate(problem, u, 1.0, threads=2, workspace={"band": np.full_like(band_ref, np.nan)})
+    assert np.array_equal(r, r_ref)
+    assert np.array_equal(jac.band, band_ref)  # a reused, dirty buffer is fully overwritten
+    assert (jac.low_rank[0] != j_ref.low_rank[0]).nnz == 0

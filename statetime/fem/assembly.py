@@ -15,6 +15,9 @@ E (n x 2P) and S (2P x n) sparse.
 from __future__ import annotations
 
 import functools
+import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -101,13 +104,14 @@ def nodal_values(problem, u: NDArray) -> NDArray:
     return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, NODE_SIZE)))
 
 
-def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True,
-             workspace: dict | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
+def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True, workspace: dict | None = None,
+             threads: int | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
     """Residual vector (15 N,) and, optionally, the exact Jacobian at unknowns ``u``.
 
     ``scale`` multiplies every aerodynamic coefficient (the continuation parameter).
-    ``workspace`` (a dict kept by the caller) lends its band and slab buffers to the new
-    Jacobian: memory already paged in, reused once the previous Jacobian is spent.
+    ``workspace`` (a dict kept by the caller) lends its band buffer to the new Jacobian:
+    memory already paged in, reused once the previous Jacobian is spent. ``threads``:
+    element batches assembled in parallel (None: $STATETIME_THREADS, else every core).
     """
     mesh = problem.mesh
     k, n_e, n_nodes = mesh.order, mesh.n_elements, mesh.n_nodes
@@ -126,18 +130,30 @@ def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True,
         band = work.get("band")
         if band is None or band.shape != (2 * kl + ku + 1, n):
             band = work["band"] = np.empty((2 * kl + ku + 1, n), order="F")  # LAPACK layout: no copy
-    ext_blocks = []
-    for start in range(0, n_e, CHUNK_ELEMENTS):
-        sl = slice(start, min(start + CHUNK_ELEMENTS, n_e))
+
+    def chunk(sl: slice):
         ye = nodal[mesh.element_nodes[sl]]
         expansion = None if point_elem is None else {key: val[sl] for key, val in point_elem.items()}
         re, je, je_ext = element_terms(problem, ac, ye, mesh.lengths[sl], expansion, jacobian=jacobian)
+        head = _scatter(band, je, np.arange(sl.start, sl.stop), k, kl, ku, n_e) if jacobian else None
+        return sl, re, head, je_ext
+
+    chunks = [slice(s, min(s + CHUNK_ELEMENTS, n_e)) for s in range(0, n_e, CHUNK_ELEMENTS)]
+    workers = min(resolve_threads(threads), len(chunks))
+    if workers > 1:  # time elements are independent: chunks in threads (NumPy releases the GIL)
+        with ThreadPoolExecutor(workers) as pool:
+            results = list(pool.map(chunk, chunks))
+    else:
+        results = [chunk(sl) for sl in chunks]
+    ext_blocks = []
+    slabs = band.T.reshape(n_e, NODE_SIZE * k, -1) if jacobian else None
+    for sl, re, head, je_ext in results:  # serial pass: shared rows and chunk-boundary slabs
         residual[k * sl.start : k * sl.stop] += re[:, :k].reshape(-1, NODE_SIZE)
         residual[k * (sl.start + 1) : k * sl.stop + 1 : k] += re[:, k]
-        if jacobian:
-            _scatter(band, je, np.arange(sl.start, sl.stop), k, kl, ku, n_e, work)
-            if je_ext is not None:
-                ext_blocks.append((np.arange(sl.start, sl.stop), je_ext))
+        if head is not None:
+            slabs[sl.start - 1, NODE_SIZE * (k - 1) :] += head
+        if je_ext is not None:
+            ext_blocks.append((np.arange(sl.start, sl.stop), je_ext))
     residual[0, 0:3] -= problem.mass * problem.v0
     residual[0, 3:6] -= problem.inertia * problem.w0
     pulse_nodes = mesh.pulse_nodes
@@ -182,14 +198,17 @@ def _slab_maps(k: int, kl: int, ku: int):
     return src[own], own_dst[own], src[~own], prev_dst[~own]
 
 
-def _scatter(band, je, elements, k, kl, ku, n_e, work):
-    """Add element Jacobians (n, k+1, 15, k+1, 15) into band storage: one gather into
-    contiguous column slabs, then contiguous adds. The prescribed node 0 (element 0,
-    b = 0) and the missing test N (last element, a = k) are dropped.
+def _scatter(band, je, elements, k, kl, ku, n_e):
+    """Write element Jacobians (n, k+1, 15, k+1, 15) into band storage.
 
     Each element's own slab is written whole (assignment, its zeros included), so the band
-    buffer needs no clearing and can be reused from one Newton iteration to the next;
-    ``work`` keeps the slab buffers, whose non-structural positions stay zero."""
+    buffer needs no clearing and can be reused from one Newton iteration to the next. The
+    b = 0 entries are then added into the previous element's slab; for the batch's first
+    element that slab belongs to another batch (possibly in another thread), so its block,
+    shape (15, rows), is returned for the caller to add once every batch is written (None
+    for element 0, whose node 0 is prescribed). The missing test N (last element, a = k)
+    is dropped.
+    """
     own_src, own_dst, prev_src, prev_dst = _slab_maps(k, kl, ku)
     rows = band.shape[0]
     slabs = band.T.reshape(n_e, NODE_SIZE * k, rows)  # a view: band is Fortran-ordered
@@ -197,19 +216,42 @@ def _scatter(band, je, elements, k, kl, ku, n_e, work):
         je[-1, k] = 0.0  # test N does not exist
     flat = je.reshape(len(elements), -1)
     step = SCATTER_ELEMENTS
-    if "own" not in work:
-        work["own"] = np.zeros((step, NODE_SIZE * k * rows))
-        work["prev"] = np.zeros((step, NODE_SIZE * rows))
+    own_buffer, prev_buffer = _slab_buffers(step, NODE_SIZE * k * rows, NODE_SIZE * rows)
+    head = None
     for lo in range(0, len(elements), step):  # sub-batches small enough to stay in cache
         part = flat[lo : lo + step]
         n = len(part)
         e0 = elements[lo]
-        own, prev = work["own"][:n], work["prev"][:n]
+        own, prev = own_buffer[:n], prev_buffer[:n]
         own[:, own_dst] = part[:, own_src]
         slabs[e0 : e0 + n] = own.reshape(n, NODE_SIZE * k, rows)
         prev[:, prev_dst] = part[:, prev_src]
-        first = 1 if e0 == 0 else 0  # element 0's node 0 is prescribed
-        slabs[e0 - 1 + first : e0 + n - 1, NODE_SIZE * (k - 1) :] += prev[first:].reshape(-1, NODE_SIZE, rows)
+        blocks = prev.reshape(n, NODE_SIZE, rows)
+        if lo == 0:
+            head = None if e0 == 0 else blocks[0].copy()
+            blocks = blocks[1:]
+            e0 += 1
+        slabs[e0 - 1 : e0 - 1 + len(blocks), NODE_SIZE * (k - 1) :] += blocks
+    return head
+
+
+_BUFFERS = threading.local()
+
+
+def _slab_buffers(count: int, own_size: int, prev_size: int) -> tuple[NDArray, NDArray]:
+    """This thread's slab buffers, kept between calls: only structural positions are ever
+    written, so the rest stays zero and the memory is paged in once."""
+    key = (count, own_size, prev_size)
+    if getattr(_BUFFERS, "key", None) != key:
+        _BUFFERS.key, _BUFFERS.own, _BUFFERS.prev = key, np.zeros((count, own_size)), np.zeros((count, prev_size))
+    return _BUFFERS.own, _BUFFERS.prev
+
+
+def resolve_threads(threads: int | None) -> int:
+    """Worker threads for assembly: the argument, else $STATETIME_THREADS, else every core."""
+    if threads is None:
+        threads = int(os.environ.get("STATETIME_THREADS", "0") or 0)
+    return threads if threads > 0 else (os.cpu_count() or 1)
 
 
 def _low_rank(problem, v_h, ext_blocks, n):

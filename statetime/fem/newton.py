@@ -52,7 +52,7 @@ def scales(problem) -> tuple[NDArray, NDArray]:
 
 
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
-                 record: StageRecord, reuse: bool = False) -> NDArray:  # fmt: skip
+                 record: StageRecord, reuse: bool = False, threads: int | None = None) -> NDArray:  # fmt: skip
     """Run Newton at one continuation stage from ``u``; return the last iterate.
 
     ``record`` receives the scaled residual before each step and the scaled step sizes.
@@ -62,7 +62,11 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
     """
     row_scale, col_scale = scales(problem)
     workspace: dict = {}  # one band buffer for every Jacobian of the stage
-    r, jac = assembly.evaluate(problem, u, scale, workspace=workspace)
+
+    def evaluate(x, jacobian=True):
+        return assembly.evaluate(problem, x, scale, jacobian=jacobian, workspace=workspace, threads=threads)
+
+    r, jac = evaluate(u)
     res = float(np.max(np.abs(r * row_scale)))
     record.residuals.append(res)
     while res > tol and record.iterations < max_iter:
@@ -74,23 +78,22 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
         del jac
         record.iterations += 1
         step = 1.0
-        r_new, jac_new = assembly.evaluate(problem, u + du, scale, jacobian=not reuse, workspace=workspace)
+        r_new, jac_new = evaluate(u + du, jacobian=not reuse)
         res_new = float(np.max(np.abs(r_new * row_scale)))
         if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
             for _ in range(MAX_BACKTRACKS):
                 step *= 0.5
-                r_try, _ = assembly.evaluate(problem, u + step * du, scale, jacobian=False)
+                r_try, _ = evaluate(u + step * du, jacobian=False)
                 res_try = float(np.max(np.abs(r_try * row_scale)))
                 if np.isfinite(res_try) and res_try < res:
                     break
             else:
                 step = 1.0  # no decrease found: keep the full step and let the count decide
             if step != 1.0:
-                r_new, jac_new = assembly.evaluate(problem, u + step * du, scale, jacobian=not reuse,
-                                                   workspace=workspace)  # fmt: skip
+                r_new, jac_new = evaluate(u + step * du, jacobian=not reuse)
                 res_new = float(np.max(np.abs(r_new * row_scale)))
         if reuse and not res_new <= REFACTOR_RATIO * res and res_new > tol:
-            _, jac_new = assembly.evaluate(problem, u + step * du, scale, workspace=workspace)  # refactor next
+            _, jac_new = evaluate(u + step * du)  # refactor next
         record.steps.append(float(np.max(np.abs(step * du * col_scale))))
         u, r, jac, res = u + step * du, r_new, jac_new, res_new
         del r_new, jac_new  # one Jacobian alive at a time

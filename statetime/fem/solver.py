@@ -59,7 +59,7 @@ def initial_guess(problem: Problem) -> NDArray:
 
 
 def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=None, linear_solver=None,
-                quadrature_points=None, newton=None) -> StateTimeSolution:  # fmt: skip
+                quadrature_points=None, newton=None, threads=None) -> StateTimeSolution:  # fmt: skip
     """Solve and return the nodal solution. Raises ConvergenceError if a stage fails."""
     st = scenario.statetime
     opts = {"order": order, "elements_per_interval": elements_per_interval, "kinematics": kinematics,
@@ -72,7 +72,7 @@ def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=
         record = StageRecord(scale=float(scale))
         records.append(record)
         u = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
-                         reuse=(newton or st.newton) == "modified")  # fmt: skip
+                         reuse=(newton or st.newton) == "modified", threads=threads)  # fmt: skip
         if not record.converged:
             raise ConvergenceError(
                 f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
@@ -87,7 +87,8 @@ def solve(scenario, *, throw: bool = False, **options) -> Trajectory:
     """Solve ``scenario`` by the state-time method and sample it on the scenario's grid.
 
     Options (keyword-only) override ``[statetime]``: order, elements_per_interval,
-    kinematics, linear_solver, quadrature_points, newton ("full" or "modified"). With ``throw=False`` (default) a solve
+    kinematics, linear_solver, quadrature_points, newton ("full" or "modified"); ``threads``
+    sets the assembly threads (default $STATETIME_THREADS, else every core). With ``throw=False`` (default) a solve
     that does not converge returns a failed Trajectory with the reason; ``throw=True``
     raises :class:`ConvergenceError`.
     """
@@ -107,6 +108,7 @@ def solve(scenario, *, throw: bool = False, **options) -> Trajectory:
         return Trajectory.failed(SOLVER, str(exc), info)
     problem, mesh = solution.problem, solution.problem.mesh
     info.update(
+        threads=assembly.resolve_threads(options.get("threads")),
         unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
         quadrature_points=len(problem.tables.weights), bandwidths=list(assembly.bandwidths(mesh.order)),
         newton_iterations=[r.iterations for r in solution.stages],
