@@ -17,18 +17,16 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import ScenarioError
+from statetime.scenario_model import Pulses
 
 if TYPE_CHECKING:
     from statetime._parse import Table
-    from statetime.scenario import Pulses
 
 TABLE_COLUMNS = ("t", "G1", "G2", "G3", "H1", "H2", "H3")
 
 
 def parse_pulses(t: Table, duration: float, base_dir: Path) -> Pulses:
     """Read ``[pulses]`` given as a regular train, an explicit list or a CSV table."""
-    from statetime.scenario import Pulses
-
     forms = [name for name in ("start", "times", "table") if t.has(name)]
     if not t.data:
         return Pulses()

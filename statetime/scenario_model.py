@@ -1,0 +1,207 @@
+"""The scenario model: frozen dataclasses with the keys and defaults of contract.md.
+
+Build them with :func:`statetime.scenario.load_scenario` (a TOML file) or
+:func:`statetime.scenario.scenario_from_dict`, which validate every key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+
+AERO_MODELS = ("none", "paper")
+LINEARIZATIONS = ("exact", "sliding")
+KINEMATICS = ("galerkin", "paper")
+LINEAR_SOLVERS = ("direct", "gmres", "splu")
+NEWTON_VARIANTS = ("full", "modified")
+# Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
+EXUDYN_INTEGRATORS = (
+    "RK44",
+    "RK33",
+    "RK67",
+    "DOPRI5",
+    "ODE23",
+    "ExplicitEuler",
+    "ExplicitMidpoint",
+    "GeneralizedAlpha",
+    "TrapezoidalIndex2",
+    "VelocityVerlet",
+)
+GATE_KEYS = ("height", "velocity", "drag", "angular_rate", "attitude")
+ORTHONORMAL_TOL = 1e-9  # bound on |C^T C - I| and |det C - 1| for an explicit dcm
+AXISYMMETRY_TOL = 1e-12  # relative bound on |I2 - I3| / I2 for a spinning body
+
+
+@dataclass(frozen=True)
+class Craft:
+    """Rigid body: mass in kg, principal inertia [I1, I2, I3] in kg m^2 (I1 about d1),
+    spin_rate in rad/s (body relative to the despun frame)."""
+
+    mass: float
+    inertia: tuple[float, float, float]
+    spin_rate: float = 0.0
+
+
+@dataclass(frozen=True)
+class Environment:
+    """Gravity (m/s^2, along -n1), air density (kg/m^3), S (m^2) and l (m)."""
+
+    gravity: float = 9.80665
+    air_density: float = 1.225
+    reference_area: float = 0.01169
+    reference_length: float = 0.122
+
+
+@dataclass(frozen=True)
+class Aero:
+    """Aerodynamic model: name, linearisation and quadratic coefficients in C11."""
+
+    model: str = "none"
+    linearization: str = "exact"
+    lift: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    drag: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    @property
+    def active(self) -> bool:
+        return self.model != "none"
+
+
+@dataclass(frozen=True)
+class Initial:
+    """State at t = 0: position and velocity in N (m, m/s), attitude C0 = ^N C^D,
+    angular velocity omega0 of D in D components (rad/s)."""
+
+    position: tuple[float, float, float]
+    velocity: tuple[float, float, float]
+    dcm: tuple[tuple[float, float, float], ...]
+    angular_velocity: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Pulses:
+    """Pulse train: times (s, strictly increasing, inside (0, duration)), linear impulses
+    G_h (N s) and angular impulses H_h (N m s), both in D components, one row per pulse."""
+
+    times: tuple[float, ...] = ()
+    linear_impulse: tuple[tuple[float, float, float], ...] = ()
+    angular_impulse: tuple[tuple[float, float, float], ...] = ()
+
+    @property
+    def count(self) -> int:
+        return len(self.times)
+
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return times (P,), G (P, 3) and H (P, 3) as float arrays."""
+        p = len(self.times)
+        return (
+            np.asarray(self.times, dtype=float).reshape(p),
+            np.asarray(self.linear_impulse, dtype=float).reshape(p, 3),
+            np.asarray(self.angular_impulse, dtype=float).reshape(p, 3),
+        )
+
+
+@dataclass(frozen=True)
+class StatetimeSettings:
+    """Discretisation and solver settings of the state-time method."""
+
+    order: int = 2
+    elements_per_interval: int = 12
+    kinematics: str = "galerkin"
+    continuation: tuple[float, ...] = (0.0, 0.5, 1.0)
+    newton_tol: float = 1e-10
+    max_newton: int = 25
+    linear_solver: str = "direct"
+    quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
+    gmres_tol: float = 1e-8  # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
+    newton: str = "full"  # "modified": keep the factorisation while the residual contracts fast
+
+
+@dataclass(frozen=True)
+class ReferenceSettings:
+    """Settings of the time-marching references."""
+
+    exudyn_integrator: str = "RK44"
+    exudyn_step: float = 1.0e-5
+    scipy_method: str = "DOP853"
+    scipy_rtol: float = 1.0e-11
+    exudyn_rtol: float = 1.0e-10  # step control of Exudyn's adaptive integrators (DOPRI5, ODE23)
+
+
+@dataclass(frozen=True)
+class OutputSettings:
+    """Sampling: ``"nodes"`` (every element boundary) or a spacing in s (float)."""
+
+    sample: str | float = "nodes"
+
+
+@dataclass(frozen=True)
+class Gates:
+    """CI gates, state-time against SciPy; None means not gated.
+
+    height (m), velocity (m/s, vector), drag (relative to max |D_ref|),
+    angular_rate (rad/s, vector), attitude (rad, angle between symmetry axes).
+    """
+
+    height: float | None = None
+    velocity: float | None = None
+    drag: float | None = None
+    angular_rate: float | None = None
+    attitude: float | None = None
+
+    def items(self) -> list[tuple[str, float]]:
+        return [(k, getattr(self, k)) for k in GATE_KEYS if getattr(self, k) is not None]
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One validated scenario. Build with :func:`load_scenario` or :func:`scenario_from_dict`."""
+
+    name: str
+    duration: float
+    craft: Craft
+    initial: Initial
+    description: str = ""
+    tags: tuple[str, ...] = ()
+    environment: Environment = field(default_factory=Environment)
+    aero: Aero = field(default_factory=Aero)
+    pulses: Pulses = field(default_factory=Pulses)
+    statetime: StatetimeSettings = field(default_factory=StatetimeSettings)
+    reference: ReferenceSettings = field(default_factory=ReferenceSettings)
+    output: OutputSettings = field(default_factory=OutputSettings)
+    gates: Gates = field(default_factory=Gates)
+    source: str = field(default="<dict>", compare=False)
+
+    def to_dict(self) -> dict:
+        """Normalised content (no source path): what the content hash covers."""
+        content = dataclasses.asdict(self)
+        content.pop("source")
+        return content
+
+    def to_document(self) -> dict:
+        """The normalised content as a TOML-like document (lists, no None) that
+        :func:`scenario_from_dict` reads back into an equal scenario."""
+        content = json.loads(json.dumps(self.to_dict()))
+        content["gates"] = {k: v for k, v in content["gates"].items() if v is not None}
+        if not content["pulses"]["times"]:
+            del content["pulses"]
+        return content
+
+    @functools.cached_property
+    def content_hash(self) -> str:
+        """SHA-256 (first 16 hex digits) of the normalised scenario content."""
+        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def replace(self, **sections) -> Scenario:
+        """Copy with whole sections or top-level keys replaced (``statetime=...``)."""
+        return dataclasses.replace(self, **sections)
+
+    def with_statetime(self, **settings) -> Scenario:
+        """Copy with some ``[statetime]`` settings changed (for refinement studies)."""
+        return self.replace(statetime=dataclasses.replace(self.statetime, **settings))
