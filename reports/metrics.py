@@ -90,15 +90,29 @@ def scenario_metrics(trajectories: dict) -> pd.DataFrame:
 
 def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.DataFrame:
     """Each gate of ``[gates]``: the measured value (state-time against SciPy), the limit,
-    and pass/fail. A gate whose solvers failed or did not run is marked failed."""
+    and a status: "pass", "fail" (over the limit, or a solver it needs failed) or
+    "not run" (a solver it needs was not selected). ``passed`` is status == "pass"."""
     rows = []
     for gate, limit in scenario.gates.items():
         quantity, statistic = GATES[gate]
         sel = metrics[(metrics["pair"] == "statetime-scipy") & (metrics["quantity"] == quantity)]
         value = float(sel[statistic].iloc[0]) if len(sel) else np.nan
-        missing = [s for s in ("statetime", "scipy") if s not in trajectories or not trajectories[s].ok]
-        passed = bool(len(sel) and np.isfinite(value) and value <= limit)
-        note = f"no converged {', '.join(missing)} run" if missing else ""
+        absent = [s for s in ("statetime", "scipy") if s not in trajectories]
+        failed = [s for s in ("statetime", "scipy") if s in trajectories and not trajectories[s].ok]
+        if absent and not failed:
+            status, note = "not run", f"{', '.join(absent)} not selected"
+        else:
+            status = "pass" if len(sel) and np.isfinite(value) and value <= limit else "fail"
+            note = f"{', '.join(failed)} failed" if failed else ""
         rows.append({"gate": gate, "quantity": quantity, "statistic": statistic, "value": value, "limit": limit,
-                     "passed": passed, "note": note})  # fmt: skip
-    return pd.DataFrame(rows, columns=["gate", "quantity", "statistic", "value", "limit", "passed", "note"])
+                     "status": status, "passed": status == "pass", "note": note})  # fmt: skip
+    columns = ["gate", "quantity", "statistic", "value", "limit", "status", "passed", "note"]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def gate_counts(gates: pd.DataFrame) -> tuple[int, int, int]:
+    """(passed, failed, not run) gates of one scenario."""
+    if not len(gates):
+        return 0, 0, 0
+    status = gates["status"]
+    return int((status == "pass").sum()), int((status == "fail").sum()), int((status == "not run").sum())

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 
 from reports.figures import FIGURES, scenario_figures
-from reports.metrics import evaluate_gates, scenario_metrics
+from reports.metrics import evaluate_gates, gate_counts, scenario_metrics
 from reports.pages import fmt, link, write_page
 from reports.solvers import SOLVER_ORDER
 from statetime.errors import RunDataError
@@ -63,7 +63,7 @@ def build_scenario_report(directory: Path) -> dict:
 def _scenario_blocks(scenario, runs, metrics, gates, figures) -> list:
     sc = scenario
     failed = [s for s, r in runs.items() if not r.ok]
-    gate_fail = not bool(gates["passed"].all()) if len(gates) else False
+    gate_fail = gate_counts(gates)[1] > 0
     verdict = "FAIL" if failed or gate_fail else "PASS"
     blocks = [
         ("p", f"<span class='verdict-{verdict.lower()}'>{verdict}</span> &mdash; {_escape(sc.description)}"),
@@ -100,10 +100,10 @@ def _scenario_blocks(scenario, runs, metrics, gates, figures) -> list:
         ("h", 2, "CI gates (state-time against SciPy)"),
     ]
     if len(gates):
-        rows = [[g.gate, f"{g.quantity} ({g.statistic})", g.value, g.limit, bool(g.passed), g.note]
+        rows = [[g.gate, f"{g.quantity} ({g.statistic})", g.value, g.limit, g.status.upper(), g.note]
                 for g in gates.itertuples()]  # fmt: skip
-        blocks.append(("table", ["gate", "measured as", "value", "limit", "result", "note"], rows,
-                       ["pass" if g else "fail" for g in gates["passed"]]))  # fmt: skip
+        row_classes = [{"pass": "pass", "fail": "fail"}.get(g, "") for g in gates["status"]]
+        blocks.append(("table", ["gate", "measured as", "value", "limit", "result", "note"], rows, row_classes))
     else:
         blocks.append(("p", "No gates are set for this scenario."))
     blocks += [("h", 2, "Error metrics"), ("p", "Errors at the sampled rows (element boundaries, both limits at "
@@ -165,8 +165,10 @@ def build_index(out: Path, summaries: list[dict], wall_time: float | None = None
     for s in summaries:
         name, runs, gates = s["scenario"].name, s["runs"], s["gates"]
         status = ", ".join(f"{k}: {'ok' if r.ok else 'FAILED'}" for k, r in runs.items())
-        n_fail = int((~gates["passed"]).sum()) if len(gates) else 0
-        gate_text = f"{len(gates) - n_fail}/{len(gates)} pass" if len(gates) else "none"
+        n_pass, n_fail, n_not_run = gate_counts(gates)
+        gate_text = f"{n_pass}/{len(gates)} pass" if len(gates) else "none"
+        if n_not_run:
+            gate_text += f", {n_not_run} not run"
         worst = _worst(s["metrics"])
         walls = ", ".join(f"{k} {r.info.get('wall_time_s', float('nan')):.1f}" for k, r in runs.items())
         rows.append([link(f"{name}/report.html", name), status, gate_text, worst["height"], worst["velocity"],

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from reports.metrics import gate_counts
 from reports.report import build_index, build_scenario_report, load_saved_scenario, save_scenario
 from reports.solvers import SOLVER_ORDER, SOLVERS
 from statetime.errors import RunDataError, ScenarioError
@@ -108,13 +109,14 @@ def _report_outcome(summaries, results, out: Path, wall: float | None) -> int:
     failed_gates = []
     for s in summaries:
         for g in s["gates"].itertuples():
-            if not g.passed:
+            if g.status == "fail":
                 failed_gates.append((s["scenario"].name, g.gate, g.value, g.limit))
     for s in summaries:
         gates = s["gates"]
-        passed = int(gates["passed"].sum()) if len(gates) else 0
+        passed, _, not_run = gate_counts(gates)
         runs = ", ".join(f"{k} {'ok' if r.ok else 'FAILED'}" for k, r in s["runs"].items())
-        print(f"  {s['scenario'].name:24s} {runs:48s} gates {passed}/{len(gates)}")
+        extra = f" ({not_run} not run)" if not_run else ""
+        print(f"  {s['scenario'].name:24s} {runs:48s} gates {passed}/{len(gates)}{extra}")
     for name, solver, message in failed_runs:
         print(f"FAILED RUN  {name} / {solver}: {message}")
     for name, gate, value, limit in failed_gates:

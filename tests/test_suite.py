@@ -71,6 +71,11 @@ def test_impossible_gate_fails_and_is_marked(tmp_path):
     assert not gates.loc["height", "passed"] and gates.loc["velocity", "passed"]
     page = (out / "impossible-gate" / "report.html").read_text()
     assert re.search(r"<tr class='fail'><td>height</td>.*?<td>FAIL</td>", page)
+    # references only: the gates cannot be evaluated, which is not a failure
+    out2 = tmp_path / "refs"
+    assert run_suite([path], out=out2, solvers=["scipy", "exudyn"]) == 0
+    gates = pd.read_csv(out2 / "impossible-gate" / "gates.csv")
+    assert set(gates["status"]) == {"not run"} and "not selected" in gates["note"][0]
     assert "verdict-fail" in (out / "index.html").read_text()
 
 
