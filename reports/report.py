@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import html
 import json
 from pathlib import Path
 
@@ -66,11 +67,11 @@ def _scenario_blocks(scenario, runs, metrics, gates, figures) -> list:
     gate_fail = gate_counts(gates)[1] > 0
     verdict = "FAIL" if failed or gate_fail else "PASS"
     blocks = [
-        ("p", f"<span class='verdict-{verdict.lower()}'>{verdict}</span> &mdash; {_escape(sc.description)}"),
+        ("p", f"<span class='verdict-{verdict.lower()}'>{verdict}</span> &mdash; {html.escape(sc.description)}"),
         (
             "p",
-            f"Scenario <code>{_escape(sc.name)}</code>, content hash <code>{sc.content_hash}</code>, "
-            f"source <code>{_escape(sc.source)}</code>, tags: {_escape(', '.join(sc.tags) or '-')}.",
+            f"Scenario <code>{html.escape(sc.name)}</code>, content hash <code>{sc.content_hash}</code>, "
+            f"source <code>{html.escape(sc.source)}</code>, tags: {html.escape(', '.join(sc.tags) or '-')}.",
         ),  # fmt: skip
         ("h", 2, "Key parameters"),
         ("table", ["parameter", "value"], _parameters(sc), None),
@@ -145,12 +146,6 @@ def _costs(runs) -> list:
 
 def _status_classes(runs) -> list:
     return ["pass" if r.ok else "fail" for r in runs.values()]
-
-
-def _escape(text: str) -> str:
-    import html
-
-    return html.escape(text)
 
 
 def build_index(out: Path, summaries: list[dict], wall_time: float | None = None) -> tuple[Path, Path]:

@@ -17,13 +17,11 @@ def aero_at_samples(scenario, t, side, v, dcm, expansions: NDArray | None) -> ND
     expansion point (v_h (3), c_h).
     """
     ac = aero_model.AeroConstants.from_scenario(scenario)
-    if not ac.active:
-        return np.zeros((len(t), 3))
-    if not ac.sliding:
-        return aero_model.exact(v, dcm[:, 0, 0], ac)[0]
-    idx = interval_index(t, side, np.asarray(scenario.pulses.times))
-    point = aero_model.expansion_values(expansions[idx, :3], expansions[idx, 3], ac)
-    return aero_model.sliding(v, dcm[:, 0, 0], point)[0]
+    expansion = None
+    if ac.active and ac.sliding:
+        idx = interval_index(t, side, np.asarray(scenario.pulses.times))
+        expansion = (expansions[idx, :3], expansions[idx, 3])  # each row's own interval
+    return aero_model.evaluate(v, dcm[:, 0, 0], ac, expansion)
 
 
 def trajectory_from_states(scenario, solver, t, side, x, v, omega, dcm, *, expansions=None, info=None) -> Trajectory:

@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime import aero as aero_model
+from statetime.dynamics import despun_momentum
 from statetime.fem.mesh import NODE_SIZE
 from statetime.frames import cross_matrix
 
@@ -90,8 +91,7 @@ def element_terms(problem, ac, ye: NDArray, lengths: NDArray, expansion: dict | 
     force, moment3, ad = _aero_terms(problem, ac, v, cmat, expansion)
 
     f = np.einsum("egij,egj->egi", cmat, force) + m * problem.gravity
-    hvec = inertia * om
-    hvec[..., 0] += inertia[0] * spin
+    hvec = despun_momentum(om, inertia, spin)
     gyro = np.cross(om, hvec)
     gyro[..., 2] -= moment3
     wx = cross_matrix(om)
