@@ -15,47 +15,42 @@ import math
 
 import numpy as np
 
-from statetime import aero as aero_model
+from statetime.aero import AeroModel, expansion_point
 from statetime.errors import SolverError
 from statetime.frames import rotation_about_axis1
-from statetime.pointwise import PointAero
-from statetime.postprocess import initial_expansion, trajectory_from_states
 from statetime.pulses import rate_jump
-from statetime.runinfo import measured
-from statetime.sampling import sample_grid
-from statetime.trajectory import Trajectory
+from statetime.solvers import Run, Solver, States
 
-SOLVER = "exudyn"
 ADAPTIVE = ("DOPRI5", "ODE23")
 ATOL_PER_RTOL = 1e-2  # atol = rtol * 1e-2 for the adaptive integrators (never atol == rtol)
+# ODE2 velocity coordinates of NodeRigidBodyRotVecLG: translation (N) and angular velocity (B)
+NODE_TRANSLATION, NODE_ROTATION = slice(0, 3), slice(3, 6)
+MIN_ADAPTIVE_STEP = 1e-12  # s: an adaptive step below this is a failure, not progress
+# a segment of n steps in floating point is n steps, not n + 1: (t1 - t0) / h is rounded down by this
+STEP_COUNT_ROUNDING = 1e-12
 
 
-def solve(scenario, *, integrator: str | None = None, step: float | None = None, throw: bool = False) -> Trajectory:
-    """Simulate ``scenario`` with Exudyn and sample it on the scenario's grid.
+class ExudynSolver(Solver):
+    """Exudyn multibody simulation of the really spinning body (RK44 by default)."""
 
-    Parameters
-    ----------
-    scenario : Scenario
-    integrator, step : override ``[reference] exudyn_integrator`` / ``exudyn_step`` (s).
-    throw : raise :class:`SolverError` instead of returning a failed Trajectory.
-    """
-    ref = scenario.reference
-    integrator = integrator or ref.exudyn_integrator
-    step = step or ref.exudyn_step
-    info = {"settings": {"integrator": integrator, "step": step}}
-    if integrator in ADAPTIVE:
-        info["settings"]["rtol"] = ref.exudyn_rtol
-    try:
-        with measured(info):
-            t, side, x, v, omega, dcm, expansions = _simulate(scenario, integrator, step, ref.exudyn_rtol)
-    except SolverError as exc:
-        if throw:
-            raise
-        return Trajectory.failed(SOLVER, str(exc), info)
-    sliding = scenario.aero.linearization == "sliding"
-    return trajectory_from_states(
-        scenario, SOLVER, t, side, x, v, omega, dcm, expansions=expansions if sliding else None, info=info
-    )
+    name = "exudyn"
+    label = "Exudyn"
+    style = {"color": "C3", "lw": 1.0, "ls": ":"}
+    role = "reference"
+    options = {"integrator": "reference.exudyn_integrator", "step": "reference.exudyn_step",
+               "rtol": "reference.exudyn_rtol"}  # fmt: skip
+
+    def settings(self, run: Run) -> dict:
+        ref = run.scenario.reference
+        out = {"integrator": ref.exudyn_integrator, "step": ref.exudyn_step}
+        if ref.exudyn_integrator in ADAPTIVE:
+            out["rtol"] = ref.exudyn_rtol
+        return out
+
+    def _solve(self, run: Run, info: dict) -> States:
+        x, v, omega, dcm, expansions = _simulate(run)
+        sliding = AeroModel.from_scenario(run.scenario).sliding_active
+        return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions if sliding else None)
 
 
 class _Model:
@@ -78,8 +73,8 @@ class _Model:
         self.scenario = scenario
         craft, init = scenario.craft, scenario.initial
         self.spin = craft.spin_rate
-        self.ac = aero_model.AeroConstants.from_scenario(scenario)
-        self.point_aero = PointAero(self.ac)
+        self.model = AeroModel.from_scenario(scenario)
+        self.point_aero = self.model.point_evaluator()
         self._torque_cache = (None, [0.0, 0.0, 0.0])
         self.step = step
         self.sc = exu.SystemContainer()
@@ -95,25 +90,15 @@ class _Model:
         body = mbs.AddObject(ObjectRigidBody(mass=craft.mass, inertia=[*craft.inertia, 0, 0, 0], nodeNumber=self.node))
         mass_marker = mbs.AddMarker(MarkerBodyMass(bodyNumber=body))
         mbs.AddLoad(LoadMassProportional(markerNumber=mass_marker, loadVector=[-scenario.environment.gravity, 0, 0]))
-        if self.ac.active:
+        if self.model.active:
             marker = mbs.AddMarker(MarkerNodeRigid(nodeNumber=self.node))
             mbs.AddLoad(LoadForceVector(markerNumber=marker, loadVector=[0, 0, 0], bodyFixed=True,
                                         loadVectorUserFunction=self._force))  # fmt: skip
             mbs.AddLoad(LoadTorqueVector(markerNumber=marker, loadVector=[0, 0, 0], bodyFixed=True,
                                          loadVectorUserFunction=self._torque))  # fmt: skip
         mbs.Assemble()
-        ss = self.settings = exu.SimulationSettings()
-        ss.timeIntegration.verboseMode = 0
-        ss.solution.file.write = False
-        ss.show.computationTime = False
-        ss.show.statistics = False
-        ss.timeIntegration.solverType = getattr(exu.DynamicSolverType, integrator)
-        self.solver_type = ss.timeIntegration.solverType
-        if integrator in ADAPTIVE:
-            ss.timeIntegration.automaticStepSize = True
-            ss.timeIntegration.relativeTolerance = rtol
-            ss.timeIntegration.absoluteTolerance = rtol * ATOL_PER_RTOL
-            ss.timeIntegration.minimumStepSize = 1e-12
+        self.settings = _simulation_settings(exu, integrator, rtol)
+        self.solver_type = self.settings.timeIntegration.solverType
 
     # -- loads: D-frame aerodynamics turned into body components, B = D turned by spin t.
     # Exudyn evaluates the force, then the torque, at each stage: the force call computes
@@ -122,11 +107,11 @@ class _Model:
         out = self.exu.OutputVariableType
         vx, vy, vz = mbs.GetNodeOutput(self.node, out.Velocity)
         c11 = mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]
-        lift, drag, moment = self.point_aero(vx, vy, vz, c11)
+        (f1, f2, f3), (m1, m2, m3) = self.point_aero(vx, vy, vz, c11)
         c, s = math.cos(self.spin * t), math.sin(self.spin * t)
-        # R1(spin t)^T applied to F_D = (-D, -L, 0) and M_D = (0, 0, M)
-        self._torque_cache = (t, [0.0, s * moment, c * moment])
-        return [-drag, -c * lift, s * lift]
+        # body components: R1(spin t)^T applied to F_D and M_D
+        self._torque_cache = (t, [m1, c * m2 + s * m3, c * m3 - s * m2])
+        return [f1, c * f2 + s * f3, c * f3 - s * f2]
 
     def _torque(self, mbs, t, load):
         cached_t, torque = self._torque_cache
@@ -139,7 +124,7 @@ class _Model:
     def advance(self, t0: float, t1: float) -> None:
         ti = self.settings.timeIntegration
         ti.startTime, ti.endTime = t0, t1
-        ti.numberOfSteps = max(1, math.ceil((t1 - t0) / self.step * (1 - 1e-12)))
+        ti.numberOfSteps = max(1, math.ceil((t1 - t0) / self.step * (1 - STEP_COUNT_ROUNDING)))
         if ti.automaticStepSize:
             ti.initialStepSize = min(self.step, t1 - t0)
         ok = self.exu.SolveDynamic(self.mbs, self.settings, solverType=self.solver_type, updateInitialValues=True)
@@ -165,21 +150,40 @@ class _Model:
         craft = self.scenario.craft
         _, _, _, c_nd = self.despun_state(t)
         qt = np.array(self.mbs.systemData.GetODE2Coordinates_t(configuration=cfg))
-        qt[0:3] += c_nd @ np.asarray(linear_impulse) / craft.mass
-        qt[3:6] += rotation_about_axis1(self.spin * t).T @ rate_jump(angular_impulse, craft.inertia)
+        qt[NODE_TRANSLATION] += c_nd @ np.asarray(linear_impulse) / craft.mass
+        qt[NODE_ROTATION] += rotation_about_axis1(self.spin * t).T @ rate_jump(angular_impulse, craft.inertia)
         self.mbs.systemData.SetODE2Coordinates_t(qt, configuration=cfg)
 
 
-def _simulate(scenario, integrator: str, step: float, rtol: float):
-    model = _Model(scenario, integrator, step, rtol)
+def _simulation_settings(exu, integrator: str, rtol: float):
+    """Quiet, file-less settings for ``integrator`` (step control for the adaptive ones)."""
+    ss = exu.SimulationSettings()
+    ss.timeIntegration.verboseMode = 0
+    ss.solution.file.write = False
+    ss.show.computationTime = False
+    ss.show.statistics = False
+    ss.timeIntegration.solverType = getattr(exu.DynamicSolverType, integrator)
+    if integrator in ADAPTIVE:
+        ss.timeIntegration.automaticStepSize = True
+        ss.timeIntegration.relativeTolerance = rtol
+        ss.timeIntegration.absoluteTolerance = rtol * ATOL_PER_RTOL
+        ss.timeIntegration.minimumStepSize = MIN_ADAPTIVE_STEP
+    return ss
+
+
+def _simulate(run: Run):
+    scenario = run.scenario
+    ref = scenario.reference
+    model = _Model(scenario, ref.exudyn_integrator, ref.exudyn_step, ref.exudyn_rtol)
     pulse_times, linear, angular = scenario.pulses.arrays()
-    t, side = sample_grid(scenario)
+    t, side = run.t, run.side
     n = len(t)
     x, v, omega = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
     dcm = np.empty((n, 3, 3))
     expansions = np.empty((len(pulse_times) + 1, 4))
-    expansions[0] = initial_expansion(scenario)
-    if model.ac.sliding and model.ac.active:
+    init = scenario.initial
+    expansions[0] = expansion_point(init.velocity, init.dcm)
+    if model.model.sliding_active:
         model.point_aero.set_expansion(expansions[0, :3], expansions[0, 3])
     now, pulse = 0.0, 0
     for i in range(n):
@@ -191,7 +195,7 @@ def _simulate(scenario, integrator: str, step: float, rtol: float):
             pulse += 1
         x[i], v[i], omega[i], dcm[i] = model.despun_state(now)
         if side[i] > 0:
-            expansions[pulse] = [*v[i], dcm[i, 0, 0]]
-            if model.ac.sliding and model.ac.active:
+            expansions[pulse] = expansion_point(v[i], dcm[i])
+            if model.model.sliding_active:
                 model.point_aero.set_expansion(expansions[pulse, :3], expansions[pulse, 3])
-    return t, side, x, v, omega, dcm, expansions
+    return x, v, omega, dcm, expansions

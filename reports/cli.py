@@ -23,20 +23,21 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from reports.solvers import SOLVERS
+    from statetime.solvers import solver_names
 
+    solvers = list(solver_names())
     parser = _Parser(prog="statetime", description="State-time simulation of impulse-driven spinning rigid bodies.")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     run = sub.add_parser("run", help="solve one scenario with one solver")
     run.add_argument("scenario", type=Path, help="scenario TOML file")
-    run.add_argument("--solver", choices=sorted(SOLVERS), default="statetime")
+    run.add_argument("--solver", choices=solvers, default="statetime")
     run.add_argument("--out", type=Path, default=None, help="output folder (default out/NAME/SOLVER)")
 
     suite = sub.add_parser("suite", help="run scenarios with every solver, compare, report, gate")
     suite.add_argument("paths", nargs="*", type=Path, help="scenario files or folders (default scenarios/)")
     suite.add_argument("--tag", default=None, help="only scenarios with this tag")
-    suite.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), default=None)
+    suite.add_argument("--solvers", nargs="+", choices=solvers, default=None)
     suite.add_argument("--out", type=Path, default=Path("out/suite"))
     suite.add_argument("--jobs", type=int, default=1, help="scenarios solved in parallel processes")
 
@@ -50,7 +51,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench = sub.add_parser("bench", help="wall time and memory of the solvers")
     bench.add_argument("scenario", type=Path)
     bench.add_argument("--elements", type=int, nargs="+", default=None, help="elements_per_interval values")
-    bench.add_argument("--solvers", nargs="+", choices=sorted(SOLVERS), default=["statetime"])
+    bench.add_argument("--solvers", nargs="+", choices=solvers, default=["statetime"])
     bench.add_argument("--threads", type=int, nargs="+", default=None, help="assembly thread counts to compare")
     return parser
 
@@ -61,19 +62,19 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             return _run(args)
         if args.command == "suite":
-            from reports.suite import run_suite
+            from reports.runner.suite import run_suite
 
             return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs)
         if args.command == "report":
-            from reports.suite import rebuild_reports
+            from reports.runner.suite import rebuild_reports
 
             return rebuild_reports(args.directory)
         if args.command == "verify":
-            from reports.verify import run_verification
+            from reports.runner.verify import run_verification
 
             return run_verification(args.out, quick=args.quick)
         if args.command == "bench":
-            from reports.bench import run_bench
+            from reports.runner.bench import run_bench
 
             return run_bench(args.scenario, elements=args.elements, solvers=args.solvers, threads=args.threads)
     except (ScenarioError, RunDataError) as exc:
@@ -89,8 +90,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from reports.solvers import run_solver
     from statetime.scenario import load_scenario
+    from statetime.solvers import run_solver
 
     scenario = load_scenario(args.scenario)
     out = args.out or Path("out") / scenario.name / args.solver

@@ -1,5 +1,6 @@
 """statetime: state-time (finite elements in time) simulation of impulse-driven spinning
-rigid bodies, with the scenario model and the physics that every solver shares."""
+rigid bodies, with the scenario model, the physics that every solver shares and the solver
+interface (:mod:`statetime.solvers`)."""
 
 from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError
 from statetime.scenario import Scenario, load_scenario, scenario_from_dict
@@ -11,8 +12,9 @@ __all__ = [
 ]  # fmt: skip
 
 
-def solve(scenario, **options):
-    """Solve ``scenario`` with the state-time method (see :func:`statetime.fem.solver.solve`)."""
-    from statetime.fem.solver import solve as _solve
+def solve(scenario, solver: str = "statetime", **options) -> Trajectory:
+    """Solve ``scenario`` with the registered solver ``solver`` (default the state-time
+    method); see :class:`statetime.solvers.Solver` for the options and the result."""
+    from statetime.solvers import run_solver
 
-    return _solve(scenario, **options)
+    return run_solver(solver, scenario, **options)

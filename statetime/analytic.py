@@ -23,9 +23,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.fem.basis import gauss_legendre
+from statetime.dynamics import gravity_vector
 from statetime.frames import rotation_exp
 from statetime.pulses import rate_jump, velocity_jump
+from statetime.quadrature import gauss_legendre
 from statetime.sampling import breakpoints, interval_index
 from statetime.torque_free import attitude_from_rates, elliptic_rates
 
@@ -69,7 +70,7 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
     if side is None:
         side = np.where(np.isin(t, pulse_times), 1, 0)
     segment = interval_index(t, side, pulse_times)
-    g = np.array([-scenario.environment.gravity, 0.0, 0.0]) if gravity else np.zeros(3)
+    g = gravity_vector(scenario.environment.gravity) if gravity else np.zeros(3)
     init = scenario.initial
     x_s, v_s = np.array(init.position, float), np.array(init.velocity, float)
     q_s, w_s, c_s = np.zeros(3), np.array(init.angular_velocity, float), np.array(init.dcm, float)

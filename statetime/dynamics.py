@@ -10,13 +10,14 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime import aero as aero_model
+from statetime.aero import AeroModel
 from statetime.frames import cross_matrix
+from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 
-def gravity_vector(scenario) -> NDArray:
-    """g_N = (-g, 0, 0), m/s^2."""
-    return np.array([-scenario.environment.gravity, 0.0, 0.0])
+def gravity_vector(gravity: float) -> NDArray:
+    """g_N = (-g, 0, 0), m/s^2, for the magnitude ``gravity`` (m/s^2) along -n1."""
+    return np.array([-gravity, 0.0, 0.0])
 
 
 def despun_momentum(omega: NDArray, inertia: NDArray, spin_rate: float) -> NDArray:
@@ -31,19 +32,20 @@ def rates_derivative(omega: NDArray, moment: NDArray, inertia: NDArray, spin_rat
     return (moment - np.cross(omega, despun_momentum(omega, inertia, spin_rate))) / inertia
 
 
-def state_derivative(y: NDArray, scenario, ac: aero_model.AeroConstants, expansion) -> NDArray:
-    """d/dt of y = (x, v, C row-major, w), shape (18,), for a time-marching integrator.
+def state_derivative(y: NDArray, scenario, model: AeroModel, expansion) -> NDArray:
+    """d/dt of y = (x, v, C row-major, w), shape (18,): the vectorised statement of the
+    model that :class:`statetime.pointwise.DespunRHS` is tested against.
 
     ``expansion`` is the current interval's sliding expansion point (v_h, c_h) or None.
     """
     craft = scenario.craft
     inertia = np.asarray(craft.inertia)
-    v, dcm, omega = y[3:6], y[6:15].reshape(3, 3), y[15:18]
-    q = aero_model.evaluate(v, dcm[0, 0], ac, expansion)
-    force, moment = aero_model.force_and_moment(q)
-    out = np.empty(18)
-    out[0:3] = v
-    out[3:6] = dcm @ force / craft.mass + gravity_vector(scenario)
-    out[6:15] = (dcm @ cross_matrix(omega)).ravel()
-    out[15:18] = rates_derivative(omega, moment, inertia, craft.spin_rate)
+    v, dcm, omega = y[Y_V], y[Y_C].reshape(3, 3), y[Y_W]
+    q = model.quantities(v, dcm[0, 0], expansion)
+    force, moment = model.force_and_moment(q)
+    out = np.empty(Y_SIZE)
+    out[Y_X] = v
+    out[Y_V] = dcm @ force / craft.mass + gravity_vector(scenario.environment.gravity)
+    out[Y_C] = (dcm @ cross_matrix(omega)).ravel()
+    out[Y_W] = rates_derivative(omega, moment, inertia, craft.spin_rate)
     return out

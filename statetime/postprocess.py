@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime import aero as aero_model
+from statetime.aero import AeroModel
 from statetime.sampling import interval_index
 from statetime.trajectory import Trajectory
 
@@ -13,15 +13,15 @@ from statetime.trajectory import Trajectory
 def aero_at_samples(scenario, t, side, v, dcm, expansions: NDArray | None) -> NDArray:
     """(L, D, M) at each sample, shape (n, 3).
 
-    ``expansions`` is None (exact model) or shape (P + 1, 4): per interval the sliding
-    expansion point (v_h (3), c_h).
+    ``expansions`` has shape (P + 1, 4): per interval the sliding expansion point (v_h (3),
+    c_h); it is read only when the scenario's model is sliding.
     """
-    ac = aero_model.AeroConstants.from_scenario(scenario)
+    model = AeroModel.from_scenario(scenario)
     expansion = None
-    if ac.active and ac.sliding:
+    if model.sliding_active:
         idx = interval_index(t, side, np.asarray(scenario.pulses.times))
         expansion = (expansions[idx, :3], expansions[idx, 3])  # each row's own interval
-    return aero_model.evaluate(v, dcm[:, 0, 0], ac, expansion)
+    return model.quantities(v, dcm[:, 0, 0], expansion)
 
 
 def trajectory_from_states(scenario, solver, t, side, x, v, omega, dcm, *, expansions=None, info=None) -> Trajectory:
@@ -31,9 +31,3 @@ def trajectory_from_states(scenario, solver, t, side, x, v, omega, dcm, *, expan
         t=np.asarray(t, dtype=float), side=np.asarray(side, dtype=int), x=np.asarray(x), v=np.asarray(v),
         omega=np.asarray(omega), dcm=np.asarray(dcm), aero=aero, solver=solver, info=dict(info or {}),
     )  # fmt: skip
-
-
-def initial_expansion(scenario) -> NDArray:
-    """Expansion point of interval 0: the initial state (v0, C0_11), shape (4,)."""
-    init = scenario.initial
-    return np.array([*init.velocity, init.dcm[0][0]], dtype=float)

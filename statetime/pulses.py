@@ -1,121 +1,17 @@
-"""Laser pulse trains: parsing the ``[pulses]`` table and the jumps a pulse causes.
+"""The jumps a laser pulse causes (formulation.md, section 2).
 
 A pulse h at t_h carries a linear impulse G_h and an angular impulse H_h, both in D
 components. Across it x and C are continuous and
 
-    v+ = v- + C G_h / m,        omega+ = omega- + I^-1 H_h       (formulation.md, section 2)
+    v+ = v- + C G_h / m,        omega+ = omega- + I^-1 H_h
+
+The ``[pulses]`` table is read by :mod:`statetime.scenario_pulses`.
 """
 
 from __future__ import annotations
 
-import csv
-import math
-from pathlib import Path
-from typing import TYPE_CHECKING
-
 import numpy as np
 from numpy.typing import NDArray
-
-from statetime.errors import ScenarioError
-from statetime.scenario_model import Pulses
-
-if TYPE_CHECKING:
-    from statetime._parse import Table
-
-TABLE_COLUMNS = ("t", "G1", "G2", "G3", "H1", "H2", "H3")
-
-
-def parse_pulses(t: Table, duration: float, base_dir: Path) -> Pulses:
-    """Read ``[pulses]`` given as a regular train, an explicit list or a CSV table."""
-    forms = [name for name in ("start", "times", "table") if t.has(name)]
-    if not t.data:
-        return Pulses()
-    if len(forms) != 1:
-        t.fail(forms[1] if len(forms) > 1 else "start", "give exactly one of start (with rate), times or table")
-    form = forms[0]
-    if form == "table":
-        times, linear, angular = _read_table(t, base_dir)
-    else:
-        if form == "start":
-            times = _regular_train(t, duration)
-        else:
-            times = t.number_list("times")
-            if not times:
-                t.fail("times", "must list at least one pulse time")
-        linear = _per_pulse(t, "linear_impulse", len(times))
-        angular = _per_pulse(t, "angular_impulse", len(times))
-    t.finish()
-    key = "table" if form == "table" else ("times" if form == "times" else "start")
-    for i, th in enumerate(times):
-        if not 0.0 < th < duration:
-            where = f"{key}[{i}]" if form != "start" else key
-            t.fail(where, f"pulse at t = {th} s is not inside (0, duration = {duration})")
-    for i in range(1, len(times)):
-        if times[i] <= times[i - 1]:
-            t.fail(f"{key}[{i}]", "pulse times must be strictly increasing")
-    return Pulses(
-        times=tuple(float(v) for v in times),
-        linear_impulse=tuple(tuple(float(c) for c in g) for g in linear),
-        angular_impulse=tuple(tuple(float(c) for c in h) for h in angular),
-    )
-
-
-def _regular_train(t: Table, duration: float) -> list[float]:
-    start = t.number("start", positive=True)
-    rate = t.number("rate", required=True, positive=True)
-    if start >= duration:
-        t.fail("start", f"must be < duration = {duration}")
-    available = int(math.floor((duration - start) * rate - 1e-9)) + 1
-    if (start + (available - 1) / rate) >= duration:
-        available -= 1
-    count = t.integer("count", default=available, minimum=1)
-    if count > available:
-        t.fail("count", f"{count} pulses at {rate} Hz from {start} s do not fit before duration = {duration}")
-    return [start + i / rate for i in range(count)]
-
-
-def _per_pulse(t: Table, name: str, count: int) -> list[list[float]]:
-    value = t.raw(name, [0.0, 0.0, 0.0])
-    if isinstance(value, list) and value and all(isinstance(v, list) for v in value):
-        if len(value) != count:
-            t.fail(name, f"has {len(value)} triples for {count} pulses")
-        out = []
-        for i, row in enumerate(value):
-            key = f"{t.key(name)}[{i}]"
-            if len(row) != 3:
-                raise ScenarioError(t.source, key, "must have 3 entries")
-            out.append([t._check_number(f"{key}[{j}]", v, False, False) for j, v in enumerate(row)])
-        return out
-    triple = t.vector(name, 3, [0.0, 0.0, 0.0])
-    return [triple] * count
-
-
-def _read_table(t: Table, base_dir: Path) -> tuple[list[float], list[list[float]], list[list[float]]]:
-    name = t.string("table")
-    path = base_dir / name
-    try:
-        with path.open(newline="", encoding="utf-8") as handle:
-            rows = list(csv.reader(handle))
-    except OSError as exc:
-        t.fail("table", f"cannot read pulse table {path} ({exc.strerror})")
-    if not rows or tuple(c.strip() for c in rows[0]) != TABLE_COLUMNS:
-        t.fail("table", f"{path}: header must be {','.join(TABLE_COLUMNS)}")
-    times, linear, angular = [], [], []
-    for line, row in enumerate(rows[1:], start=2):
-        if not row:
-            continue
-        try:
-            values = [float(c) for c in row]
-        except ValueError:
-            t.fail("table", f"{path} line {line}: not a number")
-        if len(values) != 7 or not all(math.isfinite(v) for v in values):
-            t.fail("table", f"{path} line {line}: needs 7 finite numbers")
-        times.append(values[0])
-        linear.append(values[1:4])
-        angular.append(values[4:7])
-    if not times:
-        t.fail("table", f"{path}: no pulses")
-    return times, linear, angular
 
 
 def velocity_jump(dcm: NDArray, linear_impulse: NDArray, mass: float) -> NDArray:

@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-SNAP = 1e-9  # relative distance (of the duration) under which a grid time is a pulse time
+# Relative distance (of the duration) under which a spacing-grid time is a pulse time or the
+# final time: k * dt lands within a few ulps of them (60 * 0.005 = 0.30000000000000004).
+SNAP = 1e-9
 
 
 def breakpoints(scenario) -> NDArray:
@@ -21,9 +23,10 @@ def breakpoints(scenario) -> NDArray:
     return np.concatenate(([0.0], np.asarray(scenario.pulses.times, dtype=float), [scenario.duration]))
 
 
-def element_boundaries(scenario, elements_per_interval: int | None = None) -> NDArray:
-    """Element boundary times, shape (n_e + 1,), each interval split evenly."""
-    m = elements_per_interval or scenario.statetime.elements_per_interval
+def element_boundaries(scenario) -> NDArray:
+    """Element boundary times, shape (n_e + 1,): each interval between breakpoints split
+    into ``[statetime] elements_per_interval`` equal elements."""
+    m = scenario.statetime.elements_per_interval
     b = breakpoints(scenario)
     frac = np.arange(m) / m
     inner = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * frac[None, :]).ravel()
@@ -43,7 +46,7 @@ def sample_grid(scenario) -> tuple[NDArray, NDArray]:
         base = element_boundaries(scenario)
     else:
         dt = float(scenario.output.sample)
-        count = int(np.floor(scenario.duration / dt + 1e-9))
+        count = int(np.floor(scenario.duration / dt + SNAP))
         marks = np.concatenate((pulse_times, [scenario.duration]))
         grid = np.arange(count + 1) * dt
         # a grid point within rounding of a pulse (0.3 against 0.30000000000000004) is that pulse:

@@ -12,10 +12,10 @@ from pathlib import Path
 
 import numpy as np
 
-from statetime import pulses as _pulses
 from statetime._parse import Table
 from statetime.errors import ScenarioError
 from statetime.frames import dcm_from_tilt
+from statetime.quadrature import minimum_points
 from statetime.scenario_model import (  # noqa: F401  (re-exported: the public names of the model)
     AERO_MODELS,
     AXISYMMETRY_TOL,
@@ -26,6 +26,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     LINEARIZATIONS,
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
+    TRIANGLE_ROUNDING,
     Aero,
     Craft,
     Environment,
@@ -37,6 +38,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     Scenario,
     StatetimeSettings,
 )  # fmt: skip
+from statetime.scenario_pulses import parse_pulses
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -75,7 +77,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     environment = _environment(top.table("environment"))
     aero = _aero(top.table("aero"))
     initial = _initial(top.table("initial", required=True))
-    pulses = _pulses.parse_pulses(top.table("pulses"), duration, base_dir or Path("."))
+    pulses = parse_pulses(top.table("pulses"), duration, base_dir or Path("."))
     statetime = _statetime(top.table("statetime"))
     reference = _reference(top.table("reference"))
     output = _output(top.table("output"))
@@ -107,7 +109,7 @@ def _craft(t: Table) -> Craft:
             t.fail(f"inertia[{i}]", f"must be > 0, got {value}")
     for i in range(3):
         others = sum(inertia) - inertia[i]
-        if inertia[i] > others * (1 + 1e-12):
+        if inertia[i] > others * (1 + TRIANGLE_ROUNDING):
             t.fail(f"inertia[{i}]", f"violates the triangle inequality ({inertia[i]} > {others})")
     spin_rate = t.number("spin_rate", default=0.0)
     if spin_rate != 0 and abs(inertia[1] - inertia[2]) > AXISYMMETRY_TOL * inertia[1]:
@@ -185,7 +187,7 @@ def _statetime(t: Table) -> StatetimeSettings:
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
     )
-    minimum = -(-(3 * order + 1) // 2)
+    minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")
     t.finish()

@@ -35,6 +35,8 @@ EXUDYN_INTEGRATORS = (
 GATE_KEYS = ("height", "velocity", "drag", "angular_rate", "attitude")
 ORTHONORMAL_TOL = 1e-9  # bound on |C^T C - I| and |det C - 1| for an explicit dcm
 AXISYMMETRY_TOL = 1e-12  # relative bound on |I2 - I3| / I2 for a spinning body
+# a flat plate (I1 = I2 + I3) meets the triangle inequality with equality; allow its rounding
+TRIANGLE_ROUNDING = 1e-12
 
 
 @dataclass(frozen=True)

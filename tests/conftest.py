@@ -22,7 +22,7 @@ def scenario(name: str):
 @functools.cache
 def solved(name: str, solver: str):
     """One solve per (scenario, solver) for the whole test session."""
-    from reports.solvers import run_solver
+    from statetime.solvers import run_solver
 
     trajectory = run_solver(solver, scenario(name))
     assert trajectory.ok, trajectory.message

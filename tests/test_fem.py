@@ -9,13 +9,20 @@ import numpy as np
 import pytest
 from conftest import scenario, solved
 
-from reports.verify import refinement_sweep, study_scenario
+from reports.runner.verify import refinement_sweep
 from statetime.analytic import closed_form
-from statetime.fem import assembly
-from statetime.fem.basis import default_points, gauss_legendre, lagrange, legendre_tests
+from statetime.fem import assembly, band
+from statetime.fem.basis import lagrange, legendre_tests
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
-from statetime.fem.solver import initial_guess, solve
+from statetime.fem.solver import initial_guess
+from statetime.quadrature import default_points, gauss_legendre
+from statetime.solvers import get_solver
+from statetime.studies import order_study
+
+
+def solve(scenario, **options):
+    return get_solver("statetime").solve(scenario, **options)
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
@@ -43,17 +50,17 @@ def test_lagrange_basis(k):
 
 
 def small_problem(linearization="exact", kinematics="galerkin", order=2):
-    sc = study_scenario(linearization, kinematics, order, 2)
-    return Problem.from_scenario(sc)
+    sc = order_study(linearization, kinematics, order, 2)
+    return sc, Problem.from_scenario(sc)
 
 
 @pytest.mark.parametrize("linearization", ["exact", "sliding"])
 @pytest.mark.parametrize("kinematics", ["galerkin", "paper"])
 @pytest.mark.parametrize("order", [1, 2, 3])
 def test_jacobian_against_finite_differences(linearization, kinematics, order):
-    problem = small_problem(linearization, kinematics, order)
+    sc, problem = small_problem(linearization, kinematics, order)
     rng = np.random.default_rng(11)
-    u = initial_guess(problem) + 1e-3 * rng.standard_normal(problem.mesh.n_unknowns)
+    u = initial_guess(sc, problem) + 1e-3 * rng.standard_normal(problem.mesh.n_unknowns)
     r, jac = assembly.evaluate(problem, u, 0.7)
     dense = jac.csr().toarray()
     eps = 1e-6
@@ -76,7 +83,7 @@ def test_unknown_counts():
     assert mesh.n_elements == 13 * 38 == 494
     assert mesh.n_unknowns == 15 * 2 * mesh.n_elements == 14820  # "15,000 equations" in the paper
     for k in (1, 2, 3):
-        m = TemporalMesh.from_scenario(sc, order=k, elements_per_interval=5)
+        m = TemporalMesh.from_scenario(sc.with_statetime(order=k, elements_per_interval=5))
         assert m.n_unknowns == 15 * k * m.n_elements
         assert set(m.boundaries[m.pulse_nodes // k]) == set(sc.pulses.times)  # pulses on boundaries
 
@@ -149,11 +156,9 @@ def test_linear_solvers_agree(linear_solver):
 
 
 def test_sliding_solver_matches_sliding_reference():
-    from reference import solve_scipy
-
     sc = scenario("type200-reduced-spin")
     sc = sc.replace(aero=dataclasses.replace(sc.aero, linearization="sliding"))
-    a, b = solve(sc, throw=True), solve_scipy(sc, throw=True)
+    a, b = solve(sc, throw=True), get_solver("scipy").solve(sc, throw=True)
     assert np.abs(a.x[:, 0] - b.x[:, 0]).max() < 1e-5 and np.abs(a.v - b.v).max() < 1e-4
     assert max(a.info["newton_iterations"]) <= 5
 
@@ -180,12 +185,12 @@ def test_modified_newton_reuses_factorisations():
 
 def test_threaded_assembly_in_small_batches_is_identical(monkeypatch):
     """Chunk and sub-batch boundaries (and threads) must not change a single entry."""
-    problem = small_problem("sliding", "galerkin", 2)
-    u = initial_guess(problem) + 1e-3 * np.random.default_rng(2).standard_normal(problem.mesh.n_unknowns)
+    sc, problem = small_problem("sliding", "galerkin", 2)
+    u = initial_guess(sc, problem) + 1e-3 * np.random.default_rng(2).standard_normal(problem.mesh.n_unknowns)
     r_ref, j_ref = assembly.evaluate(problem, u, 1.0, threads=1)
     band_ref = j_ref.band.copy()
     monkeypatch.setattr(assembly, "CHUNK_ELEMENTS", 3)
-    monkeypatch.setattr(assembly, "SCATTER_ELEMENTS", 2)
+    monkeypatch.setattr(band, "SCATTER_ELEMENTS", 2)
     r, jac = assembly.evaluate(problem, u, 1.0, threads=2, workspace={"band": np.full_like(band_ref, np.nan)})
     assert np.array_equal(r, r_ref)
     assert np.array_equal(jac.band, band_ref)  # a reused, dirty buffer is fully overwritten

@@ -87,11 +87,11 @@ def test_exudyn_agrees_with_scipy(name):
 def test_sliding_references_agree():
     import dataclasses
 
-    from reference import solve_exudyn, solve_scipy
+    from statetime.solvers import get_solver
 
     sc = scenario("type200-reduced-spin")
     sc = sc.replace(aero=dataclasses.replace(sc.aero, linearization="sliding"))
-    a, b = solve_exudyn(sc, throw=True), solve_scipy(sc, throw=True)
+    a, b = get_solver("exudyn").solve(sc, throw=True), get_solver("scipy").solve(sc, throw=True)
     assert np.abs(a.x - b.x).max() < 1e-8 and np.abs(a.omega - b.omega).max() < 1e-5
     exact = solved("type200-reduced-spin", "scipy")
     assert np.abs(b.x[:, 0] - exact.x[:, 0]).max() > 1e-6  # the linearisation does change the flight
@@ -99,9 +99,10 @@ def test_sliding_references_agree():
 
 @pytest.mark.parametrize(("integrator", "step", "bound"), [("DOPRI5", 1e-3, 1e-11), ("GeneralizedAlpha", 1e-5, 1e-8)])
 def test_exudyn_other_integrators(integrator, step, bound):
-    from reference import solve_exudyn
+    from statetime.solvers import get_solver
 
     sc = scenario("type200-reduced-spin")
-    a, b = solve_exudyn(sc, integrator=integrator, step=step, throw=True), solved("type200-reduced-spin", "scipy")
+    a = get_solver("exudyn").solve(sc, integrator=integrator, step=step, throw=True)
+    b = solved("type200-reduced-spin", "scipy")
     assert a.info["settings"]["integrator"] == integrator
     assert np.abs(a.x - b.x).max() < bound  # measured 5.8e-13 (DOPRI5, rtol 1e-10), 2.1e-9 (implicit, h = 1e-5 s)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from conftest import scenario, solved
 
-from reports.verify import DEFAULT_LEVELS, refinement_sweep
-from statetime.fem.solver import solve
+from reports.runner.verify import DEFAULT_LEVELS, refinement_sweep
+from statetime.solvers import get_solver
 
 pytestmark = pytest.mark.slow
 
@@ -39,12 +39,11 @@ def test_sliding_converges_to_its_own_model_not_to_the_exact_one():
 def test_type200_3s_refinement_is_fourth_order():
     sc = scenario("type200-3s")
     ref = solved("type200-3s", "scipy")  # sampled on the bundled (fine) mesh
-    coarse = solve(sc.with_statetime(elements_per_interval=96), throw=True)
+    coarse = get_solver("statetime").solve(sc, elements_per_interval=96, throw=True)
     fine = solved("type200-3s", "statetime")  # 192 elements per interval
-    from reference.scipy_ref import solve as solve_scipy
-    from reports.metrics import error_series
+    from reports.compare.metrics import error_series
 
-    ref_coarse = solve_scipy(sc.with_statetime(elements_per_interval=96), throw=True)
+    ref_coarse = get_solver("scipy").solve(sc.with_statetime(elements_per_interval=96), throw=True)
     e1 = np.abs(error_series(coarse, ref_coarse)["height"][0]).max()
     e2 = np.abs(error_series(fine, ref)["height"][0]).max()
     assert abs(np.log2(e1 / e2) - 4.0) < 0.5, (e1, e2)

@@ -13,8 +13,8 @@ import pandas as pd
 import pytest
 from conftest import SCENARIOS
 
-from reports.metrics import pair_metrics
-from reports.suite import rebuild_reports, run_suite
+from reports.compare.metrics import pair_metrics
+from reports.runner.suite import rebuild_reports, run_suite
 
 FAST = [SCENARIOS / "ballistic-pulses.toml", SCENARIOS / "torque-free-top.toml"]
 
@@ -105,7 +105,8 @@ def test_report_rebuilds_without_solving(suite_dir, tmp_path, monkeypatch):
     def no_solving(*args, **kwargs):
         raise AssertionError("statetime report must not solve")
 
-    monkeypatch.setattr("reports.solvers.run_solver", no_solving)
+    monkeypatch.setattr("statetime.solvers.run_solver", no_solving)
+    monkeypatch.setattr("reports.runner.suite.run_solver", no_solving)
     assert rebuild_reports(copy) == 0
     assert (copy / "index.html").exists() and (copy / "torque-free-top" / "report.html").exists()
     a = pd.read_csv(suite_dir / "torque-free-top" / "metrics.csv")
@@ -156,7 +157,7 @@ def test_report_figures_load_in_headless_chromium(suite_dir, tmp_path):
 
 
 def test_verify_writes_order_table(tmp_path, monkeypatch):
-    import reports.verify as verify
+    import reports.runner.verify as verify
 
     monkeypatch.setattr(verify, "QUICK_LEVELS", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
     assert verify.run_verification(tmp_path, quick=True) == 0

@@ -62,8 +62,8 @@ def test_spacing_grid_snaps_to_pulse_times():
 
 
 def test_spacing_sampled_solvers_agree():
-    from reports.solvers import run_solver
     from statetime.scenario import OutputSettings
+    from statetime.solvers import run_solver
 
     sc = scenario("type200-reduced-spin").replace(output=OutputSettings(sample=0.005))
     st, ref = run_solver("statetime", sc), run_solver("scipy", sc)

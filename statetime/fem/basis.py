@@ -1,5 +1,6 @@
-"""Reference-element tables on [0, 1]: Gauss-Legendre rules, Lagrange shape functions on
-equally spaced nodes, and Legendre test polynomials (the ``galerkin`` kinematics tests)."""
+"""Reference-element tables on [0, 1]: Lagrange shape functions on equally spaced nodes and
+Legendre test polynomials (the ``galerkin`` kinematics tests), at the Gauss points of
+:mod:`statetime.quadrature`."""
 
 from __future__ import annotations
 
@@ -9,12 +10,7 @@ import numpy as np
 from numpy.polynomial import legendre
 from numpy.typing import NDArray
 
-
-def gauss_legendre(n: int) -> tuple[NDArray, NDArray]:
-    """n-point Gauss-Legendre rule on [0, 1]: points (n,), weights (n,) summing to 1.
-    Exact for polynomials of degree 2n - 1."""
-    x, w = legendre.leggauss(n)
-    return 0.5 * (x + 1.0), 0.5 * w
+from statetime.quadrature import default_points, gauss_legendre  # noqa: F401  (re-exported)
 
 
 def lagrange(order: int, xi: NDArray) -> tuple[NDArray, NDArray]:
@@ -71,9 +67,3 @@ def element_tables(order: int, points: int, kinematics: str) -> ElementTables:
         tests = psi.copy()
     _, d0 = lagrange(order, np.array([0.0]))
     return ElementTables(order=order, weights=w, psi=psi, dpsi=dpsi, tests=tests, dpsi_start=d0[0])
-
-
-def default_points(order: int) -> int:
-    """ceil((3k + 1) / 2) + 1 Gauss points: the polynomial terms exactly, one more for the
-    (non-polynomial) aerodynamic terms."""
-    return -(-(3 * order + 1) // 2) + 1

@@ -9,20 +9,39 @@ Newton and Euler and the Poisson tests tau_a (Legendre or psi, see ``basis``):
 
 The Jacobian is analytic: pointwise derivatives of the integrands with respect to
 (x', q', C, C') at the Gauss points, chained to the nodal unknowns by the shape functions.
-Arrays are element-first: ``Re[e, a, 15]``, ``Je[e, a, 15, b, 15]``.
+Arrays are element-first: ``Re[e, a, 15]``, ``Je[e, a, 15, b, 15]``; the 15 slots are the
+named fields of :mod:`statetime.state` (rows: Newton at X, Euler at Q, Poisson at C).
+The kernels do not know how their blocks are stored: that is the assembly's business.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime import aero as aero_model
+from statetime.aero import AeroModel, Loads
 from statetime.dynamics import despun_momentum
-from statetime.fem.mesh import NODE_SIZE
 from statetime.frames import cross_matrix
+from statetime.state import C11, NODE_SIZE, C, Q, X
 
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)
+
+
+@dataclass(frozen=True)
+class GaussFields:
+    """The interpolated fields of a batch of elements at the Gauss points, (n, G, ...):
+    v = x' (3), om = q' (3), cq = C (9), cd = C' (9), cmat = C (3, 3); h (n, 1, 1) the
+    element lengths; loads the aerodynamic loads (None when inactive)."""
+
+    v: NDArray
+    om: NDArray
+    cq: NDArray
+    cd: NDArray
+    cmat: NDArray
+    h: NDArray
+    loads: Loads | None
 
 
 def _integrate(weights: NDArray, pointwise: NDArray) -> NDArray:
@@ -34,41 +53,156 @@ def _integrate(weights: NDArray, pointwise: NDArray) -> NDArray:
     return out.reshape((n, na, nb) + rest)
 
 
-def _aero_terms(problem, ac, v, cmat, expansion):
-    """Force F_D, moment M_3 and their derivatives at the Gauss points."""
-    shape = v.shape[:-1]
-    zero3 = np.zeros(shape + (3,))
-    if not ac.active:
-        return zero3, np.zeros(shape), None
-    c11 = cmat[..., 0, 0]
-    if problem.sliding:
-        point = {key: val[:, None] for key, val in expansion.items()}
-        q, dq_dv, dq_dc, dq_dvh, dq_dch = aero_model.sliding(v, c11, point)
-        extra = (dq_dvh, dq_dch)
+def gauss_fields(tables, model: AeroModel, ye: NDArray, lengths: NDArray, expansion: dict | None) -> GaussFields:
+    """Fields at the Gauss points of elements with nodal values ``ye`` (n, k+1, 15).
+
+    ``expansion``: the sliding expansion point of each element (dict of (n, ...) arrays
+    from :meth:`AeroModel.expansion_values`), or None.
+    """
+    psi, dpsi = tables.psi, tables.dpsi
+    h = lengths[:, None, None]
+    v = np.einsum("gb,ebi->egi", dpsi, ye[..., X]) / h
+    om = np.einsum("gb,ebi->egi", dpsi, ye[..., Q]) / h
+    cq = np.einsum("gb,ebi->egi", psi, ye[..., C])
+    cd = np.einsum("gb,ebi->egi", dpsi, ye[..., C]) / h
+    cmat = cq.reshape(cq.shape[:2] + (3, 3))
+    point = None if expansion is None else {key: val[:, None] for key, val in expansion.items()}
+    loads = model.loads(v, cmat[..., 0, 0], point)
+    return GaussFields(v=v, om=om, cq=cq, cd=cd, cmat=cmat, h=h, loads=loads)
+
+
+def element_residual(problem, fields: GaussFields) -> NDArray:
+    """Element residual contributions, shape (n, k+1, 15)."""
+    tb = problem.tables
+    w, psi, dpsi, tests = tb.weights, tb.psi, tb.dpsi, tb.tests
+    m, inertia = problem.mass, problem.inertia
+    v, om, cmat, h = fields.v, fields.om, fields.cmat, fields.h
+    if fields.loads is None:
+        force, moment = np.zeros(v.shape), np.zeros(v.shape)
     else:
-        q, dq_dv, dq_dc = aero_model.exact(v, c11, ac)
-        extra = None
-    force, _ = aero_model.force_and_moment(q)
-    swap = np.array([[0.0, -1.0, 0.0], [-1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])  # F_D = swap @ (L, D, M)
-    derivs = {
-        "dF_dv": np.einsum("ij,...jk->...ik", swap, dq_dv),
-        "dF_dc": dq_dc @ swap.T,
-        "dM_dv": dq_dv[..., 2, :],
-        "dM_dc": dq_dc[..., 2],
-    }
-    if extra is not None:
-        derivs["dF_dext"] = np.stack([e @ swap.T for e in extra], axis=-1)  # (..., 3, 2)
-        derivs["dM_dext"] = np.stack([e[..., 2] for e in extra], axis=-1)  # (..., 2)
-    return force, q[..., 2], derivs
+        force, moment = fields.loads.force, fields.loads.moment
+    f = np.einsum("egij,egj->egi", cmat, force) + m * problem.gravity
+    gyro = np.cross(om, despun_momentum(om, inertia, problem.spin_rate)) - moment
+    poisson = (fields.cd.reshape(cmat.shape) - cmat @ cross_matrix(om)).reshape(fields.cq.shape)
+    wd, wp, wt = w[:, None] * dpsi, w[:, None] * psi, w[:, None] * tests
+    re = np.empty((v.shape[0], tb.order + 1, NODE_SIZE))
+    re[..., X] = -m * (wd.T @ v) - wp.T @ (h * f)
+    re[..., Q] = -(wd.T @ (inertia * om)) + wp.T @ (h * gyro)
+    re[..., C] = wt.T @ (h * poisson)
+    return re
 
 
-def element_terms(problem, ac, ye: NDArray, lengths: NDArray, expansion: dict | None, *, jacobian: bool):
+@dataclass(frozen=True)
+class _Weights:
+    """Quadrature weights of test-trial products, (G, k+1, k+1): w_pd = w psi_a psi_b',
+    w_pp = w psi_a psi_b, w_td / w_tp with the Poisson tests; stiff (k+1, k+1) =
+    INT psi_a' psi_b'; mass_t (k+1, k+1) = INT tau_a psi_b'."""
+
+    w_pd: NDArray
+    w_pp: NDArray
+    w_td: NDArray
+    w_tp: NDArray
+    stiff: NDArray
+    mass_t: NDArray
+
+    @classmethod
+    def of(cls, tb) -> _Weights:
+        w = tb.weights
+        wd, wp, wt = w[:, None] * tb.dpsi, w[:, None] * tb.psi, w[:, None] * tb.tests
+        return cls(
+            w_pd=np.einsum("ga,gb->gab", wp, tb.dpsi), w_pp=np.einsum("ga,gb->gab", wp, tb.psi),
+            w_td=np.einsum("ga,gb->gab", wt, tb.dpsi), w_tp=np.einsum("ga,gb->gab", wt, tb.psi),
+            stiff=np.einsum("ga,gb->ab", wd, tb.dpsi), mass_t=np.einsum("ga,gb->ab", wt, tb.dpsi),
+        )  # fmt: skip
+
+
+def _by_rows(block: NDArray) -> NDArray:
+    """(e, a, b, i, j) from _integrate -> (e, a, i, b, j), the element Jacobian's order."""
+    return block.transpose(0, 1, 3, 2, 4)
+
+
+def _newton_blocks(je, problem, fields: GaussFields, wts: _Weights) -> None:
+    """d Rx / d (x, C): mass stiffness, aerodynamic force derivatives, C F_D."""
+    m, lengths = problem.mass, fields.h[:, 0, 0]
+    loads, cmat = fields.loads, fields.cmat
+    hh = lengths[:, None, None, None, None]
+    je[:, :, X, :, X] = -m * wts.stiff[None, :, None, :, None] * np.eye(3)[None, None, :, None, :] / hh
+    if loads is not None:
+        df_dv = np.einsum("egij,egjk->egik", cmat, loads.dF_dv)
+        je[:, :, X, :, X] -= _by_rows(_integrate(wts.w_pd, df_dv))
+    force = np.zeros(fields.v.shape) if loads is None else loads.force
+    df_dc = np.zeros(fields.cq.shape[:2] + (3, 9))
+    for i in range(3):
+        df_dc[..., i, 3 * i : 3 * i + 3] = force
+    if loads is not None:
+        df_dc[..., :, 0] += np.einsum("egij,egj->egi", cmat, loads.dF_dc)
+    je[:, :, X, :, C] = -_by_rows(_integrate(wts.w_pp, fields.h[..., None] * df_dc))
+
+
+def _euler_blocks(je, problem, fields: GaussFields, wts: _Weights) -> None:
+    """d Rq / d (q, x, C11): stiffness, gyroscopic terms, aerodynamic moment derivatives."""
+    inertia, lengths = problem.inertia, fields.h[:, 0, 0]
+    om, loads = fields.om, fields.loads
+    hh = lengths[:, None, None, None, None]
+    hvec = despun_momentum(om, inertia, problem.spin_rate)
+    dg_dw = cross_matrix(om) * inertia[None, None, None, :] - cross_matrix(hvec)
+    je[:, :, Q, :, Q] = -wts.stiff[None, :, None, :, None] * np.diag(inertia)[None, None, :, None, :] / hh
+    je[:, :, Q, :, Q] += _by_rows(_integrate(wts.w_pd, dg_dw))
+    if loads is not None:
+        for i in loads.moment_rows:  # only the components of M_D that can be non-zero
+            row = Q.start + i
+            je[:, :, row, :, X] -= _integrate(wts.w_pd, loads.dM_dv[..., i, :])
+            je[:, :, row, :, C11] -= _integrate(wts.w_pp, lengths[:, None] * loads.dM_dc[..., i])
+
+
+def _poisson_blocks(je, fields: GaussFields, wts: _Weights) -> None:
+    """d RC / d (C, C', q'): d/dC' = identity, d/dC = -kron(I3, [w x]^T), d/dw_k = -C E_k."""
+    cq, cmat = fields.cq, fields.cmat
+    je[:, :, C, :, C] = wts.mass_t[None, :, None, :, None] * np.eye(9)[None, None, :, None, :]
+    dp_dc = np.zeros(cq.shape[:2] + (9, 9))
+    wxt = np.swapaxes(cross_matrix(fields.om), -1, -2)
+    for i in range(3):
+        dp_dc[..., 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = -wxt
+    je[:, :, C, :, C] += _by_rows(_integrate(wts.w_tp, fields.h[..., None] * dp_dc))
+    dp_dw = -np.einsum("egij,kjl->egilk", cmat, GENERATORS).reshape(cq.shape[:2] + (9, 3))
+    je[:, :, C, :, Q] = _by_rows(_integrate(wts.w_td, dp_dw))
+
+
+def expansion_columns(problem, fields: GaussFields) -> NDArray | None:
+    """d re / d (V_h, c_h), shape (n, k+1, 15, 2), for the sliding model (else None)."""
+    loads = fields.loads
+    if loads is None or loads.dF_dext is None:
+        return None
+    wp = problem.tables.weights[:, None] * problem.tables.psi
+    h = fields.h
+    n, k1 = fields.v.shape[0], problem.tables.order + 1
+    je_ext = np.zeros((n, k1, NODE_SIZE, 2))
+    df_dext = np.einsum("egij,egjk->egik", fields.cmat, loads.dF_dext)
+    je_ext[:, :, X, :] = -np.einsum("ga,egik->eaik", wp, h[..., None] * df_dext)
+    for i in loads.moment_rows:
+        je_ext[:, :, Q.start + i, :] = -(wp.T @ (h * loads.dM_dext[..., i, :]))
+    return je_ext
+
+
+def element_jacobian(problem, fields: GaussFields) -> NDArray:
+    """Exact element Jacobian d re / d ye, shape (n, k+1, 15, k+1, 15)."""
+    k1 = problem.tables.order + 1
+    je = np.zeros((fields.v.shape[0], k1, NODE_SIZE, k1, NODE_SIZE))
+    wts = _Weights.of(problem.tables)
+    _newton_blocks(je, problem, fields, wts)
+    _euler_blocks(je, problem, fields, wts)
+    _poisson_blocks(je, fields, wts)
+    return je
+
+
+def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, expansion: dict | None, *,
+                  jacobian: bool):  # fmt: skip
     """Residual (and Jacobian) contributions of a batch of elements.
 
     Parameters
     ----------
     problem : Problem
-    ac : AeroConstants - at the current continuation scale.
+    model : AeroModel - at the current continuation scale.
     ye : ndarray, shape (n, k+1, 15) - nodal values of the elements.
     lengths : ndarray, shape (n,) - element lengths, s.
     expansion : dict of (n, ...) arrays or None - sliding expansion point per element.
@@ -79,74 +213,8 @@ def element_terms(problem, ac, ye: NDArray, lengths: NDArray, expansion: dict | 
     re : (n, k+1, 15); je : (n, k+1, 15, k+1, 15) or None;
     je_ext : (n, k+1, 15, 2) or None - d re / d (V_h, c_h) for the sliding model.
     """
-    tb = problem.tables
-    w, psi, dpsi, tests = tb.weights, tb.psi, tb.dpsi, tb.tests
-    m, inertia, spin = problem.mass, problem.inertia, problem.spin_rate
-    h = lengths[:, None, None]
-    v = np.einsum("gb,ebi->egi", dpsi, ye[..., 0:3]) / h
-    om = np.einsum("gb,ebi->egi", dpsi, ye[..., 3:6]) / h
-    cq = np.einsum("gb,ebi->egi", psi, ye[..., 6:15])
-    cd = np.einsum("gb,ebi->egi", dpsi, ye[..., 6:15]) / h
-    cmat = cq.reshape(cq.shape[:2] + (3, 3))
-    force, moment3, ad = _aero_terms(problem, ac, v, cmat, expansion)
-
-    f = np.einsum("egij,egj->egi", cmat, force) + m * problem.gravity
-    hvec = despun_momentum(om, inertia, spin)
-    gyro = np.cross(om, hvec)
-    gyro[..., 2] -= moment3
-    wx = cross_matrix(om)
-    poisson = (cd.reshape(cmat.shape) - cmat @ wx).reshape(cq.shape)
-
-    wd, wp, wt = w[:, None] * dpsi, w[:, None] * psi, w[:, None] * tests
-    re = np.empty(ye.shape[:1] + (tb.order + 1, NODE_SIZE))
-    re[..., 0:3] = -m * (wd.T @ v) - wp.T @ (h * f)
-    re[..., 3:6] = -(wd.T @ (inertia * om)) + wp.T @ (h * gyro)
-    re[..., 6:15] = wt.T @ (h * poisson)
+    fields = gauss_fields(problem.tables, model, ye, lengths, expansion)
+    re = element_residual(problem, fields)
     if not jacobian:
         return re, None, None
-
-    n, k1 = ye.shape[0], tb.order + 1
-    hh = lengths[:, None, None, None, None]
-    w_pd = np.einsum("ga,gb->gab", wp, dpsi)  # test psi_a, trial derivative psi_b'
-    w_pp = np.einsum("ga,gb->gab", wp, psi)
-    w_td = np.einsum("ga,gb->gab", wt, dpsi)
-    w_tp = np.einsum("ga,gb->gab", wt, psi)
-    stiff = np.einsum("ga,gb->ab", wd, dpsi)  # INT psi_a' psi_b' dxi
-    je = np.zeros((n, k1, NODE_SIZE, k1, NODE_SIZE))
-    eye3 = np.eye(3)
-    # Newton rows
-    je[:, :, 0:3, :, 0:3] = -m * stiff[None, :, None, :, None] * eye3[None, None, :, None, :] / hh
-    if ad is not None:
-        df_dv = np.einsum("egij,egjk->egik", cmat, ad["dF_dv"])
-        je[:, :, 0:3, :, 0:3] -= _integrate(w_pd, df_dv).transpose(0, 1, 3, 2, 4)
-    df_dc = np.zeros(cq.shape[:2] + (3, 9))
-    for i in range(3):
-        df_dc[..., i, 3 * i : 3 * i + 3] = force
-    if ad is not None:
-        df_dc[..., :, 0] += np.einsum("egij,egj->egi", cmat, ad["dF_dc"])
-    je[:, :, 0:3, :, 6:15] = -_integrate(w_pp, h[..., None] * df_dc).transpose(0, 1, 3, 2, 4)
-    # Euler rows
-    dg_dw = wx * inertia[None, None, None, :] - cross_matrix(hvec)
-    je[:, :, 3:6, :, 3:6] = -stiff[None, :, None, :, None] * np.diag(inertia)[None, None, :, None, :] / hh
-    je[:, :, 3:6, :, 3:6] += _integrate(w_pd, dg_dw).transpose(0, 1, 3, 2, 4)
-    if ad is not None:
-        je[:, :, 5, :, 0:3] -= _integrate(w_pd, ad["dM_dv"])
-        je[:, :, 5, :, 6] -= _integrate(w_pp, lengths[:, None] * ad["dM_dc"])
-    # Poisson rows: d/dC' = identity, d/dC = -kron(I3, [w x]^T), d/dw_k = -C E_k
-    mass_t = np.einsum("ga,gb->ab", wt, dpsi)
-    je[:, :, 6:15, :, 6:15] = mass_t[None, :, None, :, None] * np.eye(9)[None, None, :, None, :]
-    dp_dc = np.zeros(cq.shape[:2] + (9, 9))
-    wxt = np.swapaxes(wx, -1, -2)
-    for i in range(3):
-        dp_dc[..., 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = -wxt
-    je[:, :, 6:15, :, 6:15] += _integrate(w_tp, h[..., None] * dp_dc).transpose(0, 1, 3, 2, 4)
-    dp_dw = -np.einsum("egij,kjl->egilk", cmat, GENERATORS).reshape(cq.shape[:2] + (9, 3))
-    je[:, :, 6:15, :, 3:6] = _integrate(w_td, dp_dw).transpose(0, 1, 3, 2, 4)
-
-    je_ext = None
-    if ad is not None and "dF_dext" in ad:
-        je_ext = np.zeros((n, k1, NODE_SIZE, 2))
-        df_dext = np.einsum("egij,egjk->egik", cmat, ad["dF_dext"])
-        je_ext[:, :, 0:3, :] = -np.einsum("ga,egik->eaik", wp, h[..., None] * df_dext)
-        je_ext[:, :, 5, :] = -(wp.T @ (h * ad["dM_dext"]))
-    return re, je, je_ext
+    return re, element_jacobian(problem, fields), expansion_columns(problem, fields)

@@ -24,6 +24,7 @@ from statetime.errors import SolverError
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
 GMRES_RESTART = 200  # Krylov vectors kept between restarts
+GMRES_MAXITER = 5  # restart cycles: up to 1,000 iterations, against the paper's "a few hundred iterates"
 GMRES_ACCEPT = 10.0  # a true relative residual within this factor of rtol is accepted at the floor
 CORRECTION_RTOL = 1e-13  # relative size of the last refinement correction (far below newton_tol)
 CORRECTION_MAXITER = 30  # refinement sweeps for the sliding coupling
@@ -116,7 +117,7 @@ class SparseLU(_Counting):
 class GmresILU(_Counting):
     """GMRES on J with an ILU preconditioner of B (the seed paper's choice)."""
 
-    def __init__(self, rtol: float = 1e-8, maxiter: int = 5) -> None:
+    def __init__(self, rtol: float = 1e-8, maxiter: int = GMRES_MAXITER) -> None:
         super().__init__()
         self.rtol = rtol
         self.maxiter = maxiter

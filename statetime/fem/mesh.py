@@ -13,9 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.sampling import element_boundaries
-
-NODE_SIZE = 15  # x (3), q (3), C (9) per node
-X, Q, C = slice(0, 3), slice(3, 6), slice(6, 15)
+from statetime.state import NODE_SIZE
 
 
 @dataclass(frozen=True)
@@ -56,10 +54,11 @@ class TemporalMesh:
         return NODE_SIZE * (self.n_nodes - 1)
 
     @classmethod
-    def from_scenario(cls, scenario, *, order: int | None = None, elements_per_interval: int | None = None):
-        k = order or scenario.statetime.order
-        m = elements_per_interval or scenario.statetime.elements_per_interval
-        bounds = element_boundaries(scenario, m)
+    def from_scenario(cls, scenario) -> TemporalMesh:
+        """The mesh of ``[statetime] order`` and ``elements_per_interval``."""
+        k = scenario.statetime.order
+        m = scenario.statetime.elements_per_interval
+        bounds = element_boundaries(scenario)
         lengths = np.diff(bounds)
         n_e = len(lengths)
         frac = np.arange(k) / k

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem import assembly
-from statetime.fem.mesh import NODE_SIZE
+from statetime.state import NODE_SIZE, C, Q, X
 
 MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residual
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
@@ -34,20 +34,20 @@ class StageRecord:
 
 def scales(problem) -> tuple[NDArray, NDArray]:
     """Row scaling (15 N,) of the residual and column scaling (15 N,) of the step."""
-    sc, mesh = problem.scenario, problem.mesh
+    mesh = problem.mesh
     g_total = np.abs(problem.linear_impulse).sum() / problem.mass
-    v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * sc.duration + g_total, 1.0)
+    v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * problem.duration + g_total, 1.0)
     w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
     n = mesh.n_nodes - 1
     row_element = np.minimum(np.arange(n) // mesh.order, mesh.n_elements - 1)
     rows = np.empty((n, NODE_SIZE))
-    rows[:, 0:3] = 1.0 / (problem.mass * v_ref)
-    rows[:, 3:6] = 1.0 / (problem.inertia.max() * w_ref)
-    rows[:, 6:15] = 1.0 / (mesh.lengths[row_element] * w_ref)[:, None]
+    rows[:, X] = 1.0 / (problem.mass * v_ref)
+    rows[:, Q] = 1.0 / (problem.inertia.max() * w_ref)
+    rows[:, C] = 1.0 / (mesh.lengths[row_element] * w_ref)[:, None]
     cols = np.empty((n, NODE_SIZE))
-    cols[:, 0:3] = 1.0 / (v_ref * sc.duration)
-    cols[:, 3:6] = 1.0 / (w_ref * sc.duration)
-    cols[:, 6:15] = 1.0
+    cols[:, X] = 1.0 / (v_ref * problem.duration)
+    cols[:, Q] = 1.0 / (w_ref * problem.duration)
+    cols[:, C] = 1.0
     return rows.ravel(), cols.ravel()
 
 

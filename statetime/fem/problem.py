@@ -7,23 +7,25 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime import aero as aero_model
+from statetime.aero import AeroModel
 from statetime.dynamics import gravity_vector
-from statetime.fem.basis import ElementTables, default_points, element_tables
+from statetime.fem.basis import ElementTables, element_tables
 from statetime.fem.mesh import TemporalMesh
+from statetime.quadrature import default_points
 
 
 @dataclass(frozen=True)
 class Problem:
-    """Everything the residual needs besides the unknowns.
+    """Everything the residual needs besides the unknowns; built from a resolved scenario.
 
-    inertia (3,) kg m^2; spin_rate rad/s; gravity (3,) m/s^2 in N; x0, v0 (3,) in N;
-    w0 (3,) rad/s in D; c0 (3, 3); impulses G, H (P, 3) in D components.
+    duration s; inertia (3,) kg m^2; spin_rate rad/s; gravity (3,) m/s^2 in N; x0, v0 (3,)
+    in N; w0 (3,) rad/s in D; c0 (3, 3); impulses G, H (P, 3) in D components; model: the
+    aerodynamic model at full scale (:meth:`aero` scales it for continuation).
     """
 
-    scenario: object
     mesh: TemporalMesh
     tables: ElementTables
+    duration: float
     mass: float
     inertia: NDArray
     spin_rate: float
@@ -34,36 +36,36 @@ class Problem:
     c0: NDArray
     linear_impulse: NDArray
     angular_impulse: NDArray
-    sliding: bool
+    model: AeroModel
 
     @classmethod
-    def from_scenario(cls, scenario, *, order=None, elements_per_interval=None, kinematics=None,
-                      quadrature_points=None) -> Problem:  # fmt: skip
+    def from_scenario(cls, scenario) -> Problem:
+        """The discretisation that ``scenario``'s ``[statetime]`` settings describe."""
         st = scenario.statetime
-        mesh = TemporalMesh.from_scenario(scenario, order=order, elements_per_interval=elements_per_interval)
-        points = quadrature_points or st.quadrature_points or default_points(mesh.order)
+        mesh = TemporalMesh.from_scenario(scenario)
+        points = st.quadrature_points or default_points(mesh.order)
         init, craft = scenario.initial, scenario.craft
         _, g_imp, h_imp = scenario.pulses.arrays()
         return cls(
-            scenario=scenario,
             mesh=mesh,
-            tables=element_tables(mesh.order, points, kinematics or st.kinematics),
+            tables=element_tables(mesh.order, points, st.kinematics),
+            duration=scenario.duration,
             mass=craft.mass,
             inertia=np.asarray(craft.inertia, dtype=float),
             spin_rate=craft.spin_rate,
-            gravity=gravity_vector(scenario),
+            gravity=gravity_vector(scenario.environment.gravity),
             x0=np.asarray(init.position, dtype=float),
             v0=np.asarray(init.velocity, dtype=float),
             w0=np.asarray(init.angular_velocity, dtype=float),
             c0=np.asarray(init.dcm, dtype=float),
             linear_impulse=g_imp,
             angular_impulse=h_imp,
-            sliding=scenario.aero.active and scenario.aero.linearization == "sliding",
+            model=AeroModel.from_scenario(scenario),
         )
 
-    def aero(self, scale: float) -> aero_model.AeroConstants:
-        """Aerodynamic constants with every coefficient scaled by ``scale`` (continuation)."""
-        return aero_model.AeroConstants.from_scenario(self.scenario, scale)
+    def aero(self, scale: float) -> AeroModel:
+        """The aerodynamic model with every coefficient scaled by ``scale`` (continuation)."""
+        return self.model.scaled(scale)
 
     def prescribed_node(self) -> NDArray:
         """Node 0's values (x0, q0 = 0, C0), shape (15,)."""

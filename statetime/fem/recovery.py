@@ -16,7 +16,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem import assembly
+from statetime.fem.basis import lagrange
 from statetime.fem.element import element_terms
+from statetime.state import C, Q, X
 
 
 def boundary_rates(problem, nodal: NDArray, scale: float = 1.0) -> tuple[NDArray, NDArray, NDArray, NDArray]:
@@ -29,22 +31,17 @@ def boundary_rates(problem, nodal: NDArray, scale: float = 1.0) -> tuple[NDArray
     v_end, w_end : ndarray, shape (n_e, 3) - v(t_e+1 -) and omega(t_e+1 -) at its end.
     """
     mesh = problem.mesh
-    ac = problem.aero(scale)
-    expansion = None
-    if problem.sliding and ac.active:
-        _, _, point = assembly.expansion_points(problem, ac, nodal)
-        expansion = {key: val[mesh.element_interval] for key, val in point.items()}
+    model = problem.aero(scale)
+    expansion = assembly.element_expansions(problem, model, nodal)
     ye = nodal[mesh.element_nodes]
-    re, _, _ = element_terms(problem, ac, ye, mesh.lengths, expansion, jacobian=False)
+    re, _, _ = element_terms(problem, model, ye, mesh.lengths, expansion, jacobian=False)
     k = mesh.order
     m, inertia = problem.mass, problem.inertia
-    return re[:, 0, 0:3] / m, re[:, 0, 3:6] / inertia, -re[:, k, 0:3] / m, -re[:, k, 3:6] / inertia
+    return re[:, 0, X] / m, re[:, 0, Q] / inertia, -re[:, k, X] / m, -re[:, k, Q] / inertia
 
 
 def interpolate(problem, nodal: NDArray, times: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
     """x, v = x', omega = q' and C of the interpolant at ``times`` (inside elements)."""
-    from statetime.fem.basis import lagrange
-
     mesh = problem.mesh
     e = np.clip(np.searchsorted(mesh.boundaries, times, side="right") - 1, 0, mesh.n_elements - 1)
     xi = (times - mesh.boundaries[e]) / mesh.lengths[e]
@@ -52,4 +49,4 @@ def interpolate(problem, nodal: NDArray, times: NDArray) -> tuple[NDArray, NDArr
     ye = nodal[mesh.element_nodes[e]]
     vals = np.einsum("nb,nbc->nc", psi, ye)
     ders = np.einsum("nb,nbc->nc", dpsi, ye) / mesh.lengths[e][:, None]
-    return vals[:, 0:3], ders[:, 0:3], ders[:, 3:6], vals[:, 6:15].reshape(-1, 3, 3)
+    return vals[:, X], ders[:, X], ders[:, Q], vals[:, C].reshape(-1, 3, 3)

@@ -1,6 +1,5 @@
 """The state-time solver: one sparse nonlinear system over the whole flight.
 
-``solve(scenario, **options) -> Trajectory``, the same shape as every reference solver.
 The initial guess is the analytic solution of the unforced problem (no gravity, no
 aerodynamics, pulses included; ``statetime.analytic``); then the paper's continuation over
 the aerodynamic scale c0 = 0 .. cn = 1. Every stage runs Newton on all 15 k n_e unknowns
@@ -15,18 +14,61 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.analytic import closed_form
-from statetime.errors import ConvergenceError, SolverError
+from statetime.errors import ConvergenceError
 from statetime.fem import assembly
+from statetime.fem.band import bandwidths
 from statetime.fem.linear import make_linear_solver
 from statetime.fem.newton import StageRecord, newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.recovery import boundary_rates, interpolate
-from statetime.postprocess import trajectory_from_states
-from statetime.runinfo import measured
-from statetime.sampling import sample_grid
-from statetime.trajectory import Trajectory
+from statetime.frames import orthogonality_defect
+from statetime.solvers import Run, Solver, States
+from statetime.state import C, X
 
-SOLVER = "statetime"
+# A sample time within this fraction of the final time of an element boundary is that
+# boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
+BOUNDARY_MATCH = 1e-12
+
+
+class StateTimeSolver(Solver):
+    """Galerkin finite elements in time over the whole flight, Newton with continuation."""
+
+    name = "statetime"
+    label = "state-time"
+    style = {"color": "C0", "lw": 1.6}
+    role = "state-time"
+    gated = True
+    trace_memory = True
+    options = {
+        "order": "statetime.order", "elements_per_interval": "statetime.elements_per_interval",
+        "kinematics": "statetime.kinematics", "linear_solver": "statetime.linear_solver",
+        "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
+        "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
+        "continuation": "statetime.continuation", "threads": None,
+    }  # fmt: skip
+
+    def settings(self, run: Run) -> dict:
+        st = run.scenario.statetime
+        return {"order": st.order, "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
+                "continuation": list(st.continuation), "newton_tol": st.newton_tol, "max_newton": st.max_newton,
+                "linear_solver": st.linear_solver, "newton": st.newton,
+                "aero_linearization": run.scenario.aero.linearization}  # fmt: skip
+
+    def _solve(self, run: Run, info: dict) -> States:
+        threads = run.options.get("threads")
+        solution = solve_nodal(run.scenario, threads=threads)
+        problem, mesh = solution.problem, solution.problem.mesh
+        info.update(
+            threads=assembly.resolve_threads(threads),
+            unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
+            quadrature_points=len(problem.tables.weights), bandwidths=list(bandwidths(mesh.order)),
+            newton_iterations=[r.iterations for r in solution.stages],
+            final_residual=solution.stages[-1].residuals[-1],
+            stages=[r.as_dict() for r in solution.stages], linear=solution.linear_stats,
+        )  # fmt: skip
+        states = sample(solution, run.t, run.side)
+        info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
+        return states
 
 
 @dataclass(frozen=True)
@@ -48,31 +90,29 @@ class StateTimeSolution:
         w_pre = np.vstack((self.problem.w0[None], w_end))
         v_post = np.vstack((self.problem.v0[None], v_start[1:], v_end[-1:]))
         w_post = np.vstack((self.problem.w0[None], w_start[1:], w_end[-1:]))
-        return self.nodal[bnodes, 0:3], self.nodal[bnodes, 6:15].reshape(-1, 3, 3), (v_pre, v_post), (w_pre, w_post)
+        return self.nodal[bnodes, X], self.nodal[bnodes, C].reshape(-1, 3, 3), (v_pre, v_post), (w_pre, w_post)
 
 
-def initial_guess(problem: Problem) -> NDArray:
+def initial_guess(scenario, problem: Problem) -> NDArray:
     """Unknowns (15 N,) of the unforced closed form (no gravity, no aerodynamics, pulses)."""
-    cf = closed_form(problem.scenario, problem.mesh.node_times, gravity=False, inertia=problem.inertia)
+    cf = closed_form(scenario, problem.mesh.node_times, gravity=False, inertia=problem.inertia)
     nodal = np.hstack((cf.x, cf.q, cf.dcm.reshape(-1, 9)))
     return nodal[1:].ravel()
 
 
-def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=None, linear_solver=None,
-                quadrature_points=None, newton=None, threads=None) -> StateTimeSolution:  # fmt: skip
-    """Solve and return the nodal solution. Raises ConvergenceError if a stage fails."""
+def solve_nodal(scenario, *, threads: int | None = None) -> StateTimeSolution:
+    """Solve a resolved scenario and return the nodal solution. Raises ConvergenceError if
+    a stage fails."""
     st = scenario.statetime
-    opts = {"order": order, "elements_per_interval": elements_per_interval, "kinematics": kinematics,
-            "quadrature_points": quadrature_points}  # fmt: skip
-    problem = Problem.from_scenario(scenario, **opts)
-    linear = make_linear_solver(linear_solver or st.linear_solver, st.gmres_tol)
-    u = initial_guess(problem)
+    problem = Problem.from_scenario(scenario)
+    linear = make_linear_solver(st.linear_solver, st.gmres_tol)
+    u = initial_guess(scenario, problem)
     records = []
     for scale in st.continuation:
         record = StageRecord(scale=float(scale))
         records.append(record)
         u = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
-                         reuse=(newton or st.newton) == "modified", threads=threads)  # fmt: skip
+                         reuse=st.newton == "modified", threads=threads)  # fmt: skip
         if not record.converged:
             raise ConvergenceError(
                 f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
@@ -83,48 +123,14 @@ def solve_nodal(scenario, *, order=None, elements_per_interval=None, kinematics=
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
 
 
-def solve(scenario, *, throw: bool = False, **options) -> Trajectory:
-    """Solve ``scenario`` by the state-time method and sample it on the scenario's grid.
-
-    Options (keyword-only) override ``[statetime]``: order, elements_per_interval,
-    kinematics, linear_solver, quadrature_points, newton ("full" or "modified"); ``threads``
-    sets the assembly threads (default $STATETIME_THREADS, else every core). With ``throw=False`` (default) a solve
-    that does not converge returns a failed Trajectory with the reason; ``throw=True``
-    raises :class:`ConvergenceError`.
-    """
-    st = scenario.statetime
-    settings = {"order": st.order, "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
-                "continuation": list(st.continuation), "newton_tol": st.newton_tol, "max_newton": st.max_newton,
-                "linear_solver": st.linear_solver, "newton": st.newton,
-                "aero_linearization": scenario.aero.linearization}  # fmt: skip
-    settings.update({k: v for k, v in options.items() if v is not None})
-    info: dict = {"settings": settings}
-    try:
-        with measured(info, trace_memory=True):
-            solution = solve_nodal(scenario, **options)
-    except (ConvergenceError, SolverError) as exc:
-        if throw:
-            raise
-        return Trajectory.failed(SOLVER, str(exc), info)
+def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
+    """States at sample rows (t, side): boundary rows from the nodes and the recovered
+    one-sided rates, rows inside elements from the interpolant."""
     problem, mesh = solution.problem, solution.problem.mesh
-    info.update(
-        threads=assembly.resolve_threads(options.get("threads")),
-        unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
-        quadrature_points=len(problem.tables.weights), bandwidths=list(assembly.bandwidths(mesh.order)),
-        newton_iterations=[r.iterations for r in solution.stages],
-        final_residual=solution.stages[-1].residuals[-1],
-        stages=[r.as_dict() for r in solution.stages], linear=solution.linear_stats,
-    )  # fmt: skip
-    return _sample(scenario, solution, info)
-
-
-def _sample(scenario, solution: StateTimeSolution, info: dict) -> Trajectory:
-    problem, mesh = solution.problem, solution.problem.mesh
-    t, side = sample_grid(scenario)
     x_b, c_b, (v_pre, v_post), (w_pre, w_post) = solution.boundary_states()
     boundary = np.searchsorted(mesh.boundaries, t)
     at_boundary = (boundary < len(mesh.boundaries)) & np.isclose(
-        mesh.boundaries[np.minimum(boundary, len(mesh.boundaries) - 1)], t, rtol=0, atol=1e-12 * scenario.duration
+        mesh.boundaries[np.minimum(boundary, len(mesh.boundaries) - 1)], t, rtol=0, atol=BOUNDARY_MATCH * t[-1]
     )
     x, v, omega, dcm = interpolate(problem, solution.nodal, t)
     b = boundary[at_boundary]
@@ -137,8 +143,8 @@ def _sample(scenario, solution: StateTimeSolution, info: dict) -> Trajectory:
     v[np.flatnonzero(at_boundary)[plain]] = 0.5 * (v_pre[b[plain]] + v_post[b[plain]])
     omega[np.flatnonzero(at_boundary)[plain]] = 0.5 * (w_pre[b[plain]] + w_post[b[plain]])
     expansions = None
-    if problem.sliding:
-        v_h, c_h, _ = assembly.expansion_points(problem, problem.aero(1.0), solution.nodal)
+    model = problem.aero(1.0)
+    if model.sliding_active:
+        v_h, c_h, _ = assembly.expansion_points(problem, model, solution.nodal)
         expansions = np.column_stack((v_h, c_h))
-    info["max_orth_defect"] = float(np.max(np.linalg.norm(np.swapaxes(dcm, 1, 2) @ dcm - np.eye(3), axis=(1, 2))))
-    return trajectory_from_states(scenario, SOLVER, t, side, x, v, omega, dcm, expansions=expansions, info=info)
+    return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions)

@@ -10,11 +10,21 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from reports.metrics import PAIRS, error_series  # noqa: E402
+from reports.compare.metrics import error_series  # noqa: E402
+from statetime.solvers import comparison_pairs, solver_class  # noqa: E402
 
-STYLE = {"statetime": dict(color="C0", lw=1.6), "scipy": dict(color="k", lw=1.0, ls="--"),
-         "exudyn": dict(color="C3", lw=1.0, ls=":")}  # fmt: skip
-DPI = 110
+DPI = 110  # PNG resolution of every report figure
+
+
+def style(name: str) -> dict:
+    """Line keywords of a solver's curves, from its registered class."""
+    return dict(solver_class(name).style)
+
+
+def label(name: str) -> str:
+    return solver_class(name).label
+
+
 FIGURES = {
     "height": "Height x1 against time (paper Fig. 6)",
     "velocity_drag": "Vertical velocity and drag against time (paper Fig. 7)",
@@ -33,7 +43,7 @@ def _save(fig, path: Path) -> Path:
 def height_figure(trajectories: dict, path: Path) -> Path:
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for name, tr in trajectories.items():
-        ax.plot(tr.t, tr.x[:, 0], label=f"{name}: x1(T) = {tr.x[-1, 0]:.6f} m", **STYLE.get(name, {}))
+        ax.plot(tr.t, tr.x[:, 0], label=f"{label(name)}: x1(T) = {tr.x[-1, 0]:.6f} m", **style(name))
     ax.set(xlabel="t [s]", ylabel="height x1 [m]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -43,8 +53,8 @@ def height_figure(trajectories: dict, path: Path) -> Path:
 def velocity_drag_figure(trajectories: dict, path: Path) -> Path:
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     for name, tr in trajectories.items():
-        ax1.plot(tr.t, tr.v[:, 0], label=name, **STYLE.get(name, {}))
-        ax2.plot(tr.t, tr.drag, label=name, **STYLE.get(name, {}))
+        ax1.plot(tr.t, tr.v[:, 0], label=label(name), **style(name))
+        ax2.plot(tr.t, tr.drag, label=label(name), **style(name))
     ax1.set(ylabel="vertical velocity v1 [m/s]")
     ax2.set(xlabel="t [s]", ylabel="drag D [N]")
     for ax in (ax1, ax2):
@@ -57,7 +67,7 @@ def rates_figure(trajectories: dict, path: Path) -> Path:
     fig, axes = plt.subplots(3, 1, figsize=(7, 6), sharex=True)
     for name, tr in trajectories.items():
         for i, ax in enumerate(axes):
-            ax.plot(tr.t, tr.omega[:, i], label=name, **STYLE.get(name, {}))
+            ax.plot(tr.t, tr.omega[:, i], label=label(name), **style(name))
     for i, ax in enumerate(axes):
         ax.set(ylabel=f"omega{i + 1} [rad/s]")
         ax.grid(alpha=0.3)
@@ -73,16 +83,16 @@ def errors_figure(trajectories: dict, path: Path) -> Path:
     quantities = (("height", "|x1 error| [m]"), ("velocity", "|v error| [m/s]"),
                   ("angular_rate", "|omega error| [rad/s]"))  # fmt: skip
     fig, axes = plt.subplots(len(quantities), 1, figsize=(7, 6.5), sharex=True)
-    for a, b in PAIRS:
+    for a, b in comparison_pairs():
         if a not in trajectories or b not in trajectories:
             continue
         series = error_series(trajectories[a], trajectories[b])
         t = trajectories[a].t
         for ax, (q, _) in zip(axes, quantities, strict=True):
             err = np.abs(series[q][0])
-            ax.semilogy(t, np.maximum(err, 1e-17), lw=0.9, label=f"{a} vs {b}")
-    for ax, (_, label) in zip(axes, quantities, strict=True):
-        ax.set(ylabel=label)
+            ax.semilogy(t, np.maximum(err, 1e-17), lw=0.9, label=f"{label(a)} vs {label(b)}")
+    for ax, (_, ylabel) in zip(axes, quantities, strict=True):
+        ax.set(ylabel=ylabel)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")

@@ -12,8 +12,9 @@ import pandas as pd
 
 from statetime.errors import RunDataError
 from statetime.frames import symmetry_axis_angle
+from statetime.solvers import comparison_pairs, gate_pair
 
-PAIRS = (("statetime", "scipy"), ("statetime", "exudyn"), ("exudyn", "scipy"))
+SAME_TIMES = 1e-9  # s: two trajectories are on the same sample rows if their times agree to this
 # quantity -> (unit, description); "relative" is max error / max |reference value|
 QUANTITIES = {
     "height": ("m", "x1"),
@@ -24,7 +25,7 @@ QUANTITIES = {
     "transverse_rate": ("rad/s", "sqrt(w2^2 + w3^2)"),
     "attitude": ("rad", "angle between symmetry axes d1"),
 }
-# gate name -> (quantity, statistic) of the pair statetime-scipy
+# gate name -> (quantity, statistic) of the gate pair (the gated solver against the gate reference)
 GATES = {
     "height": ("height", "max_abs"),
     "velocity": ("velocity", "max_abs"),
@@ -36,7 +37,7 @@ GATES = {
 
 def error_series(target, reference) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per quantity: (signed or absolute error per row, reference value per row)."""
-    if len(target.t) != len(reference.t) or not np.allclose(target.t, reference.t, rtol=0, atol=1e-9):
+    if len(target.t) != len(reference.t) or not np.allclose(target.t, reference.t, rtol=0, atol=SAME_TIMES):
         raise RunDataError(f"{target.solver} and {reference.solver} are not sampled at the same times")
     trans = np.linalg.norm(target.omega[:, 1:], axis=1)
     trans_ref = np.linalg.norm(reference.omega[:, 1:], axis=1)
@@ -81,7 +82,7 @@ def scenario_metrics(trajectories: dict) -> pd.DataFrame:
     """Metrics for every available pair of converged solvers."""
     frames = [
         pair_metrics(trajectories[a], trajectories[b])
-        for a, b in PAIRS
+        for a, b in comparison_pairs()
         if a in trajectories and b in trajectories and trajectories[a].ok and trajectories[b].ok
     ]
     columns = ["pair", "quantity", "unit", "max_abs", "rms", "final", "relative", "t_worst"]
@@ -89,16 +90,19 @@ def scenario_metrics(trajectories: dict) -> pd.DataFrame:
 
 
 def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.DataFrame:
-    """Each gate of ``[gates]``: the measured value (state-time against SciPy), the limit,
-    and a status: "pass", "fail" (over the limit, or a solver it needs failed) or
-    "not run" (a solver it needs was not selected). ``passed`` is status == "pass"."""
+    """Each gate of ``[gates]``: the measured value (the gated solver against the gate
+    reference: state-time against SciPy), the limit, and a status: "pass", "fail" (over the
+    limit, or a solver it needs failed) or "not run" (a solver it needs was not selected).
+    ``passed`` is status == "pass"."""
     rows = []
+    needed = gate_pair()
+    pair = "-".join(needed)
     for gate, limit in scenario.gates.items():
         quantity, statistic = GATES[gate]
-        sel = metrics[(metrics["pair"] == "statetime-scipy") & (metrics["quantity"] == quantity)]
+        sel = metrics[(metrics["pair"] == pair) & (metrics["quantity"] == quantity)]
         value = float(sel[statistic].iloc[0]) if len(sel) else np.nan
-        absent = [s for s in ("statetime", "scipy") if s not in trajectories]
-        failed = [s for s in ("statetime", "scipy") if s in trajectories and not trajectories[s].ok]
+        absent = [s for s in needed if s not in trajectories]
+        failed = [s for s in needed if s in trajectories and not trajectories[s].ok]
         if absent and not failed:
             status, note = "not run", f"{', '.join(absent)} not selected"
         else:

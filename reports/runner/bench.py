@@ -1,13 +1,23 @@
 """``statetime bench``: wall time and peak memory of the solvers, printed as a table.
 
 Timings are measured in one process, one after the other, so that their ratios are
-meaningful on a shared machine; nothing here is asserted by the tests.
+meaningful on a shared machine; nothing here is asserted by the tests. Which sweeps apply
+to a solver (elements per interval, assembly threads) follows from the options its class
+declares.
 """
 
 from __future__ import annotations
 
-from reports.solvers import run_solver
 from statetime.scenario import load_scenario
+from statetime.solvers import solver_class
+
+
+def bench_cases(solver: str, elements, threads) -> list[dict]:
+    """The option sets to time for one solver: every (elements, threads) it accepts."""
+    options = solver_class(solver).options
+    levels = elements if (elements and "elements_per_interval" in options) else [None]
+    counts = threads if (threads and "threads" in options) else [None]
+    return [{"elements_per_interval": e, "threads": c} for e in levels for c in counts]
 
 
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None) -> int:
@@ -17,16 +27,15 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None) -> i
           f"{'traced MiB':>11s} {'process MiB':>12s} {'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
     status = 0
     for solver in solvers:
-        levels = elements if (solver == "statetime" and elements) else [scenario.statetime.elements_per_interval]
-        counts = (threads or [None]) if solver == "statetime" else [None]
-        for epi, count in [(e, c) for e in levels for c in counts]:
-            sc = scenario.with_statetime(elements_per_interval=epi)
-            options = {"threads": count} if solver == "statetime" and count else {}
-            traj = run_solver(solver, sc, **options)
+        cls = solver_class(solver)
+        for case in bench_cases(solver, elements, threads):
+            options = {k: v for k, v in case.items() if v is not None}
+            traj = cls().solve(scenario, **options)
             info = traj.info
             x1 = f"{traj.x[-1, 0]:.9f}" if traj.ok else "failed"
             status |= 0 if traj.ok else 1
-            print(f"{solver:10s} {epi if solver == 'statetime' else '-':>18} {info.get('threads', '-'):>8} "
+            epi = info.get("settings", {}).get("elements_per_interval", "-")
+            print(f"{solver:10s} {epi:>18} {info.get('threads', '-'):>8} "
                   f"{info.get('unknowns', '-'):>10} "
                   f"{info.get('wall_time_s', float('nan')):9.2f} "
                   f"{info.get('peak_memory_mb', float('nan')):11.0f} {info.get('peak_rss_mb', float('nan')):12.0f} "

@@ -10,8 +10,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from reports.pages import write_page  # noqa: E402
-from reports.verify import QUANTITIES  # noqa: E402
+from reports.compare.figures import DPI  # noqa: E402
+from reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
+from reports.compare.render import write_page  # noqa: E402
+
+QUANTITIES = ("position", "velocity", "attitude", "angular_rate")  # nodal quantities of a sweep
 
 
 def expected_order(sweep, quantity: str) -> float | None:
@@ -53,22 +56,22 @@ def write_verification_report(sweeps, out) -> Path:
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
     figure = out / "orders.png"
-    fig.savefig(figure, dpi=110)
+    fig.savefig(figure, dpi=DPI)
     plt.close(fig)
     pivot = table.pivot_table(index=["kinematics", "aero", "reference", "order_k"], columns="quantity",
                               values="observed_fit", aggfunc="first").reset_index()  # fmt: skip
-    blocks = [
-        ("p", "Refinement sweeps on the study problem (a reduced-spin lightcraft with aerodynamics, three "
-              "pulses, coning; 0.2 s). Errors are nodal (element boundaries) against SciPy DOP853 at rtol "
-              "1e-13; velocities and rates are the flux-recovered values. Orders are least-squares slopes."),
-        ("h", 2, "Observed orders"),
-        ("table", list(pivot.columns), pivot.values.tolist(), None),
-        ("h", 2, "All levels"),
-        ("table", ["kinematics", "aero", "reference", "k", "quantity", "elements per interval", "errors",
-                   "fit", "finest", "expected"], table.values.tolist(), None),
-        ("figure", figure, "Nodal errors against element length (log-log)"),
-    ]  # fmt: skip
-    write_page(out, "verification", "statetime verification: observed orders of convergence", blocks)
+    blocks = (
+        Paragraph.of("Refinement sweeps on the study problem (a reduced-spin lightcraft with aerodynamics, three "
+                     "pulses, coning; 0.2 s). Errors are nodal (element boundaries) against SciPy DOP853 at rtol "
+                     "1e-13; velocities and rates are the flux-recovered values. Orders are least-squares slopes."),
+        Heading(2, "Observed orders"),
+        Table.of(tuple(pivot.columns), pivot.values.tolist()),
+        Heading(2, "All levels"),
+        Table.of(("kinematics", "aero", "reference", "k", "quantity", "elements per interval", "errors", "fit",
+                  "finest", "expected"), table.values.tolist()),
+        Figure(figure, "Nodal errors against element length (log-log)"),
+    )  # fmt: skip
+    write_page(out, "verification", Page("statetime verification: observed orders of convergence", blocks))
     print(pivot.to_string(index=False))
     print(f"wrote {out / 'verification.html'}")
     return out

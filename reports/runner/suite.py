@@ -7,15 +7,19 @@ import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass
 from pathlib import Path
 
 from tqdm import tqdm
 
-from reports.metrics import gate_counts
-from reports.report import build_index, build_scenario_report, load_saved_scenario, save_scenario
-from reports.solvers import SOLVER_ORDER, SOLVERS
+from reports.compare.index_report import build_index
+from reports.compare.metrics import gate_counts
+from reports.compare.records import SCENARIO_FILE, RunOutcome, ScenarioSummary, load_saved_scenario, save_scenario
+from reports.compare.scenario_report import build_scenario_report
 from statetime.errors import RunDataError, ScenarioError
 from statetime.scenario import load_scenario, scenario_from_dict
+from statetime.solvers import run_solver, solver_names
+from statetime.trajectory import Trajectory
 
 DEFAULT_PATHS = (Path("scenarios"),)
 
@@ -41,20 +45,32 @@ def discover(paths) -> list:
     return scenarios
 
 
-def _solve_task(content: dict, source: str, solver: str, directory: str):
-    """Worker: rebuild the scenario, solve, write the run files. Returns a small summary."""
-    from reports.solvers import run_solver
+@dataclass(frozen=True)
+class SolveTask:
+    """One solver run for a worker process: the scenario as a document (picklable), its
+    source, the solver and the scenario's output folder."""
 
-    scenario = scenario_from_dict(content, source=source)
+    content: dict
+    source: str
+    solver: str
+    directory: str
+
+    @property
+    def label(self) -> str:
+        return f"{self.content['name']} / {self.solver}"
+
+
+def _solve_task(task: SolveTask) -> RunOutcome:
+    """Worker: rebuild the scenario, solve, write the run files."""
+    scenario = scenario_from_dict(task.content, source=task.source)
+    solver, directory = task.solver, task.directory
     start = time.perf_counter()
     try:
         trajectory = run_solver(solver, scenario)
     except Exception as exc:  # a crash inside a solver is a failed run, never a silent pass
-        from statetime.trajectory import Trajectory
-
         trajectory = Trajectory.failed(solver, f"{type(exc).__name__}: {exc}")
     trajectory.write(Path(directory) / solver, scenario)
-    return scenario.name, solver, trajectory.status, time.perf_counter() - start, trajectory.message
+    return RunOutcome(scenario.name, solver, trajectory.status, time.perf_counter() - start, trajectory.message)
 
 
 def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1) -> int:
@@ -65,7 +81,7 @@ def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1) -
     if not scenarios:
         print(f"statetime: error: no scenarios selected (tag {tag!r})", file=sys.stderr)
         return 2
-    solvers = [s for s in SOLVER_ORDER if s in (solvers or SOLVER_ORDER) and s in SOLVERS]
+    solvers = [s for s in solver_names() if s in (solvers or solver_names())]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tasks = []
@@ -74,7 +90,7 @@ def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1) -
         for stale in directory.glob("*/run.json"):
             stale.unlink()  # a solver not run this time must not leave an old result behind
         save_scenario(sc, directory)
-        tasks += [(sc.to_document(), sc.source, solver, str(directory)) for solver in solvers]
+        tasks += [SolveTask(sc.to_document(), sc.source, solver, str(directory)) for solver in solvers]
     start = time.perf_counter()
     results = _run_tasks(tasks, jobs)
     wall = time.perf_counter() - start
@@ -83,42 +99,40 @@ def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1) -
     return _report_outcome(summaries, results, out, wall)
 
 
-def _run_tasks(tasks, jobs: int) -> list:
+def _run_tasks(tasks: list[SolveTask], jobs: int) -> list[RunOutcome]:
     results = []
     bar = tqdm(total=len(tasks), desc="suite", unit="run", file=sys.stderr, dynamic_ncols=True)
     if jobs <= 1:
         for task in tasks:
-            bar.set_postfix_str(f"{task[0]['name']} / {task[2]}")
-            results.append(_solve_task(*task))
+            bar.set_postfix_str(task.label)
+            results.append(_solve_task(task))
             bar.update()
     else:  # processes share the cores: one assembly thread each unless the user says otherwise
         os.environ.setdefault("STATETIME_THREADS", "1")
         with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_solve_task, *task): task for task in tasks}
+            futures = {pool.submit(_solve_task, task): task for task in tasks}
             for future in as_completed(futures):
-                name, solver, status, seconds, _ = result = future.result()
-                bar.set_postfix_str(f"done {name} / {solver} ({status}, {seconds:.1f} s)")
+                result = future.result()
+                bar.set_postfix_str(f"done {result.scenario} / {result.solver} ({result.status}, "
+                                    f"{result.seconds:.1f} s)")  # fmt: skip
                 results.append(result)
                 bar.update()
     bar.close()
     return results
 
 
-def _report_outcome(summaries, results, out: Path, wall: float | None) -> int:
-    failed_runs = [(n, s, m) for n, s, status, _, m in results if status != "converged"]
-    failed_gates = []
+def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome], out: Path,
+                    wall: float | None) -> int:  # fmt: skip
+    failed_runs = [r for r in results if not r.ok]
+    failed_gates = [(s.scenario.name, g.gate, g.value, g.limit) for s in summaries
+                    for g in s.gates.itertuples() if g.status == "fail"]  # fmt: skip
     for s in summaries:
-        for g in s["gates"].itertuples():
-            if g.status == "fail":
-                failed_gates.append((s["scenario"].name, g.gate, g.value, g.limit))
-    for s in summaries:
-        gates = s["gates"]
-        passed, _, not_run = gate_counts(gates)
-        runs = ", ".join(f"{k} {'ok' if r.ok else 'FAILED'}" for k, r in s["runs"].items())
+        passed, _, not_run = gate_counts(s.gates)
+        runs = ", ".join(f"{k} {'ok' if r.ok else 'FAILED'}" for k, r in s.runs.items())
         extra = f" ({not_run} not run)" if not_run else ""
-        print(f"  {s['scenario'].name:24s} {runs:48s} gates {passed}/{len(gates)}{extra}")
-    for name, solver, message in failed_runs:
-        print(f"FAILED RUN  {name} / {solver}: {message}")
+        print(f"  {s.scenario.name:24s} {runs:48s} gates {passed}/{len(s.gates)}{extra}")
+    for r in failed_runs:
+        print(f"FAILED RUN  {r.scenario} / {r.solver}: {r.message}")
     for name, gate, value, limit in failed_gates:
         print(f"FAILED GATE {name}: {gate} = {value:.4g} > {limit:.4g}")
     timing = f" in {wall:.1f} s" if wall is not None else ""
@@ -130,12 +144,12 @@ def _report_outcome(summaries, results, out: Path, wall: float | None) -> int:
 def rebuild_reports(directory) -> int:
     """``statetime report DIR``: rebuild every page from saved runs, solving nothing."""
     directory = Path(directory)
-    folders = sorted(p.parent for p in directory.glob("*/scenario.json"))
+    folders = sorted(p.parent for p in directory.glob(f"*/{SCENARIO_FILE}"))
     if not folders:
         raise RunDataError(f"{directory}: no saved scenario runs (expected NAME/scenario.json)")
     summaries = [build_scenario_report(folder) for folder in folders]
-    results = [(s["scenario"].name, k, r.status, 0.0, r.message) for s in summaries for k, r in s["runs"].items()]
+    results = [outcome for s in summaries for outcome in s.outcomes()]
     build_index(directory, summaries)
     for s in summaries:
-        load_saved_scenario(s["directory"])  # the saved scenario must still validate
+        load_saved_scenario(s.directory)  # the saved scenario must still validate
     return _report_outcome(summaries, results, directory, None)

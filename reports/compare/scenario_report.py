@@ -1,0 +1,113 @@
+"""The report of one scenario, built from its saved runs (no solving)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from reports.compare.figures import FIGURES, scenario_figures
+from reports.compare.metrics import evaluate_gates, gate_counts, scenario_metrics
+from reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
+from reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
+from reports.compare.render import write_page
+from statetime.solvers import gate_pair, solver_class
+
+COST_COLUMNS = ("solver", "status", "wall time [s]", "peak memory [MiB]", "unknowns", "Newton iterations per stage",
+                "final residual", "settings / message")  # fmt: skip
+
+
+def build_scenario_report(directory: Path) -> ScenarioSummary:
+    """Metrics, gates, figures and pages of one scenario folder; returns its summary."""
+    scenario = load_saved_scenario(directory)
+    runs = load_runs(directory)
+    metrics = scenario_metrics(runs)
+    gates = evaluate_gates(scenario, metrics, runs)
+    metrics.to_csv(directory / "metrics.csv", index=False)
+    gates.to_csv(directory / "gates.csv", index=False)
+    figures = scenario_figures(runs, directory / "figures")
+    summary = ScenarioSummary(scenario=scenario, runs=runs, metrics=metrics, gates=gates, figures=figures,
+                              directory=directory)  # fmt: skip
+    target, reference = (solver_class(n).label for n in gate_pair())
+    page = Page(f"{scenario.name}: {target} against the references",
+                (*_header(summary), *_costs(summary), *_final_state(summary), *_gates(summary, target, reference),
+                 *_metrics(summary), *_figures(summary)))  # fmt: skip
+    write_page(directory, "report", page)
+    return summary
+
+
+def _header(s: ScenarioSummary) -> list:
+    sc = s.scenario
+    passed = not s.failed_runs and gate_counts(s.gates)[1] == 0
+    return [
+        Paragraph.of(Verdict(passed), f" - {sc.description}"),
+        Paragraph.of(
+            "Scenario ",
+            Code(sc.name),
+            ", content hash ",
+            Code(sc.content_hash),
+            ", source ",
+            Code(sc.source),
+            f", tags: {', '.join(sc.tags) or '-'}.",
+        ),  # fmt: skip
+        Heading(2, "Key parameters"),
+        Table.of(("parameter", "value"), _parameters(sc)),
+    ]
+
+
+def _parameters(sc) -> list:
+    pulses = sc.pulses
+    rate = f"{1.0 / np.diff(pulses.times).mean():.4g} Hz" if pulses.count > 1 else "-"
+    st, ref = sc.statetime, sc.reference
+    return [
+        ["duration [s]", sc.duration], ["mass [kg]", sc.craft.mass], ["inertia [kg m^2]", list(sc.craft.inertia)],
+        ["spin rate [rad/s]", sc.craft.spin_rate], ["pulses", f"{pulses.count} ({rate})"],
+        ["aerodynamics", f"{sc.aero.model} ({sc.aero.linearization})"],
+        ["state-time", f"order {st.order}, {st.elements_per_interval} elements per interval, {st.kinematics} "
+                       f"kinematics, continuation {list(st.continuation)}, {st.linear_solver} solver"],
+        ["references", f"SciPy {ref.scipy_method} rtol {ref.scipy_rtol:g}; Exudyn {ref.exudyn_integrator} "
+                       f"h = {ref.exudyn_step:g} s"],
+    ]  # fmt: skip
+
+
+def _costs(s: ScenarioSummary) -> list:
+    rows = []
+    for solver, r in s.runs.items():
+        info = r.info
+        settings = r.message if not r.ok else ", ".join(f"{k}={fmt(v)}" for k, v in info.get("settings", {}).items())
+        rows.append([solver, r.status, info.get("wall_time_s", np.nan), info.get("peak_memory_mb", np.nan),
+                     info.get("unknowns", "-"), info.get("newton_iterations", "-"),
+                     info.get("final_residual", np.nan), settings])  # fmt: skip
+    classes = ["pass" if r.ok else "fail" for r in s.runs.values()]
+    return [Heading(2, "Runs and costs"), Table.of(COST_COLUMNS, rows, classes)]
+
+
+def _final_state(s: ScenarioSummary) -> list:
+    rows = [[k, r.x[-1, 0], r.v[-1, 0], r.speed[-1], r.drag[-1]] for k, r in s.runs.items() if r.ok]
+    return [Heading(2, "Height at the final time (paper Fig. 6)"),
+            Table.of(("solver", "x1(T) [m]", "v1(T) [m/s]", "|v|(T) [m/s]", "drag(T) [N]"), rows)]  # fmt: skip
+
+
+def _gates(s: ScenarioSummary, target: str, reference: str) -> list:
+    blocks: list = [Heading(2, f"CI gates ({target} against {reference})")]
+    if not len(s.gates):
+        return blocks + [Paragraph.of("No gates are set for this scenario.")]
+    rows = [[g.gate, f"{g.quantity} ({g.statistic})", g.value, g.limit, g.status.upper(), g.note]
+            for g in s.gates.itertuples()]  # fmt: skip
+    classes = [{"pass": "pass", "fail": "fail"}.get(g, "") for g in s.gates["status"]]
+    return blocks + [Table.of(("gate", "measured as", "value", "limit", "result", "note"), rows, classes)]
+
+
+def _metrics(s: ScenarioSummary) -> list:
+    rows = len(next(iter(s.runs.values())).t) if s.runs else 0
+    blocks: list = [Heading(2, "Error metrics"),
+                    Paragraph.of(f"Errors at the sampled rows (element boundaries, both limits at pulses, {rows} "
+                                 "rows). 'relative' is max error over max |reference value|; t_worst is where the "
+                                 "largest error occurs.")]  # fmt: skip
+    if len(s.metrics):
+        blocks.append(Table.of(tuple(s.metrics.columns), s.metrics.values.tolist()))
+    return blocks
+
+
+def _figures(s: ScenarioSummary) -> list:
+    return [Heading(2, "Figures"), *(Figure(path, FIGURES[key]) for key, path in s.figures.items())]

@@ -1,0 +1,192 @@
+"""The solver interface and the registry of solvers by name.
+
+Every solver of the project, state-time or time-marching, is a subclass of :class:`Solver`
+and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
+
+1. It lives in one module and has one line in :data:`REGISTRY` (``name: "module:Class"``).
+   Nothing else names it: the command line, the suite, the figures and the gates read its
+   class attributes.
+2. Class attributes: ``name`` (registry key, output folder), ``label`` (legend text),
+   ``style`` (matplotlib line keywords), ``role`` (``"state-time"`` or ``"reference"``),
+   ``gate_reference`` (the gates compare against it: exactly one solver), ``gated`` (its
+   result is what the gates judge: exactly one solver), ``options`` (each keyword option
+   and the scenario setting it overrides, ``"section.key"``, or None for a run option that
+   is not part of the scenario, like assembly threads), ``trace_memory`` (record the
+   traced heap peak: costs time, so only where memory is a result).
+3. :meth:`Solver._solve` solves the model of ``shared/design/formulation.md`` for
+   ``run.scenario``, applies the pulse jumps, and returns :class:`States` at the run's
+   sample rows (both one-sided limits at a pulse). It records solver facts (iterations,
+   evaluations, unknowns) into ``info``. It raises :class:`ConvergenceError` or
+   :class:`SolverError` on failure and never returns a failed solve as states.
+4. :meth:`Solver.solve` is the template and is not overridden: it resolves the options
+   once into a frozen :class:`Run` (an option that overrides a scenario setting is applied
+   to the scenario itself and validated like the file, so the mesh, the sample grid and
+   run.json all see it), measures wall time and memory, adds the aerodynamic columns, and
+   turns a failure into ``Trajectory.failed`` (or raises, with ``throw=True``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from numpy.typing import NDArray
+
+from statetime.errors import ConvergenceError, ScenarioError, SolverError
+from statetime.postprocess import trajectory_from_states
+from statetime.runinfo import measured
+from statetime.sampling import sample_grid
+from statetime.scenario import scenario_from_dict
+from statetime.trajectory import Trajectory
+
+# name -> "module:Class", in run and report order. Adding a solver: one module, one line.
+REGISTRY: dict[str, str] = {
+    "statetime": "statetime.fem.solver:StateTimeSolver",
+    "scipy": "reference.scipy_ref:ScipySolver",
+    "exudyn": "reference.exudyn_ref:ExudynSolver",
+}
+
+
+@dataclass(frozen=True)
+class Run:
+    """One resolved run: the scenario with every override applied, the sample rows and the
+    run options that are not scenario settings. Built once by :meth:`Solver.resolve`.
+
+    t : ndarray, shape (n,) - sample times, s (a pulse time twice); side : (n,) int.
+    """
+
+    scenario: Any
+    t: NDArray
+    side: NDArray
+    options: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class States:
+    """Sampled states that :meth:`Solver._solve` returns, time-first: x, v (n, 3) in N;
+    omega (n, 3) in D; dcm (n, 3, 3). ``expansions`` (P + 1, 4): the sliding expansion
+    point (v_h, c_h) of every interval, or None when the model does not slide."""
+
+    x: NDArray
+    v: NDArray
+    omega: NDArray
+    dcm: NDArray
+    expansions: NDArray | None = None
+
+
+class Solver:
+    """Base class of every solver (see the module docstring for the contract)."""
+
+    name: ClassVar[str]
+    label: ClassVar[str]
+    style: ClassVar[dict]
+    role: ClassVar[str] = "reference"
+    gate_reference: ClassVar[bool] = False
+    gated: ClassVar[bool] = False
+    options: ClassVar[dict[str, str | None]] = {}
+    trace_memory: ClassVar[bool] = False
+
+    # -- to implement
+    def _solve(self, run: Run, info: dict) -> States:
+        raise NotImplementedError
+
+    def settings(self, run: Run) -> dict:
+        """The settings that shaped the result, for run.json."""
+        return {}
+
+    # -- the template
+    def resolve(self, scenario, options: dict) -> Run:
+        """Apply ``options`` once: scenario overrides into a validated copy of the scenario,
+        the rest into the run options. Unknown options raise ``TypeError``."""
+        unknown = sorted(set(options) - set(self.options))
+        if unknown:
+            raise TypeError(f"{self.name} takes no option {', '.join(unknown)}")
+        overrides = {self.options[k]: v for k, v in options.items() if v is not None and self.options[k]}
+        run_options = {k: v for k, v in options.items() if v is not None and not self.options[k]}
+        scenario = with_overrides(scenario, overrides)
+        t, side = sample_grid(scenario)
+        return Run(scenario=scenario, t=t, side=side, options=run_options)
+
+    def solve(self, scenario, *, throw: bool = False, **options) -> Trajectory:
+        """Solve ``scenario``; keyword options override its settings (see ``options``).
+
+        Returns a converged Trajectory on the scenario's sample grid, or a failed one with
+        the reason (``throw=True``: raise :class:`ConvergenceError` / :class:`SolverError`).
+        """
+        run = self.resolve(scenario, options)
+        info: dict = {"settings": {**self.settings(run), **run.options}}
+        try:
+            with measured(info, trace_memory=self.trace_memory):
+                states = self._solve(run, info)
+        except (ConvergenceError, SolverError) as exc:
+            if throw:
+                raise
+            return Trajectory.failed(self.name, str(exc), info)
+        return trajectory_from_states(
+            run.scenario, self.name, run.t, run.side, states.x, states.v, states.omega, states.dcm,
+            expansions=states.expansions, info=info,
+        )  # fmt: skip
+
+
+def with_overrides(scenario, overrides: dict[str, Any]):
+    """``scenario`` with settings replaced (keys ``"section.key"``), validated as a file
+    would be: a bad override is a :class:`ScenarioError` naming the key."""
+    if not overrides:
+        return scenario
+    document = scenario.to_document()
+    for path, value in overrides.items():
+        section, key = path.split(".")
+        document.setdefault(section, {})[key] = value
+    try:
+        return scenario_from_dict(document, source=scenario.source)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.source, exc.key, f"{exc.detail} (an override of the scenario's value)") from None
+
+
+def solver_names() -> tuple[str, ...]:
+    """Every registered solver, in run and report order."""
+    return tuple(REGISTRY)
+
+
+def solver_class(name: str) -> type[Solver]:
+    """The class registered as ``name`` (its module is imported on first use)."""
+    try:
+        module, cls = REGISTRY[name].split(":")
+    except KeyError:
+        raise KeyError(f"no solver named {name!r}; known: {', '.join(REGISTRY)}") from None
+    return getattr(importlib.import_module(module), cls)
+
+
+def get_solver(name: str) -> Solver:
+    return solver_class(name)()
+
+
+def run_solver(name: str, scenario, **options) -> Trajectory:
+    """Solve ``scenario`` with the named solver; a failure comes back as a failed Trajectory."""
+    return get_solver(name).solve(scenario, **options)
+
+
+def gate_pair() -> tuple[str, str]:
+    """(the solver the gates judge, the solver they compare it against)."""
+    gated = [n for n in REGISTRY if solver_class(n).gated]
+    reference = [n for n in REGISTRY if solver_class(n).gate_reference]
+    assert len(gated) == 1 and len(reference) == 1, "exactly one gated solver and one gate reference"
+    return gated[0], reference[0]
+
+
+def comparison_pairs(names: tuple[str, ...] | None = None) -> tuple[tuple[str, str], ...]:
+    """Ordered (target, reference) pairs that the reports compare: every solver against the
+    gate reference, and every state-time solver against every other reference."""
+    names = tuple(names or REGISTRY)
+    _, gate_ref = gate_pair()
+    pairs = []
+    for a in names:
+        for b in names:
+            if a == b:
+                continue
+            against_gate = b == gate_ref
+            cross = solver_class(a).role == "state-time" and solver_class(b).role == "reference"
+            if against_gate or cross:
+                pairs.append((a, b))
+    return tuple(pairs)
