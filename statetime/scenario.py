@@ -26,6 +26,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     LINEARIZATIONS,
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
+    REUSING_SOLVERS,
     TRIANGLE_ROUNDING,
     Aero,
     Craft,
@@ -187,6 +188,8 @@ def _statetime(t: Table) -> StatetimeSettings:
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
     )
+    if settings.newton == "modified" and settings.linear_solver not in REUSING_SOLVERS:
+        t.fail("newton", f"'modified' reuses a factorisation: needs linear_solver in {', '.join(REUSING_SOLVERS)}")
     minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")

@@ -17,7 +17,9 @@ import numpy as np
 AERO_MODELS = ("none", "paper")
 LINEARIZATIONS = ("exact", "sliding")
 KINEMATICS = ("galerkin", "paper")
-LINEAR_SOLVERS = ("direct", "gmres", "splu")
+# block: block forward substitution (default); direct: LAPACK banded LU; splu: SuperLU; gmres: GMRES-ILU
+LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
+REUSING_SOLVERS = ("direct", "gmres", "splu")  # backends that keep a factorisation (modified Newton)
 NEWTON_VARIANTS = ("full", "modified")
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
@@ -118,7 +120,7 @@ class StatetimeSettings:
     continuation: tuple[float, ...] = (0.0, 0.5, 1.0)
     newton_tol: float = 1e-10
     max_newton: int = 25
-    linear_solver: str = "direct"
+    linear_solver: str = "block"
     quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
     gmres_tol: float = 1e-8  # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
     newton: str = "full"  # "modified": keep the factorisation while the residual contracts fast

@@ -146,7 +146,7 @@ def test_type200_3s_paper_settings_within_gates():
     assert st.info["max_orth_defect"] < 1e-9
 
 
-@pytest.mark.parametrize("linear_solver", ["gmres", "splu"])
+@pytest.mark.parametrize("linear_solver", ["direct", "gmres", "splu"])
 def test_linear_solvers_agree(linear_solver):
     sc = scenario("type200-reduced-spin").with_statetime(elements_per_interval=8)
     a = solve(sc, throw=True)
@@ -176,7 +176,7 @@ def test_failed_solve_is_reported_not_returned():
 def test_modified_newton_reuses_factorisations():
     sc = scenario("type200-reduced-spin")
     full = solved("type200-reduced-spin", "statetime")
-    modified = solve(sc, newton="modified", throw=True)
+    modified = solve(sc, newton="modified", linear_solver="direct", throw=True)
     assert modified.info["linear"]["factorizations"] < modified.info["linear"]["solves"]
     # both stop at newton_tol = 1e-10 (scaled residual): they agree to that level, not to round-off
     assert np.abs(modified.x - full.x).max() < 1e-8 and np.abs(modified.omega - full.omega).max() < 1e-6
@@ -195,3 +195,21 @@ def test_threaded_assembly_in_small_batches_is_identical(monkeypatch):
     assert np.array_equal(r, r_ref)
     assert np.array_equal(jac.band, band_ref)  # a reused, dirty buffer is fully overwritten
     assert (jac.low_rank[0] != j_ref.low_rank[0]).nnz == 0
+
+
+@pytest.mark.parametrize("linearization", ["exact", "sliding"])
+@pytest.mark.parametrize("kinematics", ["galerkin", "paper"])
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_block_sweep_step_matches_banded_lu(monkeypatch, linearization, kinematics, order):
+    """The streamed block forward substitution solves the same Newton system as the banded
+    LU (with its low-rank sliding correction), chunk boundaries and threads included."""
+    from statetime.fem.linear import BandedLU, BlockSweepSolver
+
+    sc, problem = small_problem(linearization, kinematics, order)
+    u = initial_guess(sc, problem) + 1e-3 * np.random.default_rng(4).standard_normal(problem.mesh.n_unknowns)
+    r, _ = assembly.evaluate(problem, u, 0.8, jacobian=False)
+    reference = BandedLU().step(problem, u, 0.8, r)
+    monkeypatch.setattr(assembly, "CHUNK_ELEMENTS", 3)  # 8 elements: chunks of 3, 3, 2 across pulses
+    for threads in (1, 2):
+        x = BlockSweepSolver().step(problem, u, 0.8, r, threads=threads)
+        assert np.abs(x - reference).max() < 1e-10 * np.abs(reference).max()

@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from statetime.aero import TINY_SPEED
+from statetime.fem import element
 from statetime.fem.band import BandSink, Jacobian
 from statetime.fem.element import element_terms
 from statetime.state import C11, NODE_SIZE, C, Q, X
@@ -131,13 +132,49 @@ def _natural_and_impulse_terms(problem, nodal, residual, sink) -> None:
     c_pulse = nodal[pulse_nodes, C].reshape(-1, 3, 3)
     residual[pulse_nodes, X] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse)
     residual[pulse_nodes, Q] -= problem.angular_impulse
-    if sink is None:
+    if sink is not None:
+        impulse_jacobian(problem, sink)
+
+
+def impulse_jacobian(problem, sink) -> None:
+    """d(-C(t_h) G_h)/dC at every pulse node: single entries into ``sink`` (global indices)."""
+    pulse_nodes = problem.mesh.pulse_nodes
+    if not len(pulse_nodes):
         return
     rows = NODE_SIZE * pulse_nodes[:, None, None] + X.start + np.arange(3)[None, :, None]
     cols = NODE_SIZE * (pulse_nodes[:, None, None] - 1) + C.start + 3 * np.arange(3)[None, :, None]
     cols = cols + np.arange(3)[None, None, :]
     vals = -np.broadcast_to(problem.linear_impulse[:, None, :], cols.shape)
     sink.add_entries(np.broadcast_to(rows, cols.shape), cols, vals)
+
+
+def element_jacobians(problem, model, nodal, *, threads: int | None = None):
+    """Element Jacobians in time order, chunk by chunk: yields (first element, je
+    (n, k+1, 15, k+1, 15), je_ext (n, k+1, 15, 2) or None). At most ``threads`` chunks are
+    alive at once, so memory is bounded whatever the mesh size. The rows of the missing
+    test N (last element, slot k) are zero."""
+    mesh = problem.mesh
+    k, n_e = mesh.order, mesh.n_elements
+    point_elem = element_expansions(problem, model, nodal)
+
+    def batch(sl: slice):
+        ye = nodal[mesh.element_nodes[sl]]
+        expansion = None if point_elem is None else {key: val[sl] for key, val in point_elem.items()}
+        fields = element.gauss_fields(problem.tables, model, ye, mesh.lengths[sl], expansion)
+        je = element.element_jacobian(problem, fields)
+        if sl.stop == n_e:
+            je[-1, k] = 0.0
+        return sl.start, je, element.expansion_columns(problem, fields)
+
+    batches = [slice(s, min(s + CHUNK_ELEMENTS, n_e)) for s in range(0, n_e, CHUNK_ELEMENTS)]
+    workers = min(resolve_threads(threads), len(batches))
+    if workers <= 1:
+        for sl in batches:
+            yield batch(sl)
+        return
+    with ThreadPoolExecutor(workers) as pool:
+        for i in range(0, len(batches), workers):
+            yield from pool.map(batch, batches[i : i + workers])
 
 
 def _low_rank(problem, v_h, ext_blocks, n):

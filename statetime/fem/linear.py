@@ -1,6 +1,14 @@
 """Linear solvers for the Newton steps J du = -R.
 
-- ``direct`` (default): LAPACK banded LU (dgbtrf/dgbtrs) of the banded part B. With the
+Every backend meets one contract: ``step(problem, u, scale, rhs)`` returns x with
+J(u) x = rhs, obtaining J(u) its own way, so that Newton never sees how (or whether) the
+Jacobian is stored. ``step(..., refactor=False)`` reuses the last factorisation where the
+backend keeps one (modified Newton).
+
+- ``block`` (default): block forward substitution over the element-block lower-triangular
+  form (:mod:`statetime.fem.blocks`), assembly streamed chunk by chunk into the sweep: the
+  whole Jacobian is never stored. It keeps no factorisation between steps.
+- ``direct``: LAPACK banded LU (dgbtrf/dgbtrs) of the banded part B. With the
   sliding model J = B + E S; the small exact correction is then solved by GMRES
   preconditioned with the banded LU, which converges in a few iterations because E S is
   a weak coupling.
@@ -19,7 +27,11 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
+from statetime.aero import TINY_SPEED
 from statetime.errors import SolverError
+from statetime.fem import assembly
+from statetime.fem.blocks import BlockSweep
+from statetime.state import C11, NODE_SIZE, X
 
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
@@ -31,10 +43,25 @@ CORRECTION_MAXITER = 30  # refinement sweeps for the sliding coupling
 
 
 class _Counting:
+    """Work counters, and the ``step`` of the backends that factor an assembled Jacobian."""
+
+    keeps_factorization = True
+
     def __init__(self) -> None:
         self.factorizations = 0
         self.solves = 0
         self.krylov_iterations = 0
+        self.workspace: dict = {}  # one band buffer for every Jacobian of a solve
+
+    def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
+        """x with J(u) x = rhs; with ``refactor=False`` the last factorisation is reused."""
+        if refactor or not self.has_factorization():
+            _, jac = assembly.evaluate(problem, u, scale, workspace=self.workspace, threads=threads)
+            self.factor(jac)
+        return self.solve(rhs)
+
+    def has_factorization(self) -> bool:
+        return any(name in self.__dict__ for name in ("lu", "ilu"))
 
     def release(self) -> None:
         """Drop the factorisation and the Jacobian it was made from."""
@@ -144,7 +171,52 @@ class GmresILU(_Counting):
         return self._krylov(op, rhs, precond, self.rtol, self.maxiter)
 
 
+class BlockSweepSolver(_Counting):
+    """Block forward substitution with assembly streamed into the sweep (the default)."""
+
+    keeps_factorization = False
+    CHUNK = assembly.CHUNK_ELEMENTS
+
+    def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
+        mesh = problem.mesh
+        model = problem.aero(scale)
+        nodal = assembly.nodal_values(problem, u)
+        sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
+                           s_rows=_sliding_rows(problem, model, nodal))  # fmt: skip
+        assembly.impulse_jacobian(problem, sweep)
+        m = NODE_SIZE * mesh.order
+        groups = np.asarray(rhs, dtype=float).reshape(mesh.n_elements, m)
+        out = np.empty_like(groups)
+        for lo, je, je_ext in assembly.element_jacobians(problem, model, nodal, threads=threads):
+            out[lo : lo + len(je)] = sweep.sweep_chunk(lo, je, je_ext, groups[lo : lo + len(je)])
+        self.factorizations += 1
+        self.solves += 1
+        return out.ravel()
+
+
+def _sliding_rows(problem, model, nodal):
+    """S_j of the sliding coupling per interval, split into its action on U_{e0} (2, 15k)
+    and on the last node of U_{e0-1} (2, 15); None when the model does not slide."""
+    if not model.sliding_active:
+        return None
+    mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
+    v_h, _, _ = assembly.expansion_points(problem, model, nodal)
+    first = mesh.interval_first_element
+    speed = np.linalg.norm(v_h, axis=1)
+    unit = v_h / np.maximum(speed, TINY_SPEED)[:, None]
+    dv = unit[:, None, :] * tb.dpsi_start[None, :, None] / mesh.lengths[first][:, None, None]  # (P+1, k+1, 3)
+    s_own = np.zeros((len(first), 2, k, NODE_SIZE))
+    s_last = np.zeros((len(first), 2, NODE_SIZE))
+    s_own[:, 0, :, X] = dv[:, 1:, :]
+    s_last[:, 0, X] = dv[:, 0, :]
+    s_last[:, 1, C11] = 1.0
+    s_own[0], s_last[0] = 0.0, 0.0  # interval 0 expands about the fixed initial state
+    return s_own.reshape(len(first), 2, NODE_SIZE * k), s_last
+
+
 def make_linear_solver(name: str, gmres_tol: float = 1e-8):
+    if name == "block":
+        return BlockSweepSolver()
     if name == "direct":
         return BandedLU()
     if name == "splu":

@@ -55,48 +55,40 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
                  record: StageRecord, reuse: bool = False, threads: int | None = None) -> NDArray:  # fmt: skip
     """Run Newton at one continuation stage from ``u``; return the last iterate.
 
-    ``record`` receives the scaled residual before each step and the scaled step sizes.
-    With ``reuse`` (modified Newton) the factorisation is kept from step to step and the
-    Jacobian is evaluated and factored again only when a step reduces the scaled residual
-    by less than REFACTOR_RATIO.
+    ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) itself (so the
+    Jacobian's storage is its business) and solves. ``record`` receives the scaled residual
+    before each step and the scaled step sizes. With ``reuse`` (modified Newton) the
+    factorisation is kept from step to step and renewed only when a step reduces the scaled
+    residual by less than REFACTOR_RATIO.
     """
     row_scale, col_scale = scales(problem)
-    workspace: dict = {}  # one band buffer for every Jacobian of the stage
 
-    def evaluate(x, jacobian=True):
-        return assembly.evaluate(problem, x, scale, jacobian=jacobian, workspace=workspace, threads=threads)
+    def residual(x):
+        r, _ = assembly.evaluate(problem, x, scale, jacobian=False, threads=threads)
+        return r, float(np.max(np.abs(r * row_scale)))
 
-    r, jac = evaluate(u)
-    res = float(np.max(np.abs(r * row_scale)))
+    r, res = residual(u)
     record.residuals.append(res)
+    refactor = True
     while res > tol and record.iterations < max_iter:
-        if jac is not None:
-            linear.factor(jac)
-        du = -linear.solve(r)
+        du = -linear.step(problem, u, scale, r, refactor=refactor, threads=threads)
         if not reuse:
             linear.release()  # the factorisation is not reused: free it before the next Jacobian
-        del jac
         record.iterations += 1
         step = 1.0
-        r_new, jac_new = evaluate(u + du, jacobian=not reuse)
-        res_new = float(np.max(np.abs(r_new * row_scale)))
+        r_new, res_new = residual(u + du)
         if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
             for _ in range(MAX_BACKTRACKS):
                 step *= 0.5
-                r_try, _ = evaluate(u + step * du, jacobian=False)
-                res_try = float(np.max(np.abs(r_try * row_scale)))
+                r_try, res_try = residual(u + step * du)
                 if np.isfinite(res_try) and res_try < res:
+                    r_new, res_new = r_try, res_try
                     break
             else:
                 step = 1.0  # no decrease found: keep the full step and let the count decide
-            if step != 1.0:
-                r_new, jac_new = evaluate(u + step * du, jacobian=not reuse)
-                res_new = float(np.max(np.abs(r_new * row_scale)))
-        if reuse and not res_new <= REFACTOR_RATIO * res and res_new > tol:
-            _, jac_new = evaluate(u + step * du)  # refactor next
+        refactor = not reuse or not res_new <= REFACTOR_RATIO * res
         record.steps.append(float(np.max(np.abs(step * du * col_scale))))
-        u, r, jac, res = u + step * du, r_new, jac_new, res_new
-        del r_new, jac_new  # one Jacobian alive at a time
+        u, r, res = u + step * du, r_new, res_new
         record.residuals.append(res)
         if not np.isfinite(res):
             break
