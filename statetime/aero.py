@@ -218,9 +218,9 @@ class AeroModel:
         loads = {
             "force": force,
             "moment": moment,
-            "dF_dv": np.einsum("ij,...jk->...ik", FORCE_MAP, dq_dv),
+            "dF_dv": FORCE_MAP @ dq_dv,
             "dF_dc": dq_dc @ FORCE_MAP.T,
-            "dM_dv": np.einsum("ij,...jk->...ik", MOMENT_MAP, dq_dv),
+            "dM_dv": MOMENT_MAP @ dq_dv,
             "dM_dc": dq_dc @ MOMENT_MAP.T,
         }
         if extra is not None:

@@ -89,6 +89,16 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
     return ClosedForm(**out)
 
 
+def free_motion(tau: NDArray, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate) -> tuple[NDArray, ...]:
+    """The closed form over one segment from the state (x, v, q, omega, C) at its start.
+
+    ``tau`` (n,) s after the start; g (3,) the gravity vector (zeros for none). Returns x,
+    v, q, omega (n, 3) and C (n, 3, 3). The state-time march uses it as each window's
+    predictor.
+    """
+    return _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate)
+
+
 def _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
     tau = np.atleast_1d(tau)
     if inertia[1] != inertia[2]:

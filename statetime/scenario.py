@@ -27,6 +27,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
     REUSING_SOLVERS,
+    STRATEGIES,
     TRIANGLE_ROUNDING,
     Aero,
     Craft,
@@ -187,6 +188,7 @@ def _statetime(t: Table) -> StatetimeSettings:
         quadrature_points=t.integer("quadrature_points", default=d.quadrature_points, minimum=0),
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
+        strategy=t.choice("strategy", STRATEGIES, default=d.strategy),
     )
     if settings.newton == "modified" and settings.linear_solver not in REUSING_SOLVERS:
         t.fail("newton", f"'modified' reuses a factorisation: needs linear_solver in {', '.join(REUSING_SOLVERS)}")

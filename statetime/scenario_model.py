@@ -21,6 +21,7 @@ KINEMATICS = ("galerkin", "paper")
 LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
 REUSING_SOLVERS = ("direct", "gmres", "splu")  # backends that keep a factorisation (modified Newton)
 NEWTON_VARIANTS = ("full", "modified")
+STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
     "RK44",
@@ -124,6 +125,7 @@ class StatetimeSettings:
     quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
     gmres_tol: float = 1e-8  # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
     newton: str = "full"  # "modified": keep the factorisation while the residual contracts fast
+    strategy: str = "newton"  # "sweep": the same discrete equations marched window by window
 
 
 @dataclass(frozen=True)

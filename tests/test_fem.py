@@ -167,6 +167,8 @@ def test_failed_solve_is_reported_not_returned():
     sc = scenario("type200-reduced-spin").with_statetime(max_newton=1, newton_tol=1e-30)
     traj = solve(sc)
     assert traj.status == "failed" and "did not converge" in traj.message and len(traj.t) == 0
+    stages = traj.info["stages"]  # a failed run keeps its history
+    assert stages[0]["iterations"] == 1 and len(stages[0]["residuals"]) == 2 and not stages[0]["converged"]
     from statetime.errors import ConvergenceError
 
     with pytest.raises(ConvergenceError):
@@ -213,3 +215,39 @@ def test_block_sweep_step_matches_banded_lu(monkeypatch, linearization, kinemati
     for threads in (1, 2):
         x = BlockSweepSolver().step(problem, u, 0.8, r, threads=threads)
         assert np.abs(x - reference).max() < 1e-10 * np.abs(reference).max()
+
+
+def test_adaptive_continuation_halves_a_poorly_contracting_step(monkeypatch):
+    from statetime.fem import newton, solver
+
+    sc = scenario("type200-reduced-spin").with_statetime(elements_per_interval=8, continuation=[0.0, 1.0])
+    plain = solve(sc, throw=True)
+    monkeypatch.setattr(solver, "ADAPT_AFTER", 1)
+    monkeypatch.setattr(newton, "ADAPT_RATIO", 1e-300)  # every step counts as poorly contracting
+    adapted = solve(sc, throw=True)
+    used = adapted.info["continuation_used"]
+    assert used[0] == 0.0 and used[-1] == 1.0 and len(used) > 2  # steps were inserted
+    assert used == sorted(used) and any(s["abandoned"] for s in adapted.info["stages"])
+    assert np.abs(adapted.x - plain.x).max() < 1e-9  # the same discrete solution
+    assert adapted.info["stages"][-1]["polished"]
+
+
+def test_final_stage_is_polished_to_round_off():
+    traj = solved("type200-reduced-spin", "statetime")
+    last = traj.info["stages"][-1]
+    assert last["polished"] and last["steps"][-1] < 1e-12  # the extra correction is round-off (measured 2e-15)
+
+
+BUNDLED = ("ballistic-pulses", "torque-free-top", "tumbling-brick", "type200-reduced-spin", "type200-3s",
+           "type200-3s-sliding", "type200-3s-paper-kinematics", "type200-3s-cubic")  # fmt: skip
+
+
+@pytest.mark.parametrize("name", BUNDLED)
+def test_sweep_gives_the_whole_flight_solution(name):
+    """strategy = "sweep" marches the same discrete equations: the same solution."""
+    newton = solved(name, "statetime")
+    sweep = solve(scenario(name), strategy="sweep", throw=True)
+    assert sweep.info["settings"]["strategy"] == "sweep" and sweep.info["sweep"]["windows"] >= 1
+    for field in ("x", "v", "omega", "dcm"):
+        a, b = getattr(newton, field), getattr(sweep, field)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max() + 1e-12, field  # measured 2e-15 .. 1e-13

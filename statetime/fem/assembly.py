@@ -148,11 +148,12 @@ def impulse_jacobian(problem, sink) -> None:
     sink.add_entries(np.broadcast_to(rows, cols.shape), cols, vals)
 
 
-def element_jacobians(problem, model, nodal, *, threads: int | None = None):
+def element_jacobians(problem, model, nodal, *, threads: int | None = None, then=None):
     """Element Jacobians in time order, chunk by chunk: yields (first element, je
-    (n, k+1, 15, k+1, 15), je_ext (n, k+1, 15, 2) or None). At most ``threads`` chunks are
-    alive at once, so memory is bounded whatever the mesh size. The rows of the missing
-    test N (last element, slot k) are zero."""
+    (n, k+1, 15, k+1, 15), je_ext (n, k+1, 15, 2) or None), or ``then(first, je, je_ext)``
+    computed in the worker thread. Workers run ahead of the consumer by at most one chunk
+    each, so memory is bounded whatever the mesh size and the consumer's work overlaps
+    theirs. The rows of the missing test N (last element, slot k) are zero."""
     mesh = problem.mesh
     k, n_e = mesh.order, mesh.n_elements
     point_elem = element_expansions(problem, model, nodal)
@@ -164,7 +165,8 @@ def element_jacobians(problem, model, nodal, *, threads: int | None = None):
         je = element.element_jacobian(problem, fields)
         if sl.stop == n_e:
             je[-1, k] = 0.0
-        return sl.start, je, element.expansion_columns(problem, fields)
+        out = (sl.start, je, element.expansion_columns(problem, fields))
+        return out if then is None else then(*out)
 
     batches = [slice(s, min(s + CHUNK_ELEMENTS, n_e)) for s in range(0, n_e, CHUNK_ELEMENTS)]
     workers = min(resolve_threads(threads), len(batches))
@@ -173,8 +175,12 @@ def element_jacobians(problem, model, nodal, *, threads: int | None = None):
             yield batch(sl)
         return
     with ThreadPoolExecutor(workers) as pool:
-        for i in range(0, len(batches), workers):
-            yield from pool.map(batch, batches[i : i + workers])
+        ahead = [pool.submit(batch, sl) for sl in batches[:workers]]
+        for i in range(len(batches)):
+            result = ahead.pop(0).result()
+            if i + workers < len(batches):
+                ahead.append(pool.submit(batch, batches[i + workers]))
+            yield result
 
 
 def _low_rank(problem, v_h, ext_blocks, n):

@@ -32,35 +32,100 @@ from numpy.typing import NDArray
 from statetime.state import NODE_SIZE
 
 # The sweep is a sequential recurrence over every element (135,360 at the paper's size): a
-# Python loop of NumPy calls costs ~5 us per element in call overhead alone, the compiled loop
-# ~0.3 us plus the 30 x 30 LAPACK solve. NumPy has no batched LU whose solves can be chained.
+# Python loop of NumPy calls costs ~5 us per element in call overhead alone. So the recurrence
+# is compiled, and the diagonal blocks (which do not depend on it) are factored beforehand, in
+# the threads that run the element kernels; the loop itself only does two triangular solves.
 
 
-@numba.njit(cache=True)
-def _sweep(a, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values):  # pragma: no cover
+@numba.njit(cache=True, nogil=True)
+def _lu_inplace(a, piv):  # pragma: no cover
+    """LU factorisation with partial pivoting of one small dense block, in place (LAPACK's
+    getrf layout: unit lower L below the diagonal, U on and above; row swaps in ``piv``).
+    Returns False for an exactly singular block."""
+    m = a.shape[0]
+    for col in range(m):
+        pivot = col
+        best = abs(a[col, col])
+        for row in range(col + 1, m):
+            if abs(a[row, col]) > best:
+                best, pivot = abs(a[row, col]), row
+        piv[col] = pivot
+        if best == 0.0:
+            return False
+        if pivot != col:
+            for j in range(m):
+                a[col, j], a[pivot, j] = a[pivot, j], a[col, j]
+        inv = 1.0 / a[col, col]
+        for row in range(col + 1, m):
+            f = a[row, col] * inv
+            a[row, col] = f
+            for j in range(col + 1, m):
+                a[row, j] -= f * a[col, j]
+    return True
+
+
+@numba.njit(cache=True, nogil=True)
+def factor_blocks(a, piv, ok):  # pragma: no cover
+    """Factor every block a[e] (n, m, m) in place; pivots into piv (n, m); ok[e] False for
+    an exactly singular block. Releases the GIL: runs beside the kernels in other threads."""
+    for e in range(a.shape[0]):
+        ok[e] = _lu_inplace(a[e], piv[e])
+
+
+@numba.njit(cache=True, nogil=True)
+def _lu_solve(lu, piv, b):  # pragma: no cover
+    """x with (P L U) x = b for a block factored by :func:`_lu_inplace`."""
+    m = b.shape[0]
+    x = b.copy()
+    for i in range(m):
+        p = piv[i]
+        if p != i:
+            x[i], x[p] = x[p], x[i]
+    for i in range(m):
+        acc = x[i]
+        for j in range(i):
+            acc -= lu[i, j] * x[j]
+        x[i] = acc
+    for i in range(m - 1, -1, -1):
+        acc = x[i]
+        for j in range(i + 1, m):
+            acc -= lu[i, j] * x[j]
+        x[i] = acc / lu[i, i]
+    return x
+
+
+@numba.njit(cache=True, nogil=True)
+def _sweep(
+    lu, piv, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
+):  # pragma: no cover
     """Block forward substitution over one chunk (compiled; arrays as in :class:`BlockSweep`).
 
+    ``lu``/``piv``: the factored diagonal blocks; ``a_first`` the unfactored blocks of the
+    elements that open a sliding interval (their block gains E S first; zeros elsewhere).
     ``state`` (m,) is U_{lo-1} on entry and U_{hi-1} on exit; ``last_node`` (15,) the last
     node of U_{lo-2} likewise; ``s_values`` (P + 1, 2) the expansion-point increments of the
-    intervals, filled as their first elements are solved.
+    intervals, filled as their first elements are solved. Returns the solution (n, m), or
+    raises ZeroDivisionError for a singular block.
     """
     n, m = rhs.shape
     out = np.empty((n, m))
+    work_piv = np.empty(m, dtype=piv.dtype)
     for e in range(n):
         j = interval[e]
         rhs_e = rhs[e] - b[e] @ state
         rhs_e[:NODE_SIZE] -= c[e] @ last_node
-        a_e = a[e]
         if first[e]:  # first element of interval j >= 1: s_j depends on U_e itself
-            a_e = a_e + e_own[e] @ s_own[j]
+            a_e = a_first[e] + e_own[e] @ s_own[j]
+            if not _lu_inplace(a_e, work_piv):
+                raise ZeroDivisionError("singular diagonal block")
             rhs_e -= e_own[e] @ (s_last[j] @ state[m - NODE_SIZE :])
             rhs_e[:NODE_SIZE] -= e_prev[e] @ s_values[j - 1]  # the pulse node's row: interval j - 1
+            x = _lu_solve(a_e, work_piv, rhs_e)
+            s_values[j] = s_own[j] @ x + s_last[j] @ state[m - NODE_SIZE :]
         else:
             rhs_e -= e_own[e] @ s_values[j]
             rhs_e[:NODE_SIZE] -= e_prev[e] @ s_values[j]
-        x = np.linalg.solve(a_e, rhs_e)
-        if first[e]:
-            s_values[j] = s_own[j] @ x + s_last[j] @ state[m - NODE_SIZE :]
+            x = _lu_solve(lu[e], piv[e], rhs_e)
         last_node[:] = state[m - NODE_SIZE :]
         state[:] = x
         out[e] = x
@@ -96,16 +161,19 @@ class BlockSweep:
         self.last_node = np.zeros(NODE_SIZE)
         self.s_values = np.zeros((p1, 2))
         self.carry = None  # element lo-1's slot-k rows: (je (15, k+1, 15), je_ext (15, 2) or None)
-        self.pending: list[tuple[NDArray, NDArray, NDArray]] = []
+        self.pending: list[tuple[NDArray, NDArray, NDArray]] = []  # single entries (impulse terms)
 
     def add_entries(self, rows: NDArray, cols: NDArray, values: NDArray) -> None:
-        """Single entries in global (row, column) indices; kept until their chunk is swept."""
+        """Single entries in global (row, column) indices; added when their chunk is prepared.
+        Call before preparing any chunk."""
         self.pending.append((np.ravel(rows), np.ravel(cols), np.ravel(values)))
 
-    def sweep_chunk(self, lo: int, je: NDArray, je_ext: NDArray | None, rhs: NDArray) -> NDArray:
-        """Solve the groups lo .. lo + n - 1 given their element Jacobians ``je``
-        (n, k+1, 15, k+1, 15), expansion columns ``je_ext`` (n, k+1, 15, 2) or None, and
-        their right-hand side ``rhs`` (n, 15k). Returns their solution, (n, 15k)."""
+    def prepare(self, lo: int, je: NDArray, je_ext: NDArray | None) -> dict:
+        """Blocks of groups lo .. lo + n - 1 from their element Jacobians ``je``
+        (n, k+1, 15, k+1, 15) and expansion columns ``je_ext`` (n, k+1, 15, 2) or None, with
+        the diagonal blocks factored. Independent of the other chunks (the rows that the
+        previous chunk's last element adds are joined in :meth:`sweep`), so chunks can be
+        prepared in parallel threads."""
         k, m = self.k, self.m
         n = je.shape[0]
         hi = lo + n
@@ -122,22 +190,39 @@ class BlockSweep:
             e_prev[1:] = je_ext[:-1, k]
             e_own[self.interval[lo:hi] == 0] = 0.0  # interval 0 expands about the fixed initial state
             e_prev[1:][self.interval[lo : hi - 1] == 0] = 0.0
-        if self.carry is not None:
+        first = self.first[lo:hi]
+        self._add_pending(lo, hi, a, b.reshape(n, m, m))
+        a_first = np.zeros((n, m, m))
+        a_first[first] = a[first]
+        piv = np.empty((n, m), dtype=np.int64)
+        ok = np.empty(n, dtype=np.bool_)
+        factor_blocks(a, piv, ok)
+        if not np.all(ok | first):
+            raise ZeroDivisionError("singular diagonal block")
+        tail = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
+        return {"lo": lo, "lu": a, "piv": piv, "a_first": a_first, "b": b.reshape(n, m, m), "c": c,
+                "e_own": e_own, "e_prev": e_prev, "tail": tail}  # fmt: skip
+
+    def sweep(self, chunk: dict, rhs: NDArray) -> NDArray:
+        """Solve a prepared chunk (chunks strictly in time order) for its right-hand side
+        ``rhs`` (n, 15k); returns its solution (n, 15k)."""
+        lo, b, c, e_prev = chunk["lo"], chunk["b"], chunk["c"], chunk["e_prev"]
+        hi = lo + len(rhs)
+        if self.carry is not None:  # rows of group lo that the previous chunk's last element adds
             carry_je, carry_ext = self.carry
-            b[0, 0] += carry_je[:, 1:, :]
+            b[0, :NODE_SIZE] += carry_je[:, 1:, :].reshape(NODE_SIZE, self.m)
             c[0] = carry_je[:, 0, :]
             if carry_ext is not None and self.interval[lo - 1] > 0:
                 e_prev[0] = carry_ext
-        b = b.reshape(n, m, m)
-        self._add_pending(lo, hi, a, b)
-        self.carry = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
-        return _sweep(a, b, c, np.ascontiguousarray(rhs), e_own, e_prev, self.first[lo:hi], self.s_own,
-                      self.s_last, self.interval[lo:hi], self.state, self.last_node, self.s_values)  # fmt: skip
+        self.carry = chunk["tail"]
+        return _sweep(chunk["lu"], chunk["piv"], chunk["a_first"], b, c, np.ascontiguousarray(rhs), chunk["e_own"],
+                      e_prev, self.first[lo:hi], self.s_own, self.s_last, self.interval[lo:hi], self.state,
+                      self.last_node, self.s_values)  # fmt: skip
 
     def _add_pending(self, lo: int, hi: int, a: NDArray, b: NDArray) -> None:
-        """Add the single entries whose rows fall in groups lo .. hi - 1 into A or B."""
+        """Add the single entries whose rows fall in groups lo .. hi - 1 into A or B (reads
+        the entries only: chunks may be prepared in parallel)."""
         m = self.m
-        keep = []
         for rows, cols, values in self.pending:
             group, col_group = rows // m, cols // m
             here = (group >= lo) & (group < hi)
@@ -146,6 +231,3 @@ class BlockSweep:
                 raise ValueError("an entry outside the diagonal and first sub-diagonal blocks")
             np.add.at(a, (group[own] - lo, rows[own] % m, cols[own] % m), values[own])
             np.add.at(b, (group[prev] - lo, rows[prev] % m, cols[prev] % m), values[prev])
-            if np.any(~here):
-                keep.append((rows[~here], cols[~here], values[~here]))
-        self.pending = keep

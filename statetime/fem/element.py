@@ -59,12 +59,11 @@ def gauss_fields(tables, model: AeroModel, ye: NDArray, lengths: NDArray, expans
     ``expansion``: the sliding expansion point of each element (dict of (n, ...) arrays
     from :meth:`AeroModel.expansion_values`), or None.
     """
-    psi, dpsi = tables.psi, tables.dpsi
     h = lengths[:, None, None]
-    v = np.einsum("gb,ebi->egi", dpsi, ye[..., X]) / h
-    om = np.einsum("gb,ebi->egi", dpsi, ye[..., Q]) / h
-    cq = np.einsum("gb,ebi->egi", psi, ye[..., C])
-    cd = np.einsum("gb,ebi->egi", dpsi, ye[..., C]) / h
+    values = tables.psi @ ye  # (n, G, 15): one batched product for every field
+    rates = (tables.dpsi @ ye) / h
+    v, om, cd = rates[..., X], rates[..., Q], rates[..., C]
+    cq = np.ascontiguousarray(values[..., C])
     cmat = cq.reshape(cq.shape[:2] + (3, 3))
     point = None if expansion is None else {key: val[:, None] for key, val in expansion.items()}
     loads = model.loads(v, cmat[..., 0, 0], point)
@@ -81,7 +80,7 @@ def element_residual(problem, fields: GaussFields) -> NDArray:
         force, moment = np.zeros(v.shape), np.zeros(v.shape)
     else:
         force, moment = fields.loads.force, fields.loads.moment
-    f = np.einsum("egij,egj->egi", cmat, force) + m * problem.gravity
+    f = (cmat @ force[..., None])[..., 0] + m * problem.gravity
     gyro = np.cross(om, despun_momentum(om, inertia, problem.spin_rate)) - moment
     poisson = (fields.cd.reshape(cmat.shape) - cmat @ cross_matrix(om)).reshape(fields.cq.shape)
     wd, wp, wt = w[:, None] * dpsi, w[:, None] * psi, w[:, None] * tests
@@ -122,21 +121,22 @@ def _by_rows(block: NDArray) -> NDArray:
 
 
 def _newton_blocks(je, problem, fields: GaussFields, wts: _Weights) -> None:
-    """d Rx / d (x, C): mass stiffness, aerodynamic force derivatives, C F_D."""
+    """d Rx / d (x, C): mass stiffness, aerodynamic force derivatives, C F_D.
+
+    d (C F_D)_i / d C_ij' = F_j' (the same 3-vector in each row i: integrated once), plus
+    C dF_D/dC11 in the C11 column."""
     m, lengths = problem.mass, fields.h[:, 0, 0]
     loads, cmat = fields.loads, fields.cmat
     hh = lengths[:, None, None, None, None]
     je[:, :, X, :, X] = -m * wts.stiff[None, :, None, :, None] * np.eye(3)[None, None, :, None, :] / hh
-    if loads is not None:
-        df_dv = np.einsum("egij,egjk->egik", cmat, loads.dF_dv)
-        je[:, :, X, :, X] -= _by_rows(_integrate(wts.w_pd, df_dv))
-    force = np.zeros(fields.v.shape) if loads is None else loads.force
-    df_dc = np.zeros(fields.cq.shape[:2] + (3, 9))
+    if loads is None:
+        return
+    je[:, :, X, :, X] -= _by_rows(_integrate(wts.w_pd, cmat @ loads.dF_dv))
+    force_block = -_integrate(wts.w_pp, fields.h * loads.force)  # (n, a, b, 3)
     for i in range(3):
-        df_dc[..., i, 3 * i : 3 * i + 3] = force
-    if loads is not None:
-        df_dc[..., :, 0] += np.einsum("egij,egj->egi", cmat, loads.dF_dc)
-    je[:, :, X, :, C] = -_by_rows(_integrate(wts.w_pp, fields.h[..., None] * df_dc))
+        je[:, :, X.start + i, :, C.start + 3 * i : C.start + 3 * i + 3] = force_block
+    dfc = (cmat @ loads.dF_dc[..., None])[..., 0]
+    je[:, :, X, :, C11] -= _integrate(wts.w_pp, fields.h * dfc).transpose(0, 1, 3, 2)
 
 
 def _euler_blocks(je, problem, fields: GaussFields, wts: _Weights) -> None:
@@ -155,16 +155,28 @@ def _euler_blocks(je, problem, fields: GaussFields, wts: _Weights) -> None:
             je[:, :, row, :, C11] -= _integrate(wts.w_pp, lengths[:, None] * loads.dM_dc[..., i])
 
 
+# C E_k as a gather: (C E_k)[i, l] = SIGN[k, l] * C[i, SOURCE[k, l]] (E_k = [e_k x] has one
+# non-zero per column), instead of a three-operand einsum
+SOURCE = np.array([[int(np.flatnonzero(GENERATORS[k][:, col])[0]) if GENERATORS[k][:, col].any() else 0
+                    for col in range(3)] for k in range(3)])  # fmt: skip
+SIGN = np.array([[GENERATORS[k][SOURCE[k, col], col] for col in range(3)] for k in range(3)])
+
+
 def _poisson_blocks(je, fields: GaussFields, wts: _Weights) -> None:
-    """d RC / d (C, C', q'): d/dC' = identity, d/dC = -kron(I3, [w x]^T), d/dw_k = -C E_k."""
+    """d RC / d (C, C', q'): d/dC' = identity, d/dC = -kron(I3, [w x]^T), d/dw_k = -C E_k.
+
+    The Kronecker structure is kept: the 3 x 3 block -[w x]^T is integrated once and placed
+    on the three diagonal blocks, rather than a 9 x 9 matrix integrated 81 wide."""
     cq, cmat = fields.cq, fields.cmat
-    je[:, :, C, :, C] = wts.mass_t[None, :, None, :, None] * np.eye(9)[None, None, :, None, :]
-    dp_dc = np.zeros(cq.shape[:2] + (9, 9))
+    for c in range(9):
+        je[:, :, C.start + c, :, C.start + c] = wts.mass_t
     wxt = np.swapaxes(cross_matrix(fields.om), -1, -2)
+    rotation_block = _by_rows(_integrate(wts.w_tp, -(fields.h[..., None] * wxt)))  # (n, a, 3, b, 3)
     for i in range(3):
-        dp_dc[..., 3 * i : 3 * i + 3, 3 * i : 3 * i + 3] = -wxt
-    je[:, :, C, :, C] += _by_rows(_integrate(wts.w_tp, fields.h[..., None] * dp_dc))
-    dp_dw = -np.einsum("egij,kjl->egilk", cmat, GENERATORS).reshape(cq.shape[:2] + (9, 3))
+        rows = slice(C.start + 3 * i, C.start + 3 * i + 3)
+        je[:, :, rows, :, rows] += rotation_block
+    dp_dw = -(cmat[..., :, SOURCE] * SIGN)  # (n, G, i, k, l)
+    dp_dw = np.ascontiguousarray(dp_dw.transpose(0, 1, 2, 4, 3)).reshape(cq.shape[:2] + (9, 3))
     je[:, :, C, :, Q] = _by_rows(_integrate(wts.w_td, dp_dw))
 
 
@@ -177,7 +189,7 @@ def expansion_columns(problem, fields: GaussFields) -> NDArray | None:
     h = fields.h
     n, k1 = fields.v.shape[0], problem.tables.order + 1
     je_ext = np.zeros((n, k1, NODE_SIZE, 2))
-    df_dext = np.einsum("egij,egjk->egik", fields.cmat, loads.dF_dext)
+    df_dext = fields.cmat @ loads.dF_dext
     je_ext[:, :, X, :] = -np.einsum("ga,egik->eaik", wp, h[..., None] * df_dext)
     for i in loads.moment_rows:
         je_ext[:, :, Q.start + i, :] = -(wp.T @ (h * loads.dM_dext[..., i, :]))

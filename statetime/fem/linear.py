@@ -187,8 +187,13 @@ class BlockSweepSolver(_Counting):
         m = NODE_SIZE * mesh.order
         groups = np.asarray(rhs, dtype=float).reshape(mesh.n_elements, m)
         out = np.empty_like(groups)
-        for lo, je, je_ext in assembly.element_jacobians(problem, model, nodal, threads=threads):
-            out[lo : lo + len(je)] = sweep.sweep_chunk(lo, je, je_ext, groups[lo : lo + len(je)])
+        try:
+            for chunk in assembly.element_jacobians(problem, model, nodal, threads=threads, then=sweep.prepare):
+                lo, n = chunk["lo"], len(chunk["lu"])
+                out[lo : lo + n] = sweep.sweep(chunk, groups[lo : lo + n])
+        except ZeroDivisionError:
+            raise SolverError("block sweep: a diagonal block of the Jacobian is singular; try linear_solver = "
+                              "'direct'") from None  # fmt: skip
         self.factorizations += 1
         self.solves += 1
         return out.ravel()

@@ -16,7 +16,13 @@ from statetime.fem import assembly
 from statetime.state import NODE_SIZE, C, Q, X
 
 MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residual
+# The final stage takes one more step after the residual test ("polish"): residual errors of
+# newton_tol per row accumulate over the flight's nodes (1e-10 x 270,000 nodes left 1e-4 m at
+# 15 s), and quadratic convergence makes the extra step reach round-off. A last correction
+# already this small (scaled) is round-off itself, and the extra step is skipped.
+POLISH_SKIP = 1e-14
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
+ADAPT_RATIO = 0.1  # adaptive continuation: a stage contracting by less than this per step is too far
 
 
 @dataclass
@@ -26,10 +32,13 @@ class StageRecord:
     residuals: list[float] = field(default_factory=list)
     steps: list[float] = field(default_factory=list)
     converged: bool = False
+    polished: bool = False  # one step taken after the residual test
+    abandoned: bool = False  # given up for a smaller continuation step (adaptive continuation)
 
     def as_dict(self) -> dict:
-        return {"aero_scale": self.scale, "iterations": self.iterations,
-                "residuals": self.residuals, "steps": self.steps, "converged": self.converged}  # fmt: skip
+        return {"aero_scale": self.scale, "iterations": self.iterations, "residuals": self.residuals,
+                "steps": self.steps, "converged": self.converged, "polished": self.polished,
+                "abandoned": self.abandoned}  # fmt: skip
 
 
 def scales(problem) -> tuple[NDArray, NDArray]:
@@ -52,46 +61,94 @@ def scales(problem) -> tuple[NDArray, NDArray]:
 
 
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
-                 record: StageRecord, reuse: bool = False, threads: int | None = None) -> NDArray:  # fmt: skip
-    """Run Newton at one continuation stage from ``u``; return the last iterate.
+                 record: StageRecord, reuse: bool = False, polish: bool = False, adapt_after: int | None = None,
+                 threads: int | None = None) -> NDArray:  # fmt: skip
+    """Newton on the whole flight at one continuation stage from ``u``; return the last
+    iterate (see :func:`newton_solve` for the options).
 
     ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) itself (so the
-    Jacobian's storage is its business) and solves. ``record`` receives the scaled residual
-    before each step and the scaled step sizes. With ``reuse`` (modified Newton) the
-    factorisation is kept from step to step and renewed only when a step reduces the scaled
-    residual by less than REFACTOR_RATIO.
+    Jacobian's storage is its business) and solves.
     """
     row_scale, col_scale = scales(problem)
 
     def residual(x):
-        r, _ = assembly.evaluate(problem, x, scale, jacobian=False, threads=threads)
-        return r, float(np.max(np.abs(r * row_scale)))
+        return assembly.evaluate(problem, x, scale, jacobian=False, threads=threads)[0]
 
-    r, res = residual(u)
-    record.residuals.append(res)
-    refactor = True
-    while res > tol and record.iterations < max_iter:
-        du = -linear.step(problem, u, scale, r, refactor=refactor, threads=threads)
+    def step(x, r, refactor):
+        dx = linear.step(problem, x, scale, r, refactor=refactor, threads=threads)
         if not reuse:
             linear.release()  # the factorisation is not reused: free it before the next Jacobian
+        return dx
+
+    try:
+        return newton_solve(residual, step, u, row_scale=row_scale, col_scale=col_scale, tol=tol,
+                            max_iter=max_iter, record=record, reuse=reuse, polish=polish,
+                            adapt_after=adapt_after)  # fmt: skip
+    finally:
+        linear.release()
+
+
+def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: NDArray, tol: float, max_iter: int,
+                 record: StageRecord, reuse: bool = False, polish: bool = False,
+                 adapt_after: int | None = None) -> NDArray:  # fmt: skip
+    """Newton-Raphson with backtracking on the scaled residual; returns the last iterate.
+
+    ``residual(u) -> r`` and ``step(u, r, refactor) -> x`` with J(u) x = r. ``record``
+    receives the scaled residual before each step and the scaled step sizes. With ``reuse``
+    (modified Newton) ``refactor`` is False while the residual contracts by REFACTOR_RATIO
+    per step. With ``polish`` one more step follows the residual test (see POLISH_SKIP).
+    With ``adapt_after`` the solve is abandoned (``record.abandoned``) once that many
+    iterations have not reached ``tol`` and the last step contracted the residual by less
+    than ADAPT_RATIO.
+    """
+
+    def scaled(r):
+        return float(np.max(np.abs(r * row_scale)))
+
+    r = residual(u)
+    res = scaled(r)
+    record.residuals.append(res)
+    refactor = True
+
+    def wanted():
+        if res > tol:
+            slow = len(record.residuals) > 1 and record.residuals[-1] > ADAPT_RATIO * record.residuals[-2]
+            if adapt_after is not None and record.iterations >= adapt_after and slow:
+                record.abandoned = True
+                return False
+            return record.iterations < max_iter
+        last = record.steps[-1] if record.steps else np.inf
+        return polish and not record.polished and last > POLISH_SKIP
+
+    while wanted():
+        polishing = res <= tol
+        du = -step(u, r, refactor)
         record.iterations += 1
-        step = 1.0
-        r_new, res_new = residual(u + du)
+        r_new = residual(u + du)
+        res_new = scaled(r_new)
+        if polishing:  # taken whole: at the round-off floor the residual may rise a little
+            record.polished = True
+            record.steps.append(float(np.max(np.abs(du * col_scale))))
+            if np.isfinite(res_new) and res_new <= tol:
+                u, r, res = u + du, r_new, res_new
+            record.residuals.append(res)
+            continue
+        alpha = 1.0
         if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
             for _ in range(MAX_BACKTRACKS):
-                step *= 0.5
-                r_try, res_try = residual(u + step * du)
+                alpha *= 0.5
+                r_try = residual(u + alpha * du)
+                res_try = scaled(r_try)
                 if np.isfinite(res_try) and res_try < res:
                     r_new, res_new = r_try, res_try
                     break
             else:
-                step = 1.0  # no decrease found: keep the full step and let the count decide
+                alpha = 1.0  # no decrease found: keep the full step and let the count decide
         refactor = not reuse or not res_new <= REFACTOR_RATIO * res
-        record.steps.append(float(np.max(np.abs(step * du * col_scale))))
-        u, r, res = u + step * du, r_new, res_new
+        record.steps.append(float(np.max(np.abs(alpha * du * col_scale))))
+        u, r, res = u + alpha * du, r_new, res_new
         record.residuals.append(res)
         if not np.isfinite(res):
             break
-    linear.release()
     record.converged = bool(res <= tol)
     return u

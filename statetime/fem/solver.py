@@ -18,6 +18,7 @@ from statetime.errors import ConvergenceError
 from statetime.fem import assembly
 from statetime.fem.band import bandwidths
 from statetime.fem.linear import make_linear_solver
+from statetime.fem.march import march
 from statetime.fem.newton import StageRecord, newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.recovery import boundary_rates, interpolate
@@ -28,6 +29,11 @@ from statetime.state import C, X
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
 BOUNDARY_MATCH = 1e-12
+# Adaptive continuation: a stage still above newton_tol after this many iterations, whose last
+# step contracted the residual by less than ADAPT_RATIO, is abandoned for a halved step. The
+# paper's claim is 2-3 iterations per stage, never more than 5.
+ADAPT_AFTER = 4
+MAX_HALVINGS = 4  # per continuation step: the scale step shrinks at most 16-fold
 
 
 class StateTimeSolver(Solver):
@@ -44,27 +50,28 @@ class StateTimeSolver(Solver):
         "kinematics": "statetime.kinematics", "linear_solver": "statetime.linear_solver",
         "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
         "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
-        "continuation": "statetime.continuation", "threads": None,
+        "continuation": "statetime.continuation", "strategy": "statetime.strategy", "threads": None,
     }  # fmt: skip
 
     def settings(self, run: Run) -> dict:
         st = run.scenario.statetime
         return {"order": st.order, "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
                 "continuation": list(st.continuation), "newton_tol": st.newton_tol, "max_newton": st.max_newton,
-                "linear_solver": st.linear_solver, "newton": st.newton,
+                "linear_solver": st.linear_solver, "newton": st.newton, "strategy": st.strategy,
                 "aero_linearization": run.scenario.aero.linearization}  # fmt: skip
 
     def _solve(self, run: Run, info: dict) -> States:
         threads = run.options.get("threads")
-        solution = solve_nodal(run.scenario, threads=threads)
+        solution = solve_nodal(run.scenario, threads=threads, info=info)
         problem, mesh = solution.problem, solution.problem.mesh
         info.update(
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
             quadrature_points=len(problem.tables.weights), bandwidths=list(bandwidths(mesh.order)),
-            newton_iterations=[r.iterations for r in solution.stages],
-            final_residual=solution.stages[-1].residuals[-1],
-            stages=[r.as_dict() for r in solution.stages], linear=solution.linear_stats,
+            newton_iterations=[r.iterations for r in solution.stages if r.converged],
+            final_residual=(solution.stages[-1].residuals[-1] if solution.stages
+                            else info["sweep"]["max_final_residual"]),
+            linear=solution.linear_stats,
         )  # fmt: skip
         states = sample(solution, run.t, run.side)
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
@@ -100,25 +107,51 @@ def initial_guess(scenario, problem: Problem) -> NDArray:
     return nodal[1:].ravel()
 
 
-def solve_nodal(scenario, *, threads: int | None = None) -> StateTimeSolution:
-    """Solve a resolved scenario and return the nodal solution. Raises ConvergenceError if
-    a stage fails."""
+def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None) -> StateTimeSolution:
+    """Solve a resolved scenario and return the nodal solution.
+
+    Continuation runs the stages of ``[statetime] continuation``; a stage that has not
+    converged after ADAPT_AFTER iterations while contracting by less than ADAPT_RATIO per
+    step is abandoned and its step in the aerodynamic scale halved (at most
+    MAX_HALVINGS times per step), restarting from the last converged stage. ``info`` (the
+    run record) receives every stage as it ends, so a failed run keeps its history.
+    Raises ConvergenceError if a stage fails.
+    """
     st = scenario.statetime
     problem = Problem.from_scenario(scenario)
+    info = info if info is not None else {}
+    if st.strategy == "sweep":
+        u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, info=info)
+        return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
+                                 linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st.linear_solver, st.gmres_tol)
     u = initial_guess(scenario, problem)
-    records = []
-    for scale in st.continuation:
-        record = StageRecord(scale=float(scale))
+    records: list[StageRecord] = []
+    targets = [float(c) for c in st.continuation]
+    done, halvings = None, 0  # the last converged scale
+    while targets:
+        scale = targets[0]
+        record = StageRecord(scale=scale)
         records.append(record)
-        u = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
-                         reuse=st.newton == "modified", threads=threads)  # fmt: skip
-        if not record.converged:
-            raise ConvergenceError(
-                f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
-                f"residual {record.residuals[-1]:.3g} > newton_tol {st.newton_tol:g} after {record.iterations} "
-                "iterations. Try more continuation stages, more elements per interval, or a larger max_newton."
-            )
+        final = len(targets) == 1
+        trial = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
+                             reuse=st.newton == "modified", polish=final, adapt_after=ADAPT_AFTER if done is not None
+                             and halvings < MAX_HALVINGS else None, threads=threads)  # fmt: skip
+        info["stages"] = [r.as_dict() for r in records]
+        if record.converged:
+            u, done, halvings = trial, scale, 0
+            targets.pop(0)
+            continue
+        if record.abandoned:
+            halvings += 1
+            targets.insert(0, 0.5 * (done + scale))  # halve the step; restart from the converged stage
+            continue
+        raise ConvergenceError(
+            f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
+            f"residual {record.residuals[-1]:.3g} > newton_tol {st.newton_tol:g} after {record.iterations} "
+            "iterations. Try more continuation stages, more elements per interval, or a larger max_newton."
+        )
+    info["continuation_used"] = [r.scale for r in records if r.converged]
     nodal = assembly.nodal_values(problem, u)
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
 
