@@ -53,6 +53,10 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--elements", type=int, nargs="+", default=None, help="elements_per_interval values")
     bench.add_argument("--solvers", nargs="+", choices=solvers, default=["statetime"])
     bench.add_argument("--threads", type=int, nargs="+", default=None, help="assembly thread counts to compare")
+    bench.add_argument("--study", choices=["table", "work-precision", "scaling", "breakdown"], default="table")
+    bench.add_argument("--repeats", type=int, default=3, help="work-precision: repeats per point (median)")
+    bench.add_argument("--out", type=Path, default=None, help="study output folder (default out/bench/NAME)")
+    bench.add_argument("--quick", action="store_true", help="fewer points (for a smoke test)")
     return parser
 
 
@@ -76,7 +80,16 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "bench":
             from reports.runner.bench import run_bench
 
-            return run_bench(args.scenario, elements=args.elements, solvers=args.solvers, threads=args.threads)
+            return run_bench(
+                args.scenario,
+                elements=args.elements,
+                solvers=args.solvers,
+                threads=args.threads,
+                study=args.study,
+                repeats=args.repeats,
+                out=args.out,
+                quick=args.quick,
+            )
     except (ScenarioError, RunDataError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -57,3 +57,23 @@ def test_help():
     assert proc.returncode == 0 and "run" in proc.stdout and "suite" in proc.stdout
     for sub in ("run", "suite", "report", "verify", "bench"):
         assert run_cli(sub, "--help").returncode == 0
+
+
+@pytest.mark.parametrize("study", ["work-precision", "scaling", "breakdown"])
+def test_bench_studies_write_csv_and_page(tmp_path, study):
+    out = tmp_path / study
+    code = main(["bench", str(SCENARIOS / "torque-free-top.toml"), "--study", study, "--quick", "--repeats", "1",
+                 "--out", str(out)])  # fmt: skip
+    assert code == 0
+    import pandas as pd
+
+    frame = pd.read_csv(out / f"{study}.csv")
+    assert (out / f"{study}.html").exists() and len(frame)
+    if study == "work-precision":
+        assert {"statetime", "scipy", "exudyn"} <= set(frame["solver"]) and (frame["status"] == "converged").all()
+        assert frame["height_err"].max() < 1e-3  # every point measured against the tight reference
+    if study == "scaling":
+        assert set(frame["strategy"]) == {"newton", "sweep"} and frame["exponent"].notna().all()
+    if study == "breakdown":
+        total = frame[frame["part"] == "total (wall)"]["seconds"].iloc[0]
+        assert 0 < frame[frame["part"] == "linear steps"]["seconds"].sum() < total

@@ -1,15 +1,36 @@
-"""``statetime bench``: wall time and peak memory of the solvers, printed as a table.
+"""``statetime bench``: what the solvers cost, measured in one process.
 
-Timings are measured in one process, one after the other, so that their ratios are
-meaningful on a shared machine; nothing here is asserted by the tests. Which sweeps apply
-to a solver (elements per interval, assembly threads) follows from the options its class
-declares.
+Timings are taken one after the other in one process, so that their ratios mean something
+on a shared machine; nothing here is asserted by the tests. Studies (``--study``):
+
+- ``table`` (default): wall time and memory for the given elements / threads / solvers.
+- ``work-precision``: wall time (median of ``--repeats``) against the max height,
+  velocity and angular-rate errors, each run measured against a tight SciPy solution
+  (DOP853, rtol 1e-13) sampled on the same rows: the state-time solver (newton and sweep,
+  k = 1, 2, 3, a refinement sweep each), Exudyn (RK44 at several steps, DOPRI5 at several
+  tolerances) and SciPy (DOP853 at several tolerances).
+- ``scaling``: wall time and traced peak memory of the state-time solver (newton and
+  sweep) against the element count, with the fitted exponent.
+- ``breakdown``: where one state-time solve spends its time (initial guess, residuals,
+  assembly with factorisation, the sweep recurrence, sampling), per Newton stage.
+
+Which options apply to a solver follows from the options its class declares.
 """
 
 from __future__ import annotations
 
+import statistics
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
 from statetime.scenario import load_scenario
-from statetime.solvers import solver_class
+from statetime.solvers import get_solver, solver_class
+
+REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
+STUDIES = ("table", "work-precision", "scaling", "breakdown")
 
 
 def bench_cases(solver: str, elements, threads) -> list[dict]:
@@ -20,24 +41,176 @@ def bench_cases(solver: str, elements, threads) -> list[dict]:
     return [{"elements_per_interval": e, "threads": c} for e in levels for c in counts]
 
 
-def run_bench(path, *, elements=None, solvers=("statetime",), threads=None) -> int:
+def warm_up(scenario) -> None:
+    """One tiny state-time solve of each strategy, so that no timed run pays for loading the
+    compiled sweep (numba's cache, about 1 s per process)."""
+    small = scenario.with_statetime(elements_per_interval=1)
+    for strategy in ("newton", "sweep"):
+        get_solver("statetime").solve(small, strategy=strategy)
+
+
+def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,
+              out=None, quick: bool = False) -> int:  # fmt: skip
     scenario = load_scenario(path)
+    warm_up(scenario)
+    if study == "table":
+        return _table(scenario, elements, solvers, threads)
+    out = Path(out or Path("out") / "bench" / scenario.name)
+    out.mkdir(parents=True, exist_ok=True)
+    from reports.compare.bench_report import write_bench_report
+
+    if study == "work-precision":
+        frame = work_precision(scenario, repeats=repeats, quick=quick)
+    elif study == "scaling":
+        frame = scaling(scenario, levels=elements, quick=quick)
+    else:
+        frame = breakdown(scenario, threads=(threads or [None])[0])
+    frame.to_csv(out / f"{study}.csv", index=False)
+    print(frame.to_string(index=False))
+    write_bench_report(frame, study, scenario, out)
+    print(f"wrote {out / (study + '.csv')} and {out / (study + '.html')}")
+    return 0
+
+
+def _table(scenario, elements, solvers, threads) -> int:
     print("traced MiB: peak of the solve's own allocations (state-time); process MiB: peak resident size")
     print(f"{'solver':10s} {'elements/interval':>18s} {'threads':>8s} {'unknowns':>10s} {'wall [s]':>9s} "
           f"{'traced MiB':>11s} {'process MiB':>12s} {'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
     status = 0
     for solver in solvers:
-        cls = solver_class(solver)
         for case in bench_cases(solver, elements, threads):
-            options = {k: v for k, v in case.items() if v is not None}
-            traj = cls().solve(scenario, **options)
+            traj = get_solver(solver).solve(scenario, **{k: v for k, v in case.items() if v is not None})
             info = traj.info
             x1 = f"{traj.x[-1, 0]:.9f}" if traj.ok else "failed"
             status |= 0 if traj.ok else 1
             epi = info.get("settings", {}).get("elements_per_interval", "-")
-            print(f"{solver:10s} {epi:>18} {info.get('threads', '-'):>8} "
-                  f"{info.get('unknowns', '-'):>10} "
-                  f"{info.get('wall_time_s', float('nan')):9.2f} "
-                  f"{info.get('peak_memory_mb', float('nan')):11.0f} {info.get('peak_rss_mb', float('nan')):12.0f} "
-                  f"{str(info.get('newton_iterations', '-')):>10s} {x1:>14s}")  # fmt: skip
+            print(f"{solver:10s} {epi:>18} {info.get('threads', '-'):>8} {info.get('unknowns', '-'):>10} "
+                  f"{info.get('wall_time_s', float('nan')):9.2f} {info.get('peak_memory_mb', float('nan')):11.0f} "
+                  f"{info.get('peak_rss_mb', float('nan')):12.0f} {str(info.get('newton_iterations', '-')):>10s} "
+                  f"{x1:>14s}")  # fmt: skip
     return status
+
+
+@dataclass(frozen=True)
+class Config:
+    """One point of the work-precision study: a solver, its options, a family label."""
+
+    solver: str
+    family: str
+    options: dict
+
+
+def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
+    """The configurations of the study, around the scenario's own settings."""
+    base = scenario.statetime.elements_per_interval
+    per_order = {1: (base // 2, base, 2 * base), 2: (base // 4, base // 2, base), 3: (base // 8, base // 4, base // 2)}
+    configs = []
+    for strategy in ("newton", "sweep"):
+        for order, levels in per_order.items():
+            for epi in levels[-2:] if quick else levels:
+                configs.append(
+                    Config(
+                        "statetime",
+                        f"state-time {strategy} k={order}",
+                        {"order": order, "elements_per_interval": max(epi, 1), "strategy": strategy},
+                    )
+                )
+    steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
+    configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
+    tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)
+    configs += [Config("exudyn", "Exudyn DOPRI5", {"integrator": "DOPRI5", "step": 1e-3, "rtol": r}) for r in tols]
+    configs += [Config("scipy", "SciPy DOP853", {"rtol": r}) for r in ((1e-9,) if quick else (1e-7, 1e-9, 1e-11))]
+    return configs
+
+
+def _errors(traj, reference) -> dict:
+    return {"height_err": float(np.max(np.abs(traj.x[:, 0] - reference.x[:, 0]))),
+            "velocity_err": float(np.max(np.linalg.norm(traj.v - reference.v, axis=1))),
+            "rate_err": float(np.max(np.linalg.norm(traj.omega - reference.omega, axis=1)))}  # fmt: skip
+
+
+def work_precision(scenario, *, repeats: int = 3, quick: bool = False) -> pd.DataFrame:
+    """Every configuration: median wall time over ``repeats`` and its errors against a tight
+    SciPy run on the same sample rows (the state-time mesh changes the rows, so the
+    reference is solved once per mesh)."""
+    references: dict = {}
+    rows = []
+    for config in work_precision_configs(scenario, quick):
+        cls = solver_class(config.solver)
+        mesh = {k: v for k, v in config.options.items() if k in ("elements_per_interval",)}
+        grid = scenario.with_statetime(**mesh) if mesh else scenario
+        key = mesh.get("elements_per_interval")
+        if key not in references:
+            references[key] = get_solver("scipy").solve(grid, rtol=REFERENCE_RTOL, throw=True)
+        walls, traj = [], None
+        for _ in range(max(repeats, 1)):
+            traj = cls().solve(grid if config.solver != "statetime" else scenario, **config.options)
+            if not traj.ok:
+                break
+            walls.append(traj.info["wall_time_s"])
+        row = {"solver": config.solver, "family": config.family, "options": _describe(config.options),
+               "status": traj.status, "wall_s": statistics.median(walls) if walls else np.nan,
+               "repeats": len(walls), "unknowns": traj.info.get("unknowns", np.nan),
+               "newton_iterations": str(traj.info.get("newton_iterations", "-"))}  # fmt: skip
+        row.update(_errors(traj, references[key]) if traj.ok else {})
+        rows.append(row)
+        print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  "
+              f"height {row.get('height_err', np.nan):.2e} m", flush=True)  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:
+    """Wall time and traced peak memory against the element count (newton and sweep), and
+    the least-squares exponent of wall time in the element count per strategy."""
+    base = scenario.statetime.elements_per_interval
+    levels = levels or sorted({max(1, base // f) for f in ((8, 2) if quick else (120, 36, 12, 4, 1))})
+    rows = []
+    for strategy in ("newton", "sweep"):
+        for epi in levels:
+            traj = get_solver("statetime").solve(scenario, elements_per_interval=epi, strategy=strategy)
+            info = traj.info
+            rows.append(
+                {
+                    "strategy": strategy,
+                    "elements_per_interval": epi,
+                    "elements": info.get("elements"),
+                    "unknowns": info.get("unknowns"),
+                    "status": traj.status,
+                    "wall_s": info["wall_time_s"],
+                    "peak_traced_mib": info.get("peak_memory_mb"),
+                    "peak_rss_mib": info.get("peak_rss_mb"),
+                }
+            )
+            print(f"  {strategy:7s} {info.get('elements', 0):8d} elements {info['wall_time_s']:8.2f} s "
+                  f"{info.get('peak_memory_mb', 0):8.0f} MiB", flush=True)  # fmt: skip
+    frame = pd.DataFrame(rows)
+    frame["exponent"] = np.nan
+    for _strategy, part in frame.groupby("strategy"):
+        ok = part[part["status"] == "converged"]
+        if len(ok) >= 2:
+            slope = np.polyfit(np.log(ok["elements"].astype(float)), np.log(ok["wall_s"]), 1)[0]
+            frame.loc[part.index, "exponent"] = round(float(slope), 3)
+    return frame
+
+
+def breakdown(scenario, *, threads=None) -> pd.DataFrame:
+    """One whole-flight solve: where its time goes, per stage and overall."""
+    traj = get_solver("statetime").solve(scenario, threads=threads, throw=True)
+    info = traj.info
+    parts = info["breakdown"]
+    rows = [{"part": "initial guess", "stage": "-", "seconds": parts["initial_guess_s"]}]
+    for i, stage in enumerate(info["stages"]):
+        label = f"{i} (scale {stage['aero_scale']:g}, {stage['iterations']} iterations)"
+        rows += [{"part": "residual evaluations", "stage": label, "seconds": stage["residual_s"]},
+                 {"part": "linear steps", "stage": label, "seconds": stage["step_s"]}]  # fmt: skip
+    linear = info["linear"].get("seconds", {})
+    rows += [
+        {"part": f"of the linear steps: {name}", "stage": "all", "seconds": value} for name, value in linear.items()
+    ]
+    rows += [{"part": "recovery and sampling", "stage": "-", "seconds": parts["sampling_s"]},
+             {"part": "total (wall)", "stage": "-", "seconds": info["wall_time_s"]}]  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def _describe(options: dict) -> str:
+    return ", ".join(f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}" for k, v in options.items())

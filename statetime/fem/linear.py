@@ -22,6 +22,9 @@ a solve is visible in run.json.
 
 from __future__ import annotations
 
+import time
+from contextlib import contextmanager
+
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -51,14 +54,26 @@ class _Counting:
         self.factorizations = 0
         self.solves = 0
         self.krylov_iterations = 0
+        self.seconds = {"assembly": 0.0, "factorization": 0.0, "solve": 0.0}
         self.workspace: dict = {}  # one band buffer for every Jacobian of a solve
 
     def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
         """x with J(u) x = rhs; with ``refactor=False`` the last factorisation is reused."""
         if refactor or not self.has_factorization():
-            _, jac = assembly.evaluate(problem, u, scale, workspace=self.workspace, threads=threads)
-            self.factor(jac)
-        return self.solve(rhs)
+            with self._clock("assembly"):
+                _, jac = assembly.evaluate(problem, u, scale, workspace=self.workspace, threads=threads)
+            with self._clock("factorization"):
+                self.factor(jac)
+        with self._clock("solve"):
+            return self.solve(rhs)
+
+    @contextmanager
+    def _clock(self, name: str):
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] += time.perf_counter() - start
 
     def has_factorization(self) -> bool:
         return any(name in self.__dict__ for name in ("lu", "ilu"))
@@ -70,7 +85,8 @@ class _Counting:
 
     def stats(self) -> dict:
         return {"factorizations": self.factorizations, "solves": self.solves,
-                "krylov_iterations": self.krylov_iterations}  # fmt: skip
+                "krylov_iterations": self.krylov_iterations,
+                "seconds": {k: round(v, 4) for k, v in self.seconds.items()}}  # fmt: skip
 
     def _krylov(self, op, rhs, precond, rtol, maxiter):
         count = [0]
@@ -175,7 +191,12 @@ class BlockSweepSolver(_Counting):
     """Block forward substitution with assembly streamed into the sweep (the default)."""
 
     keeps_factorization = False
-    CHUNK = assembly.CHUNK_ELEMENTS
+
+    def __init__(self) -> None:
+        super().__init__()
+        # assembly and factorisation run together in the kernel threads; "assembly" here is the
+        # time the sweep waited for prepared chunks, "solve" the sequential recurrence
+        self.seconds = {"assembly": 0.0, "solve": 0.0}
 
     def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
         mesh = problem.mesh
@@ -187,10 +208,16 @@ class BlockSweepSolver(_Counting):
         m = NODE_SIZE * mesh.order
         groups = np.asarray(rhs, dtype=float).reshape(mesh.n_elements, m)
         out = np.empty_like(groups)
+        chunks = assembly.element_jacobians(problem, model, nodal, threads=threads, then=sweep.prepare)
         try:
-            for chunk in assembly.element_jacobians(problem, model, nodal, threads=threads, then=sweep.prepare):
+            while True:
+                with self._clock("assembly"):
+                    chunk = next(chunks, None)
+                if chunk is None:
+                    break
                 lo, n = chunk["lo"], len(chunk["lu"])
-                out[lo : lo + n] = sweep.sweep(chunk, groups[lo : lo + n])
+                with self._clock("solve"):
+                    out[lo : lo + n] = sweep.sweep(chunk, groups[lo : lo + n])
         except ZeroDivisionError:
             raise SolverError("block sweep: a diagonal block of the Jacobian is singular; try linear_solver = "
                               "'direct'") from None  # fmt: skip

@@ -7,6 +7,7 @@ relative imbalance. The step is reported scaled the same way (x by V_ref T, q by
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -34,11 +35,15 @@ class StageRecord:
     converged: bool = False
     polished: bool = False  # one step taken after the residual test
     abandoned: bool = False  # given up for a smaller continuation step (adaptive continuation)
+    wall_s: float = 0.0  # the stage's wall time, and the parts of it in residuals and linear steps
+    residual_s: float = 0.0
+    step_s: float = 0.0
 
     def as_dict(self) -> dict:
         return {"aero_scale": self.scale, "iterations": self.iterations, "residuals": self.residuals,
                 "steps": self.steps, "converged": self.converged, "polished": self.polished,
-                "abandoned": self.abandoned}  # fmt: skip
+                "abandoned": self.abandoned, "wall_s": self.wall_s, "residual_s": self.residual_s,
+                "step_s": self.step_s}  # fmt: skip
 
 
 def scales(problem) -> tuple[NDArray, NDArray]:
@@ -105,6 +110,8 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     def scaled(r):
         return float(np.max(np.abs(r * row_scale)))
 
+    start = time.perf_counter()
+    residual, step = _timed(residual, record, "residual_s"), _timed(step, record, "step_s")
     r = residual(u)
     res = scaled(r)
     record.residuals.append(res)
@@ -151,4 +158,18 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         if not np.isfinite(res):
             break
     record.converged = bool(res <= tol)
+    record.wall_s += time.perf_counter() - start
     return u
+
+
+def _timed(function, record: StageRecord, name: str):
+    """``function`` that adds its wall time to ``record.<name>``."""
+
+    def wrapped(*args):
+        start = time.perf_counter()
+        try:
+            return function(*args)
+        finally:
+            setattr(record, name, getattr(record, name) + time.perf_counter() - start)
+
+    return wrapped

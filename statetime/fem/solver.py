@@ -8,6 +8,7 @@ with the exact Jacobian.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,7 +63,9 @@ class StateTimeSolver(Solver):
 
     def _solve(self, run: Run, info: dict) -> States:
         threads = run.options.get("threads")
+        started = time.perf_counter()
         solution = solve_nodal(run.scenario, threads=threads, info=info)
+        solved = time.perf_counter()
         problem, mesh = solution.problem, solution.problem.mesh
         info.update(
             threads=assembly.resolve_threads(threads),
@@ -75,6 +78,7 @@ class StateTimeSolver(Solver):
         )  # fmt: skip
         states = sample(solution, run.t, run.side)
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
+        info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
         return states
 
 
@@ -125,7 +129,9 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st.linear_solver, st.gmres_tol)
+    started = time.perf_counter()
     u = initial_guess(scenario, problem)
+    info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
     records: list[StageRecord] = []
     targets = [float(c) for c in st.continuation]
     done, halvings = None, 0  # the last converged scale

@@ -1,0 +1,74 @@
+"""Pages and figures of ``statetime bench`` studies (work-precision, scaling, breakdown)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from reports.compare.figures import DPI  # noqa: E402
+from reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
+from reports.compare.render import write_page  # noqa: E402
+
+ERRORS = (("height_err", "max height error [m]"), ("velocity_err", "max velocity error [m/s]"),
+          ("rate_err", "max angular-rate error [rad/s]"))  # fmt: skip
+ABOUT = {
+    "work-precision": "Wall time (median of repeats, one process, one after the other) against the max errors over "
+    "the sampled rows, each run against SciPy DOP853 at rtol 1e-13 on the same rows.",
+    "scaling": "Wall time and traced peak memory of one state-time solve against the number of elements; the "
+    "exponent is the least-squares slope of log wall time against log elements.",
+    "breakdown": "Where one whole-flight state-time solve spends its time. In the block backend the element "
+    "kernels and the factorisation of the diagonal blocks run in worker threads; 'assembly' is the time the "
+    "sweep waited for them, 'solve' the sequential recurrence.",
+}
+
+
+def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
+    fig, axes = plt.subplots(1, len(ERRORS), figsize=(14, 4.4))
+    ok = frame[frame["status"] == "converged"]
+    for family, part in ok.groupby("family", sort=False):
+        part = part.sort_values("wall_s")
+        style = "-o" if family.startswith("state-time newton") else ("--s" if "sweep" in family else ":^")
+        for ax, (column, _) in zip(axes, ERRORS, strict=True):
+            ax.loglog(part["wall_s"], np.maximum(part[column], 1e-16), style, ms=4, label=family)
+    for ax, (_, label) in zip(axes, ERRORS, strict=True):
+        ax.set(xlabel="wall time [s]", ylabel=label)
+        ax.grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def scaling_figure(frame: pd.DataFrame, path: Path) -> Path:
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for strategy, part in frame[frame["status"] == "converged"].groupby("strategy"):
+        label = f"{strategy} (exponent {part['exponent'].iloc[0]:.2f})"
+        ax1.loglog(part["elements"], part["wall_s"], "-o", label=label)
+        ax2.loglog(part["elements"], part["peak_traced_mib"], "-o", label=strategy)
+    ax1.set(xlabel="elements", ylabel="wall time [s]")
+    ax2.set(xlabel="elements", ylabel="traced peak memory [MiB]")
+    for ax in (ax1, ax2):
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def write_bench_report(frame: pd.DataFrame, study: str, scenario, out: Path) -> Path:
+    """``study``.html / .md (and its figure) in ``out``."""
+    blocks: list = [Paragraph.of(f"Scenario {scenario.name}. ", ABOUT[study]), Heading(2, "Measurements"),
+                    Table.of(tuple(frame.columns), frame.values.tolist())]  # fmt: skip
+    makers = {"work-precision": work_precision_figure, "scaling": scaling_figure}
+    if study in makers:
+        blocks.append(Figure(makers[study](frame, out / f"{study}.png"), f"{study}: {scenario.name}"))
+    write_page(out, study, Page(f"statetime bench: {study} ({scenario.name})", tuple(blocks)))
+    return out / f"{study}.html"
