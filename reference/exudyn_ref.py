@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from statetime.aero import AeroModel, expansion_point
+from statetime.aero import expansion_point, model_for
 from statetime.errors import SolverError
 from statetime.frames import rotation_about_axis1
 from statetime.pulses import rate_jump
@@ -49,7 +49,7 @@ class ExudynSolver(Solver):
 
     def _solve(self, run: Run, info: dict) -> States:
         x, v, omega, dcm, expansions = _simulate(run)
-        sliding = AeroModel.from_scenario(run.scenario).sliding_active
+        sliding = model_for(run.scenario).sliding_active
         return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions if sliding else None)
 
 
@@ -73,7 +73,7 @@ class _Model:
         self.scenario = scenario
         craft, init = scenario.craft, scenario.initial
         self.spin = craft.spin_rate
-        self.model = AeroModel.from_scenario(scenario)
+        self.model = model_for(scenario)
         self.point_aero = self.model.point_evaluator()
         self._torque_cache = (None, [0.0, 0.0, 0.0])
         self.step = step

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from statetime.aero import AeroModel, expansion_point
+from statetime.aero import expansion_point, model_for
 from statetime.errors import SolverError
 from statetime.pointwise import DespunRHS
 from statetime.pulses import rate_jump, velocity_jump
@@ -38,7 +38,7 @@ class ScipySolver(Solver):
     def _solve(self, run: Run, info: dict) -> States:
         y, expansions, nfev = _integrate(run)
         info["function_evaluations"] = nfev
-        model = AeroModel.from_scenario(run.scenario)
+        model = model_for(run.scenario)
         return States(x=y[:, Y_X], v=y[:, Y_V], omega=y[:, Y_W], dcm=y[:, Y_C].reshape(-1, 3, 3),
                       expansions=expansions if model.sliding_active else None)  # fmt: skip
 
@@ -55,7 +55,7 @@ def _integrate(run: Run):
     rtol, method = ref.scipy_rtol, ref.scipy_method
     craft = scenario.craft
     inertia = np.asarray(craft.inertia)
-    model = AeroModel.from_scenario(scenario)
+    model = model_for(scenario)
     rhs = DespunRHS(scenario, model)
     pulse_times, linear, angular = scenario.pulses.arrays()
     bounds = breakpoints(scenario)

@@ -242,6 +242,17 @@ class AeroModel:
         return ~((c >= MIN_AXIAL_COSINE) & (speed <= MAX_SPEED))
 
 
+# [aero] model -> the builder of its model object. A new law (a coefficient table in C11, say)
+# is a subclass of AeroModel overriding ``coefficients`` plus one line here and its keys in
+# the scenario model.
+MODELS = {"none": AeroModel.from_scenario, "paper": AeroModel.from_scenario}
+
+
+def model_for(scenario) -> AeroModel:
+    """The aerodynamic model of ``scenario`` (``[aero] model``), at full scale."""
+    return MODELS[scenario.aero.model](scenario)
+
+
 def expansion_point(v: NDArray, dcm: NDArray) -> NDArray:
     """The sliding expansion point of an interval from the state that opens it: (v (3), C11),
     shape (4,). The references call it with the state just after each pulse (the initial

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import AeroModel
+from statetime.aero import model_for
 from statetime.sampling import interval_index
 from statetime.trajectory import Trajectory
 
@@ -16,7 +16,7 @@ def aero_at_samples(scenario, t, side, v, dcm, expansions: NDArray | None) -> ND
     ``expansions`` has shape (P + 1, 4): per interval the sliding expansion point (v_h (3),
     c_h); it is read only when the scenario's model is sliding.
     """
-    model = AeroModel.from_scenario(scenario)
+    model = model_for(scenario)
     expansion = None
     if model.sliding_active:
         idx = interval_index(t, side, np.asarray(scenario.pulses.times))

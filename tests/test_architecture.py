@@ -133,3 +133,10 @@ def test_bad_override_is_a_scenario_error_naming_the_key():
         get_solver("statetime").solve(sc, elements_per_interval=0)
     with pytest.raises(TypeError, match="takes no option"):
         get_solver("scipy").solve(sc, elements_per_interval=4)
+
+
+def test_every_aero_model_name_has_a_model():
+    from statetime.aero import MODELS
+    from statetime.scenario_model import AERO_MODELS
+
+    assert set(MODELS) == set(AERO_MODELS)

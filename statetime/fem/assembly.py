@@ -61,6 +61,19 @@ def element_expansions(problem, model, nodal: NDArray) -> dict | None:
     return {key: val[problem.mesh.element_interval] for key, val in point.items()}
 
 
+def element_batches(n_elements: int, start: int = 0) -> list[slice]:
+    """Consecutive element batches of at most CHUNK_ELEMENTS, from ``start``."""
+    return [slice(s, min(s + CHUNK_ELEMENTS, n_elements)) for s in range(start, n_elements, CHUNK_ELEMENTS)]
+
+
+def element_inputs(problem, nodal: NDArray, point_elem: dict | None, elements: slice):
+    """What the kernels take for ``elements``: nodal values (n, k+1, 15), lengths (n,) and
+    each element's sliding expansion values (or None)."""
+    ye = nodal[problem.mesh.element_nodes[elements]]
+    expansion = None if point_elem is None else {key: val[elements] for key, val in point_elem.items()}
+    return ye, problem.mesh.lengths[elements], expansion
+
+
 def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True, workspace: dict | None = None,
              threads: int | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
     """Residual vector (15 N,) and, optionally, the exact Jacobian at unknowns ``u``.
@@ -94,16 +107,15 @@ def _element_batches(problem, model, nodal, sink, threads):
     point_elem = element_expansions(problem, model, nodal)
 
     def batch(sl: slice):
-        ye = nodal[mesh.element_nodes[sl]]
-        expansion = None if point_elem is None else {key: val[sl] for key, val in point_elem.items()}
-        re, je, je_ext = element_terms(problem, model, ye, mesh.lengths[sl], expansion, jacobian=sink is not None)
+        ye, lengths, expansion = element_inputs(problem, nodal, point_elem, sl)
+        re, je, je_ext = element_terms(problem, model, ye, lengths, expansion, jacobian=sink is not None)
         if sink is not None:
             if sl.stop == n_e:
                 je[-1, k] = 0.0  # the test function of the last node N does not exist
             sink.add_elements(np.arange(sl.start, sl.stop), je)
         return sl, re, je_ext
 
-    batches = [slice(s, min(s + CHUNK_ELEMENTS, n_e)) for s in range(0, n_e, CHUNK_ELEMENTS)]
+    batches = element_batches(n_e)
     workers = min(resolve_threads(threads), len(batches))
     if workers > 1:
         with ThreadPoolExecutor(workers) as pool:
@@ -148,27 +160,28 @@ def impulse_jacobian(problem, sink) -> None:
     sink.add_entries(np.broadcast_to(rows, cols.shape), cols, vals)
 
 
-def element_jacobians(problem, model, nodal, *, threads: int | None = None, then=None):
+def element_jacobians(problem, model, nodal, *, elements: slice | None = None, chunk: int = CHUNK_ELEMENTS,
+                      threads: int | None = None, then=None):  # fmt: skip
     """Element Jacobians in time order, chunk by chunk: yields (first element, je
     (n, k+1, 15, k+1, 15), je_ext (n, k+1, 15, 2) or None), or ``then(first, je, je_ext)``
     computed in the worker thread. Workers run ahead of the consumer by at most one chunk
     each, so memory is bounded whatever the mesh size and the consumer's work overlaps
-    theirs. The rows of the missing test N (last element, slot k) are zero."""
+    theirs. ``elements`` (default all) is the range to assemble, in chunks of ``chunk``.
+    The rows of the missing test N (last element, slot k) are zero."""
     mesh = problem.mesh
     k, n_e = mesh.order, mesh.n_elements
     point_elem = element_expansions(problem, model, nodal)
 
     def batch(sl: slice):
-        ye = nodal[mesh.element_nodes[sl]]
-        expansion = None if point_elem is None else {key: val[sl] for key, val in point_elem.items()}
-        fields = element.gauss_fields(problem.tables, model, ye, mesh.lengths[sl], expansion)
+        fields = element.gauss_fields(problem.tables, model, *element_inputs(problem, nodal, point_elem, sl))
         je = element.element_jacobian(problem, fields)
         if sl.stop == n_e:
             je[-1, k] = 0.0
         out = (sl.start, je, element.expansion_columns(problem, fields))
         return out if then is None else then(*out)
 
-    batches = [slice(s, min(s + CHUNK_ELEMENTS, n_e)) for s in range(0, n_e, CHUNK_ELEMENTS)]
+    elements = elements or slice(0, n_e)
+    batches = [slice(s, min(s + chunk, elements.stop)) for s in range(elements.start, elements.stop, chunk)]
     workers = min(resolve_threads(threads), len(batches))
     if workers <= 1:
         for sl in batches:

@@ -199,23 +199,31 @@ class BlockSweepSolver(_Counting):
         self.seconds = {"assembly": 0.0, "solve": 0.0}
 
     def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
-        mesh = problem.mesh
         model = problem.aero(scale)
-        nodal = assembly.nodal_values(problem, u)
+        return self.sweep_range(problem, model, assembly.nodal_values(problem, u), rhs, threads=threads)
+
+    def sweep_range(self, problem, model, nodal, rhs, *, elements: slice | None = None, threads: int | None = None):
+        """x with J x = rhs over the groups of ``elements`` (default all), the unknowns of
+        earlier groups held fixed (the march solves one window of groups at a time)."""
+        mesh = problem.mesh
+        elements = elements or slice(0, mesh.n_elements)
         sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
                            s_rows=_sliding_rows(problem, model, nodal))  # fmt: skip
         assembly.impulse_jacobian(problem, sweep)
         m = NODE_SIZE * mesh.order
-        groups = np.asarray(rhs, dtype=float).reshape(mesh.n_elements, m)
+        groups = np.asarray(rhs, dtype=float).reshape(elements.stop - elements.start, m)
         out = np.empty_like(groups)
-        chunks = assembly.element_jacobians(problem, model, nodal, threads=threads, then=sweep.prepare)
+        workers = assembly.resolve_threads(threads)
+        size = min(assembly.CHUNK_ELEMENTS, -(-(elements.stop - elements.start) // workers))  # every worker busy
+        chunks = assembly.element_jacobians(problem, model, nodal, elements=elements, chunk=max(size, 1),
+                                            threads=threads, then=sweep.prepare)  # fmt: skip
         try:
             while True:
                 with self._clock("assembly"):
                     chunk = next(chunks, None)
                 if chunk is None:
                     break
-                lo, n = chunk["lo"], len(chunk["lu"])
+                lo, n = chunk["lo"] - elements.start, len(chunk["lu"])
                 with self._clock("solve"):
                     out[lo : lo + n] = sweep.sweep(chunk, groups[lo : lo + n])
         except ZeroDivisionError:

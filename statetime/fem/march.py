@@ -22,10 +22,13 @@ from numpy.typing import NDArray
 from statetime.analytic import free_motion
 from statetime.errors import ConvergenceError
 from statetime.fem import assembly, element
-from statetime.fem.blocks import BlockSweep
-from statetime.fem.linear import _sliding_rows
+from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve, scales
 from statetime.state import NODE_SIZE, C, Q, X
+
+# Windows smaller than this are assembled on one thread: a pool per Newton step of a
+# 192-element window cost more than it saved (type200-3s sweep: 3.8 s on one thread, 4.5 s on two).
+MIN_THREADED_WINDOW = 2 * assembly.CHUNK_ELEMENTS
 
 
 class Window:
@@ -35,10 +38,11 @@ class Window:
     lo k + 1 .. hi k (unknown groups lo .. hi - 1, 15 k (hi - lo) values).
     """
 
-    def __init__(self, problem, model, nodal: NDArray, lo: int, hi: int, row_scale: NDArray,
-                 col_scale: NDArray) -> None:  # fmt: skip
+    def __init__(self, problem, model, nodal: NDArray, lo: int, hi: int, row_scale: NDArray, col_scale: NDArray,
+                 threads: int | None = None) -> None:  # fmt: skip
         self.problem, self.model, self.nodal = problem, model, nodal
-        self.lo, self.hi = lo, hi
+        self.lo, self.hi, self.threads = lo, hi, threads
+        self.linear = BlockSweepSolver()
         k = problem.mesh.order
         self.nodes = slice(lo * k + 1, hi * k + 1)
         rows = slice(NODE_SIZE * lo * k, NODE_SIZE * hi * k)
@@ -92,26 +96,10 @@ class Window:
 
     def step(self, u: NDArray, rhs: NDArray, refactor: bool) -> NDArray:
         """x with J_window(u) x = rhs: the block sweep over the window's elements."""
-        problem = self.problem
-        mesh, k = problem.mesh, problem.mesh.order
         self.set(u)
-        sweep = BlockSweep(k, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
-                           s_rows=_sliding_rows(problem, self.model, self.nodal))  # fmt: skip
-        assembly.impulse_jacobian(problem, sweep)
-        m = NODE_SIZE * k
-        groups = rhs.reshape(self.hi - self.lo, m)
-        out = np.empty_like(groups)
-        for lo in range(self.lo, self.hi, assembly.CHUNK_ELEMENTS):
-            hi = min(lo + assembly.CHUNK_ELEMENTS, self.hi)
-            elements = slice(lo, hi)
-            fields = element.gauss_fields(problem.tables, self.model, self.nodal[mesh.element_nodes[elements]],
-                                          mesh.lengths[elements], self._expansions(elements))  # fmt: skip
-            je = element.element_jacobian(problem, fields)
-            if hi == mesh.n_elements:
-                je[-1, k] = 0.0  # the test function of the last node N does not exist
-            chunk = sweep.prepare(lo, je, element.expansion_columns(problem, fields))
-            out[lo - self.lo : hi - self.lo] = sweep.sweep(chunk, groups[lo - self.lo : hi - self.lo])
-        return out.ravel()
+        threads = self.threads if self.hi - self.lo >= MIN_THREADED_WINDOW else 1
+        return self.linear.sweep_range(self.problem, self.model, self.nodal, rhs, elements=slice(self.lo, self.hi),
+                                       threads=threads)  # fmt: skip
 
     def end_state(self) -> tuple[NDArray, ...]:
         """x, v-, q, omega-, C at the window's last node (rates recovered, pre-pulse)."""
@@ -123,7 +111,7 @@ class Window:
         return nodal[X].copy(), v, nodal[Q].copy(), w, nodal[C].reshape(3, 3).copy()
 
 
-def march(problem, *, tol: float, max_iter: int, info: dict | None = None) -> NDArray:
+def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None) -> NDArray:
     """Solve R = 0 window by window (one inter-pulse interval each); returns the unknowns
     (15 N,). ``info`` receives the windows' Newton iterations. Raises ConvergenceError
     naming the window that fails."""
@@ -138,7 +126,7 @@ def march(problem, *, tol: float, max_iter: int, info: dict | None = None) -> ND
     iterations, worst = [], 0.0
     for j in range(len(starts) - 1):
         lo, hi = starts[j], starts[j + 1]
-        window = Window(problem, model, nodal, lo, hi, row_scale, col_scale)
+        window = Window(problem, model, nodal, lo, hi, row_scale, col_scale, threads)
         tau = mesh.node_times[window.nodes] - mesh.node_times[lo * k]
         x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
         window.set(np.hstack((x, q, dcm.reshape(-1, 9))).ravel())

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import AeroModel
+from statetime.aero import AeroModel, model_for
 from statetime.dynamics import gravity_vector
 from statetime.fem.basis import ElementTables, element_tables
 from statetime.fem.mesh import TemporalMesh
@@ -60,7 +60,7 @@ class Problem:
             c0=np.asarray(init.dcm, dtype=float),
             linear_impulse=g_imp,
             angular_impulse=h_imp,
-            model=AeroModel.from_scenario(scenario),
+            model=model_for(scenario),
         )
 
     def aero(self, scale: float) -> AeroModel:

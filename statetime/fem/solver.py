@@ -125,7 +125,7 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     problem = Problem.from_scenario(scenario)
     info = info if info is not None else {}
     if st.strategy == "sweep":
-        u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, info=info)
+        u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=threads, info=info)
         return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st.linear_solver, st.gmres_tol)
