@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
+from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from reports.compare.figures import DPI  # noqa: E402
 from reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
@@ -39,6 +40,7 @@ def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
     for ax, (_, label) in zip(axes, ERRORS, strict=True):
         ax.set(xlabel="wall time [s]", ylabel=label)
         ax.grid(alpha=0.3, which="both")
+        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels on a short log axis overlap
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
