@@ -111,9 +111,11 @@ def _run(args) -> int:
     trajectory = run_solver(args.solver, scenario)
     trajectory.write(out, scenario)
     if not trajectory.ok:
-        print(f"statetime: {args.solver} failed on {scenario.name}: {trajectory.message}", file=sys.stderr)
-        print(f"wrote {out / 'run.json'} (status failed)", file=sys.stderr)
+        print(f"statetime: {args.solver} {trajectory.status} on {scenario.name}: {trajectory.message}", file=sys.stderr)
+        print(f"wrote {out / 'run.json'} (status {trajectory.status})", file=sys.stderr)
         return EXIT_FAILED
+    for warning in trajectory.info.get("warnings", []):
+        print(f"statetime: warning: {warning}", file=sys.stderr)
     wall = trajectory.info.get("wall_time_s", float("nan"))
     print(f"{scenario.name}: {args.solver} converged in {wall:.2f} s; x1(T) = {trajectory.x[-1, 0]:.6f} m; wrote {out}")
     return EXIT_OK

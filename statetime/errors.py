@@ -32,3 +32,12 @@ class SolverError(StatetimeError, RuntimeError):
 
 class RunDataError(StatetimeError, ValueError):
     """Saved run files (trajectory.csv, run.json) are missing or malformed."""
+
+
+class ResultError(SolverError):
+    """A solve finished, but its result failed an a-posteriori check (``statetime.checks``):
+    ``status`` is "unresolved", "out_of_model" or "failed"."""
+
+    def __init__(self, status: str, message: str) -> None:
+        self.status = status
+        super().__init__(message)

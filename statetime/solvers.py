@@ -23,6 +23,10 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
    to the scenario itself and validated like the file, so the mesh, the sample grid and
    run.json all see it), measures wall time and memory, adds the aerodynamic columns, and
    turns a failure into ``Trajectory.failed`` (or raises, with ``throw=True``).
+5. The template then runs the a-posteriori checks of :mod:`statetime.checks` on the result
+   (finite states, the flight inside the aerodynamic model's range and, for a solver that
+   records ``info["mesh"]``, a mesh that resolves the motion): a result that fails them is
+   reported with status "unresolved", "out_of_model" or "failed", never as converged.
 """
 
 from __future__ import annotations
@@ -33,7 +37,8 @@ from typing import Any, ClassVar
 
 from numpy.typing import NDArray
 
-from statetime.errors import ConvergenceError, ScenarioError, SolverError
+from statetime.checks import assess
+from statetime.errors import ConvergenceError, ResultError, ScenarioError, SolverError
 from statetime.postprocess import trajectory_from_states
 from statetime.runinfo import measured
 from statetime.sampling import sample_grid
@@ -123,10 +128,18 @@ class Solver:
             if throw:
                 raise
             return Trajectory.failed(self.name, str(exc), info)
-        return trajectory_from_states(
+        trajectory = trajectory_from_states(
             run.scenario, self.name, run.t, run.side, states.x, states.v, states.omega, states.dcm,
             expansions=states.expansions, info=info,
         )  # fmt: skip
+        verdict = assess(run.scenario, trajectory, mesh=info.get("mesh"))
+        if verdict.warnings:
+            trajectory.info["warnings"] = list(verdict.warnings)  # the trajectory holds its own copy of info
+        if verdict.status is None:
+            return trajectory
+        if throw:
+            raise ResultError(verdict.status, verdict.message)
+        return Trajectory.failed(self.name, verdict.message, info, status=verdict.status)
 
 
 def with_overrides(scenario, overrides: dict[str, Any]):

@@ -23,7 +23,7 @@ COLUMNS = (
     "C11", "C12", "C13", "C21", "C22", "C23", "C31", "C32", "C33",
     "speed", "lift", "drag", "moment", "orth_defect",
 )  # fmt: skip
-CONVERGED, FAILED = "converged", "failed"
+CONVERGED, FAILED = "converged", "failed"  # other statuses: "unresolved", "out_of_model" (statetime.checks)
 
 
 @dataclass(frozen=True)
@@ -79,12 +79,13 @@ class Trajectory:
         return self.aero[:, 2]
 
     @classmethod
-    def failed(cls, solver: str, message: str, info: dict | None = None) -> Trajectory:
-        """A failed solve: no samples, a message that says what to try."""
+    def failed(cls, solver: str, message: str, info: dict | None = None, status: str = FAILED) -> Trajectory:
+        """A failed solve (or a result that failed its checks, with that ``status``): no
+        samples, a message that says what to try."""
         empty = np.zeros((0, 3))
         return cls(
             t=np.zeros(0), side=np.zeros(0, dtype=int), x=empty, v=empty, omega=empty,
-            dcm=np.zeros((0, 3, 3)), aero=empty, solver=solver, status=FAILED,
+            dcm=np.zeros((0, 3, 3)), aero=empty, solver=solver, status=status,
             message=message, info=dict(info or {}),
         )  # fmt: skip
 
@@ -125,7 +126,7 @@ class Trajectory:
             raise RunDataError(f"{directory / 'run.json'}: cannot read ({exc})") from None
         solver, status, message = record.pop("solver"), record.pop("status"), record.pop("message", "")
         if status != CONVERGED:
-            return cls.failed(solver, message, record)
+            return cls.failed(solver, message, record, status=status)
         path = directory / "trajectory.csv"
         try:
             with path.open() as handle:

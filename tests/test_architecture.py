@@ -115,13 +115,13 @@ def test_registry_contract():
 
 def test_an_override_reaches_mesh_sampling_and_run_record():
     sc = scenario("type200-reduced-spin")
-    traj = get_solver("statetime").solve(sc, elements_per_interval=5, order=1, throw=True)
-    resolved = sc.with_statetime(elements_per_interval=5, order=1)
+    traj = get_solver("statetime").solve(sc, elements_per_interval=20, order=1, throw=True)
+    resolved = sc.with_statetime(elements_per_interval=20, order=1)
     boundaries = element_boundaries(resolved)
-    assert traj.info["elements"] == len(boundaries) - 1 == 5 * (sc.pulses.count + 1)
+    assert traj.info["elements"] == len(boundaries) - 1 == 20 * (sc.pulses.count + 1)
     assert traj.info["unknowns"] == 15 * 1 * traj.info["elements"]
     assert np.array_equal(np.unique(traj.t), boundaries)  # sampled on the overridden mesh, nowhere else
-    assert traj.info["settings"]["elements_per_interval"] == 5 and traj.info["settings"]["order"] == 1
+    assert traj.info["settings"]["elements_per_interval"] == 20 and traj.info["settings"]["order"] == 1
     assert traj.info["quadrature_points"] == 3  # the automatic rule of the overridden order
     ref = get_solver("scipy").solve(resolved, rtol=1e-9, throw=True)
     assert np.array_equal(ref.t, traj.t) and ref.info["settings"]["rtol"] == 1e-9

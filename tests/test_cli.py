@@ -62,7 +62,8 @@ def test_help():
 @pytest.mark.parametrize("study", ["work-precision", "scaling", "breakdown"])
 def test_bench_studies_write_csv_and_page(tmp_path, study):
     out = tmp_path / study
-    code = main(["bench", str(SCENARIOS / "torque-free-top.toml"), "--study", study, "--quick", "--repeats", "1",
+    name = "type200-reduced-spin" if study == "scaling" else "torque-free-top"
+    code = main(["bench", str(SCENARIOS / f"{name}.toml"), "--study", study, "--quick", "--repeats", "1",
                  "--out", str(out)])  # fmt: skip
     assert code == 0
     import pandas as pd

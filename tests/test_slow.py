@@ -39,11 +39,12 @@ def test_sliding_converges_to_its_own_model_not_to_the_exact_one():
 def test_type200_3s_refinement_is_fourth_order():
     sc = scenario("type200-3s")
     ref = solved("type200-3s", "scipy")  # sampled on the bundled (fine) mesh
-    coarse = get_solver("statetime").solve(sc, elements_per_interval=96, throw=True)
+    # 128 per interval: the coarsest mesh whose rates the checks accept (96 is unresolved, statetime.checks)
+    coarse = get_solver("statetime").solve(sc, elements_per_interval=128, throw=True)
     fine = solved("type200-3s", "statetime")  # 192 elements per interval
     from reports.compare.metrics import error_series
 
-    ref_coarse = get_solver("scipy").solve(sc.with_statetime(elements_per_interval=96), throw=True)
+    ref_coarse = get_solver("scipy").solve(sc.with_statetime(elements_per_interval=128), throw=True)
     e1 = np.abs(error_series(coarse, ref_coarse)["height"][0]).max()
     e2 = np.abs(error_series(fine, ref)["height"][0]).max()
-    assert abs(np.log2(e1 / e2) - 4.0) < 0.5, (e1, e2)
+    assert abs(np.log(e1 / e2) / np.log(192 / 128) - 4.0) < 0.5, (e1, e2)

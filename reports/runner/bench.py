@@ -163,7 +163,7 @@ def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:
     """Wall time and traced peak memory against the element count (newton and sweep), and
     the least-squares exponent of wall time in the element count per strategy."""
     base = scenario.statetime.elements_per_interval
-    levels = levels or sorted({max(1, base // f) for f in ((8, 2) if quick else (120, 36, 12, 4, 1))})
+    levels = levels or sorted({max(1, base // f) for f in ((2, 1) if quick else (120, 36, 12, 4, 1))})
     rows = []
     for strategy in ("newton", "sweep"):
         for epi in levels:

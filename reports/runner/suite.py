@@ -132,7 +132,7 @@ def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome],
         extra = f" ({not_run} not run)" if not_run else ""
         print(f"  {s.scenario.name:24s} {runs:48s} gates {passed}/{len(s.gates)}{extra}")
     for r in failed_runs:
-        print(f"FAILED RUN  {r.scenario} / {r.solver}: {r.message}")
+        print(f"FAILED RUN  {r.scenario} / {r.solver} ({r.status}): {r.message}")
     for name, gate, value, limit in failed_gates:
         print(f"FAILED GATE {name}: {gate} = {value:.4g} > {limit:.4g}")
     timing = f" in {wall:.1f} s" if wall is not None else ""

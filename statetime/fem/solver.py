@@ -18,6 +18,7 @@ from statetime.analytic import closed_form
 from statetime.errors import ConvergenceError
 from statetime.fem import assembly
 from statetime.fem.band import bandwidths
+from statetime.fem.basis import lagrange
 from statetime.fem.linear import make_linear_solver
 from statetime.fem.march import march
 from statetime.fem.newton import StageRecord, newton_stage
@@ -25,7 +26,7 @@ from statetime.fem.problem import Problem
 from statetime.fem.recovery import boundary_rates, interpolate
 from statetime.frames import orthogonality_defect
 from statetime.solvers import Run, Solver, States
-from statetime.state import C, X
+from statetime.state import C, Q, X
 
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
@@ -78,6 +79,9 @@ class StateTimeSolver(Solver):
         )  # fmt: skip
         states = sample(solution, run.t, run.side)
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
+        jumps = recovery_jumps(solution)
+        info["mesh"] = {"order": mesh.order, "elements": mesh.n_elements, "element_length": float(np.max(mesh.lengths)),
+                        "velocity_jump": jumps[0], "rate_jump": jumps[1]}  # fmt: skip
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
         return states
 
@@ -160,6 +164,19 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     info["continuation_used"] = [r.scale for r in records if r.converged]
     nodal = assembly.nodal_values(problem, u)
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
+
+
+def recovery_jumps(solution: StateTimeSolution) -> tuple[float, float]:
+    """Error indicators (m/s, rad/s): the largest difference between the recovered velocity
+    and rates at an element's end and the derivatives of the interpolant there (O(h^k), the
+    interpolant's error; the recovered values are O(h^2k))."""
+    problem, mesh = solution.problem, solution.problem.mesh
+    _, _, v_end, w_end = boundary_rates(problem, solution.nodal)
+    ye = solution.nodal[mesh.element_nodes]
+    _, dpsi_end = lagrange(mesh.order, np.array([1.0]))
+    rates = np.einsum("b,ebi->ei", dpsi_end[0], ye) / mesh.lengths[:, None]
+    return (float(np.max(np.linalg.norm(rates[:, X] - v_end, axis=1), initial=0.0)),
+            float(np.max(np.linalg.norm(rates[:, Q] - w_end, axis=1), initial=0.0)))  # fmt: skip
 
 
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:

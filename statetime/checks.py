@@ -1,0 +1,130 @@
+"""A-posteriori checks that every solver's result must pass before it is called converged.
+
+A converged Newton iteration (or a finished integration) is not yet a result: a coarse mesh
+can converge to a wrong discrete solution, and a flight can leave the range where its
+aerodynamic model holds. The solver template (:meth:`statetime.solvers.Solver.solve`) runs
+:func:`assess` on every result; what fails is reported with its own status and a message
+that says what to change, never as a result.
+
+- ``failed``: non-finite values in the states.
+- ``unresolved``: the mesh cannot carry the motion (the accumulated phase error it predicts
+  for the rotation, :func:`phase_error`, above MAX_PHASE_ERROR) or the Galerkin attitude has
+  drifted from a rotation (orthogonality defect above MAX_ORTH_DEFECT).
+- ``out_of_model``: the flight leaves the aerodynamic model's range (``AeroModel.out_of_range``).
+
+Warnings (not failures): an error indicator, the jump between the recovered and the
+interpolated nodal velocities and rates, above WARN_JUMP of the largest.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from statetime.aero import model_for
+from statetime.analytic import transverse_rate
+
+UNRESOLVED, OUT_OF_MODEL, FAILED = "unresolved", "out_of_model", "failed"
+# Orthogonality defect |C^T C - I|: the bundled flights stay below 1e-8 (tumbling-brick, h = 0.1 s),
+# the paper's own test functions reach 3.7e-3 on the coarsest level of the order study (the defect
+# is a result to report: formulation.md, section 5). 1e-2, a 1 % distortion, is no rotation any
+# more (the issue's coarse reproducer reached 2.4e4).
+MAX_ORTH_DEFECT = 1e-2
+# Rates (rad/s) and speeds (m/s) below these are round-off, not motion to resolve or to judge.
+NEGLIGIBLE_RATE = 1e-6
+NEGLIGIBLE_SPEED = 1e-6
+# The interpolant's x' and q' at element ends are O(h^k) accurate, the recovered velocity and
+# rates O(h^2k): their jump estimates the interpolant's error. Above this fraction of the largest
+# speed (rate), warn.
+# Calibrated on the bundled flights: at most 9.2e-3 on their meshes (type200-3s, whose rates are
+# within 4 %); type200-3s at 96 elements per interval gives 3.7e-2 with rates 60 % off (the
+# indicator underestimates: it is a warning, not an error bound).
+WARN_JUMP = 2e-2
+# cG(k) in time is Gauss collocation: per element it advances a rotation by the diagonal Pade
+# approximant R_kk of exp, with error (k!)^2 / ((2k)! (2k+1)!) z^(2k+1) (z = i Omega h). Summed over
+# the elements this estimates the accumulated phase error of the rates: type200-3s 0.085 rad on
+# its mesh (rates measured within 4 %), 1.35 rad at 96 elements per interval (60 % off), 22 rad at
+# 48 (100 %); above MAX_PHASE_ERROR the rates, and with them the attitude, are not resolved.
+PADE_ERROR = {1: 1.0 / 12.0, 2: 1.0 / 720.0, 3: 1.0 / 100800.0}
+MAX_PHASE_ERROR = 1.0  # rad
+
+
+@dataclass(frozen=True)
+class Assessment:
+    """``status`` None when the result passes; otherwise the status and the message."""
+
+    status: str | None = None
+    message: str = ""
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+
+def phase_per_element(scenario, omega: np.ndarray, element_length: float) -> float:
+    """Largest rotation per element (rad) that the mesh has to carry: the rotation of D,
+    |omega| h, plus the precession of the transverse rates in D, |lambda| h (formulation.md,
+    section 4), where there are transverse rates to precess."""
+    craft = scenario.craft
+    inertia = np.asarray(craft.inertia, dtype=float)
+    rate = float(np.max(np.linalg.norm(omega, axis=1), initial=0.0))
+    transverse = float(np.max(np.linalg.norm(omega[:, 1:], axis=1), initial=0.0))
+    if inertia[1] == inertia[2] and transverse > NEGLIGIBLE_RATE:
+        rate += abs(transverse_rate(float(np.max(np.abs(omega[:, 0]), initial=0.0)), inertia, craft.spin_rate))
+    return rate * element_length
+
+
+def phase_error(phase: float, order: int, elements: int) -> float:
+    """Accumulated phase error (rad) that ``elements`` elements of degree ``order`` make on a
+    rotation of ``phase`` rad per element (see PADE_ERROR)."""
+    return elements * PADE_ERROR[order] * phase ** (2 * order + 1)
+
+
+def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
+    """Check one solver's sampled result.
+
+    ``mesh`` (state-time solvers) is ``{"order": k, "elements": n_e, "element_length": max h (s),
+    "velocity_jump": (m/s), "rate_jump": (rad/s)}`` (the error indicators); marching
+    references pass None.
+    """
+    arrays = (trajectory.x, trajectory.v, trajectory.omega, trajectory.dcm, trajectory.aero)
+    bad = ~np.all(np.isfinite(np.column_stack([a.reshape(len(trajectory.t), -1) for a in arrays])), axis=1)
+    if bad.any():
+        first = int(np.argmax(bad))
+        return Assessment(FAILED, f"non-finite states in {int(bad.sum())} of {len(bad)} rows, first at "
+                                  f"t = {trajectory.t[first]:.6g} s: the flight diverged")  # fmt: skip
+    warnings = []
+    if mesh is not None:
+        order = mesh["order"]
+        phase = phase_per_element(scenario, trajectory.omega, mesh["element_length"])
+        error = phase_error(phase, order, mesh["elements"])
+        if error > MAX_PHASE_ERROR:
+            factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / (2 * order))))  # error ~ n_e h^(2k+1)
+            return Assessment(
+                UNRESOLVED,
+                f"the mesh does not resolve the rotation: {phase:.3g} rad per element, "
+                f"an estimated {error:.3g} rad of accumulated phase error (order {order}); "
+                f"use at least {factor}x the elements per interval or a higher order",
+            )
+        defect = float(np.max(trajectory.orth_defect))
+        if defect > MAX_ORTH_DEFECT:
+            return Assessment(
+                UNRESOLVED,
+                f"the attitude is not a rotation: orthogonality defect {defect:.3g} > "
+                f"{MAX_ORTH_DEFECT:g}; use more elements per interval or a higher order",
+            )
+        for key, values, unit, floor in (("velocity_jump", trajectory.speed, "m/s", NEGLIGIBLE_SPEED),
+                                         ("rate_jump", np.linalg.norm(trajectory.omega, axis=1), "rad/s",
+                                          NEGLIGIBLE_RATE)):  # fmt: skip
+            jump, scale = mesh.get(key, 0.0), float(np.max(values, initial=0.0))
+            if scale > floor and jump > WARN_JUMP * scale:
+                warnings.append(f"the mesh looks coarse: recovered and interpolated nodal {key.split('_')[0]}s "
+                                f"differ by {jump:.3g} {unit} ({jump / scale:.1%} of the largest)")  # fmt: skip
+    model = model_for(scenario)
+    outside = model.out_of_range(trajectory.speed, trajectory.dcm[:, 0, 0])
+    if outside.any():
+        i = int(np.argmax(outside))
+        c11, speed = trajectory.dcm[i, 0, 0], trajectory.speed[i]
+        where = f"t = {trajectory.t[i]:.6g} s (C11 = {c11:.4g}, speed = {speed:.4g} m/s"
+        return Assessment(OUT_OF_MODEL, f"the flight leaves the aerodynamic model's range at {where}; the model holds "
+                                        "for near-axial ascent): shorten the flight or re-centre it with its side and "
+                                        "pitching impulses")  # fmt: skip
+    return Assessment(warnings=tuple(warnings))
