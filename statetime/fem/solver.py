@@ -8,6 +8,7 @@ with the exact Jacobian.
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass
 
@@ -95,12 +96,18 @@ class StateTimeSolution:
     stages: list[StageRecord]
     linear_stats: dict
 
+    @functools.cached_property
+    def recovered(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """The recovered one-sided rates at element boundaries (one residual pass over every
+        element, shared by sampling and the error indicator): v_start, w_start, v_end, w_end."""
+        return boundary_rates(self.problem, self.nodal)
+
     def boundary_states(self):
         """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and recovered
         v, omega as (pre, post) pairs of shape (n_e+1, 3) each."""
         mesh = self.problem.mesh
         bnodes = np.arange(0, mesh.n_nodes, mesh.order)
-        v_start, w_start, v_end, w_end = boundary_rates(self.problem, self.nodal)
+        v_start, w_start, v_end, w_end = self.recovered
         v_pre = np.vstack((self.problem.v0[None], v_end))
         w_pre = np.vstack((self.problem.w0[None], w_end))
         v_post = np.vstack((self.problem.v0[None], v_start[1:], v_end[-1:]))
@@ -170,8 +177,8 @@ def recovery_jumps(solution: StateTimeSolution) -> tuple[float, float]:
     """Error indicators (m/s, rad/s): the largest difference between the recovered velocity
     and rates at an element's end and the derivatives of the interpolant there (O(h^k), the
     interpolant's error; the recovered values are O(h^2k))."""
-    problem, mesh = solution.problem, solution.problem.mesh
-    _, _, v_end, w_end = boundary_rates(problem, solution.nodal)
+    mesh = solution.problem.mesh
+    _, _, v_end, w_end = solution.recovered
     ye = solution.nodal[mesh.element_nodes]
     _, dpsi_end = lagrange(mesh.order, np.array([1.0]))
     rates = np.einsum("b,ebi->ei", dpsi_end[0], ye) / mesh.lengths[:, None]
