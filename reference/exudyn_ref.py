@@ -6,7 +6,9 @@ absolute rate; gravity is a ``LoadMassProportional``; aerodynamics are body-fixe
 velocity jumps written into the ODE2 velocity coordinates of the initial configuration
 between ``SolveDynamic`` segments (``updateInitialValues=True``). Results are converted to
 the despun frame at the boundary of this adapter: ^N C^D = ^N C^B R1(spin_rate t)^T and
-omega = R1(spin_rate t) Omega_B - spin_rate d1.
+omega = R1(spin_rate t) Omega_B - spin_rate d1. A pre-step user function spends the run's
+budget once per step and stops the integration when it is spent (Exudyn user functions
+return a flag; they cannot raise).
 """
 
 from __future__ import annotations
@@ -15,8 +17,10 @@ import math
 
 import numpy as np
 
-from statetime.aero import expansion_point, model_for
-from statetime.errors import SolverError
+import statetime.resources as resources
+from statetime.aero import MAX_SPEED, MIN_AXIAL_COSINE, expansion_point, model_for
+from statetime.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.errors import BudgetError, ResultError, SolverError
 from statetime.frames import rotation_about_axis1
 from statetime.pulses import rate_jump
 from statetime.solvers import Run, Solver, States
@@ -47,6 +51,15 @@ class ExudynSolver(Solver):
             out["rtol"] = ref.exudyn_rtol
         return out
 
+    def demands(self, scenario) -> list[resources.Demand]:
+        ref = scenario.reference
+        out = super().demands(scenario)
+        if ref.exudyn_integrator not in ADAPTIVE:  # fixed steps: known before the run
+            steps = scenario.duration / ref.exudyn_step + scenario.pulses.count + 1
+            what = f"{ref.exudyn_integrator} steps of {ref.exudyn_step:g} s over {scenario.duration:g} s"
+            out.append(resources.Demand("reference.exudyn_step", what, steps=steps))
+        return out
+
     def _solve(self, run: Run, info: dict) -> States:
         x, v, omega, dcm, expansions = _simulate(run)
         sliding = model_for(run.scenario).sliding_active
@@ -56,7 +69,7 @@ class ExudynSolver(Solver):
 class _Model:
     """The Exudyn system of one scenario and the state the load user functions read."""
 
-    def __init__(self, scenario, integrator: str, step: float, rtol: float) -> None:
+    def __init__(self, scenario, integrator: str, step: float, rtol: float, budget) -> None:
         import exudyn as exu
         from exudyn.rigidBodyUtilities import RotationMatrix2RotationVector
         from exudyn.utilities import (
@@ -77,6 +90,9 @@ class _Model:
         self.point_aero = self.model.point_evaluator()
         self._torque_cache = (None, [0.0, 0.0, 0.0])
         self.step = step
+        self.budget = budget
+        self.stopped: str | None = None  # the message of a spent budget
+        self.left_model: str | None = None  # the message of a flight that left the model's range
         self.sc = exu.SystemContainer()
         mbs = self.mbs = self.sc.AddSystem()
         c0 = np.asarray(init.dcm)
@@ -96,6 +112,7 @@ class _Model:
                                         loadVectorUserFunction=self._force))  # fmt: skip
             mbs.AddLoad(LoadTorqueVector(markerNumber=marker, loadVector=[0, 0, 0], bodyFixed=True,
                                          loadVectorUserFunction=self._torque))  # fmt: skip
+        mbs.SetPreStepUserFunction(self._prestep)
         mbs.Assemble()
         self.settings = _simulation_settings(exu, integrator, rtol)
         self.solver_type = self.settings.timeIntegration.solverType
@@ -106,7 +123,9 @@ class _Model:
     def _force(self, mbs, t, load):
         out = self.exu.OutputVariableType
         vx, vy, vz = mbs.GetNodeOutput(self.node, out.Velocity)
-        c11 = mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]
+        c11 = mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]  # (^N C^B R1^T)_11 = (^N C^B)_11
+        if not (c11 >= MIN_AXIAL_COSINE and vx * vx + vy * vy + vz * vz <= MAX_SPEED * MAX_SPEED):
+            self.left_model = self.left_model or out_of_model_message(t, c11, math.hypot(vx, vy, vz))
         (f1, f2, f3), (m1, m2, m3) = self.point_aero(vx, vy, vz, c11)
         c, s = math.cos(self.spin * t), math.sin(self.spin * t)
         # body components: R1(spin t)^T applied to F_D and M_D
@@ -120,6 +139,13 @@ class _Model:
             torque = self._torque_cache[1]
         return torque
 
+    def _prestep(self, mbs, t) -> bool:
+        """Once per step: spend the budget, and stop where the force function found the flight
+        outside the model's range (SolveDynamic stops on False; the adapter raises after it
+        returns)."""
+        self.stopped = self.budget.tick(t=t)
+        return self.stopped is None and self.left_model is None  # False stops SolveDynamic
+
     # -- time integration
     def advance(self, t0: float, t1: float) -> None:
         ti = self.settings.timeIntegration
@@ -128,6 +154,10 @@ class _Model:
         if ti.automaticStepSize:
             ti.initialStepSize = min(self.step, t1 - t0)
         ok = self.exu.SolveDynamic(self.mbs, self.settings, solverType=self.solver_type, updateInitialValues=True)
+        if self.stopped:
+            raise BudgetError(self.stopped)
+        if self.left_model:
+            raise ResultError(OUT_OF_MODEL, self.left_model)
         if not ok:
             raise SolverError(f"Exudyn SolveDynamic failed on [{t0}, {t1}] s")
 
@@ -174,7 +204,7 @@ def _simulation_settings(exu, integrator: str, rtol: float):
 def _simulate(run: Run):
     scenario = run.scenario
     ref = scenario.reference
-    model = _Model(scenario, ref.exudyn_integrator, ref.exudyn_step, ref.exudyn_rtol)
+    model = _Model(scenario, ref.exudyn_integrator, ref.exudyn_step, ref.exudyn_rtol, run.budget)
     pulse_times, linear, angular = scenario.pulses.arrays()
     t, side = run.t, run.side
     n = len(t)
@@ -182,6 +212,9 @@ def _simulate(run: Run):
     dcm = np.empty((n, 3, 3))
     expansions = np.empty((len(pulse_times) + 1, 4))
     init = scenario.initial
+    speed0, c11_0 = math.hypot(*init.velocity), init.dcm[0][0]
+    if model.model.out_of_range(speed0, c11_0):  # the pre-step watcher sees the first step's end only
+        raise ResultError(OUT_OF_MODEL, out_of_model_message(0.0, c11_0, speed0))
     expansions[0] = expansion_point(init.velocity, init.dcm)
     if model.model.sliding_active:
         model.point_aero.set_expansion(expansions[0, :3], expansions[0, 3])

@@ -1,17 +1,23 @@
 """Tight-tolerance SciPy reference: the despun equations, segment by segment.
 
-Each inter-pulse segment is integrated by ``solve_ivp`` (DOP853 by default, rtol
-``scipy_rtol``); the pulse jumps are applied between segments, and the dense output is
-read at the sample grid's times.
+Each inter-pulse segment is integrated by SciPy's ``OdeSolver`` of ``scipy_method``
+(DOP853 by default, rtol ``scipy_rtol``), stepped here as ``solve_ivp`` steps it, so that
+each step can be watched: it spends the run's budget and stops a flight that leaves the
+aerodynamic model's range (where the step size would otherwise shrink without end). The
+pulse jumps are applied between segments; the sample rows inside a step are read from that
+step's dense output (memory grows with the samples, never with the steps).
 """
 
 from __future__ import annotations
 
-import numpy as np
-from scipy.integrate import solve_ivp
+import math
 
-from statetime.aero import expansion_point, model_for
-from statetime.errors import SolverError
+import numpy as np
+from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+
+from statetime.aero import MAX_SPEED, MIN_AXIAL_COSINE, expansion_point, model_for
+from statetime.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.errors import ResultError, SolverError
 from statetime.pointwise import DespunRHS
 from statetime.pulses import rate_jump, velocity_jump
 from statetime.sampling import breakpoints, interval_index
@@ -19,6 +25,7 @@ from statetime.solvers import Run, Solver, States
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 ATOL_PER_RTOL = 1e-3  # atol = rtol * 1e-3: states are O(1) or larger in SI, never atol == rtol
+METHODS = {"DOP853": DOP853, "RK45": RK45, "Radau": Radau, "LSODA": LSODA, "BDF": BDF}
 
 
 class ScipySolver(Solver):
@@ -49,6 +56,39 @@ def initial_state(scenario) -> np.ndarray:
     return np.concatenate((init.position, init.velocity, np.ravel(init.dcm), init.angular_velocity)).astype(float)
 
 
+def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, method: str, rtol: float,
+             budget, model) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
+    """Integrate one segment step by step; return the states at ``t_eval`` (inside (t0, t1)),
+    shape (n, 18), the state at t1 and the function evaluations. Each step spends the budget;
+    a state outside the model's range raises ResultError ("out_of_model")."""
+    watched = model.enabled
+    if watched:
+        assert Y_V == slice(3, 6)
+        _check_range(t0, y0)
+    solver = METHODS[method](rhs, t0, y0, t1, rtol=rtol, atol=rtol * ATOL_PER_RTOL)
+    out = np.empty((len(t_eval), Y_SIZE))
+    done = 0
+    while solver.status == "running":
+        message = solver.step()
+        if solver.status == "failed":
+            raise SolverError(f"SciPy {method} failed on [{t0}, {t1}] s at t = {solver.t:.9g} s: {message}")
+        budget.spend(t=solver.t)
+        if watched:
+            _check_range(solver.t, solver.y)
+        upto = np.searchsorted(t_eval, solver.t, side="right")
+        if upto > done:
+            out[done:upto] = solver.dense_output()(t_eval[done:upto]).T
+            done = upto
+    return out, solver.y, solver.nfev
+
+
+def _check_range(t: float, y: np.ndarray) -> None:
+    """AeroModel.out_of_range on one state, in floats (it runs once per step)."""
+    speed, c11 = math.hypot(y[3], y[4], y[5]), y[Y_C.start]
+    if not (c11 >= MIN_AXIAL_COSINE and speed <= MAX_SPEED):
+        raise ResultError(OUT_OF_MODEL, out_of_model_message(t, c11, speed))
+
+
 def _integrate(run: Run):
     scenario = run.scenario
     ref = scenario.reference
@@ -74,16 +114,12 @@ def _integrate(run: Run):
         expansions[s] = expansion_point(y[Y_V], y[Y_C].reshape(3, 3))
         if model.sliding_active:
             rhs.aero.set_expansion(expansions[s, :3], expansions[s, 3])
-        sol = solve_ivp(
-            rhs, (bounds[s], bounds[s + 1]), y, method=method, rtol=rtol, atol=rtol * ATOL_PER_RTOL,
-            dense_output=True,
-        )  # fmt: skip
-        if sol.status != 0:
-            raise SolverError(f"SciPy {method} failed on [{bounds[s]}, {bounds[s + 1]}] s: {sol.message}")
-        nfev += sol.nfev
         rows = segment == s
-        out[rows] = sol.sol(t[rows]).T
+        inner = rows & (t > bounds[s]) & (t < bounds[s + 1])
+        out[inner], y_end, evaluations = _segment(rhs, bounds[s], bounds[s + 1], y, t[inner], method, rtol,
+                                                  run.budget, model)  # fmt: skip
+        nfev += evaluations
         out[rows & (t == bounds[s])] = y
-        y = sol.y[:, -1]
+        y = y_end
         out[rows & (t == bounds[s + 1])] = y
     return out, expansions, nfev

@@ -10,16 +10,26 @@ import argparse
 import sys
 from pathlib import Path
 
-from statetime.errors import RunDataError, ScenarioError, StatetimeError
+from statetime.errors import RunDataError, ScenarioError, StatetimeError, UsageError
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # argparse's default exit code is 2 as well; keep one line
-        self.print_usage(sys.stderr)
-        print(f"statetime: error: {message}", file=sys.stderr)
+    def error(self, message):  # argparse's default exit code is 2 as well; one line, no usage block
+        print(f"{self.prog}: error: {message} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(EXIT_BAD_INPUT)
+
+
+def _count(text: str) -> int:
+    """An argument that counts something: an integer >= 1."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be an integer >= 1, got {value}")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -39,7 +49,12 @@ def build_parser() -> argparse.ArgumentParser:
     suite.add_argument("--tag", default=None, help="only scenarios with this tag")
     suite.add_argument("--solvers", nargs="+", choices=solvers, default=None)
     suite.add_argument("--out", type=Path, default=Path("out/suite"))
-    suite.add_argument("--jobs", type=int, default=1, help="scenarios solved in parallel processes")
+    suite.add_argument("--jobs", type=_count, default=1, help="scenarios solved in parallel processes")
+    suite.add_argument(
+        "--resume",
+        action="store_true",
+        help="keep saved runs whose scenario, settings and checksum match; run the rest",
+    )
 
     report = sub.add_parser("report", help="rebuild the report pages from saved runs")
     report.add_argument("directory", type=Path)
@@ -50,11 +65,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     bench = sub.add_parser("bench", help="wall time and memory of the solvers")
     bench.add_argument("scenario", type=Path)
-    bench.add_argument("--elements", type=int, nargs="+", default=None, help="elements_per_interval values")
+    bench.add_argument("--elements", type=_count, nargs="+", default=None, help="elements_per_interval values")
     bench.add_argument("--solvers", nargs="+", choices=solvers, default=["statetime"])
-    bench.add_argument("--threads", type=int, nargs="+", default=None, help="assembly thread counts to compare")
+    bench.add_argument("--threads", type=_count, nargs="+", default=None, help="assembly thread counts to compare")
     bench.add_argument("--study", choices=["table", "work-precision", "scaling", "breakdown"], default="table")
-    bench.add_argument("--repeats", type=int, default=3, help="work-precision: repeats per point (median)")
+    bench.add_argument("--repeats", type=_count, default=3, help="work-precision: repeats per point (median)")
     bench.add_argument("--out", type=Path, default=None, help="study output folder (default out/bench/NAME)")
     bench.add_argument("--quick", action="store_true", help="fewer points (for a smoke test)")
     return parser
@@ -63,12 +78,17 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
+        from statetime.fem.assembly import resolve_threads
+
+        resolve_threads(None)  # a bad STATETIME_THREADS is bad input before any work
         if args.command == "run":
             return _run(args)
         if args.command == "suite":
             from reports.runner.suite import run_suite
 
-            return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs)
+            return run_suite(
+                args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs, resume=args.resume
+            )
         if args.command == "report":
             from reports.runner.suite import rebuild_reports
 
@@ -90,26 +110,33 @@ def main(argv: list[str] | None = None) -> int:
                 out=args.out,
                 quick=args.quick,
             )
-    except (ScenarioError, RunDataError) as exc:
+    except (ScenarioError, RunDataError, UsageError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except StatetimeError as exc:
         print(f"statetime: failed: {exc}", file=sys.stderr)
         return EXIT_FAILED
     except KeyboardInterrupt:
-        print("statetime: interrupted", file=sys.stderr)
+        print("statetime: interrupted (no partial result was kept)", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("statetime: failed: out of memory (the estimate of statetime.resources was too low: please "
+              "report the scenario)", file=sys.stderr)  # fmt: skip
+        return EXIT_FAILED
     return EXIT_BAD_INPUT
 
 
 def _run(args) -> int:
+    from statetime.outputs import claim
     from statetime.scenario import load_scenario
-    from statetime.solvers import run_solver
+    from statetime.solvers import get_solver, run_solver
 
     scenario = load_scenario(args.scenario)
     out = args.out or Path("out") / scenario.name / args.solver
-    trajectory = run_solver(args.solver, scenario)
-    trajectory.write(out, scenario)
+    get_solver(args.solver).check_resources(scenario)  # before the folder is touched
+    with claim(out):  # checked writable, locked, stale files removed: before the solve
+        trajectory = run_solver(args.solver, scenario, progress=sys.stderr)
+        trajectory.write(out, scenario)
     if not trajectory.ok:
         print(f"statetime: {args.solver} {trajectory.status} on {scenario.name}: {trajectory.message}", file=sys.stderr)
         print(f"wrote {out / 'run.json'} (status {trajectory.status})", file=sys.stderr)

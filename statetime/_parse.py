@@ -79,7 +79,10 @@ class Table:
     def _check_number(self, key: str, value: Any, positive: bool, nonnegative: bool) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ScenarioError(self.source, key, f"must be a number, got {type(value).__name__}")
-        value = float(value)
+        try:
+            value = float(value)
+        except OverflowError:  # an integer beyond a double (1 followed by 400 zeros)
+            raise ScenarioError(self.source, key, "must be finite, got an integer beyond 1.8e308") from None
         if not math.isfinite(value):
             raise ScenarioError(self.source, key, f"must be finite, got {value}")
         if positive and value <= 0:
@@ -102,12 +105,15 @@ class Table:
             return None
         return self._check_number(self.key(name), value, positive, nonnegative)
 
-    def integer(self, name: str, default: int, *, minimum: int | None = None) -> int:
+    def integer(self, name: str, default: int, *, minimum: int | None = None, maximum: int | None = None) -> int:
         value = self.raw(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(name, f"must be an integer, got {type(value).__name__}")
         if minimum is not None and value < minimum:
             self.fail(name, f"must be >= {minimum}, got {value}")
+        if maximum is not None and value > maximum:
+            self.fail(name, f"must be <= {maximum}, got {value}" if value < 10**20 else
+                      f"must be <= {maximum}, got about 1e{int(value.bit_length() * math.log10(2))}")  # fmt: skip
         return value
 
     def number_list(self, name: str, default: Any = _MISSING, *, required: bool = False) -> list[float]:

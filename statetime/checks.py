@@ -122,9 +122,13 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
     outside = model.out_of_range(trajectory.speed, trajectory.dcm[:, 0, 0])
     if outside.any():
         i = int(np.argmax(outside))
-        c11, speed = trajectory.dcm[i, 0, 0], trajectory.speed[i]
-        where = f"t = {trajectory.t[i]:.6g} s (C11 = {c11:.4g}, speed = {speed:.4g} m/s"
-        return Assessment(OUT_OF_MODEL, f"the flight leaves the aerodynamic model's range at {where}; the model holds "
-                                        "for near-axial ascent): shorten the flight or re-centre it with its side and "
-                                        "pitching impulses")  # fmt: skip
+        return Assessment(OUT_OF_MODEL, out_of_model_message(trajectory.t[i], trajectory.dcm[i, 0, 0],
+                                                             trajectory.speed[i]))  # fmt: skip
     return Assessment(warnings=tuple(warnings))
+
+
+def out_of_model_message(t: float, c11: float, speed: float) -> str:
+    """What to tell the user when the flight leaves the model's range at time ``t`` (s)."""
+    where = f"t = {t:.6g} s (C11 = {c11:.4g}, speed = {speed:.4g} m/s"
+    return (f"the flight leaves the aerodynamic model's range at {where}; the model holds for near-axial "
+            "ascent): shorten the flight or re-centre it with its side and pitching impulses")  # fmt: skip

@@ -41,3 +41,11 @@ class ResultError(SolverError):
     def __init__(self, status: str, message: str) -> None:
         self.status = status
         super().__init__(message)
+
+
+class BudgetError(SolverError):
+    """A solver spent its step or wall-time budget (``[limits]``) before the final time."""
+
+
+class UsageError(StatetimeError):
+    """Bad command-line arguments, environment variables or output folders (exit code 2)."""

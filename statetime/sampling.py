@@ -51,11 +51,19 @@ def sample_grid(scenario) -> tuple[NDArray, NDArray]:
         grid = np.arange(count + 1) * dt
         # a grid point within rounding of a pulse (0.3 against 0.30000000000000004) is that pulse:
         # otherwise it would become an extra, two-valued "ordinary" row at the pulse time
-        nearest = marks[np.abs(grid[:, None] - marks[None, :]).argmin(axis=1)]
+        nearest = _nearest(marks, grid)
         grid = np.where(np.abs(grid - nearest) <= SNAP * scenario.duration, nearest, grid)
         base = np.union1d(grid, marks)
         base = base[base <= scenario.duration]
     return with_pulse_sides(base, pulse_times)
+
+
+def _nearest(marks: NDArray, times: NDArray) -> NDArray:
+    """The element of the sorted ``marks`` nearest to each of ``times`` (O(n log P))."""
+    right = np.clip(np.searchsorted(marks, times), 1, len(marks) - 1) if len(marks) > 1 else np.zeros(len(times), int)
+    left = np.maximum(right - 1, 0)
+    pick = np.where(np.abs(times - marks[left]) <= np.abs(marks[right] - times), left, right)
+    return marks[pick]
 
 
 def with_pulse_sides(times: NDArray, pulse_times: NDArray) -> tuple[NDArray, NDArray]:

@@ -7,6 +7,8 @@ here; solvers receive typed objects, never dictionaries. Any problem raises
 
 from __future__ import annotations
 
+import math
+import re
 import tomllib
 from pathlib import Path
 
@@ -24,6 +26,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     KINEMATICS,
     LINEAR_SOLVERS,
     LINEARIZATIONS,
+    NAME_PATTERN,
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
     REUSING_SOLVERS,
@@ -34,6 +37,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     Environment,
     Gates,
     Initial,
+    Limits,
     OutputSettings,
     Pulses,
     ReferenceSettings,
@@ -41,6 +45,16 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     StatetimeSettings,
 )  # fmt: skip
 from statetime.scenario_pulses import parse_pulses
+
+# Upper bounds on counts: far beyond any flight this machine can solve (the resource estimate
+# of statetime.resources is the real limit), low enough that no count overflows an index.
+MAX_ELEMENTS_PER_INTERVAL = 10_000_000
+MAX_NEWTON = 1000
+MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero
+MAX_STEPS = 10**12
+# The largest characteristic magnitude (speed, rate, force, ...) that a scenario may imply: its
+# square and its products with the others stay far from overflow (1e308).
+MAX_MAGNITUDE = 1e100
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -55,12 +69,16 @@ def load_scenario(path: str | Path) -> Scenario:
     path = Path(path)
     source = str(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark is not part of the TOML
     except OSError as exc:
-        raise ScenarioError(source, "", f"cannot read file ({exc.strerror})") from None
+        raise ScenarioError(source, "", f"cannot read file ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(source, "", f"not UTF-8 text (byte {exc.start}): is it a scenario file?") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
+        raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
+    except ValueError as exc:  # e.g. an integer literal of more than 4300 digits
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
     return scenario_from_dict(data, source=source, base_dir=path.parent)
 
@@ -69,8 +87,9 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     """Validate a parsed TOML document (a dict) into a :class:`Scenario`."""
     top = Table(data, "", source)
     name = top.string("name", required=True)
-    if not name or any(ch in name for ch in "/\\ "):
-        raise ScenarioError(source, "name", "must be non-empty, without spaces or slashes")
+    if not re.fullmatch(NAME_PATTERN, name):
+        raise ScenarioError(source, "name", f"must be 1-64 letters, digits, '.', '_' or '-', starting with a letter "
+                                            f"or digit (it names output folders), got {name!r}")  # fmt: skip
     duration = top.number("duration", required=True, positive=True)
     description = top.string("description", default="")
     tags = tuple(top.string_list("tags", default=[]))
@@ -84,8 +103,9 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     reference = _reference(top.table("reference"))
     output = _output(top.table("output"))
     gates = _gates(top.table("gates"))
+    limits = _limits(top.table("limits"))
     top.finish()
-    return Scenario(
+    scenario = Scenario(
         name=name,
         duration=duration,
         craft=craft,
@@ -99,8 +119,11 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
         reference=reference,
         output=output,
         gates=gates,
+        limits=limits,
         source=source,
     )
+    _check_magnitudes(scenario)
+    return scenario
 
 
 def _craft(t: Table) -> Craft:
@@ -154,8 +177,11 @@ def _initial(t: Table) -> Initial:
         dcm = t.matrix("dcm", 3, 3)
         c = np.asarray(dcm)
         defect = np.linalg.norm(c.T @ c - np.eye(3))
-        if defect > ORTHONORMAL_TOL or abs(np.linalg.det(c) - 1) > ORTHONORMAL_TOL:
-            t.fail("dcm", f"must be orthonormal with det +1 (|C^T C - I| = {defect:.3g})")
+        det = np.linalg.det(c)
+        if defect <= ORTHONORMAL_TOL and det < 0:
+            t.fail("dcm", f"is a reflection, not a rotation (det = {det:.6g}; must be +1)")
+        if defect > ORTHONORMAL_TOL or abs(det - 1) > ORTHONORMAL_TOL:
+            t.fail("dcm", f"must be orthonormal with det +1 (|C^T C - I| = {defect:.3g}, det = {det:.6g})")
     else:
         dcm = dcm_from_tilt(t.number("tilt_deg", default=0.0)).tolist()
     t.finish()
@@ -179,13 +205,17 @@ def _statetime(t: Table) -> StatetimeSettings:
         t.fail("continuation", "must be strictly increasing")
     settings = StatetimeSettings(
         order=order,
-        elements_per_interval=t.integer("elements_per_interval", default=d.elements_per_interval, minimum=1),
+        elements_per_interval=t.integer(
+            "elements_per_interval", default=d.elements_per_interval, minimum=1, maximum=MAX_ELEMENTS_PER_INTERVAL
+        ),
         kinematics=t.choice("kinematics", KINEMATICS, default=d.kinematics),
         continuation=continuation,
         newton_tol=t.number("newton_tol", default=d.newton_tol, positive=True),
-        max_newton=t.integer("max_newton", default=d.max_newton, minimum=1),
+        max_newton=t.integer("max_newton", default=d.max_newton, minimum=1, maximum=MAX_NEWTON),
         linear_solver=t.choice("linear_solver", LINEAR_SOLVERS, default=d.linear_solver),
-        quadrature_points=t.integer("quadrature_points", default=d.quadrature_points, minimum=0),
+        quadrature_points=t.integer(
+            "quadrature_points", default=d.quadrature_points, minimum=0, maximum=MAX_QUADRATURE_POINTS
+        ),
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
         strategy=t.choice("strategy", STRATEGIES, default=d.strategy),
@@ -233,3 +263,48 @@ def _gates(t: Table) -> Gates:
     gates = Gates(**{k: t.number(k, default=None, positive=True) for k in GATE_KEYS})
     t.finish()
     return gates
+
+
+def _limits(t: Table) -> Limits:
+    d = Limits()
+    limits = Limits(
+        wall_time=t.number("wall_time", default=d.wall_time, positive=True),
+        max_steps=t.integer("max_steps", default=d.max_steps, minimum=1, maximum=MAX_STEPS),
+    )
+    t.finish()
+    return limits
+
+
+def _check_magnitudes(sc: Scenario) -> None:
+    """Reject numbers that are finite but whose motion overflows: the speed, rate, position
+    and force scales they imply must stay below MAX_MAGNITUDE."""
+    craft, env, init = sc.craft, sc.environment, sc.initial
+    _, linear, angular = sc.pulses.arrays()
+    inertia = min(craft.inertia)
+    coefficient = max((abs(c) for c in (*sc.aero.lift, *sc.aero.drag, *sc.aero.moment)), default=0.0)
+    scales = [
+        ("craft.mass", craft.mass * env.gravity, "weight"),
+        ("craft.inertia", max(craft.inertia), "inertia"),
+        ("initial.velocity", math.hypot(*init.velocity), "initial speed"),
+        ("initial.position", math.hypot(*init.position), "initial distance"),
+        ("initial.angular_velocity", math.hypot(*init.angular_velocity) + abs(craft.spin_rate), "rate"),
+        ("pulses.linear_impulse", _abs_sum(linear) / craft.mass, "speed gained from the pulses"),
+        ("pulses.angular_impulse", _abs_sum(angular) / inertia, "rate gained from the pulses"),
+        ("duration", env.gravity * sc.duration, "speed gained from gravity"),
+    ]
+    speed = sum(value for key, value, _ in scales[2:] if key in ("initial.velocity", "pulses.linear_impulse",
+                                                                    "duration"))  # fmt: skip
+    scales += [
+        ("duration", math.hypot(*init.position) + speed * sc.duration, "distance flown"),
+        ("aero", 0.5 * env.air_density * env.reference_area * max(env.reference_length, 1.0) * coefficient
+         * speed**2 if speed < MAX_MAGNITUDE else speed, "aerodynamic load"),
+    ]  # fmt: skip
+    for key, value, what in scales:
+        if not value <= MAX_MAGNITUDE:
+            raise ScenarioError(sc.source, key, f"implies {value:.3g} (SI) for the {what}; the motion would overflow "
+                                                f"double precision (at most {MAX_MAGNITUDE:g})")  # fmt: skip
+
+
+def _abs_sum(values: np.ndarray) -> float:
+    """Sum of |values| in Python floats: inf, not a RuntimeWarning, when it overflows."""
+    return sum(abs(float(v)) for v in np.ravel(values))

@@ -36,6 +36,8 @@ EXUDYN_INTEGRATORS = (
     "VelocityVerlet",
 )
 GATE_KEYS = ("height", "velocity", "drag", "angular_rate", "attitude")
+# A name is a folder name: letters, digits, '.', '_', '-', starting with a letter or digit.
+NAME_PATTERN = r"[A-Za-z0-9][A-Za-z0-9._-]{0,63}"
 ORTHONORMAL_TOL = 1e-9  # bound on |C^T C - I| and |det C - 1| for an explicit dcm
 AXISYMMETRY_TOL = 1e-12  # relative bound on |I2 - I3| / I2 for a spinning body
 # a flat plate (I1 = I2 + I3) meets the triangle inequality with equality; allow its rounding
@@ -147,6 +149,15 @@ class OutputSettings:
 
 
 @dataclass(frozen=True)
+class Limits:
+    """Work budget of every solver run: ``max_steps`` units of work (integrator steps, Newton
+    iterations, marched windows) and ``wall_time`` seconds; past either the run fails."""
+
+    wall_time: float = 3600.0
+    max_steps: int = 10_000_000
+
+
+@dataclass(frozen=True)
 class Gates:
     """CI gates, state-time against SciPy; None means not gated.
 
@@ -181,6 +192,7 @@ class Scenario:
     reference: ReferenceSettings = field(default_factory=ReferenceSettings)
     output: OutputSettings = field(default_factory=OutputSettings)
     gates: Gates = field(default_factory=Gates)
+    limits: Limits = field(default_factory=Limits)
     source: str = field(default="<dict>", compare=False)
 
     def to_dict(self) -> dict:
@@ -200,8 +212,11 @@ class Scenario:
 
     @functools.cached_property
     def content_hash(self) -> str:
-        """SHA-256 (first 16 hex digits) of the normalised scenario content."""
-        text = json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+        """SHA-256 (first 16 hex digits) of the normalised scenario content, less ``[limits]``
+        (a work budget decides whether a run finishes, not what it computes)."""
+        content = self.to_dict()
+        content.pop("limits")
+        text = json.dumps(content, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def replace(self, **sections) -> Scenario:

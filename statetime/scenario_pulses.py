@@ -19,6 +19,13 @@ TABLE_COLUMNS = ("t", "G1", "G2", "G3", "H1", "H2", "H3")
 # * rate, so that a pulse that would fall on the final time (0.02 + 12 / 25 = 0.5 s) is not
 # counted; the check after it catches the case where rounding goes the other way.
 TRAIN_ROUNDING = 1e-9
+# At most this many pulses: one pulse interval holds at least one element of 15 k unknowns, and
+# the 15 s headline flight has 375; 10^6 pulses is a 10-hour flight at 25 Hz.
+MAX_PULSES = 1_000_000
+# Pulses (and the first and last one from 0 and the duration) at least this fraction of the
+# duration apart: element times are sums of the breakpoints, exact to about 1e-16 of the
+# duration, so an interval of 1e-9 of the duration still carries its elements' lengths to 1e-7.
+MIN_PULSE_SPACING = 1e-9
 
 
 def parse_pulses(t: Table, duration: float, base_dir: Path) -> Pulses:
@@ -46,9 +53,18 @@ def parse_pulses(t: Table, duration: float, base_dir: Path) -> Pulses:
         if not 0.0 < th < duration:
             where = f"{key}[{i}]" if form != "start" else key
             t.fail(where, f"pulse at t = {th} s is not inside (0, duration = {duration})")
+    if len(times) > MAX_PULSES:
+        t.fail(key, f"lists {len(times)} pulses; at most {MAX_PULSES}")
     for i in range(1, len(times)):
         if times[i] <= times[i - 1]:
             t.fail(f"{key}[{i}]", "pulse times must be strictly increasing")
+    gap = MIN_PULSE_SPACING * duration
+    marks = [0.0, *times, duration]
+    for i in range(1, len(marks)):
+        if marks[i] - marks[i - 1] < gap:
+            where = f"{key}[{min(i, len(times)) - 1}]" if form != "start" else key
+            t.fail(where, f"pulses (and the ends of the flight) must be at least {MIN_PULSE_SPACING:g} x duration "
+                          f"= {gap:.3g} s apart; {marks[i] - marks[i - 1]:.3g} s at t = {marks[i]:.9g} s")  # fmt: skip
     return Pulses(
         times=tuple(float(v) for v in times),
         linear_impulse=tuple(tuple(float(c) for c in g) for g in linear),
@@ -61,10 +77,15 @@ def _regular_train(t: Table, duration: float) -> list[float]:
     rate = t.number("rate", required=True, positive=True)
     if start >= duration:
         t.fail("start", f"must be < duration = {duration}")
-    available = int(math.floor((duration - start) * rate - TRAIN_ROUNDING)) + 1
+    quotient = (duration - start) * rate
+    if not quotient <= MAX_PULSES:  # also inf: 1e308 s at 25 Hz
+        t.fail(
+            "rate", f"{rate:g} Hz from {start:g} s to {duration:g} s gives {quotient:.3g} pulses; at most {MAX_PULSES}"
+        )
+    available = int(math.floor(quotient - TRAIN_ROUNDING)) + 1
     if (start + (available - 1) / rate) >= duration:
         available -= 1
-    count = t.integer("count", default=available, minimum=1)
+    count = t.integer("count", default=available, minimum=1, maximum=MAX_PULSES)
     if count > available:
         t.fail("count", f"{count} pulses at {rate} Hz from {start} s do not fit before duration = {duration}")
     return [start + i / rate for i in range(count)]
@@ -90,15 +111,21 @@ def _read_table(t: Table, base_dir: Path) -> tuple[list[float], list[list[float]
     name = t.string("table")
     path = base_dir / name
     try:
-        with path.open(newline="", encoding="utf-8") as handle:
+        with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
             rows = list(csv.reader(handle))
     except OSError as exc:
         t.fail("table", f"cannot read pulse table {path} ({exc.strerror})")
+    except UnicodeDecodeError as exc:
+        t.fail("table", f"{path}: not UTF-8 text (byte {exc.start})")
+    except csv.Error as exc:
+        t.fail("table", f"{path}: not a CSV table ({exc})")
     if not rows or tuple(c.strip() for c in rows[0]) != TABLE_COLUMNS:
         t.fail("table", f"{path}: header must be {','.join(TABLE_COLUMNS)}")
     times, linear, angular = [], [], []
+    if len(rows) - 1 > MAX_PULSES:
+        t.fail("table", f"{path}: {len(rows) - 1} rows; at most {MAX_PULSES} pulses")
     for line, row in enumerate(rows[1:], start=2):
-        if not row:
+        if not row or not any(c.strip() for c in row):
             continue
         try:
             values = [float(c) for c in row]

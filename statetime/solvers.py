@@ -23,7 +23,13 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
    to the scenario itself and validated like the file, so the mesh, the sample grid and
    run.json all see it), measures wall time and memory, adds the aerodynamic columns, and
    turns a failure into ``Trajectory.failed`` (or raises, with ``throw=True``).
-5. The template then runs the a-posteriori checks of :mod:`statetime.checks` on the result
+5. Before any work the template checks what the run will need (:meth:`Solver.demands`,
+   checked by :mod:`statetime.resources`: memory against what the machine has, fixed step
+   counts against ``[limits] max_steps``) and rejects what cannot fit with a ScenarioError
+   naming the key. During the solve, ``run.budget`` (:class:`statetime.budget.Budget`)
+   counts the solver's steps and wall time: a solver calls ``run.budget.spend`` per unit
+   of work and stops with :class:`BudgetError` when ``[limits]`` is spent.
+6. The template then runs the a-posteriori checks of :mod:`statetime.checks` on the result
    (finite states, the flight inside the aerodynamic model's range and, for a solver that
    records ``info["mesh"]``, a mesh that resolves the motion): a result that fails them is
    reported with status "unresolved", "out_of_model" or "failed", never as converged.
@@ -37,6 +43,8 @@ from typing import Any, ClassVar
 
 from numpy.typing import NDArray
 
+import statetime.resources as resources
+from statetime.budget import Budget
 from statetime.checks import assess
 from statetime.errors import ConvergenceError, ResultError, ScenarioError, SolverError
 from statetime.postprocess import trajectory_from_states
@@ -65,6 +73,7 @@ class Run:
     t: NDArray
     side: NDArray
     options: dict = field(default_factory=dict)
+    budget: Budget | None = None
 
 
 @dataclass(frozen=True)
@@ -100,26 +109,38 @@ class Solver:
         """The settings that shaped the result, for run.json."""
         return {}
 
+    def demands(self, scenario) -> list[resources.Demand]:
+        """What a run of ``scenario`` will need (memory, fixed step counts), before any work."""
+        return [resources.sample_demand(scenario)]
+
     # -- the template
-    def resolve(self, scenario, options: dict) -> Run:
+    def resolve(self, scenario, options: dict, progress=None) -> Run:
         """Apply ``options`` once: scenario overrides into a validated copy of the scenario,
-        the rest into the run options. Unknown options raise ``TypeError``."""
+        the rest into the run options; check the run's demands. Unknown options raise
+        ``TypeError``; a run that cannot fit raises ScenarioError."""
         unknown = sorted(set(options) - set(self.options))
         if unknown:
             raise TypeError(f"{self.name} takes no option {', '.join(unknown)}")
         overrides = {self.options[k]: v for k, v in options.items() if v is not None and self.options[k]}
         run_options = {k: v for k, v in options.items() if v is not None and not self.options[k]}
         scenario = with_overrides(scenario, overrides)
+        self.check_resources(scenario)
         t, side = sample_grid(scenario)
-        return Run(scenario=scenario, t=t, side=side, options=run_options)
+        budget = Budget(scenario.limits, self.name, scenario.duration, progress)
+        return Run(scenario=scenario, t=t, side=side, options=run_options, budget=budget)
 
-    def solve(self, scenario, *, throw: bool = False, **options) -> Trajectory:
+    def check_resources(self, scenario) -> None:
+        """Raise ScenarioError if a run of ``scenario`` cannot fit (statetime.resources)."""
+        resources.check(scenario, self.name, self.demands(scenario))
+
+    def solve(self, scenario, *, throw: bool = False, progress=None, **options) -> Trajectory:
         """Solve ``scenario``; keyword options override its settings (see ``options``).
 
         Returns a converged Trajectory on the scenario's sample grid, or a failed one with
         the reason (``throw=True``: raise :class:`ConvergenceError` / :class:`SolverError`).
+        ``progress``: a text stream for a periodic progress line (long runs).
         """
-        run = self.resolve(scenario, options)
+        run = self.resolve(scenario, options, progress)
         info: dict = {"settings": {**self.settings(run), **run.options}}
         try:
             with measured(info, trace_memory=self.trace_memory):
@@ -127,7 +148,9 @@ class Solver:
         except (ConvergenceError, SolverError) as exc:
             if throw:
                 raise
-            return Trajectory.failed(self.name, str(exc), info)
+            status = exc.status if isinstance(exc, ResultError) else "failed"
+            return Trajectory.failed(self.name, str(exc), info, status=status)
+        info["steps"] = run.budget.steps
         trajectory = trajectory_from_states(
             run.scenario, self.name, run.t, run.side, states.x, states.v, states.omega, states.dcm,
             expansions=states.expansions, info=info,

@@ -3,6 +3,11 @@
 Arrays are time-first: ``x[n, 3]``, ``dcm[n, 3, 3]``. A failed solve is a Trajectory with
 ``status == "failed"`` and no samples; it is written as run.json only, never as a
 trajectory.csv.
+
+Files are written atomically (:mod:`statetime.outputs`): trajectory.csv first, under a
+temporary name, then run.json, which records the CSV's row count, final time and SHA-256;
+:meth:`Trajectory.read` verifies them, so a cut, changed or orphaned file is an error, never
+a result.
 """
 
 from __future__ import annotations
@@ -17,6 +22,7 @@ from numpy.typing import NDArray
 
 from statetime.errors import RunDataError
 from statetime.frames import orthogonality_defect
+from statetime.outputs import file_digest, prepare_folder, write_atomic, write_text_atomic
 
 COLUMNS = (
     "t", "side", "x1", "x2", "x3", "v1", "v2", "v3", "w1", "w2", "w3",
@@ -100,42 +106,61 @@ class Trajectory:
         )  # fmt: skip
 
     def write(self, directory: str | Path, scenario=None) -> Path:
-        """Write run.json and, for a converged solve, trajectory.csv into ``directory``."""
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
+        """Write run.json and, for a converged solve, trajectory.csv into ``directory``
+        (atomically: see the module docstring)."""
+        directory = prepare_folder(Path(directory))
         record = {"solver": self.solver, "status": self.status, "message": self.message}
         if scenario is not None:
             record["scenario"] = {"name": scenario.name, "content_hash": scenario.content_hash,
                                   "source": scenario.source}  # fmt: skip
-        record.update(self.info)
-        csv_path = directory / "trajectory.csv"
+        run_json, csv_path = directory / "run.json", directory / "trajectory.csv"
+        run_json.unlink(missing_ok=True)  # no run.json may describe a CSV that is being replaced
         if self.ok:
-            np.savetxt(csv_path, self.table(), delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
-        elif csv_path.exists():
-            csv_path.unlink()
-        (directory / "run.json").write_text(json.dumps(_jsonable(record), indent=2) + "\n")
+            digest = {}
+
+            def write_csv(partial: Path) -> None:
+                np.savetxt(partial, self.table(), delimiter=",", header=",".join(COLUMNS), comments="", fmt="%.17g")
+                digest["sha256"] = file_digest(partial)
+
+            write_atomic(csv_path, write_csv)
+            record["trajectory"] = {"file": csv_path.name, "rows": len(self.t), "t_end": float(self.t[-1]),
+                                    "sha256": digest["sha256"]}  # fmt: skip
+        else:
+            csv_path.unlink(missing_ok=True)
+        record.update(self.info)
+        write_text_atomic(run_json, json.dumps(jsonable(record), indent=2) + "\n")
         return directory
 
     @classmethod
     def read(cls, directory: str | Path) -> Trajectory:
-        """Read a run written by :meth:`write`."""
+        """Read a run written by :meth:`write`, verifying the trajectory against run.json
+        (rows, final time, checksum). Raises RunDataError naming the damaged file."""
         directory = Path(directory)
-        try:
-            record = json.loads((directory / "run.json").read_text())
-        except (OSError, json.JSONDecodeError) as exc:
-            raise RunDataError(f"{directory / 'run.json'}: cannot read ({exc})") from None
+        record = read_record(directory / "run.json")
         solver, status, message = record.pop("solver"), record.pop("status"), record.pop("message", "")
         if status != CONVERGED:
-            return cls.failed(solver, message, record, status=status)
+            return cls.failed(solver, str(message), record, status=status)
         path = directory / "trajectory.csv"
+        expected = record.pop("trajectory", None)
+        if not isinstance(expected, dict) or not {"rows", "sha256", "t_end"} <= set(expected):
+            raise RunDataError(f"{directory / 'run.json'}: a converged run without the trajectory's row count and "
+                               "checksum (damaged, or written by an older statetime): rerun it")  # fmt: skip
+        if not path.is_file():
+            raise RunDataError(f"{path}: missing, though {directory / 'run.json'} says converged")
+        if file_digest(path) != expected["sha256"]:
+            raise RunDataError(f"{path}: damaged (its SHA-256 differs from the one in run.json: cut or changed "
+                               "after the run)")  # fmt: skip
         try:
-            with path.open() as handle:
+            with path.open(encoding="utf-8") as handle:
                 header = handle.readline().strip().split(",")
             data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         except (OSError, ValueError) as exc:
             raise RunDataError(f"{path}: cannot read ({exc})") from None
         if tuple(header) != COLUMNS or data.shape[1] != len(COLUMNS):
             raise RunDataError(f"{path}: header must be {','.join(COLUMNS)}")
+        if len(data) != expected["rows"] or data[-1, 0] != expected["t_end"]:
+            raise RunDataError(f"{path}: {len(data)} rows ending at t = {data[-1, 0]:g} s; run.json says "
+                               f"{expected['rows']} rows ending at {expected['t_end']:g} s")  # fmt: skip
         return cls(
             t=data[:, 0], side=data[:, 1].astype(int), x=data[:, 2:5], v=data[:, 5:8],
             omega=data[:, 8:11], dcm=data[:, 11:20].reshape(-1, 3, 3), aero=data[:, 21:24],
@@ -143,13 +168,32 @@ class Trajectory:
         )  # fmt: skip
 
 
-def _jsonable(value):
+def read_record(path: Path) -> dict:
+    """A run.json as a dict with string ``solver`` and ``status``; RunDataError naming the
+    file for anything else (missing, not UTF-8, not JSON, not an object, keys missing)."""
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise RunDataError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise RunDataError(f"{path}: not UTF-8 text (byte {exc.start}): damaged") from None
+    except json.JSONDecodeError as exc:
+        raise RunDataError(f"{path}: not valid JSON ({exc}): damaged") from None
+    if not isinstance(record, dict):
+        raise RunDataError(f"{path}: must hold a JSON object, got {type(record).__name__}: damaged")
+    for key in ("solver", "status"):
+        if not isinstance(record.get(key), str):
+            raise RunDataError(f"{path}: no {key!r} string: damaged")
+    return record
+
+
+def jsonable(value):
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return _jsonable(value.tolist())
+        return jsonable(value.tolist())
     if isinstance(value, (np.floating, float)):
         value = float(value)
         return value if math.isfinite(value) else None

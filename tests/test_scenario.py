@@ -74,7 +74,7 @@ BAD_CASES = [
     ("start = 0.1\nrate = 10.0", "times = [0.0, 0.2]", "pulses.times[0]", "inside"),
     ("start = 0.1\nrate = 10.0", "start = 0.1\nrate = 10.0\ncount = 9", "pulses.count", "do not fit"),
     ("tilt_deg = 1.0", "dcm = [[1,0,0],[0,1,0],[0,0.1,1]]", "initial.dcm", "orthonormal"),
-    ("tilt_deg = 1.0", "dcm = [[1,0,0],[0,1,0],[0,0,-1]]", "initial.dcm", "det +1"),
+    ("tilt_deg = 1.0", "dcm = [[1,0,0],[0,1,0],[0,0,-1]]", "initial.dcm", "a reflection, not a rotation (det = -1"),
     ("tilt_deg = 1.0", "tilt_deg = 1.0\ndcm = [[1,0,0],[0,1,0],[0,0,1]]", "initial.dcm", "not both"),
     ("[initial]", '[aero]\nmodel = "magic"\n[initial]', "aero.model", "must be one of"),
     ("[initial]", '[aero]\nlinearization = "cubic"\n[initial]', "aero.linearization", "must be one of"),

@@ -92,8 +92,8 @@ def scenario_metrics(trajectories: dict) -> pd.DataFrame:
 def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.DataFrame:
     """Each gate of ``[gates]``: the measured value (the gated solver against the gate
     reference: state-time against SciPy), the limit, and a status: "pass", "fail" (over the
-    limit, or a solver it needs failed) or "not run" (a solver it needs was not selected).
-    ``passed`` is status == "pass"."""
+    limit), "no result" (a solver it needs failed: the gate fails, the failed run says why) or
+    "not run" (a solver it needs was not selected). ``passed`` is status == "pass"."""
     rows = []
     needed = gate_pair()
     pair = "-".join(needed)
@@ -103,11 +103,12 @@ def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.Da
         value = float(sel[statistic].iloc[0]) if len(sel) else np.nan
         absent = [s for s in needed if s not in trajectories]
         failed = [s for s in needed if s in trajectories and not trajectories[s].ok]
-        if absent and not failed:
+        if failed:
+            status, note = "no result", f"{', '.join(failed)} {'has' if len(failed) == 1 else 'have'} no result"
+        elif absent:
             status, note = "not run", f"{', '.join(absent)} not selected"
         else:
-            status = "pass" if len(sel) and np.isfinite(value) and value <= limit else "fail"
-            note = f"{', '.join(failed)} failed" if failed else ""
+            status, note = ("pass" if len(sel) and np.isfinite(value) and value <= limit else "fail"), ""
         rows.append({"gate": gate, "quantity": quantity, "statistic": statistic, "value": value, "limit": limit,
                      "status": status, "passed": status == "pass", "note": note})  # fmt: skip
     columns = ["gate", "quantity", "statistic", "value", "limit", "status", "passed", "note"]
@@ -115,8 +116,9 @@ def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.Da
 
 
 def gate_counts(gates: pd.DataFrame) -> tuple[int, int, int]:
-    """(passed, failed, not run) gates of one scenario."""
+    """(passed, failed, not run) gates of one scenario; a gate without a result has failed."""
     if not len(gates):
         return 0, 0, 0
     status = gates["status"]
-    return int((status == "pass").sum()), int((status == "fail").sum()), int((status == "not run").sum())
+    failed = int(status.isin(("fail", "no result")).sum())
+    return int((status == "pass").sum()), failed, int((status == "not run").sum())

@@ -17,10 +17,11 @@ COST_COLUMNS = ("solver", "status", "wall time [s]", "peak memory [MiB]", "unkno
                 "final residual", "settings / message")  # fmt: skip
 
 
-def build_scenario_report(directory: Path) -> ScenarioSummary:
-    """Metrics, gates, figures and pages of one scenario folder; returns its summary."""
+def build_scenario_report(directory: Path, solvers: list[str]) -> ScenarioSummary:
+    """Metrics, gates, figures and pages of one scenario folder whose runs are those of
+    ``solvers`` (a missing or damaged one is a failed run); returns its summary."""
     scenario = load_saved_scenario(directory)
-    runs = load_runs(directory)
+    runs = load_runs(directory, scenario, solvers)
     metrics = scenario_metrics(runs)
     gates = evaluate_gates(scenario, metrics, runs)
     metrics.to_csv(directory / "metrics.csv", index=False)
@@ -94,7 +95,7 @@ def _gates(s: ScenarioSummary, target: str, reference: str) -> list:
         return blocks + [Paragraph.of("No gates are set for this scenario.")]
     rows = [[g.gate, f"{g.quantity} ({g.statistic})", g.value, g.limit, g.status.upper(), g.note]
             for g in s.gates.itertuples()]  # fmt: skip
-    classes = [{"pass": "pass", "fail": "fail"}.get(g, "") for g in s.gates["status"]]
+    classes = [{"pass": "pass", "fail": "fail", "no result": "fail"}.get(g, "") for g in s.gates["status"]]
     return blocks + [Table.of(("gate", "measured as", "value", "limit", "result", "note"), rows, classes)]
 
 

@@ -1,5 +1,12 @@
 """The suite runner: every selected scenario with every solver, then comparisons,
-gates and report pages. ``statetime suite`` and ``statetime report``."""
+gates and report pages. ``statetime suite`` and ``statetime report``.
+
+The suite owns its output folder for the length of the run (:func:`statetime.outputs.claim`:
+a second suite on the same folder is refused); it writes suite.json (which scenarios and
+solvers it runs) before the first run, removes the run files it is about to replace, and
+every run's files are atomic, so an interrupted suite leaves complete runs and missing ones,
+never half-written ones. ``--resume`` keeps the saved runs that :func:`reusable` accepts.
+"""
 
 from __future__ import annotations
 
@@ -14,12 +21,21 @@ from tqdm import tqdm
 
 from reports.compare.index_report import build_index
 from reports.compare.metrics import gate_counts
-from reports.compare.records import SCENARIO_FILE, RunOutcome, ScenarioSummary, load_saved_scenario, save_scenario
+from reports.compare.records import (
+    RunOutcome,
+    ScenarioSummary,
+    load_manifest,
+    load_saved_scenario,
+    save_manifest,
+    save_scenario,
+)
 from reports.compare.scenario_report import build_scenario_report
 from statetime.errors import RunDataError, ScenarioError
+from statetime.outputs import RUN_FILES, claim
+from statetime.runinfo import versions
 from statetime.scenario import load_scenario, scenario_from_dict
-from statetime.solvers import run_solver, solver_names
-from statetime.trajectory import Trajectory
+from statetime.solvers import get_solver, run_solver, solver_names
+from statetime.trajectory import Trajectory, jsonable
 
 DEFAULT_PATHS = (Path("scenarios"),)
 
@@ -73,7 +89,7 @@ def _solve_task(task: SolveTask) -> RunOutcome:
     return RunOutcome(scenario.name, solver, trajectory.status, time.perf_counter() - start, trajectory.message)
 
 
-def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1) -> int:
+def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1, resume=False) -> int:
     """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2."""
     scenarios = discover(paths)
     if tag:
@@ -82,21 +98,49 @@ def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1) -
         print(f"statetime: error: no scenarios selected (tag {tag!r})", file=sys.stderr)
         return 2
     solvers = [s for s in solver_names() if s in (solvers or solver_names())]
+    for sc in scenarios:  # every run must fit before the first one starts
+        for solver in solvers:
+            get_solver(solver).check_resources(sc)
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    tasks = []
-    for sc in scenarios:
-        directory = out / sc.name
-        for stale in directory.glob("*/run.json"):
-            stale.unlink()  # a solver not run this time must not leave an old result behind
-        save_scenario(sc, directory)
-        tasks += [SolveTask(sc.to_document(), sc.source, solver, str(directory)) for solver in solvers]
-    start = time.perf_counter()
-    results = _run_tasks(tasks, jobs)
-    wall = time.perf_counter() - start
-    summaries = [build_scenario_report(out / sc.name) for sc in scenarios]
-    build_index(out, summaries, wall)
+    kept = {(sc.name, solver) for sc in scenarios for solver in solvers
+            if resume and reusable(out / sc.name / solver, sc, solver)}  # fmt: skip
+
+    def stale(folder: Path) -> list[Path]:  # run files this suite replaces; a solver not run leaves none
+        return [folder / sc.name / solver / name for sc in scenarios for solver in solver_names()
+                if (sc.name, solver) not in kept for name in RUN_FILES]  # fmt: skip
+
+    with claim(out, stale=stale):
+        save_manifest(out, scenarios, solvers)
+        tasks = []
+        for sc in scenarios:
+            save_scenario(sc, out / sc.name)
+            tasks += [SolveTask(sc.to_document(), sc.source, solver, str(out / sc.name)) for solver in solvers
+                      if (sc.name, solver) not in kept]  # fmt: skip
+        if kept:
+            print(f"resume: kept {len(kept)} saved runs, running {len(tasks)}", file=sys.stderr)
+        start = time.perf_counter()
+        results = _run_tasks(tasks, jobs)
+        wall = time.perf_counter() - start
+        summaries = [build_scenario_report(out / sc.name, solvers) for sc in scenarios]
+        build_index(out, summaries, wall)
+    results += [o for s in summaries for o in s.outcomes() if (o.scenario, o.solver) in kept]
     return _report_outcome(summaries, results, out, wall)
+
+
+def reusable(folder: Path, scenario, solver: str) -> bool:
+    """A saved run that ``--resume`` keeps: converged, its files verified (rows, checksum),
+    of the same scenario content, with the same settings and the same statetime version."""
+    try:
+        run = Trajectory.read(folder)
+    except RunDataError:
+        return False
+    if not run.ok or run.solver != solver:
+        return False
+    saved = run.info.get("scenario") or {}
+    instance = get_solver(solver)
+    settings = jsonable(instance.settings(instance.resolve(scenario, {})))
+    return (saved.get("content_hash") == scenario.content_hash and run.info.get("settings") == settings
+            and (run.info.get("versions") or {}).get("statetime") == versions().get("statetime"))  # fmt: skip
 
 
 def _run_tasks(tasks: list[SolveTask], jobs: int) -> list[RunOutcome]:
@@ -124,8 +168,12 @@ def _run_tasks(tasks: list[SolveTask], jobs: int) -> list[RunOutcome]:
 def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome], out: Path,
                     wall: float | None) -> int:  # fmt: skip
     failed_runs = [r for r in results if not r.ok]
-    failed_gates = [(s.scenario.name, g.gate, g.value, g.limit) for s in summaries
-                    for g in s.gates.itertuples() if g.status == "fail"]  # fmt: skip
+    failed_gates = [
+        (s.scenario.name, g.gate, g.value, g.limit)
+        for s in summaries
+        for g in s.gates.itertuples()
+        if g.status == "fail"
+    ]  # fmt: skip (a "no result" gate: FAILED RUN)
     for s in summaries:
         passed, _, not_run = gate_counts(s.gates)
         runs = ", ".join(f"{k} {'ok' if r.ok else 'FAILED'}" for k, r in s.runs.items())
@@ -142,14 +190,22 @@ def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome],
 
 
 def rebuild_reports(directory) -> int:
-    """``statetime report DIR``: rebuild every page from saved runs, solving nothing."""
+    """``statetime report DIR``: rebuild every page from saved runs, solving nothing. Every
+    scenario and solver of the folder's suite.json must be there and verify: a missing or
+    damaged run is a failed run (exit 1), a missing or damaged scenario.json or suite.json
+    an error naming the file (exit 2)."""
     directory = Path(directory)
-    folders = sorted(p.parent for p in directory.glob(f"*/{SCENARIO_FILE}"))
-    if not folders:
-        raise RunDataError(f"{directory}: no saved scenario runs (expected NAME/scenario.json)")
-    summaries = [build_scenario_report(folder) for folder in folders]
+    if not directory.is_dir():
+        raise RunDataError(f"{directory}: no such suite output folder")
+    hashes, solvers = load_manifest(directory)
+    summaries = []
+    for name, content_hash in hashes.items():
+        folder = directory / name
+        scenario = load_saved_scenario(folder)
+        if scenario.name != name or scenario.content_hash != content_hash:
+            raise RunDataError(f"{folder / 'scenario.json'}: is not the scenario {name!r} (content hash "
+                               f"{content_hash}) that suite.json lists: damaged")  # fmt: skip
+        summaries.append(build_scenario_report(folder, solvers))
     results = [outcome for s in summaries for outcome in s.outcomes()]
     build_index(directory, summaries)
-    for s in summaries:
-        load_saved_scenario(s.directory)  # the saved scenario must still validate
     return _report_outcome(summaries, results, directory, None)

@@ -17,6 +17,7 @@ import scipy.sparse as sp
 from numpy.typing import NDArray
 
 from statetime.aero import TINY_SPEED
+from statetime.errors import UsageError
 from statetime.fem import element
 from statetime.fem.band import BandSink, Jacobian
 from statetime.fem.element import element_terms
@@ -28,7 +29,15 @@ CHUNK_ELEMENTS = 1024  # elements per batch of element Jacobians (bounds tempora
 def resolve_threads(threads: int | None) -> int:
     """Worker threads for assembly: the argument, else $STATETIME_THREADS, else every core."""
     if threads is None:
-        threads = int(os.environ.get("STATETIME_THREADS", "0") or 0)
+        text = os.environ.get("STATETIME_THREADS", "").strip()
+        try:
+            threads = int(text or 0)
+        except ValueError:
+            raise UsageError(f"STATETIME_THREADS: must be an integer >= 0 (0: every core), got {text!r}") from None
+        if threads < 0:
+            raise UsageError(f"STATETIME_THREADS: must be an integer >= 0 (0: every core), got {threads}")
+    elif threads < 0:
+        raise UsageError(f"threads: must be >= 0 (0: every core), got {threads}")
     return threads if threads > 0 else (os.cpu_count() or 1)
 
 

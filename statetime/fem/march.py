@@ -111,10 +111,11 @@ class Window:
         return nodal[X].copy(), v, nodal[Q].copy(), w, nodal[C].reshape(3, 3).copy()
 
 
-def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None) -> NDArray:
+def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
+          budget=None) -> NDArray:  # fmt: skip
     """Solve R = 0 window by window (one inter-pulse interval each); returns the unknowns
-    (15 N,). ``info`` receives the windows' Newton iterations. Raises ConvergenceError
-    naming the window that fails."""
+    (15 N,). ``info`` receives the windows' Newton iterations; ``budget`` counts every
+    window's Newton iterations. Raises ConvergenceError naming the window that fails."""
     mesh = problem.mesh
     k = mesh.order
     model = problem.aero(1.0)
@@ -131,9 +132,16 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
         window.set(np.hstack((x, q, dcm.reshape(-1, 9))).ravel())
         record = StageRecord(scale=1.0)
+        spend = None
+        if budget is not None:
+            t_window = float(mesh.boundaries[lo])
+
+            def spend(j=j, t_window=t_window):
+                budget.spend(t=t_window, where=f"marching window {j + 1} of {len(starts) - 1}")
+
         u = newton_solve(window.residual, window.step, window.get(), row_scale=window.row_scale,
                          col_scale=window.col_scale, tol=tol, max_iter=max_iter, record=record,
-                         polish=True)  # fmt: skip
+                         polish=True, spend=spend)  # fmt: skip
         window.set(u)
         iterations.append(record.iterations)
         worst = max(worst, record.residuals[-1])

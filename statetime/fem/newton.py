@@ -67,14 +67,21 @@ def scales(problem) -> tuple[NDArray, NDArray]:
 
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False, adapt_after: int | None = None,
-                 threads: int | None = None) -> NDArray:  # fmt: skip
+                 threads: int | None = None, budget=None) -> NDArray:  # fmt: skip
     """Newton on the whole flight at one continuation stage from ``u``; return the last
     iterate (see :func:`newton_solve` for the options).
 
     ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) itself (so the
-    Jacobian's storage is its business) and solves.
+    Jacobian's storage is its business) and solves. ``budget`` (statetime.budget.Budget)
+    counts each iteration.
     """
     row_scale, col_scale = scales(problem)
+    spend = None
+    if budget is not None:
+
+        def spend():
+            budget.spend(where=f"continuation stage at aero scale {scale:g}, Newton iteration {record.iterations}, "
+                               f"scaled residual {record.residuals[-1]:.2e}")  # fmt: skip
 
     def residual(x):
         return assembly.evaluate(problem, x, scale, jacobian=False, threads=threads)[0]
@@ -88,14 +95,14 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
     try:
         return newton_solve(residual, step, u, row_scale=row_scale, col_scale=col_scale, tol=tol,
                             max_iter=max_iter, record=record, reuse=reuse, polish=polish,
-                            adapt_after=adapt_after)  # fmt: skip
+                            adapt_after=adapt_after, spend=spend)  # fmt: skip
     finally:
         linear.release()
 
 
 def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: NDArray, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False,
-                 adapt_after: int | None = None) -> NDArray:  # fmt: skip
+                 adapt_after: int | None = None, spend=None) -> NDArray:  # fmt: skip
     """Newton-Raphson with backtracking on the scaled residual; returns the last iterate.
 
     ``residual(u) -> r`` and ``step(u, r, refactor) -> x`` with J(u) x = r. ``record``
@@ -104,7 +111,8 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     per step. With ``polish`` one more step follows the residual test (see POLISH_SKIP).
     With ``adapt_after`` the solve is abandoned (``record.abandoned``) once that many
     iterations have not reached ``tol`` and the last step contracted the residual by less
-    than ADAPT_RATIO.
+    than ADAPT_RATIO. ``spend()``, if given, is called after every iteration (the work budget:
+    it raises to stop).
     """
 
     def scaled(r):
@@ -139,6 +147,8 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
             if np.isfinite(res_new) and res_new <= tol:
                 u, r, res = u + du, r_new, res_new
             record.residuals.append(res)
+            if spend is not None:
+                spend()
             continue
         alpha = 1.0
         if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
@@ -155,6 +165,8 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         record.steps.append(float(np.max(np.abs(alpha * du * col_scale))))
         u, r, res = u + alpha * du, r_new, res_new
         record.residuals.append(res)
+        if spend is not None:
+            spend()
         if not np.isfinite(res):
             break
     record.converged = bool(res <= tol)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+import statetime.resources as resources
 from statetime.analytic import closed_form
 from statetime.errors import ConvergenceError
 from statetime.fem import assembly
@@ -27,7 +28,7 @@ from statetime.fem.problem import Problem
 from statetime.fem.recovery import boundary_rates, interpolate
 from statetime.frames import orthogonality_defect
 from statetime.solvers import Run, Solver, States
-from statetime.state import C, Q, X
+from statetime.state import NODE_SIZE, C, Q, X
 
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
@@ -37,6 +38,9 @@ BOUNDARY_MATCH = 1e-12
 # paper's claim is 2-3 iterations per stage, never more than 5.
 ADAPT_AFTER = 4
 MAX_HALVINGS = 4  # per continuation step: the scale step shrinks at most 16-fold
+# Peak bytes per unknown of one solve, by linear backend (measured peaks, rounded up: block
+# 146 traced / 245 resident at 4.06e6 unknowns, 323 traced at 4.4e5; banded LU 1,400 at 4.4e5).
+BYTES_PER_UNKNOWN = {"block": 400, "direct": 1600, "splu": 3000, "gmres": 2000}
 
 
 class StateTimeSolver(Solver):
@@ -56,6 +60,15 @@ class StateTimeSolver(Solver):
         "continuation": "statetime.continuation", "strategy": "statetime.strategy", "threads": None,
     }  # fmt: skip
 
+    def demands(self, scenario) -> list[resources.Demand]:
+        st = scenario.statetime
+        unknowns = NODE_SIZE * st.order * resources.element_count(scenario)
+        memory = BYTES_PER_UNKNOWN[st.linear_solver if st.strategy == "newton" else "block"] * unknowns
+        return [
+            *super().demands(scenario),
+            resources.Demand("statetime.elements_per_interval", f"{unknowns:.3g} unknowns", nbytes=memory),
+        ]
+
     def settings(self, run: Run) -> dict:
         st = run.scenario.statetime
         return {"order": st.order, "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
@@ -66,7 +79,7 @@ class StateTimeSolver(Solver):
     def _solve(self, run: Run, info: dict) -> States:
         threads = run.options.get("threads")
         started = time.perf_counter()
-        solution = solve_nodal(run.scenario, threads=threads, info=info)
+        solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget)
         solved = time.perf_counter()
         problem, mesh = solution.problem, solution.problem.mesh
         info.update(
@@ -122,7 +135,7 @@ def initial_guess(scenario, problem: Problem) -> NDArray:
     return nodal[1:].ravel()
 
 
-def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None) -> StateTimeSolution:
+def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None) -> StateTimeSolution:
     """Solve a resolved scenario and return the nodal solution.
 
     Continuation runs the stages of ``[statetime] continuation``; a stage that has not
@@ -130,13 +143,14 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     step is abandoned and its step in the aerodynamic scale halved (at most
     MAX_HALVINGS times per step), restarting from the last converged stage. ``info`` (the
     run record) receives every stage as it ends, so a failed run keeps its history.
-    Raises ConvergenceError if a stage fails.
+    ``budget`` (statetime.budget.Budget) counts Newton iterations. Raises ConvergenceError
+    if a stage fails, BudgetError if the budget is spent.
     """
     st = scenario.statetime
     problem = Problem.from_scenario(scenario)
     info = info if info is not None else {}
     if st.strategy == "sweep":
-        u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=threads, info=info)
+        u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=threads, info=info, budget=budget)
         return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st.linear_solver, st.gmres_tol)
@@ -151,10 +165,13 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         record = StageRecord(scale=scale)
         records.append(record)
         final = len(targets) == 1
-        trial = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
-                             reuse=st.newton == "modified", polish=final, adapt_after=ADAPT_AFTER if done is not None
-                             and halvings < MAX_HALVINGS else None, threads=threads)  # fmt: skip
-        info["stages"] = [r.as_dict() for r in records]
+        try:
+            trial = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton,
+                                 record=record, reuse=st.newton == "modified", polish=final,
+                                 adapt_after=ADAPT_AFTER if done is not None and halvings < MAX_HALVINGS else None,
+                                 threads=threads, budget=budget)  # fmt: skip
+        finally:  # a stopped run keeps its history too
+            info["stages"] = [r.as_dict() for r in records]
         if record.converged:
             u, done, halvings = trial, scale, 0
             targets.pop(0)

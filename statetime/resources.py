@@ -1,0 +1,85 @@
+"""What a run will need, estimated from the scenario before any work, and the check that
+rejects what cannot fit (a :class:`~statetime.errors.ScenarioError` naming the key that sets
+the size, exit code 2 on the command line).
+
+Each solver states its demands (:meth:`statetime.solvers.Solver.demands`): bytes of memory
+and, for fixed-step integrators, steps. The per-unit costs below are measured peaks on this
+project's runs, rounded up; they are estimates, meant to stop a run that needs 60 GiB on a
+24 GiB machine before it allocates, not to predict the last megabyte.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from statetime.errors import ScenarioError
+
+# Resident bytes per sample row through sampling, the trajectory table and the CSV writer
+# (25 doubles in the table, 18 in the states, the grid, and the aerodynamic columns).
+BYTES_PER_SAMPLE = 1024
+# The interpreter with NumPy, SciPy and numba loaded.
+BASE_BYTES = 300 * 2**20
+
+
+@dataclass(frozen=True)
+class Demand:
+    """One thing a run needs: ``key`` (the scenario key that sets it), ``what`` (for the
+    message, e.g. "4.1e+06 unknowns"), ``nbytes`` of memory and ``steps`` of work."""
+
+    key: str
+    what: str
+    nbytes: float = 0.0
+    steps: float = 0.0
+
+
+def element_count(scenario) -> int:
+    """Elements of the state-time mesh: (pulses + 1) x elements_per_interval."""
+    return (scenario.pulses.count + 1) * scenario.statetime.elements_per_interval
+
+
+def sample_count(scenario) -> float:
+    """Rows of the sample grid (both limits at every pulse), without building it."""
+    pulses = scenario.pulses.count
+    if scenario.output.sample == "nodes":
+        return element_count(scenario) + 1 + pulses
+    return scenario.duration / float(scenario.output.sample) + 1 + 2 * pulses
+
+
+def sample_demand(scenario) -> Demand:
+    rows = sample_count(scenario)
+    key = "output.sample" if scenario.output.sample != "nodes" else "statetime.elements_per_interval"
+    return Demand(key, f"{rows:.3g} sample rows", nbytes=rows * BYTES_PER_SAMPLE)
+
+
+def available_memory() -> float:
+    """Bytes this process may still allocate: MemAvailable of /proc/meminfo (Linux), else
+    the physical memory."""
+    try:
+        with open("/proc/meminfo") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def check(scenario, solver: str, demands: list[Demand], memory: float | None = None) -> None:
+    """Raise ScenarioError (naming the largest demand's key) if the demands exceed the
+    available ``memory`` (bytes; default :func:`available_memory`) or ``[limits] max_steps``."""
+    limit = scenario.limits.max_steps
+    for demand in demands:
+        if demand.steps > limit:
+            raise ScenarioError(scenario.source, demand.key, f"{solver} needs {demand.steps:.3g} steps "
+                                f"({demand.what}), more than limits.max_steps = {limit}")  # fmt: skip
+    need = BASE_BYTES + sum(d.nbytes for d in demands)
+    have = available_memory() if memory is None else memory
+    if need > have:
+        largest = max(demands, key=lambda d: d.nbytes)
+        raise ScenarioError(scenario.source, largest.key, f"{solver} needs about {_gib(need)} ({largest.what}); "
+                            f"this machine has {_gib(have)} available")  # fmt: skip
+
+
+def _gib(nbytes: float) -> str:
+    return f"{nbytes / 2**30:.3g} GiB" if nbytes < 2**30 * 1e6 else f"{nbytes / 2**30:.2e} GiB"

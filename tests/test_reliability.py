@@ -1,0 +1,447 @@
+"""Reliability (issue 10): bounded work, atomic outputs, reports that do not certify damaged
+data, bad input that never crashes, names that are not paths. One test per class of defect,
+each with the reproducer that found it."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import MINIMAL, SCENARIOS, scenario
+
+from reports.cli import main
+from reports.runner.suite import rebuild_reports, run_suite
+from statetime import resources, scenario_from_dict
+from statetime.budget import Budget
+from statetime.errors import RunDataError, ScenarioError, UsageError
+from statetime.outputs import LOCK, claim
+from statetime.solvers import get_solver
+from statetime.trajectory import Trajectory
+
+STATETIME = str(Path(sys.executable).with_name("statetime"))
+
+
+def document(name="type200-reduced-spin", **sections):
+    doc = scenario(name).to_document()
+    for path, value in sections.items():
+        section, key = path.split("__")
+        doc.setdefault(section, {})[key] = value
+    return doc
+
+
+def build(doc, source="<test>"):
+    return scenario_from_dict(doc, source=source)
+
+
+def one_line_exit_2(capsys, argv):
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+# -- item 2: bounded work ---------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("solver", "sections", "key", "words"),
+    [
+        ("statetime", {"statetime__elements_per_interval": 1_000_000}, "statetime.elements_per_interval",
+         "statetime needs about 158 GiB (3.9e+08 unknowns)"),
+        ("scipy", {"output__sample": 1e-9}, "output.sample", "(5e+08 sample rows)"),
+        ("exudyn", {"reference__exudyn_step": 1e-10}, "reference.exudyn_step", "more than limits.max_steps"),
+    ],
+)  # fmt: skip
+def test_a_run_that_cannot_fit_is_rejected_before_any_work(solver, sections, key, words):
+    sc = build(document(**sections))
+    started = time.perf_counter()
+    with pytest.raises(ScenarioError) as info:
+        get_solver(solver).solve(sc)
+    assert time.perf_counter() - started < 1.0  # nothing was allocated or integrated
+    assert info.value.key == key and words in str(info.value)
+
+
+def test_the_memory_estimate_is_checked_against_what_is_available():
+    sc = scenario("type200-3s")
+    demands = get_solver("statetime").demands(sc)
+    need = resources.BASE_BYTES + sum(d.nbytes for d in demands)
+    assert 100 * 2**20 < need < 1 * 2**30  # measured: 135 MiB traced, about 0.4 GiB resident
+    resources.check(sc, "statetime", demands, memory=need)
+    with pytest.raises(ScenarioError, match=r"statetime needs about 0\.\d+ GiB \(4\.38e\+05 unknowns\)"):
+        resources.check(sc, "statetime", demands, memory=need / 2)
+
+
+@pytest.mark.parametrize(
+    ("text", "key", "words"),
+    [
+        ("rate = 1e9\nlinear_impulse = [0.02, 0.0, 0.0]", "pulses.rate", "gives 4e+08 pulses; at most 1000000"),
+        ("rate = 10.0\ncount = 10000000", "pulses.count", "must be <= 1000000"),
+    ],
+)  # fmt: skip
+def test_pulse_trains_are_counted_before_they_are_built(write_toml, text, key, words):
+    path = write_toml(MINIMAL.replace("rate = 10.0\nlinear_impulse = [0.02, 0.0, 0.0]", text))
+    started = time.perf_counter()
+    with pytest.raises(ScenarioError) as info:
+        from statetime import load_scenario
+
+        load_scenario(path)
+    assert time.perf_counter() - started < 0.5 and info.value.key == key and words in str(info.value)
+
+
+@pytest.mark.parametrize("solver", ["statetime", "scipy", "exudyn"])
+def test_every_solver_stops_when_its_step_budget_is_spent(solver):
+    doc = document(limits__max_steps=3, reference__exudyn_integrator="DOPRI5")
+    traj = get_solver(solver).solve(build(doc))
+    assert traj.status == "failed" and "spent its step budget (limits.max_steps = 3" in traj.message
+
+
+def test_the_wall_budget_stops_newton_and_keeps_the_stage_history():
+    traj = get_solver("statetime").solve(build(document(limits__wall_time=1e-3)))
+    assert traj.status == "failed" and "wall-time budget (limits.wall_time = 0.001 s" in traj.message
+    assert traj.info["stages"][0]["iterations"] >= 1  # a stopped run keeps what it did
+    march = get_solver("statetime").solve(build(document(limits__wall_time=1e-3)), strategy="sweep")
+    assert march.status == "failed" and "marching window 1 of 13" in march.message
+
+
+@pytest.mark.parametrize("solver", ["statetime", "scipy", "exudyn"])
+def test_solvers_stop_where_the_flight_leaves_the_model(solver):
+    """Once SciPy shrank its steps for 11 minutes past the model's range; now a watcher stops
+    the references at the first step outside it (here a 115 m/s jump at 0.25 s)."""
+    doc = document()
+    doc["pulses"] = {"times": [0.25], "linear_impulse": [6.0, 0.0, 0.0]}
+    traj = get_solver(solver).solve(build(doc))
+    assert traj.status == "out_of_model" and "speed = 115.2 m/s" in traj.message
+    t = float(traj.message.split("t = ")[1].split(" s")[0])
+    assert 0.25 <= t <= 0.2501
+
+
+def test_progress_lines_on_long_runs(monkeypatch):
+    import io
+
+    import statetime.budget
+
+    monkeypatch.setattr(statetime.budget, "PROGRESS_PERIOD", 0.0)
+    stream = io.StringIO()
+    traj = get_solver("scipy").solve(scenario("type200-reduced-spin"), progress=stream)
+    lines = stream.getvalue().splitlines()
+    assert traj.ok and len(lines) > 10 and lines[-1].startswith("statetime: scipy ") and "of 0.5 s" in lines[-1]
+    budget = Budget(scenario("ballistic-pulses").limits, "x", 1.0, progress=None)
+    budget.spend(5)
+    assert budget.steps == 5
+
+
+# -- item 3: atomic, complete outputs -----------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def good_run():
+    return get_solver("scipy").solve(scenario("type200-reduced-spin"), throw=True)
+
+
+def test_run_json_records_and_read_verifies_the_trajectory(tmp_path, good_run):
+    sc = scenario("type200-reduced-spin")
+    good_run.write(tmp_path, sc)
+    record = json.loads((tmp_path / "run.json").read_text())
+    assert record["trajectory"]["rows"] == len(good_run.t) and len(record["trajectory"]["sha256"]) == 64
+    assert record["trajectory"]["t_end"] == 0.5
+    assert not list(tmp_path.glob(".*"))  # no temporary file left
+    csv = tmp_path / "trajectory.csv"
+    lines = csv.read_text().splitlines(keepends=True)
+    csv.write_text("".join(lines[:20]))  # a run killed mid-write once left this beside a "converged" run.json
+    with pytest.raises(RunDataError, match=r"trajectory.csv: damaged \(its SHA-256 differs"):
+        Trajectory.read(tmp_path)
+    csv.unlink()
+    with pytest.raises(RunDataError, match="trajectory.csv: missing, though"):
+        Trajectory.read(tmp_path)
+    damaged = (('{"solver": "scipy"}', "no 'status' string"), ("[]", "must hold a JSON object"),
+               ('{"solver": "scipy", "status": "converged"}', "without the trajectory's row count"))  # fmt: skip
+    for content, words in damaged:
+        (tmp_path / "run.json").write_text(content)
+        with pytest.raises(RunDataError, match=words):
+            Trajectory.read(tmp_path)
+    (tmp_path / "run.json").write_bytes(b'{"solver": "\xff"}')
+    with pytest.raises(RunDataError, match="run.json: not UTF-8 text"):
+        Trajectory.read(tmp_path)
+
+
+def test_an_interrupted_write_leaves_no_result(tmp_path, good_run, monkeypatch):
+    sc = scenario("type200-reduced-spin")
+    good_run.write(tmp_path, sc)
+
+    def interrupted(path, *args, **kwargs):
+        Path(path).write_text("t,side\n0.0,0\n")  # a prefix, then SIGINT
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(np, "savetxt", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        good_run.write(tmp_path, sc)
+    assert not (tmp_path / "run.json").exists() and not list(tmp_path.glob(".*partial"))
+    assert (tmp_path / "trajectory.csv").exists()  # the old CSV, whole: with no run.json it is no result
+    with pytest.raises(RunDataError, match="run.json: cannot read"):
+        Trajectory.read(tmp_path)
+
+
+def test_a_crash_after_a_good_run_leaves_no_old_result(tmp_path, monkeypatch):
+    out = tmp_path / "run"
+    assert main(["run", str(SCENARIOS / "type200-reduced-spin.toml"), "--solver", "scipy", "--out", str(out)]) == 0
+    from reference.scipy_ref import ScipySolver
+
+    def crash(self, run, info):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(ScipySolver, "_solve", crash)
+    with pytest.raises(RuntimeError):
+        main(["run", str(SCENARIOS / "type200-reduced-spin.toml"), "--solver", "scipy", "--out", str(out)])
+    assert not (out / "run.json").exists() and not (out / "trajectory.csv").exists() and not (out / LOCK).exists()
+
+
+def test_a_second_writer_is_refused_and_a_dead_ones_lock_is_taken_over(tmp_path, capsys):
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        out = tmp_path / "shared"
+        out.mkdir()
+        (out / LOCK).write_text(f"{sleeper.pid}\n")
+        err = one_line_exit_2(capsys, ["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", "scipy",
+                                       "--out", str(out)])  # fmt: skip
+        assert f"another statetime process (pid {sleeper.pid}) is writing here" in err
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+    assert main(["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", "scipy", "--out", str(out)]) == 0
+    assert not (out / LOCK).exists() and Trajectory.read(out).ok
+
+
+def test_two_concurrent_runs_into_one_folder(tmp_path):
+    """Two real processes on one --out: exactly one writes, the other exits 2; the result is
+    whole (once their lines interleaved)."""
+    out = tmp_path / "both"
+    cmd = [STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "scipy", "--out", str(out)]
+    first = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    for _ in range(200):  # wait for the first to take the lock
+        if (out / LOCK).exists():
+            break
+        time.sleep(0.02)
+    second = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert first.wait(timeout=120) == 0
+    assert second.returncode == 2 and "another statetime process" in second.stderr
+    assert Trajectory.read(out).ok
+
+
+def test_a_killed_run_leaves_no_result_and_its_lock_is_taken_over(tmp_path):
+    out = tmp_path / "killed"
+    cmd = [STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "scipy", "--out", str(out)]
+    assert subprocess.run(cmd, capture_output=True, timeout=120).returncode == 0  # an earlier good run
+    process = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
+    time.sleep(1.5)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    assert not (out / "run.json").exists()  # the old result went when the new run began
+    assert subprocess.run(cmd, capture_output=True, timeout=120).returncode == 0
+    assert Trajectory.read(out).ok
+
+
+# -- item 4: the report does not certify damaged data -------------------------------------------
+
+
+@pytest.fixture
+def small_suite(tmp_path):
+    out = tmp_path / "suite"
+    assert run_suite([SCENARIOS / "ballistic-pulses.toml"], out=out, solvers=["statetime", "scipy"]) == 0
+    return out
+
+
+def test_report_on_intact_runs_passes(small_suite):
+    assert rebuild_reports(small_suite) == 0
+
+
+@pytest.mark.parametrize("damage", ["cut both CSVs", "delete scipy run.json", "run.json without status",
+                                    "run.json is []", "run.json not UTF-8", "run of another scenario"])  # fmt: skip
+def test_report_fails_a_damaged_or_missing_run(small_suite, damage, capsys):
+    folder = small_suite / "ballistic-pulses"
+    if damage == "cut both CSVs":
+        for solver in ("statetime", "scipy"):
+            csv = folder / solver / "trajectory.csv"
+            csv.write_text("".join(csv.read_text().splitlines(keepends=True)[:20]))
+    elif damage == "delete scipy run.json":
+        (folder / "scipy" / "run.json").unlink()
+    elif damage == "run.json without status":
+        record = json.loads((folder / "scipy" / "run.json").read_text())
+        del record["status"]
+        (folder / "scipy" / "run.json").write_text(json.dumps(record))
+    elif damage == "run.json is []":
+        (folder / "scipy" / "run.json").write_text("[]")
+    elif damage == "run.json not UTF-8":
+        (folder / "scipy" / "run.json").write_bytes(b"\xff\xfe")
+    else:
+        record = json.loads((folder / "scipy" / "run.json").read_text())
+        record["scenario"]["content_hash"] = "0" * 16
+        (folder / "scipy" / "run.json").write_text(json.dumps(record))
+    assert rebuild_reports(small_suite) == 1
+    out = capsys.readouterr().out
+    assert "FAILED RUN" in out and ("damaged" in out or "missing" in out) and "FAILED GATE" not in out
+    page = (folder / "report.md").read_text()
+    assert "FAIL" in page and "scipy" in page
+
+
+@pytest.mark.parametrize("damage", ["delete scenario.json", "scenario.json is [1,2]", "delete suite.json"])
+def test_report_names_a_damaged_scenario_or_manifest(small_suite, damage, capsys):
+    folder = small_suite / "ballistic-pulses"
+    if damage == "delete scenario.json":
+        (folder / "scenario.json").unlink()
+        words = "ballistic-pulses/scenario.json: missing"
+    elif damage == "scenario.json is [1,2]":
+        (folder / "scenario.json").write_text("[1,2]")
+        words = "scenario.json: must hold a JSON object"
+    else:
+        (small_suite / "suite.json").unlink()
+        words = "suite.json: missing"
+    err = one_line_exit_2(capsys, ["report", str(small_suite)])
+    assert words in err
+
+
+def test_a_saved_scenario_error_names_the_saved_file(small_suite, capsys):
+    path = small_suite / "ballistic-pulses" / "scenario.json"
+    content = json.loads(path.read_text())
+    content["craft"]["mass"] = -1
+    path.write_text(json.dumps(content))
+    err = one_line_exit_2(capsys, ["report", str(small_suite)])
+    assert f"{path}: craft.mass: must be > 0" in err and "(damaged: saved from " in err
+
+
+# -- item 5: bad input never crashes ------------------------------------------------------------
+
+BAD_FILES = [
+    ("random binary", None, "not UTF-8 text"),
+    ("latin-1 name", b'name = "caf\xe9"\n', "not UTF-8 text (byte 11)"),
+    ("1e308 s with a pulse train", ("duration = 0.5", "duration = 1e308"), "pulses.rate: 10 Hz from 0.1 s to"),
+    ("mass of 401 digits", ("mass = 0.05", "mass = 1" + "0" * 400), "craft.mass: must be finite"),
+    ("10^30 elements", ("[pulses]", "[statetime]\nelements_per_interval = " + "1" + "0" * 30 + "\n[pulses]"),
+     "statetime.elements_per_interval: must be <= 10000000, got about 1e30"),
+    ("integer of 5000 digits", ("mass = 0.05", "mass = 1" + "0" * 5000), "not valid TOML"),
+    ("1e308 mass", ("mass = 0.05", "mass = 1e308"), "craft.mass: implies inf (SI) for the weight"),
+    ("1e308 impulse", ("linear_impulse = [0.02, 0.0, 0.0]", "linear_impulse = [1e308, 0.0, 0.0]"),
+     "pulses.linear_impulse: implies"),
+    ("pulses 3e-16 s apart", ("start = 0.1\nrate = 10.0", "times = [0.1, 0.1000000000000003]"),
+     "pulses.times[1]: pulses (and the ends of the flight) must be at least 1e-09 x duration"),
+    ("a reflection", ("tilt_deg = 1.0", "dcm = [[1,0,0],[0,1,0],[0,0,-1]]"), "is a reflection, not a rotation"),
+    ("name ..", ('name = "minimal"', 'name = ".."'), "name: must be 1-64 letters"),
+    ("name with a tab", ('name = "minimal"', 'name = "a\\tb"'), "name: must be 1-64 letters"),
+    ("name with a newline", ('name = "minimal"', 'name = "a\\nb"'), "name: must be 1-64 letters"),
+    ("name with a slash", ('name = "minimal"', 'name = "../x"'), "name: must be 1-64 letters"),
+    ("1000 quadrature points", ("[pulses]", "[statetime]\nquadrature_points = 1000\n[pulses]"),
+     "statetime.quadrature_points: must be <= 64"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("case", "change", "words"), BAD_FILES, ids=[c[0] for c in BAD_FILES])
+def test_bad_scenario_files_exit_2_with_one_line(tmp_path, capsys, case, change, words):
+    path = tmp_path / "bad.toml"
+    if change is None:
+        path.write_bytes(np.random.default_rng(7).bytes(300))
+    elif isinstance(change, bytes):
+        path.write_bytes(change)
+    else:
+        assert change[0] in MINIMAL
+        path.write_text(MINIMAL.replace(change[0], change[1]))
+    err = one_line_exit_2(capsys, ["run", str(path), "--solver", "scipy", "--out", str(tmp_path / "out")])
+    assert str(path) in err and words in err
+    assert not (tmp_path / "out").exists()  # rejected before the output folder was touched
+
+
+def test_a_byte_order_mark_and_crlf_are_accepted(tmp_path):
+    path = tmp_path / "bom.toml"
+    table = tmp_path / "pulses.csv"
+    table.write_bytes(b"\xef\xbb\xbft,G1,G2,G3,H1,H2,H3\r\n0.1,0.02,0,0,0,0,0\r\n0.2,0.02,0,0,0,0,0\r\n")
+    text = MINIMAL.replace("start = 0.1\nrate = 10.0\nlinear_impulse = [0.02, 0.0, 0.0]", 'table = "pulses.csv"')
+    path.write_bytes(b"\xef\xbb\xbf" + text.replace("\n", "\r\n").encode())
+    from statetime import load_scenario
+
+    sc = load_scenario(path)
+    assert sc.pulses.times == (0.1, 0.2) and sc.pulses.linear_impulse[1] == (0.02, 0.0, 0.0)
+    table.write_bytes(b"\x00\xff" * 50)
+    with pytest.raises(ScenarioError, match="pulses.table: .*pulses.csv: not UTF-8 text"):
+        load_scenario(path)
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["bench", "SC", "--elements", "0"], "argument --elements: must be an integer >= 1, got 0"),
+        (["bench", "SC", "--elements", "-3"], "argument --elements: must be an integer >= 1, got -3"),
+        (["bench", "SC", "--threads", "-2"], "argument --threads: must be an integer >= 1, got -2"),
+        (["suite", "--jobs", "0"], "argument --jobs: must be an integer >= 1"),
+        (["run"], "the following arguments are required: scenario"),
+        (["fly"], "invalid choice: 'fly'"),
+    ],
+)  # fmt: skip
+def test_argument_errors_are_one_line(capsys, argv, words):
+    argv = [str(SCENARIOS / "ballistic-pulses.toml") if a == "SC" else a for a in argv]
+    with pytest.raises(SystemExit) as info:
+        main(argv)
+    err = capsys.readouterr().err.strip()
+    assert info.value.code == 2 and "\n" not in err and words in err
+
+
+def test_bad_environment_and_output_folders_exit_2_before_the_solve(tmp_path, capsys, monkeypatch):
+    scenario_file = str(SCENARIOS / "type200-reduced-spin.toml")
+    monkeypatch.setenv("STATETIME_THREADS", "abc")
+    assert "STATETIME_THREADS: must be an integer >= 0" in one_line_exit_2(capsys, ["run", scenario_file])
+    monkeypatch.delenv("STATETIME_THREADS")
+    blocker = tmp_path / "a-file"
+    blocker.write_text("x")
+    assert "exists and is not a folder" in one_line_exit_2(capsys, ["run", scenario_file, "--out", str(blocker)])
+    err = one_line_exit_2(capsys, ["run", scenario_file, "--out", str(blocker / "sub")])
+    assert "a file is in the way" in err
+
+    def read_only(*args, **kwargs):
+        raise OSError(30, "Read-only file system")
+
+    monkeypatch.setattr(os, "open", read_only)  # as root, chmod cannot make a folder read-only
+    started = time.perf_counter()
+    err = one_line_exit_2(capsys, ["run", scenario_file, "--solver", "statetime", "--out", str(tmp_path / "ro")])
+    assert "cannot write to the output folder (Read-only file system)" in err
+    assert time.perf_counter() - started < 1.0  # before the solve
+
+
+def test_a_failed_run_is_not_reported_as_a_nan_gate(tmp_path, capsys):
+    text = (SCENARIOS / "type200-reduced-spin.toml").read_text().replace("elements_per_interval = 38",
+                                                                         "elements_per_interval = 2")  # fmt: skip
+    path = tmp_path / "coarse.toml"
+    path.write_text(text)
+    assert run_suite([path], out=tmp_path / "out", solvers=["statetime", "scipy"]) == 1
+    out = capsys.readouterr().out
+    assert "FAILED RUN  type200-reduced-spin / statetime (unresolved)" in out and "FAILED GATE" not in out
+    gates = (tmp_path / "out" / "type200-reduced-spin" / "gates.csv").read_text()
+    assert "no result" in gates and "statetime has no result" in gates
+
+
+# -- item 6: names are not paths ----------------------------------------------------------------
+
+
+def test_the_suite_deletes_only_the_run_files_it_replaces(tmp_path):
+    out = tmp_path / "suite"
+    keep = [out / "ballistic-pulses" / "notes" / "run.json", out / "elsewhere" / "run.json",
+            tmp_path / "run.json", out / "ballistic-pulses" / "exudyn" / "my-notes.txt"]  # fmt: skip
+    for path in keep:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text("{}")
+    stale = out / "ballistic-pulses" / "exudyn" / "run.json"
+    stale.write_text("{}")
+    assert run_suite([SCENARIOS / "ballistic-pulses.toml"], out=out, solvers=["statetime", "scipy"]) == 0
+    assert all(path.exists() for path in keep) and not stale.exists()  # exudyn was not run: its old result goes
+
+
+def test_an_output_folder_is_owned_only_while_the_run_lasts(tmp_path):
+    with claim(tmp_path / "x") as folder:
+        assert (folder / LOCK).read_text().strip() == str(os.getpid())
+        with pytest.raises(UsageError, match="another statetime process"):
+            with claim(tmp_path / "y" / ".." / "x"):  # the same folder by another path
+                pass
+    assert not (tmp_path / "x" / LOCK).exists()
