@@ -68,7 +68,12 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--elements", type=_count, nargs="+", default=None, help="elements_per_interval values")
     bench.add_argument("--solvers", nargs="+", choices=solvers, default=["statetime"])
     bench.add_argument("--threads", type=_count, nargs="+", default=None, help="assembly thread counts to compare")
-    bench.add_argument("--study", choices=["table", "work-precision", "scaling", "breakdown"], default="table")
+    bench.add_argument(
+        "--study", choices=["table", "work-precision", "scaling", "breakdown", "robustness"], default="table"
+    )
+    bench.add_argument("--count", type=_count, default=500, help="robustness: random cases")
+    bench.add_argument("--seed", type=int, default=1, help="robustness: seed of the case generator")
+    bench.add_argument("--jobs", type=_count, default=None, help="robustness: processes (default every core)")
     bench.add_argument("--repeats", type=_count, default=3, help="work-precision: repeats per point (median)")
     bench.add_argument("--out", type=Path, default=None, help="study output folder (default out/bench/NAME)")
     bench.add_argument("--quick", action="store_true", help="fewer points (for a smoke test)")
@@ -109,6 +114,9 @@ def main(argv: list[str] | None = None) -> int:
                 repeats=args.repeats,
                 out=args.out,
                 quick=args.quick,
+                count=args.count,
+                seed=args.seed,
+                jobs=args.jobs,
             )
     except (ScenarioError, RunDataError, UsageError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)

@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 import math
+import re
 from typing import Any, NoReturn
 
 from statetime.errors import ScenarioError
 
 _MISSING = object()
+BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*")  # a bare key, with list indices
 
 
 class Table:
@@ -32,6 +35,10 @@ class Table:
         self._read: set[str] = set()
 
     def key(self, name: str) -> str:
+        """The key path of ``name`` in this table; a key that is not a bare TOML key ("a b",
+        ".", a tab) is quoted as TOML quotes it, so that the path stays unambiguous."""
+        if not isinstance(name, str) or not BARE_KEY.fullmatch(name):
+            name = json.dumps(str(name), ensure_ascii=True)
         return f"{self.path}.{name}" if self.path else name
 
     def fail(self, name: str, message: str) -> NoReturn:

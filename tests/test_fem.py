@@ -224,6 +224,7 @@ def test_adaptive_continuation_halves_a_poorly_contracting_step(monkeypatch):
     plain = solve(sc, throw=True)
     monkeypatch.setattr(solver, "ADAPT_AFTER", 1)
     monkeypatch.setattr(newton, "ADAPT_RATIO", 1e-300)  # every step counts as poorly contracting
+    monkeypatch.setattr(solver, "MAX_STAGES", 200)  # so many abandoned stages are the point here
     adapted = solve(sc, throw=True)
     used = adapted.info["continuation_used"]
     assert used[0] == 0.0 and used[-1] == 1.0 and len(used) > 2  # steps were inserted

@@ -445,3 +445,106 @@ def test_an_output_folder_is_owned_only_while_the_run_lasts(tmp_path):
             with claim(tmp_path / "y" / ".." / "x"):  # the same folder by another path
                 pass
     assert not (tmp_path / "x" / LOCK).exists()
+
+
+# -- item 9: resume -------------------------------------------------------------------------------
+
+
+def test_resume_keeps_matching_runs_and_reruns_the_rest(tmp_path, capsys):
+    out = tmp_path / "suite"
+    paths = [SCENARIOS / "ballistic-pulses.toml", SCENARIOS / "torque-free-top.toml"]
+    assert run_suite(paths, out=out, solvers=["statetime", "scipy"]) == 0
+    capsys.readouterr()
+    assert run_suite(paths, out=out, solvers=["statetime", "scipy"], resume=True) == 0
+    assert "resume: kept 4 saved runs, running 0" in capsys.readouterr().err
+    csv = out / "torque-free-top" / "scipy" / "trajectory.csv"
+    csv.write_text(csv.read_text()[:-100])  # damaged: its checksum no longer matches
+    settings = tmp_path / "tighter.toml"  # the same scenario with another setting: another hash
+    text = (SCENARIOS / "ballistic-pulses.toml").read_text()
+    settings.write_text(text.replace("[statetime]", "[statetime]\nnewton_tol = 1e-11"))
+    assert run_suite([settings, paths[1]], out=out, solvers=["statetime", "scipy"], resume=True) == 0
+    assert "resume: kept 1 saved runs, running 3" in capsys.readouterr().err
+    assert Trajectory.read(out / "torque-free-top" / "scipy").ok
+
+
+def test_an_interrupted_suite_leaves_only_complete_runs(tmp_path):
+    """Kill a suite mid-run (SIGKILL, no clean-up): every run.json left verifies; the report
+    fails the missing runs; --resume runs only those."""
+    out = tmp_path / "suite"
+    paths = [str(SCENARIOS / f"{n}.toml") for n in ("ballistic-pulses", "torque-free-top", "type200-3s")]
+    cmd = [STATETIME, "suite", *paths, "--solvers", "statetime", "scipy", "--out", str(out)]
+    process = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    done = out / "torque-free-top" / "scipy" / "run.json"
+    for _ in range(600):
+        if done.exists():
+            break
+        time.sleep(0.05)
+    time.sleep(0.5)  # into the type200-3s state-time solve (about 7 s)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    records = sorted(out.glob("*/*/run.json"))
+    assert 4 <= len(records) < 6
+    for record in records:
+        assert Trajectory.read(record.parent).ok  # complete, or absent
+    assert subprocess.run([STATETIME, "report", str(out)], capture_output=True).returncode == 1
+    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert f"resume: kept {len(records)} saved runs, running {6 - len(records)}" in resumed.stderr
+    assert subprocess.run([STATETIME, "report", str(out)], capture_output=True).returncode == 0
+
+
+# -- item 8: the robustness study ------------------------------------------------------------------
+
+
+def test_robustness_cases_are_reproducible_and_resolved():
+    from reports.runner.robustness import MAX_ELEMENTS, draw_case
+
+    base = scenario("type200-3s")
+    first, options = draw_case(base, 1, 7)
+    again, _ = draw_case(base, 1, 7)
+    assert first == again and 0.0 <= options["guess_noise"] <= 1e-5
+    sc = build(first)
+    assert (
+        sc.statetime.order in (1, 2, 3) and (sc.pulses.count + 1) * sc.statetime.elements_per_interval <= MAX_ELEMENTS
+    )
+
+
+def test_a_diverging_continuation_stage_is_retried_with_a_shorter_step():
+    """A slowly spinning craft (17 rad/s, 4.6 s): the jump from aero scale 0 to 0.5 diverges;
+    the stage is abandoned and the step halved down to 0.0625, then continuation climbs back."""
+    from reports.runner.robustness import draw_case
+
+    doc, _ = draw_case(scenario("type200-3s"), 1, 3)
+    traj = get_solver("statetime").solve(build(doc), threads=1)
+    assert traj.ok and traj.info["continuation_used"] == [0.0, 0.0625, 0.125, 0.25, 0.5, 1.0]
+    assert max(s["iterations"] for s in traj.info["stages"] if s["converged"]) <= 6
+
+
+def test_a_stalled_continuation_fails_with_a_bound(monkeypatch):
+    import statetime.fem.solver
+    from reports.runner.robustness import draw_case
+
+    monkeypatch.setattr(statetime.fem.solver, "MAX_STAGES", 4)
+    doc, _ = draw_case(scenario("type200-3s"), 1, 3)
+    traj = get_solver("statetime").solve(build(doc), threads=1)
+    assert (
+        traj.status == "failed"
+        and "continuation stalled: 4 stages (the limit) reached aero scale 0 of 1" in traj.message
+    )
+    assert len(traj.info["stages"]) == 4
+
+
+def test_the_robustness_study_reports_shares_and_histograms(tmp_path):
+    from reports.runner.robustness import robustness, summarise
+
+    cheap = {"duration": (0.5, 0.6), "spin_rate": (0.0, 200.0)}
+    frame = robustness(scenario("type200-3s"), count=3, seed=5, jobs=1, ranges=cheap)
+    summary = summarise(frame)
+    assert summary["cases"] == 3 and set(frame["status"]) <= {"converged", "failed", "unresolved", "out_of_model"}
+    assert (
+        sum(sum(c.values()) for c in summary["histogram"].values())
+        == frame.loc[(frame["status"] == "converged") & (frame["reference"] == "converged"), "iterations"]
+        .str.split()
+        .str.len()
+        .sum()
+    )

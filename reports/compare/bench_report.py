@@ -74,3 +74,48 @@ def write_bench_report(frame: pd.DataFrame, study: str, scenario, out: Path) -> 
         blocks.append(Figure(makers[study](frame, out / f"{study}.png"), f"{study}: {scenario.name}"))
     write_page(out, study, Page(f"statetime bench: {study} ({scenario.name})", tuple(blocks)))
     return out / f"{study}.html"
+
+
+def robustness_figure(summary: dict, path: Path) -> Path:
+    """Newton iterations per continuation stage, one bar group per stage (aerodynamic scale)."""
+    fig, ax = plt.subplots(figsize=(7, 4))
+    histogram = summary["histogram"]
+    width = 0.8 / max(len(histogram), 1)
+    for i, (scale, counts) in enumerate(histogram.items()):
+        values = sorted(counts)
+        ax.bar(np.asarray(values) + (i - (len(histogram) - 1) / 2) * width, [counts[v] for v in values], width,
+               label=f"stage at aero scale {scale:g}")  # fmt: skip
+    ax.axvline(5.5, color="k", ls=":", lw=1, label="the paper: never more than 5")
+    ax.set(xlabel="Newton iterations in the stage", ylabel="converged cases")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: Path) -> Path:
+    """robustness.html / .md and its figure in ``out``."""
+    histogram_rows = [[f"{scale:g}", ", ".join(f"{k}: {v}" for k, v in counts.items())]
+                      for scale, counts in summary["histogram"].items()]  # fmt: skip
+    blocks = [
+        Paragraph.of(f"{summary['cases']} random flights around the craft of {scenario.name}; "
+                     f"{summary['outside_model']} leave the aerodynamic model's range in the SciPy reference and "
+                     f"are not counted. Of the other {summary['counted']}, {summary['converged']} converged and "
+                     f"passed the a-posteriori checks ({summary['share_converged']:.1%}; statuses "
+                     f"{summary['statuses']}); {summary['within_paper_bound']} with every stage within 5 Newton "
+                     f"iterations; {summary['adapted']} needed adapted continuation steps; worst height error "
+                     f"against SciPy {summary['worst_height_error']:.3g} m."),
+        Heading(2, "Ranges (uniform draws)"),
+        Table.of(("parameter", "range"), [[k, f"{lo:g} .. {hi:g}"] for k, (lo, hi) in summary["ranges"].items()]),
+        Heading(2, "Newton iterations per continuation stage"),
+        Table.of(("aero scale", "iterations: cases"), histogram_rows),
+        Figure(robustness_figure(summary, out / "robustness.png"), "iterations per stage"),
+        Heading(2, "Worst cases"),
+        Table.of(tuple(summary["worst"].columns), summary["worst"].head(8).values.tolist()),
+        Heading(2, "Every case"),
+        Table.of(tuple(frame.columns), frame.values.tolist()),
+    ]  # fmt: skip
+    write_page(out, "robustness", Page(f"statetime bench: robustness ({scenario.name})", tuple(blocks)))
+    return out / "robustness.html"

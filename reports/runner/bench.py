@@ -13,6 +13,9 @@ on a shared machine; nothing here is asserted by the tests. Studies (``--study``
   sweep) against the element count, with the fitted exponent.
 - ``breakdown``: where one state-time solve spends its time (initial guess, residuals,
   assembly with factorisation, the sweep recurrence, sampling), per Newton stage.
+- ``robustness``: ``--count`` random flights around the scenario's craft, random initial
+  guesses, the share that converge and the Newton iterations per stage
+  (:mod:`reports.runner.robustness`).
 
 Which options apply to a solver follows from the options its class declares.
 """
@@ -30,7 +33,7 @@ from statetime.scenario import load_scenario
 from statetime.solvers import get_solver, solver_class
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
-STUDIES = ("table", "work-precision", "scaling", "breakdown")
+STUDIES = ("table", "work-precision", "scaling", "breakdown", "robustness")
 
 
 def bench_cases(solver: str, elements, threads) -> list[dict]:
@@ -50,14 +53,33 @@ def warm_up(scenario) -> None:
 
 
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,
-              out=None, quick: bool = False) -> int:  # fmt: skip
+              out=None, quick: bool = False, count: int = 500, seed: int = 1,
+              jobs: int | None = None) -> int:  # fmt: skip
     scenario = load_scenario(path)
     warm_up(scenario)
     if study == "table":
         return _table(scenario, elements, solvers, threads)
     out = Path(out or Path("out") / "bench" / scenario.name)
     out.mkdir(parents=True, exist_ok=True)
-    from reports.compare.bench_report import write_bench_report
+    from reports.compare.bench_report import write_bench_report, write_robustness_report
+
+    if study == "robustness":
+        from reports.runner.robustness import robustness, summarise
+
+        frame = robustness(scenario, count=count, seed=seed, jobs=jobs)
+        frame.to_csv(out / "robustness.csv", index=False)
+        summary = summarise(frame)
+        print(f"{summary['cases']} cases, {summary['outside_model']} outside the model (SciPy); of the "
+              f"{summary['counted']} others {summary['converged']} converged ({summary['share_converged']:.1%}), "
+              f"statuses {summary['statuses']}; every stage within 5 iterations: {summary['within_paper_bound']}; "
+              f"continuation adapted: {summary['adapted']}; worst height error against SciPy "
+              f"{summary['worst_height_error']:.3g} m")  # fmt: skip
+        for scale, counts in summary["histogram"].items():
+            print(f"  stage at aero scale {scale:g}: iterations {counts}")
+        print(summary["worst"].to_string(index=False))
+        write_robustness_report(frame, summary, scenario, out)
+        print(f"wrote {out / 'robustness.csv'} and {out / 'robustness.html'}")
+        return 0 if summary["converged"] == summary["counted"] else 1
 
     if study == "work-precision":
         frame = work_precision(scenario, repeats=repeats, quick=quick)

@@ -24,6 +24,9 @@ MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residu
 POLISH_SKIP = 1e-14
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
 ADAPT_RATIO = 0.1  # adaptive continuation: a stage contracting by less than this per step is too far
+# A stage whose residual grows past this multiple of its first one (or turns non-finite) has
+# diverged: with adaptive continuation it is abandoned at once for a shorter step.
+DIVERGED_RATIO = 1e3
 
 
 @dataclass
@@ -111,7 +114,8 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     per step. With ``polish`` one more step follows the residual test (see POLISH_SKIP).
     With ``adapt_after`` the solve is abandoned (``record.abandoned``) once that many
     iterations have not reached ``tol`` and the last step contracted the residual by less
-    than ADAPT_RATIO. ``spend()``, if given, is called after every iteration (the work budget:
+    than ADAPT_RATIO, or at once when it diverges (DIVERGED_RATIO); without, a diverged
+    solve stops unconverged. ``spend()``, if given, is called after every iteration (the work budget:
     it raises to stop).
     """
 
@@ -167,7 +171,8 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         record.residuals.append(res)
         if spend is not None:
             spend()
-        if not np.isfinite(res):
+        if not (np.isfinite(res) and res <= DIVERGED_RATIO * record.residuals[0]):
+            record.abandoned = adapt_after is not None  # diverged: a shorter continuation step may not
             break
     record.converged = bool(res <= tol)
     record.wall_s += time.perf_counter() - start

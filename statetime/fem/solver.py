@@ -23,7 +23,7 @@ from statetime.fem.band import bandwidths
 from statetime.fem.basis import lagrange
 from statetime.fem.linear import make_linear_solver
 from statetime.fem.march import march
-from statetime.fem.newton import StageRecord, newton_stage
+from statetime.fem.newton import StageRecord, newton_stage, scales
 from statetime.fem.problem import Problem
 from statetime.fem.recovery import boundary_rates, interpolate
 from statetime.frames import orthogonality_defect
@@ -38,6 +38,7 @@ BOUNDARY_MATCH = 1e-12
 # paper's claim is 2-3 iterations per stage, never more than 5.
 ADAPT_AFTER = 4
 MAX_HALVINGS = 4  # per continuation step: the scale step shrinks at most 16-fold
+MAX_STAGES = 24  # continuation stages in all, halvings included: past it, continuation has stalled
 # Peak bytes per unknown of one solve, by linear backend (measured peaks, rounded up: block
 # 146 traced / 245 resident at 4.06e6 unknowns, 323 traced at 4.4e5; banded LU 1,400 at 4.4e5).
 BYTES_PER_UNKNOWN = {"block": 400, "direct": 1600, "splu": 3000, "gmres": 2000}
@@ -58,6 +59,7 @@ class StateTimeSolver(Solver):
         "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
         "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
         "continuation": "statetime.continuation", "strategy": "statetime.strategy", "threads": None,
+        "guess_noise": None, "guess_seed": None,
     }  # fmt: skip
 
     def demands(self, scenario) -> list[resources.Demand]:
@@ -79,7 +81,8 @@ class StateTimeSolver(Solver):
     def _solve(self, run: Run, info: dict) -> States:
         threads = run.options.get("threads")
         started = time.perf_counter()
-        solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget)
+        noise = (run.options.get("guess_noise", 0.0), run.options.get("guess_seed"))
+        solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
         solved = time.perf_counter()
         problem, mesh = solution.problem, solution.problem.mesh
         info.update(
@@ -135,7 +138,8 @@ def initial_guess(scenario, problem: Problem) -> NDArray:
     return nodal[1:].ravel()
 
 
-def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None) -> StateTimeSolution:
+def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None,
+                guess_noise: tuple[float, int | None] = (0.0, None)) -> StateTimeSolution:  # fmt: skip
     """Solve a resolved scenario and return the nodal solution.
 
     Continuation runs the stages of ``[statetime] continuation``; a stage that has not
@@ -143,8 +147,10 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     step is abandoned and its step in the aerodynamic scale halved (at most
     MAX_HALVINGS times per step), restarting from the last converged stage. ``info`` (the
     run record) receives every stage as it ends, so a failed run keeps its history.
-    ``budget`` (statetime.budget.Budget) counts Newton iterations. Raises ConvergenceError
-    if a stage fails, BudgetError if the budget is spent.
+    ``budget`` (statetime.budget.Budget) counts Newton iterations. ``guess_noise`` (amplitude,
+    seed) perturbs the initial guess by amplitude x a standard normal in the units of Newton's
+    column scales (the robustness study's "fairly random initial guesses"). Raises
+    ConvergenceError if a stage fails, BudgetError if the budget is spent.
     """
     st = scenario.statetime
     problem = Problem.from_scenario(scenario)
@@ -156,12 +162,21 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     linear = make_linear_solver(st.linear_solver, st.gmres_tol)
     started = time.perf_counter()
     u = initial_guess(scenario, problem)
+    amplitude, seed = guess_noise
+    if amplitude:
+        u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
     info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
     records: list[StageRecord] = []
     targets = [float(c) for c in st.continuation]
     done, halvings = None, 0  # the last converged scale
     while targets:
         scale = targets[0]
+        if len(records) >= MAX_STAGES:
+            raise ConvergenceError(
+                f"continuation stalled: {len(records)} stages (the limit) reached aero scale {done:g} of 1. The "
+                "flight may leave the aerodynamic model's range (the references say so: run them) or need more "
+                "elements per interval or a finer continuation."
+            )
         record = StageRecord(scale=scale)
         records.append(record)
         final = len(targets) == 1
