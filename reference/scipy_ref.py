@@ -89,37 +89,63 @@ def _check_range(t: float, y: np.ndarray) -> None:
         raise ResultError(OUT_OF_MODEL, out_of_model_message(t, c11, speed))
 
 
+class IntervalIntegrator:
+    """The despun equations of one scenario, integrated interval by interval (the pulse
+    jumps between intervals), with a given SciPy method and tolerance. Shared by this
+    reference and the Parareal peer (reference.parareal), whose propagators are two of these.
+
+    ``t``, ``side`` (n,): the sample rows, or None for a propagator that samples nothing.
+    """
+
+    def __init__(self, scenario, method: str, rtol: float, budget, t=None, side=None) -> None:
+        self.scenario, self.method, self.rtol, self.budget = scenario, method, rtol, budget
+        self.model = model_for(scenario)
+        self.rhs = DespunRHS(scenario, self.model)
+        self.pulse_times, self.linear, self.angular = scenario.pulses.arrays()
+        self.inertia = np.asarray(scenario.craft.inertia)
+        self.bounds = breakpoints(scenario)
+        self.t, self.side = t, side
+        self.segment = interval_index(t, side, self.pulse_times) if t is not None else None
+        self.nfev = 0
+
+    def run(self, y: np.ndarray, first: int, stop: int, out: np.ndarray | None = None,
+            expansions: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """Integrate intervals first .. stop - 1 from ``y``, the state at the start of interval
+        ``first`` before its pulse (pulse first - 1 is applied first); return the state at the
+        end of interval stop - 1 (pre-pulse). Sample rows of those intervals go into ``out``
+        (n, 18), expansion points into ``expansions`` (P + 1, 4)."""
+        bounds, craft, t = self.bounds, self.scenario.craft, self.t
+        for s in range(first, stop):
+            if s > 0:  # pulse s-1 at bounds[s]
+                dcm = y[Y_C].reshape(3, 3)
+                y = y.copy()
+                y[Y_V] += velocity_jump(dcm, self.linear[s - 1], craft.mass)
+                y[Y_W] += rate_jump(self.angular[s - 1], self.inertia)
+            point = expansion_point(y[Y_V], y[Y_C].reshape(3, 3))
+            if expansions is not None:
+                expansions[s] = point
+            if self.model.sliding_active:
+                self.rhs.aero.set_expansion(point[:3], point[3])
+            if out is None:
+                _, y_end, evaluations = _segment(self.rhs, bounds[s], bounds[s + 1], y, np.zeros(0), self.method,
+                                                 self.rtol, self.budget, self.model)  # fmt: skip
+            else:
+                rows = self.segment == s
+                inner = rows & (t > bounds[s]) & (t < bounds[s + 1])
+                out[inner], y_end, evaluations = _segment(self.rhs, bounds[s], bounds[s + 1], y, t[inner],
+                                                          self.method, self.rtol, self.budget, self.model)  # fmt: skip
+                out[rows & (t == bounds[s])] = y
+                out[rows & (t == bounds[s + 1])] = y_end
+            self.nfev += evaluations
+            y = y_end
+        return y
+
+
 def _integrate(run: Run):
     scenario = run.scenario
     ref = scenario.reference
-    rtol, method = ref.scipy_rtol, ref.scipy_method
-    craft = scenario.craft
-    inertia = np.asarray(craft.inertia)
-    model = model_for(scenario)
-    rhs = DespunRHS(scenario, model)
-    pulse_times, linear, angular = scenario.pulses.arrays()
-    bounds = breakpoints(scenario)
-    t, side = run.t, run.side
-    segment = interval_index(t, side, pulse_times)
-    out = np.empty((len(t), Y_SIZE))
-    expansions = np.empty((len(bounds) - 1, 4))
-    y = initial_state(scenario)
-    nfev = 0
-    for s in range(len(bounds) - 1):
-        if s > 0:  # pulse s-1 at bounds[s]
-            dcm = y[Y_C].reshape(3, 3)
-            y = y.copy()
-            y[Y_V] += velocity_jump(dcm, linear[s - 1], craft.mass)
-            y[Y_W] += rate_jump(angular[s - 1], inertia)
-        expansions[s] = expansion_point(y[Y_V], y[Y_C].reshape(3, 3))
-        if model.sliding_active:
-            rhs.aero.set_expansion(expansions[s, :3], expansions[s, 3])
-        rows = segment == s
-        inner = rows & (t > bounds[s]) & (t < bounds[s + 1])
-        out[inner], y_end, evaluations = _segment(rhs, bounds[s], bounds[s + 1], y, t[inner], method, rtol,
-                                                  run.budget, model)  # fmt: skip
-        nfev += evaluations
-        out[rows & (t == bounds[s])] = y
-        y = y_end
-        out[rows & (t == bounds[s + 1])] = y
-    return out, expansions, nfev
+    fine = IntervalIntegrator(scenario, ref.scipy_method, ref.scipy_rtol, run.budget, run.t, run.side)
+    out = np.empty((len(run.t), Y_SIZE))
+    expansions = np.empty((len(fine.bounds) - 1, 4))
+    fine.run(initial_state(scenario), 0, len(fine.bounds) - 1, out, expansions)
+    return out, expansions, fine.nfev

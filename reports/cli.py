@@ -135,15 +135,38 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
+    from contextlib import ExitStack
+
     from statetime.outputs import claim
+    from statetime.parallel import world
     from statetime.scenario import load_scenario
-    from statetime.solvers import get_solver, run_solver
+    from statetime.solvers import get_solver, run_solver, solver_class
 
     scenario = load_scenario(args.scenario)
     out = args.out or Path("out") / scenario.name / args.solver
     get_solver(args.solver).check_resources(scenario)  # before the folder is touched
-    with claim(out):  # checked writable, locked, stale files removed: before the solve
-        trajectory = run_solver(args.solver, scenario, progress=sys.stderr)
+    comm = world()
+    root = comm is None or comm.Get_rank() == 0
+    if comm is not None and not solver_class(args.solver).distributed:
+        if not root:
+            return EXIT_OK  # a serial solver under mpiexec: rank 0 runs it
+        comm = None
+    with ExitStack() as owned:
+        error = None
+        if root:  # rank 0 owns the folder: checked writable, locked, stale files removed, before the solve
+            try:
+                owned.enter_context(claim(out))
+            except UsageError as exc:
+                error = str(exc)
+        if comm is not None:
+            error = comm.bcast(error, root=0)
+        if error:
+            if root:
+                print(f"statetime: error: {error}", file=sys.stderr)
+            return EXIT_BAD_INPUT
+        trajectory = run_solver(args.solver, scenario, progress=sys.stderr if root else None)
+        if not root:
+            return EXIT_OK if trajectory.ok else EXIT_FAILED
         trajectory.write(out, scenario)
     if not trajectory.ok:
         print(f"statetime: {args.solver} {trajectory.status} on {scenario.name}: {trajectory.message}", file=sys.stderr)
@@ -152,7 +175,9 @@ def _run(args) -> int:
     for warning in trajectory.info.get("warnings", []):
         print(f"statetime: warning: {warning}", file=sys.stderr)
     wall = trajectory.info.get("wall_time_s", float("nan"))
-    print(f"{scenario.name}: {args.solver} converged in {wall:.2f} s; x1(T) = {trajectory.x[-1, 0]:.6f} m; wrote {out}")
+    ranks = f" on {comm.Get_size()} ranks" if comm is not None else ""
+    print(f"{scenario.name}: {args.solver} converged{ranks} in {wall:.2f} s; x1(T) = {trajectory.x[-1, 0]:.6f} m; "
+          f"wrote {out}")  # fmt: skip
     return EXIT_OK
 
 

@@ -58,6 +58,7 @@ REGISTRY: dict[str, str] = {
     "statetime": "statetime.fem.solver:StateTimeSolver",
     "scipy": "reference.scipy_ref:ScipySolver",
     "exudyn": "reference.exudyn_ref:ExudynSolver",
+    "parareal": "reference.parareal:PararealSolver",
 }
 
 
@@ -100,6 +101,7 @@ class Solver:
     gated: ClassVar[bool] = False
     options: ClassVar[dict[str, str | None]] = {}
     trace_memory: ClassVar[bool] = False
+    distributed: ClassVar[bool] = False  # runs on every rank of an MPI launch (mpiexec -n P)
 
     # -- to implement
     def _solve(self, run: Run, info: dict) -> States:

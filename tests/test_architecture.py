@@ -108,7 +108,8 @@ def test_registry_contract():
             assert target is None or target.count(".") == 1, (name, option)
     assert gate_pair() == ("statetime", "scipy")
     # the pairs that the reports compare, derived from the classes' roles
-    assert comparison_pairs() == (("statetime", "scipy"), ("statetime", "exudyn"), ("exudyn", "scipy"))
+    assert comparison_pairs() == (("statetime", "scipy"), ("statetime", "exudyn"), ("statetime", "parareal"),
+                                  ("exudyn", "scipy"), ("parareal", "scipy"))  # fmt: skip
     with pytest.raises(KeyError, match="no solver named"):
         solver_class("autolev")
 

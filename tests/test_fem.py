@@ -218,7 +218,8 @@ def test_block_sweep_step_matches_banded_lu(monkeypatch, linearization, kinemati
 
 
 def test_adaptive_continuation_halves_a_poorly_contracting_step(monkeypatch):
-    from statetime.fem import newton, solver
+    from statetime.fem import continuation as solver
+    from statetime.fem import newton
 
     sc = scenario("type200-reduced-spin").with_statetime(elements_per_interval=8, continuation=[0.0, 1.0])
     plain = solve(sc, throw=True)

@@ -521,10 +521,10 @@ def test_a_diverging_continuation_stage_is_retried_with_a_shorter_step():
 
 
 def test_a_stalled_continuation_fails_with_a_bound(monkeypatch):
-    import statetime.fem.solver
+    import statetime.fem.continuation
     from reports.runner.robustness import draw_case
 
-    monkeypatch.setattr(statetime.fem.solver, "MAX_STAGES", 4)
+    monkeypatch.setattr(statetime.fem.continuation, "MAX_STAGES", 4)
     doc, _ = draw_case(scenario("type200-3s"), 1, 3)
     traj = get_solver("statetime").solve(build(doc), threads=1)
     assert (

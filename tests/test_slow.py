@@ -48,3 +48,15 @@ def test_type200_3s_refinement_is_fourth_order():
     e1 = np.abs(error_series(coarse, ref_coarse)["height"][0]).max()
     e2 = np.abs(error_series(fine, ref)["height"][0]).max()
     assert abs(np.log(e1 / e2) / np.log(192 / 128) - 4.0) < 0.5, (e1, e2)
+
+
+def test_the_paper_robustness_claim_on_500_random_flights():
+    """issue 10, item 8: 500 random flights within reports.runner.robustness.RANGES. Every flight
+    that stays inside the model converges and passes the a-posteriori checks; the paper's
+    "never more than 5" iterations per stage holds for most of them, not all (measured)."""
+    from reports.runner.robustness import robustness, summarise
+
+    summary = summarise(robustness(scenario("type200-3s"), count=500))
+    assert summary["cases"] == 500 and summary["counted"] >= 400
+    assert summary["converged"] == summary["counted"]
+    assert summary["within_paper_bound"] >= 0.9 * summary["counted"]

@@ -33,10 +33,11 @@ def test_suite_writes_reports(suite_dir):
         for f in ("report.html", "report.md", "metrics.csv", "gates.csv", "scenario.json", "figures/height.png",
                   "figures/velocity_drag.png", "figures/rates.png", "figures/errors.png"):  # fmt: skip
             assert (d / f).exists(), f
-        for solver in ("statetime", "scipy", "exudyn"):
+        for solver in ("statetime", "scipy", "exudyn", "parareal"):
             assert (d / solver / "trajectory.csv").exists()
         metrics = pd.read_csv(d / "metrics.csv")
-        assert set(metrics["pair"]) == {"statetime-scipy", "statetime-exudyn", "exudyn-scipy"}
+        assert set(metrics["pair"]) == {"statetime-scipy", "statetime-exudyn", "exudyn-scipy", "statetime-parareal",
+                                        "parareal-scipy"}  # fmt: skip
         assert {"height", "vertical_velocity", "velocity", "drag", "angular_rate", "transverse_rate", "attitude",
                 "orth_defect"} <= set(metrics["quantity"])  # fmt: skip
         assert {"max_abs", "rms", "final", "relative", "t_worst"} <= set(metrics.columns)

@@ -132,6 +132,69 @@ def _sweep(
     return out
 
 
+@numba.njit(cache=True, nogil=True)
+def _lu_solve_columns(lu, piv, b):  # pragma: no cover
+    """X with (P L U) X = B for many columns, B (m, R)."""
+    m, r = b.shape
+    x = b.copy()
+    for i in range(m):
+        p = piv[i]
+        if p != i:
+            for col in range(r):
+                x[i, col], x[p, col] = x[p, col], x[i, col]
+    for i in range(m):
+        for j in range(i):
+            f = lu[i, j]
+            if f != 0.0:
+                for col in range(r):
+                    x[i, col] -= f * x[j, col]
+    for i in range(m - 1, -1, -1):
+        for j in range(i + 1, m):
+            f = lu[i, j]
+            if f != 0.0:
+                for col in range(r):
+                    x[i, col] -= f * x[j, col]
+        inv = 1.0 / lu[i, i]
+        for col in range(r):
+            x[i, col] *= inv
+    return x
+
+
+@numba.njit(cache=True, nogil=True)
+def _sweep_columns(
+    lu, piv, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
+):  # pragma: no cover
+    """The recurrence of :func:`_sweep` carried for R columns at once, without keeping the
+    solution: ``state`` (m, R), ``last_node`` (15, R) and ``s_values`` (P + 1, 2, R) are
+    updated in place; ``rhs`` (n, m) enters column 0 only (the other columns carry the
+    response to unit interface values: the propagator of a time slab)."""
+    n, m = rhs.shape
+    r = state.shape[1]
+    work_piv = np.empty(m, dtype=piv.dtype)
+    for e in range(n):
+        j = interval[e]
+        rhs_e = -(b[e] @ state)
+        rhs_e[:, 0] += rhs[e]
+        rhs_e[:NODE_SIZE] -= c[e] @ last_node
+        tail = np.ascontiguousarray(state[m - NODE_SIZE :])
+        if first[e]:
+            a_e = a_first[e] + e_own[e] @ s_own[j]
+            if not _lu_inplace(a_e, work_piv):
+                raise ZeroDivisionError("singular diagonal block")
+            rhs_e -= e_own[e] @ (s_last[j] @ tail)
+            rhs_e[:NODE_SIZE] -= e_prev[e] @ np.ascontiguousarray(s_values[j - 1])
+            x = _lu_solve_columns(a_e, work_piv, rhs_e)
+            s_values[j] = s_own[j] @ x + s_last[j] @ tail
+        else:
+            sj = np.ascontiguousarray(s_values[j])
+            rhs_e -= e_own[e] @ sj
+            rhs_e[:NODE_SIZE] -= e_prev[e] @ sj
+            x = _lu_solve_columns(lu[e], piv[e], rhs_e)
+        last_node[:] = tail
+        state[:] = x
+    return r
+
+
 class BlockSweep:
     """Receives element Jacobians chunk by chunk (in time order) and sweeps each chunk.
 
@@ -203,11 +266,12 @@ class BlockSweep:
         return {"lo": lo, "lu": a, "piv": piv, "a_first": a_first, "b": b.reshape(n, m, m), "c": c,
                 "e_own": e_own, "e_prev": e_prev, "tail": tail}  # fmt: skip
 
-    def sweep(self, chunk: dict, rhs: NDArray) -> NDArray:
-        """Solve a prepared chunk (chunks strictly in time order) for its right-hand side
-        ``rhs`` (n, 15k); returns its solution (n, 15k)."""
+    def join(self, chunk: dict) -> dict:
+        """Add to a prepared chunk's first group the rows that the previous chunk's last
+        element contributes (chunks strictly in time order; once per chunk)."""
+        if chunk.get("joined"):
+            return chunk
         lo, b, c, e_prev = chunk["lo"], chunk["b"], chunk["c"], chunk["e_prev"]
-        hi = lo + len(rhs)
         if self.carry is not None:  # rows of group lo that the previous chunk's last element adds
             carry_je, carry_ext = self.carry
             b[0, :NODE_SIZE] += carry_je[:, 1:, :].reshape(NODE_SIZE, self.m)
@@ -215,9 +279,29 @@ class BlockSweep:
             if carry_ext is not None and self.interval[lo - 1] > 0:
                 e_prev[0] = carry_ext
         self.carry = chunk["tail"]
-        return _sweep(chunk["lu"], chunk["piv"], chunk["a_first"], b, c, np.ascontiguousarray(rhs), chunk["e_own"],
-                      e_prev, self.first[lo:hi], self.s_own, self.s_last, self.interval[lo:hi], self.state,
-                      self.last_node, self.s_values)  # fmt: skip
+        chunk["joined"] = True
+        return chunk
+
+    def sweep(self, chunk: dict, rhs: NDArray) -> NDArray:
+        """Solve a prepared chunk (chunks strictly in time order) for its right-hand side
+        ``rhs`` (n, 15k); returns its solution (n, 15k). The recurrence state (``state``,
+        ``last_node``, ``s_values``) carries over from the previous chunk."""
+        lo = chunk["lo"]
+        hi = lo + len(rhs)
+        self.join(chunk)
+        return _sweep(chunk["lu"], chunk["piv"], chunk["a_first"], chunk["b"], chunk["c"], np.ascontiguousarray(rhs),
+                      chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own, self.s_last,
+                      self.interval[lo:hi], self.state, self.last_node, self.s_values)  # fmt: skip
+
+    def sweep_columns(self, chunk: dict, rhs: NDArray, state: NDArray, last_node: NDArray, s_values: NDArray) -> None:
+        """The recurrence over a prepared chunk for many columns (:func:`_sweep_columns`):
+        ``state`` (m, R), ``last_node`` (15, R), ``s_values`` (P + 1, 2, R) in place."""
+        lo = chunk["lo"]
+        hi = lo + len(rhs)
+        self.join(chunk)
+        _sweep_columns(chunk["lu"], chunk["piv"], chunk["a_first"], chunk["b"], chunk["c"], np.ascontiguousarray(rhs),
+                       chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own, self.s_last,
+                       self.interval[lo:hi], state, last_node, s_values)  # fmt: skip
 
     def _add_pending(self, lo: int, hi: int, a: NDArray, b: NDArray) -> None:
         """Add the single entries whose rows fall in groups lo .. hi - 1 into A or B (reads

@@ -105,7 +105,7 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
 
 def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: NDArray, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False,
-                 adapt_after: int | None = None, spend=None) -> NDArray:  # fmt: skip
+                 adapt_after: int | None = None, spend=None, reduce=None) -> NDArray:  # fmt: skip
     """Newton-Raphson with backtracking on the scaled residual; returns the last iterate.
 
     ``residual(u) -> r`` and ``step(u, r, refactor) -> x`` with J(u) x = r. ``record``
@@ -115,12 +115,20 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     With ``adapt_after`` the solve is abandoned (``record.abandoned``) once that many
     iterations have not reached ``tol`` and the last step contracted the residual by less
     than ADAPT_RATIO, or at once when it diverges (DIVERGED_RATIO); without, a diverged
-    solve stops unconverged. ``spend()``, if given, is called after every iteration (the work budget:
-    it raises to stop).
+    solve stops unconverged. ``reduce(local max) -> global max`` makes the norms global when
+    ``u`` is one time slab of a distributed solve, so that every rank decides alike.
+    ``spend()``, if given, is called after every iteration (the work budget: it raises to
+    stop).
     """
 
+    def largest(x):
+        local = float(np.max(np.abs(x), initial=0.0))
+        if reduce is None:
+            return local
+        return reduce(local if np.isfinite(local) else np.inf)  # NaN has no order across ranks
+
     def scaled(r):
-        return float(np.max(np.abs(r * row_scale)))
+        return largest(r * row_scale)
 
     start = time.perf_counter()
     residual, step = _timed(residual, record, "residual_s"), _timed(step, record, "step_s")
@@ -147,7 +155,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         res_new = scaled(r_new)
         if polishing:  # taken whole: at the round-off floor the residual may rise a little
             record.polished = True
-            record.steps.append(float(np.max(np.abs(du * col_scale))))
+            record.steps.append(largest(du * col_scale))
             if np.isfinite(res_new) and res_new <= tol:
                 u, r, res = u + du, r_new, res_new
             record.residuals.append(res)
@@ -166,7 +174,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
             else:
                 alpha = 1.0  # no decrease found: keep the full step and let the count decide
         refactor = not reuse or not res_new <= REFACTOR_RATIO * res
-        record.steps.append(float(np.max(np.abs(alpha * du * col_scale))))
+        record.steps.append(largest(alpha * du * col_scale))
         u, r, res = u + alpha * du, r_new, res_new
         record.residuals.append(res)
         if spend is not None:

@@ -8,37 +8,33 @@ with the exact Jacobian.
 
 from __future__ import annotations
 
-import functools
 import time
-from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 import statetime.resources as resources
 from statetime.analytic import closed_form
-from statetime.errors import ConvergenceError
+from statetime.errors import UsageError
 from statetime.fem import assembly
 from statetime.fem.band import bandwidths
 from statetime.fem.basis import lagrange
+from statetime.fem.continuation import continuation
+from statetime.fem.distributed import solve_distributed
 from statetime.fem.linear import make_linear_solver
 from statetime.fem.march import march
-from statetime.fem.newton import StageRecord, newton_stage, scales
+from statetime.fem.newton import newton_stage, scales
 from statetime.fem.problem import Problem
-from statetime.fem.recovery import boundary_rates, interpolate
+from statetime.fem.recovery import interpolate
+from statetime.fem.solution import StateTimeSolution
 from statetime.frames import orthogonality_defect
+from statetime.parallel import world
 from statetime.solvers import Run, Solver, States
-from statetime.state import NODE_SIZE, C, Q, X
+from statetime.state import NODE_SIZE, Q, X
 
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
 BOUNDARY_MATCH = 1e-12
-# Adaptive continuation: a stage still above newton_tol after this many iterations, whose last
-# step contracted the residual by less than ADAPT_RATIO, is abandoned for a halved step. The
-# paper's claim is 2-3 iterations per stage, never more than 5.
-ADAPT_AFTER = 4
-MAX_HALVINGS = 4  # per continuation step: the scale step shrinks at most 16-fold
-MAX_STAGES = 24  # continuation stages in all, halvings included: past it, continuation has stalled
 # Peak bytes per unknown of one solve, by linear backend (measured peaks, rounded up: block
 # 146 traced / 245 resident at 4.06e6 unknowns, 323 traced at 4.4e5; banded LU 1,400 at 4.4e5).
 BYTES_PER_UNKNOWN = {"block": 400, "direct": 1600, "splu": 3000, "gmres": 2000}
@@ -53,6 +49,7 @@ class StateTimeSolver(Solver):
     role = "state-time"
     gated = True
     trace_memory = True
+    distributed = True
     options = {
         "order": "statetime.order", "elements_per_interval": "statetime.elements_per_interval",
         "kinematics": "statetime.kinematics", "linear_solver": "statetime.linear_solver",
@@ -82,7 +79,13 @@ class StateTimeSolver(Solver):
         threads = run.options.get("threads")
         started = time.perf_counter()
         noise = (run.options.get("guess_noise", 0.0), run.options.get("guess_seed"))
-        solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
+        comm = world()
+        if comm is not None:  # mpiexec -n P: time slabs over the ranks
+            if run.scenario.statetime.strategy != "newton":
+                raise UsageError("statetime.strategy: the march ('sweep') is serial; run it without mpiexec")
+            solution = solve_distributed(run.scenario, comm, threads=threads, info=info, budget=run.budget)
+        else:
+            solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
         solved = time.perf_counter()
         problem, mesh = solution.problem, solution.problem.mesh
         info.update(
@@ -101,34 +104,6 @@ class StateTimeSolver(Solver):
                         "velocity_jump": jumps[0], "rate_jump": jumps[1]}  # fmt: skip
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
         return states
-
-
-@dataclass(frozen=True)
-class StateTimeSolution:
-    """Converged nodal solution: ``nodal`` (N + 1, 15) with x, q, C per node."""
-
-    problem: Problem
-    nodal: NDArray
-    stages: list[StageRecord]
-    linear_stats: dict
-
-    @functools.cached_property
-    def recovered(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """The recovered one-sided rates at element boundaries (one residual pass over every
-        element, shared by sampling and the error indicator): v_start, w_start, v_end, w_end."""
-        return boundary_rates(self.problem, self.nodal)
-
-    def boundary_states(self):
-        """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and recovered
-        v, omega as (pre, post) pairs of shape (n_e+1, 3) each."""
-        mesh = self.problem.mesh
-        bnodes = np.arange(0, mesh.n_nodes, mesh.order)
-        v_start, w_start, v_end, w_end = self.recovered
-        v_pre = np.vstack((self.problem.v0[None], v_end))
-        w_pre = np.vstack((self.problem.w0[None], w_end))
-        v_post = np.vstack((self.problem.v0[None], v_start[1:], v_end[-1:]))
-        w_post = np.vstack((self.problem.w0[None], w_start[1:], w_end[-1:]))
-        return self.nodal[bnodes, X], self.nodal[bnodes, C].reshape(-1, 3, 3), (v_pre, v_post), (w_pre, w_post)
 
 
 def initial_guess(scenario, problem: Problem) -> NDArray:
@@ -166,41 +141,13 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     if amplitude:
         u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
     info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
-    records: list[StageRecord] = []
-    targets = [float(c) for c in st.continuation]
-    done, halvings = None, 0  # the last converged scale
-    while targets:
-        scale = targets[0]
-        if len(records) >= MAX_STAGES:
-            raise ConvergenceError(
-                f"continuation stalled: {len(records)} stages (the limit) reached aero scale {done:g} of 1. The "
-                "flight may leave the aerodynamic model's range (the references say so: run them) or need more "
-                "elements per interval or a finer continuation."
-            )
-        record = StageRecord(scale=scale)
-        records.append(record)
-        final = len(targets) == 1
-        try:
-            trial = newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton,
-                                 record=record, reuse=st.newton == "modified", polish=final,
-                                 adapt_after=ADAPT_AFTER if done is not None and halvings < MAX_HALVINGS else None,
-                                 threads=threads, budget=budget)  # fmt: skip
-        finally:  # a stopped run keeps its history too
-            info["stages"] = [r.as_dict() for r in records]
-        if record.converged:
-            u, done, halvings = trial, scale, 0
-            targets.pop(0)
-            continue
-        if record.abandoned:
-            halvings += 1
-            targets.insert(0, 0.5 * (done + scale))  # halve the step; restart from the converged stage
-            continue
-        raise ConvergenceError(
-            f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
-            f"residual {record.residuals[-1]:.3g} > newton_tol {st.newton_tol:g} after {record.iterations} "
-            "iterations. Try more continuation stages, more elements per interval, or a larger max_newton."
-        )
-    info["continuation_used"] = [r.scale for r in records if r.converged]
+
+    def run_stage(u, scale, record, polish, adapt_after):
+        return newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
+                            reuse=st.newton == "modified", polish=polish, adapt_after=adapt_after, threads=threads,
+                            budget=budget)  # fmt: skip
+
+    u, records = continuation(st, u, run_stage, info)
     nodal = assembly.nodal_values(problem, u)
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
 

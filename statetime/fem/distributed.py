@@ -1,0 +1,245 @@
+"""The whole-flight Newton solve distributed over MPI ranks in time slabs (issue 9).
+
+Rank p owns the contiguous elements lo_p .. hi_p - 1 (whole pulse intervals, balanced by
+element count: :func:`statetime.parallel.time_slabs`): their unknowns, their element
+Jacobians and factored blocks, their residual rows. It also reads the nodes of element
+lo_p - 1 (the ghost element, owned by rank p - 1), exchanged before every evaluation.
+Newton's norms are global maxima (``allreduce``), so every rank takes the same steps.
+
+One Newton step, J du = r, is block lower-triangular in time (statetime.fem.blocks). A
+slab's solution is affine in what enters it from the slab before, the interface
+z = (U_{lo-1} (15 k), the last node of U_{lo-2} (15), the sliding increment s_{j-1} (2)):
+
+    x_p = x_p^0 + G_p z_p,    z_{p+1} = a_p + Phi_p z_p.
+
+1. every rank assembles and factors its slab's blocks (kept for step 3) and sweeps them;
+   ranks p > 0 carry 1 + n_z columns (the right-hand side and the response to each unit
+   interface value), which yields a_p and the slab propagator Phi_p (n_z x n_z);
+2. rank 0 runs the interface recurrence over the P slabs (P - 1 small matrix-vector
+   products) and scatters z_p;
+3. ranks p > 0 sweep their stored blocks once more from z_p (one column): x_p.
+
+The extra work against the serial sweep is the n_z-column recurrence of step 1 and the
+second sweep of step 3; the memory is the slab's stored blocks (about total / P).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.analytic import closed_form
+from statetime.errors import BudgetError, SolverError, UsageError
+from statetime.fem import assembly
+from statetime.fem.blocks import BlockSweep
+from statetime.fem.continuation import continuation
+from statetime.fem.linear import _sliding_rows
+from statetime.fem.march import Window
+from statetime.fem.newton import newton_solve, scales
+from statetime.fem.problem import Problem
+from statetime.fem.solution import StateTimeSolution
+from statetime.parallel import time_slabs
+from statetime.runinfo import peak_rss_mb
+from statetime.state import NODE_SIZE
+
+S_SIZE = 2  # the sliding increment (dV_h, dc_h) of an interval
+
+
+class SlabSweep:
+    """One rank's part of every Newton step (steps 1-3 of the module docstring)."""
+
+    def __init__(self, comm, problem: Problem, slabs: list[tuple[int, int]], threads: int | None) -> None:
+        self.comm, self.problem, self.slabs, self.threads = comm, problem, slabs, threads
+        self.rank, self.size = comm.Get_rank(), comm.Get_size()
+        self.m = NODE_SIZE * problem.mesh.order
+        self.n_z = self.m + NODE_SIZE + S_SIZE
+        self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
+                        "residual": 0.0}  # fmt: skip
+        self.propagator_norms: list[float] = []  # ||Phi_p|| (2-norm, Newton's column scales), every step
+        self.col_scale = scales(problem)[1]
+        self.steps = 0
+
+    def _clock(self, name: str, started: float) -> float:
+        now = time.perf_counter()
+        self.seconds[name] += now - started
+        return now
+
+    def step(self, model, nodal: NDArray, rhs: NDArray) -> NDArray:
+        """x with J x = rhs on this rank's slab (rhs and x: the slab's rows, (15 k n,))."""
+        mesh, m = self.problem.mesh, self.m
+        lo, hi = self.slabs[self.rank]
+        started = time.perf_counter()
+        sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
+                           s_rows=_sliding_rows(self.problem, model, nodal))  # fmt: skip
+        assembly.impulse_jacobian(self.problem, sweep)
+        failed = ""
+        try:
+            if lo > 0:  # element lo - 1's last test rows belong to this slab's first group
+                ghost = next(assembly.element_jacobians(self.problem, model, nodal, elements=slice(lo - 1, lo),
+                                                        chunk=1, threads=1, then=sweep.prepare))  # fmt: skip
+                sweep.carry = ghost["tail"]
+            workers = assembly.resolve_threads(self.threads)
+            size = max(1, min(assembly.CHUNK_ELEMENTS, -(-(hi - lo) // workers)))
+            chunks = list(assembly.element_jacobians(self.problem, model, nodal, elements=slice(lo, hi), chunk=size,
+                                                     threads=self.threads, then=sweep.prepare))  # fmt: skip
+            started = self._clock("assembly", started)
+            groups = np.asarray(rhs, dtype=float).reshape(hi - lo, m)
+            out = np.empty_like(groups)
+            j0, j1 = mesh.element_interval[lo], mesh.element_interval[hi - 1]
+            if self.rank == 0:  # nothing enters the first slab: its sweep is the answer
+                for chunk in chunks:
+                    a = chunk["lo"] - lo
+                    out[a : a + len(chunk["lu"])] = sweep.sweep(chunk, groups[a : a + len(chunk["lu"])])
+                leaving = np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
+                phi = np.zeros((self.n_z, self.n_z))
+            else:
+                columns = 1 + self.n_z
+                state = np.zeros((m, columns))
+                state[:, 1 : 1 + m] = np.eye(m)
+                last_node = np.zeros((NODE_SIZE, columns))
+                last_node[:, 1 + m : 1 + m + NODE_SIZE] = np.eye(NODE_SIZE)
+                s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, columns))
+                s_values[j0 - 1, :, 1 + m + NODE_SIZE :] = np.eye(S_SIZE)
+                for chunk in chunks:
+                    a = chunk["lo"] - lo
+                    sweep.sweep_columns(chunk, groups[a : a + len(chunk["lu"])], state, last_node, s_values)
+                z = np.vstack((state, last_node, s_values[j1]))
+                leaving, phi = z[:, 0].copy(), z[:, 1:].copy()
+                scaled = self._interface_scale(hi)[:, None] * phi / self._interface_scale(lo)[None, :]
+                self.propagator_norms.append(float(np.linalg.norm(scaled, 2)))
+        except ZeroDivisionError:
+            failed = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
+        started = self._clock("sweep", started)
+        from mpi4py import MPI
+
+        failed = self.comm.allreduce(failed, op=MPI.MAX)  # a message beats "": every rank fails together
+        if failed:
+            raise SolverError(failed)
+        # step 2: the interface recurrence, on rank 0
+        parts = self.comm.gather((leaving, phi), root=0)
+        incoming = None
+        if self.rank == 0:
+            incoming = [np.zeros(self.n_z)]
+            for a_p, phi_p in parts[:-1]:
+                incoming.append(a_p + phi_p @ incoming[-1])
+        z_in = self.comm.scatter(incoming, root=0)
+        started = self._clock("interface", started)
+        if self.rank > 0:  # step 3: the slab's own solution from what enters it
+            sweep.state[:] = z_in[:m]
+            sweep.last_node[:] = z_in[m : m + NODE_SIZE]
+            sweep.s_values[:] = 0.0
+            sweep.s_values[j0 - 1] = z_in[m + NODE_SIZE :]
+            for chunk in chunks:
+                a = chunk["lo"] - lo
+                out[a : a + len(chunk["lu"])] = sweep.sweep(chunk, groups[a : a + len(chunk["lu"])])
+            self._clock("second_sweep", started)
+        self.steps += 1
+        return out.ravel()
+
+    def _interface_scale(self, boundary: int) -> NDArray:
+        """Newton's column scales of the interface at an element boundary (U_{b-1}, the last
+        node of U_{b-2}; 1 for the sliding increments): Phi in these units is dimensionless."""
+        m = self.m
+        col = self.col_scale
+        return np.concatenate((col[m * (boundary - 1) : m * boundary],
+                               col[m * (boundary - 1) - NODE_SIZE : m * (boundary - 1)] if boundary > 1
+                               else np.ones(NODE_SIZE), np.ones(S_SIZE)))  # fmt: skip
+
+    def exchange(self, nodal: NDArray) -> None:
+        """Send to the next rank what its ghost element reads: the nodes of this slab's last
+        element and of the first element of its last interval (where that interval's sliding
+        expansion point is taken); receive the same from the previous rank (in place)."""
+        from mpi4py import MPI
+
+        started = time.perf_counter()
+        lo, hi = self.slabs[self.rank]
+        right = self.rank + 1 if self.rank + 1 < self.size else MPI.PROC_NULL
+        left = self.rank - 1 if self.rank > 0 else MPI.PROC_NULL
+        send = np.ascontiguousarray(nodal[self._ghost_nodes(hi)])
+        receive = np.empty_like(send)
+        self.comm.Sendrecv(send, dest=right, recvbuf=receive, source=left)
+        if left != MPI.PROC_NULL:
+            nodal[self._ghost_nodes(lo)] = receive
+        self._clock("exchange", started)
+
+    def _ghost_nodes(self, boundary: int) -> NDArray:
+        """Nodes that the slab starting at element ``boundary`` reads from the slab before it:
+        element boundary - 1 and the first element of that element's interval (2 (k + 1))."""
+        mesh = self.problem.mesh
+        last = max(boundary - 1, 0)
+        opening = mesh.interval_first_element[mesh.element_interval[last]]
+        return np.concatenate((mesh.element_nodes[last], mesh.element_nodes[opening]))
+
+    def stats(self) -> dict:
+        return {"strategy": "distributed", "solves": self.steps,
+                "seconds": {k: round(v, 4) for k, v in self.seconds.items()}}  # fmt: skip
+
+
+def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict, budget=None):
+    """The whole-flight Newton with continuation on ``comm``'s ranks; returns the
+    :class:`~statetime.fem.solution.StateTimeSolution` (the full nodal solution, on every rank)."""
+    from mpi4py import MPI
+
+    st = scenario.statetime
+    if st.linear_solver != "block":
+        raise UsageError(f"statetime.linear_solver: the distributed solve uses the block sweep, not "
+                         f"{st.linear_solver!r}")  # fmt: skip
+    problem = Problem.from_scenario(scenario)
+    mesh = problem.mesh
+    k = mesh.order
+    slabs = time_slabs(mesh.interval_first_element, mesh.n_elements, comm.Get_size())
+    if min(hi - lo for lo, hi in slabs) < 2:
+        raise UsageError("a time slab needs at least 2 elements: use fewer ranks or more elements per interval")
+    rank = comm.Get_rank()
+    lo, hi = slabs[rank]
+    started = time.perf_counter()
+    nodal = np.zeros((mesh.n_nodes, NODE_SIZE))  # only this slab's nodes and the ghost element's are used
+    first = max(lo - 1, 0) * k
+    cf = closed_form(scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia)
+    nodal[first : hi * k + 1] = np.hstack((cf.x, cf.q, cf.dcm.reshape(-1, 9)))
+    nodal[0] = problem.prescribed_node()
+    info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
+    row_scale, col_scale = scales(problem)
+    sweeper = SlabSweep(comm, problem, slabs, threads)
+
+    def reduce(value: float) -> float:
+        return comm.allreduce(value, op=MPI.MAX)
+
+    def run_stage(u, scale, record, polish, adapt_after):
+        model = problem.aero(scale)
+        window = Window(problem, model, nodal, lo, hi, row_scale, col_scale, threads)
+
+        def residual(x):
+            window.set(x)
+            sweeper.exchange(nodal)
+            begun = time.perf_counter()
+            r = window.residual(x)
+            sweeper.seconds["residual"] += time.perf_counter() - begun
+            return r
+
+        def step(x, r, refactor):
+            window.set(x)
+            sweeper.exchange(nodal)
+            return sweeper.step(model, nodal, r)
+
+        def spend():
+            message = budget.tick(where=f"continuation stage at aero scale {scale:g}, Newton iteration "
+                                        f"{record.iterations}") if budget is not None else None  # fmt: skip
+            if comm.allreduce(message is not None, op=MPI.LOR):
+                raise BudgetError(message or "another rank spent its budget")
+
+        return newton_solve(residual, step, u, row_scale=window.row_scale, col_scale=window.col_scale,
+                            tol=st.newton_tol, max_iter=st.max_newton, record=record, polish=polish,
+                            adapt_after=adapt_after, spend=spend, reduce=reduce)  # fmt: skip
+
+    u = nodal[lo * k + 1 : hi * k + 1].ravel().copy()
+    u, records = continuation(st, u, run_stage, info)
+    parts = comm.allgather(u.reshape(-1, NODE_SIZE))
+    full = np.vstack([problem.prescribed_node()[None, :], *parts])
+    ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],
+                         "peak_rss_mb": peak_rss_mb(),
+                         "propagator_norm_max": max(sweeper.propagator_norms, default=0.0)}, root=0)  # fmt: skip
+    info["distributed"] = comm.bcast({"ranks": comm.Get_size(), "per_rank": ranks}, root=0)
+    return StateTimeSolution(problem=problem, nodal=full, stages=records, linear_stats=sweeper.stats())

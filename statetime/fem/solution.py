@@ -1,0 +1,42 @@
+"""The converged nodal solution of a state-time solve, and its recovered boundary rates."""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.fem.newton import StageRecord
+from statetime.fem.problem import Problem
+from statetime.fem.recovery import boundary_rates
+from statetime.state import C, X
+
+
+@dataclass(frozen=True)
+class StateTimeSolution:
+    """Converged nodal solution: ``nodal`` (N + 1, 15) with x, q, C per node."""
+
+    problem: Problem
+    nodal: NDArray
+    stages: list[StageRecord]
+    linear_stats: dict
+
+    @functools.cached_property
+    def recovered(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """The recovered one-sided rates at element boundaries (one residual pass over every
+        element, shared by sampling and the error indicator): v_start, w_start, v_end, w_end."""
+        return boundary_rates(self.problem, self.nodal)
+
+    def boundary_states(self):
+        """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and recovered
+        v, omega as (pre, post) pairs of shape (n_e+1, 3) each."""
+        mesh = self.problem.mesh
+        bnodes = np.arange(0, mesh.n_nodes, mesh.order)
+        v_start, w_start, v_end, w_end = self.recovered
+        v_pre = np.vstack((self.problem.v0[None], v_end))
+        w_pre = np.vstack((self.problem.w0[None], w_end))
+        v_post = np.vstack((self.problem.v0[None], v_start[1:], v_end[-1:]))
+        w_post = np.vstack((self.problem.w0[None], w_start[1:], w_end[-1:]))
+        return self.nodal[bnodes, X], self.nodal[bnodes, C].reshape(-1, 3, 3), (v_pre, v_post), (w_pre, w_post)

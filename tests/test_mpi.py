@@ -1,0 +1,129 @@
+"""Parallel in time over MPI (issue 9): the distributed whole-flight Newton on 1, 2 and 4 ranks
+gives the serial trajectory; rank 0 alone writes. MPI runs start with the venv's mpiexec."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS, scenario
+
+from statetime.parallel import time_slabs
+from statetime.solvers import get_solver
+from statetime.trajectory import Trajectory
+
+BIN = Path(sys.executable).parent
+MPIEXEC, STATETIME = BIN / "mpiexec", BIN / "statetime"
+pytestmark = pytest.mark.skipif(not MPIEXEC.exists(), reason="the MPI extra is not installed (pip install -e .[mpi])")
+AGREE = 1e-10  # relative to each quantity's largest value
+
+
+def run_ranks(ranks: int, path: Path, out: Path, solver: str = "statetime") -> subprocess.CompletedProcess:
+    cmd = [str(MPIEXEC), "-n", str(ranks), str(STATETIME), "run", str(path), "--solver", solver, "--out", str(out)]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+
+
+def variant(tmp_path: Path, name: str = "type200-reduced-spin", **statetime) -> Path:
+    """A bundled scenario with some [statetime] / [aero] settings changed, as a TOML file."""
+    import tomli_w
+
+    doc = scenario(name).to_document()
+    linearization = statetime.pop("linearization", None)
+    if linearization:
+        doc["aero"]["linearization"] = linearization
+    doc["statetime"].update(statetime)
+    path = tmp_path / f"{name}-{'-'.join(f'{k}{v}' for k, v in statetime.items()) or 'base'}-{linearization}.toml"
+    path.write_text(tomli_w.dumps(doc))
+    return path
+
+
+def assert_same(a: Trajectory, b: Trajectory) -> None:
+    assert np.array_equal(a.t, b.t) and np.array_equal(a.side, b.side)
+    for name in ("x", "v", "omega", "dcm"):
+        x, y = getattr(a, name), getattr(b, name)
+        scale = max(float(np.max(np.abs(x))), 1e-12)
+        assert float(np.max(np.abs(x - y))) <= AGREE * scale, (name, float(np.max(np.abs(x - y))) / scale)
+
+
+def test_time_slabs_are_whole_intervals_balanced_by_elements():
+    sc = scenario("type200-3s")
+    from statetime.fem.mesh import TemporalMesh
+
+    mesh = TemporalMesh.from_scenario(sc)
+    for ranks in (1, 2, 3, 8):
+        slabs = time_slabs(mesh.interval_first_element, mesh.n_elements, ranks)
+        assert slabs[0][0] == 0 and slabs[-1][1] == mesh.n_elements
+        assert all(a[1] == b[0] for a, b in zip(slabs, slabs[1:], strict=False))
+        assert all(lo in mesh.interval_first_element for lo, _ in slabs)
+        sizes = [hi - lo for lo, hi in slabs]
+        assert max(sizes) - min(sizes) <= 2 * sc.statetime.elements_per_interval  # 75 intervals: near-even
+
+
+@pytest.mark.parametrize(
+    ("settings", "ranks"),
+    [
+        ({"order": 1, "elements_per_interval": 120}, 2),
+        ({"order": 2}, 2),
+        ({"order": 3, "elements_per_interval": 16}, 2),
+        ({"order": 2, "linearization": "sliding"}, 2),
+        ({"order": 3, "elements_per_interval": 16, "linearization": "sliding"}, 4),  # 4 ranks on 2 cores
+        ({"order": 2}, 1),
+    ],
+)  # fmt: skip
+def test_distributed_newton_gives_the_serial_trajectory(tmp_path, settings, ranks):
+    path = variant(tmp_path, **settings)
+    from statetime import load_scenario
+
+    serial = get_solver("statetime").solve(load_scenario(path), throw=True)
+    done = run_ranks(ranks, path, tmp_path / "par")
+    assert done.returncode == 0, done.stderr[-3000:]
+    parallel = Trajectory.read(tmp_path / "par")
+    assert_same(serial, parallel)
+    record = json.loads((tmp_path / "par" / "run.json").read_text())
+    if ranks > 1:
+        assert record["distributed"]["ranks"] == ranks and len(record["distributed"]["per_rank"]) == ranks
+        assert f"converged on {ranks} ranks" in done.stdout
+    # the same global Newton; the step differs in round-off, which may cost one more iteration
+    # where a stage ends near newton_tol (4 slabs, k = 3, sliding: 2 iterations in stage 0, not 1)
+    steps = np.array(record["newton_iterations"]) - np.array(serial.info["newton_iterations"])
+    assert np.all(np.abs(steps) <= 1)
+
+
+def test_serial_solvers_under_mpiexec_run_once_on_rank_0(tmp_path):
+    done = run_ranks(2, SCENARIOS / "ballistic-pulses.toml", tmp_path / "scipy", solver="scipy")
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert done.stdout.count("converged") == 1 and Trajectory.read(tmp_path / "scipy").ok
+
+
+def test_a_busy_output_folder_stops_every_rank(tmp_path):
+    out = tmp_path / "busy"
+    out.mkdir()
+    (out / ".statetime.lock").write_text("1\n")  # pid 1 is alive
+    done = run_ranks(2, SCENARIOS / "ballistic-pulses.toml", out)
+    assert done.returncode == 2 and done.stderr.count("another statetime process") == 1
+
+
+def test_parareal_converges_to_the_scipy_trajectory():
+    sc = scenario("type200-reduced-spin")
+    fine = get_solver("scipy").solve(sc, throw=True)
+    para = get_solver("parareal").solve(sc, throw=True, slabs=4)
+    assert 1 <= para.info["parareal_iterations"] <= 4 and para.info["parareal_changes"][-1] <= 1.0
+    assert float(np.max(np.abs(para.x - fine.x))) < 1e-9  # measured 1e-15: within the fine tolerance
+    assert float(np.max(np.abs(para.omega - fine.omega))) < 1e-7
+
+
+def test_parareal_on_two_ranks_is_the_serial_parareal(tmp_path):
+    path = SCENARIOS / "type200-reduced-spin.toml"
+    from statetime import load_scenario
+
+    serial = get_solver("parareal").solve(load_scenario(path), throw=True, slabs=2)
+    done = run_ranks(2, path, tmp_path / "para", solver="parareal")
+    assert done.returncode == 0, done.stderr[-2000:]
+    parallel = Trajectory.read(tmp_path / "para")
+    assert_same(serial, parallel)
+    assert json.loads((tmp_path / "para" / "run.json").read_text())["parareal_iterations"] == serial.info[
+        "parareal_iterations"]  # fmt: skip
