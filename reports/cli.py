@@ -68,9 +68,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--elements", type=_count, nargs="+", default=None, help="elements_per_interval values")
     bench.add_argument("--solvers", nargs="+", choices=solvers, default=["statetime"])
     bench.add_argument("--threads", type=_count, nargs="+", default=None, help="assembly thread counts to compare")
-    bench.add_argument(
-        "--study", choices=["table", "work-precision", "scaling", "breakdown", "robustness"], default="table"
-    )
+    bench.add_argument("--study", choices=["table", "work-precision", "scaling", "breakdown", "robustness",
+                                           "parallel"], default="table")  # fmt: skip
+    bench.add_argument("--ranks", type=_count, nargs="+", default=[1, 2, 4, 8], help="parallel: MPI rank counts")
     bench.add_argument("--count", type=_count, default=500, help="robustness: random cases")
     bench.add_argument("--seed", type=int, default=1, help="robustness: seed of the case generator")
     bench.add_argument("--jobs", type=_count, default=None, help="robustness: processes (default every core)")
@@ -117,6 +117,7 @@ def main(argv: list[str] | None = None) -> int:
                 count=args.count,
                 seed=args.seed,
                 jobs=args.jobs,
+                ranks=args.ranks,
             )
     except (ScenarioError, RunDataError, UsageError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)

@@ -7,18 +7,20 @@
 - :func:`write_atomic` writes a file under a temporary name in the same folder and renames it
   into place (``os.replace`` is atomic on POSIX): a reader sees the old file, no file, or the
   whole new one, never a prefix, whatever kills the writer.
-- :func:`file_digest` is the SHA-256 that run.json records for its trajectory.csv.
+- :func:`file_digest` is the SHA-256 that run.json records for its trajectory.csv;
+  :func:`read_json_object` reads the project's JSON files with errors that name them.
 """
 
 from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-from statetime.errors import UsageError
+from statetime.errors import RunDataError, UsageError
 
 LOCK = ".statetime.lock"
 RUN_FILES = ("run.json", "trajectory.csv")
@@ -118,3 +120,22 @@ def file_digest(path: Path) -> str:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
+
+
+def read_json_object(path: Path) -> dict:
+    """A JSON file of this project's (run.json, scenario.json, suite.json) as a dict;
+    RunDataError naming the file for anything else (missing, not UTF-8, not JSON, not an
+    object)."""
+    try:
+        content = json.loads(Path(path).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise RunDataError(f"{path}: missing") from None
+    except OSError as exc:
+        raise RunDataError(f"{path}: cannot read ({exc.strerror or exc})") from None
+    except UnicodeDecodeError as exc:
+        raise RunDataError(f"{path}: not UTF-8 text (byte {exc.start}): damaged") from None
+    except json.JSONDecodeError as exc:
+        raise RunDataError(f"{path}: not valid JSON ({exc}): damaged") from None
+    if not isinstance(content, dict):
+        raise RunDataError(f"{path}: must hold a JSON object, got {type(content).__name__}: damaged")
+    return content

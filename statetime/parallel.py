@@ -58,3 +58,48 @@ def time_slabs(interval_first_element: NDArray, n_elements: int, ranks: int) -> 
         cuts.append(int(candidates[np.argmin(np.abs(candidates - target))]))
     cuts.append(n_elements)
     return list(zip(cuts[:-1], cuts[1:], strict=True))
+
+
+def ping_pong(comm, sizes=(8, 1 << 10, 1 << 14, 1 << 18, 1 << 22), repeats: int = 200) -> list[dict]:
+    """Round-trip times between ranks 0 and 1 (mpi4py buffer messages): one row per message
+    size in bytes, with the one-way time (half the round trip, median of ``repeats``)."""
+    import time
+
+    rank = comm.Get_rank()
+    rows = []
+    for size in sizes:
+        buffer = np.zeros(max(size // 8, 1))
+        times = []
+        for _ in range(max(3, repeats if size <= 1 << 18 else repeats // 10)):
+            comm.Barrier()
+            started = time.perf_counter()
+            if rank == 0:
+                comm.Send(buffer, dest=1)
+                comm.Recv(buffer, source=1)
+            elif rank == 1:
+                comm.Recv(buffer, source=0)
+                comm.Send(buffer, dest=0)
+            times.append((time.perf_counter() - started) / 2)
+        rows.append({"bytes": int(buffer.nbytes), "one_way_s": float(np.median(times))})
+    return rows
+
+
+def link_model(rows: list[dict]) -> tuple[float, float]:
+    """(latency s, bandwidth bytes/s) of t = latency + bytes / bandwidth, least squares over
+    the ping-pong rows."""
+    sizes = np.array([r["bytes"] for r in rows], dtype=float)
+    times = np.array([r["one_way_s"] for r in rows])
+    slope, intercept = np.polyfit(sizes, times, 1)
+    return float(max(times[0], 0.0) if intercept <= 0 else intercept), float(1.0 / slope)
+
+
+if __name__ == "__main__":  # mpiexec -n 2 python -m statetime.parallel: the link of this machine, as JSON
+    import json
+
+    comm = world()
+    if comm is None:
+        raise SystemExit("run under mpiexec -n 2")
+    rows = ping_pong(comm)
+    if comm.Get_rank() == 0:
+        latency, bandwidth = link_model(rows)
+        print(json.dumps({"rows": rows, "latency_s": latency, "bandwidth_bytes_per_s": bandwidth}))

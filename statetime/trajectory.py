@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 
 from statetime.errors import RunDataError
 from statetime.frames import orthogonality_defect
-from statetime.outputs import file_digest, prepare_folder, write_atomic, write_text_atomic
+from statetime.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
 
 COLUMNS = (
     "t", "side", "x1", "x2", "x3", "v1", "v2", "v3", "w1", "w2", "w3",
@@ -171,16 +171,7 @@ class Trajectory:
 def read_record(path: Path) -> dict:
     """A run.json as a dict with string ``solver`` and ``status``; RunDataError naming the
     file for anything else (missing, not UTF-8, not JSON, not an object, keys missing)."""
-    try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise RunDataError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise RunDataError(f"{path}: not UTF-8 text (byte {exc.start}): damaged") from None
-    except json.JSONDecodeError as exc:
-        raise RunDataError(f"{path}: not valid JSON ({exc}): damaged") from None
-    if not isinstance(record, dict):
-        raise RunDataError(f"{path}: must hold a JSON object, got {type(record).__name__}: damaged")
+    record = read_json_object(path)
     for key in ("solver", "status"):
         if not isinstance(record.get(key), str):
             raise RunDataError(f"{path}: no {key!r} string: damaged")

@@ -127,3 +127,20 @@ def test_parareal_on_two_ranks_is_the_serial_parareal(tmp_path):
     assert_same(serial, parallel)
     assert json.loads((tmp_path / "para" / "run.json").read_text())["parareal_iterations"] == serial.info[
         "parareal_iterations"]  # fmt: skip
+
+
+def test_the_parallel_study_measures_and_projects(tmp_path):
+    from reports.cli import main
+
+    assert main(["bench", str(SCENARIOS / "type200-reduced-spin.toml"), "--study", "parallel", "--ranks", "1", "2",
+                 "--out", str(tmp_path)]) == 0  # fmt: skip
+    import pandas as pd
+
+    measured = pd.read_csv(tmp_path / "parallel-measured.csv")
+    assert set(measured["method"]) == {"statetime", "parareal"} and (measured["status"] == "converged").all()
+    assert (measured["agreement"] < 1e-10).all()
+    model = pd.read_csv(tmp_path / "parallel-model.csv")
+    assert set(model["ranks"]) == {10, 100, 1_000, 10_000, 100_000} and (model["wall_s"] > 0).all()
+    facts = json.loads((tmp_path / "parallel-facts.json").read_text())
+    assert facts["link"]["latency_s"] > 0 and facts["costs"]["assembly"] > 0
+    assert (tmp_path / "parallel.html").exists() and (tmp_path / "parallel.png").exists()

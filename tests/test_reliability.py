@@ -184,7 +184,7 @@ def test_an_interrupted_write_leaves_no_result(tmp_path, good_run, monkeypatch):
         good_run.write(tmp_path, sc)
     assert not (tmp_path / "run.json").exists() and not list(tmp_path.glob(".*partial"))
     assert (tmp_path / "trajectory.csv").exists()  # the old CSV, whole: with no run.json it is no result
-    with pytest.raises(RunDataError, match="run.json: cannot read"):
+    with pytest.raises(RunDataError, match="run.json: missing"):
         Trajectory.read(tmp_path)
 
 

@@ -119,3 +119,50 @@ def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: P
     ]  # fmt: skip
     write_page(out, "robustness", Page(f"statetime bench: robustness ({scenario.name})", tuple(blocks)))
     return out / "robustness.html"
+
+
+def parallel_figure(model: pd.DataFrame, facts: dict, path: Path) -> Path:
+    """Projected speedup over the march against P, with the paper's O(log2 N) claim."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.6))
+    for method, part in model.groupby("method", sort=False):
+        ax.loglog(part["ranks"], part["speedup_vs_sweep"], "-o", ms=4, label=method)
+    n = facts["elements"]
+    p = np.logspace(0, 5, 60)
+    claim = 1.0 / (1.0 / p + np.log2(np.maximum(p, 2)) / n)  # work / P + a depth of log2 P, in element steps
+    ax.loglog(p, claim, "k:", lw=1, label="the paper's claim: turnaround O(log2 N) at P = N")
+    ax.axhline(1.0, color="0.5", lw=0.8)
+    ax.set(xlabel="ranks P", ylabel="speedup over the serial march", title=f"{n:,} elements")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=DPI)
+    plt.close(fig)
+    return path
+
+
+def write_parallel_report(frame: pd.DataFrame, model: pd.DataFrame, facts: dict, scenario, out: Path) -> Path:
+    """parallel.html / .md and its figure in ``out``."""
+    costs, link = facts["costs"], facts["link"]
+    measured = frame.drop(columns=["per_rank"])
+    blocks = [
+        Paragraph.of(f"Scenario {scenario.name}: {facts['elements']:,} elements. Serial baselines in one process: "
+                     f"whole-flight Newton {facts['newton']['wall_s']:.2f} s, march {facts['sweep']['wall_s']:.2f} s, "
+                     f"SciPy DOP853 rtol 1e-7 {facts['scipy']['wall_s']:.2f} s (the fine propagator, rtol "
+                     f"{scenario.reference.scipy_rtol:g}: {facts['fine']['wall_s']:.2f} s; the coarse one "
+                     f"{facts['coarse']['wall_s']:.2f} s). Link: latency {link['latency_s'] * 1e6:.2f} us, bandwidth "
+                     f"{link['bandwidth_bytes_per_s'] / 1e9:.2f} GB/s (mpi4py ping-pong)."),
+        Heading(2, "Measured"),
+        Table.of(tuple(measured.columns), measured.values.tolist()),
+        Paragraph.of(f"Per element and Newton step on a rank with an incoming interface: assembly "
+                     f"{costs['assembly'] * 1e6:.1f} us, propagator sweep ({15 * facts['order'] + 18} columns) "
+                     f"{costs['columns'] * 1e6:.1f} us, second sweep {costs['second'] * 1e6:.1f} us; residual "
+                     f"{costs['residual'] * 1e6:.1f} us per evaluation; largest slab propagator norm (Newton's "
+                     f"column scales) {costs['propagator_norm']:.3g}."),
+        Heading(2, "Projected (critical-path model)"),
+        Table.of(tuple(model.columns), model.values.tolist()),
+        Paragraph.of(f"Break-even P against the march: {facts['break_even_vs_sweep']}; against SciPy: "
+                     f"{facts['break_even_vs_scipy']}."),
+        Figure(parallel_figure(model, facts, out / "parallel.png"), "projected speedup against ranks"),
+    ]  # fmt: skip
+    write_page(out, "parallel", Page(f"statetime bench: parallel in time ({scenario.name})", tuple(blocks)))
+    return out / "parallel.html"

@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 
 from statetime.errors import RunDataError, ScenarioError
-from statetime.outputs import write_text_atomic
+from statetime.outputs import read_json_object, write_text_atomic
 from statetime.scenario import NAME_PATTERN, Scenario, scenario_from_dict
 from statetime.solvers import solver_names
 from statetime.trajectory import Trajectory
@@ -68,26 +68,11 @@ def save_scenario(scenario: Scenario, directory: Path) -> Path:
     return path
 
 
-def _read_json(path: Path):
-    try:
-        return json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise RunDataError(f"{path}: missing") from None
-    except OSError as exc:
-        raise RunDataError(f"{path}: cannot read ({exc.strerror or exc})") from None
-    except UnicodeDecodeError as exc:
-        raise RunDataError(f"{path}: not UTF-8 text (byte {exc.start}): damaged") from None
-    except json.JSONDecodeError as exc:
-        raise RunDataError(f"{path}: not valid JSON ({exc}): damaged") from None
-
-
 def load_saved_scenario(directory: Path) -> Scenario:
     """The scenario saved beside its runs, validated; errors name the saved file (the
     scenario keeps its original source for the report)."""
     path = directory / SCENARIO_FILE
-    content = _read_json(path)
-    if not isinstance(content, dict):
-        raise RunDataError(f"{path}: must hold a JSON object, got {type(content).__name__}: damaged")
+    content = read_json_object(path)
     source = content.pop("source", str(path))
     try:
         scenario = scenario_from_dict(content, source=str(path))
@@ -108,8 +93,8 @@ def save_manifest(out: Path, scenarios: list[Scenario], solvers: list[str]) -> P
 def load_manifest(out: Path) -> tuple[dict[str, str], list[str]]:
     """(scenario name -> content hash, solver names) of a suite folder's suite.json."""
     path = Path(out) / SUITE_FILE
-    content = _read_json(path)
-    scenarios, solvers = (content.get("scenarios"), content.get("solvers")) if isinstance(content, dict) else (0, 0)
+    content = read_json_object(path)
+    scenarios, solvers = content.get("scenarios"), content.get("solvers")
     if not (isinstance(scenarios, dict) and all(isinstance(v, str) for v in scenarios.values())
             and isinstance(solvers, list) and all(s in solver_names() for s in solvers)):  # fmt: skip
         raise RunDataError(f"{path}: must hold 'scenarios' (name: content hash) and 'solvers' (registered "

@@ -22,6 +22,7 @@ Which options apply to a solver follows from the options its class declares.
 
 from __future__ import annotations
 
+import json
 import statistics
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,7 +34,7 @@ from statetime.scenario import load_scenario
 from statetime.solvers import get_solver, solver_class
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
-STUDIES = ("table", "work-precision", "scaling", "breakdown", "robustness")
+STUDIES = ("table", "work-precision", "scaling", "breakdown", "robustness", "parallel")
 
 
 def bench_cases(solver: str, elements, threads) -> list[dict]:
@@ -54,14 +55,29 @@ def warm_up(scenario) -> None:
 
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,
               out=None, quick: bool = False, count: int = 500, seed: int = 1,
-              jobs: int | None = None) -> int:  # fmt: skip
+              jobs: int | None = None, ranks=(1, 2, 4, 8)) -> int:  # fmt: skip
     scenario = load_scenario(path)
     warm_up(scenario)
     if study == "table":
         return _table(scenario, elements, solvers, threads)
     out = Path(out or Path("out") / "bench" / scenario.name)
     out.mkdir(parents=True, exist_ok=True)
-    from reports.compare.bench_report import write_bench_report, write_robustness_report
+    from reports.compare.bench_report import write_bench_report, write_parallel_report, write_robustness_report
+
+    if study == "parallel":
+        from reports.runner.parallel_bench import parallel_study
+
+        frame, model, facts = parallel_study(Path(path), sorted(set(ranks) | {2}))
+        frame.drop(columns=["per_rank"]).to_csv(out / "parallel-measured.csv", index=False)
+        frame.to_csv(out / "parallel-measured-per-rank.csv", index=False)
+        model.to_csv(out / "parallel-model.csv", index=False)
+        (out / "parallel-facts.json").write_text(json.dumps(facts, indent=2, default=float) + "\n")
+        print(frame.drop(columns=["per_rank"]).to_string(index=False))
+        print(model.to_string(index=False))
+        print(json.dumps({k: v for k, v in facts.items() if k != "link"}, indent=1, default=float))
+        write_parallel_report(frame, model, facts, scenario, out)
+        print(f"wrote {out / 'parallel-measured.csv'}, {out / 'parallel-model.csv'} and {out / 'parallel.html'}")
+        return 0 if (frame["status"] == "converged").all() else 1
 
     if study == "robustness":
         from reports.runner.robustness import robustness, summarise

@@ -28,6 +28,7 @@ from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
 from statetime.frames import dcm_from_tilt
 from statetime.scenario import scenario_from_dict
 from statetime.solvers import get_solver
+from statetime.trajectory import Trajectory
 
 # The documented ranges of the study (uniform draws). Impulses per pulse: thrust G1 as a
 # multiple of the hover impulse m g / rate; side G2, G3 as a fraction of G1; pitching H2, H3
@@ -114,7 +115,10 @@ def _solve_case(args) -> dict:
     scenario = scenario_from_dict(doc, source=f"{source} (robustness case {index})")
     reference = get_solver("scipy").solve(scenario, rtol=REFERENCE_RTOL)
     started = time.perf_counter()
-    traj = get_solver("statetime").solve(scenario, **options)
+    if reference.ok:
+        traj = get_solver("statetime").solve(scenario, **options)
+    else:  # outside the study: not solved (a stalled continuation costs up to MAX_STAGES stages)
+        traj = Trajectory.failed("statetime", f"not solved: the reference says {reference.status}")
     wall = time.perf_counter() - started
     info = traj.info
     height_error = float(np.max(np.abs(traj.x[:, 0] - reference.x[:, 0]))) if traj.ok and reference.ok else np.nan

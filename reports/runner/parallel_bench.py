@@ -1,0 +1,223 @@
+"""``statetime bench SCENARIO --study parallel --ranks 1 2 4 8``: parallel in time, measured
+and projected.
+
+Measured (one after the other, on this machine): the distributed whole-flight Newton and
+Parareal under ``mpiexec -n P`` for each P (wall, peak memory per rank, the time each rank
+spends in assembly, the propagator sweep, the interface, the second sweep, the residual and
+the ghost exchange; agreement with the serial solve); the serial baselines in one process
+(the whole-flight Newton, the march, SciPy at a tolerance at least as accurate in height as
+the state-time mesh); the link (mpi4py ping-pong: latency and bandwidth). Runs with P above
+the core count share cores: they check correctness, their times are not scaling.
+
+Projected (:func:`project`): a critical-path model built from those per-element costs and
+message costs, for P = 10 ... 10^5, for both methods, against the march (the honest serial
+baseline) and SciPy.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from reference.parareal import COARSE_RTOL
+from reference.scipy_ref import IntervalIntegrator, initial_state
+from statetime.scenario import load_scenario
+from statetime.solvers import get_solver
+from statetime.trajectory import Trajectory
+
+SCIPY_MATCHED_RTOL = 1e-7  # height error 2.6e-9 m on type200-3s, 1e-8 m at 15 s: below the state-time meshes'
+PROJECTED = (10, 100, 1_000, 10_000, 100_000)
+FLOP_S = 2e-9  # s per multiply-add in the interface products, measured below and kept if faster
+
+
+def _mpirun(ranks: int, path: Path, solver: str, out: Path) -> dict:
+    binary = Path(sys.executable).parent
+    cmd = [str(binary / "mpiexec"), "-n", str(ranks), str(binary / "statetime"), "run", str(path), "--solver", solver,
+           "--out", str(out)]  # fmt: skip
+    if ranks == 1:
+        cmd = cmd[3:]
+    started = time.perf_counter()
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=3600)
+    record = json.loads((out / "run.json").read_text()) if (out / "run.json").exists() else {}
+    record["process_wall_s"] = time.perf_counter() - started
+    record["returncode"] = done.returncode
+    return record
+
+
+def link() -> dict:
+    """Latency and bandwidth between two ranks of this machine (statetime.parallel)."""
+    binary = Path(sys.executable).parent
+    done = subprocess.run([str(binary / "mpiexec"), "-n", "2", sys.executable, "-m", "statetime.parallel"],
+                          capture_output=True, text=True, timeout=600)  # fmt: skip
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def _agreement(a: Trajectory, b: Trajectory) -> float:
+    worst = 0.0
+    for name in ("x", "v", "omega", "dcm"):
+        x, y = getattr(a, name), getattr(b, name)
+        worst = max(worst, float(np.max(np.abs(x - y))) / max(float(np.max(np.abs(x))), 1e-12))
+    return worst
+
+
+def _stage_counts(record: dict) -> tuple[int, int]:
+    """(linear solves, residual evaluations) of a whole-flight run, from its stages."""
+    stages = record.get("stages", [])
+    return sum(s["iterations"] for s in stages), sum(len(s["residuals"]) for s in stages)
+
+
+def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
+    """One row per (method, P); and the serial baselines and link."""
+    scenario = load_scenario(path)
+    cores = os.cpu_count() or 1
+    baselines = {}
+    for label, solver, options in (("newton", "statetime", {}), ("sweep", "statetime", {"strategy": "sweep"}),
+                                   ("scipy", "scipy", {"rtol": SCIPY_MATCHED_RTOL}),
+                                   ("fine", "scipy", {})):  # fmt: skip
+        started = time.perf_counter()
+        traj = get_solver(solver).solve(scenario, throw=True, **options)
+        baselines[label] = {"wall_s": time.perf_counter() - started, "trajectory": traj}
+    coarse = IntervalIntegrator(scenario, "DOP853", COARSE_RTOL, _NoBudget())
+    started = time.perf_counter()
+    coarse.run(initial_state(scenario), 0, scenario.pulses.count + 1)
+    baselines["coarse"] = {"wall_s": time.perf_counter() - started}
+    reference = baselines["newton"]["trajectory"]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for method in ("statetime", "parareal"):
+            for p in ranks:
+                if method == "parareal" and p == 1:
+                    continue
+                out = Path(tmp) / f"{method}-{p}"
+                record = _mpirun(p, path, method, out)
+                ok = record.get("status") == "converged"
+                traj = Trajectory.read(out) if ok else None
+                against = reference if method == "statetime" else baselines["fine"]["trajectory"]
+                per_rank = record.get("distributed", {}).get("per_rank", [])
+                solves, evaluations = _stage_counts(record)
+                rows.append({
+                    "method": method, "ranks": p, "status": record.get("status", "no result"),
+                    "timing": "scaling" if p <= cores else "correctness only (oversubscribed)",
+                    "wall_s": record.get("wall_time_s", np.nan), "process_wall_s": record["process_wall_s"],
+                    "peak_rss_mb_per_rank": max((r["peak_rss_mb"] for r in per_rank), default=record.get(
+                        "peak_rss_mb", np.nan)),
+                    "agreement": _agreement(against, traj) if ok else np.nan,
+                    "newton_solves": solves, "residual_evaluations": evaluations,
+                    "parareal_iterations": record.get("parareal_iterations", np.nan),
+                    "per_rank": json.dumps(per_rank),
+                })  # fmt: skip
+    post = reference.info.get("breakdown", {}).get("sampling_s", 0.0)
+    baselines = {k: {"wall_s": v["wall_s"]} for k, v in baselines.items()}
+    baselines["post_s"] = post
+    baselines["link"] = link()
+    baselines["elements"] = int(reference.info["elements"])
+    baselines["order"] = scenario.statetime.order
+    baselines["intervals"] = scenario.pulses.count + 1
+    return pd.DataFrame(rows), baselines
+
+
+class _NoBudget:
+    def spend(self, *args, **kwargs) -> None:
+        return None
+
+
+def per_element_costs(frame: pd.DataFrame) -> dict:
+    """Seconds per element and Newton step on a rank with an incoming interface (the
+    2-rank distributed run's rank 1): assembly (kernels + block LU), the (1 + n_z)-column
+    propagator sweep, the second sweep, the residual (per evaluation)."""
+    row = frame[(frame["method"] == "statetime") & (frame["ranks"] == 2)].iloc[0]
+    rank1 = json.loads(row["per_rank"])[1]
+    elements = rank1["slab"][1] - rank1["slab"][0]
+    sec, solves, evaluations = rank1["seconds"], row["newton_solves"], row["residual_evaluations"]
+    return {"assembly": sec["assembly"] / (elements * solves), "columns": sec["sweep"] / (elements * solves),
+            "second": sec["second_sweep"] / (elements * solves), "residual": sec["residual"] / (elements * evaluations),
+            "exchange_s": sec["exchange"] / max(evaluations + solves, 1), "solves": int(solves),
+            "evaluations": int(evaluations), "propagator_norm": rank1["propagator_norm_max"]}  # fmt: skip
+
+
+def _flop_time() -> float:
+    a = np.random.default_rng(0).standard_normal((47, 47))
+    started = time.perf_counter()
+    for _ in range(2000):
+        a @ a
+    return max(min((time.perf_counter() - started) / 2000 / 47**3, FLOP_S), 1e-12)
+
+
+def project(costs: dict, baselines: dict, frame: pd.DataFrame, ranks=PROJECTED) -> pd.DataFrame:
+    """The critical path of one distributed solve at P ranks (see the module docstring):
+
+    T(P) = S [ (n_e/P)(c_asm + c_col + c_2nd) + T_iface(P) + 2 T_red(P) ]
+           + E [ (n_e/P) c_res + T_exch + T_red(P) ] + T_post
+
+    with S Newton solves and E residual evaluations (measured), T_red = 2 alpha log2 P (an
+    allreduce), T_exch = alpha + 2 (k + 1) 15 8 B / beta, T_post the serial sampling (the
+    nodal solution is gathered to every rank: 15 k n_e 8 B / beta), and the interface either
+    as built (rank 0 receives P propagators and runs the recurrence: (P - 1)(8 n_z^2 / beta +
+    2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (log2 P compositions of
+    (Phi, a) pairs: log2 P (2 alpha + 8 n_z^2 / beta + 2 n_z^3 flops)). Slabs need at least
+    2 elements: P is capped at n_e / 2. Parareal: T(P) = (K + 1) T_G + (K + 1) T_F / P with
+    the measured coarse and fine times and K, the largest K measured (held beyond).
+    """
+    latency, bandwidth = baselines["link"]["latency_s"], baselines["link"]["bandwidth_bytes_per_s"]
+    n_e, k = baselines["elements"], baselines["order"]
+    n_z = 15 * k + 17
+    flop = _flop_time()
+    solves, evaluations = costs["solves"], costs["evaluations"]
+    per_step = costs["assembly"] + costs["columns"] + costs["second"]
+    post = baselines.get("post_s", 0.0) + 15 * k * n_e * 8 / bandwidth
+    k_para = frame.loc[frame["method"] == "parareal", "parareal_iterations"].max()
+    rows = []
+    for p in ranks:
+        usable = min(p, n_e // 2)
+        log_p = math.log2(max(usable, 1))
+        reduce = 2 * latency * log_p
+        exchange = latency + 2 * (k + 1) * 15 * 8 / bandwidth
+        root = (usable - 1) * (8 * n_z**2 / bandwidth + 2 * n_z**2 * flop) + 2 * latency * log_p
+        prefix = log_p * (2 * latency + 8 * n_z**2 / bandwidth + 2 * n_z**3 * flop)
+        local = solves * (n_e / usable) * per_step + evaluations * ((n_e / usable) * costs["residual"] + exchange
+                                                                     + reduce)  # fmt: skip
+        for variant, interface in (("state-time (root recurrence, as built)", root),
+                                   ("state-time (parallel prefix)", prefix)):  # fmt: skip
+            wall = local + solves * (interface + 2 * reduce) + post
+            rows.append({"method": variant, "ranks": p, "usable_ranks": usable, "wall_s": wall})
+        wall = (k_para + 1) * baselines["coarse"]["wall_s"] + (k_para + 1) * baselines["fine"]["wall_s"] / p
+        rows.append({"method": f"Parareal (K = {k_para:g})", "ranks": p, "usable_ranks": p, "wall_s": wall})
+    out = pd.DataFrame(rows)
+    out["speedup_vs_sweep"] = baselines["sweep"]["wall_s"] / out["wall_s"]
+    out["speedup_vs_scipy"] = baselines["scipy"]["wall_s"] / out["wall_s"]
+    return out
+
+
+def break_even(model: pd.DataFrame, costs: dict, baselines: dict, column: str) -> dict:
+    """Smallest P (searched over 2 .. 10^6) at which each method beats the baseline."""
+    found = {}
+    grid = np.unique(np.round(np.logspace(0.3, 6, 200)).astype(int))
+    dense = project(costs, baselines, _frame_for_k(model), ranks=grid)
+    for method, part in dense.groupby("method"):
+        wins = part[part[column] > 1.0]
+        found[method] = int(wins["ranks"].iloc[0]) if len(wins) else None
+    return found
+
+
+def _frame_for_k(model: pd.DataFrame) -> pd.DataFrame:
+    k = float(model["method"].str.extract(r"K = ([\d.]+)")[0].dropna().iloc[0])
+    return pd.DataFrame({"method": ["parareal"], "parareal_iterations": [k]})
+
+
+def parallel_study(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
+    frame, baselines = measure(path, ranks)
+    costs = per_element_costs(frame)
+    model = project(costs, baselines, frame)
+    baselines["costs"] = costs
+    baselines["break_even_vs_sweep"] = break_even(model, costs, baselines, "speedup_vs_sweep")
+    baselines["break_even_vs_scipy"] = break_even(model, costs, baselines, "speedup_vs_scipy")
+    return frame, model, baselines
