@@ -40,9 +40,12 @@ def is_root() -> bool:
     return comm is None or comm.Get_rank() == 0
 
 
-def time_slabs(interval_first_element: NDArray, n_elements: int, ranks: int) -> list[tuple[int, int]]:
+def time_slabs(interval_first_element: NDArray, n_elements: int, ranks: int,
+               first_weight: float = 1.0) -> list[tuple[int, int]]:  # fmt: skip
     """Contiguous element ranges (lo, hi), one per rank, made of whole pulse intervals and
-    balanced by element count: slab p ends at the interval boundary nearest to p n_e / P.
+    balanced by work: slab p ends at the interval boundary nearest to n_e (w + p) / (w + P - 1),
+    where the first slab weighs ``first_weight`` (w) times the others (it has no incoming
+    interface, so less work per element).
 
     Raises UsageError when there are fewer intervals than ranks (a slab would be empty).
     """
@@ -50,9 +53,10 @@ def time_slabs(interval_first_element: NDArray, n_elements: int, ranks: int) -> 
     if len(bounds) - 1 < ranks:
         raise UsageError(f"{ranks} ranks for {len(bounds) - 1} pulse intervals: a time slab is whole intervals, "
                          "so use at most as many ranks as intervals")  # fmt: skip
+    total = first_weight + ranks - 1
     cuts = [0]
     for p in range(1, ranks):
-        target = p * n_elements / ranks
+        target = n_elements * (first_weight + p - 1) / total
         candidates = bounds[(bounds > cuts[-1]) & (bounds < n_elements)]
         candidates = candidates[: len(candidates) - (ranks - 1 - p)] if ranks - 1 - p else candidates
         cuts.append(int(candidates[np.argmin(np.abs(candidates - target))]))

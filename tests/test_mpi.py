@@ -61,6 +61,10 @@ def test_time_slabs_are_whole_intervals_balanced_by_elements():
         assert all(lo in mesh.interval_first_element for lo, _ in slabs)
         sizes = [hi - lo for lo, hi in slabs]
         assert max(sizes) - min(sizes) <= 2 * sc.statetime.elements_per_interval  # 75 intervals: near-even
+        weighted = time_slabs(mesh.interval_first_element, mesh.n_elements, ranks, first_weight=2.0)
+        if ranks > 1:
+            first, rest = weighted[0][1], [hi - lo for lo, hi in weighted[1:]]
+            assert abs(first - 2 * np.mean(rest)) <= 2 * sc.statetime.elements_per_interval
 
 
 @pytest.mark.parametrize(
