@@ -276,30 +276,27 @@ def _limits(t: Table) -> Limits:
 
 
 def _check_magnitudes(sc: Scenario) -> None:
-    """Reject numbers that are finite but whose motion overflows: the speed, rate, position
-    and force scales they imply must stay below MAX_MAGNITUDE."""
+    """Reject numbers that are finite but whose motion overflows: the weight, speeds, rates,
+    distance and aerodynamic load they imply must stay below MAX_MAGNITUDE."""
     craft, env, init = sc.craft, sc.environment, sc.initial
     _, linear, angular = sc.pulses.arrays()
-    inertia = min(craft.inertia)
-    coefficient = max((abs(c) for c in (*sc.aero.lift, *sc.aero.drag, *sc.aero.moment)), default=0.0)
-    scales = [
+    gained = _abs_sum(linear) / craft.mass  # m/s, an upper bound on what the pulses add
+    speed = math.hypot(*init.velocity) + gained + env.gravity * sc.duration
+    coefficient = max(abs(c) for c in (*sc.aero.lift, *sc.aero.drag, *sc.aero.moment))
+    load_factor = 0.5 * env.air_density * env.reference_area * max(env.reference_length, 1.0) * coefficient
+    checks = [
         ("craft.mass", craft.mass * env.gravity, "weight"),
         ("craft.inertia", max(craft.inertia), "inertia"),
         ("initial.velocity", math.hypot(*init.velocity), "initial speed"),
         ("initial.position", math.hypot(*init.position), "initial distance"),
         ("initial.angular_velocity", math.hypot(*init.angular_velocity) + abs(craft.spin_rate), "rate"),
-        ("pulses.linear_impulse", _abs_sum(linear) / craft.mass, "speed gained from the pulses"),
-        ("pulses.angular_impulse", _abs_sum(angular) / inertia, "rate gained from the pulses"),
+        ("pulses.linear_impulse", gained, "speed gained from the pulses"),
+        ("pulses.angular_impulse", _abs_sum(angular) / min(craft.inertia), "rate gained from the pulses"),
         ("duration", env.gravity * sc.duration, "speed gained from gravity"),
-    ]
-    speed = sum(value for key, value, _ in scales[2:] if key in ("initial.velocity", "pulses.linear_impulse",
-                                                                    "duration"))  # fmt: skip
-    scales += [
         ("duration", math.hypot(*init.position) + speed * sc.duration, "distance flown"),
-        ("aero", 0.5 * env.air_density * env.reference_area * max(env.reference_length, 1.0) * coefficient
-         * speed**2 if speed < MAX_MAGNITUDE else speed, "aerodynamic load"),
-    ]  # fmt: skip
-    for key, value, what in scales:
+        ("aero", load_factor * speed**2 if speed <= MAX_MAGNITUDE else speed, "aerodynamic load"),
+    ]
+    for key, value, what in checks:
         if not value <= MAX_MAGNITUDE:
             raise ScenarioError(sc.source, key, f"implies {value:.3g} (SI) for the {what}; the motion would overflow "
                                                 f"double precision (at most {MAX_MAGNITUDE:g})")  # fmt: skip
