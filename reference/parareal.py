@@ -30,12 +30,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from reference.scipy_ref import ATOL_PER_RTOL, IntervalIntegrator, initial_state
-from statetime.aero import model_for
+from reference.scipy_ref import ATOL_PER_RTOL, IntervalIntegrator, initial_state, states_from_rows
 from statetime.errors import ConvergenceError
 from statetime.parallel import world
 from statetime.solvers import Run, Solver, States
-from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
+from statetime.state import Y_SIZE
 
 COARSE_RTOL = 1e-6
 DEFAULT_SLABS = 8  # serial runs: the slab count a user would run on 8 ranks
@@ -66,9 +65,7 @@ class PararealSolver(Solver):
 
     def _solve(self, run: Run, info: dict) -> States:
         y, expansions = parareal(run, info)
-        model = model_for(run.scenario)
-        return States(x=y[:, Y_X], v=y[:, Y_V], omega=y[:, Y_W], dcm=y[:, Y_C].reshape(-1, 3, 3),
-                      expansions=expansions if model.sliding_active else None)  # fmt: skip
+        return states_from_rows(run.scenario, y, expansions)
 
 
 def _changed(new: list, old: list, rtol: float) -> float:

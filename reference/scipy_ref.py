@@ -45,9 +45,15 @@ class ScipySolver(Solver):
     def _solve(self, run: Run, info: dict) -> States:
         y, expansions, nfev = _integrate(run)
         info["function_evaluations"] = nfev
-        model = model_for(run.scenario)
-        return States(x=y[:, Y_X], v=y[:, Y_V], omega=y[:, Y_W], dcm=y[:, Y_C].reshape(-1, 3, 3),
-                      expansions=expansions if model.sliding_active else None)  # fmt: skip
+        return states_from_rows(run.scenario, y, expansions)
+
+
+def states_from_rows(scenario, y: np.ndarray, expansions: np.ndarray) -> States:
+    """Sampled marching states y (n, 18) as :class:`States` (expansion points only when the
+    model slides)."""
+    sliding = model_for(scenario).sliding_active
+    return States(x=y[:, Y_X], v=y[:, Y_V], omega=y[:, Y_W], dcm=y[:, Y_C].reshape(-1, 3, 3),
+                  expansions=expansions if sliding else None)  # fmt: skip
 
 
 def initial_state(scenario) -> np.ndarray:

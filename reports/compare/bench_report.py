@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
-from reports.compare.figures import DPI  # noqa: E402
+from reports.compare.figures import save_figure  # noqa: E402
 from reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
 from reports.compare.render import write_page  # noqa: E402
 
@@ -42,10 +42,7 @@ def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
         ax.grid(alpha=0.3, which="both")
         ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels on a short log axis overlap
     axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def scaling_figure(frame: pd.DataFrame, path: Path) -> Path:
@@ -59,10 +56,7 @@ def scaling_figure(frame: pd.DataFrame, path: Path) -> Path:
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def write_bench_report(frame: pd.DataFrame, study: str, scenario, out: Path) -> Path:
@@ -89,10 +83,7 @@ def robustness_figure(summary: dict, path: Path) -> Path:
     ax.set(xlabel="Newton iterations in the stage", ylabel="converged cases")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3, axis="y")
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: Path) -> Path:
@@ -134,10 +125,7 @@ def parallel_figure(model: pd.DataFrame, facts: dict, path: Path) -> Path:
     ax.set(xlabel="ranks P", ylabel="speedup over the serial march", title=f"{n:,} elements")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def write_parallel_report(frame: pd.DataFrame, model: pd.DataFrame, facts: dict, scenario, out: Path) -> Path:

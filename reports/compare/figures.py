@@ -33,7 +33,8 @@ FIGURES = {
 }
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write at DPI and close ``fig``; returns ``path``."""
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
@@ -47,7 +48,7 @@ def height_figure(trajectories: dict, path: Path) -> Path:
     ax.set(xlabel="t [s]", ylabel="height x1 [m]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def velocity_drag_figure(trajectories: dict, path: Path) -> Path:
@@ -60,7 +61,7 @@ def velocity_drag_figure(trajectories: dict, path: Path) -> Path:
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def rates_figure(trajectories: dict, path: Path) -> Path:
@@ -76,7 +77,7 @@ def rates_figure(trajectories: dict, path: Path) -> Path:
             ax.set_ylim(-1.0, 1.0)
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def errors_figure(trajectories: dict, path: Path) -> Path:
@@ -96,7 +97,7 @@ def errors_figure(trajectories: dict, path: Path) -> Path:
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def scenario_figures(trajectories: dict, directory: Path) -> dict[str, Path]:

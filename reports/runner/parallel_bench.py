@@ -30,6 +30,7 @@ import pandas as pd
 
 from reference.parareal import COARSE_RTOL
 from reference.scipy_ref import IntervalIntegrator, initial_state
+from statetime.budget import unlimited
 from statetime.scenario import load_scenario
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory
@@ -86,7 +87,7 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
         started = time.perf_counter()
         traj = get_solver(solver).solve(scenario, throw=True, **options)
         baselines[label] = {"wall_s": time.perf_counter() - started, "trajectory": traj}
-    coarse = IntervalIntegrator(scenario, "DOP853", COARSE_RTOL, _NoBudget())
+    coarse = IntervalIntegrator(scenario, "DOP853", COARSE_RTOL, unlimited("coarse", scenario.duration))
     started = time.perf_counter()
     coarse.run(initial_state(scenario), 0, scenario.pulses.count + 1)
     baselines["coarse"] = {"wall_s": time.perf_counter() - started}
@@ -122,12 +123,10 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     baselines["elements"] = int(reference.info["elements"])
     baselines["order"] = scenario.statetime.order
     baselines["intervals"] = scenario.pulses.count + 1
-    return pd.DataFrame(rows), baselines
-
-
-class _NoBudget:
-    def spend(self, *args, **kwargs) -> None:
-        return None
+    baselines["flop_s"] = _flop_time()
+    frame = pd.DataFrame(rows)
+    baselines["parareal_iterations"] = float(frame.loc[frame["method"] == "parareal", "parareal_iterations"].max())
+    return frame, baselines
 
 
 def per_element_costs(frame: pd.DataFrame) -> dict:
@@ -152,7 +151,7 @@ def _flop_time() -> float:
     return max(min((time.perf_counter() - started) / 2000 / 47**3, FLOP_S), 1e-12)
 
 
-def project(costs: dict, baselines: dict, frame: pd.DataFrame, ranks=PROJECTED) -> pd.DataFrame:
+def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     """The critical path of one distributed solve at P ranks (see the module docstring):
 
     T(P) = S [ (n_e/P)(c_asm + c_col + c_2nd) + T_iface(P) + 2 T_red(P) ]
@@ -165,16 +164,17 @@ def project(costs: dict, baselines: dict, frame: pd.DataFrame, ranks=PROJECTED) 
     2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (log2 P compositions of
     (Phi, a) pairs: log2 P (2 alpha + 8 n_z^2 / beta + 2 n_z^3 flops)). Slabs need at least
     2 elements: P is capped at n_e / 2. Parareal: T(P) = (K + 1) T_G + (K + 1) T_F / P with
-    the measured coarse and fine times and K, the largest K measured (held beyond).
+    the measured coarse and fine times and K, the largest K measured (held beyond). Every
+    input is a measurement in ``costs`` and ``baselines``: the projection is reproducible.
     """
     latency, bandwidth = baselines["link"]["latency_s"], baselines["link"]["bandwidth_bytes_per_s"]
     n_e, k = baselines["elements"], baselines["order"]
     n_z = 15 * k + 17
-    flop = _flop_time()
+    flop = baselines["flop_s"]
     solves, evaluations = costs["solves"], costs["evaluations"]
     per_step = costs["assembly"] + costs["columns"] + costs["second"]
     post = baselines.get("post_s", 0.0) + 15 * k * n_e * 8 / bandwidth
-    k_para = frame.loc[frame["method"] == "parareal", "parareal_iterations"].max()
+    k_para = baselines["parareal_iterations"]
     rows = []
     for p in ranks:
         usable = min(p, n_e // 2)
@@ -197,27 +197,22 @@ def project(costs: dict, baselines: dict, frame: pd.DataFrame, ranks=PROJECTED) 
     return out
 
 
-def break_even(model: pd.DataFrame, costs: dict, baselines: dict, column: str) -> dict:
+def break_even(costs: dict, baselines: dict, column: str) -> dict:
     """Smallest P (searched over 2 .. 10^6) at which each method beats the baseline."""
-    found = {}
     grid = np.unique(np.round(np.logspace(0.3, 6, 200)).astype(int))
-    dense = project(costs, baselines, _frame_for_k(model), ranks=grid)
+    dense = project(costs, baselines, ranks=grid)
+    found = {}
     for method, part in dense.groupby("method"):
         wins = part[part[column] > 1.0]
         found[method] = int(wins["ranks"].iloc[0]) if len(wins) else None
     return found
 
 
-def _frame_for_k(model: pd.DataFrame) -> pd.DataFrame:
-    k = float(model["method"].str.extract(r"K = ([\d.]+)")[0].dropna().iloc[0])
-    return pd.DataFrame({"method": ["parareal"], "parareal_iterations": [k]})
-
-
 def parallel_study(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, pd.DataFrame, dict]:
     frame, baselines = measure(path, ranks)
     costs = per_element_costs(frame)
-    model = project(costs, baselines, frame)
+    model = project(costs, baselines)
     baselines["costs"] = costs
-    baselines["break_even_vs_sweep"] = break_even(model, costs, baselines, "speedup_vs_sweep")
-    baselines["break_even_vs_scipy"] = break_even(model, costs, baselines, "speedup_vs_scipy")
+    baselines["break_even_vs_sweep"] = break_even(costs, baselines, "speedup_vs_sweep")
+    baselines["break_even_vs_scipy"] = break_even(costs, baselines, "speedup_vs_scipy")
     return frame, model, baselines

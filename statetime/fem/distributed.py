@@ -56,7 +56,8 @@ FIRST_SLAB_WEIGHT = 1.6
 class SlabSweep:
     """One rank's part of every Newton step (steps 1-3 of the module docstring)."""
 
-    def __init__(self, comm, problem: Problem, slabs: list[tuple[int, int]], threads: int | None) -> None:
+    def __init__(self, comm, problem: Problem, slabs: list[tuple[int, int]], threads: int | None,
+                 col_scale: NDArray) -> None:  # fmt: skip
         self.comm, self.problem, self.slabs, self.threads = comm, problem, slabs, threads
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
         self.m = NODE_SIZE * problem.mesh.order
@@ -64,7 +65,7 @@ class SlabSweep:
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
                         "residual": 0.0}  # fmt: skip
         self.propagator_norms: list[float] = []  # ||Phi_p|| (2-norm, Newton's column scales), every step
-        self.col_scale = scales(problem)[1]
+        self.col_scale = col_scale  # Newton's column scales (15 N,), for the propagator norms
         self.steps = 0
 
     def _clock(self, name: str, started: float) -> float:
@@ -210,7 +211,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     nodal[0] = problem.prescribed_node()
     info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
     row_scale, col_scale = scales(problem)
-    sweeper = SlabSweep(comm, problem, slabs, threads)
+    sweeper = SlabSweep(comm, problem, slabs, threads, col_scale)
 
     def reduce(value: float) -> float:
         return comm.allreduce(value, op=MPI.MAX)
