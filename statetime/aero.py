@@ -22,6 +22,7 @@ import math
 from dataclasses import dataclass
 from typing import ClassVar
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -228,6 +229,22 @@ class AeroModel:
             loads["dM_dext"] = np.stack([e @ MOMENT_MAP.T for e in extra], axis=-1)
         return Loads(**loads)
 
+    def kernel_inputs(self, c: NDArray, point: dict[str, NDArray] | None = None) -> tuple[NDArray, ...]:
+        """What :func:`loads_at` needs besides the state: f and f' of the coefficient laws at
+        C11 = c (shape c.shape + (3,); zeros when sliding, which does not use them, or when
+        the model is inactive), and the expansion points packed as (..., 20)
+        (:data:`POINT_KEYS`; (1, 20) zeros when not sliding). ``point`` from
+        :meth:`expansion_values`, required when the model slides."""
+        shape = np.shape(c) + (3,)
+        if not self.active:
+            return np.zeros(shape), np.zeros(shape), np.zeros((1, 20))
+        if self.sliding:
+            packed = np.concatenate([np.reshape(point[key], np.shape(point["V"]) + (-1,)) for key in POINT_KEYS],
+                                    axis=-1)  # fmt: skip
+            return np.zeros(shape), np.zeros(shape), np.ascontiguousarray(packed, dtype=float)
+        f, df, _ = self.coefficients(c)
+        return np.ascontiguousarray(f, dtype=float), np.ascontiguousarray(df, dtype=float), np.zeros((1, 20))
+
     def point_evaluator(self) -> PointAero:
         """A plain-float evaluator of this model (see :class:`PointAero`)."""
         return PointAero(self)
@@ -240,6 +257,63 @@ class AeroModel:
         if not self.enabled:
             return np.zeros(np.broadcast(speed, c).shape, dtype=bool)
         return ~((c >= MIN_AXIAL_COSINE) & (speed <= MAX_SPEED))
+
+
+# -- the same loads, compiled, for the state-time kernels (statetime.fem.element): one point at
+# a time inside the element loop. The coefficient law stays :meth:`AeroModel.coefficients`
+# (evaluated with NumPy at the Gauss points and passed in); this is the structure
+# Q = K V^2 f(c) and the sliding expansion, as in :meth:`AeroModel.exact` and
+# :meth:`AeroModel.linearised` (tests/test_physics.py checks the two against each other).
+POINT_KEYS = ("V", "c", "q", "qV", "qc", "qVV", "qVc", "qcc")  # packed expansion point: 2 + 6 x 3 values
+
+
+@numba.njit(cache=True, nogil=True)
+def loads_at(v0, v1, v2, c, f, df, point, e, g, k, sliding, dq, force, moment, df_dv, df_dc, dm_dv, dm_dc, df_dext,
+             dm_dext):  # pragma: no cover  # fmt: skip
+    """D-frame loads and derivatives at Gauss point g of element e, into the output arrays
+    (shapes as in :class:`Loads` without the leading axes). Inputs: the velocity (v0, v1, v2)
+    and C11 = c at the point; f, df (n, G, 3) the coefficient laws and their derivatives at
+    C11 (exact model); point (n, 20) the packed expansion points (:data:`POINT_KEYS`, sliding
+    model); K (3,); ``dq`` (7, 3) workspace. df_dext/dm_dext are written only when sliding.
+    Indices instead of views, and no allocation: this runs at every Gauss point of every
+    element in every Newton step."""
+    speed2 = v0 * v0 + v1 * v1 + v2 * v2
+    # dq rows: 0 q, 1-3 dq/dv, 4 dq/dc, 5 dq/dV_h, 6 dq/dc_h
+    if sliding:
+        speed = np.sqrt(speed2)
+        dv, dc = speed - point[e, 0], c - point[e, 1]
+        inv = 1.0 / max(speed, TINY_SPEED)
+        for i in range(3):
+            q_v, q_c = point[e, 5 + i], point[e, 8 + i]
+            dq[0, i] = point[e, 2 + i] + q_v * dv + q_c * dc
+            dq[1 + i, 0], dq[1 + i, 1], dq[1 + i, 2] = q_v * v0 * inv, q_v * v1 * inv, q_v * v2 * inv
+            dq[4, i] = q_c
+            dq[5, i] = point[e, 11 + i] * dv + point[e, 14 + i] * dc
+            dq[6, i] = point[e, 14 + i] * dv + point[e, 17 + i] * dc
+    else:
+        for i in range(3):
+            kf = k[i] * f[e, g, i]
+            dq[0, i] = kf * speed2
+            dq[1 + i, 0], dq[1 + i, 1], dq[1 + i, 2] = 2.0 * kf * v0, 2.0 * kf * v1, 2.0 * kf * v2
+            dq[4, i] = k[i] * speed2 * df[e, g, i]
+    for i in range(3):
+        force[i], moment[i], df_dc[i], dm_dc[i] = 0.0, 0.0, 0.0, 0.0
+        for j in range(3):
+            force[i] += FORCE_MAP[i, j] * dq[0, j]
+            moment[i] += MOMENT_MAP[i, j] * dq[0, j]
+            df_dc[i] += FORCE_MAP[i, j] * dq[4, j]
+            dm_dc[i] += MOMENT_MAP[i, j] * dq[4, j]
+        for col in range(3):
+            df_dv[i, col], dm_dv[i, col] = 0.0, 0.0
+            for j in range(3):
+                df_dv[i, col] += FORCE_MAP[i, j] * dq[1 + j, col]
+                dm_dv[i, col] += MOMENT_MAP[i, j] * dq[1 + j, col]
+        if sliding:
+            for s in range(2):
+                df_dext[i, s], dm_dext[i, s] = 0.0, 0.0
+                for j in range(3):
+                    df_dext[i, s] += FORCE_MAP[i, j] * dq[5 + s, j]
+                    dm_dext[i, s] += MOMENT_MAP[i, j] * dq[5 + s, j]
 
 
 # [aero] model -> the builder of its model object. A new law (a coefficient table in C11, say)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+import pytest
 from conftest import scenario
 from scipy.integrate import solve_ivp
 
@@ -134,3 +137,30 @@ def test_aero_model_interface():
 
     inactive = AeroModel.from_scenario(scenario("ballistic-pulses"))
     assert not inactive.active and inactive.loads(v, c) is None and not inactive.out_of_range(1e9, -1.0)
+
+
+@pytest.mark.parametrize("sliding", [False, True])
+def test_compiled_loads_match_the_vectorised_model(sliding):
+    """The state-time kernels evaluate the loads compiled, point by point (aero.loads_at);
+    the vectorised AeroModel.loads is the statement they must agree with, derivatives too."""
+    from statetime.aero import loads_at
+
+    model, _ = constants()
+    model = dataclasses.replace(model.scaled(0.8), sliding=sliding)
+    rng = np.random.default_rng(5)
+    n = 40
+    v, c = rng.normal(size=(n, 3)) * 8.0, rng.uniform(0.6, 1.0, size=n)
+    point = model.expansion_values(rng.normal(size=(n, 3)) * 8.0, rng.uniform(0.6, 1.0, size=n)) if sliding else None
+    expected = model.loads(v, c, point)
+    f, df, packed = model.kernel_inputs(c[:, None], point)
+    out = {name: np.zeros((n,) + shape) for name, shape in [("force", (3,)), ("moment", (3,)), ("dF_dv", (3, 3)),
+           ("dF_dc", (3,)), ("dM_dv", (3, 3)), ("dM_dc", (3,)), ("dF_dext", (3, 2)), ("dM_dext", (3, 2))]}  # fmt: skip
+    for e in range(n):
+        loads_at(*v[e], c[e], f, df, packed, e, 0, model.k, sliding, np.zeros((7, 3)),
+                 *(out[name][e] for name in out))  # fmt: skip
+    for name in out:
+        want = getattr(expected, name)
+        if want is None:
+            assert not sliding and name.endswith("ext")
+            continue
+        assert np.allclose(out[name], want, rtol=1e-14, atol=1e-14 * np.abs(want).max()), name

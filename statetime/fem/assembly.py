@@ -23,7 +23,10 @@ from statetime.fem.band import BandSink, Jacobian
 from statetime.fem.element import element_terms
 from statetime.state import C11, NODE_SIZE, C, Q, X
 
-CHUNK_ELEMENTS = 1024  # elements per batch of element Jacobians (bounds temporary memory)
+# elements per batch of element Jacobians: bounds temporary memory, and a batch's blocks
+# (16 KB per element at k = 2) stay in the core's cache between the kernel and the
+# factorisation (type200-3s, one thread: 64: 3.5-4.0 s, 128: 2.9, 256: 2.6, 1024: 2.7-2.9)
+CHUNK_ELEMENTS = 256
 
 
 def resolve_threads(threads: int | None) -> int:
@@ -183,10 +186,10 @@ def element_jacobians(problem, model, nodal, *, elements: slice | None = None, c
 
     def batch(sl: slice):
         fields = element.gauss_fields(problem.tables, model, *element_inputs(problem, nodal, point_elem, sl))
-        je = element.element_jacobian(problem, fields)
+        je, je_ext = element.element_jacobian(problem, fields)
         if sl.stop == n_e:
             je[-1, k] = 0.0
-        out = (sl.start, je, element.expansion_columns(problem, fields))
+        out = (sl.start, je, je_ext)
         return out if then is None else then(*out)
 
     elements = elements or slice(0, n_e)

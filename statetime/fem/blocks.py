@@ -38,15 +38,16 @@ from statetime.state import NODE_SIZE
 
 
 @numba.njit(cache=True, nogil=True)
-def _lu_inplace(a, piv):  # pragma: no cover
-    """LU factorisation with partial pivoting of one small dense block, in place (LAPACK's
-    getrf layout: unit lower L below the diagonal, U on and above; row swaps in ``piv``).
-    Returns False for an exactly singular block."""
-    m = a.shape[0]
-    for col in range(m):
+def _lu_range(a, lo, hi, piv):  # pragma: no cover
+    """LU factorisation with partial pivoting of the diagonal sub-block a[lo:hi, lo:hi], in
+    place (LAPACK's getrf layout: unit lower L below the diagonal, U on and above). Row swaps
+    act on whole rows of ``a`` and are recorded in piv[lo:hi] (absolute row numbers).
+    Returns False for an exactly singular sub-block."""
+    m = a.shape[1]
+    for col in range(lo, hi):
         pivot = col
         best = abs(a[col, col])
-        for row in range(col + 1, m):
+        for row in range(col + 1, hi):
             if abs(a[row, col]) > best:
                 best, pivot = abs(a[row, col]), row
         piv[col] = pivot
@@ -56,113 +57,278 @@ def _lu_inplace(a, piv):  # pragma: no cover
             for j in range(m):
                 a[col, j], a[pivot, j] = a[pivot, j], a[col, j]
         inv = 1.0 / a[col, col]
-        for row in range(col + 1, m):
+        for row in range(col + 1, hi):
             f = a[row, col] * inv
             a[row, col] = f
-            for j in range(col + 1, m):
+            for j in range(col + 1, hi):
                 a[row, j] -= f * a[col, j]
     return True
 
 
 @numba.njit(cache=True, nogil=True)
-def factor_blocks(a, piv, ok):  # pragma: no cover
-    """Factor every block a[e] (n, m, m) in place; pivots into piv (n, m); ok[e] False for
-    an exactly singular block. Releases the GIL: runs beside the kernels in other threads."""
-    for e in range(a.shape[0]):
-        ok[e] = _lu_inplace(a[e], piv[e])
+def _lu_apply(a, lo, hi, piv, x, swaps):  # pragma: no cover
+    """x[lo:hi] <- (L U)^-1 x[lo:hi] for a sub-block factored by :func:`_lu_range`, after its
+    row swaps when ``swaps``."""
+    if swaps:
+        for i in range(lo, hi):
+            p = piv[i]
+            if p != i:
+                x[i], x[p] = x[p], x[i]
+    for i in range(lo, hi):
+        acc = x[i]
+        for j in range(lo, i):
+            acc -= a[i, j] * x[j]
+        x[i] = acc
+    for i in range(hi - 1, lo - 1, -1):
+        acc = x[i]
+        for j in range(i + 1, hi):
+            acc -= a[i, j] * x[j]
+        x[i] = acc / a[i, i]
+
+
+def elimination_order(order: int) -> NDArray:
+    """The order in which a diagonal block's unknowns are eliminated, (15 k,) int: the
+    entries C[1, :], C[2, :], C[0, :] of every node (three blocks of 3 k), then x and q
+    (the last 6 k).
+
+    The Poisson rows of C[i, :] involve only C[i, :] and q (C' - C [q' x], row by row), so
+    in this order the block is
+
+        [ D_1  0    0    G_1 ]      D_i (3k x 3k): Poisson rows of C[i, :] on C[i, :]
+        [ 0    D_2  0    G_2 ]      G_i: the same rows on (x, q) (zero on x)
+        [ 0    0    D_0  G_0 ]      F_i: Newton and Euler rows on C[i, :]
+        [ F_1  F_2  F_0  A   ]      A (6k x 6k): on (x, q)
+
+    and :func:`_condense` eliminates the three D_i (each with partial pivoting) and then the
+    Schur complement S = A - sum F_i D_i^-1 G_i (with partial pivoting): about 3,000 flops
+    for k = 2 against 18,000 for a dense LU of the 30 x 30 block."""
+    fields = [np.arange(9, 12), np.arange(12, 15), np.arange(6, 9), np.arange(0, 6)]
+    nodes = NODE_SIZE * np.arange(order)
+    return np.concatenate([(nodes[:, None] + f[None, :]).ravel() for f in fields]).astype(np.int64)
 
 
 @numba.njit(cache=True, nogil=True)
-def _lu_solve(lu, piv, b):  # pragma: no cover
-    """x with (P L U) x = b for a block factored by :func:`_lu_inplace`."""
-    m = b.shape[0]
-    x = b.copy()
-    for i in range(m):
+def _condense(a, piv):  # pragma: no cover
+    """Factor an ordered block (:func:`elimination_order`) in place: LU of each D_i over its
+    rows, W_i = D_i^-1 G_i where G_i was, F_i kept, LU of S where A was. False if singular."""
+    m = a.shape[0]
+    nc = m // 5  # 3 k
+    s0 = 3 * nc
+    for blk in range(3):
+        lo, hi = blk * nc, (blk + 1) * nc
+        if not _lu_range(a, lo, hi, piv):
+            return False
+        # W = U^-1 L^-1 G (G's rows were swapped with the rows of D), row by row so that the
+        # inner loops run along contiguous rows
+        for i in range(lo, hi):
+            for t in range(lo, i):
+                f = a[i, t]
+                for j in range(s0, m):
+                    a[i, j] -= f * a[t, j]
+        for i in range(hi - 1, lo - 1, -1):
+            for t in range(i + 1, hi):
+                f = a[i, t]
+                for j in range(s0, m):
+                    a[i, j] -= f * a[t, j]
+            inv = 1.0 / a[i, i]
+            for j in range(s0, m):
+                a[i, j] *= inv
+    for r in range(s0, m):  # S = A - F W
+        for t in range(s0):
+            f = a[r, t]
+            if f != 0.0:  # F is sparse by structure: each Newton row sees one C[i, :], Euler rows C11
+                for j in range(s0, m):
+                    a[r, j] -= f * a[t, j]
+    return _lu_range(a, s0, m, piv)
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_condensed(a, piv, x):  # pragma: no cover
+    """x <- A^-1 x (ordered, (m,)) for a block factored by :func:`_condense`."""
+    m = x.shape[0]
+    nc = m // 5
+    s0 = 3 * nc
+    for blk in range(3):  # y_i = D_i^-1 r_i
+        _lu_apply(a, blk * nc, (blk + 1) * nc, piv, x, True)
+    for i in range(s0, m):  # S's row swaps moved F's rows too: z = P^T r - F' y
         p = piv[i]
         if p != i:
             x[i], x[p] = x[p], x[i]
-    for i in range(m):
-        acc = x[i]
-        for j in range(i):
-            acc -= lu[i, j] * x[j]
-        x[i] = acc
-    for i in range(m - 1, -1, -1):
-        acc = x[i]
-        for j in range(i + 1, m):
-            acc -= lu[i, j] * x[j]
-        x[i] = acc / lu[i, i]
-    return x
+    for r in range(s0, m):
+        acc = x[r]
+        for t in range(s0):
+            acc -= a[r, t] * x[t]
+        x[r] = acc
+    _lu_apply(a, s0, m, piv, x, False)
+    for t in range(s0):  # C_i = y_i - W_i (x, q)
+        acc = x[t]
+        for j in range(s0, m):
+            acc -= a[t, j] * x[j]
+        x[t] = acc
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(
-    lu, piv, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
-):  # pragma: no cover
-    """Block forward substitution over one chunk (compiled; arrays as in :class:`BlockSweep`).
+def factor_blocks(a, piv, ok):  # pragma: no cover
+    """Factor every ordered block a[e] (n, m, m) in place (:func:`_condense`); pivots into
+    piv (n, m); ok[e] False for an exactly singular block. Releases the GIL: runs beside the
+    kernels in other threads."""
+    for e in range(a.shape[0]):
+        ok[e] = _condense(a[e], piv[e])
 
-    ``lu``/``piv``: the factored diagonal blocks; ``a_first`` the unfactored blocks of the
-    elements that open a sliding interval (their block gains E S first; zeros elsewhere).
-    ``state`` (m,) is U_{lo-1} on entry and U_{hi-1} on exit; ``last_node`` (15,) the last
-    node of U_{lo-2} likewise; ``s_values`` (P + 1, 2) the expansion-point increments of the
-    intervals, filled as their first elements are solved. Returns the solution (n, m), or
-    raises ZeroDivisionError for a singular block.
-    """
-    n, m = rhs.shape
-    out = np.empty((n, m))
-    work_piv = np.empty(m, dtype=piv.dtype)
-    for e in range(n):
-        j = interval[e]
-        rhs_e = rhs[e] - b[e] @ state
-        rhs_e[:NODE_SIZE] -= c[e] @ last_node
-        if first[e]:  # first element of interval j >= 1: s_j depends on U_e itself
-            a_e = a_first[e] + e_own[e] @ s_own[j]
-            if not _lu_inplace(a_e, work_piv):
-                raise ZeroDivisionError("singular diagonal block")
-            rhs_e -= e_own[e] @ (s_last[j] @ state[m - NODE_SIZE :])
-            rhs_e[:NODE_SIZE] -= e_prev[e] @ s_values[j - 1]  # the pulse node's row: interval j - 1
-            x = _lu_solve(a_e, work_piv, rhs_e)
-            s_values[j] = s_own[j] @ x + s_last[j] @ state[m - NODE_SIZE :]
-        else:
-            rhs_e -= e_own[e] @ s_values[j]
-            rhs_e[:NODE_SIZE] -= e_prev[e] @ s_values[j]
-            x = _lu_solve(lu[e], piv[e], rhs_e)
-        last_node[:] = state[m - NODE_SIZE :]
-        state[:] = x
-        out[e] = x
+
+@numba.njit(cache=True, nogil=True)
+def _first_block(a_first, e_own, s_own, order, piv):  # pragma: no cover
+    """The factored block of an element that opens a sliding interval: A + E S (ordered;
+    E S touches the Newton and Euler rows on x and C11 only, so the structure holds)."""
+    m = a_first.shape[0]
+    a = a_first.copy()
+    for i in range(m):
+        for jj in range(m):
+            a[i, jj] += e_own[order[i], 0] * s_own[0, order[jj]] + e_own[order[i], 1] * s_own[1, order[jj]]
+    if not _condense(a, piv):
+        raise ZeroDivisionError("singular diagonal block")
+    return a
+
+
+@numba.njit(cache=True, nogil=True)
+def _lu_solve_ordered(lu, piv, order, x, work):  # pragma: no cover
+    """Overwrite x (m,) with the solution for a block factored by :func:`factor_blocks`."""
+    m = x.shape[0]
+    for i in range(m):
+        work[i] = x[order[i]]
+    _solve_condensed(lu, piv, work)
+    for i in range(m):
+        x[order[i]] = work[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _solve_ordered_columns(lu, piv, order, b):  # pragma: no cover
+    """X (m, R) with A X = B for a block factored by :func:`factor_blocks`."""
+    m, r = b.shape
+    out = np.empty((m, r))
+    x, work = np.empty(m), np.empty(m)
+    for col in range(r):
+        for i in range(m):
+            x[i] = b[i, col]
+        _lu_solve_ordered(lu, piv, order, x, work)
+        for i in range(m):
+            out[i, col] = x[i]
     return out
 
 
 @numba.njit(cache=True, nogil=True)
-def _lu_solve_columns(lu, piv, b):  # pragma: no cover
-    """X with (P L U) X = B for many columns, B (m, R)."""
-    m, r = b.shape
-    x = b.copy()
-    for i in range(m):
-        p = piv[i]
-        if p != i:
-            for col in range(r):
-                x[i, col], x[p, col] = x[p, col], x[i, col]
-    for i in range(m):
-        for j in range(i):
-            f = lu[i, j]
-            if f != 0.0:
-                for col in range(r):
-                    x[i, col] -= f * x[j, col]
-    for i in range(m - 1, -1, -1):
-        for j in range(i + 1, m):
-            f = lu[i, j]
-            if f != 0.0:
-                for col in range(r):
-                    x[i, col] -= f * x[j, col]
-        inv = 1.0 / lu[i, i]
-        for col in range(r):
-            x[i, col] *= inv
-    return x
+def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # pragma: no cover
+    """Element Jacobians je (n, k+1, 15, k+1, 15) -> the blocks A (n, m, m; rows and columns
+    in the elimination order: A[position[i], position[j]] = A_e[i, j]), B (n, m, m), C (n, 15, 15)
+    of groups lo .. lo + n - 1 (module docstring; element lo - 1's slot-k rows are joined
+    later), and the sliding columns je_ext (n, k+1, 15, 2) -> E_own (n, m, 2), E_prev
+    (n, 15, 2) (zero in interval 0, which expands about the fixed initial state). Every
+    output entry is written."""
+    n, k1 = je.shape[0], je.shape[1]
+    k = k1 - 1
+    for e in range(n):
+        b[e] = 0.0
+        c[e] = 0.0
+        for sa in range(k):
+            for i in range(NODE_SIZE):
+                row = sa * NODE_SIZE + i
+                for sb in range(1, k1):
+                    for j in range(NODE_SIZE):
+                        a[e, position[row], position[(sb - 1) * NODE_SIZE + j]] = je[e, sa, i, sb, j]
+                for j in range(NODE_SIZE):
+                    b[e, row, (k - 1) * NODE_SIZE + j] = je[e, sa, i, 0, j]
+        if e > 0:  # element e - 1's last test row is group e's first node row
+            for i in range(NODE_SIZE):
+                for sb in range(1, k1):
+                    for j in range(NODE_SIZE):
+                        b[e, i, (sb - 1) * NODE_SIZE + j] += je[e - 1, k, i, sb, j]
+                for j in range(NODE_SIZE):
+                    c[e, i, j] = je[e - 1, k, i, 0, j]
+        e_own[e] = 0.0
+        e_prev[e] = 0.0
+        if has_ext:
+            if interval[e] > 0:
+                for sa in range(k):
+                    for i in range(NODE_SIZE):
+                        for s in range(2):
+                            e_own[e, sa * NODE_SIZE + i, s] = je_ext[e, sa, i, s]
+            if e > 0 and interval[e - 1] > 0:
+                for i in range(NODE_SIZE):
+                    for s in range(2):
+                        e_prev[e, i, s] = je_ext[e - 1, k, i, s]
+
+
+@numba.njit(cache=True, nogil=True)
+def _sweep(
+    lu, piv, order, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
+):  # pragma: no cover
+    """Block forward substitution over one chunk (compiled; arrays as in :class:`BlockSweep`).
+
+    ``lu``/``piv``: the factored diagonal blocks (:func:`factor_blocks`; ``order`` their
+    elimination order); ``a_first`` the unfactored (ordered) blocks of the elements that open
+    a sliding interval, in time order (their block gains E S first).
+    ``state`` (m,) is U_{lo-1} on entry and U_{hi-1} on exit; ``last_node`` (15,) the last
+    node of U_{lo-2} likewise; ``s_values`` (P + 1, 2) the expansion-point increments of the
+    intervals, filled as their first elements are solved. Returns the solution (n, m), or
+    raises ZeroDivisionError for a singular block. Written as loops into the solution rows:
+    no temporary per element (the recurrence runs once per element and Newton step).
+    """
+    n, m = rhs.shape
+    out = np.empty((n, m))
+    work_piv = np.empty(m, dtype=piv.dtype)
+    work = np.empty(m)
+    s_tail = np.empty(2)
+    opened = 0  # intervals opened so far in this chunk: index into a_first
+    tail = m - NODE_SIZE
+    for e in range(n):
+        j = interval[e]
+        x = out[e]
+        for i in range(m):  # r_e - B_e U_{e-1}
+            acc = rhs[e, i]
+            for col in range(m):
+                acc -= b[e, i, col] * state[col]
+            x[i] = acc
+        for i in range(NODE_SIZE):  # - C_e (last node of U_{e-2}), slot-0 rows only
+            acc = 0.0
+            for col in range(NODE_SIZE):
+                acc += c[e, i, col] * last_node[col]
+            x[i] -= acc
+        if first[e]:  # first element of interval j >= 1: s_j depends on U_e itself
+            a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv)
+            opened += 1
+            for r in range(2):
+                acc = 0.0
+                for col in range(NODE_SIZE):
+                    acc += s_last[j, r, col] * state[tail + col]
+                s_tail[r] = acc
+            for i in range(m):
+                x[i] -= e_own[e, i, 0] * s_tail[0] + e_own[e, i, 1] * s_tail[1]
+            for i in range(NODE_SIZE):  # the pulse node's row: interval j - 1
+                x[i] -= e_prev[e, i, 0] * s_values[j - 1, 0] + e_prev[e, i, 1] * s_values[j - 1, 1]
+            _lu_solve_ordered(a_e, work_piv, order, x, work)
+            for r in range(2):
+                acc = s_tail[r]
+                for col in range(m):
+                    acc += s_own[j, r, col] * x[col]
+                s_values[j, r] = acc
+        else:
+            s0, s1 = s_values[j, 0], s_values[j, 1]
+            if s0 != 0.0 or s1 != 0.0:
+                for i in range(m):
+                    x[i] -= e_own[e, i, 0] * s0 + e_own[e, i, 1] * s1
+                for i in range(NODE_SIZE):
+                    x[i] -= e_prev[e, i, 0] * s0 + e_prev[e, i, 1] * s1
+            _lu_solve_ordered(lu[e], piv[e], order, x, work)
+        for col in range(NODE_SIZE):
+            last_node[col] = state[tail + col]
+        for col in range(m):
+            state[col] = x[col]
+    return out
 
 
 @numba.njit(cache=True, nogil=True)
 def _sweep_columns(
-    lu, piv, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
+    lu, piv, order, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
 ):  # pragma: no cover
     """The recurrence of :func:`_sweep` carried for R columns at once, without keeping the
     solution: ``state`` (m, R), ``last_node`` (15, R) and ``s_values`` (P + 1, 2, R) are
@@ -171,6 +337,7 @@ def _sweep_columns(
     n, m = rhs.shape
     r = state.shape[1]
     work_piv = np.empty(m, dtype=piv.dtype)
+    opened = 0  # intervals opened so far in this chunk: index into a_first
     for e in range(n):
         j = interval[e]
         rhs_e = -(b[e] @ state)
@@ -178,18 +345,17 @@ def _sweep_columns(
         rhs_e[:NODE_SIZE] -= c[e] @ last_node
         tail = np.ascontiguousarray(state[m - NODE_SIZE :])
         if first[e]:
-            a_e = a_first[e] + e_own[e] @ s_own[j]
-            if not _lu_inplace(a_e, work_piv):
-                raise ZeroDivisionError("singular diagonal block")
+            a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv)
+            opened += 1
             rhs_e -= e_own[e] @ (s_last[j] @ tail)
             rhs_e[:NODE_SIZE] -= e_prev[e] @ np.ascontiguousarray(s_values[j - 1])
-            x = _lu_solve_columns(a_e, work_piv, rhs_e)
+            x = _solve_ordered_columns(a_e, work_piv, order, rhs_e)
             s_values[j] = s_own[j] @ x + s_last[j] @ tail
         else:
             sj = np.ascontiguousarray(s_values[j])
             rhs_e -= e_own[e] @ sj
             rhs_e[:NODE_SIZE] -= e_prev[e] @ sj
-            x = _lu_solve_columns(lu[e], piv[e], rhs_e)
+            x = _solve_ordered_columns(lu[e], piv[e], order, rhs_e)
         last_node[:] = tail
         state[:] = x
     return r
@@ -212,6 +378,8 @@ class BlockSweep:
                  s_rows=None) -> None:  # fmt: skip
         self.k, self.n_elements = order, n_elements
         self.m = NODE_SIZE * order
+        self.order = elimination_order(order)  # ordered index -> natural index
+        self.position = np.argsort(self.order)  # natural index -> ordered index
         self.interval = np.ascontiguousarray(element_interval, dtype=np.int64)
         is_first = np.zeros(n_elements, dtype=np.bool_)
         is_first[interval_first_element[1:]] = True
@@ -240,30 +408,21 @@ class BlockSweep:
         k, m = self.k, self.m
         n = je.shape[0]
         hi = lo + n
-        a = np.ascontiguousarray(je[:, :k, :, 1:, :].reshape(n, m, m))
-        b = np.zeros((n, k, NODE_SIZE, k, NODE_SIZE))
-        b[:, :, :, k - 1, :] = je[:, :k, :, 0, :]
-        c = np.zeros((n, NODE_SIZE, NODE_SIZE))
-        b[1:, 0] += je[:-1, k, :, 1:, :]
-        c[1:] = je[:-1, k, :, 0, :]
-        e_own = np.zeros((n, m, 2))
-        e_prev = np.zeros((n, NODE_SIZE, 2))
-        if je_ext is not None:
-            e_own[:] = je_ext[:, :k].reshape(n, m, 2)
-            e_prev[1:] = je_ext[:-1, k]
-            e_own[self.interval[lo:hi] == 0] = 0.0  # interval 0 expands about the fixed initial state
-            e_prev[1:][self.interval[lo : hi - 1] == 0] = 0.0
+        a, b = np.empty((n, m, m)), np.empty((n, m, m))
+        c, e_own, e_prev = np.empty((n, NODE_SIZE, NODE_SIZE)), np.empty((n, m, 2)), np.empty((n, NODE_SIZE, 2))
+        has_ext = je_ext is not None
+        _split(je, je_ext if has_ext else np.zeros((1, 1, 1, 1)), has_ext, self.interval[lo:hi], self.position, a, b,
+               c, e_own, e_prev)  # fmt: skip
         first = self.first[lo:hi]
-        self._add_pending(lo, hi, a, b.reshape(n, m, m))
-        a_first = np.zeros((n, m, m))
-        a_first[first] = a[first]
+        self._add_pending(lo, hi, a, b)
+        a_first = a[first]  # a copy, before factoring: one block per interval opened in this chunk
         piv = np.empty((n, m), dtype=np.int64)
         ok = np.empty(n, dtype=np.bool_)
         factor_blocks(a, piv, ok)
         if not np.all(ok | first):
             raise ZeroDivisionError("singular diagonal block")
         tail = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
-        return {"lo": lo, "lu": a, "piv": piv, "a_first": a_first, "b": b.reshape(n, m, m), "c": c,
+        return {"lo": lo, "lu": a, "piv": piv, "a_first": a_first, "b": b, "c": c,
                 "e_own": e_own, "e_prev": e_prev, "tail": tail}  # fmt: skip
 
     def join(self, chunk: dict) -> dict:
@@ -289,9 +448,9 @@ class BlockSweep:
         lo = chunk["lo"]
         hi = lo + len(rhs)
         self.join(chunk)
-        return _sweep(chunk["lu"], chunk["piv"], chunk["a_first"], chunk["b"], chunk["c"], np.ascontiguousarray(rhs),
-                      chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own, self.s_last,
-                      self.interval[lo:hi], self.state, self.last_node, self.s_values)  # fmt: skip
+        return _sweep(chunk["lu"], chunk["piv"], self.order, chunk["a_first"], chunk["b"], chunk["c"],
+                      np.ascontiguousarray(rhs), chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own,
+                      self.s_last, self.interval[lo:hi], self.state, self.last_node, self.s_values)  # fmt: skip
 
     def sweep_columns(self, chunk: dict, rhs: NDArray, state: NDArray, last_node: NDArray, s_values: NDArray) -> None:
         """The recurrence over a prepared chunk for many columns (:func:`_sweep_columns`):
@@ -299,12 +458,12 @@ class BlockSweep:
         lo = chunk["lo"]
         hi = lo + len(rhs)
         self.join(chunk)
-        _sweep_columns(chunk["lu"], chunk["piv"], chunk["a_first"], chunk["b"], chunk["c"], np.ascontiguousarray(rhs),
-                       chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own, self.s_last,
-                       self.interval[lo:hi], state, last_node, s_values)  # fmt: skip
+        _sweep_columns(chunk["lu"], chunk["piv"], self.order, chunk["a_first"], chunk["b"], chunk["c"],
+                       np.ascontiguousarray(rhs), chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own,
+                       self.s_last, self.interval[lo:hi], state, last_node, s_values)  # fmt: skip
 
     def _add_pending(self, lo: int, hi: int, a: NDArray, b: NDArray) -> None:
-        """Add the single entries whose rows fall in groups lo .. hi - 1 into A or B (reads
+        """Add the single entries whose rows fall in groups lo .. hi - 1 into A (ordered) or B (reads
         the entries only: chunks may be prepared in parallel)."""
         m = self.m
         for rows, cols, values in self.pending:
@@ -313,5 +472,5 @@ class BlockSweep:
             own, prev = here & (col_group == group), here & (col_group == group - 1)
             if np.any(here & ~(own | prev)):
                 raise ValueError("an entry outside the diagonal and first sub-diagonal blocks")
-            np.add.at(a, (group[own] - lo, rows[own] % m, cols[own] % m), values[own])
+            np.add.at(a, (group[own] - lo, self.position[rows[own] % m], self.position[cols[own] % m]), values[own])
             np.add.at(b, (group[prev] - lo, rows[prev] % m, cols[prev] % m), values[prev])
