@@ -13,7 +13,7 @@ warm_up(scenario)
 reference = get_solver("scipy").solve(scenario, rtol=1e-13, throw=True)
 print(f"reference SciPy rtol 1e-13: {reference.info['wall_time_s']:.1f} s", flush=True)
 RUNS = [("statetime", {"strategy": "sweep"}), ("statetime", {"strategy": "newton"})]
-RUNS += [("scipy", {"rtol": r}) for r in (1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)]
+RUNS += [("scipy", {"rtol": r}) for r in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)]
 RUNS += [
     ("exudyn", {"integrator": "RK44", "step": 1e-4}),
     ("exudyn", {"integrator": "DOPRI5", "step": 1e-3, "rtol": 1e-8}),

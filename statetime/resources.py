@@ -10,6 +10,8 @@ project's runs, rounded up; they are estimates, meant to stop a run that needs 6
 
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import os
 from dataclasses import dataclass
 
@@ -83,3 +85,24 @@ def check(scenario, solver: str, demands: list[Demand], memory: float | None = N
 
 def _gib(nbytes: float) -> str:
     return f"{nbytes / 2**30:.3g} GiB" if nbytes < 2**30 * 1e6 else f"{nbytes / 2**30:.2e} GiB"
+
+
+# glibc's mallopt parameters, and the values the state-time solver sets (keep_freed_memory)
+M_TRIM_THRESHOLD, M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD = 32 * 2**20  # the largest glibc accepts on 64-bit; a 256-element chunk's arrays are 1-8 MB
+TRIM_THRESHOLD = 2**31
+
+
+def keep_freed_memory() -> bool:
+    """Ask the C allocator (glibc) to keep freed blocks for reuse instead of returning them
+    to the system: the state-time solver allocates and frees the same few-MB arrays (a
+    chunk's element Jacobians and blocks) thousands of times, and by default each one above
+    glibc's mmap threshold is a fresh mapping whose pages fault on first touch. Measured on
+    the type200-15s march: 8.7 s -> 7.6 s; the peak resident memory is unchanged (the blocks
+    are reused, not added). Returns False where there is no glibc (nothing is changed)."""
+    try:
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
+        mallopt = libc.mallopt
+    except (OSError, AttributeError):
+        return False
+    return bool(mallopt(M_MMAP_THRESHOLD, MMAP_THRESHOLD)) and bool(mallopt(M_TRIM_THRESHOLD, TRIM_THRESHOLD))

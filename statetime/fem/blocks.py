@@ -388,16 +388,24 @@ class BlockSweep:
         if s_rows is None:
             s_rows = (np.zeros((p1, 2, self.m)), np.zeros((p1, 2, NODE_SIZE)))
         self.s_own, self.s_last = (np.ascontiguousarray(s) for s in s_rows)
-        self.state = np.zeros(self.m)  # U_{-1}: node 0 is prescribed, its increment is zero
-        self.last_node = np.zeros(NODE_SIZE)
         self.s_values = np.zeros((p1, 2))
+        self.restart()
         self.carry = None  # element lo-1's slot-k rows: (je (15, k+1, 15), je_ext (15, 2) or None)
         self.pending: list[tuple[NDArray, NDArray, NDArray]] = []  # single entries (impulse terms)
+
+    def restart(self) -> None:
+        """Zero the recurrence state, to sweep the same (joined) chunks again for another
+        right-hand side."""
+        self.state = np.zeros(self.m)  # U_{-1}: node 0 is prescribed, its increment is zero
+        self.last_node = np.zeros(NODE_SIZE)
+        self.s_values[:] = 0.0
 
     def add_entries(self, rows: NDArray, cols: NDArray, values: NDArray) -> None:
         """Single entries in global (row, column) indices; added when their chunk is prepared.
         Call before preparing any chunk."""
-        self.pending.append((np.ravel(rows), np.ravel(cols), np.ravel(values)))
+        rows, cols, values = np.ravel(rows), np.ravel(cols), np.ravel(values)
+        by_row = np.argsort(rows, kind="stable")  # sorted, so that each chunk finds its own by bisection
+        self.pending.append((rows[by_row], cols[by_row], values[by_row]))
 
     def prepare(self, lo: int, je: NDArray, je_ext: NDArray | None) -> dict:
         """Blocks of groups lo .. lo + n - 1 from their element Jacobians ``je``
@@ -467,6 +475,10 @@ class BlockSweep:
         the entries only: chunks may be prepared in parallel)."""
         m = self.m
         for rows, cols, values in self.pending:
+            inside = slice(*np.searchsorted(rows, [lo * m, hi * m]))
+            rows, cols, values = rows[inside], cols[inside], values[inside]
+            if not len(rows):
+                continue
             group, col_group = rows // m, cols // m
             here = (group >= lo) & (group < hi)
             own, prev = here & (col_group == group), here & (col_group == group - 1)

@@ -202,34 +202,55 @@ class BlockSweepSolver(_Counting):
         model = problem.aero(scale)
         return self.sweep_range(problem, model, assembly.nodal_values(problem, u), rhs, threads=threads)
 
-    def sweep_range(self, problem, model, nodal, rhs, *, elements: slice | None = None, threads: int | None = None):
+    def sweep_range(self, problem, model, nodal, rhs, *, elements: slice | None = None, threads: int | None = None,
+                    keep: bool = False):  # fmt: skip
         """x with J x = rhs over the groups of ``elements`` (default all), the unknowns of
-        earlier groups held fixed (the march solves one window of groups at a time)."""
+        earlier groups held fixed (the march solves one window of groups at a time). With
+        ``keep`` the prepared (factored) chunks are kept, for :meth:`resweep` with other
+        right-hand sides (a window's modified Newton steps); else they are streamed."""
         mesh = problem.mesh
         elements = elements or slice(0, mesh.n_elements)
         sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
                            s_rows=_sliding_rows(problem, model, nodal))  # fmt: skip
         assembly.impulse_jacobian(problem, sweep)
-        m = NODE_SIZE * mesh.order
-        groups = np.asarray(rhs, dtype=float).reshape(elements.stop - elements.start, m)
-        out = np.empty_like(groups)
         workers = assembly.resolve_threads(threads)
         size = min(assembly.CHUNK_ELEMENTS, -(-(elements.stop - elements.start) // workers))  # every worker busy
         chunks = assembly.element_jacobians(problem, model, nodal, elements=elements, chunk=max(size, 1),
                                             threads=threads, then=sweep.prepare)  # fmt: skip
+        kept = [] if keep else None
+        out = self._sweep_chunks(sweep, chunks, rhs, elements, kept)
+        self.factorizations += 1
+        if keep:
+            self.kept = (sweep, kept, elements)
+        return out
+
+    def resweep(self, rhs):
+        """x with the kept Jacobian (:meth:`sweep_range` with ``keep``) for another ``rhs``."""
+        sweep, chunks, elements = self.kept
+        sweep.restart()
+        return self._sweep_chunks(sweep, iter(chunks), rhs, elements, None)
+
+    def release(self) -> None:
+        self.__dict__.pop("kept", None)
+
+    def _sweep_chunks(self, sweep, chunks, rhs, elements: slice, kept: list | None):
+        m = sweep.m
+        groups = np.asarray(rhs, dtype=float).reshape(elements.stop - elements.start, m)
+        out = np.empty_like(groups)
         try:
             while True:
                 with self._clock("assembly"):
                     chunk = next(chunks, None)
                 if chunk is None:
                     break
+                if kept is not None:
+                    kept.append(chunk)
                 lo, n = chunk["lo"] - elements.start, len(chunk["lu"])
                 with self._clock("solve"):
                     out[lo : lo + n] = sweep.sweep(chunk, groups[lo : lo + n])
         except ZeroDivisionError:
             raise SolverError("block sweep: a diagonal block of the Jacobian is singular; try linear_solver = "
                               "'direct'") from None  # fmt: skip
-        self.factorizations += 1
         self.solves += 1
         return out.ravel()
 

@@ -27,7 +27,8 @@ from statetime.fem.newton import StageRecord, newton_solve, scales
 from statetime.state import NODE_SIZE, C, Q, X
 
 # Windows smaller than this are assembled on one thread: a pool per Newton step of a
-# 192-element window cost more than it saved (type200-3s sweep: 3.8 s on one thread, 4.5 s on two).
+# 360-element window costs more than it saves (type200-15s march with the compiled kernel:
+# 7.6 s on one thread, 8.5 s on two; with the NumPy kernel, type200-3s: 3.8 s against 4.5 s).
 MIN_THREADED_WINDOW = 2 * assembly.CHUNK_ELEMENTS
 
 
@@ -95,11 +96,15 @@ class Window:
         return rows.ravel()
 
     def step(self, u: NDArray, rhs: NDArray, refactor: bool) -> NDArray:
-        """x with J_window(u) x = rhs: the block sweep over the window's elements."""
+        """x with J_window(u) x = rhs: the block sweep over the window's elements. Without
+        ``refactor`` the window's last factored Jacobian is swept again (modified Newton: a
+        window's blocks are a few MB, and a sweep costs a fifth of building them)."""
+        if not refactor and getattr(self.linear, "kept", None) is not None:
+            return self.linear.resweep(rhs)
         self.set(u)
         threads = self.threads if self.hi - self.lo >= MIN_THREADED_WINDOW else 1
         return self.linear.sweep_range(self.problem, self.model, self.nodal, rhs, elements=slice(self.lo, self.hi),
-                                       threads=threads)  # fmt: skip
+                                       threads=threads, keep=True)  # fmt: skip
 
     def end_state(self) -> tuple[NDArray, ...]:
         """x, v-, q, omega-, C at the window's last node (rates recovered, pre-pulse)."""
@@ -141,7 +146,8 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
 
         u = newton_solve(window.residual, window.step, window.get(), row_scale=window.row_scale,
                          col_scale=window.col_scale, tol=tol, max_iter=max_iter, record=record,
-                         polish=True, spend=spend)  # fmt: skip
+                         reuse=True, polish=True, spend=spend)  # fmt: skip
+        window.linear.release()
         window.set(u)
         iterations.append(record.iterations)
         worst = max(worst, record.residuals[-1])

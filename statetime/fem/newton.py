@@ -149,7 +149,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
 
     while wanted():
         polishing = res <= tol
-        du = -step(u, r, refactor)
+        du = -step(u, r, refactor or polishing)  # the polishing step is a full Newton step: quadratic
         record.iterations += 1
         r_new = residual(u + du)
         res_new = scaled(r_new)

@@ -76,6 +76,7 @@ class StateTimeSolver(Solver):
                 "aero_linearization": run.scenario.aero.linearization}  # fmt: skip
 
     def _solve(self, run: Run, info: dict) -> States:
+        resources.keep_freed_memory()
         threads = run.options.get("threads")
         started = time.perf_counter()
         noise = (run.options.get("guess_noise", 0.0), run.options.get("guess_seed"))
