@@ -200,7 +200,9 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False) -> pd.Dat
 
 def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:
     """Wall time and traced peak memory against the element count (newton and sweep), and
-    the least-squares exponent of wall time in the element count per strategy."""
+    the least-squares exponent of wall time in the element count per strategy (over every
+    solve that converged, whether or not the checks found its mesh fine enough: the study
+    measures cost; the status column says which meshes resolve the flight)."""
     base = scenario.statetime.elements_per_interval
     levels = levels or sorted({max(1, base // f) for f in ((2, 1) if quick else (120, 36, 12, 4, 1))})
     rows = []
@@ -225,7 +227,8 @@ def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:
     frame = pd.DataFrame(rows)
     frame["exponent"] = np.nan
     for _strategy, part in frame.groupby("strategy"):
-        ok = part[part["status"] == "converged"]
+        # cost is what is fitted: a mesh the checks flag as too coarse (unresolved) did all its work
+        ok = part[part["status"].isin(["converged", "unresolved"])]
         if len(ok) >= 2:
             slope = np.polyfit(np.log(ok["elements"].astype(float)), np.log(ok["wall_s"]), 1)[0]
             frame.loc[part.index, "exponent"] = round(float(slope), 3)

@@ -202,17 +202,67 @@ def _lu_solve_ordered(lu, piv, order, x, work):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
+def _lu_apply_columns(a, lo, hi, piv, x, swaps):  # pragma: no cover
+    """:func:`_lu_apply` for many columns, x (m, R): row operations along contiguous rows."""
+    r = x.shape[1]
+    if swaps:
+        for i in range(lo, hi):
+            p = piv[i]
+            if p != i:
+                for col in range(r):
+                    x[i, col], x[p, col] = x[p, col], x[i, col]
+    for i in range(lo, hi):
+        for j in range(lo, i):
+            f = a[i, j]
+            if f != 0.0:
+                for col in range(r):
+                    x[i, col] -= f * x[j, col]
+    for i in range(hi - 1, lo - 1, -1):
+        for j in range(i + 1, hi):
+            f = a[i, j]
+            if f != 0.0:
+                for col in range(r):
+                    x[i, col] -= f * x[j, col]
+        inv = 1.0 / a[i, i]
+        for col in range(r):
+            x[i, col] *= inv
+
+
+@numba.njit(cache=True, nogil=True)
 def _solve_ordered_columns(lu, piv, order, b):  # pragma: no cover
-    """X (m, R) with A X = B for a block factored by :func:`factor_blocks`."""
+    """X (m, R) with A X = B for a block factored by :func:`factor_blocks` (the steps of
+    :func:`_solve_condensed`, each carried along the R columns)."""
     m, r = b.shape
+    nc = m // 5
+    s0 = 3 * nc
+    x = np.empty((m, r))
+    for i in range(m):
+        for col in range(r):
+            x[i, col] = b[order[i], col]
+    for blk in range(3):
+        _lu_apply_columns(lu, blk * nc, (blk + 1) * nc, piv, x, True)
+    for i in range(s0, m):
+        p = piv[i]
+        if p != i:
+            for col in range(r):
+                x[i, col], x[p, col] = x[p, col], x[i, col]
+    for row in range(s0, m):
+        for t in range(s0):
+            f = lu[row, t]
+            if f != 0.0:
+                for col in range(r):
+                    x[row, col] -= f * x[t, col]
+    _lu_apply_columns(lu, s0, m, piv, x, False)
+    for t in range(s0):
+        for j in range(s0, m):
+            f = lu[t, j]
+            if f != 0.0:
+                for col in range(r):
+                    x[t, col] -= f * x[j, col]
     out = np.empty((m, r))
-    x, work = np.empty(m), np.empty(m)
-    for col in range(r):
-        for i in range(m):
-            x[i] = b[i, col]
-        _lu_solve_ordered(lu, piv, order, x, work)
-        for i in range(m):
-            out[i, col] = x[i]
+    for i in range(m):
+        for col in range(r):
+            out[order[i], col] = x[i, col]
     return out
 
 
