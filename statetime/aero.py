@@ -267,53 +267,68 @@ class AeroModel:
 POINT_KEYS = ("V", "c", "q", "qV", "qc", "qVV", "qVc", "qcc")  # packed expansion point: 2 + 6 x 3 values
 
 
+# Layout of the output vector of loads_at: force (3), moment (3), dF/dv (3 x 3), dF/dc (3),
+# dM/dv (3 x 3), dM/dc (3), dF/d(V_h, c_h) (3 x 2), dM/d(V_h, c_h) (3 x 2)
+LOADS_AT_SIZE = 42
+
+
 @numba.njit(cache=True, nogil=True)
-def loads_at(v0, v1, v2, c, f, df, point, e, g, k, sliding, dq, force, moment, df_dv, df_dc, dm_dv, dm_dc, df_dext,
-             dm_dext):  # pragma: no cover  # fmt: skip
-    """D-frame loads and derivatives at Gauss point g of element e, into the output arrays
-    (shapes as in :class:`Loads` without the leading axes). Inputs: the velocity (v0, v1, v2)
-    and C11 = c at the point; f, df (n, G, 3) the coefficient laws and their derivatives at
-    C11 (exact model); point (n, 20) the packed expansion points (:data:`POINT_KEYS`, sliding
-    model); K (3,); ``dq`` (7, 3) workspace. df_dext/dm_dext are written only when sliding.
-    Indices instead of views, and no allocation: this runs at every Gauss point of every
-    element in every Newton step."""
+def loads_at(v0, v1, v2, c, f0, f1, f2, d0, d1, d2, point, k, sliding, derivatives, dq, out):  # pragma: no cover
+    """D-frame loads and, with ``derivatives``, their derivatives at one point, into ``out``
+    (:data:`LOADS_AT_SIZE`; the layout above, the shapes of :class:`Loads` without the
+    leading axes). Inputs: the velocity (v0, v1, v2) and C11 = c at the point; f and f' of
+    the coefficient laws at c (exact model); point (20,) the packed expansion point
+    (:data:`POINT_KEYS`, sliding model); K (3,); ``dq`` (7, 3) workspace. The sliding columns
+    are written only when sliding. Scalars and three arrays, no allocation: this runs at
+    every Gauss point of every element in every Newton step, and each array argument of a
+    compiled call costs more than the arithmetic here."""
     speed2 = v0 * v0 + v1 * v1 + v2 * v2
     # dq rows: 0 q, 1-3 dq/dv, 4 dq/dc, 5 dq/dV_h, 6 dq/dc_h
     if sliding:
         speed = np.sqrt(speed2)
-        dv, dc = speed - point[e, 0], c - point[e, 1]
+        dv, dc = speed - point[0], c - point[1]
         inv = 1.0 / max(speed, TINY_SPEED)
         for i in range(3):
-            q_v, q_c = point[e, 5 + i], point[e, 8 + i]
-            dq[0, i] = point[e, 2 + i] + q_v * dv + q_c * dc
-            dq[1 + i, 0], dq[1 + i, 1], dq[1 + i, 2] = q_v * v0 * inv, q_v * v1 * inv, q_v * v2 * inv
-            dq[4, i] = q_c
-            dq[5, i] = point[e, 11 + i] * dv + point[e, 14 + i] * dc
-            dq[6, i] = point[e, 14 + i] * dv + point[e, 17 + i] * dc
+            q_v, q_c = point[5 + i], point[8 + i]
+            dq[0, i] = point[2 + i] + q_v * dv + q_c * dc
+            if derivatives:
+                dq[1 + i, 0], dq[1 + i, 1], dq[1 + i, 2] = q_v * v0 * inv, q_v * v1 * inv, q_v * v2 * inv
+                dq[4, i] = q_c
+                dq[5, i] = point[11 + i] * dv + point[14 + i] * dc
+                dq[6, i] = point[14 + i] * dv + point[17 + i] * dc
     else:
-        for i in range(3):
-            kf = k[i] * f[e, g, i]
+        for i, (fi, dfi) in enumerate(((f0, d0), (f1, d1), (f2, d2))):
+            kf = k[i] * fi
             dq[0, i] = kf * speed2
-            dq[1 + i, 0], dq[1 + i, 1], dq[1 + i, 2] = 2.0 * kf * v0, 2.0 * kf * v1, 2.0 * kf * v2
-            dq[4, i] = k[i] * speed2 * df[e, g, i]
+            if derivatives:
+                dq[1 + i, 0], dq[1 + i, 1], dq[1 + i, 2] = 2.0 * kf * v0, 2.0 * kf * v1, 2.0 * kf * v2
+                dq[4, i] = k[i] * speed2 * dfi
     for i in range(3):
-        force[i], moment[i], df_dc[i], dm_dc[i] = 0.0, 0.0, 0.0, 0.0
+        force, moment = 0.0, 0.0
         for j in range(3):
-            force[i] += FORCE_MAP[i, j] * dq[0, j]
-            moment[i] += MOMENT_MAP[i, j] * dq[0, j]
-            df_dc[i] += FORCE_MAP[i, j] * dq[4, j]
-            dm_dc[i] += MOMENT_MAP[i, j] * dq[4, j]
+            force += FORCE_MAP[i, j] * dq[0, j]
+            moment += MOMENT_MAP[i, j] * dq[0, j]
+        out[i], out[3 + i] = force, moment
+        if not derivatives:
+            continue
+        df_dc, dm_dc = 0.0, 0.0
+        for j in range(3):
+            df_dc += FORCE_MAP[i, j] * dq[4, j]
+            dm_dc += MOMENT_MAP[i, j] * dq[4, j]
+        out[15 + i], out[27 + i] = df_dc, dm_dc
         for col in range(3):
-            df_dv[i, col], dm_dv[i, col] = 0.0, 0.0
+            df_dv, dm_dv = 0.0, 0.0
             for j in range(3):
-                df_dv[i, col] += FORCE_MAP[i, j] * dq[1 + j, col]
-                dm_dv[i, col] += MOMENT_MAP[i, j] * dq[1 + j, col]
+                df_dv += FORCE_MAP[i, j] * dq[1 + j, col]
+                dm_dv += MOMENT_MAP[i, j] * dq[1 + j, col]
+            out[6 + 3 * i + col], out[18 + 3 * i + col] = df_dv, dm_dv
         if sliding:
             for s in range(2):
-                df_dext[i, s], dm_dext[i, s] = 0.0, 0.0
+                df_ext, dm_ext = 0.0, 0.0
                 for j in range(3):
-                    df_dext[i, s] += FORCE_MAP[i, j] * dq[5 + s, j]
-                    dm_dext[i, s] += MOMENT_MAP[i, j] * dq[5 + s, j]
+                    df_ext += FORCE_MAP[i, j] * dq[5 + s, j]
+                    dm_ext += MOMENT_MAP[i, j] * dq[5 + s, j]
+                out[30 + 2 * i + s], out[36 + 2 * i + s] = df_ext, dm_ext
 
 
 # [aero] model -> the builder of its model object. A new law (a coefficient table in C11, say)

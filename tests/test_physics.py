@@ -143,7 +143,7 @@ def test_aero_model_interface():
 def test_compiled_loads_match_the_vectorised_model(sliding):
     """The state-time kernels evaluate the loads compiled, point by point (aero.loads_at);
     the vectorised AeroModel.loads is the statement they must agree with, derivatives too."""
-    from statetime.aero import loads_at
+    from statetime.aero import LOADS_AT_SIZE, loads_at
 
     model, _ = constants()
     model = dataclasses.replace(model.scaled(0.8), sliding=sliding)
@@ -153,11 +153,18 @@ def test_compiled_loads_match_the_vectorised_model(sliding):
     point = model.expansion_values(rng.normal(size=(n, 3)) * 8.0, rng.uniform(0.6, 1.0, size=n)) if sliding else None
     expected = model.loads(v, c, point)
     f, df, packed = model.kernel_inputs(c[:, None], point)
-    out = {name: np.zeros((n,) + shape) for name, shape in [("force", (3,)), ("moment", (3,)), ("dF_dv", (3, 3)),
-           ("dF_dc", (3,)), ("dM_dv", (3, 3)), ("dM_dc", (3,)), ("dF_dext", (3, 2)), ("dM_dext", (3, 2))]}  # fmt: skip
+    shapes = {"force": (3,), "moment": (3,), "dF_dv": (3, 3), "dF_dc": (3,), "dM_dv": (3, 3), "dM_dc": (3,),
+              "dF_dext": (3, 2), "dM_dext": (3, 2)}  # the layout of LOADS_AT_SIZE, in order  # fmt: skip
+    out = {name: np.zeros((n,) + shape) for name, shape in shapes.items()}
     for e in range(n):
-        loads_at(*v[e], c[e], f, df, packed, e, 0, model.k, sliding, np.zeros((7, 3)),
-                 *(out[name][e] for name in out))  # fmt: skip
+        flat = np.zeros(LOADS_AT_SIZE)
+        loads_at(*v[e], c[e], *f[e, 0], *df[e, 0], packed[e if sliding else 0], model.k, sliding, True,
+                 np.zeros((7, 3)), flat)  # fmt: skip
+        offset = 0
+        for name, shape in shapes.items():
+            size = int(np.prod(shape))
+            out[name][e] = flat[offset : offset + size].reshape(shape)
+            offset += size
     for name in out:
         want = getattr(expected, name)
         if want is None:

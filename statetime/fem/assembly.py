@@ -160,15 +160,20 @@ def _natural_and_impulse_terms(problem, nodal, residual, sink) -> None:
         impulse_jacobian(problem, sink)
 
 
-def impulse_jacobian(problem, sink) -> None:
-    """d(-C(t_h) G_h)/dC at every pulse node: single entries into ``sink`` (global indices)."""
-    pulse_nodes = problem.mesh.pulse_nodes
+def impulse_jacobian(problem, sink, elements: slice | None = None) -> None:
+    """d(-C(t_h) G_h)/dC at every pulse node (of the pulses at the nodes of ``elements``, if
+    given): single entries into ``sink`` (global indices)."""
+    pulse_nodes, impulses = problem.mesh.pulse_nodes, problem.linear_impulse
+    if elements is not None:
+        k = problem.mesh.order
+        near = (pulse_nodes >= elements.start * k) & (pulse_nodes <= elements.stop * k)
+        pulse_nodes, impulses = pulse_nodes[near], impulses[near]
     if not len(pulse_nodes):
         return
     rows = NODE_SIZE * pulse_nodes[:, None, None] + X.start + np.arange(3)[None, :, None]
     cols = NODE_SIZE * (pulse_nodes[:, None, None] - 1) + C.start + 3 * np.arange(3)[None, :, None]
     cols = cols + np.arange(3)[None, None, :]
-    vals = -np.broadcast_to(problem.linear_impulse[:, None, :], cols.shape)
+    vals = -np.broadcast_to(impulses[:, None, :], cols.shape)
     sink.add_entries(np.broadcast_to(rows, cols.shape), cols, vals)
 
 

@@ -33,7 +33,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import MOMENT_ROWS, AeroModel, loads_at
+from statetime.aero import LOADS_AT_SIZE, MOMENT_ROWS, AeroModel, loads_at
 from statetime.frames import cross_matrix
 from statetime.state import C11, NODE_SIZE
 
@@ -105,8 +105,10 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
     poisson = np.empty(9)
     cdext = np.empty((3, 2))
     scratch = np.zeros((7, 3))
-    force, moment, df_dc, dm_dc = np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3)
-    df_dv, dm_dv, df_dext, dm_dext = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 2)), np.zeros((3, 2))
+    loads = np.zeros(LOADS_AT_SIZE)  # loads_at's output, and views of its parts
+    force, moment, df_dc, dm_dc = loads[0:3], loads[3:6], loads[15:18], loads[27:30]
+    df_dv, dm_dv = loads[6:15].reshape(3, 3), loads[18:27].reshape(3, 3)
+    df_dext, dm_dext = loads[30:36].reshape(3, 2), loads[36:42].reshape(3, 2)
     for e in range(n):
         he = h[e]
         re[e] = 0.0
@@ -129,8 +131,9 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
                     acc_d += dpsi[g, b] * ye[e, b, 6 + fld]
                 cq[fld], cd[fld] = acc_c, acc_d / he
             if has_loads:
-                loads_at(v[0], v[1], v[2], cq[0], f_law, df_law, point, e, g, k_aero, has_ext, scratch, force, moment,
-                         df_dv, df_dc, dm_dv, dm_dc, df_dext, dm_dext)  # fmt: skip
+                loads_at(v[0], v[1], v[2], cq[0], f_law[e, g, 0], f_law[e, g, 1], f_law[e, g, 2], df_law[e, g, 0],
+                         df_law[e, g, 1], df_law[e, g, 2], point[e if has_ext else 0], k_aero, has_ext, want_jac,
+                         scratch, loads)  # fmt: skip
             o0, o1, o2 = om[0], om[1], om[2]
             wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
             wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0

@@ -212,7 +212,7 @@ class BlockSweepSolver(_Counting):
         elements = elements or slice(0, mesh.n_elements)
         sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
                            s_rows=_sliding_rows(problem, model, nodal))  # fmt: skip
-        assembly.impulse_jacobian(problem, sweep)
+        assembly.impulse_jacobian(problem, sweep, elements)
         workers = assembly.resolve_threads(threads)
         size = min(assembly.CHUNK_ELEMENTS, -(-(elements.stop - elements.start) // workers))  # every worker busy
         chunks = assembly.element_jacobians(problem, model, nodal, elements=elements, chunk=max(size, 1),

@@ -22,6 +22,10 @@ MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residu
 # 15 s), and quadratic convergence makes the extra step reach round-off. A last correction
 # already this small (scaled) is round-off itself, and the extra step is skipped.
 POLISH_SKIP = 1e-14
+# With modified Newton (``reuse``) the polish is up to this many steps on the kept factorisation
+# instead of one full Newton step: each contracts by the chord rate (about 1e-3 on the march's
+# windows), two reach round-off for the price of two sweeps, not a new Jacobian.
+CHORD_POLISH_STEPS = 2
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
 ADAPT_RATIO = 0.1  # adaptive continuation: a stage contracting by less than this per step is too far
 # A stage whose residual grows past this multiple of its first one (or turns non-finite) has
@@ -136,6 +140,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     res = scaled(r)
     record.residuals.append(res)
     refactor = True
+    polish_steps = 0
 
     def wanted():
         if res > tol:
@@ -145,16 +150,17 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
                 return False
             return record.iterations < max_iter
         last = record.steps[-1] if record.steps else np.inf
-        return polish and not record.polished and last > POLISH_SKIP
+        return polish and polish_steps < (CHORD_POLISH_STEPS if reuse else 1) and last > POLISH_SKIP
 
     while wanted():
         polishing = res <= tol
-        du = -step(u, r, refactor or polishing)  # the polishing step is a full Newton step: quadratic
+        du = -step(u, r, refactor or (polishing and not reuse))  # a full Newton step polishes quadratically
         record.iterations += 1
         r_new = residual(u + du)
         res_new = scaled(r_new)
         if polishing:  # taken whole: at the round-off floor the residual may rise a little
             record.polished = True
+            polish_steps += 1
             record.steps.append(largest(du * col_scale))
             if np.isfinite(res_new) and res_new <= tol:
                 u, r, res = u + du, r_new, res_new
