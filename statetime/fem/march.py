@@ -11,7 +11,11 @@ A window is one inter-pulse interval (at most ``CHUNK_ELEMENTS`` elements per bl
 sweep): solving element by element would pay Python's per-call overhead 135,360 times at
 the paper's size, while a window's Newton steps are one block sweep each. Each window
 starts from the closed-form motion (gravity and pulses, no aerodynamics) from the state
-where the previous window ended; no continuation is needed from so close.
+where the previous window ended; no continuation is needed from so close. Its Newton is
+modified Newton: one Jacobian, factored once (the window's blocks are kept, a few MB), then
+steps that only sweep again: type200-15s, per window 1 factorisation and 3 sweeps (the last
+two polish to round-off: corrections 1e-14, then 1e-15), 7.1 s -> 5.1 s for the flight
+against 2 factorisations per window with a full Newton polish.
 """
 
 from __future__ import annotations
