@@ -20,7 +20,9 @@ last node of U_{e0-1}: it is folded into A_{e0} and B_{e0}, and is a known right
 side for every later row of the interval (still lower-triangular, solved exactly).
 
 Nothing here stores the whole Jacobian: the sweep takes element chunks in time order and
-carries the last element's slot-k rows and the recurrence state to the next chunk.
+carries the last element's slot-k rows and the recurrence state to the next chunk. The
+diagonal blocks A_e are stored and factored in an elimination order that keeps their
+structure (:func:`elimination_order`): three small Poisson blocks, then a Schur complement.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from statetime.state import NODE_SIZE
 # The sweep is a sequential recurrence over every element (135,360 at the paper's size): a
 # Python loop of NumPy calls costs ~5 us per element in call overhead alone. So the recurrence
 # is compiled, and the diagonal blocks (which do not depend on it) are factored beforehand, in
-# the threads that run the element kernels; the loop itself only does two triangular solves.
+# the threads that run the element kernels; the loop itself only does the block solves.
 
 
 @numba.njit(cache=True, nogil=True)

@@ -20,8 +20,8 @@ aerodynamic loads there (:func:`statetime.aero.loads_at`, the compiled form of
 integrates residual and Jacobian element by element. It replaced a NumPy version vectorised
 over elements that spent most of its time building (n, G, ...) temporaries and scattering
 them into the sparse structure of the element blocks. Per element (type200-3s, k = 2, one
-thread): residual and Jacobian 10 us (8.4 Jacobian + 1.6 fields and loads) -> 3.3 us, the
-residual alone 2.6 us -> 0.7 us. The two agreed to 2e-15 relative on every order,
+thread): residual and Jacobian 10 us (8.4 Jacobian + 1.6 fields and loads) -> 3.5 us, the
+residual alone 2.6 us -> 0.9 us (0.2 of it the NumPy coefficient law). The two agreed to 2e-15 relative on every order,
 kinematics and linearisation before the NumPy one was removed.
 """
 
