@@ -60,7 +60,8 @@ class GaussFields:
 
 
 def gauss_fields(tables, model: AeroModel, ye: NDArray, lengths: NDArray, expansion: dict | None) -> GaussFields:
-    """Fields at the Gauss points of elements with nodal values ``ye`` (n, k+1, 15).
+    """The kernel's inputs for elements with nodal values ``ye`` (n, k+1, 15): the
+    coefficient laws evaluated at C11 at the Gauss points, with NumPy, for the whole batch.
 
     ``expansion``: the sliding expansion point of each element (dict of (n, ...) arrays
     from :meth:`AeroModel.expansion_values`), or None.
@@ -68,9 +69,8 @@ def gauss_fields(tables, model: AeroModel, ye: NDArray, lengths: NDArray, expans
     c11 = ye[:, :, C11] @ tables.psi.T  # (n, G): what the coefficient laws need, one product
     f, df, point = model.kernel_inputs(c11, expansion)
     return GaussFields(ye=np.ascontiguousarray(ye, dtype=float), h=np.ascontiguousarray(lengths, dtype=float),
-                       active=model.active,
-                       sliding=model.sliding_active, f=f, df=df, k=np.asarray(model.k, dtype=float),
-                       point=point)  # fmt: skip
+                       active=model.active, sliding=model.sliding_active, f=f, df=df,
+                       k=np.asarray(model.k, dtype=float), point=point)  # fmt: skip
 
 
 def _integrals(tb) -> tuple[NDArray, NDArray]:
@@ -255,11 +255,6 @@ def _run_kernel(problem, fields: GaussFields, *, jacobian: bool):
     if not jacobian:
         return re, None, None
     return re, je, je_ext if has_ext else None
-
-
-def element_residual(problem, fields: GaussFields) -> NDArray:
-    """Element residual contributions, shape (n, k+1, 15)."""
-    return _run_kernel(problem, fields, jacobian=False)[0]
 
 
 def element_jacobian(problem, fields: GaussFields) -> tuple[NDArray, NDArray | None]:
