@@ -46,7 +46,8 @@ class ElementTables:
     weights (G,); psi, dpsi (G, k+1) - shape functions and d/dxi; tests (G, k+1) - the
     Poisson test functions in the same slots as psi (``galerkin``: Legendre P_0..P_k-1 in
     slots 0..k-1, slot k zero; ``paper``: psi itself); dpsi_start (k+1,) - d psi / dxi at
-    xi = 0; psi_end/dpsi_end at xi = 1.
+    xi = 0; stiff (k+1, k+1) = INT psi_a' psi_b' and mass_t (k+1, k+1) = INT tau_a psi_b' on
+    the reference element (the h-independent parts of the Newton, Euler and Poisson blocks).
     """
 
     order: int
@@ -55,6 +56,8 @@ class ElementTables:
     dpsi: NDArray
     tests: NDArray
     dpsi_start: NDArray
+    stiff: NDArray
+    mass_t: NDArray
 
 
 def element_tables(order: int, points: int, kinematics: str) -> ElementTables:
@@ -66,4 +69,6 @@ def element_tables(order: int, points: int, kinematics: str) -> ElementTables:
     else:
         tests = psi.copy()
     _, d0 = lagrange(order, np.array([0.0]))
-    return ElementTables(order=order, weights=w, psi=psi, dpsi=dpsi, tests=tests, dpsi_start=d0[0])
+    stiff, mass_t = (w[:, None] * dpsi).T @ dpsi, (w[:, None] * tests).T @ dpsi
+    return ElementTables(order=order, weights=w, psi=psi, dpsi=dpsi, tests=tests, dpsi_start=d0[0], stiff=stiff,
+                         mass_t=mass_t)  # fmt: skip

@@ -205,7 +205,10 @@ def _lu_solve_ordered(lu, piv, order, x, work):  # pragma: no cover
 
 @numba.njit(cache=True, nogil=True)
 def _lu_apply_columns(a, lo, hi, piv, x, swaps):  # pragma: no cover
-    """:func:`_lu_apply` for many columns, x (m, R): row operations along contiguous rows."""
+    """:func:`_lu_apply` for many columns, x (m, R): row operations along contiguous rows.
+    Kept apart from the one-column version on purpose: the serial sweep's critical path
+    solves one column per element, and this form with R = 1 made it 28 % slower (1.52 ->
+    1.95 us per element, type200-3s)."""
     r = x.shape[1]
     if swaps:
         for i in range(lo, hi):

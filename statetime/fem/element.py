@@ -73,13 +73,6 @@ def gauss_fields(tables, model: AeroModel, ye: NDArray, lengths: NDArray, expans
                        k=np.asarray(model.k, dtype=float), point=point)  # fmt: skip
 
 
-def _integrals(tb) -> tuple[NDArray, NDArray]:
-    """stiff (k+1, k+1) = INT psi_a' psi_b' and mass_t (k+1, k+1) = INT tau_a psi_b' on the
-    reference element: the h-independent parts of the Newton, Euler and Poisson blocks."""
-    wd = tb.weights[:, None] * tb.dpsi
-    return wd.T @ tb.dpsi, (tb.weights[:, None] * tb.tests).T @ tb.dpsi
-
-
 @numba.njit(cache=True, nogil=True)
 def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravity, ye, h,
             has_loads, has_ext, moment_rows, f_law, df_law, k_aero, point, want_jac, re, je,
@@ -244,12 +237,11 @@ def _run_kernel(problem, fields: GaussFields, *, jacobian: bool):
     """Call :func:`_kernel` on a batch; returns (re, je or None, je_ext or None)."""
     tb = problem.tables
     n, k1 = fields.ye.shape[0], tb.order + 1
-    stiff, mass_t = _integrals(tb)
     has_ext = fields.sliding
     re = np.empty((n, k1, NODE_SIZE))
     je = np.empty((n, k1, NODE_SIZE, k1, NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
     je_ext = np.empty((n, k1, NODE_SIZE, 2) if jacobian and has_ext else (1, 1, 1, 1))
-    _kernel(tb.weights, tb.psi, tb.dpsi, tb.tests, stiff, mass_t, GENERATORS, float(problem.mass),
+    _kernel(tb.weights, tb.psi, tb.dpsi, tb.tests, tb.stiff, tb.mass_t, GENERATORS, float(problem.mass),
             problem.inertia, float(problem.spin_rate), problem.gravity, fields.ye, fields.h, fields.active, has_ext,
             MOMENT_ROWS_ARRAY, fields.f, fields.df, fields.k, fields.point, jacobian, re, je, je_ext)  # fmt: skip
     if not jacobian:
