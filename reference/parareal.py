@@ -29,8 +29,8 @@ sweeper/propagator class, which is longer than this iteration.
 from __future__ import annotations
 
 import numpy as np
+from statetime.reference.scipy_ref import ATOL_PER_RTOL, IntervalIntegrator, initial_state, states_from_rows
 
-from reference.scipy_ref import ATOL_PER_RTOL, IntervalIntegrator, initial_state, states_from_rows
 from statetime.errors import ConvergenceError
 from statetime.parallel import world
 from statetime.solvers import Run, Solver, States

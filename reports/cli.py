@@ -89,21 +89,21 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "run":
             return _run(args)
         if args.command == "suite":
-            from reports.runner.suite import run_suite
+            from statetime.reports.runner.suite import run_suite
 
             return run_suite(
                 args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs, resume=args.resume
             )
         if args.command == "report":
-            from reports.runner.suite import rebuild_reports
+            from statetime.reports.runner.suite import rebuild_reports
 
             return rebuild_reports(args.directory)
         if args.command == "verify":
-            from reports.runner.verify import run_verification
+            from statetime.reports.runner.verify import run_verification
 
             return run_verification(args.out, quick=args.quick)
         if args.command == "bench":
-            from reports.runner.bench import run_bench
+            from statetime.reports.runner.bench import run_bench
 
             return run_bench(
                 args.scenario,

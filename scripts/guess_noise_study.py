@@ -9,8 +9,8 @@ from __future__ import annotations
 import argparse
 
 import pandas as pd
+from statetime.reports.runner.robustness import robustness, summarise
 
-from reports.runner.robustness import robustness, summarise
 from statetime import load_scenario
 
 LEVELS = (0.0, 1e-5, 1e-4, 3e-4, 1e-3)

@@ -56,9 +56,9 @@ from statetime.trajectory import Trajectory
 # name -> "module:Class", in run and report order. Adding a solver: one module, one line.
 REGISTRY: dict[str, str] = {
     "statetime": "statetime.fem.solver:StateTimeSolver",
-    "scipy": "reference.scipy_ref:ScipySolver",
-    "exudyn": "reference.exudyn_ref:ExudynSolver",
-    "parareal": "reference.parareal:PararealSolver",
+    "scipy": "statetime.reference.scipy_ref:ScipySolver",
+    "exudyn": "statetime.reference.exudyn_ref:ExudynSolver",
+    "parareal": "statetime.reference.parareal:PararealSolver",
 }
 
 

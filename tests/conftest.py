@@ -12,7 +12,7 @@ from statetime import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
-NESC = ROOT.parent / "shared" / "validation" / "nesc" / "Atmos_02_TumblingBrickNoDamping"
+NESC = ROOT / "tests" / "data" / "nesc"  # NASA NESC check case 2, vendored with its licence (README there)
 
 
 def scenario(name: str):

@@ -7,8 +7,8 @@ import json
 
 import pytest
 from conftest import SCENARIOS, scenario, solved
+from statetime.reports.cli import main
 
-from reports.cli import main
 from statetime import scenario_from_dict
 from statetime.checks import assess
 from statetime.errors import ResultError

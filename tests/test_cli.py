@@ -8,13 +8,12 @@ import sys
 
 import pytest
 from conftest import MINIMAL, SCENARIOS
-
-from reports.cli import main
+from statetime.reports.cli import main
 
 
 def run_cli(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "reports.cli", *map(str, args)], capture_output=True, text=True,
-                          cwd=cwd)  # fmt: skip
+    return subprocess.run([sys.executable, "-m", "statetime.reports.cli", *map(str, args)], capture_output=True,
+                          text=True, cwd=cwd)  # fmt: skip
 
 
 @pytest.mark.parametrize("solver", ("scipy", "exudyn", "statetime"))

@@ -8,8 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 from conftest import scenario, solved
+from statetime.reports.runner.verify import refinement_sweep
 
-from reports.runner.verify import refinement_sweep
 from statetime.analytic import closed_form
 from statetime.fem import assembly, band
 from statetime.fem.basis import lagrange, legendre_tests

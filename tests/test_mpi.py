@@ -134,7 +134,7 @@ def test_parareal_on_two_ranks_is_the_serial_parareal(tmp_path):
 
 
 def test_the_parallel_study_measures_and_projects(tmp_path):
-    from reports.cli import main
+    from statetime.reports.cli import main
 
     assert main(["bench", str(SCENARIOS / "type200-reduced-spin.toml"), "--study", "parallel", "--ranks", "1", "2",
                  "--out", str(tmp_path)]) == 0  # fmt: skip

@@ -15,8 +15,8 @@ import tomli_w
 from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from statetime.reports.cli import main
 
-from reports.cli import main
 from statetime import load_scenario, scenario_from_dict
 from statetime.errors import ScenarioError
 from statetime.solvers import get_solver, solver_names

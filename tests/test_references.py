@@ -60,7 +60,6 @@ def read_nesc_rates(path):
     return t, np.radians(np.array([[float(r[n]) for n in names] for r in rows]))
 
 
-@pytest.mark.skipif(not NESC.exists(), reason="shared/validation/nesc not present")
 @pytest.mark.parametrize("solver", (*REFERENCES, "statetime"))
 @pytest.mark.parametrize("sim", ("01", "04"))
 def test_tumbling_brick_against_nesc(solver, sim):

@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import MINIMAL, SCENARIOS, scenario
+from statetime.reports.cli import main
+from statetime.reports.runner.suite import rebuild_reports, run_suite
 
-from reports.cli import main
-from reports.runner.suite import rebuild_reports, run_suite
 from statetime import resources, scenario_from_dict
 from statetime.budget import Budget
 from statetime.errors import RunDataError, ScenarioError, UsageError
@@ -191,7 +191,7 @@ def test_an_interrupted_write_leaves_no_result(tmp_path, good_run, monkeypatch):
 def test_a_crash_after_a_good_run_leaves_no_old_result(tmp_path, monkeypatch):
     out = tmp_path / "run"
     assert main(["run", str(SCENARIOS / "type200-reduced-spin.toml"), "--solver", "scipy", "--out", str(out)]) == 0
-    from reference.scipy_ref import ScipySolver
+    from statetime.reference.scipy_ref import ScipySolver
 
     def crash(self, run, info):
         raise RuntimeError("a bug")
@@ -497,7 +497,7 @@ def test_an_interrupted_suite_leaves_only_complete_runs(tmp_path):
 
 
 def test_robustness_cases_are_reproducible_and_resolved():
-    from reports.runner.robustness import MAX_ELEMENTS, draw_case
+    from statetime.reports.runner.robustness import MAX_ELEMENTS, draw_case
 
     base = scenario("type200-3s")
     first, options = draw_case(base, 1, 7)
@@ -512,7 +512,7 @@ def test_robustness_cases_are_reproducible_and_resolved():
 def test_a_diverging_continuation_stage_is_retried_with_a_shorter_step():
     """A slowly spinning craft (17 rad/s, 4.6 s): the jump from aero scale 0 to 0.5 diverges;
     the stage is abandoned and the step halved down to 0.0625, then continuation climbs back."""
-    from reports.runner.robustness import draw_case
+    from statetime.reports.runner.robustness import draw_case
 
     doc, _ = draw_case(scenario("type200-3s"), 1, 3)
     traj = get_solver("statetime").solve(build(doc), threads=1)
@@ -521,8 +521,9 @@ def test_a_diverging_continuation_stage_is_retried_with_a_shorter_step():
 
 
 def test_a_stalled_continuation_fails_with_a_bound(monkeypatch):
+    from statetime.reports.runner.robustness import draw_case
+
     import statetime.fem.continuation
-    from reports.runner.robustness import draw_case
 
     monkeypatch.setattr(statetime.fem.continuation, "MAX_STAGES", 4)
     doc, _ = draw_case(scenario("type200-3s"), 1, 3)
@@ -535,7 +536,7 @@ def test_a_stalled_continuation_fails_with_a_bound(monkeypatch):
 
 
 def test_the_robustness_study_reports_shares_and_histograms(tmp_path):
-    from reports.runner.robustness import robustness, summarise
+    from statetime.reports.runner.robustness import robustness, summarise
 
     cheap = {"duration": (0.5, 0.6), "spin_rate": (0.0, 200.0)}
     frame = robustness(scenario("type200-3s"), count=3, seed=5, jobs=1, ranges=cheap)

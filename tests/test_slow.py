@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import scenario, solved
+from statetime.reports.runner.verify import DEFAULT_LEVELS, refinement_sweep
 
-from reports.runner.verify import DEFAULT_LEVELS, refinement_sweep
 from statetime.solvers import get_solver
 
 pytestmark = pytest.mark.slow
@@ -42,7 +42,7 @@ def test_type200_3s_refinement_is_fourth_order():
     # 128 per interval: the coarsest mesh whose rates the checks accept (96 is unresolved, statetime.checks)
     coarse = get_solver("statetime").solve(sc, elements_per_interval=128, throw=True)
     fine = solved("type200-3s", "statetime")  # 192 elements per interval
-    from reports.compare.metrics import error_series
+    from statetime.reports.compare.metrics import error_series
 
     ref_coarse = get_solver("scipy").solve(sc.with_statetime(elements_per_interval=128), throw=True)
     e1 = np.abs(error_series(coarse, ref_coarse)["height"][0]).max()
@@ -54,7 +54,7 @@ def test_the_paper_robustness_claim_on_500_random_flights():
     """issue 10, item 8: 500 random flights within reports.runner.robustness.RANGES. Every flight
     that stays inside the model converges and passes the a-posteriori checks; the paper's
     "never more than 5" iterations per stage holds for most of them, not all (measured)."""
-    from reports.runner.robustness import robustness, summarise
+    from statetime.reports.runner.robustness import robustness, summarise
 
     summary = summarise(robustness(scenario("type200-3s"), count=500))
     # measured: 125 of 500 leave the model (SciPy); of the 375 others Newton converges on all, 372

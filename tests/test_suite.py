@@ -12,9 +12,8 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import SCENARIOS
-
-from reports.compare.metrics import pair_metrics
-from reports.runner.suite import rebuild_reports, run_suite
+from statetime.reports.compare.metrics import pair_metrics
+from statetime.reports.runner.suite import rebuild_reports, run_suite
 
 FAST = [SCENARIOS / "ballistic-pulses.toml", SCENARIOS / "torque-free-top.toml"]
 
@@ -107,7 +106,7 @@ def test_report_rebuilds_without_solving(suite_dir, tmp_path, monkeypatch):
         raise AssertionError("statetime report must not solve")
 
     monkeypatch.setattr("statetime.solvers.run_solver", no_solving)
-    monkeypatch.setattr("reports.runner.suite.run_solver", no_solving)
+    monkeypatch.setattr("statetime.reports.runner.suite.run_solver", no_solving)
     assert rebuild_reports(copy) == 0
     assert (copy / "index.html").exists() and (copy / "torque-free-top" / "report.html").exists()
     a = pd.read_csv(suite_dir / "torque-free-top" / "metrics.csv")
@@ -117,15 +116,15 @@ def test_report_rebuilds_without_solving(suite_dir, tmp_path, monkeypatch):
 
 def test_cli_suite_parallel_tag_and_bad_input(tmp_path):
     out = tmp_path / "par"
-    cmd = [sys.executable, "-m", "reports.cli", "suite", *map(str, FAST), "--tag", "verification", "--jobs", "2",
-           "--solvers", "statetime", "scipy", "--out", str(out)]  # fmt: skip
+    cmd = [sys.executable, "-m", "statetime.reports.cli", "suite", *map(str, FAST), "--tag", "verification",
+           "--jobs", "2", "--solvers", "statetime", "scipy", "--out", str(out)]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     assert "0 failed gates" in proc.stdout and not (out / "torque-free-top" / "exudyn").exists()
-    proc = subprocess.run([sys.executable, "-m", "reports.cli", "suite", str(tmp_path / "nowhere")],
+    proc = subprocess.run([sys.executable, "-m", "statetime.reports.cli", "suite", str(tmp_path / "nowhere")],
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2 and "Traceback" not in proc.stderr and "nowhere" in proc.stderr
-    proc = subprocess.run([sys.executable, "-m", "reports.cli", "report", str(tmp_path / "empty")],
+    proc = subprocess.run([sys.executable, "-m", "statetime.reports.cli", "report", str(tmp_path / "empty")],
                           capture_output=True, text=True)  # fmt: skip
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
@@ -158,7 +157,7 @@ def test_report_figures_load_in_headless_chromium(suite_dir, tmp_path):
 
 
 def test_verify_writes_order_table(tmp_path, monkeypatch):
-    import reports.runner.verify as verify
+    import statetime.reports.runner.verify as verify
 
     monkeypatch.setattr(verify, "QUICK_LEVELS", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
     assert verify.run_verification(tmp_path, quick=True) == 0

@@ -11,10 +11,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
-
-from reports.compare.figures import save_figure  # noqa: E402
-from reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
-from reports.compare.render import write_page  # noqa: E402
+from statetime.reports.compare.figures import save_figure  # noqa: E402
+from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
+from statetime.reports.compare.render import write_page  # noqa: E402
 
 ERRORS = (("height_err", "max height error [m]"), ("velocity_err", "max velocity error [m/s]"),
           ("rate_err", "max angular-rate error [rad/s]"))  # fmt: skip

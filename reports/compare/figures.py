@@ -9,8 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from statetime.reports.compare.metrics import error_series  # noqa: E402
 
-from reports.compare.metrics import error_series  # noqa: E402
 from statetime.solvers import comparison_pairs, solver_class  # noqa: E402
 
 DPI = 110  # PNG resolution of every report figure

@@ -7,7 +7,7 @@ import base64
 import html
 from pathlib import Path
 
-from reports.compare.page import Code, Figure, Heading, Link, Page, Paragraph, Table, Verdict, fmt
+from statetime.reports.compare.page import Code, Figure, Heading, Link, Page, Paragraph, Table, Verdict, fmt
 
 CSS = """
 body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}

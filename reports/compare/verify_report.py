@@ -9,10 +9,9 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
-
-from reports.compare.figures import DPI  # noqa: E402
-from reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
-from reports.compare.render import write_page  # noqa: E402
+from statetime.reports.compare.figures import DPI  # noqa: E402
+from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
+from statetime.reports.compare.render import write_page  # noqa: E402
 
 QUANTITIES = ("position", "velocity", "attitude", "angular_rate")  # nodal quantities of a sweep
 

@@ -62,10 +62,14 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         return _table(scenario, elements, solvers, threads)
     out = Path(out or Path("out") / "bench" / scenario.name)
     out.mkdir(parents=True, exist_ok=True)
-    from reports.compare.bench_report import write_bench_report, write_parallel_report, write_robustness_report
+    from statetime.reports.compare.bench_report import (
+        write_bench_report,
+        write_parallel_report,
+        write_robustness_report,
+    )
 
     if study == "parallel":
-        from reports.runner.parallel_bench import parallel_study
+        from statetime.reports.runner.parallel_bench import parallel_study
 
         frame, model, facts = parallel_study(Path(path), sorted(set(ranks) | {2}))
         frame.drop(columns=["per_rank"]).to_csv(out / "parallel-measured.csv", index=False)
@@ -80,7 +84,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         return 0 if (frame["status"] == "converged").all() else 1
 
     if study == "robustness":
-        from reports.runner.robustness import robustness, summarise
+        from statetime.reports.runner.robustness import robustness, summarise
 
         frame = robustness(scenario, count=count, seed=seed, jobs=jobs)
         frame.to_csv(out / "robustness.csv", index=False)

@@ -27,9 +27,9 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from statetime.reference.parareal import COARSE_RTOL
+from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
 
-from reference.parareal import COARSE_RTOL
-from reference.scipy_ref import IntervalIntegrator, initial_state
 from statetime.budget import unlimited
 from statetime.scenario import load_scenario
 from statetime.solvers import get_solver

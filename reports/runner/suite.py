@@ -17,11 +17,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
-from tqdm import tqdm
-
-from reports.compare.index_report import build_index
-from reports.compare.metrics import gate_counts
-from reports.compare.records import (
+from statetime.reports.compare.index_report import build_index
+from statetime.reports.compare.metrics import gate_counts
+from statetime.reports.compare.records import (
     RunOutcome,
     ScenarioSummary,
     load_manifest,
@@ -29,22 +27,24 @@ from reports.compare.records import (
     save_manifest,
     save_scenario,
 )
-from reports.compare.scenario_report import build_scenario_report
+from statetime.reports.compare.scenario_report import build_scenario_report
+from tqdm import tqdm
+
 from statetime.errors import RunDataError, ScenarioError
 from statetime.outputs import RUN_FILES, claim
 from statetime.runinfo import versions
-from statetime.scenario import load_scenario, scenario_from_dict
+from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
 from statetime.solvers import get_solver, run_solver, solver_names
 from statetime.trajectory import Trajectory, jsonable
 
-DEFAULT_PATHS = (Path("scenarios"),)
+DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
 
 
 def discover(paths) -> list:
     """Load every scenario file under ``paths`` (files or folders, sorted); names must be unique."""
     files = []
     for path in paths or DEFAULT_PATHS:
-        path = Path(path)
+        path = scenario_path(path)
         if path.is_dir():
             files += sorted(path.glob("*.toml"))
         elif path.exists():

@@ -72,7 +72,7 @@ QUICK_LEVELS = {1: [16, 32, 64], 2: [4, 8, 16], 3: [2, 4, 8]}
 
 
 def run_verification(out, *, quick: bool = False) -> int:
-    from reports.compare.verify_report import write_verification_report
+    from statetime.reports.compare.verify_report import write_verification_report
 
     levels = QUICK_LEVELS if quick else DEFAULT_LEVELS
     sweeps = []

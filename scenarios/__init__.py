@@ -1,0 +1,1 @@
+"""The bundled scenario files (a data package: ``importlib.resources.files("statetime.scenarios")``)."""

@@ -1,0 +1,1 @@
+"""The benchmark-size scenarios (not in the default suite)."""
