@@ -18,7 +18,7 @@ import math
 import numpy as np
 
 import statetime.resources as resources
-from statetime.aero import MAX_SPEED, MIN_AXIAL_COSINE, expansion_point, model_for
+from statetime.aero import expansion_point, model_for
 from statetime.checks import OUT_OF_MODEL, out_of_model_message
 from statetime.errors import BudgetError, ResultError, SolverError
 from statetime.frames import rotation_about_axis1
@@ -87,7 +87,7 @@ class _Model:
         craft, init = scenario.craft, scenario.initial
         self.spin = craft.spin_rate
         self.model = model_for(scenario)
-        self.point_aero = self.model.point_evaluator()
+        self.point_aero = self.model.point_loads()
         self._torque_cache = (None, [0.0, 0.0, 0.0])
         self.step = step
         self.budget = budget
@@ -124,9 +124,9 @@ class _Model:
         out = self.exu.OutputVariableType
         vx, vy, vz = mbs.GetNodeOutput(self.node, out.Velocity)
         c11 = mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]  # (^N C^B R1^T)_11 = (^N C^B)_11
-        if not (c11 >= MIN_AXIAL_COSINE and vx * vx + vy * vy + vz * vz <= MAX_SPEED * MAX_SPEED):
+        if not self.model.in_range(math.hypot(vx, vy, vz), c11):
             self.left_model = self.left_model or out_of_model_message(t, c11, math.hypot(vx, vy, vz))
-        (f1, f2, f3), (m1, m2, m3) = self.point_aero(vx, vy, vz, c11)
+        f1, f2, f3, m1, m2, m3 = self.point_aero(vx, vy, vz, c11)
         c, s = math.cos(self.spin * t), math.sin(self.spin * t)
         # body components: R1(spin t)^T applied to F_D and M_D
         self._torque_cache = (t, [m1, c * m2 + s * m3, c * m3 - s * m2])

@@ -15,10 +15,10 @@ import math
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 
-from statetime.aero import MAX_SPEED, MIN_AXIAL_COSINE, expansion_point, model_for
+from statetime.aero import expansion_point, model_for
 from statetime.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.dynamics import DespunRHS
 from statetime.errors import ResultError, SolverError
-from statetime.pointwise import DespunRHS
 from statetime.pulses import rate_jump, velocity_jump
 from statetime.sampling import breakpoints, interval_index
 from statetime.solvers import Run, Solver, States
@@ -70,7 +70,7 @@ def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, meth
     watched = model.enabled
     if watched:
         assert Y_V == slice(3, 6)
-        _check_range(t0, y0)
+        _check_range(model, t0, y0)
     solver = METHODS[method](rhs, t0, y0, t1, rtol=rtol, atol=rtol * ATOL_PER_RTOL)
     out = np.empty((len(t_eval), Y_SIZE))
     done = 0
@@ -80,7 +80,7 @@ def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, meth
             raise SolverError(f"SciPy {method} failed on [{t0}, {t1}] s at t = {solver.t:.9g} s: {message}")
         budget.spend(t=solver.t)
         if watched:
-            _check_range(solver.t, solver.y)
+            _check_range(model, solver.t, solver.y)
         upto = np.searchsorted(t_eval, solver.t, side="right")
         if upto > done:
             out[done:upto] = solver.dense_output()(t_eval[done:upto]).T
@@ -88,10 +88,10 @@ def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, meth
     return out, solver.y, solver.nfev
 
 
-def _check_range(t: float, y: np.ndarray) -> None:
-    """AeroModel.out_of_range on one state, in floats (it runs once per step)."""
+def _check_range(model, t: float, y: np.ndarray) -> None:
+    """The model's range on one state, in floats (it runs once per step)."""
     speed, c11 = math.hypot(y[3], y[4], y[5]), y[Y_C.start]
-    if not (c11 >= MIN_AXIAL_COSINE and speed <= MAX_SPEED):
+    if not model.in_range(speed, c11):
         raise ResultError(OUT_OF_MODEL, out_of_model_message(t, c11, speed))
 
 
@@ -131,7 +131,7 @@ class IntervalIntegrator:
             if expansions is not None:
                 expansions[s] = point
             if self.model.sliding_active:
-                self.rhs.aero.set_expansion(point[:3], point[3])
+                self.rhs.set_expansion(point[:3], point[3])
             if out is None:
                 _, y_end, evaluations = _segment(self.rhs, bounds[s], bounds[s + 1], y, np.zeros(0), self.method,
                                                  self.rtol, self.budget, self.model)  # fmt: skip

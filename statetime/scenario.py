@@ -1,12 +1,14 @@
 """Scenario files: TOML -> validated, frozen dataclasses (:mod:`statetime.scenario_model`).
 
-Every key, default and check follows ``shared/design/contract.md``. Parsing happens once,
+Every key, default and check is listed in ``docs/scenarios.md``. Parsing happens once,
 here; solvers receive typed objects, never dictionaries. Any problem raises
 :class:`~statetime.errors.ScenarioError` naming the file and the key path.
 """
 
 from __future__ import annotations
 
+import csv
+import importlib.resources
 import math
 import re
 import tomllib
@@ -15,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from statetime._parse import Table
+from statetime.aero import MIN_TABLE_ROWS
 from statetime.errors import ScenarioError
 from statetime.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
@@ -52,13 +55,34 @@ MAX_ELEMENTS_PER_INTERVAL = 10_000_000
 MAX_NEWTON = 1000
 MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero
 MAX_STEPS = 10**12
+MAX_TABLE_ROWS = 100_000  # aerodynamic table rows: far more than any measured C11 law has
+MAX_TABLE_BYTES = 16 * 2**20  # an aerodynamic table file larger than this is not one
+TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynamic table CSV
 # The largest characteristic magnitude (speed, rate, force, ...) that a scenario may imply: its
 # square and its products with the others stay far from overflow (1e308).
 MAX_MAGNITUDE = 1e100
 
 
+def bundled_scenarios() -> Path:
+    """The folder of the scenario files that ship with the package (``statetime.scenarios``;
+    in a checkout the top-level ``scenarios/``). Benchmark-size ones are in its ``scale/``."""
+    return Path(str(importlib.resources.files("statetime.scenarios")))
+
+
+def scenario_path(path: str | Path) -> Path:
+    """``path`` itself if it exists, else the bundled scenario of that name (``type200-3s``,
+    ``scale/type200-15s``, with or without ``.toml``); else ``path`` unchanged (reading it
+    then fails with the file named)."""
+    path = Path(path)
+    if path.exists() or path.is_absolute():
+        return path
+    bundled = bundled_scenarios() / path.with_suffix(".toml")
+    return bundled if bundled.is_file() else path
+
+
 def load_scenario(path: str | Path) -> Scenario:
-    """Read and validate one scenario TOML file.
+    """Read and validate one scenario TOML file, or a bundled scenario by name (see
+    :func:`scenario_path`).
 
     Raises
     ------
@@ -66,7 +90,7 @@ def load_scenario(path: str | Path) -> Scenario:
         If the file cannot be read or parsed, or any key is unknown, mistyped, non-finite
         or physically impossible. The message names the file and the key path.
     """
-    path = Path(path)
+    path = scenario_path(path)
     source = str(path)
     try:
         text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark is not part of the TOML
@@ -96,7 +120,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
 
     craft = _craft(top.table("craft", required=True))
     environment = _environment(top.table("environment"))
-    aero = _aero(top.table("aero"))
+    aero = _aero(top.table("aero"), base_dir or Path("."))
     initial = _initial(top.table("initial", required=True))
     pulses = parse_pulses(top.table("pulses"), duration, base_dir or Path("."))
     statetime = _statetime(top.table("statetime"))
@@ -155,16 +179,85 @@ def _environment(t: Table) -> Environment:
     return env
 
 
-def _aero(t: Table) -> Aero:
+def _aero(t: Table, base_dir: Path) -> Aero:
+    model = t.choice("model", AERO_MODELS, default="none")
+    if model == "table":
+        for name in ("lift", "drag", "moment"):
+            if t.has(name):
+                t.fail(name, "the table model reads its coefficients from aero.table; remove this key")
+        rows = _aero_table(t, base_dir)
+    elif t.has("table"):
+        t.fail("table", f"is read only with model = 'table' (model is {model!r})")
     aero = Aero(
-        model=t.choice("model", AERO_MODELS, default="none"),
+        model=model,
         linearization=t.choice("linearization", LINEARIZATIONS, default="exact"),
         lift=tuple(t.vector("lift", 3, default=[0.0, 0.0, 0.0])),
         drag=tuple(t.vector("drag", 3, default=[0.0, 0.0, 0.0])),
         moment=tuple(t.vector("moment", 3, default=[0.0, 0.0, 0.0])),
+        table=rows if model == "table" else (),
     )
     t.finish()
     return aero
+
+
+def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, float], ...]:
+    """``[aero] table``: a CSV file (header ``c11,lift,drag,moment``, relative to the scenario
+    file) or inline rows [[C11, cL, cD, cM], ...]; C11 strictly increasing inside [-1, 1], at
+    least MIN_TABLE_ROWS rows."""
+    value = t.raw("table", required=True)
+    if isinstance(value, str):
+        path = base_dir / value
+        try:
+            rows = _read_aero_table(path)
+        except OSError as exc:
+            t.fail("table", f"cannot read aerodynamic table {path} ({exc.strerror or exc})")
+        except UnicodeDecodeError as exc:
+            t.fail("table", f"{path}: not UTF-8 text (byte {exc.start})")
+        except (ValueError, csv.Error) as exc:
+            t.fail("table", f"{path}: {exc}")
+    elif isinstance(value, list):
+        if len(value) > MAX_TABLE_ROWS:
+            t.fail("table", f"{len(value)} rows; at most {MAX_TABLE_ROWS}")
+        rows = [tuple(row) for row in t.matrix("table", len(value), len(TABLE_COLUMNS))]
+    else:
+        t.fail(
+            "table", f"must be a CSV file name or a list of [c11, lift, drag, moment] rows, got {type(value).__name__}"
+        )
+    c = [row[0] for row in rows]
+    if len(rows) < MIN_TABLE_ROWS:
+        t.fail("table", f"needs at least {MIN_TABLE_ROWS} rows (a cubic spline), got {len(rows)}")
+    if not all(math.isfinite(v) for row in rows for v in row):
+        t.fail("table", "every entry must be finite")
+    if any(b <= a for a, b in zip(c, c[1:], strict=False)):
+        t.fail("table", "C11 (the first column) must be strictly increasing")
+    if c[0] < -1.0 or c[-1] > 1.0:
+        t.fail("table", f"C11 is a cosine: the rows must lie in [-1, 1], got [{c[0]:g}, {c[-1]:g}]")
+    return tuple(tuple(float(v) for v in row) for row in rows)
+
+
+def _read_aero_table(path: Path) -> list[tuple[float, ...]]:
+    """Rows of an aerodynamic table CSV; ValueError naming the line of a malformed row."""
+    if path.is_file() and path.stat().st_size > MAX_TABLE_BYTES:
+        raise ValueError(f"larger than {MAX_TABLE_BYTES} bytes: not an aerodynamic table")
+    with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
+        reader = csv.reader(handle)
+        header = next(reader, None)
+        if header is None or tuple(h.strip() for h in header) != TABLE_COLUMNS:
+            raise ValueError(f"header must be {','.join(TABLE_COLUMNS)}")
+        rows = []
+        for line, row in enumerate(reader, start=2):
+            if not row or not any(cell.strip() for cell in row):
+                continue
+            try:
+                values = tuple(float(cell) for cell in row)
+            except ValueError:
+                raise ValueError(f"line {line}: not a number") from None
+            if len(values) != len(TABLE_COLUMNS):
+                raise ValueError(f"line {line}: needs {len(TABLE_COLUMNS)} numbers")
+            rows.append(values)
+            if len(rows) > MAX_TABLE_ROWS:
+                raise ValueError(f"more than {MAX_TABLE_ROWS} rows")
+    return rows
 
 
 def _initial(t: Table) -> Initial:

@@ -1,4 +1,4 @@
-"""The scenario model: frozen dataclasses with the keys and defaults of contract.md.
+"""The scenario model: frozen dataclasses with the keys and defaults of docs/scenarios.md.
 
 Build them with :func:`statetime.scenario.load_scenario` (a TOML file) or
 :func:`statetime.scenario.scenario_from_dict`, which validate every key.
@@ -14,7 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-AERO_MODELS = ("none", "paper")
+from statetime.aero import MODELS
+
+AERO_MODELS = tuple(MODELS)  # the registered coefficient laws: "none", "paper", "table"
 LINEARIZATIONS = ("exact", "sliding")
 KINEMATICS = ("galerkin", "paper")
 # block: block forward substitution (default); direct: LAPACK banded LU; splu: SuperLU; gmres: GMRES-ILU
@@ -66,13 +68,15 @@ class Environment:
 
 @dataclass(frozen=True)
 class Aero:
-    """Aerodynamic model: name, linearisation and quadratic coefficients in C11."""
+    """Aerodynamic model: name, linearisation, the quadratic coefficients in C11 (``paper``)
+    and the table rows (C11, cL, cD, cM) (``table``)."""
 
     model: str = "none"
     linearization: str = "exact"
     lift: tuple[float, float, float] = (0.0, 0.0, 0.0)
     drag: tuple[float, float, float] = (0.0, 0.0, 0.0)
     moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    table: tuple[tuple[float, float, float, float], ...] = ()
 
     @property
     def active(self) -> bool:
@@ -199,6 +203,8 @@ class Scenario:
         """Normalised content (no source path): what the content hash covers."""
         content = dataclasses.asdict(self)
         content.pop("source")
+        if not content["aero"]["table"]:  # only the table model has one (and hashes stay as before it existed)
+            del content["aero"]["table"]
         return content
 
     def to_document(self) -> dict:
@@ -206,6 +212,9 @@ class Scenario:
         :func:`scenario_from_dict` reads back into an equal scenario."""
         content = json.loads(json.dumps(self.to_dict()))
         content["gates"] = {k: v for k, v in content["gates"].items() if v is not None}
+        if content["aero"]["model"] == "table":  # its coefficients are the table's rows
+            for key in ("lift", "drag", "moment"):
+                del content["aero"][key]
         if not content["pulses"]["times"]:
             del content["pulses"]
         return content

@@ -49,8 +49,9 @@ def nodal_values(problem, u: NDArray) -> NDArray:
     return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, NODE_SIZE)))
 
 
-def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, dict]:
-    """Sliding expansion point (v_h (3), c_h) of every interval, and its expansion values.
+def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Sliding expansion point (v_h (3), c_h) of every interval, and its expansion values
+    (P + 1, POINT_SIZE) (:meth:`statetime.aero.AeroModel.expansion_values`).
 
     Interval 0 expands about the initial state; interval j >= 1 about the state just after
     pulse j - 1: c_h = C11 at the pulse node and v_h = x' of the interpolant at the start of
@@ -65,12 +66,12 @@ def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, 
     return v_h, c_h, model.expansion_values(v_h, c_h)
 
 
-def element_expansions(problem, model, nodal: NDArray) -> dict | None:
-    """Each element's sliding expansion values (dict of (n_e, ...) arrays), or None."""
+def element_expansions(problem, model, nodal: NDArray) -> NDArray | None:
+    """Each element's sliding expansion values (n_e, POINT_SIZE), or None."""
     if not model.sliding_active:
         return None
-    _, _, point = expansion_points(problem, model, nodal)
-    return {key: val[problem.mesh.element_interval] for key, val in point.items()}
+    _, _, points = expansion_points(problem, model, nodal)
+    return points[problem.mesh.element_interval]
 
 
 def element_batches(n_elements: int, start: int = 0) -> list[slice]:
@@ -78,12 +79,11 @@ def element_batches(n_elements: int, start: int = 0) -> list[slice]:
     return [slice(s, min(s + CHUNK_ELEMENTS, n_elements)) for s in range(start, n_elements, CHUNK_ELEMENTS)]
 
 
-def element_inputs(problem, nodal: NDArray, point_elem: dict | None, elements: slice):
+def element_inputs(problem, nodal: NDArray, point_elem: NDArray | None, elements: slice):
     """What the kernels take for ``elements``: nodal values (n, k+1, 15), lengths (n,) and
-    each element's sliding expansion values (or None)."""
+    each element's sliding expansion values (n, POINT_SIZE) (or None)."""
     ye = nodal[problem.mesh.element_nodes[elements]]
-    expansion = None if point_elem is None else {key: val[elements] for key, val in point_elem.items()}
-    return ye, problem.mesh.lengths[elements], expansion
+    return ye, problem.mesh.lengths[elements], None if point_elem is None else point_elem[elements]
 
 
 def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True, workspace: dict | None = None,
@@ -190,7 +190,7 @@ def element_jacobians(problem, model, nodal, *, elements: slice | None = None, c
     point_elem = element_expansions(problem, model, nodal)
 
     def batch(sl: slice):
-        fields = element.gauss_fields(problem.tables, model, *element_inputs(problem, nodal, point_elem, sl))
+        fields = element.gauss_fields(model, *element_inputs(problem, nodal, point_elem, sl))
         je, je_ext = element.element_jacobian(problem, fields)
         if sl.stop == n_e:
             je[-1, k] = 0.0

@@ -33,9 +33,25 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import LOADS_AT_SIZE, MOMENT_ROWS, AeroModel, loads_at
+from statetime.aero import (
+    DQ_ROWS,
+    LAW_SIZE,
+    LOAD_DF_DC,
+    LOAD_DF_DEXT,
+    LOAD_DF_DV,
+    LOAD_DM_DC,
+    LOAD_DM_DEXT,
+    LOAD_DM_DV,
+    LOAD_F,
+    LOAD_M,
+    LOADS_SIZE,
+    MOMENT_ROWS,
+    POINT_SIZE,
+    AeroModel,
+    loads_at,
+)  # fmt: skip
 from statetime.frames import cross_matrix
-from statetime.state import C11, NODE_SIZE
+from statetime.state import NODE_SIZE
 
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)
 MOMENT_ROWS_ARRAY = np.array(MOMENT_ROWS, dtype=np.int64)  # the components of M_D that can be non-zero
@@ -43,39 +59,34 @@ MOMENT_ROWS_ARRAY = np.array(MOMENT_ROWS, dtype=np.int64)  # the components of M
 
 @dataclass(frozen=True)
 class GaussFields:
-    """What the compiled kernel takes for a batch of n elements: nodal values ye
-    (n, k+1, 15) (the kernel interpolates x', q', C and C' at the Gauss points itself); h (n,)
-    the element lengths; and what the compiled loads need (:meth:`AeroModel.kernel_inputs`):
-    ``active``, ``sliding``, the coefficient laws f, f' at C11 at the Gauss points
-    (n, G, 3), K (3,), the expansion points (n, 20)."""
+    """What the compiled kernel takes for a batch of n elements besides the tables: nodal
+    values ye (n, k+1, 15) (the kernel interpolates x', q', C and C' at the Gauss points
+    itself); h (n,) the element lengths; and what the compiled loads need: ``active``,
+    ``sliding``, the packed coefficient law, K (3,), the expansion points (n, POINT_SIZE)
+    (one row of zeros when not sliding)."""
 
     ye: NDArray
     h: NDArray
     active: bool
     sliding: bool
-    f: NDArray
-    df: NDArray
+    law: NDArray
     k: NDArray
     point: NDArray
 
 
-def gauss_fields(tables, model: AeroModel, ye: NDArray, lengths: NDArray, expansion: dict | None) -> GaussFields:
-    """The kernel's inputs for elements with nodal values ``ye`` (n, k+1, 15): the
-    coefficient laws evaluated at C11 at the Gauss points, with NumPy, for the whole batch.
-
-    ``expansion``: the sliding expansion point of each element (dict of (n, ...) arrays
-    from :meth:`AeroModel.expansion_values`), or None.
-    """
-    c11 = ye[:, :, C11] @ tables.psi.T  # (n, G): what the coefficient laws need, one product
-    f, df, point = model.kernel_inputs(c11, expansion)
+def gauss_fields(model: AeroModel, ye: NDArray, lengths: NDArray, points: NDArray | None) -> GaussFields:
+    """The kernel's inputs for elements with nodal values ``ye`` (n, k+1, 15) and lengths (n,);
+    ``points`` (n, POINT_SIZE): each element's sliding expansion point, or None."""
+    sliding = model.sliding_active
+    point = np.ascontiguousarray(points, dtype=float) if sliding else np.zeros((1, POINT_SIZE))
     return GaussFields(ye=np.ascontiguousarray(ye, dtype=float), h=np.ascontiguousarray(lengths, dtype=float),
-                       active=model.active, sliding=model.sliding_active, f=f, df=df,
+                       active=model.active, sliding=sliding, law=model.law.packed,
                        k=np.asarray(model.k, dtype=float), point=point)  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True)
 def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravity, ye, h,
-            has_loads, has_ext, moment_rows, f_law, df_law, k_aero, point, want_jac, re, je,
+            has_loads, has_ext, moment_rows, law, k_aero, point, want_jac, re, je,
             je_ext):  # pragma: no cover  # fmt: skip
     """Residual ``re`` (n, k+1, 15) and, with ``want_jac``, Jacobian ``je``
     (n, k+1, 15, k+1, 15) and sliding columns ``je_ext`` (n, k+1, 15, 2) of n elements,
@@ -97,11 +108,13 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
     hv = np.empty(3)
     poisson = np.empty(9)
     cdext = np.empty((3, 2))
-    scratch = np.zeros((7, 3))
-    loads = np.zeros(LOADS_AT_SIZE)  # loads_at's output, and views of its parts
-    force, moment, df_dc, dm_dc = loads[0:3], loads[3:6], loads[15:18], loads[27:30]
-    df_dv, dm_dv = loads[6:15].reshape(3, 3), loads[18:27].reshape(3, 3)
-    df_dext, dm_dext = loads[30:36].reshape(3, 2), loads[36:42].reshape(3, 2)
+    scratch, coef = np.zeros((DQ_ROWS, 3)), np.zeros(LAW_SIZE)
+    loads = np.zeros(LOADS_SIZE)  # loads_at's output, and views of its parts
+    force, moment = loads[LOAD_F : LOAD_F + 3], loads[LOAD_M : LOAD_M + 3]
+    df_dc, dm_dc = loads[LOAD_DF_DC : LOAD_DF_DC + 3], loads[LOAD_DM_DC : LOAD_DM_DC + 3]
+    df_dv, dm_dv = loads[LOAD_DF_DV : LOAD_DF_DV + 9].reshape(3, 3), loads[LOAD_DM_DV : LOAD_DM_DV + 9].reshape(3, 3)
+    df_dext = loads[LOAD_DF_DEXT : LOAD_DF_DEXT + 6].reshape(3, 2)
+    dm_dext = loads[LOAD_DM_DEXT : LOAD_DM_DEXT + 6].reshape(3, 2)
     for e in range(n):
         he = h[e]
         re[e] = 0.0
@@ -124,9 +137,8 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
                     acc_d += dpsi[g, b] * ye[e, b, 6 + fld]
                 cq[fld], cd[fld] = acc_c, acc_d / he
             if has_loads:
-                loads_at(v[0], v[1], v[2], cq[0], f_law[e, g, 0], f_law[e, g, 1], f_law[e, g, 2], df_law[e, g, 0],
-                         df_law[e, g, 1], df_law[e, g, 2], point[e if has_ext else 0], k_aero, has_ext, want_jac,
-                         scratch, loads)  # fmt: skip
+                loads_at(v[0], v[1], v[2], cq[0], law, point[e if has_ext else 0], k_aero, has_ext, want_jac, scratch,
+                         coef, loads)  # fmt: skip
             o0, o1, o2 = om[0], om[1], om[2]
             wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
             wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0
@@ -243,7 +255,7 @@ def _run_kernel(problem, fields: GaussFields, *, jacobian: bool):
     je_ext = np.empty((n, k1, NODE_SIZE, 2) if jacobian and has_ext else (1, 1, 1, 1))
     _kernel(tb.weights, tb.psi, tb.dpsi, tb.tests, tb.stiff, tb.mass_t, GENERATORS, float(problem.mass),
             problem.inertia, float(problem.spin_rate), problem.gravity, fields.ye, fields.h, fields.active, has_ext,
-            MOMENT_ROWS_ARRAY, fields.f, fields.df, fields.k, fields.point, jacobian, re, je, je_ext)  # fmt: skip
+            MOMENT_ROWS_ARRAY, fields.law, fields.k, fields.point, jacobian, re, je, je_ext)  # fmt: skip
     if not jacobian:
         return re, None, None
     return re, je, je_ext if has_ext else None
@@ -256,7 +268,7 @@ def element_jacobian(problem, fields: GaussFields) -> tuple[NDArray, NDArray | N
     return je, je_ext
 
 
-def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, expansion: dict | None, *,
+def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, points: NDArray | None, *,
                   jacobian: bool):  # fmt: skip
     """Residual (and Jacobian) contributions of a batch of elements.
 
@@ -266,7 +278,7 @@ def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, expa
     model : AeroModel - at the current continuation scale.
     ye : ndarray, shape (n, k+1, 15) - nodal values of the elements.
     lengths : ndarray, shape (n,) - element lengths, s.
-    expansion : dict of (n, ...) arrays or None - sliding expansion point per element.
+    points : ndarray, shape (n, POINT_SIZE), or None - sliding expansion point per element.
     jacobian : also return the element Jacobian and the expansion-point columns.
 
     Returns
@@ -274,5 +286,5 @@ def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, expa
     re : (n, k+1, 15); je : (n, k+1, 15, k+1, 15) or None;
     je_ext : (n, k+1, 15, 2) or None - d re / d (V_h, c_h) for the sliding model.
     """
-    fields = gauss_fields(problem.tables, model, ye, lengths, expansion)
+    fields = gauss_fields(model, ye, lengths, points)
     return _run_kernel(problem, fields, jacobian=jacobian)

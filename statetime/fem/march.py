@@ -60,12 +60,11 @@ class Window:
         """A copy of the window's unknowns (a view would move with every trial point)."""
         return self.nodal[self.nodes].ravel().copy()
 
-    def _expansions(self, elements: slice) -> dict | None:
+    def _expansions(self, elements: slice) -> NDArray | None:
         if not self.model.sliding_active:
             return None
-        _, _, point = assembly.expansion_points(self.problem, self.model, self.nodal)
-        interval = self.problem.mesh.element_interval[elements]
-        return {key: val[interval] for key, val in point.items()}
+        _, _, points = assembly.expansion_points(self.problem, self.model, self.nodal)
+        return points[self.problem.mesh.element_interval[elements]]
 
     def element_residuals(self) -> tuple[int, NDArray]:
         """Residuals of elements lo - 1 .. hi - 1 (element lo - 1's last test row is part of
