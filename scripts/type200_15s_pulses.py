@@ -5,7 +5,7 @@ along d1 at every pulse (type200-3s); side impulse 1.5e-3 N s along d2 and pitch
 3e-5 N m s about d3 (type200-3s), with signs alternating pulse to pulse: the beam pushes a
 craft that drifted off its axis back towards it, which a constant side impulse does not
 model (with constant signs the craft drifts 66 m sideways and flips by 13 s:
-shared/design/scale.md, section 5). Run: python scripts/type200_15s_pulses.py
+docs/performance.md, section 3). Run: python scripts/type200_15s_pulses.py
 """
 
 from pathlib import Path

@@ -28,8 +28,8 @@ from statetime.analytic import transverse_rate
 UNRESOLVED, OUT_OF_MODEL, FAILED = "unresolved", "out_of_model", "failed"
 # Orthogonality defect |C^T C - I|: the bundled flights stay below 1e-8 (tumbling-brick, h = 0.1 s),
 # the paper's own test functions reach 3.7e-3 on the coarsest level of the order study (the defect
-# is a result to report: formulation.md, section 5). 1e-2, a 1 % distortion, is no rotation any
-# more (the coarse reproducer reached 2.4e4).
+# is a result to report: docs/formulation.md, section 5). 1e-2, a 1 % distortion, is no rotation any
+# more (an unresolved coarse mesh reaches 2.4e4).
 MAX_ORTH_DEFECT = 1e-2
 # Rates (rad/s) and speeds (m/s) below these are round-off, not motion to resolve or to judge.
 NEGLIGIBLE_RATE = 1e-6

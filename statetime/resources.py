@@ -97,9 +97,9 @@ def keep_freed_memory() -> bool:
     """Ask the C allocator (glibc) to keep freed blocks for reuse instead of returning them
     to the system: the state-time solver allocates and frees the same few-MB arrays (a
     chunk's element Jacobians and blocks) thousands of times, and by default each one above
-    glibc's mmap threshold is a fresh mapping whose pages fault on first touch. Measured on
-    the type200-15s march: 8.7 s -> 7.6 s; the peak resident memory is unchanged (the blocks
-    are reused, not added). Returns False where there is no glibc (nothing is changed)."""
+    glibc's mmap threshold is a fresh mapping whose pages fault on first touch; the peak
+    resident memory does not grow (the blocks are reused, not added). Returns False where
+    there is no glibc (nothing is changed)."""
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         mallopt = libc.mallopt

@@ -32,7 +32,6 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     NAME_PATTERN,
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
-    REUSING_SOLVERS,
     STRATEGIES,
     TRIANGLE_ROUNDING,
     Aero,
@@ -313,8 +312,6 @@ def _statetime(t: Table) -> StatetimeSettings:
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
         strategy=t.choice("strategy", STRATEGIES, default=d.strategy),
     )
-    if settings.newton == "modified" and settings.linear_solver not in REUSING_SOLVERS:
-        t.fail("newton", f"'modified' reuses a factorisation: needs linear_solver in {', '.join(REUSING_SOLVERS)}")
     minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")

@@ -20,8 +20,9 @@ AERO_MODELS = tuple(MODELS)  # the registered coefficient laws: "none", "paper",
 LINEARIZATIONS = ("exact", "sliding")
 KINEMATICS = ("galerkin", "paper")
 # block: block forward substitution (default); direct: LAPACK banded LU; splu: SuperLU; gmres: GMRES-ILU
+# the names of statetime.fem.linear.BACKENDS (the scenario model does not import the discretisation;
+# tests/test_architecture.py checks the two lists agree): their capabilities are on the classes
 LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
-REUSING_SOLVERS = ("direct", "gmres", "splu")  # backends that keep a factorisation (modified Newton)
 NEWTON_VARIANTS = ("full", "modified")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).

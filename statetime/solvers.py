@@ -13,7 +13,7 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
    and the scenario setting it overrides, ``"section.key"``, or None for a run option that
    is not part of the scenario, like assembly threads), ``trace_memory`` (record the
    traced heap peak: costs time, so only where memory is a result).
-3. :meth:`Solver._solve` solves the model of ``shared/design/formulation.md`` for
+3. :meth:`Solver._solve` solves the model of ``docs/formulation.md`` for
    ``run.scenario``, applies the pulse jumps, and returns :class:`States` at the run's
    sample rows (both one-sided limits at a pulse). It records solver facts (iterations,
    evaluations, unknowns) into ``info``. It raises :class:`ConvergenceError` or

@@ -1,4 +1,4 @@
-"""The shape of the house: import layering (shared/design/style.md), the solver registry and
+"""The shape of the house: import layering (docs/architecture.md), the solver registry and
 its contract, and resolved settings that reach every consumer."""
 
 from __future__ import annotations
@@ -141,3 +141,50 @@ def test_every_aero_model_name_has_a_model():
     from statetime.scenario_model import AERO_MODELS
 
     assert set(MODELS) == set(AERO_MODELS)
+
+
+def test_linear_backends_are_one_registry_with_their_capabilities():
+    from statetime.fem.linear import BACKENDS, LinearBackend
+    from statetime.scenario_model import LINEAR_SOLVERS
+
+    assert set(BACKENDS) == set(LINEAR_SOLVERS)
+    for name, cls in BACKENDS.items():
+        assert issubclass(cls, LinearBackend) and cls.name == name
+        assert isinstance(cls.keeps_factorization, bool) and isinstance(cls.ranges, bool) and cls.bytes_per_unknown > 0
+    # a capability the scenario cannot have is refused before any work, naming the key
+    sc = scenario("type200-reduced-spin")
+    with pytest.raises(ScenarioError, match=r"statetime\.newton: 'modified' reuses a factorisation"):
+        get_solver("statetime").solve(sc, newton="modified", linear_solver="block")
+
+
+def test_no_module_outside_fem_knows_a_backends_internals():
+    internals = ("statetime.fem.linear", "statetime.fem.blocks", "statetime.fem.band")
+    outside = {m for m in GRAPH if not m.startswith("statetime.fem")}
+    assert [(m, t) for prefix in internals for m, t in importers_of(prefix, outside)] == []
+
+
+def test_no_private_name_is_imported_across_modules():
+    found = []
+    for package in PACKAGES:
+        for path in sorted((ROOT / package).rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in PACKAGES:
+                    found += [(module_name(path), node.module, a.name) for a in node.names if a.name.startswith("_")]
+    assert found == []
+
+
+def test_nothing_in_the_repository_names_a_path_outside_it():
+    """A clone must carry everything: code, tests, scripts and docs name no path outside the repository."""
+    import subprocess
+
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    shared = "shared" + "/"  # joined here, so that this file does not name them either
+    patterns = (".." + "/" + shared, shared + "design", shared + "validation", "/" + "work" + "/")
+    hits = []
+    for name in files:
+        path = ROOT / name
+        if path.suffix in (".png", ".csv", ".json") or not path.is_file():
+            continue
+        text = path.read_text(errors="replace")
+        hits += [(name, p) for p in patterns if p in text]
+    assert hits == []

@@ -1,5 +1,5 @@
 """A converged solve is not yet a result: the a-posteriori checks of statetime.checks, run by
-the solver template on every solver's result (issue 10, item 1)."""
+the solver template on every solver's result."""
 
 from __future__ import annotations
 

@@ -127,7 +127,7 @@ def test_observed_orders_galerkin(order):
 def test_paper_kinematics_lower_order_for_quadratics():
     sweep = refinement_sweep(2, [4, 8, 16], kinematics="paper")
     orders = sweep.last_orders()
-    for quantity in ("position", "velocity", "attitude"):
+    for quantity in ("position", "velocity", "rotation"):
         assert abs(orders[quantity] - 2.0) < 0.3, (quantity, orders[quantity])  # measured 2.0, against 4
     assert abs(orders["angular_rate"] - 4.0) < 0.3  # Euler's equation does not see the Poisson test space
 
@@ -206,15 +206,36 @@ def test_block_sweep_step_matches_banded_lu(monkeypatch, linearization, kinemati
     """The streamed block forward substitution solves the same Newton system as the banded
     LU (with its low-rank sliding correction), chunk boundaries and threads included."""
     from statetime.fem.linear import BandedLU, BlockSweepSolver
+    from statetime.fem.system import DiscreteSystem
 
     sc, problem = small_problem(linearization, kinematics, order)
     u = initial_guess(sc, problem) + 1e-3 * np.random.default_rng(4).standard_normal(problem.mesh.n_unknowns)
     r, _ = assembly.evaluate(problem, u, 0.8, jacobian=False)
-    reference = BandedLU().step(problem, u, 0.8, r)
+    system = DiscreteSystem(problem, problem.aero(0.8), assembly.nodal_values(problem, u), threads=1)
+    reference = BandedLU().step(system, u, r)
     monkeypatch.setattr(assembly, "CHUNK_ELEMENTS", 3)  # 8 elements: chunks of 3, 3, 2 across pulses
     for threads in (1, 2):
-        x = BlockSweepSolver().step(problem, u, 0.8, r, threads=threads)
+        system = DiscreteSystem(problem, problem.aero(0.8), assembly.nodal_values(problem, u), threads=threads)
+        x = BlockSweepSolver().step(system, u, r)
         assert np.abs(x - reference).max() < 1e-10 * np.abs(reference).max()
+
+
+@pytest.mark.parametrize("linearization", ["exact", "sliding"])
+def test_the_discrete_system_of_any_element_range_is_the_global_systems_rows(linearization):
+    """The whole-flight Newton, the march's windows and the MPI slabs solve one discrete system:
+    the equations of elements lo .. hi - 1 are exactly the global residual's rows there."""
+    from statetime.fem.system import DiscreteSystem
+
+    sc, problem = small_problem(linearization, "galerkin", 2)
+    u = initial_guess(sc, problem) + 1e-3 * np.random.default_rng(4).standard_normal(problem.mesh.n_unknowns)
+    r, _ = assembly.evaluate(problem, u, 0.8, jacobian=False)
+    nodal = assembly.nodal_values(problem, u)
+    whole = DiscreteSystem(problem, problem.aero(0.8), nodal.copy())
+    assert np.array_equal(whole.residual(), r) and np.array_equal(whole.get(), u)
+    m, n_e = 15 * problem.mesh.order, problem.mesh.n_elements
+    for lo, hi in ((0, 3), (3, 4), (4, n_e), (1, n_e - 1)):
+        part = DiscreteSystem(problem, problem.aero(0.8), nodal.copy(), slice(lo, hi))
+        assert np.array_equal(part.residual(), r[m * lo : m * hi]), (lo, hi)
 
 
 def test_adaptive_continuation_halves_a_poorly_contracting_step(monkeypatch):

@@ -1,4 +1,4 @@
-"""Parallel in time over MPI (issue 9): the distributed whole-flight Newton on 1, 2 and 4 ranks
+"""Parallel in time over MPI: the distributed whole-flight Newton on 1, 2 and 4 ranks
 gives the serial trajectory; rank 0 alone writes. MPI runs start with the venv's mpiexec."""
 
 from __future__ import annotations

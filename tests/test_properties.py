@@ -1,4 +1,4 @@
-"""Property-based bad-input tests (issue 10, item 7): mutated scenario files are either valid
+"""Property-based bad-input tests: mutated scenario files are either valid
 or a ScenarioError naming the file and a key path; the command line answers the invalid ones
 with exit 2 and one line, never a traceback.
 

@@ -47,7 +47,7 @@ def one_line_exit_2(capsys, argv):
     return err
 
 
-# -- item 2: bounded work ---------------------------------------------------------------------
+# -- bounded work ----------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize(
@@ -137,7 +137,7 @@ def test_progress_lines_on_long_runs(monkeypatch):
     assert budget.steps == 5
 
 
-# -- item 3: atomic, complete outputs -----------------------------------------------------------
+# -- atomic, complete outputs ----------------------------------------------------------------------
 
 
 @pytest.fixture(scope="module")
@@ -247,7 +247,7 @@ def test_a_killed_run_leaves_no_result_and_its_lock_is_taken_over(tmp_path):
     assert Trajectory.read(out).ok
 
 
-# -- item 4: the report does not certify damaged data -------------------------------------------
+# -- the report does not certify damaged data ------------------------------------------------------
 
 
 @pytest.fixture
@@ -315,7 +315,7 @@ def test_a_saved_scenario_error_names_the_saved_file(small_suite, capsys):
     assert f"{path}: craft.mass: must be > 0" in err and "(damaged: saved from " in err
 
 
-# -- item 5: bad input never crashes ------------------------------------------------------------
+# -- bad input never crashes -----------------------------------------------------------------------
 
 BAD_FILES = [
     ("random binary", None, "not UTF-8 text"),
@@ -422,7 +422,7 @@ def test_a_failed_run_is_not_reported_as_a_nan_gate(tmp_path, capsys):
     assert "no result" in gates and "statetime has no result" in gates
 
 
-# -- item 6: names are not paths ----------------------------------------------------------------
+# -- names are not paths ---------------------------------------------------------------------------
 
 
 def test_the_suite_deletes_only_the_run_files_it_replaces(tmp_path):
@@ -447,7 +447,7 @@ def test_an_output_folder_is_owned_only_while_the_run_lasts(tmp_path):
     assert not (tmp_path / "x" / LOCK).exists()
 
 
-# -- item 9: resume -------------------------------------------------------------------------------
+# -- resume ----------------------------------------------------------------------------------------
 
 
 def test_resume_keeps_matching_runs_and_reruns_the_rest(tmp_path, capsys):
@@ -493,7 +493,7 @@ def test_an_interrupted_suite_leaves_only_complete_runs(tmp_path):
     assert subprocess.run([STATETIME, "report", str(out)], capture_output=True).returncode == 0
 
 
-# -- item 8: the robustness study ------------------------------------------------------------------
+# -- the robustness study --------------------------------------------------------------------------
 
 
 def test_robustness_cases_are_reproducible_and_resolved():

@@ -24,7 +24,7 @@ def test_full_sweeps_paper_kinematics():
     measured = {1: 2.0, 2: 2.0, 3: 4.0}  # nodal position/attitude orders measured with the paper's tests
     for order, expected in measured.items():
         last = refinement_sweep(order, DEFAULT_LEVELS[order], kinematics="paper").last_orders()
-        for quantity in ("position", "velocity", "attitude"):
+        for quantity in ("position", "velocity", "rotation"):
             assert abs(last[quantity] - expected) < 0.3, (order, quantity, last[quantity])
 
 
@@ -51,7 +51,7 @@ def test_type200_3s_refinement_is_fourth_order():
 
 
 def test_the_paper_robustness_claim_on_500_random_flights():
-    """issue 10, item 8: 500 random flights within reports.runner.robustness.RANGES. Every flight
+    """500 random flights within reports.runner.robustness.RANGES. Every flight
     that stays inside the model converges and passes the a-posteriori checks; the paper's
     "never more than 5" iterations per stage holds for most of them, not all (measured)."""
     from statetime.reports.runner.robustness import robustness, summarise

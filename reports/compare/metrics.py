@@ -7,6 +7,9 @@ the state-time method claims its accuracy: at element boundaries.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
@@ -15,16 +18,61 @@ from statetime.frames import symmetry_axis_angle
 from statetime.solvers import comparison_pairs, gate_pair
 
 SAME_TIMES = 1e-9  # s: two trajectories are on the same sample rows if their times agree to this
-# quantity -> (unit, description); "relative" is max error / max |reference value|
-QUANTITIES = {
-    "height": ("m", "x1"),
-    "vertical_velocity": ("m/s", "v1"),
-    "velocity": ("m/s", "|v - v_ref|"),
-    "drag": ("N", "D"),
-    "angular_rate": ("rad/s", "|omega - omega_ref| (despun)"),
-    "transverse_rate": ("rad/s", "sqrt(w2^2 + w3^2)"),
-    "attitude": ("rad", "angle between symmetry axes d1"),
+
+
+@dataclass(frozen=True)
+class Quantity:
+    """One error metric: ``error(target, reference)`` -> (error per row (n,), signed where
+    the quantity has a sign; the reference's value per row (n,), the scale of "relative")."""
+
+    unit: str
+    description: str
+    error: Callable
+
+
+def _norm_error(field):
+    def error(target, reference):
+        a, b = getattr(target, field), getattr(reference, field)
+        return np.linalg.norm(a - b, axis=1), np.linalg.norm(b, axis=1)
+
+    return error
+
+
+def _transverse_rate(target, reference):
+    trans, trans_ref = (np.linalg.norm(tr.omega[:, 1:], axis=1) for tr in (target, reference))
+    return trans - trans_ref, trans_ref
+
+
+def _rotation(target, reference):
+    # the angle of the relative rotation C_ref^T C, from its skew part and trace (accurate for small
+    # angles, where arccos of the trace alone loses every digit below 1e-8)
+    rel = np.swapaxes(reference.dcm, 1, 2) @ target.dcm
+    skew = 0.5 * np.stack((rel[:, 2, 1] - rel[:, 1, 2], rel[:, 0, 2] - rel[:, 2, 0], rel[:, 1, 0] - rel[:, 0, 1]), 1)
+    cosine = 0.5 * (np.trace(rel, axis1=1, axis2=2) - 1.0)
+    return np.arctan2(np.linalg.norm(skew, axis=1), cosine), np.zeros(len(target.t))
+
+
+def _attitude(target, reference):
+    return symmetry_axis_angle(target.dcm, reference.dcm), np.zeros(len(target.t))
+
+
+# The error metrics: one definition each, used by the report pages, the gates, verify, bench and
+# the robustness study. "relative" is max error / max |reference value|.
+QUANTITIES: dict[str, Quantity] = {
+    "height": Quantity("m", "x1 - x1_ref", lambda a, b: (a.x[:, 0] - b.x[:, 0], b.x[:, 0])),
+    "position": Quantity("m", "|x - x_ref|", _norm_error("x")),
+    "vertical_velocity": Quantity("m/s", "v1 - v1_ref", lambda a, b: (a.v[:, 0] - b.v[:, 0], b.v[:, 0])),
+    "velocity": Quantity("m/s", "|v - v_ref|", _norm_error("v")),
+    "drag": Quantity("N", "D - D_ref", lambda a, b: (a.drag - b.drag, b.drag)),
+    "angular_rate": Quantity("rad/s", "|omega - omega_ref| (despun)", _norm_error("omega")),
+    "transverse_rate": Quantity("rad/s", "sqrt(w2^2 + w3^2) - its reference", _transverse_rate),
+    "attitude": Quantity("rad", "angle between the symmetry axes d1", _attitude),
+    "rotation": Quantity("rad", "angle of the relative rotation C_ref^T C", _rotation),
 }
+# the nodal errors of the refinement sweeps (statetime verify)
+NODAL_QUANTITIES = ("position", "velocity", "rotation", "angular_rate")
+# the quantities of the report pages
+PAGE_QUANTITIES = ("height", "vertical_velocity", "velocity", "drag", "angular_rate", "transverse_rate", "attitude")
 # gate name -> (quantity, statistic) of the gate pair (the gated solver against the gate reference)
 GATES = {
     "height": ("height", "max_abs"),
@@ -35,42 +83,34 @@ GATES = {
 }
 
 
-def error_series(target, reference) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def error_series(target, reference, quantities=PAGE_QUANTITIES) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per quantity: (signed or absolute error per row, reference value per row)."""
     if len(target.t) != len(reference.t) or not np.allclose(target.t, reference.t, rtol=0, atol=SAME_TIMES):
         raise RunDataError(f"{target.solver} and {reference.solver} are not sampled at the same times")
-    trans = np.linalg.norm(target.omega[:, 1:], axis=1)
-    trans_ref = np.linalg.norm(reference.omega[:, 1:], axis=1)
-    return {
-        "height": (target.x[:, 0] - reference.x[:, 0], reference.x[:, 0]),
-        "vertical_velocity": (target.v[:, 0] - reference.v[:, 0], reference.v[:, 0]),
-        "velocity": (np.linalg.norm(target.v - reference.v, axis=1), np.linalg.norm(reference.v, axis=1)),
-        "drag": (target.drag - reference.drag, reference.drag),
-        "angular_rate": (
-            np.linalg.norm(target.omega - reference.omega, axis=1),
-            np.linalg.norm(reference.omega, axis=1),
-        ),  # fmt: skip
-        "transverse_rate": (trans - trans_ref, trans_ref),
-        "attitude": (symmetry_axis_angle(target.dcm, reference.dcm), np.zeros(len(target.t))),
-    }
+    return {name: QUANTITIES[name].error(target, reference) for name in quantities}
 
 
-def pair_metrics(target, reference) -> pd.DataFrame:
-    """One row per quantity: max_abs, rms, final (error at the final time), relative
-    (max_abs / max |reference|, NaN where the reference is identically zero), t_worst."""
-    rows = []
-    for quantity, (err, ref) in error_series(target, reference).items():
+def error_statistics(target, reference, quantities=PAGE_QUANTITIES) -> dict[str, dict[str, float]]:
+    """Per quantity: max_abs, rms, final (at the final time), relative (max_abs / max |reference|,
+    NaN where the reference is identically zero) and t_worst (s)."""
+    out = {}
+    for name, (err, ref) in error_series(target, reference, quantities).items():
         abs_err = np.abs(err)
         worst = int(np.argmax(abs_err))
         scale = float(np.max(np.abs(ref)))
-        rows.append({
-            "pair": f"{target.solver}-{reference.solver}", "quantity": quantity, "unit": QUANTITIES[quantity][0],
-            "max_abs": float(abs_err[worst]), "rms": float(np.sqrt(np.mean(abs_err**2))),
-            "final": float(abs_err[-1]), "relative": float(abs_err[worst] / scale) if scale > 0 else np.nan,
-            "t_worst": float(target.t[worst]),
-        })  # fmt: skip
+        out[name] = {"max_abs": float(abs_err[worst]), "rms": float(np.sqrt(np.mean(abs_err**2))),
+                     "final": float(abs_err[-1]), "relative": float(abs_err[worst] / scale) if scale > 0 else np.nan,
+                     "t_worst": float(target.t[worst])}  # fmt: skip
+    return out
+
+
+def pair_metrics(target, reference) -> pd.DataFrame:
+    """One row per page quantity (:func:`error_statistics`), and the target's orthogonality defect."""
+    pair = f"{target.solver}-{reference.solver}"
+    rows = [{"pair": pair, "quantity": name, "unit": QUANTITIES[name].unit, **stats}
+            for name, stats in error_statistics(target, reference).items()]  # fmt: skip
     rows.append({
-        "pair": f"{target.solver}-{reference.solver}", "quantity": "orth_defect", "unit": "-",
+        "pair": pair, "quantity": "orth_defect", "unit": "-",
         "max_abs": float(np.max(target.orth_defect)), "rms": float(np.sqrt(np.mean(target.orth_defect**2))),
         "final": float(target.orth_defect[-1]), "relative": np.nan,
         "t_worst": float(target.t[int(np.argmax(target.orth_defect))]),

@@ -10,10 +10,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 from statetime.reports.compare.figures import DPI  # noqa: E402
+from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
 from statetime.reports.compare.render import write_page  # noqa: E402
-
-QUANTITIES = ("position", "velocity", "attitude", "angular_rate")  # nodal quantities of a sweep
 
 
 def expected_order(sweep, quantity: str) -> float | None:

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from statetime.reports.compare.metrics import error_statistics
 
 from statetime.scenario import load_scenario
 from statetime.solvers import get_solver, solver_class
@@ -167,9 +168,10 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
 
 
 def _errors(traj, reference) -> dict:
-    return {"height_err": float(np.max(np.abs(traj.x[:, 0] - reference.x[:, 0]))),
-            "velocity_err": float(np.max(np.linalg.norm(traj.v - reference.v, axis=1))),
-            "rate_err": float(np.max(np.linalg.norm(traj.omega - reference.omega, axis=1)))}  # fmt: skip
+    """Max errors (statetime.reports.compare.metrics): height (m), velocity (m/s), angular rate (rad/s)."""
+    stats = error_statistics(traj, reference, ("height", "velocity", "angular_rate"))
+    return {"height_err": stats["height"]["max_abs"], "velocity_err": stats["velocity"]["max_abs"],
+            "rate_err": stats["angular_rate"]["max_abs"]}  # fmt: skip
 
 
 def work_precision(scenario, *, repeats: int = 3, quick: bool = False) -> pd.DataFrame:

@@ -22,6 +22,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
+from statetime.reports.compare.metrics import error_statistics
 
 from statetime.analytic import transverse_rate
 from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
@@ -121,7 +122,8 @@ def _solve_case(args) -> dict:
         traj = Trajectory.failed("statetime", f"not solved: the reference says {reference.status}")
     wall = time.perf_counter() - started
     info = traj.info
-    height_error = float(np.max(np.abs(traj.x[:, 0] - reference.x[:, 0]))) if traj.ok and reference.ok else np.nan
+    height_error = (error_statistics(traj, reference, ("height",))["height"]["max_abs"] if traj.ok and reference.ok
+                    else np.nan)  # fmt: skip
     stages = [s for s in info.get("stages", []) if s.get("converged")]
     iterations = [int(s["iterations"]) for s in stages]
     scales = [float(s["aero_scale"]) for s in stages]

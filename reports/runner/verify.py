@@ -9,23 +9,18 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
+from statetime.reports.compare.metrics import error_statistics
 
 from statetime.sampling import element_boundaries
 from statetime.solvers import get_solver
 from statetime.studies import order_study
 
-QUANTITIES = ("position", "velocity", "attitude", "angular_rate")
-
 
 def nodal_errors(trajectory, reference) -> dict[str, float]:
-    """Max errors over the sampled rows: position (m), recovered velocity (m/s),
-    attitude (max |C - C_ref|) and recovered angular rate (rad/s)."""
-    return {
-        "position": float(np.max(np.abs(trajectory.x - reference.x))),
-        "velocity": float(np.max(np.abs(trajectory.v - reference.v))),
-        "attitude": float(np.max(np.abs(trajectory.dcm - reference.dcm))),
-        "angular_rate": float(np.max(np.abs(trajectory.omega - reference.omega))),
-    }
+    """Max errors over the sampled rows (the element boundaries): position (m), recovered
+    velocity (m/s), rotation (rad) and recovered angular rate (rad/s)."""
+    return {name: stats["max_abs"] for name, stats in error_statistics(trajectory, reference, QUANTITIES).items()}
 
 
 @dataclass(frozen=True)

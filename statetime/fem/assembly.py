@@ -66,12 +66,11 @@ def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, 
     return v_h, c_h, model.expansion_values(v_h, c_h)
 
 
-def element_expansions(problem, model, nodal: NDArray) -> NDArray | None:
-    """Each element's sliding expansion values (n_e, POINT_SIZE), or None."""
+def interval_expansions(problem, model, nodal: NDArray) -> NDArray | None:
+    """Each interval's sliding expansion values (P + 1, POINT_SIZE), or None when the model does not slide."""
     if not model.sliding_active:
         return None
-    _, _, points = expansion_points(problem, model, nodal)
-    return points[problem.mesh.element_interval]
+    return expansion_points(problem, model, nodal)[2]
 
 
 def element_batches(n_elements: int, start: int = 0) -> list[slice]:
@@ -79,85 +78,115 @@ def element_batches(n_elements: int, start: int = 0) -> list[slice]:
     return [slice(s, min(s + CHUNK_ELEMENTS, n_elements)) for s in range(start, n_elements, CHUNK_ELEMENTS)]
 
 
-def element_inputs(problem, nodal: NDArray, point_elem: NDArray | None, elements: slice):
+def element_inputs(problem, nodal: NDArray, interval_points: NDArray | None, elements: slice):
     """What the kernels take for ``elements``: nodal values (n, k+1, 15), lengths (n,) and
-    each element's sliding expansion values (n, POINT_SIZE) (or None)."""
-    ye = nodal[problem.mesh.element_nodes[elements]]
-    return ye, problem.mesh.lengths[elements], None if point_elem is None else point_elem[elements]
+    each element's sliding expansion values (n, POINT_SIZE) (or None), from its interval's
+    (``interval_points``, from :func:`interval_expansions`)."""
+    mesh = problem.mesh
+    points = None if interval_points is None else interval_points[mesh.element_interval[elements]]
+    return nodal[mesh.element_nodes[elements]], mesh.lengths[elements], points
 
 
 def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True, workspace: dict | None = None,
              threads: int | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
-    """Residual vector (15 N,) and, optionally, the exact Jacobian at unknowns ``u``.
+    """Residual vector (15 N,) and, optionally, the exact assembled Jacobian of the whole
+    flight at unknowns ``u``.
 
     ``scale`` multiplies every aerodynamic coefficient (the continuation parameter).
     ``workspace``: see :class:`BandSink`. ``threads``: element batches assembled in
     parallel (None: $STATETIME_THREADS, else every core).
     """
+    return evaluate_model(problem, problem.aero(scale), nodal_values(problem, u), jacobian=jacobian,
+                          workspace=workspace, threads=threads)  # fmt: skip
+
+
+def evaluate_model(problem, model, nodal: NDArray, *, jacobian: bool = True, workspace: dict | None = None,
+                   threads: int | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
+    """:func:`evaluate` with the model (at its scale) and the nodal array (N + 1, 15) given."""
     mesh = problem.mesh
-    nodal = nodal_values(problem, u)
-    model = problem.aero(scale)
     sink = BandSink(mesh.order, mesh.n_elements, mesh.n_unknowns, workspace) if jacobian else None
-    residual, ext_blocks = _element_batches(problem, model, nodal, sink, threads)
-    _natural_and_impulse_terms(problem, nodal, residual, sink)
-    r = residual[:-1].ravel()
+    _, rows, ext_blocks = _element_rows(problem, model, nodal, slice(0, mesh.n_elements), sink, threads)
+    _natural_and_impulse_terms(problem, nodal, rows, slice(0, mesh.n_elements))
+    if sink is not None:
+        impulse_jacobian(problem, sink)
+    r = rows[:-1].ravel()
     if sink is None:
         return r, None
-    low_rank = None
-    if ext_blocks:
-        v_h, _, _ = expansion_points(problem, model, nodal)
-        low_rank = _low_rank(problem, v_h, ext_blocks, mesh.n_unknowns)
+    low_rank = _low_rank(problem, model, nodal, ext_blocks, mesh.n_unknowns) if ext_blocks else None
     return r, sink.jacobian(low_rank)
 
 
-def _element_batches(problem, model, nodal, sink, threads):
-    """Run the element kernels over batches (in threads: time elements are independent and
-    NumPy releases the GIL), sum their residuals into nodal rows (N + 1, 15), hand their
-    Jacobians to ``sink``. Returns the residual and the sliding expansion columns."""
+def residual_rows(problem, model, nodal: NDArray, elements: slice, *,
+                  threads: int | None = None) -> tuple[int, NDArray]:  # fmt: skip
+    """The residual rows that the elements lo - 1 .. hi - 1 of ``elements`` touch, with the
+    natural and impulse terms of the nodes lo k .. hi k - 1: (first = max(lo - 1, 0), rows
+    of the nodes first k .. hi k, shape ((hi - first) k + 1, 15))."""
+    first, rows, _ = _element_rows(problem, model, nodal, elements, None, threads)
+    _natural_and_impulse_terms(problem, nodal, rows, elements)
+    return first, rows
+
+
+def element_residuals(problem, model, nodal: NDArray, elements: slice) -> NDArray:
+    """The element residuals re (n, k+1, 15) of ``elements``, in one batch."""
+    ye, lengths, points = element_inputs(problem, nodal, interval_expansions(problem, model, nodal), elements)
+    return element_terms(problem, model, ye, lengths, points, jacobian=False)[0]
+
+
+def _element_rows(problem, model, nodal, elements: slice, sink, threads):
+    """Run the element kernels over the elements max(lo - 1, 0) .. hi - 1 in batches (in
+    threads: time elements are independent and the kernels release the GIL), sum their
+    residuals into the rows of the nodes they touch, hand their Jacobians to ``sink``.
+    Returns (first element, rows ((hi - first) k + 1, 15), the sliding expansion columns)."""
     mesh = problem.mesh
     k, n_e = mesh.order, mesh.n_elements
-    point_elem = element_expansions(problem, model, nodal)
+    first = max(elements.start - 1, 0)
+    interval_points = interval_expansions(problem, model, nodal)
 
     def batch(sl: slice):
-        ye, lengths, expansion = element_inputs(problem, nodal, point_elem, sl)
-        re, je, je_ext = element_terms(problem, model, ye, lengths, expansion, jacobian=sink is not None)
+        ye, lengths, points = element_inputs(problem, nodal, interval_points, sl)
+        re, je, je_ext = element_terms(problem, model, ye, lengths, points, jacobian=sink is not None)
         if sink is not None:
             if sl.stop == n_e:
                 je[-1, k] = 0.0  # the test function of the last node N does not exist
             sink.add_elements(np.arange(sl.start, sl.stop), je)
         return sl, re, je_ext
 
-    batches = element_batches(n_e)
+    batches = element_batches(elements.stop, first)
     workers = min(resolve_threads(threads), len(batches))
     if workers > 1:
         with ThreadPoolExecutor(workers) as pool:
             results = list(pool.map(batch, batches))
     else:
         results = [batch(sl) for sl in batches]
-    residual = np.zeros((mesh.n_nodes, NODE_SIZE))
+    rows = np.zeros(((elements.stop - first) * k + 1, NODE_SIZE))
     ext_blocks = []
     for sl, re, je_ext in results:  # serial pass: rows shared by neighbouring elements
-        residual[k * sl.start : k * sl.stop] += re[:, :k].reshape(-1, NODE_SIZE)
-        residual[k * (sl.start + 1) : k * sl.stop + 1 : k] += re[:, k]
+        a, b = k * (sl.start - first), k * (sl.stop - first)
+        rows[a:b] += re[:, :k].reshape(-1, NODE_SIZE)
+        rows[a + k : b + 1 : k] += re[:, k]
         if je_ext is not None:
             ext_blocks.append((np.arange(sl.start, sl.stop), je_ext))
     if sink is not None:
         sink.finish_elements()
-    return residual, ext_blocks
+    return first, rows, ext_blocks
 
 
-def _natural_and_impulse_terms(problem, nodal, residual, sink) -> None:
-    """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node (and d(C G_h)/dC)."""
-    residual[0, X] -= problem.mass * problem.v0
-    residual[0, Q] -= problem.inertia * problem.w0
+def _natural_and_impulse_terms(problem, nodal, rows, elements: slice) -> None:
+    """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node among the nodes lo k ..
+    hi k - 1 of ``elements``, into ``rows`` (the rows of the nodes from max(lo - 1, 0) k on)."""
+    k = problem.mesh.order
+    offset = max(elements.start - 1, 0) * k
+    if elements.start == 0:
+        rows[0, X] -= problem.mass * problem.v0
+        rows[0, Q] -= problem.inertia * problem.w0
     pulse_nodes = problem.mesh.pulse_nodes
-    if not len(pulse_nodes):
+    inside = (pulse_nodes >= elements.start * k) & (pulse_nodes < elements.stop * k)
+    if not inside.any():
         return
-    c_pulse = nodal[pulse_nodes, C].reshape(-1, 3, 3)
-    residual[pulse_nodes, X] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse)
-    residual[pulse_nodes, Q] -= problem.angular_impulse
-    if sink is not None:
-        impulse_jacobian(problem, sink)
+    nodes = pulse_nodes[inside]
+    c_pulse = nodal[nodes, C].reshape(-1, 3, 3)
+    rows[nodes - offset, X] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse[inside])
+    rows[nodes - offset, Q] -= problem.angular_impulse[inside]
 
 
 def impulse_jacobian(problem, sink, elements: slice | None = None) -> None:
@@ -187,10 +216,10 @@ def element_jacobians(problem, model, nodal, *, elements: slice | None = None, c
     The rows of the missing test N (last element, slot k) are zero."""
     mesh = problem.mesh
     k, n_e = mesh.order, mesh.n_elements
-    point_elem = element_expansions(problem, model, nodal)
+    interval_points = interval_expansions(problem, model, nodal)
 
     def batch(sl: slice):
-        fields = element.gauss_fields(model, *element_inputs(problem, nodal, point_elem, sl))
+        fields = element.gauss_fields(model, *element_inputs(problem, nodal, interval_points, sl))
         je, je_ext = element.element_jacobian(problem, fields)
         if sl.stop == n_e:
             je[-1, k] = 0.0
@@ -213,9 +242,9 @@ def element_jacobians(problem, model, nodal, *, elements: slice | None = None, c
             yield result
 
 
-def _low_rank(problem, v_h, ext_blocks, n):
+def _low_rank(problem, model, nodal, ext_blocks, n):
     """E (n x 2P) and S (2P x n) of the expansion-point coupling (intervals j >= 1)."""
-    mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
+    mesh, k = problem.mesh, problem.mesh.order
     e_rows, e_cols, e_vals = [], [], []
     for elements, je_ext in ext_blocks:
         interval = mesh.element_interval[elements]
@@ -231,15 +260,40 @@ def _low_rank(problem, v_h, ext_blocks, n):
         e_vals.append(blk[ok])
     n_ext = 2 * (len(mesh.interval_first_element) - 1)
     e = sp.csc_matrix((np.concatenate(e_vals), (np.concatenate(e_rows), np.concatenate(e_cols))), shape=(n, n_ext))
+    # S from the same per-interval rows that the block sweep takes: on U_{e0} and on the start node of e0
+    s_own, s_last = sliding_rows(problem, model, nodal)
     first = mesh.interval_first_element[1:]
-    nodes = mesh.element_nodes[first]  # (P, k+1)
-    speed = np.linalg.norm(v_h[1:], axis=1)
-    unit = v_h[1:] / np.maximum(speed, TINY_SPEED)[:, None]
-    dv = unit[:, None, :] * tb.dpsi_start[None, :, None] / mesh.lengths[first][:, None, None]  # (P, k+1, 3)
-    s_rows = np.broadcast_to(2 * np.arange(len(first))[:, None, None], dv.shape)
-    s_cols = NODE_SIZE * (nodes[:, :, None] - 1) + X.start + np.arange(3)[None, None, :]
-    rows = [s_rows.ravel(), 2 * np.arange(len(first)) + 1]
-    cols = [s_cols.ravel(), NODE_SIZE * (nodes[:, 0] - 1) + C11]
-    vals = [dv.ravel(), np.ones(len(first))]
-    s = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(n_ext, n))
+    m = NODE_SIZE * k
+    own_cols = m * first[:, None] + np.arange(m)[None, :]  # (P, 15 k)
+    last_cols = NODE_SIZE * (k * first[:, None] - 1) + np.arange(NODE_SIZE)[None, :]  # (P, 15)
+    rows = np.arange(n_ext).reshape(-1, 2)
+    s = sp.csr_matrix((np.concatenate((s_own[1:].ravel(), s_last[1:].ravel())),
+                       (np.concatenate((np.broadcast_to(rows[:, :, None], s_own[1:].shape).ravel(),
+                                        np.broadcast_to(rows[:, :, None], s_last[1:].shape).ravel())),
+                        np.concatenate((np.broadcast_to(own_cols[:, None, :], s_own[1:].shape).ravel(),
+                                        np.broadcast_to(last_cols[:, None, :], s_last[1:].shape).ravel())))),
+                      shape=(n_ext, n))  # fmt: skip
+    s.eliminate_zeros()
     return e, s
+
+
+def sliding_rows(problem, model, nodal: NDArray):
+    """S_j of the sliding coupling per interval: d(V_h, c_h)/d(unknowns), split into its action
+    on U_{e0} (P + 1, 2, 15 k) (e0 the interval's first element) and on the last node of
+    U_{e0 - 1}, the interval's start node (P + 1, 2, 15); None when the model does not slide.
+    V_h is |x'| of the interpolant at the interval's start, c_h the start node's C11."""
+    if not model.sliding_active:
+        return None
+    mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
+    v_h, _, _ = expansion_points(problem, model, nodal)
+    first = mesh.interval_first_element
+    speed = np.linalg.norm(v_h, axis=1)
+    unit = v_h / np.maximum(speed, TINY_SPEED)[:, None]
+    dv = unit[:, None, :] * tb.dpsi_start[None, :, None] / mesh.lengths[first][:, None, None]  # (P+1, k+1, 3)
+    s_own = np.zeros((len(first), 2, k, NODE_SIZE))
+    s_last = np.zeros((len(first), 2, NODE_SIZE))
+    s_own[:, 0, :, X] = dv[:, 1:, :]
+    s_last[:, 0, X] = dv[:, 0, :]
+    s_last[:, 1, C11] = 1.0
+    s_own[0], s_last[0] = 0.0, 0.0  # interval 0 expands about the fixed initial state
+    return s_own.reshape(len(first), 2, NODE_SIZE * k), s_last

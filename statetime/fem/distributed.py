@@ -1,4 +1,4 @@
-"""The whole-flight Newton solve distributed over MPI ranks in time slabs (issue 9).
+"""The whole-flight Newton solve distributed over MPI ranks in time slabs.
 
 Rank p owns the contiguous elements lo_p .. hi_p - 1 (whole pulse intervals, balanced by
 element count: :func:`statetime.parallel.time_slabs`): their unknowns, their element
@@ -36,11 +36,11 @@ from statetime.errors import BudgetError, SolverError, UsageError
 from statetime.fem import assembly
 from statetime.fem.blocks import BlockSweep
 from statetime.fem.continuation import continuation
-from statetime.fem.linear import _sliding_rows
-from statetime.fem.march import Window
-from statetime.fem.newton import newton_solve, scales
+from statetime.fem.linear import BACKENDS
+from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
+from statetime.fem.system import DiscreteSystem, scales
 from statetime.parallel import time_slabs
 from statetime.runinfo import peak_rss_mb
 from statetime.state import NODE_SIZE
@@ -73,24 +73,20 @@ class SlabSweep:
         self.seconds[name] += now - started
         return now
 
-    def step(self, model, nodal: NDArray, rhs: NDArray) -> NDArray:
-        """x with J x = rhs on this rank's slab (rhs and x: the slab's rows, (15 k n,))."""
+    def step(self, system: DiscreteSystem, rhs: NDArray) -> NDArray:
+        """x with J x = rhs on this rank's slab, ``system`` (rhs and x: the slab's rows, (15 k n,))."""
         mesh, m = self.problem.mesh, self.m
         lo, hi = self.slabs[self.rank]
         started = time.perf_counter()
         sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
-                           s_rows=_sliding_rows(self.problem, model, nodal))  # fmt: skip
+                           s_rows=system.sliding_rows())  # fmt: skip
         assembly.impulse_jacobian(self.problem, sweep)
         failed = ""
         try:
             if lo > 0:  # element lo - 1's last test rows belong to this slab's first group
-                ghost = next(assembly.element_jacobians(self.problem, model, nodal, elements=slice(lo - 1, lo),
-                                                        chunk=1, threads=1, then=sweep.prepare))  # fmt: skip
+                ghost = next(system.jacobian_chunks(then=sweep.prepare, elements=slice(lo - 1, lo), chunk=1))
                 sweep.carry = ghost["tail"]
-            workers = assembly.resolve_threads(self.threads)
-            size = max(1, min(assembly.CHUNK_ELEMENTS, -(-(hi - lo) // workers)))
-            chunks = list(assembly.element_jacobians(self.problem, model, nodal, elements=slice(lo, hi), chunk=size,
-                                                     threads=self.threads, then=sweep.prepare))  # fmt: skip
+            chunks = list(system.jacobian_chunks(then=sweep.prepare))
             started = self._clock("assembly", started)
             groups = np.asarray(rhs, dtype=float).reshape(hi - lo, m)
             out = np.empty_like(groups)
@@ -190,9 +186,10 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     from mpi4py import MPI
 
     st = scenario.statetime
-    if st.linear_solver != "block":
-        raise UsageError(f"statetime.linear_solver: the distributed solve uses the block sweep, not "
-                         f"{st.linear_solver!r}")  # fmt: skip
+    if not BACKENDS[st.linear_solver].ranges:
+        slabs_ok = ", ".join(name for name, cls in BACKENDS.items() if cls.ranges)
+        raise UsageError(f"statetime.linear_solver: the distributed solve sweeps time slabs ({slabs_ok}), which "
+                         f"{st.linear_solver!r} cannot")  # fmt: skip
     problem = Problem.from_scenario(scenario)
     mesh = problem.mesh
     k = mesh.order
@@ -210,28 +207,27 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     nodal[first : hi * k + 1] = np.hstack((cf.x, cf.q, cf.dcm.reshape(-1, 9)))
     nodal[0] = problem.prescribed_node()
     info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
-    row_scale, col_scale = scales(problem)
-    sweeper = SlabSweep(comm, problem, slabs, threads, col_scale)
+    scaling = scales(problem)
+    sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1])
 
     def reduce(value: float) -> float:
         return comm.allreduce(value, op=MPI.MAX)
 
     def run_stage(u, scale, record, polish, adapt_after):
-        model = problem.aero(scale)
-        window = Window(problem, model, nodal, lo, hi, row_scale, col_scale, threads)
+        slab = DiscreteSystem(problem, problem.aero(scale), nodal, slice(lo, hi), scaling=scaling, threads=threads)
 
         def residual(x):
-            window.set(x)
+            slab.set(x)
             sweeper.exchange(nodal)
             begun = time.perf_counter()
-            r = window.residual(x)
+            r = slab.residual()
             sweeper.seconds["residual"] += time.perf_counter() - begun
             return r
 
         def step(x, r, refactor):
-            window.set(x)
+            slab.set(x)
             sweeper.exchange(nodal)
-            return sweeper.step(model, nodal, r)
+            return sweeper.step(slab, r)
 
         def spend():
             message = budget.tick(where=f"continuation stage at aero scale {scale:g}, Newton iteration "
@@ -239,7 +235,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
             if comm.allreduce(message is not None, op=MPI.LOR):
                 raise BudgetError(message or "another rank spent its budget")
 
-        return newton_solve(residual, step, u, row_scale=window.row_scale, col_scale=window.col_scale,
+        return newton_solve(residual, step, u, row_scale=slab.row_scale, col_scale=slab.col_scale,
                             tol=st.newton_tol, max_iter=st.max_newton, record=record, polish=polish,
                             adapt_after=adapt_after, spend=spend, reduce=reduce)  # fmt: skip
 

@@ -1,9 +1,12 @@
 """Linear solvers for the Newton steps J du = -R.
 
-Every backend meets one contract: ``step(problem, u, scale, rhs)`` returns x with
-J(u) x = rhs, obtaining J(u) its own way, so that Newton never sees how (or whether) the
-Jacobian is stored. ``step(..., refactor=False)`` reuses the last factorisation where the
-backend keeps one (modified Newton).
+Every backend meets one contract: ``step(system, u, rhs)`` returns x with J(u) x = rhs for
+a :class:`statetime.fem.system.DiscreteSystem`, obtaining J(u) from the system its own way,
+so that Newton never sees how (or whether) the Jacobian is stored. ``step(...,
+refactor=False)`` reuses the last factorisation where the backend keeps one (modified
+Newton). A backend is one class here and one line in :data:`BACKENDS`; its capabilities are
+class attributes (``keeps_factorization``, ``bytes_per_unknown``, ``ranges``), read by the
+scenario checks, the resource estimate and the drivers.
 
 - ``block`` (default): block forward substitution over the element-block lower-triangular
   form (:mod:`statetime.fem.blocks`), assembly streamed chunk by chunk into the sweep: the
@@ -24,17 +27,16 @@ from __future__ import annotations
 
 import time
 from contextlib import contextmanager
+from typing import ClassVar
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
-from statetime.aero import TINY_SPEED
 from statetime.errors import SolverError
 from statetime.fem import assembly
 from statetime.fem.blocks import BlockSweep
-from statetime.state import C11, NODE_SIZE, X
 
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
@@ -45,10 +47,18 @@ CORRECTION_RTOL = 1e-13  # relative size of the last refinement correction (far 
 CORRECTION_MAXITER = 30  # refinement sweeps for the sliding coupling
 
 
-class _Counting:
-    """Work counters, and the ``step`` of the backends that factor an assembled Jacobian."""
+class LinearBackend:
+    """Work counters, the capabilities every backend declares, and the ``step`` of the
+    backends that factor an assembled Jacobian of the whole flight."""
 
-    keeps_factorization = True
+    name: ClassVar[str]
+    # modified Newton over the whole flight can reuse its factorisation (the block sweep streams
+    # its blocks instead of keeping them: keeping them would cost 2.4 GB at the paper's size)
+    keeps_factorization: ClassVar[bool] = True
+    # peak bytes per unknown of one whole-flight solve (measured, rounded up): the resource estimate
+    bytes_per_unknown: ClassVar[int]
+    # solves the equations of any element range (a march window, an MPI slab), not only the whole flight
+    ranges: ClassVar[bool] = False
 
     def __init__(self) -> None:
         self.factorizations = 0
@@ -56,14 +66,22 @@ class _Counting:
         self.krylov_iterations = 0
         self.seconds = {"assembly": 0.0, "factorization": 0.0, "solve": 0.0}
         self.workspace: dict = {}  # one band buffer for every Jacobian of a solve
+        self.factored = False
 
-    def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
+    @classmethod
+    def from_settings(cls, settings) -> LinearBackend:
+        """The backend for ``[statetime]`` settings (its own options, if any)."""
+        return cls()
+
+    def step(self, system, u, rhs, *, refactor: bool = True):
         """x with J(u) x = rhs; with ``refactor=False`` the last factorisation is reused."""
-        if refactor or not self.has_factorization():
+        if refactor or not self.factored:
             with self._clock("assembly"):
-                _, jac = assembly.evaluate(problem, u, scale, workspace=self.workspace, threads=threads)
+                system.set(u)
+                jac = system.assembled_jacobian(self.workspace)
             with self._clock("factorization"):
                 self.factor(jac)
+                self.factored = True
         with self._clock("solve"):
             return self.solve(rhs)
 
@@ -75,11 +93,9 @@ class _Counting:
         finally:
             self.seconds[name] += time.perf_counter() - start
 
-    def has_factorization(self) -> bool:
-        return any(name in self.__dict__ for name in ("lu", "ilu"))
-
     def release(self) -> None:
         """Drop the factorisation and the Jacobian it was made from."""
+        self.factored = False
         for name in ("lu", "piv", "ilu", "jac", "row_scale", "apply", "op"):
             self.__dict__.pop(name, None)
 
@@ -104,8 +120,11 @@ class _Counting:
         return x
 
 
-class BandedLU(_Counting):
+class BandedLU(LinearBackend):
     """LAPACK banded LU of B, reusable for many right-hand sides."""
+
+    name = "direct"
+    bytes_per_unknown = 1600  # 1,400 measured at 4.4e5 unknowns (the band: (2 kl + ku + 1) doubles per unknown)
 
     def factor(self, jac) -> None:
         self.jac = jac
@@ -142,8 +161,11 @@ class BandedLU(_Counting):
         raise SolverError("the sliding-coupling correction did not converge; try linear_solver = 'splu'")
 
 
-class SparseLU(_Counting):
+class SparseLU(LinearBackend):
     """SciPy SuperLU of the whole J (cross-check)."""
+
+    name = "splu"
+    bytes_per_unknown = 3000  # fill-in of the LU factors
 
     def factor(self, jac) -> None:
         try:
@@ -157,13 +179,20 @@ class SparseLU(_Counting):
         return self.lu.solve(rhs)
 
 
-class GmresILU(_Counting):
+class GmresILU(LinearBackend):
     """GMRES on J with an ILU preconditioner of B (the seed paper's choice)."""
+
+    name = "gmres"
+    bytes_per_unknown = 2000  # the ILU factors and 200 Krylov vectors
 
     def __init__(self, rtol: float = 1e-8, maxiter: int = GMRES_MAXITER) -> None:
         super().__init__()
         self.rtol = rtol
         self.maxiter = maxiter
+
+    @classmethod
+    def from_settings(cls, settings) -> GmresILU:
+        return cls(rtol=settings.gmres_tol)
 
     def factor(self, jac) -> None:
         self.jac = jac
@@ -187,40 +216,44 @@ class GmresILU(_Counting):
         return self._krylov(op, rhs, precond, self.rtol, self.maxiter)
 
 
-class BlockSweepSolver(_Counting):
-    """Block forward substitution with assembly streamed into the sweep (the default)."""
+class BlockSweepSolver(LinearBackend):
+    """Block forward substitution with assembly streamed into the sweep (the default).
 
+    ``keep``: keep the prepared (factored) chunks of the last Jacobian, so that a step with
+    ``refactor=False`` only sweeps again (a march window's modified Newton: a window's blocks
+    are a few MB, and a sweep costs a fifth of building them); else they are streamed."""
+
+    name = "block"
     keeps_factorization = False
+    bytes_per_unknown = 400  # 146 traced / 245 resident measured at 4.06e6 unknowns, 323 traced at 4.4e5
+    ranges = True
 
-    def __init__(self) -> None:
+    def __init__(self, *, keep: bool = False) -> None:
         super().__init__()
         # assembly and factorisation run together in the kernel threads; "assembly" here is the
         # time the sweep waited for prepared chunks, "solve" the sequential recurrence
         self.seconds = {"assembly": 0.0, "solve": 0.0}
+        self.keep = keep
+        self.kept = None
 
-    def step(self, problem, u, scale: float, rhs, *, refactor: bool = True, threads: int | None = None):
-        model = problem.aero(scale)
-        return self.sweep_range(problem, model, assembly.nodal_values(problem, u), rhs, threads=threads)
+    def step(self, system, u, rhs, *, refactor: bool = True):
+        if not refactor and self.kept is not None:
+            return self.resweep(rhs)
+        system.set(u)
+        return self.sweep(system, rhs)
 
-    def sweep_range(self, problem, model, nodal, rhs, *, elements: slice | None = None, threads: int | None = None,
-                    keep: bool = False):  # fmt: skip
-        """x with J x = rhs over the groups of ``elements`` (default all), the unknowns of
-        earlier groups held fixed (the march solves one window of groups at a time). With
-        ``keep`` the prepared (factored) chunks are kept, for :meth:`resweep` with other
-        right-hand sides (a window's modified Newton steps); else they are streamed."""
-        mesh = problem.mesh
-        elements = elements or slice(0, mesh.n_elements)
+    def sweep(self, system, rhs):
+        """x with J x = rhs over the groups of ``system``'s elements, the unknowns of earlier
+        groups held fixed."""
+        problem, mesh, elements = system.problem, system.problem.mesh, system.elements
         sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
-                           s_rows=_sliding_rows(problem, model, nodal))  # fmt: skip
+                           s_rows=system.sliding_rows())  # fmt: skip
         assembly.impulse_jacobian(problem, sweep, elements)
-        workers = assembly.resolve_threads(threads)
-        size = min(assembly.CHUNK_ELEMENTS, -(-(elements.stop - elements.start) // workers))  # every worker busy
-        chunks = assembly.element_jacobians(problem, model, nodal, elements=elements, chunk=max(size, 1),
-                                            threads=threads, then=sweep.prepare)  # fmt: skip
-        kept = [] if keep else None
+        chunks = system.jacobian_chunks(then=sweep.prepare)
+        kept = [] if self.keep else None
         out = self._sweep_chunks(sweep, chunks, rhs, elements, kept)
         self.factorizations += 1
-        if keep:
+        if self.keep:
             self.kept = (sweep, kept, elements)
         return out
 
@@ -231,7 +264,7 @@ class BlockSweepSolver(_Counting):
         return self._sweep_chunks(sweep, iter(chunks), rhs, elements, None)
 
     def release(self) -> None:
-        self.__dict__.pop("kept", None)
+        self.kept = None
 
     def _sweep_chunks(self, sweep, chunks, rhs, elements: slice, kept: list | None):
         m = sweep.m
@@ -255,33 +288,11 @@ class BlockSweepSolver(_Counting):
         return out.ravel()
 
 
-def _sliding_rows(problem, model, nodal):
-    """S_j of the sliding coupling per interval, split into its action on U_{e0} (2, 15k)
-    and on the last node of U_{e0-1} (2, 15); None when the model does not slide."""
-    if not model.sliding_active:
-        return None
-    mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
-    v_h, _, _ = assembly.expansion_points(problem, model, nodal)
-    first = mesh.interval_first_element
-    speed = np.linalg.norm(v_h, axis=1)
-    unit = v_h / np.maximum(speed, TINY_SPEED)[:, None]
-    dv = unit[:, None, :] * tb.dpsi_start[None, :, None] / mesh.lengths[first][:, None, None]  # (P+1, k+1, 3)
-    s_own = np.zeros((len(first), 2, k, NODE_SIZE))
-    s_last = np.zeros((len(first), 2, NODE_SIZE))
-    s_own[:, 0, :, X] = dv[:, 1:, :]
-    s_last[:, 0, X] = dv[:, 0, :]
-    s_last[:, 1, C11] = 1.0
-    s_own[0], s_last[0] = 0.0, 0.0  # interval 0 expands about the fixed initial state
-    return s_own.reshape(len(first), 2, NODE_SIZE * k), s_last
+# [statetime] linear_solver -> backend. A new backend: one class above and one line here.
+BACKENDS: dict[str, type[LinearBackend]] = {"block": BlockSweepSolver, "direct": BandedLU, "splu": SparseLU,
+                                           "gmres": GmresILU}  # fmt: skip
 
 
-def make_linear_solver(name: str, gmres_tol: float = 1e-8):
-    if name == "block":
-        return BlockSweepSolver()
-    if name == "direct":
-        return BandedLU()
-    if name == "splu":
-        return SparseLU()
-    if name == "gmres":
-        return GmresILU(rtol=gmres_tol)
-    raise ValueError(f"unknown linear solver {name!r}")
+def make_linear_solver(settings) -> LinearBackend:
+    """The backend that ``[statetime]`` ``settings`` name."""
+    return BACKENDS[settings.linear_solver].from_settings(settings)

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem import assembly
-from statetime.state import NODE_SIZE, C, Q, X
+from statetime.fem.system import DiscreteSystem
 
 MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residual
 # The final stage takes one more step after the residual test ("polish"): residual errors of
@@ -53,36 +53,17 @@ class StageRecord:
                 "step_s": self.step_s}  # fmt: skip
 
 
-def scales(problem) -> tuple[NDArray, NDArray]:
-    """Row scaling (15 N,) of the residual and column scaling (15 N,) of the step."""
-    mesh = problem.mesh
-    g_total = np.abs(problem.linear_impulse).sum() / problem.mass
-    v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * problem.duration + g_total, 1.0)
-    w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
-    n = mesh.n_nodes - 1
-    row_element = np.minimum(np.arange(n) // mesh.order, mesh.n_elements - 1)
-    rows = np.empty((n, NODE_SIZE))
-    rows[:, X] = 1.0 / (problem.mass * v_ref)
-    rows[:, Q] = 1.0 / (problem.inertia.max() * w_ref)
-    rows[:, C] = 1.0 / (mesh.lengths[row_element] * w_ref)[:, None]
-    cols = np.empty((n, NODE_SIZE))
-    cols[:, X] = 1.0 / (v_ref * problem.duration)
-    cols[:, Q] = 1.0 / (w_ref * problem.duration)
-    cols[:, C] = 1.0
-    return rows.ravel(), cols.ravel()
-
-
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False, adapt_after: int | None = None,
                  threads: int | None = None, budget=None) -> NDArray:  # fmt: skip
     """Newton on the whole flight at one continuation stage from ``u``; return the last
     iterate (see :func:`newton_solve` for the options).
 
-    ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) itself (so the
-    Jacobian's storage is its business) and solves. ``budget`` (statetime.budget.Budget)
-    counts each iteration.
+    ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) from the discrete
+    system itself (so the Jacobian's storage is its business) and solves. ``budget``
+    (statetime.budget.Budget) counts each iteration.
     """
-    row_scale, col_scale = scales(problem)
+    system = DiscreteSystem(problem, problem.aero(scale), assembly.nodal_values(problem, u), threads=threads)
     spend = None
     if budget is not None:
 
@@ -90,17 +71,14 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
             budget.spend(where=f"continuation stage at aero scale {scale:g}, Newton iteration {record.iterations}, "
                                f"scaled residual {record.residuals[-1]:.2e}")  # fmt: skip
 
-    def residual(x):
-        return assembly.evaluate(problem, x, scale, jacobian=False, threads=threads)[0]
-
     def step(x, r, refactor):
-        dx = linear.step(problem, x, scale, r, refactor=refactor, threads=threads)
+        dx = linear.step(system, x, r, refactor=refactor)
         if not reuse:
             linear.release()  # the factorisation is not reused: free it before the next Jacobian
         return dx
 
     try:
-        return newton_solve(residual, step, u, row_scale=row_scale, col_scale=col_scale, tol=tol,
+        return newton_solve(system.residual, step, u, row_scale=system.row_scale, col_scale=system.col_scale, tol=tol,
                             max_iter=max_iter, record=record, reuse=reuse, polish=polish,
                             adapt_after=adapt_after, spend=spend)  # fmt: skip
     finally:

@@ -17,7 +17,6 @@ from numpy.typing import NDArray
 
 from statetime.fem import assembly
 from statetime.fem.basis import lagrange
-from statetime.fem.element import element_terms
 from statetime.state import C, Q, X
 
 
@@ -31,10 +30,7 @@ def boundary_rates(problem, nodal: NDArray, scale: float = 1.0) -> tuple[NDArray
     v_end, w_end : ndarray, shape (n_e, 3) - v(t_e+1 -) and omega(t_e+1 -) at its end.
     """
     mesh = problem.mesh
-    model = problem.aero(scale)
-    expansion = assembly.element_expansions(problem, model, nodal)
-    ye = nodal[mesh.element_nodes]
-    re, _, _ = element_terms(problem, model, ye, mesh.lengths, expansion, jacobian=False)
+    re = assembly.element_residuals(problem, problem.aero(scale), nodal, slice(0, mesh.n_elements))
     k = mesh.order
     m, inertia = problem.mass, problem.inertia
     return re[:, 0, X] / m, re[:, 0, Q] / inertia, -re[:, k, X] / m, -re[:, k, Q] / inertia

@@ -15,18 +15,19 @@ from numpy.typing import NDArray
 
 import statetime.resources as resources
 from statetime.analytic import closed_form
-from statetime.errors import UsageError
+from statetime.errors import ScenarioError, UsageError
 from statetime.fem import assembly
 from statetime.fem.band import bandwidths
 from statetime.fem.basis import lagrange
 from statetime.fem.continuation import continuation
 from statetime.fem.distributed import solve_distributed
-from statetime.fem.linear import make_linear_solver
+from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
-from statetime.fem.newton import newton_stage, scales
+from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.recovery import interpolate
 from statetime.fem.solution import StateTimeSolution
+from statetime.fem.system import scales
 from statetime.frames import orthogonality_defect
 from statetime.parallel import world
 from statetime.solvers import Run, Solver, States
@@ -35,9 +36,6 @@ from statetime.state import NODE_SIZE, Q, X
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
 BOUNDARY_MATCH = 1e-12
-# Peak bytes per unknown of one solve, by linear backend (measured peaks, rounded up: block
-# 146 traced / 245 resident at 4.06e6 unknowns, 323 traced at 4.4e5; banded LU 1,400 at 4.4e5).
-BYTES_PER_UNKNOWN = {"block": 400, "direct": 1600, "splu": 3000, "gmres": 2000}
 
 
 class StateTimeSolver(Solver):
@@ -59,10 +57,22 @@ class StateTimeSolver(Solver):
         "guess_noise": None, "guess_seed": None,
     }  # fmt: skip
 
+    def check_resources(self, scenario) -> None:
+        """Also the backend's capabilities: modified Newton needs one that keeps its factorisation."""
+        st = scenario.statetime
+        backend = BACKENDS[st.linear_solver]
+        if st.newton == "modified" and st.strategy == "newton" and not backend.keeps_factorization:
+            keeping = ", ".join(name for name, cls in BACKENDS.items() if cls.keeps_factorization)
+            raise ScenarioError(scenario.source, "statetime.newton",
+                                f"'modified' reuses a factorisation, which linear_solver = {st.linear_solver!r} "
+                                f"does not keep: use one of {keeping}")  # fmt: skip
+        super().check_resources(scenario)
+
     def demands(self, scenario) -> list[resources.Demand]:
         st = scenario.statetime
         unknowns = NODE_SIZE * st.order * resources.element_count(scenario)
-        memory = BYTES_PER_UNKNOWN[st.linear_solver if st.strategy == "newton" else "block"] * unknowns
+        backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BlockSweepSolver  # the march sweeps
+        memory = backend.bytes_per_unknown * unknowns
         return [
             *super().demands(scenario),
             resources.Demand("statetime.elements_per_interval", f"{unknowns:.3g} unknowns", nbytes=memory),
@@ -135,7 +145,7 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=threads, info=info, budget=budget)
         return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
-    linear = make_linear_solver(st.linear_solver, st.gmres_tol)
+    linear = make_linear_solver(st)
     started = time.perf_counter()
     u = initial_guess(scenario, problem)
     amplitude, seed = guess_noise

@@ -1,0 +1,127 @@
+"""The discrete state-time system over a range of elements: the one object that the
+whole-flight Newton, the march's windows and the MPI time slabs all solve.
+
+The system is causal (element e's equations involve only element e and the nodes of element
+e - 1: docs/performance.md, section 2), so the equations of elements lo .. hi - 1 with the
+earlier nodes held fixed are a system of their own:
+
+- unknowns: the nodes lo k + 1 .. hi k (the unknown groups lo .. hi - 1, 15 k (hi - lo) values);
+- equations: the test rows of the nodes lo k .. hi k - 1 (element lo - 1 contributes its last
+  test row to the first), with the natural terms at node 0 and the impulse terms at the pulse
+  nodes inside;
+- Newton's row and column scales of those rows and unknowns;
+- the element Jacobians of the range, streamed chunk by chunk to a linear backend
+  (:mod:`statetime.fem.linear`), and the sliding coupling's rows.
+
+The whole flight is the range 0 .. n_e. The nodal array is shared and updated in place, so that
+a window or a slab reads the fixed nodes before it from the same array it writes its own to.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.fem import assembly
+from statetime.state import NODE_SIZE, C, Q, X
+
+# A range with fewer elements than this is assembled on one thread: a thread pool per Newton
+# step of a window of one pulse interval (360 elements at the paper's size) costs more than it saves.
+MIN_THREADED_ELEMENTS = 2 * assembly.CHUNK_ELEMENTS
+
+
+def scales(problem) -> tuple[NDArray, NDArray]:
+    """Row scaling (15 N,) of the residual and column scaling (15 N,) of the step."""
+    mesh = problem.mesh
+    g_total = np.abs(problem.linear_impulse).sum() / problem.mass
+    v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * problem.duration + g_total, 1.0)
+    w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
+    n = mesh.n_nodes - 1
+    row_element = np.minimum(np.arange(n) // mesh.order, mesh.n_elements - 1)
+    rows = np.empty((n, NODE_SIZE))
+    rows[:, X] = 1.0 / (problem.mass * v_ref)
+    rows[:, Q] = 1.0 / (problem.inertia.max() * w_ref)
+    rows[:, C] = 1.0 / (mesh.lengths[row_element] * w_ref)[:, None]
+    cols = np.empty((n, NODE_SIZE))
+    cols[:, X] = 1.0 / (v_ref * problem.duration)
+    cols[:, Q] = 1.0 / (w_ref * problem.duration)
+    cols[:, C] = 1.0
+    return rows.ravel(), cols.ravel()
+
+
+class DiscreteSystem:
+    """The equations and unknowns of elements ``elements`` (default all) of ``problem`` with
+    aerodynamic model ``model`` (at its continuation scale), on the shared nodal array
+    ``nodal`` (N + 1, 15). ``scaling``: Newton's global (row, column) scales (15 N,) each, to
+    slice instead of recomputing (:func:`statetime.fem.newton.scales`). ``threads``: assembly
+    threads (None: $STATETIME_THREADS, else every core; one for a short range)."""
+
+    def __init__(self, problem, model, nodal: NDArray, elements: slice | None = None, *,
+                 scaling: tuple[NDArray, NDArray] | None = None, threads: int | None = None) -> None:  # fmt: skip
+        mesh = problem.mesh
+        self.problem, self.model, self.nodal = problem, model, nodal
+        self.elements = elements or slice(0, mesh.n_elements)
+        self.lo, self.hi = self.elements.start, self.elements.stop
+        self.threads = threads if self.hi - self.lo >= MIN_THREADED_ELEMENTS else 1
+        k = mesh.order
+        self.nodes = slice(self.lo * k + 1, self.hi * k + 1)
+        rows = slice(NODE_SIZE * self.lo * k, NODE_SIZE * self.hi * k)
+        row_scale, col_scale = scaling if scaling is not None else scales(problem)
+        self.row_scale, self.col_scale = row_scale[rows], col_scale[rows]
+
+    @property
+    def whole_flight(self) -> bool:
+        return self.lo == 0 and self.hi == self.problem.mesh.n_elements
+
+    # -- unknowns
+    def set(self, u: NDArray) -> None:
+        """Write unknowns (15 k (hi - lo),) into the shared nodal array."""
+        self.nodal[self.nodes] = np.reshape(u, (-1, NODE_SIZE))
+
+    def get(self) -> NDArray:
+        """A copy of the range's unknowns (a view would move with every trial point)."""
+        return self.nodal[self.nodes].ravel().copy()
+
+    # -- equations
+    def residual(self, u: NDArray | None = None) -> NDArray:
+        """The range's equations (15 k (hi - lo),) at unknowns ``u`` (default: as they are)."""
+        if u is not None:
+            self.set(u)
+        k = self.problem.mesh.order
+        first, rows = assembly.residual_rows(self.problem, self.model, self.nodal, self.elements, threads=self.threads)
+        offset = (self.lo - first) * k
+        return rows[offset : offset + (self.hi - self.lo) * k].ravel()
+
+    def end_state(self) -> tuple[NDArray, ...]:
+        """x, v-, q, omega-, C at the range's last node (rates recovered from the last element's
+        end test row: the boundary flux, pre-pulse)."""
+        problem = self.problem
+        k, node = problem.mesh.order, self.hi * problem.mesh.order
+        re = assembly.element_residuals(problem, self.model, self.nodal, slice(self.hi - 1, self.hi))
+        v = -re[-1, k, X] / problem.mass
+        w = -re[-1, k, Q] / problem.inertia
+        nodal = self.nodal[node]
+        return nodal[X].copy(), v, nodal[Q].copy(), w, nodal[C].reshape(3, 3).copy()
+
+    # -- what the linear backends take
+    def jacobian_chunks(self, *, then=None, elements: slice | None = None, chunk: int | None = None):
+        """The element Jacobians of the range (or of ``elements``) in time order, in chunks
+        that keep every assembly thread busy (see :func:`statetime.fem.assembly.element_jacobians`)."""
+        elements = elements or self.elements
+        if chunk is None:
+            workers = assembly.resolve_threads(self.threads)
+            chunk = max(1, min(assembly.CHUNK_ELEMENTS, -(-(elements.stop - elements.start) // workers)))
+        return assembly.element_jacobians(self.problem, self.model, self.nodal, elements=elements, chunk=chunk,
+                                          threads=self.threads, then=then)  # fmt: skip
+
+    def sliding_rows(self):
+        """The sliding coupling's rows per interval (:func:`statetime.fem.assembly.sliding_rows`), or None."""
+        return assembly.sliding_rows(self.problem, self.model, self.nodal)
+
+    def assembled_jacobian(self, workspace: dict | None = None):
+        """The whole flight's assembled Jacobian (band storage and the sliding coupling), for the
+        backends that factor an assembled matrix."""
+        if not self.whole_flight:
+            raise ValueError("an assembled Jacobian is built for the whole flight only")
+        problem, model, nodal = self.problem, self.model, self.nodal
+        return assembly.evaluate_model(problem, model, nodal, workspace=workspace, threads=self.threads)[1]
