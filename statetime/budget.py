@@ -45,10 +45,6 @@ class Budget:
         self.started = time.perf_counter()
         self._reported = self.started
 
-    @property
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.started
-
     def spent(self, t: float | None = None, where: str = "") -> str | None:
         """The message of a spent budget, or None (and a progress line when one is due).
         Called once per step: the common path is two comparisons."""

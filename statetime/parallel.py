@@ -34,12 +34,6 @@ def world():
     return comm if comm.Get_size() > 1 else None
 
 
-def is_root() -> bool:
-    """True on rank 0 of a distributed run, and in a serial run."""
-    comm = world()
-    return comm is None or comm.Get_rank() == 0
-
-
 def time_slabs(interval_first_element: NDArray, n_elements: int, ranks: int,
                first_weight: float = 1.0) -> list[tuple[int, int]]:  # fmt: skip
     """Contiguous element ranges (lo, hi), one per rank, made of whole pulse intervals and

@@ -35,7 +35,6 @@ from statetime.scenario import load_scenario
 from statetime.solvers import get_solver, solver_class
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
-STUDIES = ("table", "work-precision", "scaling", "breakdown", "robustness", "parallel")
 
 
 def bench_cases(solver: str, elements, threads) -> list[dict]:

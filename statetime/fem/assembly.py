@@ -27,6 +27,9 @@ from statetime.state import C11, NODE_SIZE, C, Q, X
 # (16 KB per element at k = 2) stay in the core's cache between the kernel and the
 # factorisation (type200-3s, one thread: 64: 3.5-4.0 s, 128: 2.9, 256: 2.6, 1024: 2.7-2.9)
 CHUNK_ELEMENTS = 256
+# a serial residual over at most this many elements is one kernel call (a march window of one pulse
+# interval, 360 elements at the paper's size): its per-call costs are then paid once per window
+SERIAL_BATCH_ELEMENTS = 4 * CHUNK_ELEMENTS
 
 
 def resolve_threads(threads: int | None) -> int:
@@ -153,6 +156,8 @@ def _element_rows(problem, model, nodal, elements: slice, sink, threads):
 
     batches = element_batches(elements.stop, first)
     workers = min(resolve_threads(threads), len(batches))
+    if workers == 1 and elements.stop - first <= SERIAL_BATCH_ELEMENTS:
+        batches = [slice(first, elements.stop)]  # a march window: one kernel call
     if workers > 1:
         with ThreadPoolExecutor(workers) as pool:
             results = list(pool.map(batch, batches))
@@ -179,11 +184,11 @@ def _natural_and_impulse_terms(problem, nodal, rows, elements: slice) -> None:
     if elements.start == 0:
         rows[0, X] -= problem.mass * problem.v0
         rows[0, Q] -= problem.inertia * problem.w0
-    pulse_nodes = problem.mesh.pulse_nodes
-    inside = (pulse_nodes >= elements.start * k) & (pulse_nodes < elements.stop * k)
-    if not inside.any():
-        return
+    pulse_nodes = problem.mesh.pulse_nodes  # increasing
+    inside = slice(*np.searchsorted(pulse_nodes, (elements.start * k, elements.stop * k)))
     nodes = pulse_nodes[inside]
+    if not len(nodes):
+        return
     c_pulse = nodal[nodes, C].reshape(-1, 3, 3)
     rows[nodes - offset, X] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse[inside])
     rows[nodes - offset, Q] -= problem.angular_impulse[inside]

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.polynomial import legendre
 from numpy.typing import NDArray
 
-from statetime.quadrature import default_points, gauss_legendre  # noqa: F401  (re-exported)
+from statetime.quadrature import gauss_legendre
 
 
 def lagrange(order: int, xi: NDArray) -> tuple[NDArray, NDArray]:

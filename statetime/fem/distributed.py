@@ -47,10 +47,10 @@ from statetime.state import NODE_SIZE
 
 S_SIZE = 2  # the sliding increment (dV_h, dc_h) of an interval
 # Rank 0 has no incoming interface: per element and Newton step it assembles and sweeps one
-# column, the others also carry 15 k + 17 columns and sweep twice. Measured on type200-3s
-# (2 ranks, one thread each): 49 us per element and step against 79 us; 1.6 (with it, rank 0 is
-# now the slower one: 54 against 73 us measured after, which suggests 1.35).
-FIRST_SLAB_WEIGHT = 1.6
+# column, the others also carry 15 k + 17 columns and sweep twice, so rank 0 takes more elements.
+# The ratio of the per-element costs measured on balanced slabs (type200-3s, 2 ranks, one thread
+# each: 54 us on rank 0 against 73 us on rank 1).
+FIRST_SLAB_WEIGHT = 1.35
 
 
 class SlabSweep:

@@ -1,6 +1,6 @@
 """Element residuals and exact element Jacobians: one compiled loop over elements.
 
-Per element e and local test slot a (formulation.md, section 3), with tests psi_a for
+Per element e and local test slot a (docs/formulation.md, section 3), with tests psi_a for
 Newton and Euler and the Poisson tests tau_a (Legendre or psi, see ``basis``):
 
     Rx[a] = - m INT x' psi_a' - INT (C F_D + m g_N) psi_a
@@ -14,19 +14,16 @@ named fields of :mod:`statetime.state` (rows: Newton at X, Euler at Q, Poisson a
 The kernels do not know how their blocks are stored: that is the assembly's business.
 
 The kernel (numba, ``nogil``) interpolates the fields at each Gauss point, evaluates the
-aerodynamic loads there (:func:`statetime.aero.loads_at`, the compiled form of
-:meth:`statetime.aero.AeroModel.loads`; the coefficient law itself,
-:meth:`AeroModel.coefficients`, is evaluated with NumPy for the whole batch beforehand) and
-integrates residual and Jacobian element by element. It replaced a NumPy version vectorised
-over elements that spent most of its time building (n, G, ...) temporaries and scattering
-them into the sparse structure of the element blocks. Per element (type200-3s, k = 2, one
-thread): residual and Jacobian 10 us (8.4 Jacobian + 1.6 fields and loads) -> 3.5 us, the
-residual alone 2.6 us -> 0.9 us (0.2 of it the NumPy coefficient law). The two agreed to 2e-15 relative on every order,
-kinematics and linearisation before the NumPy one was removed.
+aerodynamic loads there (:func:`statetime.aero.loads_at`, the point form of every model:
+its coefficient law and the loads structure) and integrates residual and Jacobian element by
+element, so that no (n, G, ...) temporaries are built and nothing is scattered into the
+blocks' sparse structure: per element (k = 2, one thread) about 3.5 us for residual and
+Jacobian, 0.9 us for the residual alone.
 """
 
 from __future__ import annotations
 
+from collections import namedtuple
 from dataclasses import dataclass
 
 import numba
@@ -51,10 +48,20 @@ from statetime.aero import (
     loads_at,
 )  # fmt: skip
 from statetime.frames import cross_matrix
-from statetime.state import NODE_SIZE
+from statetime.state import C11, NODE_SIZE, C, Q, X
 
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)
 MOMENT_ROWS_ARRAY = np.array(MOMENT_ROWS, dtype=np.int64)  # the components of M_D that can be non-zero
+X0, Q0, C0 = X.start, Q.start, C.start  # the first slot of each field (statetime.state), for the compiled loops
+
+# What the kernel takes, packed and named (numba passes a named tuple as one typed argument):
+# the element tables at the Gauss points (statetime.fem.basis.ElementTables) and E_k = [e_k x];
+KernelTables = namedtuple("KernelTables", "weights psi dpsi tests stiff mass_t generators")
+# the craft: mass (kg), principal inertia (3,) (kg m^2), spin rate (rad/s), g_N (3,) (m/s^2);
+KernelCraft = namedtuple("KernelCraft", "mass inertia spin gravity")
+# the loads: active, sliding, the rows of M_D that can be non-zero, the packed law, K (3,),
+# the expansion points (n, POINT_SIZE) (one row of zeros when not sliding).
+KernelAero = namedtuple("KernelAero", "active sliding moment_rows law k point")
 
 
 @dataclass(frozen=True)
@@ -85,16 +92,18 @@ def gauss_fields(model: AeroModel, ye: NDArray, lengths: NDArray, points: NDArra
 
 
 @numba.njit(cache=True, nogil=True)
-def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravity, ye, h,
-            has_loads, has_ext, moment_rows, law, k_aero, point, want_jac, re, je,
-            je_ext):  # pragma: no cover  # fmt: skip
+def _kernel(tables, craft, aero, ye, h, want_jac, re, je, je_ext):  # pragma: no cover
     """Residual ``re`` (n, k+1, 15) and, with ``want_jac``, Jacobian ``je``
     (n, k+1, 15, k+1, 15) and sliding columns ``je_ext`` (n, k+1, 15, 2) of n elements,
     written in full (the outputs need not be zeroed), from nodal values ye (n, k+1, 15)
-    and lengths h (n,) (x', q', C, C' interpolated at each Gauss point); the aerodynamic inputs of
-    :func:`statetime.aero.loads_at` (``has_ext``: the sliding model). One element at a time,
-    so every pointwise product stays in registers and cache; the formulas are the module
-    docstring's, differentiated by hand."""
+    and lengths h (n,) (x', q', C, C' interpolated at each Gauss point); ``tables``
+    (:class:`KernelTables`), ``craft`` (:class:`KernelCraft`), ``aero`` (:class:`KernelAero`:
+    what :func:`statetime.aero.loads_at` takes). One element at a time, so every pointwise
+    product stays in registers and cache; the formulas are the module docstring's,
+    differentiated by hand."""
+    w, psi, dpsi, tests, stiff, mass_t, gens = tables
+    mass, inertia, spin, gravity = craft
+    has_loads, has_ext, moment_rows, law, k_aero, point = aero
     n, n_g = ye.shape[0], psi.shape[0]
     k1 = psi.shape[1]
     v, om, cq, cd = np.empty(3), np.empty(3), np.empty(9), np.empty(9)  # at the current Gauss point
@@ -127,14 +136,14 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
             for fld in range(3):
                 acc_v, acc_w = 0.0, 0.0
                 for b in range(k1):
-                    acc_v += dpsi[g, b] * ye[e, b, fld]
-                    acc_w += dpsi[g, b] * ye[e, b, 3 + fld]
+                    acc_v += dpsi[g, b] * ye[e, b, X0 + fld]
+                    acc_w += dpsi[g, b] * ye[e, b, Q0 + fld]
                 v[fld], om[fld] = acc_v / he, acc_w / he
             for fld in range(9):
                 acc_c, acc_d = 0.0, 0.0
                 for b in range(k1):
-                    acc_c += psi[g, b] * ye[e, b, 6 + fld]
-                    acc_d += dpsi[g, b] * ye[e, b, 6 + fld]
+                    acc_c += psi[g, b] * ye[e, b, C0 + fld]
+                    acc_d += dpsi[g, b] * ye[e, b, C0 + fld]
                 cq[fld], cd[fld] = acc_c, acc_d / he
             if has_loads:
                 loads_at(v[0], v[1], v[2], cq[0], law, point[e if has_ext else 0], k_aero, has_ext, want_jac, scratch,
@@ -164,10 +173,10 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
             for a in range(k1):
                 wd, wp, wt = wg * dpsi[g, a], wg * psi[g, a] * he, wg * tests[g, a] * he
                 for i in range(3):
-                    re[e, a, i] += -mass * wd * v[i] - wp * f[i]
-                    re[e, a, 3 + i] += -wd * inertia[i] * om[i] + wp * gyro[i]
+                    re[e, a, X0 + i] += -mass * wd * v[i] - wp * f[i]
+                    re[e, a, Q0 + i] += -wd * inertia[i] * om[i] + wp * gyro[i]
                 for r in range(9):
-                    re[e, a, 6 + r] += wt * poisson[r]
+                    re[e, a, C0 + r] += wt * poisson[r]
             if not want_jac:
                 continue
             # pointwise derivatives: d gyro / d om; C dF/dv, C dF/dc; d poisson / d om = -C E_k
@@ -203,23 +212,23 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
                     tp = wg * tests[g, a] * psi[g, b] * he
                     for i in range(3):
                         for j in range(3):
-                            je[e, a, 3 + i, b, 3 + j] += pd * dg_dw[i, j]
+                            je[e, a, Q0 + i, b, Q0 + j] += pd * dg_dw[i, j]
                         for p in range(3):
                             for q in range(3):
-                                je[e, a, 6 + 3 * i + p, b, 6 + 3 * i + q] -= tp * wx[q, p]
+                                je[e, a, C0 + 3 * i + p, b, C0 + 3 * i + q] -= tp * wx[q, p]
                     for r in range(9):
                         for kk in range(3):
-                            je[e, a, 6 + r, b, 3 + kk] += td * dp_dw[r, kk]
+                            je[e, a, C0 + r, b, Q0 + kk] += td * dp_dw[r, kk]
                     if has_loads:
                         for i in range(3):
                             for j in range(3):
-                                je[e, a, i, b, j] -= pd * cdf[i, j]
-                                je[e, a, i, b, 6 + 3 * i + j] -= pp * force[j]
-                            je[e, a, i, b, 6] -= pp * dfc[i]
+                                je[e, a, X0 + i, b, X0 + j] -= pd * cdf[i, j]
+                                je[e, a, X0 + i, b, C0 + 3 * i + j] -= pp * force[j]
+                            je[e, a, X0 + i, b, C11] -= pp * dfc[i]
                         for i in moment_rows:
                             for j in range(3):
-                                je[e, a, 3 + i, b, j] -= pd * dm_dv[i, j]
-                            je[e, a, 3 + i, b, 6] -= pp * dm_dc[i]
+                                je[e, a, Q0 + i, b, X0 + j] -= pd * dm_dv[i, j]
+                            je[e, a, Q0 + i, b, C11] -= pp * dm_dc[i]
             if has_ext:
                 for i in range(3):
                     for s in range(2):
@@ -231,18 +240,18 @@ def _kernel(w, psi, dpsi, tests, stiff, mass_t, gens, mass, inertia, spin, gravi
                     wp = wg * psi[g, a] * he
                     for s in range(2):
                         for i in range(3):
-                            je_ext[e, a, i, s] -= wp * cdext[i, s]
+                            je_ext[e, a, X0 + i, s] -= wp * cdext[i, s]
                         for i in moment_rows:
-                            je_ext[e, a, 3 + i, s] -= wp * dm_dext[i, s]
+                            je_ext[e, a, Q0 + i, s] -= wp * dm_dext[i, s]
         if want_jac:
             for a in range(k1):
                 for b in range(k1):
                     s_ab = stiff[a, b] / he
                     for i in range(3):
-                        je[e, a, i, b, i] -= mass * s_ab
-                        je[e, a, 3 + i, b, 3 + i] -= inertia[i] * s_ab
+                        je[e, a, X0 + i, b, X0 + i] -= mass * s_ab
+                        je[e, a, Q0 + i, b, Q0 + i] -= inertia[i] * s_ab
                     for c in range(9):
-                        je[e, a, 6 + c, b, 6 + c] += mass_t[a, b]
+                        je[e, a, C0 + c, b, C0 + c] += mass_t[a, b]
 
 
 def _run_kernel(problem, fields: GaussFields, *, jacobian: bool):
@@ -253,9 +262,10 @@ def _run_kernel(problem, fields: GaussFields, *, jacobian: bool):
     re = np.empty((n, k1, NODE_SIZE))
     je = np.empty((n, k1, NODE_SIZE, k1, NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
     je_ext = np.empty((n, k1, NODE_SIZE, 2) if jacobian and has_ext else (1, 1, 1, 1))
-    _kernel(tb.weights, tb.psi, tb.dpsi, tb.tests, tb.stiff, tb.mass_t, GENERATORS, float(problem.mass),
-            problem.inertia, float(problem.spin_rate), problem.gravity, fields.ye, fields.h, fields.active, has_ext,
-            MOMENT_ROWS_ARRAY, fields.law, fields.k, fields.point, jacobian, re, je, je_ext)  # fmt: skip
+    tables = KernelTables(tb.weights, tb.psi, tb.dpsi, tb.tests, tb.stiff, tb.mass_t, GENERATORS)
+    craft = KernelCraft(float(problem.mass), problem.inertia, float(problem.spin_rate), problem.gravity)
+    aero = KernelAero(fields.active, has_ext, MOMENT_ROWS_ARRAY, fields.law, fields.k, fields.point)
+    _kernel(tables, craft, aero, fields.ye, fields.h, jacobian, re, je, je_ext)
     if not jacobian:
         return re, None, None
     return re, je, je_ext if has_ext else None
