@@ -1,4 +1,4 @@
-"""The Newton system as element blocks, solved by block forward substitution (scale.md, 2).
+"""The Newton system as element blocks, solved by block forward substitution (docs/performance.md, 2).
 
 Group the unknowns by element: U_e = the k nodes of element e after its start node
 (15 k values, global columns 15 e k .. 15 (e + 1) k - 1), and the equations: R_e = the
@@ -27,11 +27,14 @@ structure (:func:`elimination_order`): three small Poisson blocks, then a Schur 
 
 from __future__ import annotations
 
+from collections import namedtuple
+from dataclasses import dataclass
+
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.state import NODE_SIZE
+from statetime.state import NODE_SIZE, C, Q, X
 
 # The sweep is a sequential recurrence over every element (135,360 at the paper's size): a
 # Python loop of NumPy calls costs ~5 us per element in call overhead alone. So the recurrence
@@ -104,9 +107,17 @@ def elimination_order(order: int) -> NDArray:
     and :func:`_condense` eliminates the three D_i (each with partial pivoting) and then the
     Schur complement S = A - sum F_i D_i^-1 G_i (with partial pivoting): about 3,000 flops
     for k = 2 against 18,000 for a dense LU of the 30 x 30 block."""
-    fields = [np.arange(9, 12), np.arange(12, 15), np.arange(6, 9), np.arange(0, 6)]
+    c_rows = [np.arange(C.start + 3 * i, C.start + 3 * i + 3) for i in range(3)]  # C[i, :], row-major
+    fields = [c_rows[1], c_rows[2], c_rows[0], np.arange(X.start, Q.stop)]
     nodes = NODE_SIZE * np.arange(order)
     return np.concatenate([(nodes[:, None] + f[None, :]).ravel() for f in fields]).astype(np.int64)
+
+
+@numba.njit(cache=True, nogil=True)
+def _poisson_size(m):  # pragma: no cover
+    """The order 3 k of each Poisson block D_i of an ordered block of order m = 15 k
+    (m = 3 x 3k + 6k: three D_i, then the (x, q) part)."""
+    return m // 5
 
 
 @numba.njit(cache=True, nogil=True)
@@ -114,7 +125,7 @@ def _condense(a, piv):  # pragma: no cover
     """Factor an ordered block (:func:`elimination_order`) in place: LU of each D_i over its
     rows, W_i = D_i^-1 G_i where G_i was, F_i kept, LU of S where A was. False if singular."""
     m = a.shape[0]
-    nc = m // 5  # 3 k
+    nc = _poisson_size(m)
     s0 = 3 * nc
     for blk in range(3):
         lo, hi = blk * nc, (blk + 1) * nc
@@ -148,7 +159,7 @@ def _condense(a, piv):  # pragma: no cover
 def _solve_condensed(a, piv, x):  # pragma: no cover
     """x <- A^-1 x (ordered, (m,)) for a block factored by :func:`_condense`."""
     m = x.shape[0]
-    nc = m // 5
+    nc = _poisson_size(m)
     s0 = 3 * nc
     for blk in range(3):  # y_i = D_i^-1 r_i
         _lu_apply(a, blk * nc, (blk + 1) * nc, piv, x, True)
@@ -238,7 +249,7 @@ def _solve_ordered_columns(lu, piv, order, b):  # pragma: no cover
     """X (m, R) with A X = B for a block factored by :func:`factor_blocks` (the steps of
     :func:`_solve_condensed`, each carried along the R columns)."""
     m, r = b.shape
-    nc = m // 5
+    nc = _poisson_size(m)
     s0 = 3 * nc
     x = np.empty((m, r))
     for i in range(m):
@@ -313,21 +324,33 @@ def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # 
                         e_prev[e, i, s] = je_ext[e - 1, k, i, s]
 
 
-@numba.njit(cache=True, nogil=True)
-def _sweep(
-    lu, piv, order, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
-):  # pragma: no cover
-    """Block forward substitution over one chunk (compiled; arrays as in :class:`BlockSweep`).
+# What the compiled sweeps take, packed and named (numba passes a named tuple as one typed argument):
+# a chunk's blocks: ``lu``/``piv`` the factored diagonal blocks (:func:`factor_blocks`; ``order``
+# their elimination order), ``a_first`` the unfactored (ordered) blocks of the elements that open
+# a sliding interval, in time order (their block gains E S first), B, C and the sliding columns
+# E (own interval, previous interval) of each group (:meth:`BlockSweep.prepare`);
+ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order a_first b c e_own e_prev")
+# the sliding coupling of the chunk's groups: which open an interval, S_j on U_{e0} and on the
+# last node of U_{e0-1} (every interval), and each group's interval;
+Coupling = namedtuple("Coupling", "first s_own s_last interval")
+# the recurrence state: U_{e-1} (m, ...), the last node of U_{e-2} (15, ...), the expansion-point
+# increments of every interval (P + 1, 2, ...), filled as their first elements are solved.
+Recurrence = namedtuple("Recurrence", "state last_node s_values")
 
-    ``lu``/``piv``: the factored diagonal blocks (:func:`factor_blocks`; ``order`` their
-    elimination order); ``a_first`` the unfactored (ordered) blocks of the elements that open
-    a sliding interval, in time order (their block gains E S first).
-    ``state`` (m,) is U_{lo-1} on entry and U_{hi-1} on exit; ``last_node`` (15,) the last
-    node of U_{lo-2} likewise; ``s_values`` (P + 1, 2) the expansion-point increments of the
-    intervals, filled as their first elements are solved. Returns the solution (n, m), or
-    raises ZeroDivisionError for a singular block. Written as loops into the solution rows:
-    no temporary per element (the recurrence runs once per element and Newton step).
+
+@numba.njit(cache=True, nogil=True)
+def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
+    """Block forward substitution over one chunk (compiled; the packed arguments above).
+
+    The recurrence's ``state`` (m,) is U_{lo-1} on entry and U_{hi-1} on exit; ``last_node``
+    (15,) the last node of U_{lo-2} likewise; ``s_values`` (P + 1, 2). Returns the solution
+    (n, m), or raises ZeroDivisionError for a singular block. Written as loops into the
+    solution rows: no temporary per element (the recurrence runs once per element and Newton
+    step).
     """
+    lu, piv, order, a_first, b, c, e_own, e_prev = blocks
+    first, s_own, s_last, interval = coupling
+    state, last_node, s_values = recurrence
     n, m = rhs.shape
     out = np.empty((n, m))
     work_piv = np.empty(m, dtype=piv.dtype)
@@ -382,13 +405,14 @@ def _sweep(
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep_columns(
-    lu, piv, order, a_first, b, c, rhs, e_own, e_prev, first, s_own, s_last, interval, state, last_node, s_values
-):  # pragma: no cover
+def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
     """The recurrence of :func:`_sweep` carried for R columns at once, without keeping the
-    solution: ``state`` (m, R), ``last_node`` (15, R) and ``s_values`` (P + 1, 2, R) are
-    updated in place; ``rhs`` (n, m) enters column 0 only (the other columns carry the
-    response to unit interface values: the propagator of a time slab)."""
+    solution: the recurrence's ``state`` (m, R), ``last_node`` (15, R) and ``s_values``
+    (P + 1, 2, R) are updated in place; ``rhs`` (n, m) enters column 0 only (the other columns
+    carry the response to unit interface values: the propagator of a time slab)."""
+    lu, piv, order, a_first, b, c, e_own, e_prev = blocks
+    first, s_own, s_last, interval = coupling
+    state, last_node, s_values = recurrence
     n, m = rhs.shape
     r = state.shape[1]
     work_piv = np.empty(m, dtype=piv.dtype)
@@ -414,6 +438,22 @@ def _sweep_columns(
         last_node[:] = tail
         state[:] = x
     return r
+
+
+@dataclass
+class PreparedChunk:
+    """The blocks of the groups lo .. lo + n - 1, their diagonal blocks factored
+    (:meth:`BlockSweep.prepare`); ``tail`` the last element's slot-k rows, which the next chunk's
+    first group adds (:meth:`BlockSweep.join`, once: ``joined``)."""
+
+    lo: int
+    blocks: ChunkBlocks
+    tail: tuple
+    joined: bool = False
+
+    @property
+    def n(self) -> int:
+        return len(self.blocks.lu)
 
 
 class BlockSweep:
@@ -462,7 +502,7 @@ class BlockSweep:
         by_row = np.argsort(rows, kind="stable")  # sorted, so that each chunk finds its own by bisection
         self.pending.append((rows[by_row], cols[by_row], values[by_row]))
 
-    def prepare(self, lo: int, je: NDArray, je_ext: NDArray | None) -> dict:
+    def prepare(self, lo: int, je: NDArray, je_ext: NDArray | None) -> PreparedChunk:
         """Blocks of groups lo .. lo + n - 1 from their element Jacobians ``je``
         (n, k+1, 15, k+1, 15) and expansion columns ``je_ext`` (n, k+1, 15, 2) or None, with
         the diagonal blocks factored. Independent of the other chunks (the rows that the
@@ -485,45 +525,43 @@ class BlockSweep:
         if not np.all(ok | first):
             raise ZeroDivisionError("singular diagonal block")
         tail = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
-        return {"lo": lo, "lu": a, "piv": piv, "a_first": a_first, "b": b, "c": c,
-                "e_own": e_own, "e_prev": e_prev, "tail": tail}  # fmt: skip
+        return PreparedChunk(lo=lo, blocks=ChunkBlocks(a, piv, self.order, a_first, b, c, e_own, e_prev), tail=tail)
 
-    def join(self, chunk: dict) -> dict:
+    def join(self, chunk: PreparedChunk) -> PreparedChunk:
         """Add to a prepared chunk's first group the rows that the previous chunk's last
         element contributes (chunks strictly in time order; once per chunk)."""
-        if chunk.get("joined"):
+        if chunk.joined:
             return chunk
-        lo, b, c, e_prev = chunk["lo"], chunk["b"], chunk["c"], chunk["e_prev"]
+        lo, b, c, e_prev = chunk.lo, chunk.blocks.b, chunk.blocks.c, chunk.blocks.e_prev
         if self.carry is not None:  # rows of group lo that the previous chunk's last element adds
             carry_je, carry_ext = self.carry
             b[0, :NODE_SIZE] += carry_je[:, 1:, :].reshape(NODE_SIZE, self.m)
             c[0] = carry_je[:, 0, :]
             if carry_ext is not None and self.interval[lo - 1] > 0:
                 e_prev[0] = carry_ext
-        self.carry = chunk["tail"]
-        chunk["joined"] = True
+        self.carry = chunk.tail
+        chunk.joined = True
         return chunk
 
-    def sweep(self, chunk: dict, rhs: NDArray) -> NDArray:
+    def _coupling(self, chunk: PreparedChunk) -> Coupling:
+        groups = slice(chunk.lo, chunk.lo + chunk.n)
+        return Coupling(self.first[groups], self.s_own, self.s_last, self.interval[groups])
+
+    def sweep(self, chunk: PreparedChunk, rhs: NDArray) -> NDArray:
         """Solve a prepared chunk (chunks strictly in time order) for its right-hand side
         ``rhs`` (n, 15k); returns its solution (n, 15k). The recurrence state (``state``,
         ``last_node``, ``s_values``) carries over from the previous chunk."""
-        lo = chunk["lo"]
-        hi = lo + len(rhs)
         self.join(chunk)
-        return _sweep(chunk["lu"], chunk["piv"], self.order, chunk["a_first"], chunk["b"], chunk["c"],
-                      np.ascontiguousarray(rhs), chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own,
-                      self.s_last, self.interval[lo:hi], self.state, self.last_node, self.s_values)  # fmt: skip
+        recurrence = Recurrence(self.state, self.last_node, self.s_values)
+        return _sweep(chunk.blocks, self._coupling(chunk), np.ascontiguousarray(rhs), recurrence)
 
-    def sweep_columns(self, chunk: dict, rhs: NDArray, state: NDArray, last_node: NDArray, s_values: NDArray) -> None:
+    def sweep_columns(self, chunk: PreparedChunk, rhs: NDArray, state: NDArray, last_node: NDArray,
+                      s_values: NDArray) -> None:  # fmt: skip
         """The recurrence over a prepared chunk for many columns (:func:`_sweep_columns`):
         ``state`` (m, R), ``last_node`` (15, R), ``s_values`` (P + 1, 2, R) in place."""
-        lo = chunk["lo"]
-        hi = lo + len(rhs)
         self.join(chunk)
-        _sweep_columns(chunk["lu"], chunk["piv"], self.order, chunk["a_first"], chunk["b"], chunk["c"],
-                       np.ascontiguousarray(rhs), chunk["e_own"], chunk["e_prev"], self.first[lo:hi], self.s_own,
-                       self.s_last, self.interval[lo:hi], state, last_node, s_values)  # fmt: skip
+        _sweep_columns(chunk.blocks, self._coupling(chunk), np.ascontiguousarray(rhs),
+                       Recurrence(state, last_node, s_values))  # fmt: skip
 
     def _add_pending(self, lo: int, hi: int, a: NDArray, b: NDArray) -> None:
         """Add the single entries whose rows fall in groups lo .. hi - 1 into A (ordered) or B (reads

@@ -85,7 +85,7 @@ class SlabSweep:
         try:
             if lo > 0:  # element lo - 1's last test rows belong to this slab's first group
                 ghost = next(system.jacobian_chunks(then=sweep.prepare, elements=slice(lo - 1, lo), chunk=1))
-                sweep.carry = ghost["tail"]
+                sweep.carry = ghost.tail
             chunks = list(system.jacobian_chunks(then=sweep.prepare))
             started = self._clock("assembly", started)
             groups = np.asarray(rhs, dtype=float).reshape(hi - lo, m)
@@ -93,8 +93,8 @@ class SlabSweep:
             j0, j1 = mesh.element_interval[lo], mesh.element_interval[hi - 1]
             if self.rank == 0:  # nothing enters the first slab: its sweep is the answer
                 for chunk in chunks:
-                    a = chunk["lo"] - lo
-                    out[a : a + len(chunk["lu"])] = sweep.sweep(chunk, groups[a : a + len(chunk["lu"])])
+                    a = chunk.lo - lo
+                    out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
                 leaving = np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
                 phi = np.zeros((self.n_z, self.n_z))
             else:
@@ -106,8 +106,8 @@ class SlabSweep:
                 s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, columns))
                 s_values[j0 - 1, :, 1 + m + NODE_SIZE :] = np.eye(S_SIZE)
                 for chunk in chunks:
-                    a = chunk["lo"] - lo
-                    sweep.sweep_columns(chunk, groups[a : a + len(chunk["lu"])], state, last_node, s_values)
+                    a = chunk.lo - lo
+                    sweep.sweep_columns(chunk, groups[a : a + chunk.n], state, last_node, s_values)
                 z = np.vstack((state, last_node, s_values[j1]))
                 leaving, phi = z[:, 0].copy(), z[:, 1:].copy()
                 scaled = self._interface_scale(hi)[:, None] * phi / self._interface_scale(lo)[None, :]
@@ -135,8 +135,8 @@ class SlabSweep:
             sweep.s_values[:] = 0.0
             sweep.s_values[j0 - 1] = z_in[m + NODE_SIZE :]
             for chunk in chunks:
-                a = chunk["lo"] - lo
-                out[a : a + len(chunk["lu"])] = sweep.sweep(chunk, groups[a : a + len(chunk["lu"])])
+                a = chunk.lo - lo
+                out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
             self._clock("second_sweep", started)
         self.steps += 1
         return out.ravel()

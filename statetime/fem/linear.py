@@ -278,7 +278,7 @@ class BlockSweepSolver(LinearBackend):
                     break
                 if kept is not None:
                     kept.append(chunk)
-                lo, n = chunk["lo"] - elements.start, len(chunk["lu"])
+                lo, n = chunk.lo - elements.start, chunk.n
                 with self._clock("solve"):
                     out[lo : lo + n] = sweep.sweep(chunk, groups[lo : lo + n])
         except ZeroDivisionError:
