@@ -40,7 +40,7 @@ from statetime.fem.linear import BACKENDS
 from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
-from statetime.fem.system import DiscreteSystem, scales
+from statetime.fem.system import DiscreteSystem, nodal_states, scales
 from statetime.parallel import time_slabs
 from statetime.runinfo import peak_rss_mb
 from statetime.state import NODE_SIZE
@@ -204,7 +204,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     nodal = np.zeros((mesh.n_nodes, NODE_SIZE))  # only this slab's nodes and the ghost element's are used
     first = max(lo - 1, 0) * k
     cf = closed_form(scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia)
-    nodal[first : hi * k + 1] = np.hstack((cf.x, cf.q, cf.dcm.reshape(-1, 9)))
+    nodal[first : hi * k + 1] = nodal_states(cf.x, cf.q, cf.dcm)
     nodal[0] = problem.prescribed_node()
     info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
     scaling = scales(problem)

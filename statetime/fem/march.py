@@ -28,7 +28,7 @@ from statetime.analytic import free_motion
 from statetime.errors import ConvergenceError
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
-from statetime.fem.system import DiscreteSystem, scales
+from statetime.fem.system import DiscreteSystem, nodal_states, scales
 from statetime.state import NODE_SIZE
 
 
@@ -52,7 +52,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         window = DiscreteSystem(problem, model, nodal, slice(lo, hi), scaling=scaling, threads=threads)
         tau = mesh.node_times[window.nodes] - mesh.node_times[lo * k]
         x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
-        window.set(np.hstack((x, q, dcm.reshape(-1, 9))).ravel())
+        window.set(nodal_states(x, q, dcm).ravel())
         record = StageRecord(scale=1.0)
         spend = None
         if budget is not None:

@@ -27,7 +27,7 @@ from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.recovery import interpolate
 from statetime.fem.solution import StateTimeSolution
-from statetime.fem.system import scales
+from statetime.fem.system import nodal_states, scales
 from statetime.frames import orthogonality_defect
 from statetime.parallel import world
 from statetime.solvers import Run, Solver, States
@@ -120,8 +120,7 @@ class StateTimeSolver(Solver):
 def initial_guess(scenario, problem: Problem) -> NDArray:
     """Unknowns (15 N,) of the unforced closed form (no gravity, no aerodynamics, pulses)."""
     cf = closed_form(scenario, problem.mesh.node_times, gravity=False, inertia=problem.inertia)
-    nodal = np.hstack((cf.x, cf.q, cf.dcm.reshape(-1, 9)))
-    return nodal[1:].ravel()
+    return nodal_states(cf.x, cf.q, cf.dcm)[1:].ravel()
 
 
 def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None,

@@ -25,6 +25,16 @@ from numpy.typing import NDArray
 from statetime.fem import assembly
 from statetime.state import NODE_SIZE, C, Q, X
 
+
+def nodal_states(x: NDArray, q: NDArray, dcm: NDArray) -> NDArray:
+    """Nodal values (n, 15) in the layout of :mod:`statetime.state` from positions x (n, 3) (m),
+    angle unknowns q (n, 3) (rad) and attitudes C (n, 3, 3): how a closed-form motion becomes an
+    initial guess."""
+    nodal = np.empty((len(x), NODE_SIZE))
+    nodal[:, X], nodal[:, Q], nodal[:, C] = x, q, np.reshape(dcm, (-1, 9))
+    return nodal
+
+
 # A range with fewer elements than this is assembled on one thread: a thread pool per Newton
 # step of a window of one pulse interval (360 elements at the paper's size) costs more than it saves.
 MIN_THREADED_ELEMENTS = 2 * assembly.CHUNK_ELEMENTS
