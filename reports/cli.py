@@ -55,9 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="keep saved runs whose scenario, settings and checksum match; run the rest",
     )
+    suite.add_argument("--allow-incomplete", action="store_true",
+                       help="exit 0 although a gate could not be evaluated (its solver was not selected)")
 
     report = sub.add_parser("report", help="rebuild the report pages from saved runs")
-    report.add_argument("directory", type=Path)
+    report.add_argument("directory", type=Path, help="a suite output folder (with its suite.json)")
+    report.add_argument("--allow-incomplete", action="store_true",
+                        help="exit 0 although a gate could not be evaluated (its solver was not run)")
 
     verify = sub.add_parser("verify", help="refinement sweeps: observed orders of convergence")
     verify.add_argument("--out", type=Path, default=Path("out/verify"))
@@ -91,13 +95,12 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "suite":
             from statetime.reports.runner.suite import run_suite
 
-            return run_suite(
-                args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs, resume=args.resume
-            )
+            return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs,
+                             resume=args.resume, allow_incomplete=args.allow_incomplete)  # fmt: skip
         if args.command == "report":
             from statetime.reports.runner.suite import rebuild_reports
 
-            return rebuild_reports(args.directory)
+            return rebuild_reports(args.directory, allow_incomplete=args.allow_incomplete)
         if args.command == "verify":
             from statetime.reports.runner.verify import run_verification
 

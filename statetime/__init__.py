@@ -2,19 +2,40 @@
 rigid bodies, with the scenario model, the physics that every solver shares and the solver
 interface (:mod:`statetime.solvers`)."""
 
+from __future__ import annotations
+
+import os
+
 from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError
 from statetime.scenario import Scenario, load_scenario, scenario_from_dict
 from statetime.trajectory import Trajectory
 
+__version__ = "0.2.0"  # the one version source (pyproject.toml reads it)
+
 __all__ = [
     "ConvergenceError", "RunDataError", "Scenario", "ScenarioError", "SolverError", "StatetimeError",
-    "Trajectory", "load_scenario", "scenario_from_dict", "solve",
+    "Trajectory", "__version__", "load_scenario", "scenario_from_dict", "solve",
 ]  # fmt: skip
 
 
-def solve(scenario, solver: str = "statetime", **options) -> Trajectory:
-    """Solve ``scenario`` with the registered solver ``solver`` (default the state-time
-    method); see :class:`statetime.solvers.Solver` for the options and the result."""
+def solve(scenario: Scenario | str | os.PathLike, solver: str = "statetime", *, throw: bool = False,
+          **options) -> Trajectory:  # fmt: skip
+    """Solve a scenario with a registered solver, as SciPy's ``solve_ivp`` solves a problem.
+
+    Parameters
+    ----------
+    scenario : Scenario, or the path of a scenario file, or the name of a bundled one ("type200-3s").
+    solver : a registered solver's name (``statetime solvers`` lists them and their options).
+    throw : raise ConvergenceError / SolverError instead of returning a failed Trajectory.
+    **options : the solver's options (``statetime.solvers.solver_class(name).options``), each
+        validated like the scenario key it overrides.
+
+    Returns
+    -------
+    Trajectory : converged (``ok``), or failed with ``status`` and ``message`` saying why.
+    """
     from statetime.solvers import run_solver
 
-    return run_solver(solver, scenario, **options)
+    if isinstance(scenario, (str, os.PathLike)):
+        scenario = load_scenario(scenario)
+    return run_solver(solver, scenario, throw=throw, **options)

@@ -7,7 +7,7 @@ import math
 import re
 from typing import Any, NoReturn
 
-from statetime.errors import ScenarioError
+from statetime.errors import ScenarioError, did_you_mean
 
 _MISSING = object()
 BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*")  # a bare key, with list indices
@@ -59,7 +59,7 @@ class Table:
         """Raise for the first key that nothing read (a typo or an unsupported key)."""
         for name in self.data:
             if name not in self._read:
-                self.fail(name, "unknown key")
+                self.fail(name, f"unknown key{did_you_mean(name, self._read)}")
 
     def table(self, name: str, *, required: bool = False) -> Table:
         value = self.raw(name, {}, required=required)
@@ -74,7 +74,8 @@ class Table:
     def choice(self, name: str, options: tuple[str, ...], default: str) -> str:
         value = self.string(name, default)
         if value not in options:
-            self.fail(name, f"must be one of {', '.join(repr(o) for o in options)}, got {value!r}")
+            listed = ", ".join(repr(o) for o in options)
+            self.fail(name, f"must be one of {listed}, got {value!r}{did_you_mean(value, options)}")
         return value
 
     def string_list(self, name: str, default: list[str]) -> list[str]:

@@ -1,4 +1,7 @@
-"""Named exceptions of the project (one small module, as in pySDC ``core/errors.py``)."""
+"""Named exceptions of the project (one small module, as in pySDC ``core/errors.py``), and the
+hint that their messages share."""
+
+import difflib
 
 
 class StatetimeError(Exception):
@@ -49,3 +52,9 @@ class BudgetError(SolverError):
 
 class UsageError(StatetimeError):
     """Bad command-line arguments, environment variables or output folders (exit code 2)."""
+
+
+def did_you_mean(name: str, known) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``known``, or ""."""
+    close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from statetime import scenario_model
 from statetime._parse import Table
 from statetime.aero import MIN_TABLE_ROWS
 from statetime.errors import ScenarioError
@@ -395,3 +396,10 @@ def _check_magnitudes(sc: Scenario) -> None:
 def _abs_sum(values: np.ndarray) -> float:
     """Sum of |values| in Python floats: inf, not a RuntimeWarning, when it overflows."""
     return sum(abs(float(v)) for v in np.ravel(values))
+
+
+def _revalidate(scenario: Scenario) -> Scenario:
+    return scenario_from_dict(scenario.to_document(), source=scenario.source)
+
+
+scenario_model.VALIDATORS[:] = [_revalidate]  # Scenario.replace / with_statetime validate their copies

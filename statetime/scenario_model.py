@@ -230,9 +230,21 @@ class Scenario:
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def replace(self, **sections) -> Scenario:
-        """Copy with whole sections or top-level keys replaced (``statetime=...``)."""
-        return dataclasses.replace(self, **sections)
+        """Copy with whole sections or top-level keys replaced (``statetime=...``), validated
+        as a file is: a bad value raises ScenarioError naming the key."""
+        return validated(dataclasses.replace(self, **sections))
 
     def with_statetime(self, **settings) -> Scenario:
-        """Copy with some ``[statetime]`` settings changed (for refinement studies)."""
+        """Copy with some ``[statetime]`` settings changed (for refinement studies), validated."""
         return self.replace(statetime=dataclasses.replace(self.statetime, **settings))
+
+
+# The parser that validates every changed copy of a scenario (statetime.scenario registers
+# scenario_from_dict here when it is imported: the model does not import its parser).
+VALIDATORS: list = []
+
+
+def validated(scenario: Scenario) -> Scenario:
+    """``scenario`` read back through the parser (every check of a file), or unchanged before
+    the parser is registered."""
+    return VALIDATORS[0](scenario) if VALIDATORS else scenario

@@ -46,7 +46,7 @@ from numpy.typing import NDArray
 import statetime.resources as resources
 from statetime.budget import Budget
 from statetime.checks import assess
-from statetime.errors import ConvergenceError, ResultError, ScenarioError, SolverError
+from statetime.errors import ConvergenceError, ResultError, ScenarioError, SolverError, did_you_mean
 from statetime.postprocess import trajectory_from_states
 from statetime.runinfo import measured
 from statetime.sampling import sample_grid
@@ -122,7 +122,8 @@ class Solver:
         ``TypeError``; a run that cannot fit raises ScenarioError."""
         unknown = sorted(set(options) - set(self.options))
         if unknown:
-            raise TypeError(f"{self.name} takes no option {', '.join(unknown)}")
+            hints = [f"{name!r}{did_you_mean(name, self.options)}" for name in unknown]
+            raise TypeError(f"{self.name} takes no option {', '.join(hints)}; its options: {', '.join(self.options)}")
         overrides = {self.options[k]: v for k, v in options.items() if v is not None and self.options[k]}
         run_options = {k: v for k, v in options.items() if v is not None and not self.options[k]}
         scenario = with_overrides(scenario, overrides)
@@ -192,7 +193,8 @@ def solver_class(name: str) -> type[Solver]:
     try:
         module, cls = REGISTRY[name].split(":")
     except KeyError:
-        raise KeyError(f"no solver named {name!r}; known: {', '.join(REGISTRY)}") from None
+        hint = did_you_mean(name, REGISTRY)
+        raise KeyError(f"no solver named {name!r}{hint}; known: {', '.join(REGISTRY)}") from None
     return getattr(importlib.import_module(module), cls)
 
 

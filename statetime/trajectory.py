@@ -1,4 +1,4 @@
-"""The result type that every solver returns, and its files (contract.md, "Output files").
+"""The result type that every solver returns, and its files (docs/scenarios.md, "Output files").
 
 Arrays are time-first: ``x[n, 3]``, ``dcm[n, 3, 3]``. A failed solve is a Trajectory with
 ``status == "failed"`` and no samples; it is written as run.json only, never as a
@@ -104,6 +104,19 @@ class Trajectory:
                 self.speed, self.aero, self.orth_defect,
             )
         )  # fmt: skip
+
+    def to_dataframe(self):
+        """The samples as a pandas DataFrame with the columns of trajectory.csv (float64, and
+        ``side`` as int8: -1 the pre-pulse limit, +1 the post-pulse limit, 0 elsewhere).
+
+        A pulse time appears in two rows (pre-pulse first), so ``t`` is not a unique index. One
+        value per time: ``df[df.side >= 0]`` (post-pulse at pulses: the state that the next
+        interval starts from) or ``df[df.side <= 0]`` (pre-pulse). A failed solve has no rows.
+        """
+        import pandas as pd
+
+        frame = pd.DataFrame(self.table() if len(self.t) else np.zeros((0, len(COLUMNS))), columns=list(COLUMNS))
+        return frame.astype({"side": "int8"})
 
     def write(self, directory: str | Path, scenario=None) -> Path:
         """Write run.json and, for a converged solve, trajectory.csv into ``directory``

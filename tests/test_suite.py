@@ -71,11 +71,26 @@ def test_impossible_gate_fails_and_is_marked(tmp_path):
     assert not gates.loc["height", "passed"] and gates.loc["velocity", "passed"]
     page = (out / "impossible-gate" / "report.html").read_text()
     assert re.search(r"<tr class='fail'><td>height</td>.*?<td>FAIL</td>", page)
-    # references only: the gates cannot be evaluated, which is not a failure
+    # references only: the gates cannot be evaluated: INCOMPLETE, which is not a pass (unless allowed)
     out2 = tmp_path / "refs"
-    assert run_suite([path], out=out2, solvers=["scipy", "exudyn"]) == 0
+    assert run_suite([path], out=out2, solvers=["scipy", "exudyn"]) == 1
     gates = pd.read_csv(out2 / "impossible-gate" / "gates.csv")
     assert set(gates["status"]) == {"not run"} and "not selected" in gates["note"][0]
+    assert "verdict-incomplete'>INCOMPLETE" in (out2 / "impossible-gate" / "report.html").read_text()
+    assert "INCOMPLETE" in (out2 / "index.html").read_text()
+    assert run_suite([path], out=out2, solvers=["scipy", "exudyn"], allow_incomplete=True) == 0
+    assert rebuild_reports(out2) == 1 and rebuild_reports(out2, allow_incomplete=True) == 0
+
+
+def test_a_scenario_without_gates_says_no_gates(tmp_path, capsys):
+    text = re.sub(r"\[gates\][^\[]*", "", (SCENARIOS / "ballistic-pulses.toml").read_text())
+    path = tmp_path / "ungated.toml"
+    path.write_text(text.replace('name = "ballistic-pulses"', 'name = "ungated"'))
+    out = tmp_path / "out"
+    assert run_suite([path], out=out, solvers=["statetime", "scipy"]) == 0
+    assert "no gates" in capsys.readouterr().out
+    page = (out / "ungated" / "report.html").read_text()
+    assert "verdict-no-gates'>NO GATES" in page and "'verdict-pass'" not in page
     assert "verdict-fail" in (out / "index.html").read_text()
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from statetime.reports.compare.metrics import gate_counts
+from statetime.reports.compare.metrics import gate_counts, suite_verdict, verdict
 from statetime.reports.compare.page import Figure, Heading, Link, Page, Paragraph, Table, Verdict
 from statetime.reports.compare.records import ScenarioSummary
 from statetime.reports.compare.render import write_page
@@ -25,12 +25,13 @@ def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | 
     gate_frames = [s.gates.assign(scenario=s.scenario.name) for s in summaries if len(s.gates)]
     if gate_frames:
         pd.concat(gate_frames, ignore_index=True).to_csv(out / "gates.csv", index=False)
-    rows, classes = [], []
+    rows, classes, verdicts = [], [], []
     for s in summaries:
         n_pass, n_fail, n_not_run = gate_counts(s.gates)
-        gate_text = f"{n_pass}/{len(s.gates)} pass" if len(s.gates) else "none"
+        verdicts.append(verdict(bool(s.failed_runs), s.gates))
+        gate_text = f"{n_pass}/{len(s.gates)} pass" if len(s.gates) else "no gates"
         if n_not_run:
-            gate_text += f", {n_not_run} not run"
+            gate_text += f", {n_not_run} not run (INCOMPLETE)"
         worst = _worst(s.metrics)
         rows.append(
             [
@@ -49,7 +50,7 @@ def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | 
         head += f", suite wall time {wall_time:.1f} s"
     target, reference = (solver_class(n).label for n in gate_pair())
     blocks = [
-        Paragraph.of(Verdict(all(c == "pass" for c in classes)), head + f". Errors are the {target} solution "
+        Paragraph.of(Verdict(suite_verdict(verdicts)), head + f". Errors are the {target} solution "
                      f"against {reference}, max over the sampled rows."),  # fmt: skip
         Table.of(INDEX_COLUMNS, rows, classes),
         Heading(2, "Height against time"),

@@ -155,6 +155,30 @@ def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.Da
     return pd.DataFrame(rows, columns=columns)
 
 
+PASS, FAIL, INCOMPLETE, NO_GATES = "PASS", "FAIL", "INCOMPLETE", "NO GATES"
+
+
+def verdict(failed_runs: bool, gates: pd.DataFrame) -> str:
+    """A scenario's verdict: FAIL (a run failed or a gate failed), INCOMPLETE (a gate could not
+    be evaluated: the solver it needs was not run — not a pass), NO GATES (the scenario has none
+    and every run converged) or PASS."""
+    passed, failed, not_run = gate_counts(gates)
+    if failed_runs or failed:
+        return FAIL
+    if not_run:
+        return INCOMPLETE
+    return PASS if passed else NO_GATES
+
+
+def suite_verdict(verdicts) -> str:
+    """The worst of the scenarios' verdicts (FAIL > INCOMPLETE > PASS; NO GATES counts as passed)."""
+    verdicts = list(verdicts)
+    for word in (FAIL, INCOMPLETE):
+        if word in verdicts:
+            return word
+    return PASS if PASS in verdicts else NO_GATES
+
+
 def gate_counts(gates: pd.DataFrame) -> tuple[int, int, int]:
     """(passed, failed, not run) gates of one scenario; a gate without a result has failed."""
     if not len(gates):

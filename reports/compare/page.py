@@ -26,9 +26,9 @@ class Link:
 
 @dataclass(frozen=True)
 class Verdict:
-    """PASS or FAIL, marked."""
+    """A scenario's or a suite's verdict, marked: one of VERDICTS (metrics.verdict)."""
 
-    passed: bool
+    word: str
 
 
 Inline = str | Code | Link | Verdict

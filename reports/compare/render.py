@@ -15,7 +15,7 @@ table{border-collapse:collapse;margin:0.6em 0 1.4em;font-size:0.88em}
 th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f2f2f2}
 td:first-child,th:first-child{text-align:left}
 tr.fail td{background:#fbe3e3}tr.pass td{background:#e6f4e6}
-.verdict-fail{color:#b00;font-weight:bold}.verdict-pass{color:#070;font-weight:bold}
+.verdict-fail{color:#b00;font-weight:bold}.verdict-pass{color:#070;font-weight:bold}.verdict-incomplete{color:#b60;font-weight:bold}.verdict-no-gates{color:#555;font-weight:bold}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:0.85em;color:#555}code{background:#f5f5f5;padding:0 3px}
 """
@@ -36,8 +36,7 @@ def _html_inline(part) -> str:
     if isinstance(part, Link):
         return f"<a href='{html.escape(part.href)}'>{html.escape(part.text)}</a>"
     if isinstance(part, Verdict):
-        word = "PASS" if part.passed else "FAIL"
-        return f"<span class='verdict-{word.lower()}'>{word}</span>"
+        return f"<span class='verdict-{part.word.lower().replace(' ', '-')}'>{part.word}</span>"
     return html.escape(fmt(part))
 
 
@@ -47,7 +46,7 @@ def _md_inline(part) -> str:
     if isinstance(part, Link):
         return f"[{part.text}]({part.href})"
     if isinstance(part, Verdict):
-        return "**PASS**" if part.passed else "**FAIL**"
+        return f"**{part.word}**"
     return fmt(part).replace("|", "\\|")
 
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 from statetime.reports.compare.figures import FIGURES, scenario_figures
-from statetime.reports.compare.metrics import evaluate_gates, gate_counts, scenario_metrics
+from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
 from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
 from statetime.reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
 from statetime.reports.compare.render import write_page
@@ -39,9 +39,8 @@ def build_scenario_report(directory: Path, solvers: list[str]) -> ScenarioSummar
 
 def _header(s: ScenarioSummary) -> list:
     sc = s.scenario
-    passed = not s.failed_runs and gate_counts(s.gates)[1] == 0
     return [
-        Paragraph.of(Verdict(passed), f" - {sc.description}"),
+        Paragraph.of(Verdict(verdict(bool(s.failed_runs), s.gates)), f" - {sc.description}"),
         Paragraph.of(
             "Scenario ",
             Code(sc.name),

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from statetime.reports.compare.index_report import build_index
-from statetime.reports.compare.metrics import gate_counts
+from statetime.reports.compare.metrics import INCOMPLETE, gate_counts, verdict
 from statetime.reports.compare.records import (
     RunOutcome,
     ScenarioSummary,
@@ -89,7 +89,9 @@ def _solve_task(task: SolveTask) -> RunOutcome:
     return RunOutcome(scenario.name, solver, trajectory.status, time.perf_counter() - start, trajectory.message)
 
 
-def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1, resume=False) -> int:
+def run_suite(
+    paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1, resume=False, allow_incomplete: bool = False
+) -> int:
     """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2."""
     scenarios = discover(paths)
     if tag:
@@ -124,7 +126,7 @@ def run_suite(paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1, r
         summaries = [build_scenario_report(out / sc.name, solvers) for sc in scenarios]
         build_index(out, summaries, wall)
     results += [o for s in summaries for o in s.outcomes() if (o.scenario, o.solver) in kept]
-    return _report_outcome(summaries, results, out, wall)
+    return _report_outcome(summaries, results, out, wall, allow_incomplete)
 
 
 def reusable(folder: Path, scenario, solver: str) -> bool:
@@ -166,7 +168,7 @@ def _run_tasks(tasks: list[SolveTask], jobs: int) -> list[RunOutcome]:
 
 
 def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome], out: Path,
-                    wall: float | None) -> int:  # fmt: skip
+                    wall: float | None, allow_incomplete: bool = False) -> int:  # fmt: skip
     failed_runs = [r for r in results if not r.ok]
     failed_gates = [
         (s.scenario.name, g.gate, g.value, g.limit)
@@ -174,22 +176,36 @@ def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome],
         for g in s.gates.itertuples()
         if g.status == "fail"
     ]  # fmt: skip (a "no result" gate: FAILED RUN)
+    incomplete = []
     for s in summaries:
         passed, _, not_run = gate_counts(s.gates)
         runs = ", ".join(f"{k} {'ok' if r.ok else 'FAILED'}" for k, r in s.runs.items())
-        extra = f" ({not_run} not run)" if not_run else ""
-        print(f"  {s.scenario.name:24s} {runs:48s} gates {passed}/{len(s.gates)}{extra}")
+        word = verdict(bool(s.failed_runs), s.gates)
+        gates = (
+            f"gates {passed}/{len(s.gates)}" + (f" ({not_run} not run)" if not_run else "")
+            if len(s.gates)
+            else "no gates"
+        )
+        print(f"  {s.scenario.name:24s} {runs:48s} {gates:22s} {word}")
+        if word == INCOMPLETE:
+            notes = sorted({g.note for g in s.gates.itertuples() if g.status == "not run"})
+            incomplete.append(f"{s.scenario.name} ({'; '.join(notes)})")
     for r in failed_runs:
         print(f"FAILED RUN  {r.scenario} / {r.solver} ({r.status}): {r.message}")
     for name, gate, value, limit in failed_gates:
         print(f"FAILED GATE {name}: {gate} = {value:.4g} > {limit:.4g}")
+    for name in incomplete:
+        print(
+            f"INCOMPLETE  {name}: gates that did not run are not a pass"
+            + (" (allowed: --allow-incomplete)" if allow_incomplete else "; pass --allow-incomplete if that is wanted")
+        )
     timing = f" in {wall:.1f} s" if wall is not None else ""
     print(f"suite{timing}: {len(summaries)} scenarios, {len(failed_runs)} failed runs, "
-          f"{len(failed_gates)} failed gates; report {out / 'index.html'}")  # fmt: skip
-    return 1 if failed_runs or failed_gates else 0
+          f"{len(failed_gates)} failed gates, {len(incomplete)} incomplete; report {out / 'index.html'}")  # fmt: skip
+    return 1 if failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
 
 
-def rebuild_reports(directory) -> int:
+def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
     """``statetime report DIR``: rebuild every page from saved runs, solving nothing. Every
     scenario and solver of the folder's suite.json must be there and verify: a missing or
     damaged run is a failed run (exit 1), a missing or damaged scenario.json or suite.json
@@ -208,4 +224,4 @@ def rebuild_reports(directory) -> int:
         summaries.append(build_scenario_report(folder, solvers))
     results = [outcome for s in summaries for outcome in s.outcomes()]
     build_index(directory, summaries)
-    return _report_outcome(summaries, results, directory, None)
+    return _report_outcome(summaries, results, directory, None, allow_incomplete)
