@@ -57,6 +57,10 @@ class PararealSolver(Solver):
     role = "reference"
     distributed = True
     options = {"slabs": None, "coarse_rtol": None}
+    run_options = {
+        "slabs": ("int", DEFAULT_SLABS, "-", "time slabs of a serial run (under mpiexec: one per rank)"),
+        "coarse_rtol": ("float", COARSE_RTOL, "-", "relative tolerance of the coarse DOP853 propagator"),
+    }
 
     def settings(self, run: Run) -> dict:
         ref = run.scenario.reference

@@ -33,47 +33,77 @@ def _count(text: str) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from statetime import __version__
     from statetime.solvers import solver_names
 
     solvers = list(solver_names())
     parser = _Parser(prog="statetime", description="State-time simulation of impulse-driven spinning rigid bodies.")
+    parser.add_argument("--version", action="version", version=f"statetime {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    setting = {"action": "append", "default": [], "metavar": "KEY=VALUE",
+               "help": "override a scenario key, validated like the file (statetime.order=3; repeatable)"}  # fmt: skip
+    scenario_help = "scenario TOML file, or the name of a bundled one (type200-3s, scale/type200-15s)"
 
     run = sub.add_parser("run", help="solve one scenario with one solver")
-    run.add_argument("scenario", type=Path, help="scenario TOML file")
-    run.add_argument("--solver", choices=solvers, default="statetime")
+    run.add_argument("scenario", type=Path, help=scenario_help)
+    run.add_argument("--solver", choices=solvers, default="statetime", help="the solver (default statetime)")
     run.add_argument("--out", type=Path, default=None, help="output folder (default out/NAME/SOLVER)")
+    run.add_argument("--set", **setting)
+
+    check = sub.add_parser("check", help="validate a scenario; print it resolved, with its mesh and cost estimate")
+    check.add_argument("scenario", type=Path, help=scenario_help)
+    check.add_argument("--set", **setting)
+
+    sub.add_parser("solvers", help="list the registered solvers and their options")
 
     suite = sub.add_parser("suite", help="run scenarios with every solver, compare, report, gate")
-    suite.add_argument("paths", nargs="*", type=Path, help="scenario files or folders (default scenarios/)")
+    suite.add_argument(
+        "paths", nargs="*", type=Path, help="scenario files or folders (default: the bundled scenarios, without scale/)"
+    )
     suite.add_argument("--tag", default=None, help="only scenarios with this tag")
-    suite.add_argument("--solvers", nargs="+", choices=solvers, default=None)
-    suite.add_argument("--out", type=Path, default=Path("out/suite"))
+    suite.add_argument("--solvers", nargs="+", choices=solvers, default=None,
+                       help="the solvers to run (default all; a gate whose solver is not run makes the scenario "
+                            "INCOMPLETE)")  # fmt: skip
+    suite.add_argument("--out", type=Path, default=Path("out/suite"), help="output folder (default out/suite)")
+    suite.add_argument("--set", **setting)
     suite.add_argument("--jobs", type=_count, default=1, help="scenarios solved in parallel processes")
     suite.add_argument(
         "--resume",
         action="store_true",
         help="keep saved runs whose scenario, settings and checksum match; run the rest",
     )
-    suite.add_argument("--allow-incomplete", action="store_true",
-                       help="exit 0 although a gate could not be evaluated (its solver was not selected)")
+    suite.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="exit 0 although a gate could not be evaluated (its solver was not selected)",
+    )
 
     report = sub.add_parser("report", help="rebuild the report pages from saved runs")
     report.add_argument("directory", type=Path, help="a suite output folder (with its suite.json)")
-    report.add_argument("--allow-incomplete", action="store_true",
-                        help="exit 0 although a gate could not be evaluated (its solver was not run)")
+    report.add_argument(
+        "--allow-incomplete",
+        action="store_true",
+        help="exit 0 although a gate could not be evaluated (its solver was not run)",
+    )
 
     verify = sub.add_parser("verify", help="refinement sweeps: observed orders of convergence")
     verify.add_argument("--out", type=Path, default=Path("out/verify"))
     verify.add_argument("--quick", action="store_true", help="fewer refinement levels")
 
     bench = sub.add_parser("bench", help="wall time and memory of the solvers")
-    bench.add_argument("scenario", type=Path)
+    bench.add_argument("scenario", type=Path, help=scenario_help)
     bench.add_argument("--elements", type=_count, nargs="+", default=None, help="elements_per_interval values")
-    bench.add_argument("--solvers", nargs="+", choices=solvers, default=["statetime"])
+    bench.add_argument(
+        "--solvers",
+        nargs="+",
+        choices=solvers,
+        default=["statetime"],
+        help="table: the solvers to time (default statetime)",
+    )
     bench.add_argument("--threads", type=_count, nargs="+", default=None, help="assembly thread counts to compare")
     bench.add_argument("--study", choices=["table", "work-precision", "scaling", "breakdown", "robustness",
-                                           "parallel"], default="table")  # fmt: skip
+                                           "parallel"], default="table",
+                       help="what to measure (default table: one solve per solver and case)")  # fmt: skip
     bench.add_argument("--ranks", type=_count, nargs="+", default=[1, 2, 4, 8], help="parallel: MPI rank counts")
     bench.add_argument("--count", type=_count, default=500, help="robustness: random cases")
     bench.add_argument("--seed", type=int, default=1, help="robustness: seed of the case generator")
@@ -81,6 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=_count, default=3, help="work-precision: repeats per point (median)")
     bench.add_argument("--out", type=Path, default=None, help="study output folder (default out/bench/NAME)")
     bench.add_argument("--quick", action="store_true", help="fewer points (for a smoke test)")
+    bench.add_argument("--set", **setting)
     return parser
 
 
@@ -92,11 +123,16 @@ def main(argv: list[str] | None = None) -> int:
         resolve_threads(None)  # a bad STATETIME_THREADS is bad input before any work
         if args.command == "run":
             return _run(args)
+        if args.command == "check":
+            return _check(args)
+        if args.command == "solvers":
+            return _solvers()
         if args.command == "suite":
             from statetime.reports.runner.suite import run_suite
 
             return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs,
-                             resume=args.resume, allow_incomplete=args.allow_incomplete)  # fmt: skip
+                             resume=args.resume, allow_incomplete=args.allow_incomplete,
+                             settings=_settings(args.set))  # fmt: skip
         if args.command == "report":
             from statetime.reports.runner.suite import rebuild_reports
 
@@ -121,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
                 seed=args.seed,
                 jobs=args.jobs,
                 ranks=args.ranks,
+                settings=_settings(args.set),
             )
     except (ScenarioError, RunDataError, UsageError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)
@@ -143,10 +180,10 @@ def _run(args) -> int:
 
     from statetime.outputs import claim
     from statetime.parallel import world
-    from statetime.scenario import load_scenario
+    from statetime.scenario import load_scenario, with_settings
     from statetime.solvers import get_solver, run_solver, solver_class
 
-    scenario = load_scenario(args.scenario)
+    scenario = with_settings(load_scenario(args.scenario), _settings(args.set), origin="--set")
     out = args.out or Path("out") / scenario.name / args.solver
     get_solver(args.solver).check_resources(scenario)  # before the folder is touched
     comm = world()
@@ -182,6 +219,40 @@ def _run(args) -> int:
     ranks = f" on {comm.Get_size()} ranks" if comm is not None else ""
     print(f"{scenario.name}: {args.solver} converged{ranks} in {wall:.2f} s; x1(T) = {trajectory.x[-1, 0]:.6f} m; "
           f"wrote {out}")  # fmt: skip
+    return EXIT_OK
+
+
+def _settings(assignments: list[str]) -> dict:
+    """``--set KEY=VALUE`` arguments as {key path: value}."""
+    from statetime.scenario import parse_assignment
+
+    return dict(parse_assignment(text) for text in assignments)
+
+
+def _check(args) -> int:
+    """``statetime check``: the resolved scenario (every key, defaults included) as TOML, then
+    what a state-time run of it needs."""
+    from statetime.fem.solver import estimate
+    from statetime.scenario import load_scenario, to_toml, with_settings
+
+    scenario = with_settings(load_scenario(args.scenario), _settings(args.set), origin="--set")
+    print(to_toml(scenario.to_document()))
+    for line in estimate(scenario):
+        print(f"# {line}")
+    print(f"# {scenario.source}: valid")
+    return EXIT_OK
+
+
+def _solvers() -> int:
+    """``statetime solvers``: every registered solver, its role and its options."""
+    from statetime.solvers import option_table, solver_class, solver_names
+
+    for name in solver_names():
+        cls = solver_class(name)
+        print(f"{name}: {cls.label} ({cls.role}){' - ' + cls.__doc__.strip().splitlines()[0] if cls.__doc__ else ''}")
+        for row in option_table(cls):
+            print(f"  {row['option']:22s} {row['type']:10s} default {row['default']!s:12s} {row['unit']:8s} "
+                  f"{row['meaning']}")  # fmt: skip
     return EXIT_OK
 
 

@@ -98,11 +98,13 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
         error = phase_error(phase, order, mesh["elements"])
         if error > MAX_PHASE_ERROR:
             factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / (2 * order))))  # error ~ n_e h^(2k+1)
+            now = scenario.statetime.elements_per_interval
             return Assessment(
                 UNRESOLVED,
                 f"the mesh does not resolve the rotation: {phase:.3g} rad per element, "
                 f"an estimated {error:.3g} rad of accumulated phase error (order {order}); "
-                f"use at least {factor}x the elements per interval or a higher order",
+                f"use at least {factor}x the elements per interval (statetime.elements_per_interval = "
+                f"{factor * now} instead of {now}) or a higher order",
             )
         defect = float(np.max(trajectory.orth_defect))
         if defect > MAX_ORTH_DEFECT:

@@ -79,11 +79,11 @@ def check(scenario, solver: str, demands: list[Demand], memory: float | None = N
     have = available_memory() if memory is None else memory
     if need > have:
         largest = max(demands, key=lambda d: d.nbytes)
-        raise ScenarioError(scenario.source, largest.key, f"{solver} needs about {_gib(need)} ({largest.what}); "
-                            f"this machine has {_gib(have)} available")  # fmt: skip
+        raise ScenarioError(scenario.source, largest.key, f"{solver} needs about {gib(need)} ({largest.what}); "
+                            f"this machine has {gib(have)} available")  # fmt: skip
 
 
-def _gib(nbytes: float) -> str:
+def gib(nbytes: float) -> str:
     return f"{nbytes / 2**30:.3g} GiB" if nbytes < 2**30 * 1e6 else f"{nbytes / 2**30:.2e} GiB"
 
 

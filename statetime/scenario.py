@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from statetime import scenario_model
+import statetime.scenario_model as scenario_model
 from statetime._parse import Table
 from statetime.aero import MIN_TABLE_ROWS
 from statetime.errors import ScenarioError
@@ -403,3 +403,52 @@ def _revalidate(scenario: Scenario) -> Scenario:
 
 
 scenario_model.VALIDATORS[:] = [_revalidate]  # Scenario.replace / with_statetime validate their copies
+
+
+def parse_assignment(text: str) -> tuple[str, object]:
+    """``KEY=VALUE`` of a ``--set`` argument: KEY a key path (``statetime.order``, ``duration``),
+    VALUE a TOML value (``3``, ``1e-9``, ``[0.0, 1.0]``, ``"sweep"``; a bare word is a string)."""
+    key, sep, value = text.partition("=")
+    key = key.strip()
+    if not sep or not key:
+        raise ScenarioError("--set", text, "must be KEY=VALUE, e.g. statetime.order=3")
+    try:
+        return key, tomllib.loads(f"value = {value.strip()}")["value"]
+    except tomllib.TOMLDecodeError:
+        return key, value.strip()
+
+
+def with_settings(scenario: Scenario, settings: dict[str, object], *, origin: str = "an override") -> Scenario:
+    """``scenario`` with settings replaced (key paths ``"section.key"`` or top-level keys),
+    validated as a file would be: a bad value is a ScenarioError naming the key and saying
+    where the value came from (``origin``)."""
+    if not settings:
+        return scenario
+    document = scenario.to_document()
+    for path, value in settings.items():
+        *sections, key = path.split(".")
+        table = document
+        for section in sections:
+            table = table.setdefault(section, {})
+            if not isinstance(table, dict):
+                raise ScenarioError(scenario.source, path, f"{section} is not a table ({origin})")
+        table[key] = value
+    try:
+        return scenario_from_dict(document, source=scenario.source)
+    except ScenarioError as exc:
+        raise ScenarioError(exc.source, exc.key, f"{exc.detail} ({origin})") from None
+
+
+def to_toml(document: dict) -> str:
+    """A scenario document (:meth:`Scenario.to_document`) as TOML text that
+    :func:`scenario_from_dict` reads back: top-level keys first, then one table per section."""
+    import json
+
+    def value(v) -> str:
+        return json.dumps(v)  # numbers, strings, booleans and nested lists are TOML inline values too
+
+    lines = [f"{k} = {value(v)}" for k, v in document.items() if not isinstance(v, dict)]
+    for section, table in document.items():
+        if isinstance(table, dict):
+            lines += ["", f"[{section}]", *(f"{k} = {value(v)}" for k, v in table.items())]
+    return "\n".join(lines)

@@ -118,32 +118,39 @@ class Pulses:
         )
 
 
+def key(default, unit: str, meaning: str):
+    """A scenario key's field: its default, unit ("-" for none) and meaning (``statetime
+    solvers`` and the scenario reference read them)."""
+    return field(default=default, metadata={"unit": unit, "meaning": meaning})
+
+
 @dataclass(frozen=True)
 class StatetimeSettings:
     """Discretisation and solver settings of the state-time method."""
 
-    order: int = 2
-    elements_per_interval: int = 12
-    kinematics: str = "galerkin"
-    continuation: tuple[float, ...] = (0.0, 0.5, 1.0)
-    newton_tol: float = 1e-10
-    max_newton: int = 25
-    linear_solver: str = "block"
-    quadrature_points: int = 0  # 0: ceil((3k+1)/2) + 1
-    gmres_tol: float = 1e-8  # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
-    newton: str = "full"  # "modified": keep the factorisation while the residual contracts fast
-    strategy: str = "newton"  # "sweep": the same discrete equations marched window by window
+    order: int = key(2, "-", "Lagrange degree k of the elements: 1, 2 or 3")
+    elements_per_interval: int = key(12, "-", "elements between consecutive breakpoints (0, the pulses, T)")
+    kinematics: str = key("galerkin", "-", "Poisson test functions: 'galerkin' (Legendre, O(h^2k)) or 'paper'")
+    continuation: tuple[float, ...] = key((0.0, 0.5, 1.0), "-", "aerodynamic scale of each Newton stage, 0 to 1")
+    newton_tol: float = key(1e-10, "-", "Newton's tolerance on the scaled residual")
+    max_newton: int = key(25, "-", "Newton iterations per continuation stage")
+    linear_solver: str = key("block", "-", "linear backend: 'block', 'direct', 'splu' or 'gmres'")
+    quadrature_points: int = key(0, "-", "Gauss points per element; 0: ceil((3k+1)/2) + 1")
+    # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
+    gmres_tol: float = key(1e-8, "-", "relative tolerance of linear_solver = 'gmres'")
+    newton: str = key("full", "-", "'modified': keep the factorisation while the residual contracts fast")
+    strategy: str = key("newton", "-", "'newton': the whole flight at once; 'sweep': the same equations marched")
 
 
 @dataclass(frozen=True)
 class ReferenceSettings:
     """Settings of the time-marching references."""
 
-    exudyn_integrator: str = "RK44"
-    exudyn_step: float = 1.0e-5
-    scipy_method: str = "DOP853"
-    scipy_rtol: float = 1.0e-11
-    exudyn_rtol: float = 1.0e-10  # step control of Exudyn's adaptive integrators (DOPRI5, ODE23)
+    exudyn_integrator: str = key("RK44", "-", "Exudyn integrator (explicit or implicit DynamicSolverType)")
+    exudyn_step: float = key(1.0e-5, "s", "Exudyn's step (the first step of DOPRI5, ODE23)")
+    scipy_method: str = key("DOP853", "-", "SciPy integrator: DOP853, RK45, Radau, LSODA or BDF")
+    scipy_rtol: float = key(1.0e-11, "-", "SciPy's relative tolerance (atol = rtol x 1e-3)")
+    exudyn_rtol: float = key(1.0e-10, "-", "relative tolerance of Exudyn's adaptive integrators (DOPRI5, ODE23)")
 
 
 @dataclass(frozen=True)

@@ -46,11 +46,11 @@ from numpy.typing import NDArray
 import statetime.resources as resources
 from statetime.budget import Budget
 from statetime.checks import assess
-from statetime.errors import ConvergenceError, ResultError, ScenarioError, SolverError, did_you_mean
+from statetime.errors import ConvergenceError, ResultError, SolverError, did_you_mean
 from statetime.postprocess import trajectory_from_states
 from statetime.runinfo import measured
 from statetime.sampling import sample_grid
-from statetime.scenario import scenario_from_dict
+from statetime.scenario import with_settings
 from statetime.trajectory import Trajectory
 
 # name -> "module:Class", in run and report order. Adding a solver: one module, one line.
@@ -100,6 +100,8 @@ class Solver:
     gate_reference: ClassVar[bool] = False
     gated: ClassVar[bool] = False
     options: ClassVar[dict[str, str | None]] = {}
+    # the options that are not scenario settings: name -> (type, default, unit, meaning)
+    run_options: ClassVar[dict[str, tuple[str, Any, str, str]]] = {}
     trace_memory: ClassVar[bool] = False
     distributed: ClassVar[bool] = False  # runs on every rank of an MPI launch (mpiexec -n P)
 
@@ -171,16 +173,33 @@ class Solver:
 def with_overrides(scenario, overrides: dict[str, Any]):
     """``scenario`` with settings replaced (keys ``"section.key"``), validated as a file
     would be: a bad override is a :class:`ScenarioError` naming the key."""
-    if not overrides:
-        return scenario
-    document = scenario.to_document()
-    for path, value in overrides.items():
-        section, key = path.split(".")
-        document.setdefault(section, {})[key] = value
-    try:
-        return scenario_from_dict(document, source=scenario.source)
-    except ScenarioError as exc:
-        raise ScenarioError(exc.source, exc.key, f"{exc.detail} (an override of the scenario's value)") from None
+    return with_settings(scenario, overrides, origin="an override of the scenario's value")
+
+
+def option_table(cls: type[Solver]) -> list[dict]:
+    """Each option of a solver class: option, the scenario key it overrides (or "run option"),
+    type, default, unit and meaning (from the scenario model's fields and ``run_options``)."""
+    import dataclasses
+    import typing
+
+    from statetime.scenario_model import Scenario
+
+    sections = {f.name: f.type for f in dataclasses.fields(Scenario)}
+    rows = []
+    for option, target in cls.options.items():
+        if target is None:
+            kind, default, unit, meaning = cls.run_options.get(option, ("-", None, "-", "run option"))
+            rows.append({"option": option, "key": "run option", "type": kind, "default": default, "unit": unit,
+                         "meaning": meaning})  # fmt: skip
+            continue
+        section, name = target.split(".")
+        model = typing.get_type_hints(Scenario)[section] if section in sections else None
+        found = {f.name: f for f in dataclasses.fields(model)}[name]
+        hint = typing.get_type_hints(model)[name]
+        rows.append({"option": option, "key": target, "type": getattr(hint, "__name__", str(hint)),
+                     "default": found.default, "unit": found.metadata.get("unit", "-"),
+                     "meaning": found.metadata.get("meaning", "")})  # fmt: skip
+    return rows
 
 
 def solver_names() -> tuple[str, ...]:

@@ -169,7 +169,11 @@ def test_no_private_name_is_imported_across_modules():
         for path in sorted((ROOT / package).rglob("*.py")):
             for node in ast.walk(ast.parse(path.read_text())):
                 if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in PACKAGES:
-                    found += [(module_name(path), node.module, a.name) for a in node.names if a.name.startswith("_")]
+                    found += [
+                        (module_name(path), node.module, a.name)
+                        for a in node.names
+                        if a.name.startswith("_") and not a.name.endswith("__")
+                    ]  # dunders are public
     assert found == []
 
 

@@ -77,3 +77,31 @@ def test_bench_studies_write_csv_and_page(tmp_path, study):
     if study == "breakdown":
         total = frame[frame["part"] == "total (wall)"]["seconds"].iloc[0]
         assert 0 < frame[frame["part"] == "linear steps"]["seconds"].sum() < total
+
+
+def test_version_check_set_and_solvers(tmp_path):
+    import statetime
+    from statetime import scenario_from_dict
+    from statetime.scenario import load_scenario
+
+    proc = run_cli("--version")
+    assert proc.returncode == 0 and proc.stdout.strip() == f"statetime {statetime.__version__}"
+    proc = run_cli("check", "torque-free-top", "--set", "statetime.order=3", "--set", "duration=1.5")
+    assert proc.returncode == 0, proc.stderr
+    toml = "\n".join(line for line in proc.stdout.splitlines() if not line.startswith("#"))
+    import tomllib
+
+    resolved = scenario_from_dict(tomllib.loads(toml))  # every key, defaults included, reads back
+    expected = load_scenario("torque-free-top").with_statetime(order=3).replace(duration=1.5)
+    assert resolved == expected and "state-time unknowns:" in proc.stdout and "valid" in proc.stdout
+    proc = run_cli("check", "torque-free-top", "--set", "statetime.order=7")
+    assert proc.returncode == 2 and "statetime.order: must be 1, 2 or 3, got 7 (--set)" in proc.stderr
+    proc = run_cli("check", "torque-free-top", "--set", "statetime.elemnts_per_interval=4")
+    assert proc.returncode == 2 and "did you mean 'elements_per_interval'" in proc.stderr
+    out = tmp_path / "run"
+    proc = run_cli("run", "torque-free-top", "--solver", "scipy", "--set", "reference.scipy_rtol=1e-8", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "run.json").read_text())["settings"]["rtol"] == 1e-8
+    proc = run_cli("solvers")
+    assert proc.returncode == 0 and "elements_per_interval" in proc.stdout and "default 12" in proc.stdout
+    assert "Exudyn's step" in proc.stdout and " s " in proc.stdout

@@ -31,7 +31,8 @@ import numpy as np
 import pandas as pd
 from statetime.reports.compare.metrics import error_statistics
 
-from statetime.scenario import load_scenario
+from statetime.errors import UsageError
+from statetime.scenario import load_scenario, with_settings
 from statetime.solvers import get_solver, solver_class
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
@@ -55,11 +56,13 @@ def warm_up(scenario) -> None:
 
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,
               out=None, quick: bool = False, count: int = 500, seed: int = 1,
-              jobs: int | None = None, ranks=(1, 2, 4, 8)) -> int:  # fmt: skip
-    scenario = load_scenario(path)
+              jobs: int | None = None, ranks=(1, 2, 4, 8), settings: dict | None = None) -> int:  # fmt: skip
+    scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
+    if settings and study == "parallel":
+        raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     warm_up(scenario)
     if study == "table":
-        return _table(scenario, elements, solvers, threads)
+        return _table(scenario, elements, solvers, threads, Path(out) if out else None)
     out = Path(out or Path("out") / "bench" / scenario.name)
     out.mkdir(parents=True, exist_ok=True)
     from statetime.reports.compare.bench_report import (
@@ -114,7 +117,9 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
     return 0
 
 
-def _table(scenario, elements, solvers, threads) -> int:
+def _table(scenario, elements, solvers, threads, out: Path | None = None) -> int:
+    """Print one row per solver and case; with ``out``, also write them as table.csv there."""
+    rows = []
     print("traced MiB: peak of the solve's own allocations (state-time); process MiB: peak resident size")
     print(f"{'solver':10s} {'elements/interval':>18s} {'threads':>8s} {'unknowns':>10s} {'wall [s]':>9s} "
           f"{'traced MiB':>11s} {'process MiB':>12s} {'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
@@ -130,6 +135,16 @@ def _table(scenario, elements, solvers, threads) -> int:
                   f"{info.get('wall_time_s', float('nan')):9.2f} {info.get('peak_memory_mb', float('nan')):11.0f} "
                   f"{info.get('peak_rss_mb', float('nan')):12.0f} {str(info.get('newton_iterations', '-')):>10s} "
                   f"{x1:>14s}")  # fmt: skip
+            rows.append({"solver": solver, "elements_per_interval": epi, "threads": info.get("threads"),
+                         "unknowns": info.get("unknowns"), "status": traj.status,
+                         "wall_s": info.get("wall_time_s"), "traced_mib": info.get("peak_memory_mb"),
+                         "process_mib": info.get("peak_rss_mb"),
+                         "newton_iterations": str(info.get("newton_iterations", "-")),
+                         "x1_final_m": float(traj.x[-1, 0]) if traj.ok else None})  # fmt: skip
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        pd.DataFrame(rows).to_csv(out / "table.csv", index=False)
+        print(f"wrote {out / 'table.csv'}")
     return status
 
 

@@ -33,7 +33,7 @@ from tqdm import tqdm
 from statetime.errors import RunDataError, ScenarioError
 from statetime.outputs import RUN_FILES, claim
 from statetime.runinfo import versions
-from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
+from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
 from statetime.solvers import get_solver, run_solver, solver_names
 from statetime.trajectory import Trajectory, jsonable
 
@@ -90,10 +90,19 @@ def _solve_task(task: SolveTask) -> RunOutcome:
 
 
 def run_suite(
-    paths, *, tag=None, solvers=None, out=Path("out/suite"), jobs=1, resume=False, allow_incomplete: bool = False
+    paths,
+    *,
+    tag=None,
+    solvers=None,
+    out=Path("out/suite"),
+    jobs=1,
+    resume=False,
+    allow_incomplete: bool = False,
+    settings: dict | None = None,
 ) -> int:
-    """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2."""
-    scenarios = discover(paths)
+    """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2. ``settings``:
+    key paths and values applied to every scenario (``--set``), validated like the files."""
+    scenarios = [with_settings(s, settings or {}, origin="--set") for s in discover(paths)]
     if tag:
         scenarios = [s for s in scenarios if tag in s.tags]
     if not scenarios:

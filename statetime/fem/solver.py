@@ -56,6 +56,11 @@ class StateTimeSolver(Solver):
         "continuation": "statetime.continuation", "strategy": "statetime.strategy", "threads": None,
         "guess_noise": None, "guess_seed": None,
     }  # fmt: skip
+    run_options = {
+        "threads": ("int", None, "-", "assembly threads (None: $STATETIME_THREADS, else every core)"),
+        "guess_noise": ("float", 0.0, "-", "perturb the initial guess by this x N(0, 1) in Newton's column scales"),
+        "guess_seed": ("int", None, "-", "seed of guess_noise"),
+    }
 
     def check_resources(self, scenario) -> None:
         """Also the backend's capabilities: modified Newton needs one that keeps its factorisation."""
@@ -200,3 +205,28 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
         v_h, c_h, _ = assembly.expansion_points(problem, model, solution.nodal)
         expansions = np.column_stack((v_h, c_h))
     return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions)
+
+
+# Measured seconds per element of one state-time solve on 2 cores (type200-15s, k = 2: 135,360
+# elements, whole-flight Newton 18 s, march 5 s), per order k relative to k = 2 (k^2 of the block
+# work): a rough guide for ``statetime check``, not a promise.
+SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
+
+
+def estimate(scenario) -> list[str]:
+    """What a state-time run of ``scenario`` needs, in words: mesh, unknowns, memory, time."""
+    st = scenario.statetime
+    elements = resources.element_count(scenario)
+    unknowns = 15 * st.order * elements
+    backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BACKENDS["block"]
+    samples = resources.BYTES_PER_SAMPLE * resources.sample_count(scenario)
+    memory = resources.BASE_BYTES + backend.bytes_per_unknown * unknowns + samples
+    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (st.order / 2) ** 2
+    return [
+        f"mesh: {scenario.pulses.count + 1} intervals x {st.elements_per_interval} elements of order {st.order} = "
+        f"{elements} elements",
+        f"state-time unknowns: {unknowns} (15 k per element)",
+        f"memory: about {resources.gib(memory)} ({st.linear_solver if st.strategy == 'newton' else 'block'} backend, "
+        f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
+        f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",
+    ]
