@@ -24,6 +24,7 @@ from statetime.errors import BudgetError, ResultError, SolverError
 from statetime.frames import rotation_about_axis1
 from statetime.pulses import rate_jump
 from statetime.solvers import Run, Solver, States
+from statetime.studies import order_study
 
 ADAPTIVE = ("DOPRI5", "ODE23")
 ATOL_PER_RTOL = 1e-2  # atol = rtol * 1e-2 for the adaptive integrators (never atol == rtol)
@@ -43,6 +44,11 @@ class ExudynSolver(Solver):
     role = "reference"
     options = {"integrator": "reference.exudyn_integrator", "step": "reference.exudyn_step",
                "rtol": "reference.exudyn_rtol"}  # fmt: skip
+
+    def warm_up(self) -> None:
+        """The compiled point loads of the load functions, once, on the study problem."""
+        model = model_for(order_study(elements_per_interval=1))
+        model.point_loads()(10.0, 0.1, 0.0, 0.99)
 
     def settings(self, run: Run) -> dict:
         ref = run.scenario.reference

@@ -29,7 +29,13 @@ sweeper/propagator class, which is longer than this iteration.
 from __future__ import annotations
 
 import numpy as np
-from statetime.reference.scipy_ref import ATOL_PER_RTOL, IntervalIntegrator, initial_state, states_from_rows
+from statetime.reference.scipy_ref import (
+    ATOL_PER_RTOL,
+    IntervalIntegrator,
+    ScipySolver,
+    initial_state,
+    states_from_rows,
+)
 
 from statetime.errors import ConvergenceError
 from statetime.parallel import world
@@ -61,6 +67,9 @@ class PararealSolver(Solver):
         "slabs": ("int", DEFAULT_SLABS, "-", "time slabs of a serial run (under mpiexec: one per rank)"),
         "coarse_rtol": ("float", COARSE_RTOL, "-", "relative tolerance of the coarse DOP853 propagator"),
     }
+
+    def warm_up(self) -> None:
+        ScipySolver().warm_up()  # the same compiled right-hand side, fine and coarse
 
     def settings(self, run: Run) -> dict:
         ref = run.scenario.reference

@@ -23,6 +23,7 @@ from statetime.pulses import rate_jump, velocity_jump
 from statetime.sampling import breakpoints, interval_index
 from statetime.solvers import Run, Solver, States
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
+from statetime.studies import order_study
 
 ATOL_PER_RTOL = 1e-3  # atol = rtol * 1e-3: states are O(1) or larger in SI, never atol == rtol
 METHODS = {"DOP853": DOP853, "RK45": RK45, "Radau": Radau, "LSODA": LSODA, "BDF": BDF}
@@ -37,6 +38,11 @@ class ScipySolver(Solver):
     role = "reference"
     gate_reference = True
     options = {"rtol": "reference.scipy_rtol", "method": "reference.scipy_method"}
+
+    def warm_up(self) -> None:
+        """The compiled right-hand side, once, on the study problem."""
+        tiny = order_study(elements_per_interval=1)
+        DespunRHS(tiny, model_for(tiny))(0.0, initial_state(tiny))
 
     def settings(self, run: Run) -> dict:
         ref = run.scenario.reference

@@ -445,8 +445,27 @@ def no_law(aero) -> CoefficientLaw:
     return CoefficientLaw.quadratic((0.0,) * 3, (0.0,) * 3, (0.0,) * 3, valid=(-1.0, 1.0))
 
 
-# A new law: one builder and one line here (and its keys, if any, in the scenario model).
+# A new law: one builder and one line here (and its keys, if any, in the scenario model); or, from
+# a distribution of one's own, an entry point in the group "statetime.aero_models" naming a
+# builder (the Aero section -> CoefficientLaw) that reads the section's lift, drag and moment.
 MODELS: dict[str, Callable] = {"none": no_law, "paper": paper_law, "table": table_law}
+PLUGIN_GROUP = "statetime.aero_models"
+
+
+def _load_plugins() -> None:
+    from importlib import import_module, metadata
+
+    for entry in metadata.entry_points(group=PLUGIN_GROUP):
+        if entry.name not in MODELS:  # plugins add laws, they do not replace the built-in ones
+
+            def builder(aero, entry=entry):
+                module, _, attribute = entry.value.partition(":")
+                return getattr(import_module(module), attribute)(aero)
+
+            MODELS[entry.name] = builder
+
+
+_load_plugins()
 
 
 def model_for(scenario) -> AeroModel:

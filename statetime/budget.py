@@ -45,6 +45,10 @@ class Budget:
         self.started = time.perf_counter()
         self._reported = self.started
 
+    def restart(self) -> None:
+        """Start the wall-time budget (and the progress lines) now."""
+        self.started = self._reported = time.perf_counter()
+
     def spent(self, t: float | None = None, where: str = "") -> str | None:
         """The message of a spent budget, or None (and a progress line when one is due).
         Called once per step: the common path is two comparisons."""

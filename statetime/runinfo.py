@@ -1,15 +1,21 @@
-"""Costs and provenance that go into run.json: wall time, peak memory, package versions."""
+"""Costs and provenance that go into run.json: wall time, peak memory, the versions of every
+package that shapes a result, the code's commit and the machine."""
 
 from __future__ import annotations
 
+import functools
+import os
 import platform
 import resource
+import subprocess
 import time
 import tracemalloc
 from contextlib import contextmanager
 from importlib import metadata
+from pathlib import Path
 
-PACKAGES = ("statetime", "numpy", "scipy", "exudyn")
+# the packages whose versions shape a result (numerics, compilation, the references, the pages)
+PACKAGES = ("statetime", "numpy", "scipy", "numba", "llvmlite", "exudyn", "pandas", "matplotlib", "mpi4py")
 
 
 def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
@@ -21,6 +27,43 @@ def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
         except metadata.PackageNotFoundError:
             continue
     return out
+
+
+@functools.cache
+def commit() -> str | None:
+    """The git commit of the code that runs (with ``+dirty`` for uncommitted changes) when it
+    runs from a checkout; None for an installed package."""
+    root = Path(__file__).resolve().parents[1]
+    if not (root / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(["git", "-C", str(root), "rev-parse", "HEAD"], capture_output=True, text=True,
+                              timeout=10, check=True).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()  # fmt: skip
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return head + ("+dirty" if dirty else "")
+
+
+@functools.cache
+def machine() -> dict:
+    """The machine a run was measured on: cores, CPU model, system."""
+    model = platform.processor() or ""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {"cores": os.cpu_count(), "cpu": model, "system": f"{platform.system()} {platform.release()}",
+            "machine": platform.machine()}  # fmt: skip
+
+
+def provenance() -> dict:
+    """What run.json records of the code and the machine behind a result."""
+    return {"versions": versions(), "commit": commit(), "machine": machine()}
 
 
 def peak_rss_mb() -> float:
@@ -43,4 +86,4 @@ def measured(info: dict, *, trace_memory: bool = False):
             info["peak_memory_mb"] = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()
         info["peak_rss_mb"] = peak_rss_mb()
-        info["versions"] = versions()
+        info.update(provenance())

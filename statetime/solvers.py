@@ -38,6 +38,7 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
 from __future__ import annotations
 
 import importlib
+import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
@@ -53,13 +54,38 @@ from statetime.sampling import sample_grid
 from statetime.scenario import with_settings
 from statetime.trajectory import Trajectory
 
-# name -> "module:Class", in run and report order. Adding a solver: one module, one line.
-REGISTRY: dict[str, str] = {
+# name -> "module:Class", in run and report order. Adding a solver: one module, one line; or,
+# from a distribution of one's own, an entry point in the group "statetime.solvers"
+# (``radau = mypackage.radau:RadauSolver``), which the command line, the suite and the pages see.
+BUILTIN: dict[str, str] = {
     "statetime": "statetime.fem.solver:StateTimeSolver",
     "scipy": "statetime.reference.scipy_ref:ScipySolver",
     "exudyn": "statetime.reference.exudyn_ref:ExudynSolver",
     "parareal": "statetime.reference.parareal:PararealSolver",
 }
+PLUGIN_GROUP = "statetime.solvers"
+
+
+def plugins(group: str, builtin) -> dict[str, str]:
+    """The entry points of installed distributions in ``group``: name -> "module:attribute"; a name
+    that a built-in already has is skipped with a warning (plugins add, they do not replace)."""
+    import warnings
+    from importlib import metadata
+
+    found = {}
+    for entry in metadata.entry_points(group=group):
+        if entry.name in builtin:
+            warnings.warn(f"{group}: the plugin {entry.value!r} is named {entry.name!r} like a built-in; skipped",
+                          stacklevel=2)  # fmt: skip
+            continue
+        found[entry.name] = entry.value
+    return found
+
+
+REGISTRY: dict[str, str] = {**BUILTIN, **plugins(PLUGIN_GROUP, BUILTIN)}
+
+
+WARMED: set[type] = set()  # the solver classes whose compiled parts this process has prepared
 
 
 @dataclass(frozen=True)
@@ -109,6 +135,10 @@ class Solver:
     def _solve(self, run: Run, info: dict) -> States:
         raise NotImplementedError
 
+    def warm_up(self) -> None:
+        """Compile (or load from numba's cache) what this solver's first solve would, on a tiny
+        problem, so that the timed solve is the solve. Called once per process and class."""
+
     def settings(self, run: Run) -> dict:
         """The settings that shaped the result, for run.json."""
         return {}
@@ -138,6 +168,21 @@ class Solver:
         """Raise ScenarioError if a run of ``scenario`` cannot fit (statetime.resources)."""
         resources.check(scenario, self.name, self.demands(scenario))
 
+    def prepare(self, progress=None) -> float:
+        """:meth:`warm_up` once per process and class; returns the seconds it took (0 after the
+        first call). ``progress``: where to say that it is happening (the first run after an
+        install compiles, the later ones load numba's cache)."""
+        cls = type(self)
+        if cls in WARMED:
+            return 0.0
+        if progress is not None and cls.warm_up is not Solver.warm_up:
+            print(f"statetime: preparing the {self.label} kernels (compiled on the first run after install, then "
+                  "cached; not part of the solve's time)", file=progress, flush=True)  # fmt: skip
+        started = time.perf_counter()
+        WARMED.add(cls)  # before: a warm-up may solve with this solver itself
+        self.warm_up()
+        return time.perf_counter() - started
+
     def solve(self, scenario, *, throw: bool = False, progress=None, **options) -> Trajectory:
         """Solve ``scenario``; keyword options override its settings (see ``options``).
 
@@ -146,7 +191,8 @@ class Solver:
         ``progress``: a text stream for a periodic progress line (long runs).
         """
         run = self.resolve(scenario, options, progress)
-        info: dict = {"settings": {**self.settings(run), **run.options}}
+        info: dict = {"settings": {**self.settings(run), **run.options}, "compile_s": self.prepare(progress)}
+        run.budget.restart()  # the budget and the progress lines count the solve, not the compilation
         try:
             with measured(info, trace_memory=self.trace_memory):
                 states = self._solve(run, info)

@@ -105,3 +105,15 @@ def test_version_check_set_and_solvers(tmp_path):
     proc = run_cli("solvers")
     assert proc.returncode == 0 and "elements_per_interval" in proc.stdout and "default 12" in proc.stdout
     assert "Exudyn's step" in proc.stdout and " s " in proc.stdout
+
+
+def test_run_json_records_provenance_and_compile_time_apart(tmp_path):
+    out = tmp_path / "run"
+    proc = run_cli("run", "torque-free-top", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "preparing the state-time kernels" in proc.stderr  # said while it happens, in a fresh process
+    record = json.loads((out / "run.json").read_text())
+    assert record["compile_s"] > record["wall_time_s"]  # loading the kernels (at least) costs more than this solve
+    assert {"statetime", "numpy", "scipy", "numba", "exudyn", "python"} <= set(record["versions"])
+    assert record["commit"] and len(record["commit"].split("+")[0]) == 40  # run from the checkout
+    assert record["machine"]["cores"] >= 1 and "cpu" in record["machine"]

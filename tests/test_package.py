@@ -31,6 +31,7 @@ def test_a_wheel_installed_outside_the_checkout_runs_a_bundled_scenario(tmp_path
         "statetime/scenarios/type200-3s.toml" in names and "statetime/scenarios/scale/type200-15s-pulses.csv" in names
     )
     assert "statetime/reference/exudyn_ref.py" in names and "statetime/reports/cli.py" in names
+    assert "statetime/py.typed" in names
 
     env_dir = tmp_path / "venv"
     run(sys.executable, "-m", "venv", "--without-pip", env_dir, cwd=tmp_path)

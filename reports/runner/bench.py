@@ -33,7 +33,7 @@ from statetime.reports.compare.metrics import error_statistics
 
 from statetime.errors import UsageError
 from statetime.scenario import load_scenario, with_settings
-from statetime.solvers import get_solver, solver_class
+from statetime.solvers import get_solver, solver_class, solver_names
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
 
@@ -46,12 +46,11 @@ def bench_cases(solver: str, elements, threads) -> list[dict]:
     return [{"elements_per_interval": e, "threads": c} for e in levels for c in counts]
 
 
-def warm_up(scenario) -> None:
-    """One tiny state-time solve of each strategy, so that no timed run pays for loading the
-    compiled sweep (numba's cache, about 1 s per process)."""
-    small = scenario.with_statetime(elements_per_interval=1)
-    for strategy in ("newton", "sweep"):
-        get_solver("statetime").solve(small, strategy=strategy)
+def warm_up(scenario=None) -> None:
+    """Prepare every solver's compiled parts (:meth:`Solver.prepare`), so that no timed run pays
+    for compiling or loading them."""
+    for name in solver_names():
+        get_solver(name).prepare()
 
 
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,

@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from statetime.errors import RunDataError, ScenarioError
 from statetime.outputs import RUN_FILES, claim
-from statetime.runinfo import versions
+from statetime.runinfo import provenance
 from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
 from statetime.solvers import get_solver, run_solver, solver_names
 from statetime.trajectory import Trajectory, jsonable
@@ -140,7 +140,8 @@ def run_suite(
 
 def reusable(folder: Path, scenario, solver: str) -> bool:
     """A saved run that ``--resume`` keeps: converged, its files verified (rows, checksum),
-    of the same scenario content, with the same settings and the same statetime version."""
+    of the same scenario content, with the same settings, made by the same code (the versions
+    of every package that shapes a result, and the commit when run from a checkout)."""
     try:
         run = Trajectory.read(folder)
     except RunDataError:
@@ -150,8 +151,9 @@ def reusable(folder: Path, scenario, solver: str) -> bool:
     saved = run.info.get("scenario") or {}
     instance = get_solver(solver)
     settings = jsonable(instance.settings(instance.resolve(scenario, {})))
+    now = provenance()
     return (saved.get("content_hash") == scenario.content_hash and run.info.get("settings") == settings
-            and (run.info.get("versions") or {}).get("statetime") == versions().get("statetime"))  # fmt: skip
+            and run.info.get("versions") == now["versions"] and run.info.get("commit") == now["commit"])  # fmt: skip
 
 
 def _run_tasks(tasks: list[SolveTask], jobs: int) -> list[RunOutcome]:

@@ -30,8 +30,10 @@ from statetime.fem.solution import StateTimeSolution
 from statetime.fem.system import nodal_states, scales
 from statetime.frames import orthogonality_defect
 from statetime.parallel import world
+from statetime.sampling import sample_grid
 from statetime.solvers import Run, Solver, States
 from statetime.state import NODE_SIZE, Q, X
+from statetime.studies import order_study
 
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
@@ -72,6 +74,15 @@ class StateTimeSolver(Solver):
                                 f"'modified' reuses a factorisation, which linear_solver = {st.linear_solver!r} "
                                 f"does not keep: use one of {keeping}")  # fmt: skip
         super().check_resources(scenario)
+
+    def warm_up(self) -> None:
+        """Both strategies once on the smallest study problem (the element kernel, the loads, the
+        block sweep and the march are then compiled or loaded from numba's cache)."""
+        tiny = order_study(order=2, elements_per_interval=1)
+        for strategy in ("newton", "sweep"):  # serially, on every rank of an MPI launch too
+            solution = solve_nodal(tiny.with_statetime(strategy=strategy), threads=1)
+            t, side = sample_grid(tiny)
+            sample(solution, t, side)
 
     def demands(self, scenario) -> list[resources.Demand]:
         st = scenario.statetime
