@@ -1,12 +1,12 @@
 # The two commands of the README:
 #   make suite   run the bundled scenario suite with every solver and write the reports (out/suite)
-#   make test    lint, unit and numerics tests, and the CI accuracy gates (the `ci` scenarios)
+#   make test    lint, unit and numerics tests, the docs site (strict), and the CI accuracy gates (the `ci` scenarios)
 # Both set up everything first (scripts/setup.sh): system libraries, .venv, dependencies.
 
 PY := .venv/bin/python
 ST := .venv/bin/statetime
 
-.PHONY: setup suite test lint pytest gates verify slow clean
+.PHONY: setup suite test lint pytest docs gates verify slow clean
 
 setup:
 	@scripts/setup.sh
@@ -25,7 +25,11 @@ pytest: setup
 gates: setup
 	$(ST) suite scenarios --tag ci --out out/ci --jobs 2
 
-test: lint pytest gates
+docs: setup
+	NO_MKDOCS_2_WARNING=1 .venv/bin/mkdocs build --strict --quiet
+	@echo "docs: built out/site/index.html"
+
+test: lint pytest docs gates
 
 verify: setup
 	$(ST) verify --out out/verify

@@ -452,3 +452,41 @@ def to_toml(document: dict) -> str:
         if isinstance(table, dict):
             lines += ["", f"[{section}]", *(f"{k} = {value(v)}" for k, v in table.items())]
     return "\n".join(lines)
+
+
+# Keys that only the file has (the parser turns them into the model's fields): section.key ->
+# (default, unit, meaning).
+FILE_KEYS = {
+    "initial.tilt_deg": (0.0, "deg", "d1 tilted from n1 towards n2 (a rotation about n3); instead of dcm"),
+    "pulses.start": (None, "s", "a regular train: the first pulse (with rate)"),
+    "pulses.rate": (None, "Hz", "a regular train: pulses per second"),
+    "pulses.count": (None, "-", "a regular train: how many (default: every pulse before duration)"),
+    "pulses.table": (None, "-", "a CSV file t,G1,G2,G3,H1,H2,H3 (relative to the scenario file), instead of times"),
+}
+
+
+def scenario_reference() -> list[dict]:
+    """Every scenario key, in file order: key path, type, default ("required" where there is
+    none), unit and meaning, from the scenario model's fields and :data:`FILE_KEYS` (the
+    scenario reference page and ``statetime check`` read this, so they cannot drift)."""
+    import dataclasses
+    import typing
+
+    def rows_of(cls, prefix: str) -> list[dict]:
+        hints = typing.get_type_hints(cls)
+        out = []
+        for f in dataclasses.fields(cls):
+            if f.name == "source":
+                continue
+            if dataclasses.is_dataclass(hints[f.name]):
+                out += rows_of(hints[f.name], f"{f.name}.")
+                out += [{"key": k, "type": type(d).__name__ if d is not None else "-", "default": d, "unit": u,
+                         "meaning": m} for k, (d, u, m) in FILE_KEYS.items() if k.startswith(f"{f.name}.")]  # fmt: skip
+                continue
+            default = "required" if f.default is dataclasses.MISSING else f.default
+            kind = str(hints[f.name]).replace("typing.", "")
+            out.append({"key": prefix + f.name, "type": getattr(hints[f.name], "__name__", kind), "default": default,
+                        "unit": f.metadata.get("unit", "-"), "meaning": f.metadata.get("meaning", "")})  # fmt: skip
+        return out
+
+    return rows_of(Scenario, "")

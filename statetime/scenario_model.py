@@ -47,24 +47,30 @@ AXISYMMETRY_TOL = 1e-12  # relative bound on |I2 - I3| / I2 for a spinning body
 TRIANGLE_ROUNDING = 1e-12
 
 
+def key(default=dataclasses.MISSING, unit: str = "-", meaning: str = ""):
+    """A scenario key's field: its default (none: required), unit ("-" for none) and meaning
+    (``statetime solvers`` and the generated scenario reference read them)."""
+    return field(default=default, metadata={"unit": unit, "meaning": meaning})
+
+
 @dataclass(frozen=True)
 class Craft:
     """Rigid body: mass in kg, principal inertia [I1, I2, I3] in kg m^2 (I1 about d1),
     spin_rate in rad/s (body relative to the despun frame)."""
 
-    mass: float
-    inertia: tuple[float, float, float]
-    spin_rate: float = 0.0
+    mass: float = key(unit="kg", meaning="mass of the craft")
+    inertia: tuple[float, float, float] = key(unit="kg m^2", meaning="principal moments [I1, I2, I3] in D; I1 about d1")
+    spin_rate: float = key(0.0, "rad/s", "body spin relative to the despun frame (needs I2 = I3 when not 0)")
 
 
 @dataclass(frozen=True)
 class Environment:
     """Gravity (m/s^2, along -n1), air density (kg/m^3), S (m^2) and l (m)."""
 
-    gravity: float = 9.80665
-    air_density: float = 1.225
-    reference_area: float = 0.01169
-    reference_length: float = 0.122
+    gravity: float = key(9.80665, "m/s^2", "gravity along -n1")
+    air_density: float = key(1.225, "kg/m^3", "air density rho")
+    reference_area: float = key(0.01169, "m^2", "reference area S")
+    reference_length: float = key(0.122, "m", "reference length l in M = q S l cM")
 
 
 @dataclass(frozen=True)
@@ -72,12 +78,16 @@ class Aero:
     """Aerodynamic model: name, linearisation, the quadratic coefficients in C11 (``paper``)
     and the table rows (C11, cL, cD, cM) (``table``)."""
 
-    model: str = "none"
-    linearization: str = "exact"
-    lift: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    drag: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    moment: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    table: tuple[tuple[float, float, float, float], ...] = ()
+    model: str = key("none", "-", "coefficient law: 'none', 'paper' (quadratic in C11), 'table', or a plugin's")
+    linearization: str = key(
+        "exact", "-", "'exact', or 'sliding' (the paper's linearisation about each interval's start)"
+    )
+    lift: tuple[float, float, float] = key((0.0, 0.0, 0.0), "-", "cL = l0 + l1 C11 + l2 C11^2 (model 'paper')")
+    drag: tuple[float, float, float] = key((0.0, 0.0, 0.0), "-", "cD, the same form")
+    moment: tuple[float, float, float] = key((0.0, 0.0, 0.0), "-", "cM, the same form")
+    table: tuple[tuple[float, float, float, float], ...] = key(
+        (), "-", "model 'table': a CSV file (c11,lift,drag,moment) or inline rows [[C11, cL, cD, cM], ...]"
+    )
 
     @property
     def active(self) -> bool:
@@ -89,10 +99,12 @@ class Initial:
     """State at t = 0: position and velocity in N (m, m/s), attitude C0 = ^N C^D,
     angular velocity omega0 of D in D components (rad/s)."""
 
-    position: tuple[float, float, float]
-    velocity: tuple[float, float, float]
-    dcm: tuple[tuple[float, float, float], ...]
-    angular_velocity: tuple[float, float, float]
+    position: tuple[float, float, float] = key((0.0, 0.0, 0.0), "m", "x0 in N")
+    velocity: tuple[float, float, float] = key((0.0, 0.0, 0.0), "m/s", "v0 in N")
+    dcm: tuple[tuple[float, float, float], ...] = key(
+        ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)), "-", "C0 = ^N C^D, orthonormal, det +1 (or tilt_deg)"
+    )
+    angular_velocity: tuple[float, float, float] = key((0.0, 0.0, 0.0), "rad/s", "omega0 of D, D components")
 
 
 @dataclass(frozen=True)
@@ -100,9 +112,13 @@ class Pulses:
     """Pulse train: times (s, strictly increasing, inside (0, duration)), linear impulses
     G_h (N s) and angular impulses H_h (N m s), both in D components, one row per pulse."""
 
-    times: tuple[float, ...] = ()
-    linear_impulse: tuple[tuple[float, float, float], ...] = ()
-    angular_impulse: tuple[tuple[float, float, float], ...] = ()
+    times: tuple[float, ...] = key((), "s", "pulse times, strictly increasing inside (0, duration)")
+    linear_impulse: tuple[tuple[float, float, float], ...] = key(
+        (), "N s", "G_h in D: one triple for every pulse, or one per pulse"
+    )
+    angular_impulse: tuple[tuple[float, float, float], ...] = key(
+        (), "N m s", "H_h in D: one triple for every pulse, or one per pulse"
+    )
 
     @property
     def count(self) -> int:
@@ -116,12 +132,6 @@ class Pulses:
             np.asarray(self.linear_impulse, dtype=float).reshape(p, 3),
             np.asarray(self.angular_impulse, dtype=float).reshape(p, 3),
         )
-
-
-def key(default, unit: str, meaning: str):
-    """A scenario key's field: its default, unit ("-" for none) and meaning (``statetime
-    solvers`` and the scenario reference read them)."""
-    return field(default=default, metadata={"unit": unit, "meaning": meaning})
 
 
 @dataclass(frozen=True)
@@ -157,7 +167,7 @@ class ReferenceSettings:
 class OutputSettings:
     """Sampling: ``"nodes"`` (every element boundary) or a spacing in s (float)."""
 
-    sample: str | float = "nodes"
+    sample: str | float = key("nodes", "s", "'nodes' (every element boundary) or a sample spacing")
 
 
 @dataclass(frozen=True)
@@ -165,8 +175,8 @@ class Limits:
     """Work budget of every solver run: ``max_steps`` units of work (integrator steps, Newton
     iterations, marched windows) and ``wall_time`` seconds; past either the run fails."""
 
-    wall_time: float = 3600.0
-    max_steps: int = 10_000_000
+    wall_time: float = key(3600.0, "s", "wall-time budget of every solver run")
+    max_steps: int = key(10_000_000, "-", "work budget: integrator steps, Newton iterations, marched windows")
 
 
 @dataclass(frozen=True)
@@ -177,11 +187,11 @@ class Gates:
     angular_rate (rad/s, vector), attitude (rad, angle between symmetry axes).
     """
 
-    height: float | None = None
-    velocity: float | None = None
-    drag: float | None = None
-    angular_rate: float | None = None
-    attitude: float | None = None
+    height: float | None = key(None, "m", "max |x1 - x1_ref|")
+    velocity: float | None = key(None, "m/s", "max |v - v_ref|")
+    drag: float | None = key(None, "-", "max |D - D_ref| / max |D_ref|")
+    angular_rate: float | None = key(None, "rad/s", "max |omega - omega_ref|")
+    attitude: float | None = key(None, "rad", "max angle between the symmetry axes d1")
 
     def items(self) -> list[tuple[str, float]]:
         return [(k, getattr(self, k)) for k in GATE_KEYS if getattr(self, k) is not None]
@@ -191,12 +201,12 @@ class Gates:
 class Scenario:
     """One validated scenario. Build with :func:`load_scenario` or :func:`scenario_from_dict`."""
 
-    name: str
-    duration: float
-    craft: Craft
-    initial: Initial
-    description: str = ""
-    tags: tuple[str, ...] = ()
+    name: str = key(unit="-", meaning="1-64 of A-Z a-z 0-9 . _ -, starting with a letter or digit (output folders)")
+    duration: float = key(unit="s", meaning="the flight is simulated over [0, duration]")
+    craft: Craft = key()
+    initial: Initial = key()
+    description: str = key("", "-", "where the scenario's numbers come from")
+    tags: tuple[str, ...] = key((), "-", "suite selection, e.g. --tag ci")
     environment: Environment = field(default_factory=Environment)
     aero: Aero = field(default_factory=Aero)
     pulses: Pulses = field(default_factory=Pulses)
