@@ -66,7 +66,11 @@ def build_parser() -> argparse.ArgumentParser:
                             "INCOMPLETE)")  # fmt: skip
     suite.add_argument("--out", type=Path, default=Path("out/suite"), help="output folder (default out/suite)")
     suite.add_argument("--set", **setting)
-    suite.add_argument("--jobs", type=_count, default=1, help="scenarios solved in parallel processes")
+    suite.add_argument("--jobs", type=_count, default=1, help="runs solved in parallel processes")
+    executor = {"choices": ["processes", "mpi"], "default": "processes",
+                "help": "where independent runs go: local processes (--jobs), or the ranks of an MPI launch (mpiexec "
+                        "-n N python -m mpi4py.futures -m statetime.reports.cli ... --executor mpi)"}  # fmt: skip
+    suite.add_argument("--executor", **executor)
     suite.add_argument(
         "--resume",
         action="store_true",
@@ -108,6 +112,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--count", type=_count, default=500, help="robustness: random cases")
     bench.add_argument("--seed", type=int, default=1, help="robustness: seed of the case generator")
     bench.add_argument("--jobs", type=_count, default=None, help="robustness: processes (default every core)")
+    bench.add_argument("--executor", **executor)
     bench.add_argument("--repeats", type=_count, default=3, help="work-precision: repeats per point (median)")
     bench.add_argument("--out", type=Path, default=None, help="study output folder (default out/bench/NAME)")
     bench.add_argument("--quick", action="store_true", help="fewer points (for a smoke test)")
@@ -132,7 +137,7 @@ def main(argv: list[str] | None = None) -> int:
 
             return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs,
                              resume=args.resume, allow_incomplete=args.allow_incomplete,
-                             settings=_settings(args.set))  # fmt: skip
+                             settings=_settings(args.set), executor=args.executor)  # fmt: skip
         if args.command == "report":
             from statetime.reports.runner.suite import rebuild_reports
 
@@ -158,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
                 jobs=args.jobs,
                 ranks=args.ranks,
                 settings=_settings(args.set),
+                executor=args.executor,
             )
     except (ScenarioError, RunDataError, UsageError) as exc:
         print(f"statetime: error: {exc}", file=sys.stderr)

@@ -2,8 +2,10 @@
 
 - :func:`claim` makes a folder one command's own for the length of a run: it checks that the
   path is (or can become) a writable folder *before* any work, refuses a second writer with
-  a lock file (``.statetime.lock``, holding the writer's pid; a lock whose process is gone is
-  taken over), removes the run files that a previous run left, and releases the lock.
+  a lock file (``.statetime.lock``: an advisory ``flock`` that the kernel releases when its
+  process dies, holding the writer's host and pid), removes the run files that a previous run
+  left, and releases the lock. A lock that names another host is never taken over (on a shared
+  file system its process may be alive there): the message says how to clear one that is not.
 - :func:`write_atomic` writes a file under a temporary name in the same folder and renames it
   into place (``os.replace`` is atomic on POSIX): a reader sees the old file, no file, or the
   whole new one, never a prefix, whatever kills the writer.
@@ -14,9 +16,11 @@
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import hashlib
 import json
 import os
+import socket
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -54,27 +58,82 @@ def prepare_folder(directory: Path) -> Path:
     return directory
 
 
-def _take_lock(directory: Path) -> Path:
+def _lock_owner(fd: int) -> dict:
+    """The host and pid written into an open lock file ({} when empty or unreadable; an old
+    lock holding only a pid is this host's)."""
+    try:
+        text = os.pread(fd, 4096, 0).decode("utf-8", "replace").strip()
+    except OSError:
+        return {}
+    if not text:
+        return {}
+    if text.isdigit():
+        return {"host": socket.gethostname(), "pid": int(text)}
+    try:
+        owner = json.loads(text)
+    except ValueError:
+        return {}
+    return owner if isinstance(owner, dict) else {}
+
+
+def _take_lock(directory: Path) -> tuple[Path, int]:
+    """Lock ``directory`` for this process: (the lock's path, its open descriptor, holding the
+    flock until :func:`_release`). Raises UsageError while another writer holds it."""
     lock = directory / LOCK
-    for _ in range(2):
+    host = socket.gethostname()
+    for _ in range(100):  # a rival that removes its lock between our open and our flock: try again
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-            except (OSError, ValueError):
-                pid = 0
-            if pid and _pid_alive(pid):  # this process too: one writer per folder
-                raise UsageError(f"{directory}: another statetime process (pid {pid}) is writing here; wait for it, "
-                                 f"or remove {lock} if it is gone") from None  # fmt: skip
-            lock.unlink(missing_ok=True)  # left by a process that no longer runs
-            continue
+            fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
+        except IsADirectoryError:
+            raise UsageError(f"{directory}: {lock} is a folder, not a lock file; remove it") from None
         except OSError as exc:
             raise UsageError(f"{directory}: cannot write to the output folder ({exc.strerror})") from None
-        with os.fdopen(fd, "w") as handle:
-            handle.write(f"{os.getpid()}\n")
-        return lock
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            owner = _lock_owner(fd)
+            os.close(fd)
+            raise UsageError(_busy(directory, lock, owner, host)) from None
+        except OSError:
+            pass  # a file system without flock (some network mounts): the host and pid below still decide
+        try:
+            same = os.fstat(fd).st_ino == os.stat(lock).st_ino
+        except FileNotFoundError:
+            same = False
+        if not same:  # the file we locked was removed by its owner in between: lock the new one
+            os.close(fd)
+            continue
+        owner = _lock_owner(fd)
+        theirs = owner.get("host") not in (None, host)
+        alive = (
+            owner.get("host") == host and owner.get("pid") not in (None, os.getpid()) and _pid_alive(int(owner["pid"]))
+        )
+        if theirs or alive:
+            os.close(fd)
+            raise UsageError(_busy(directory, lock, owner, host))
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps({"host": host, "pid": os.getpid()}) + "\n").encode(), 0)
+        return lock, fd
     raise UsageError(f"{directory}: cannot take the lock {lock}")
+
+
+def _busy(directory: Path, lock: Path, owner: dict, host: str) -> str:
+    """What to tell a second writer."""
+    pid, where = owner.get("pid", "?"), owner.get("host") or host
+    text = f"{directory}: another statetime process (pid {pid}" + ("" if where == host else f" on host {where}")
+    text += ") is writing here; wait for it"
+    if where != host:
+        return text + f" (a lock of another host is never taken over: remove {lock} if that run is gone)"
+    return text + f", or remove {lock} if it is gone"
+
+
+def _release(lock: Path, fd: int) -> None:
+    """Remove the lock file, then let go of its flock (in this order: a rival that opened the
+    old file sees that it is gone and locks a new one)."""
+    with contextlib.suppress(OSError):
+        if os.fstat(fd).st_ino == os.stat(lock).st_ino:
+            lock.unlink()
+    os.close(fd)
 
 
 @contextlib.contextmanager
@@ -85,7 +144,7 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
     starts (default: run.json and trajectory.csv of the folder itself).
     """
     directory = prepare_folder(Path(directory))
-    lock = _take_lock(directory)
+    lock, fd = _take_lock(directory)
     try:
         for path in stale(directory) if stale else [directory / name for name in RUN_FILES]:
             path.unlink(missing_ok=True)
@@ -93,7 +152,7 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
             partial.unlink(missing_ok=True)
         yield directory
     finally:
-        lock.unlink(missing_ok=True)
+        _release(lock, fd)
 
 
 def write_atomic(path: Path, write: Callable[[Path], None]) -> None:

@@ -20,9 +20,16 @@ from statetime.errors import UsageError
 SIZE_VARIABLES = ("PMI_SIZE", "OMPI_COMM_WORLD_SIZE", "PMIX_SIZE", "SLURM_NTASKS")
 
 
+# Set in the workers of a task pool over MPI ranks (task_pool): each solves its runs serially.
+SERIAL_WORKER = "STATETIME_SERIAL_WORKER"
+
+
 @functools.cache
 def world():
-    """mpi4py's COMM_WORLD if this process is one of several MPI ranks, else None."""
+    """mpi4py's COMM_WORLD if this process is one of several MPI ranks (and not a task-pool
+    worker, which solves serially), else None."""
+    if os.environ.get(SERIAL_WORKER):
+        return None
     sizes = [os.environ.get(name, "") for name in SIZE_VARIABLES]
     if not any(size.isdigit() and int(size) > 1 for size in sizes):
         return None
@@ -101,3 +108,26 @@ if __name__ == "__main__":  # mpiexec -n 2 python -m statetime.parallel: the lin
     if comm.Get_rank() == 0:
         latency, bandwidth = link_model(rows)
         print(json.dumps({"rows": rows, "latency_s": latency, "bandwidth_bytes_per_s": bandwidth}))
+
+
+def task_pool(jobs: int, executor: str = "processes"):
+    """A pool of workers for independent runs (a suite's, the robustness study's): ``jobs`` local
+    processes, or (``executor = "mpi"``) the other ranks of an MPI launch through mpi4py.futures
+    (``mpiexec -n N python -m mpi4py.futures -m statetime.reports.cli suite ... --executor mpi``:
+    rank 0 runs the command, ranks 1 .. N - 1 solve). Returns (pool, workers)."""
+    if executor == "processes":
+        from concurrent.futures import ProcessPoolExecutor
+
+        return ProcessPoolExecutor(max_workers=jobs), jobs
+    if executor != "mpi":
+        raise UsageError(f"--executor: must be 'processes' or 'mpi', got {executor!r}")
+    try:
+        from mpi4py import MPI
+        from mpi4py.futures import MPIPoolExecutor
+    except ImportError:
+        raise UsageError("--executor mpi: needs mpi4py (pip install 'statetime[mpi]')") from None
+    workers = MPI.COMM_WORLD.Get_size() - 1
+    if workers < 1:
+        raise UsageError("--executor mpi: launch with mpiexec -n N (N >= 2) python -m mpi4py.futures -m "
+                         "statetime.reports.cli ...; rank 0 runs the command, the others solve")  # fmt: skip
+    return MPIPoolExecutor(env={SERIAL_WORKER: "1"}), workers

@@ -14,6 +14,7 @@ import ctypes
 import ctypes.util
 import os
 from dataclasses import dataclass
+from pathlib import Path
 
 from statetime.errors import ScenarioError
 
@@ -54,17 +55,88 @@ def sample_demand(scenario) -> Demand:
     return Demand(key, f"{rows:.3g} sample rows", nbytes=rows * BYTES_PER_SAMPLE)
 
 
-def available_memory() -> float:
-    """Bytes this process may still allocate: MemAvailable of /proc/meminfo (Linux), else
-    the physical memory."""
+def available_memory(root: Path = Path("/"), environ: dict | None = None) -> float:
+    """Bytes this process may still allocate: the least of the machine's MemAvailable
+    (/proc/meminfo), the room left under its cgroup's memory limit (v2 ``memory.max`` less
+    ``memory.current``, or v1 ``memory.limit_in_bytes`` less ``memory.usage_in_bytes``) and the
+    batch job's limit (Slurm's SLURM_MEM_PER_NODE, or SLURM_MEM_PER_CPU x SLURM_CPUS_ON_NODE,
+    in MB), so that a job is refused before the scheduler kills it. ``root`` and ``environ`` are
+    for tests."""
+    environ = os.environ if environ is None else environ
+    limits = [_meminfo(root)] + _cgroup_room(root)
+    slurm = _slurm_limit(environ)
+    if slurm is not None:
+        limits.append(slurm - peak_resident(root))
+    return max(min(limits), 0.0)
+
+
+def _meminfo(root: Path) -> float:
     try:
-        with open("/proc/meminfo") as handle:
-            for line in handle:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024
+        for line in (root / "proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return float(line.split()[1]) * 1024
     except OSError:
         pass
     return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+
+
+def _read_number(path: Path) -> float | None:
+    """A cgroup file's number; None where it is absent, unreadable or "max" (no limit)."""
+    try:
+        text = path.read_text().strip()
+    except OSError:
+        return None
+    return float(text) if text.isdigit() else None
+
+
+def _cgroup_room(root: Path) -> list[float]:
+    """Bytes left under this process's cgroup memory limits (v2 and v1; [] where none is set)."""
+    try:
+        lines = (root / "proc/self/cgroup").read_text().splitlines()
+    except OSError:
+        return []
+    room = []
+    for line in lines:
+        hierarchy, _, rest = line.partition(":")
+        controllers, _, path = rest.partition(":")
+        path = path.lstrip("/")
+        if hierarchy == "0" and not controllers:  # cgroup v2: the unified hierarchy
+            folder = root / "sys/fs/cgroup" / path
+            limit, used = _read_number(folder / "memory.max"), _read_number(folder / "memory.current")
+        elif "memory" in controllers.split(","):  # cgroup v1
+            folder = root / "sys/fs/cgroup/memory" / path
+            limit, used = _read_number(folder / "memory.limit_in_bytes"), _read_number(folder / "memory.usage_in_bytes")
+            if limit is not None and limit >= 2**60:  # v1 writes "no limit" as a huge number
+                limit = None
+        else:
+            continue
+        if limit is not None:
+            room.append(limit - (used or 0.0))
+    return room
+
+
+def _slurm_limit(environ) -> float | None:
+    """The batch job's memory limit in bytes (Slurm), or None."""
+    try:
+        if environ.get("SLURM_MEM_PER_NODE"):
+            return float(environ["SLURM_MEM_PER_NODE"]) * 2**20
+        if environ.get("SLURM_MEM_PER_CPU"):
+            cpus = float(environ.get("SLURM_CPUS_ON_NODE") or environ.get("SLURM_CPUS_PER_TASK") or 1)
+            return float(environ["SLURM_MEM_PER_CPU"]) * 2**20 * cpus
+    except ValueError:
+        return None
+    return None
+
+
+def peak_resident(root: Path = Path("/")) -> float:
+    """This process's resident memory now, bytes (VmRSS; 0 where unknown)."""
+    try:
+        for line in (root / "proc/self/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return float(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return 0.0
 
 
 def check(scenario, solver: str, demands: list[Demand], memory: float | None = None) -> None:

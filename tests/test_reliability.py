@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -440,7 +441,7 @@ def test_the_suite_deletes_only_the_run_files_it_replaces(tmp_path):
 
 def test_an_output_folder_is_owned_only_while_the_run_lasts(tmp_path):
     with claim(tmp_path / "x") as folder:
-        assert (folder / LOCK).read_text().strip() == str(os.getpid())
+        assert json.loads((folder / LOCK).read_text()) == {"host": socket.gethostname(), "pid": os.getpid()}
         with pytest.raises(UsageError, match="another statetime process"):
             with claim(tmp_path / "y" / ".." / "x"):  # the same folder by another path
                 pass

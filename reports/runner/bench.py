@@ -55,7 +55,8 @@ def warm_up(scenario=None) -> None:
 
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,
               out=None, quick: bool = False, count: int = 500, seed: int = 1,
-              jobs: int | None = None, ranks=(1, 2, 4, 8), settings: dict | None = None) -> int:  # fmt: skip
+              jobs: int | None = None, ranks=(1, 2, 4, 8), settings: dict | None = None,
+              executor: str = "processes") -> int:  # fmt: skip
     scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
@@ -88,7 +89,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
     if study == "robustness":
         from statetime.reports.runner.robustness import robustness, summarise
 
-        frame = robustness(scenario, count=count, seed=seed, jobs=jobs)
+        frame = robustness(scenario, count=count, seed=seed, jobs=jobs, executor=executor)
         frame.to_csv(out / "robustness.csv", index=False)
         summary = summarise(frame)
         print(f"{summary['cases']} cases, {summary['outside_model']} outside the model (SciPy); of the "

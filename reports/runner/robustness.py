@@ -18,7 +18,6 @@ from __future__ import annotations
 import math
 import os
 import time
-from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 import pandas as pd
@@ -27,6 +26,7 @@ from statetime.reports.compare.metrics import error_statistics
 from statetime.analytic import transverse_rate
 from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
 from statetime.frames import dcm_from_tilt
+from statetime.parallel import task_pool
 from statetime.scenario import scenario_from_dict
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory
@@ -143,15 +143,17 @@ def _solve_case(args) -> dict:
 
 
 def robustness(base, *, count: int = 500, seed: int = 1, jobs: int | None = None,
-               ranges: dict | None = None) -> pd.DataFrame:  # fmt: skip
+               ranges: dict | None = None, executor: str = "processes") -> pd.DataFrame:  # fmt: skip
     """Solve ``count`` random cases around ``base`` (``ranges``: overrides of RANGES); one row
-    per case."""
+    per case, in case order. ``executor``: local processes (``jobs``) or the ranks of an MPI
+    launch (statetime.parallel.task_pool)."""
     jobs = jobs or os.cpu_count() or 1
     tasks = [(base.to_document(), base.source, seed, i, ranges) for i in range(count)]
-    if jobs == 1:
+    if jobs == 1 and executor == "processes":
         rows = [_solve_case(task) for task in tasks]
     else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pool, _ = task_pool(jobs, executor)
+        with pool:
             rows = list(pool.map(_solve_case, tasks, chunksize=4))
     return pd.DataFrame(rows)
 

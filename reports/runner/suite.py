@@ -13,7 +13,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +32,7 @@ from tqdm import tqdm
 
 from statetime.errors import RunDataError, ScenarioError
 from statetime.outputs import RUN_FILES, claim
+from statetime.parallel import task_pool
 from statetime.runinfo import provenance
 from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
 from statetime.solvers import get_solver, run_solver, solver_names
@@ -99,6 +100,7 @@ def run_suite(
     resume=False,
     allow_incomplete: bool = False,
     settings: dict | None = None,
+    executor: str = "processes",
 ) -> int:
     """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2. ``settings``:
     key paths and values applied to every scenario (``--set``), validated like the files."""
@@ -130,7 +132,7 @@ def run_suite(
         if kept:
             print(f"resume: kept {len(kept)} saved runs, running {len(tasks)}", file=sys.stderr)
         start = time.perf_counter()
-        results = _run_tasks(tasks, jobs)
+        results = _run_tasks(tasks, jobs, executor)
         wall = time.perf_counter() - start
         summaries = [build_scenario_report(out / sc.name, solvers) for sc in scenarios]
         build_index(out, summaries, wall)
@@ -156,17 +158,20 @@ def reusable(folder: Path, scenario, solver: str) -> bool:
             and run.info.get("versions") == now["versions"] and run.info.get("commit") == now["commit"])  # fmt: skip
 
 
-def _run_tasks(tasks: list[SolveTask], jobs: int) -> list[RunOutcome]:
+def _run_tasks(tasks: list[SolveTask], jobs: int, executor: str = "processes") -> list[RunOutcome]:
     results = []
     bar = tqdm(total=len(tasks), desc="suite", unit="run", file=sys.stderr, dynamic_ncols=True)
-    if jobs <= 1:
+    if jobs <= 1 and executor == "processes":
         for task in tasks:
             bar.set_postfix_str(task.label)
             results.append(_solve_task(task))
             bar.update()
     else:  # processes share the cores: one assembly thread each unless the user says otherwise
         os.environ.setdefault("STATETIME_THREADS", "1")
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        pool, workers = task_pool(jobs, executor)
+        if executor == "mpi":
+            print(f"suite: {workers} workers over MPI", file=sys.stderr, flush=True)
+        with pool:
             futures = {pool.submit(_solve_task, task): task for task in tasks}
             for future in as_completed(futures):
                 result = future.result()
