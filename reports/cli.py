@@ -1,4 +1,4 @@
-"""Command line: ``statetime run | suite | report | verify | bench`` (contract.md).
+"""Command line: ``statetime run | check | solvers | suite | report | verify | bench`` (docs/reference/cli.md).
 
 Exit codes: 0 success, 1 a gate failed or a solver did not converge, 2 bad input. Errors
 are one line on stderr, never a traceback.
@@ -91,7 +91,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
 
     verify = sub.add_parser("verify", help="refinement sweeps: observed orders of convergence")
-    verify.add_argument("--out", type=Path, default=Path("out/verify"))
+    verify.add_argument(
+        "scenario",
+        nargs="?",
+        type=Path,
+        default=None,
+        help="a scenario of your own to sweep (default: the built-in study problem)",
+    )
+    verify.add_argument("--orders", type=_count, nargs="+", default=[1, 2, 3], help="with a scenario: the orders k")
+    verify.add_argument(
+        "--elements",
+        type=_count,
+        nargs="+",
+        default=None,
+        help="with a scenario: elements per interval of each level (default: the study's)",
+    )
+    verify.add_argument("--set", **setting)
+    verify.add_argument("--out", type=Path, default=Path("out/verify"), help="output folder (default out/verify)")
     verify.add_argument("--quick", action="store_true", help="fewer refinement levels")
 
     bench = sub.add_parser("bench", help="wall time and memory of the solvers")
@@ -145,7 +161,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "verify":
             from statetime.reports.runner.verify import run_verification
 
-            return run_verification(args.out, quick=args.quick)
+            scenario = None
+            if args.scenario is not None:
+                from statetime.scenario import load_scenario, with_settings
+
+                scenario = with_settings(load_scenario(args.scenario), _settings(args.set), origin="--set")
+            return run_verification(args.out, quick=args.quick, scenario=scenario, orders=args.orders,
+                                    levels=args.elements)  # fmt: skip
         if args.command == "bench":
             from statetime.reports.runner.bench import run_bench
 

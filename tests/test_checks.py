@@ -4,6 +4,7 @@ the solver template on every solver's result."""
 from __future__ import annotations
 
 import json
+import re
 
 import pytest
 from conftest import SCENARIOS, scenario, solved
@@ -29,6 +30,9 @@ def test_a_coarse_mesh_is_unresolved_not_converged():
     traj = get_solver("statetime").solve(sc, elements_per_interval=2)
     assert traj.status == "unresolved" and not traj.ok and len(traj.t) == 0
     assert "elements per interval" in traj.message and traj.info["newton_iterations"]  # Newton did converge
+    factor = int(re.search(r"use at least (\d+)x", traj.message).group(1))
+    assert f"statetime.elements_per_interval = {2 * factor} instead of 2" in traj.message  # today's count and the fix
+    assert get_solver("statetime").solve(sc, elements_per_interval=2 * factor).ok  # and the advice works
     with pytest.raises(ResultError) as info:
         get_solver("statetime").solve(sc, elements_per_interval=2, throw=True)
     assert info.value.status == "unresolved"

@@ -13,8 +13,9 @@ from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
 from statetime.reports.compare.metrics import error_statistics
 
 from statetime.sampling import element_boundaries
+from statetime.scenario import with_settings
 from statetime.solvers import get_solver
-from statetime.studies import order_study
+from statetime.studies import STUDY_NEWTON_TOL, STUDY_RTOL, order_study
 
 
 def nodal_errors(trajectory, reference) -> dict[str, float]:
@@ -45,16 +46,27 @@ class Sweep:
 
 
 def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "galerkin", linearization: str = "exact",
-                     reference: str | None = None) -> Sweep:  # fmt: skip
-    """Solve the study problem on ``elements`` (per interval) and measure nodal errors
-    against SciPy solving the study problem with aerodynamics ``reference`` (default: the
-    same linearisation as the state-time solve)."""
+                     reference: str | None = None, scenario=None) -> Sweep:  # fmt: skip
+    """Solve the study problem (or ``scenario``, a user's own, with its own kinematics and
+    aerodynamics) on ``elements`` (per interval) and measure nodal errors against SciPy solving
+    it with aerodynamics ``reference`` (default: the same linearisation as the state-time solve)
+    at the study's tight tolerances."""
     errors = {q: [] for q in QUANTITIES}
     h = []
+    if scenario is not None:
+        kinematics, linearization = scenario.statetime.kinematics, scenario.aero.linearization
+
+    def problem(lin: str, epi: int):
+        if scenario is None:
+            return order_study(lin, kinematics, order, epi)
+        tight = with_settings(scenario, {"aero.linearization": lin, "reference.scipy_rtol": STUDY_RTOL,
+                                         "statetime.newton_tol": STUDY_NEWTON_TOL}, origin="verify")  # fmt: skip
+        return tight.with_statetime(order=order, elements_per_interval=epi)
+
     for epi in elements:
-        sc = order_study(linearization, kinematics, order, epi)
+        sc = problem(linearization, epi)
         st = get_solver("statetime").solve(sc, throw=True)
-        ref = get_solver("scipy").solve(order_study(reference or linearization, kinematics, order, epi), throw=True)
+        ref = get_solver("scipy").solve(problem(reference or linearization, epi), throw=True)
         for q, value in nodal_errors(st, ref).items():
             errors[q].append(value)
         h.append(float(np.max(np.diff(element_boundaries(sc)))))
@@ -66,9 +78,20 @@ DEFAULT_LEVELS = {1: [8, 16, 32, 64], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
 QUICK_LEVELS = {1: [16, 32, 64], 2: [4, 8, 16], 3: [2, 4, 8]}
 
 
-def run_verification(out, *, quick: bool = False) -> int:
+def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3), levels=None) -> int:
+    """The observed orders of the study problem (every order, both kinematics, both linearisations),
+    or of ``scenario`` (a user's own) at ``orders`` on ``levels`` (elements per interval; default
+    the study's levels per order); writes orders.csv, the figure and the page into ``out``."""
     from statetime.reports.compare.verify_report import write_verification_report
 
+    if scenario is not None:
+        sweeps = [refinement_sweep(k, levels or DEFAULT_LEVELS[k], scenario=scenario) for k in orders]
+        write_verification_report(sweeps, out)
+        for s in sweeps:
+            print(
+                f"k = {s.order}: observed orders " + ", ".join(f"{q} {v:.2f}" for q, v in s.observed_orders().items())
+            )
+        return 0
     levels = QUICK_LEVELS if quick else DEFAULT_LEVELS
     sweeps = []
     for kinematics in ("galerkin", "paper"):

@@ -1,0 +1,81 @@
+"""The Python API as a SciPy user scripts it: solve a path or a scenario, a DataFrame of the
+samples, validated copies of a scenario, figures into given axes, errors that list what is valid."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from conftest import ROOT
+
+import statetime
+from statetime import ScenarioError
+
+
+def test_solve_takes_a_path_or_a_bundled_name():
+    by_name = statetime.solve("ballistic-pulses", "scipy")
+    by_path = statetime.solve(ROOT / "scenarios" / "ballistic-pulses.toml", "scipy")
+    assert by_name.ok and np.array_equal(by_name.x, by_path.x)
+    with pytest.raises(ScenarioError, match="cannot read file"):
+        statetime.solve("no-such-scenario")
+
+
+def test_to_dataframe_has_typed_columns_and_two_rows_at_a_pulse():
+    tr = statetime.solve("ballistic-pulses", "scipy")
+    df = tr.to_dataframe()
+    assert (
+        list(df.columns)[:2] == ["t", "side"] and str(df["side"].dtype) == "int8" and str(df["x1"].dtype) == "float64"
+    )
+    pulse = df[df.side != 0]
+    assert len(pulse) == 2 * statetime.load_scenario("ballistic-pulses").pulses.count
+    assert (pulse.side.values[::2] == -1).all() and (pulse.side.values[1::2] == 1).all()  # pre-pulse row first
+    one_per_time = df[df.side >= 0]
+    assert one_per_time.t.is_unique and len(one_per_time) == len(np.unique(tr.t))
+    assert len(statetime.Trajectory.failed("x", "why").to_dataframe()) == 0
+
+
+def test_every_way_of_changing_a_scenario_is_validated():
+    sc = statetime.load_scenario("torque-free-top")
+    with pytest.raises(ScenarioError, match=r"duration: must be > 0, got -1.0"):
+        sc.replace(duration=-1.0)
+    with pytest.raises(ScenarioError, match=r"statetime\.order: must be 1, 2 or 3, got 7"):
+        sc.with_statetime(order=7)
+    with pytest.raises(ScenarioError, match=r"statetime\.order: must be 1, 2 or 3, got 7"):
+        statetime.solve(sc, order=7)
+    assert sc.with_statetime(order=3).statetime.order == 3
+
+
+def test_wrong_names_say_what_is_valid():
+    with pytest.raises(TypeError, match=r"takes no option 'rtl' \(did you mean 'rtol'\?\); its options: rtol, method"):
+        statetime.solve("ballistic-pulses", "scipy", rtl=1e-3)
+    with pytest.raises(KeyError, match=r"did you mean 'scipy'"):
+        statetime.solve("ballistic-pulses", "scipi")
+    assert statetime.__version__.count(".") == 2
+
+
+def test_figure_functions_draw_into_given_axes_and_select_no_backend():
+    probe = "import sys; from statetime.reports.compare import figures; print('pyplot' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.split()
+    assert out == ["False"]  # importing the figure helpers touches neither pyplot nor the (inline) backend
+    from matplotlib.figure import Figure
+    from statetime.reports.compare import figures
+
+    runs = [statetime.solve("torque-free-top"), statetime.solve("torque-free-top", "scipy")]
+    ax = Figure().subplots()
+    assert figures.plot_height(runs, ax=ax) is ax and len(ax.lines) == 2
+    axes = Figure().subplots(3, 1)
+    assert list(figures.plot_errors(runs, axes=axes)) == list(axes) and len(axes[0].lines) == 1
+
+
+def test_verify_takes_a_scenario_of_ones_own(tmp_path):
+    cmd = [sys.executable, "-m", "statetime.reports.cli", "verify", "torque-free-top", "--orders", "2",
+           "--elements", "100", "200", "400", "--out", str(tmp_path)]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    import pandas as pd
+
+    orders = pd.read_csv(tmp_path / "orders.csv").set_index("quantity")
+    assert abs(orders.loc["rotation", "observed_fit"] - 4.0) < 0.3  # nodal O(h^2k), k = 2
+    assert abs(orders.loc["angular_rate", "observed_fit"] - 4.0) < 0.3
