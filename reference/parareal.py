@@ -37,7 +37,7 @@ from statetime.reference.scipy_ref import (
     states_from_rows,
 )
 
-from statetime.errors import ConvergenceError
+from statetime.errors import ConvergenceError, UsageError
 from statetime.parallel import world
 from statetime.solvers import Run, Solver, States
 from statetime.state import Y_SIZE
@@ -98,7 +98,10 @@ def parareal(run: Run, info: dict) -> tuple[np.ndarray, np.ndarray]:
     intervals = scenario.pulses.count + 1
     slabs = interval_slabs(intervals, size if comm is not None else run.options.get("slabs", DEFAULT_SLABS))
     if comm is not None and len(slabs) < size:
-        raise ConvergenceError(f"Parareal: {size} ranks for {intervals} pulse intervals; use at most {intervals}")
+        raise UsageError(
+            f"{size} ranks for {intervals} pulse intervals: a time slab is whole intervals, so use at "
+            f"most as many ranks as intervals"
+        )  # the state-time solver's answer to the same input
     coarse_rtol = run.options.get("coarse_rtol", COARSE_RTOL)
     fine = IntervalIntegrator(scenario, ref.scipy_method, ref.scipy_rtol, run.budget)
     coarse = IntervalIntegrator(scenario, "DOP853", coarse_rtol, run.budget)

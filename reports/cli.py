@@ -7,6 +7,8 @@ are one line on stderr, never a traceback.
 from __future__ import annotations
 
 import argparse
+import contextlib
+import signal
 import sys
 from pathlib import Path
 
@@ -136,12 +138,46 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a batch system stopping the job): unwound like Ctrl-C, so that locks and partial
+    files are cleaned up on the way out."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _speaks() -> bool:
+    """Whether this process prints: every serial run, and rank 0 alone under an MPI launcher."""
+    from statetime.parallel import world
+
+    try:
+        comm = world()
+    except UsageError:
+        return True
+    return comm is None or comm.Get_rank() == 0
+
+
+def _say(message: str) -> None:
+    if _speaks():
+        print(message, file=sys.stderr, flush=True)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    with contextlib.suppress(ValueError):  # only the main thread may set a handler (tests call main in threads)
+        signal.signal(signal.SIGTERM, _terminate)
     try:
         from statetime.fem.assembly import resolve_threads
+        from statetime.parallel import world
 
         resolve_threads(None)  # a bad STATETIME_THREADS is bad input before any work
+        spread = getattr(args, "executor", "processes") == "mpi"
+        if world() is not None and args.command != "run" and not spread:
+            raise UsageError(
+                f"statetime {args.command} is not distributed: run it without mpiexec (suite and the "
+                "robustness study spread over ranks with python -m mpi4py.futures ... --executor mpi)"
+            )
         if args.command == "run":
             return _run(args)
         if args.command == "check":
@@ -188,17 +224,24 @@ def main(argv: list[str] | None = None) -> int:
                 executor=args.executor,
             )
     except (ScenarioError, RunDataError, UsageError) as exc:
-        print(f"statetime: error: {exc}", file=sys.stderr)
+        _say(f"statetime: error: {exc}")
         return EXIT_BAD_INPUT
     except StatetimeError as exc:
-        print(f"statetime: failed: {exc}", file=sys.stderr)
+        _say(f"statetime: failed: {exc}")
         return EXIT_FAILED
+    except Terminated:
+        _say("statetime: terminated (SIGTERM); no partial result was kept")
+        return 143
     except KeyboardInterrupt:
-        print("statetime: interrupted (no partial result was kept)", file=sys.stderr)
+        _say("statetime: interrupted (no partial result was kept)")
         return 130
     except MemoryError:
-        print("statetime: failed: out of memory (the estimate of statetime.resources was too low: please "
-              "report the scenario)", file=sys.stderr)  # fmt: skip
+        _say("statetime: failed: out of memory (the estimate of statetime.resources was too low: please "
+             "report the scenario)")  # fmt: skip
+        return EXIT_FAILED
+    except OSError as exc:  # disk full, a name too long, a folder made read-only under us: one line, no traceback
+        where = f"{exc.filename}: " if exc.filename else ""
+        _say(f"statetime: failed: {where}{exc.strerror or exc}")
         return EXIT_FAILED
     return EXIT_BAD_INPUT
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import re
+import stat
+from pathlib import Path
 from typing import Any, NoReturn
 
 from statetime.errors import ScenarioError, did_you_mean
@@ -147,3 +149,20 @@ class Table:
                 raise ScenarioError(self.source, key, f"must have {cols} entries")
             out.append([self._check_number(f"{key}[{j}]", v, False, False) for j, v in enumerate(row)])
         return out
+
+
+MAX_SCENARIO_BYTES = 64 * 2**20  # a scenario file larger than this is not one (the 15 s pulse table is 30 KB)
+
+
+def check_regular_file(path: Path, source: str, key: str, limit: int) -> None:
+    """Refuse what would block or never end before it is read: a FIFO, a device (/dev/zero), a
+    socket, or a file larger than ``limit`` bytes. A missing file is left to the reader's message."""
+    try:
+        info = path.stat()
+    except OSError:
+        return
+    if not stat.S_ISREG(info.st_mode):
+        kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a pipe, a device or a socket)"
+        raise ScenarioError(source, key, f"{path} is {kind}: give a file")
+    if info.st_size > limit:
+        raise ScenarioError(source, key, f"{path} has {info.st_size} bytes, more than any sane one ({limit}): not read")

@@ -45,7 +45,11 @@ def prepare_folder(directory: Path) -> Path:
     """Create ``directory`` (and its parents) or raise UsageError saying why it cannot be an
     output folder: a file is in the way, or the file system refuses."""
     directory = Path(directory)
-    if directory.exists() and not directory.is_dir():
+    try:
+        exists = directory.exists()
+    except OSError as exc:  # a name too long, a loop of links: the path cannot be a folder
+        raise UsageError(f"{directory}: cannot be an output folder ({exc.strerror})") from None
+    if exists and not directory.is_dir():
         raise UsageError(f"{directory}: exists and is not a folder; choose another output folder")
     try:
         directory.mkdir(parents=True, exist_ok=True)
@@ -127,6 +131,35 @@ def _busy(directory: Path, lock: Path, owner: dict, host: str) -> str:
     return text + f", or remove {lock} if it is gone"
 
 
+def held(directory: Path) -> dict | None:
+    """The owner ({"host", "pid"}) of ``directory``'s lock while a live process holds it, else None."""
+    lock = Path(directory) / LOCK
+    try:
+        fd = os.open(lock, os.O_RDONLY)
+    except OSError:
+        return None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            return _lock_owner(fd) or {"pid": "?"}
+        except OSError:
+            return None
+        fcntl.flock(fd, fcntl.LOCK_UN)
+        return None
+    finally:
+        os.close(fd)
+
+
+def _refuse_inside_a_claimed_folder(directory: Path) -> None:
+    """A run into a folder of a running suite (a parent holds a live lock) would race it."""
+    for parent in directory.resolve().parents:
+        owner = held(parent)
+        if owner is not None:
+            raise UsageError(f"{directory}: inside {parent}, which statetime pid {owner.get('pid')} is writing; "
+                             "wait for it or choose another output folder")  # fmt: skip
+
+
 def _release(lock: Path, fd: int) -> None:
     """Remove the lock file, then let go of its flock (in this order: a rival that opened the
     old file sees that it is gone and locks a new one)."""
@@ -144,6 +177,7 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
     starts (default: run.json and trajectory.csv of the folder itself).
     """
     directory = prepare_folder(Path(directory))
+    _refuse_inside_a_claimed_folder(directory)
     lock, fd = _take_lock(directory)
     try:
         for path in stale(directory) if stale else [directory / name for name in RUN_FILES]:

@@ -8,6 +8,7 @@ the MPICH wheel are the optional extra ``pip install -e '.[mpi]'``.
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 
@@ -110,6 +111,29 @@ if __name__ == "__main__":  # mpiexec -n 2 python -m statetime.parallel: the lin
         print(json.dumps({"rows": rows, "latency_s": latency, "bandwidth_bytes_per_s": bandwidth}))
 
 
+def die_with_parent() -> None:
+    """Ask the kernel (Linux) to send this worker SIGTERM when its parent dies, so that no worker
+    of a killed suite keeps writing runs into a folder whose owner is gone."""
+    import ctypes
+    import ctypes.util
+    import signal
+
+    with contextlib.suppress(OSError, AttributeError):
+        libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() == 1:  # the parent died before the request: end now
+            os._exit(1)
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2)
+
+
+def worker_count(jobs: int, tasks: int) -> int:
+    """Local worker processes for ``tasks`` independent runs: at most the runs and the cores
+    (``--jobs 1000`` for 36 runs on 2 cores is 2 workers, not 1,000 forks)."""
+    return max(1, min(jobs, tasks, os.cpu_count() or 1))
+
+
 def task_pool(jobs: int, executor: str = "processes"):
     """A pool of workers for independent runs (a suite's, the robustness study's): ``jobs`` local
     processes, or (``executor = "mpi"``) the other ranks of an MPI launch through mpi4py.futures
@@ -118,7 +142,7 @@ def task_pool(jobs: int, executor: str = "processes"):
     if executor == "processes":
         from concurrent.futures import ProcessPoolExecutor
 
-        return ProcessPoolExecutor(max_workers=jobs), jobs
+        return ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent), jobs
     if executor != "mpi":
         raise UsageError(f"--executor: must be 'processes' or 'mpi', got {executor!r}")
     try:

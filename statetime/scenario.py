@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 import statetime.scenario_model as scenario_model
-from statetime._parse import Table
+from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file
 from statetime.aero import MIN_TABLE_ROWS
 from statetime.errors import ScenarioError
 from statetime.frames import dcm_from_tilt
@@ -92,6 +92,7 @@ def load_scenario(path: str | Path) -> Scenario:
     """
     path = scenario_path(path)
     source = str(path)
+    check_regular_file(path, source, "", MAX_SCENARIO_BYTES)
     try:
         text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark is not part of the TOML
     except OSError as exc:
@@ -207,6 +208,7 @@ def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, fl
     value = t.raw("table", required=True)
     if isinstance(value, str):
         path = base_dir / value
+        check_regular_file(path, t.source, t.key("table"), MAX_TABLE_BYTES)
         try:
             rows = _read_aero_table(path)
         except OSError as exc:

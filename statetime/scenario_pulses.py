@@ -8,6 +8,7 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from statetime._parse import MAX_SCENARIO_BYTES, check_regular_file
 from statetime.errors import ScenarioError
 from statetime.scenario_model import Pulses
 
@@ -110,6 +111,7 @@ def _per_pulse(t: Table, name: str, count: int) -> list[list[float]]:
 def _read_table(t: Table, base_dir: Path) -> tuple[list[float], list[list[float]], list[list[float]]]:
     name = t.string("table")
     path = base_dir / name
+    check_regular_file(path, t.source, t.key("table"), MAX_SCENARIO_BYTES)
     try:
         with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
             rows = list(csv.reader(handle))

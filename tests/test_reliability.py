@@ -4,6 +4,8 @@ each with the reproducer that found it."""
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
 import os
 import signal
@@ -303,8 +305,11 @@ def test_report_names_a_damaged_scenario_or_manifest(small_suite, damage, capsys
     else:
         (small_suite / "suite.json").unlink()
         words = "suite.json: missing"
+    assert (small_suite / "index.html").exists() and (folder / "report.html").exists()
     err = one_line_exit_2(capsys, ["report", str(small_suite)])
     assert words in err
+    # a page that can no longer be rebuilt no longer says PASS
+    assert not (small_suite / "index.html").exists() and not (folder / "report.html").exists()
 
 
 def test_a_saved_scenario_error_names_the_saved_file(small_suite, capsys):
@@ -550,3 +555,161 @@ def test_the_robustness_study_reports_shares_and_histograms(tmp_path):
         .str.len()
         .sum()
     )
+
+
+# -- round two: locks, signals, workers, bounded input, one line ------------------------------------
+def test_report_and_runs_into_a_running_suites_folder_are_refused(small_suite, capsys):
+    with claim(small_suite):  # what a running suite holds
+        err = one_line_exit_2(capsys, ["report", str(small_suite)])
+        assert "another statetime process" in err
+        err = one_line_exit_2(capsys, ["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", "scipy",
+                                       "--out", str(small_suite / "ballistic-pulses" / "scipy")])  # fmt: skip
+        assert "which statetime pid" in err and "is writing" in err
+    assert main(["report", str(small_suite)]) == 0  # once it is done
+
+
+def test_sigterm_cleans_up_like_an_interrupt(tmp_path):
+    out = tmp_path / "run"
+    cmd = [STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "scipy", "--out", str(out)]
+    process = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
+    for _ in range(300):  # until it owns the folder
+        if (out / LOCK).exists():
+            break
+        time.sleep(0.02)
+    time.sleep(1.0)
+    process.send_signal(signal.SIGTERM)
+    err = process.communicate(timeout=60)[1]
+    assert process.returncode == 143 and "terminated (SIGTERM)" in err and "Traceback" not in err
+    assert not (out / LOCK).exists() and not list(out.glob("*.partial")) and not list(out.glob(".*partial"))
+    assert not (out / "run.json").exists()
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            found += [int(c) for c in (task / "children").read_text().split()]
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _suite_with_workers(tmp_path):
+    cmd = [STATETIME, "suite", str(SCENARIOS / "type200-3s.toml"), str(SCENARIOS / "type200-reduced-spin.toml"),
+           "--solvers", "scipy", "exudyn", "--jobs", "2", "--out", str(tmp_path / "s")]  # fmt: skip
+    parent = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for _ in range(500):
+        workers = _children(parent.pid)
+        if len(workers) >= 2:
+            return parent, workers
+        time.sleep(0.02)
+    raise AssertionError("the suite started no workers")
+
+
+def test_sigterm_on_a_suite_ends_its_workers_too(tmp_path):
+    parent, workers = _suite_with_workers(tmp_path)
+    time.sleep(1.0)
+    parent.send_signal(signal.SIGTERM)
+    _, err = parent.communicate(timeout=60)
+    assert parent.returncode == 143 and "Traceback" not in err
+    for _ in range(100):
+        if not any(_alive(w) for w in workers):
+            break
+        time.sleep(0.05)
+    assert not any(_alive(w) for w in workers)
+    assert not (tmp_path / "s" / LOCK).exists()
+
+
+def test_a_killed_worker_is_a_failed_run_not_a_traceback(tmp_path):
+    parent, workers = _suite_with_workers(tmp_path)
+    time.sleep(1.0)
+    os.kill(workers[0], signal.SIGKILL)
+    out, err = parent.communicate(timeout=300)
+    assert parent.returncode == 1 and "Traceback" not in err and "BrokenProcessPool" not in err
+    assert "worker process died" in err and "FAILED RUN" in out
+
+
+def test_worker_count_is_capped_by_the_runs_and_the_cores():
+    from statetime.parallel import worker_count
+
+    assert worker_count(1000, 36) == min(36, os.cpu_count() or 1)
+    assert worker_count(1000, 1) == 1 and worker_count(2, 36) == min(2, os.cpu_count() or 1)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "device", "huge"])
+def test_files_that_are_not_scenarios_are_refused_before_reading(tmp_path, capsys, kind):
+    if kind == "fifo":
+        path = tmp_path / "pipe.toml"
+        os.mkfifo(path)
+    elif kind == "device":
+        path = Path("/dev/zero")
+    else:
+        path = tmp_path / "huge.toml"
+        with path.open("wb") as handle:
+            handle.truncate(65 * 2**20)  # sparse: 65 MB of nothing
+    err = one_line_exit_2(capsys, ["check", str(path)])
+    assert str(path) in err and ("not a regular file" in err or "more than any sane one" in err)
+    text = (SCENARIOS / "type200-3s.toml").read_text().replace("start = 0.02", 'table = "pipe.csv"')
+    if kind == "fifo":  # a pulse table that is a pipe
+        os.mkfifo(tmp_path / "pipe.csv")
+        lines = [line for line in text.splitlines() if not line.startswith(("rate", "linear_impulse", "angular_imp"))]
+        (tmp_path / "case.toml").write_text("\n".join(lines))
+        err = one_line_exit_2(capsys, ["check", str(tmp_path / "case.toml")])
+        assert "pulses.table" in err and "not a regular file" in err
+
+
+def test_os_errors_are_one_line(tmp_path, capsys, monkeypatch):
+    long = tmp_path / ("x" * 300)
+    err = one_line_exit_2(capsys, ["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", "scipy",
+                                   "--out", str(long)])  # fmt: skip
+    assert "name too long" in err.lower()
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "r" / "trajectory.csv"))
+
+    monkeypatch.setattr("statetime.trajectory.Trajectory.write", full)
+    assert (
+        main(["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", "scipy", "--out", str(tmp_path / "r")]) == 1
+    )
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1] == f"statetime: failed: {tmp_path / 'r' / 'trajectory.csv'}: No space left on device"
+
+
+def test_commands_that_are_not_distributed_refuse_an_mpi_launch(tmp_path):
+    mpiexec = Path(sys.executable).parent / "mpiexec"
+    if not mpiexec.exists():
+        pytest.skip("the mpi extra is not installed")
+    cmd = [str(mpiexec), "-n", "2", STATETIME, "suite", str(SCENARIOS / "ballistic-pulses.toml"), "--out",
+           str(tmp_path / "s")]  # fmt: skip
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and done.stderr.count("is not distributed") == 1  # rank 0 alone speaks
+    bad = tmp_path / "bad.toml"
+    bad.write_text((SCENARIOS / "ballistic-pulses.toml").read_text().replace("mass = ", "mass = -"))
+    done = subprocess.run([str(mpiexec), "-n", "2", STATETIME, "run", str(bad), "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert done.returncode == 2 and done.stderr.count("craft.mass") == 1
+
+
+def test_outputs_that_cannot_be_folders_are_refused_before_any_solving(tmp_path, capsys, small_suite):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    capsys.readouterr()  # the fixture's suite output
+    err = one_line_exit_2(capsys, ["verify", "torque-free-top", "--orders", "2", "--elements", "100", "--out",
+                                   str(blocker)])  # fmt: skip
+    assert str(blocker) in err
+    err = one_line_exit_2(capsys, ["bench", "torque-free-top", "--study", "scaling", "--out", str(blocker)])
+    assert str(blocker) in err
+    run_folder = small_suite / "ballistic-pulses" / "scipy"
+    for path in run_folder.iterdir():
+        path.unlink()
+    run_folder.rmdir()
+    run_folder.write_text("a file where a run folder was")
+    err = one_line_exit_2(capsys, ["suite", str(SCENARIOS / "ballistic-pulses.toml"), "--solvers", "statetime",
+                                   "scipy", "--resume", "--out", str(small_suite)])  # fmt: skip
+    assert f"{run_folder}: a file is in the way" in err

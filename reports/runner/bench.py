@@ -32,6 +32,7 @@ import pandas as pd
 from statetime.reports.compare.metrics import error_statistics
 
 from statetime.errors import UsageError
+from statetime.outputs import prepare_folder
 from statetime.scenario import load_scenario, with_settings
 from statetime.solvers import get_solver, solver_class, solver_names
 
@@ -60,11 +61,11 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
     scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
+    if study != "table" or out:  # a bad --out is bad input before any solving
+        out = prepare_folder(Path(out or Path("out") / "bench" / scenario.name))
     warm_up(scenario)
     if study == "table":
-        return _table(scenario, elements, solvers, threads, Path(out) if out else None)
-    out = Path(out or Path("out") / "bench" / scenario.name)
-    out.mkdir(parents=True, exist_ok=True)
+        return _table(scenario, elements, solvers, threads, out)
     from statetime.reports.compare.bench_report import (
         write_bench_report,
         write_parallel_report,

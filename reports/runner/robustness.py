@@ -26,7 +26,7 @@ from statetime.reports.compare.metrics import error_statistics
 from statetime.analytic import transverse_rate
 from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
 from statetime.frames import dcm_from_tilt
-from statetime.parallel import task_pool
+from statetime.parallel import task_pool, worker_count
 from statetime.scenario import scenario_from_dict
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory
@@ -152,7 +152,7 @@ def robustness(base, *, count: int = 500, seed: int = 1, jobs: int | None = None
     if jobs == 1 and executor == "processes":
         rows = [_solve_case(task) for task in tasks]
     else:
-        pool, _ = task_pool(jobs, executor)
+        pool, _ = task_pool(worker_count(jobs, len(tasks)), executor)
         with pool:
             rows = list(pool.map(_solve_case, tasks, chunksize=4))
     return pd.DataFrame(rows)

@@ -10,10 +10,12 @@ never half-written ones. ``--resume`` keeps the saved runs that :func:`reusable`
 
 from __future__ import annotations
 
+import contextlib
+import multiprocessing
 import os
 import sys
 import time
-from concurrent.futures import as_completed
+from concurrent.futures import BrokenExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,9 +32,9 @@ from statetime.reports.compare.records import (
 from statetime.reports.compare.scenario_report import build_scenario_report
 from tqdm import tqdm
 
-from statetime.errors import RunDataError, ScenarioError
+from statetime.errors import RunDataError, ScenarioError, UsageError
 from statetime.outputs import RUN_FILES, claim
-from statetime.parallel import task_pool
+from statetime.parallel import task_pool, worker_count
 from statetime.runinfo import provenance
 from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
 from statetime.solvers import get_solver, run_solver, solver_names
@@ -115,6 +117,13 @@ def run_suite(
         for solver in solvers:
             get_solver(solver).check_resources(sc)
     out = Path(out)
+    for folder in [
+        out,
+        *(out / sc.name for sc in scenarios),
+        *(out / sc.name / s for sc in scenarios for s in solvers),
+    ]:
+        if folder.exists() and not folder.is_dir():  # before any work: a file where a run folder goes
+            raise UsageError(f"{folder}: a file is in the way of this suite's folder; move it")
     kept = {(sc.name, solver) for sc in scenarios for solver in solvers
             if resume and reusable(out / sc.name / solver, sc, solver)}  # fmt: skip
 
@@ -168,19 +177,39 @@ def _run_tasks(tasks: list[SolveTask], jobs: int, executor: str = "processes") -
             bar.update()
     else:  # processes share the cores: one assembly thread each unless the user says otherwise
         os.environ.setdefault("STATETIME_THREADS", "1")
-        pool, workers = task_pool(jobs, executor)
+        pool, workers = task_pool(worker_count(jobs, len(tasks)), executor)
         if executor == "mpi":
             print(f"suite: {workers} workers over MPI", file=sys.stderr, flush=True)
-        with pool:
-            futures = {pool.submit(_solve_task, task): task for task in tasks}
-            for future in as_completed(futures):
-                result = future.result()
-                bar.set_postfix_str(f"done {result.scenario} / {result.solver} ({result.status}, "
-                                    f"{result.seconds:.1f} s)")  # fmt: skip
-                results.append(result)
-                bar.update()
+        futures = {}
+        try:
+            with pool:
+                futures = {pool.submit(_solve_task, task): task for task in tasks}
+                for future in as_completed(futures):
+                    try:
+                        result = future.result()
+                    except BrokenExecutor:  # a worker was killed (kill -9, the OOM killer): its runs failed
+                        result = _lost(futures[future])
+                    bar.set_postfix_str(f"done {result.scenario} / {result.solver} ({result.status}, "
+                                        f"{result.seconds:.1f} s)")  # fmt: skip
+                    results.append(result)
+                    bar.update()
+        except KeyboardInterrupt:  # Ctrl-C or SIGTERM: the workers end with the suite, not after it
+            pool.shutdown(wait=False, cancel_futures=True)
+            for child in multiprocessing.active_children():
+                child.terminate()
+            raise
     bar.close()
     return results
+
+
+def _lost(task: SolveTask) -> RunOutcome:
+    """The outcome of a run whose worker process died: a failed run.json, one line."""
+    message = "its worker process died (killed, or out of memory) before the run ended"
+    print(f"statetime: {task.label}: {message}", file=sys.stderr)
+    with contextlib.suppress(OSError, RunDataError):
+        Trajectory.failed(task.solver, message).write(Path(task.directory) / task.solver)
+    name = task.content.get("name", "?")
+    return RunOutcome(name, task.solver, "failed", 0.0, message)
 
 
 def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome], out: Path,
@@ -229,6 +258,17 @@ def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
     directory = Path(directory)
     if not directory.is_dir():
         raise RunDataError(f"{directory}: no such suite output folder")
+    with claim(directory, stale=lambda folder: []):  # not while a suite (or another report) writes there
+        try:
+            return _rebuild(directory, allow_incomplete)
+        except RunDataError:  # a page that can no longer be rebuilt must not keep saying PASS
+            for page in [*directory.glob("index.*"), *directory.glob("*/report.*")]:
+                if page.suffix in (".html", ".md"):
+                    page.unlink(missing_ok=True)
+            raise
+
+
+def _rebuild(directory: Path, allow_incomplete: bool) -> int:
     hashes, solvers = load_manifest(directory)
     summaries = []
     for name, content_hash in hashes.items():

@@ -84,6 +84,9 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
     the study's levels per order); writes orders.csv, the figure and the page into ``out``."""
     from statetime.reports.compare.verify_report import write_verification_report
 
+    from statetime.outputs import prepare_folder
+
+    out = prepare_folder(out)  # a bad --out is bad input before any solving
     if scenario is not None:
         sweeps = [refinement_sweep(k, levels or DEFAULT_LEVELS[k], scenario=scenario) for k in orders]
         write_verification_report(sweeps, out)
