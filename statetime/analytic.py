@@ -32,6 +32,8 @@ from statetime.torque_free import attitude_from_rates, elliptic_rates
 
 QUADRATURE_POINTS = 8  # Gauss points per interval for q = INT omega of the elliptic rates
 
+BUDGET_SEGMENTS = 1000  # segments between two looks at the wall-time budget (a 10^5-pulse guess)
+
 
 @dataclass(frozen=True)
 class ClosedForm:
@@ -51,7 +53,7 @@ def transverse_rate(omega1: float, inertia: NDArray, spin_rate: float) -> float:
 
 
 def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: bool = False,
-                inertia: NDArray | None = None) -> ClosedForm:  # fmt: skip
+                inertia: NDArray | None = None, budget=None) -> ClosedForm:  # fmt: skip
     """Evaluate the closed form at times ``t`` (post-pulse where ``side`` > 0).
 
     Parameters
@@ -62,6 +64,8 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
         pulse time without a flag are taken as post-pulse (x, q and C are continuous there).
     gravity : include -g n1 in the translation.
     inertia : (3,) principal inertia to use; default the scenario's.
+    budget : statetime.budget.Budget or None - checked every BUDGET_SEGMENTS segments (its
+        wall time, and a progress line when one is due); BudgetError once it is spent.
     """
     craft = scenario.craft
     inertia = np.asarray(craft.inertia if inertia is None else inertia, dtype=float)
@@ -77,8 +81,13 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
     bounds = breakpoints(scenario)
     out = {name: np.empty((len(t), 3)) for name in ("x", "v", "q", "omega")}
     out["dcm"] = np.empty((len(t), 3, 3))
+    # the rows of each segment, found once (linear in rows and pulses; a mask per segment was O(rows x pulses))
+    order = np.argsort(segment, kind="stable")
+    starts = np.searchsorted(segment[order], np.arange(len(bounds)))
     for s in range(len(bounds) - 1):
-        rows = segment == s
+        if budget is not None and s % BUDGET_SEGMENTS == 0:
+            budget.spend(steps=0, t=float(bounds[s]), where="the closed-form initial guess")
+        rows = order[starts[s] : starts[s + 1]]
         tau = t[rows] - bounds[s]
         _segment(out, rows, tau, x_s, v_s, q_s, w_s, c_s, g, inertia, craft.spin_rate)
         end = _segment_end(bounds[s + 1] - bounds[s], x_s, v_s, q_s, w_s, c_s, g, inertia, craft.spin_rate)
@@ -141,7 +150,7 @@ def _motion_triaxial(tau, x_s, v_s, q_s, w_s, c_s, g, inertia):
 
 
 def _segment(out, rows, tau, *state):
-    if not np.any(rows):
+    if not len(rows):
         return
     x, v, q, omega, dcm = _motion(tau, *state)
     out["x"][rows], out["v"][rows], out["q"][rows], out["omega"][rows], out["dcm"][rows] = x, v, q, omega, dcm

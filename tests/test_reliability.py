@@ -713,3 +713,21 @@ def test_outputs_that_cannot_be_folders_are_refused_before_any_solving(tmp_path,
     err = one_line_exit_2(capsys, ["suite", str(SCENARIOS / "ballistic-pulses.toml"), "--solvers", "statetime",
                                    "scipy", "--resume", "--out", str(small_suite)])  # fmt: skip
     assert f"{run_folder}: a file is in the way" in err
+
+
+def test_a_hundred_thousand_pulses_stop_within_the_wall_time(tmp_path):
+    """The closed-form guess is linear in pulses and rows and spends the budget: a 10^5-pulse
+    table with wall_time = 5 ends in seconds, saying where, instead of running for hours."""
+    n = 100_000
+    times = np.linspace(0.3 / (n + 1), 0.3 * n / (n + 1), n)
+    (tmp_path / "pulses.csv").write_text("t,G1,G2,G3,H1,H2,H3\n" + "".join(f"{t!r},3e-7,0,0,0,0,0\n" for t in
+                                                                         times.tolist()))  # fmt: skip
+    text = MINIMAL.replace("start = 0.1\nrate = 10.0\nlinear_impulse = [0.02, 0.0, 0.0]", 'table = "pulses.csv"')
+    (tmp_path / "x.toml").write_text(text.replace("duration = 0.5", "duration = 0.3")
+                                     + "[statetime]\nelements_per_interval = 6\n[limits]\nwall_time = 5\n")  # fmt: skip
+    started = time.perf_counter()
+    done = subprocess.run([STATETIME, "run", str(tmp_path / "x.toml"), "--out", str(tmp_path / "r")],
+                          capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert done.returncode == 1 and "spent its wall-time budget (limits.wall_time = 5 s" in done.stderr
+    assert time.perf_counter() - started < 60  # load, compile, 5 s of work and the way out
+    assert json.loads((tmp_path / "r" / "run.json").read_text())["status"] == "failed"

@@ -203,7 +203,9 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     started = time.perf_counter()
     nodal = np.zeros((mesh.n_nodes, NODE_SIZE))  # only this slab's nodes and the ghost element's are used
     first = max(lo - 1, 0) * k
-    cf = closed_form(scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia)
+    cf = closed_form(
+        scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia, budget=budget
+    )
     nodal[first : hi * k + 1] = nodal_states(cf.x, cf.q, cf.dcm)
     nodal[0] = problem.prescribed_node()
     info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}

@@ -133,9 +133,10 @@ class StateTimeSolver(Solver):
         return states
 
 
-def initial_guess(scenario, problem: Problem) -> NDArray:
-    """Unknowns (15 N,) of the unforced closed form (no gravity, no aerodynamics, pulses)."""
-    cf = closed_form(scenario, problem.mesh.node_times, gravity=False, inertia=problem.inertia)
+def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
+    """Unknowns (15 N,) of the unforced closed form (no gravity, no aerodynamics, pulses);
+    ``budget`` is spent while it is built (a flight of many pulses)."""
+    cf = closed_form(scenario, problem.mesh.node_times, gravity=False, inertia=problem.inertia, budget=budget)
     return nodal_states(cf.x, cf.q, cf.dcm)[1:].ravel()
 
 
@@ -162,7 +163,7 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st)
     started = time.perf_counter()
-    u = initial_guess(scenario, problem)
+    u = initial_guess(scenario, problem, budget)
     amplitude, seed = guess_noise
     if amplitude:
         u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
