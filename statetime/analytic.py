@@ -85,7 +85,7 @@ def closed_form(scenario, t: NDArray, side: NDArray | None = None, *, gravity: b
     order = np.argsort(segment, kind="stable")
     starts = np.searchsorted(segment[order], np.arange(len(bounds)))
     for s in range(len(bounds) - 1):
-        if budget is not None and s % BUDGET_SEGMENTS == 0:
+        if budget is not None and s and s % BUDGET_SEGMENTS == 0:
             budget.spend(steps=0, t=float(bounds[s]), where="the closed-form initial guess")
         rows = order[starts[s] : starts[s + 1]]
         tau = t[rows] - bounds[s]
