@@ -13,7 +13,10 @@ return a flag; they cannot raise).
 
 from __future__ import annotations
 
+import contextlib
 import math
+import signal
+import threading
 
 import numpy as np
 
@@ -98,6 +101,9 @@ class _Model:
         self.step = step
         self.budget = budget
         self.stopped: str | None = None  # the message of a spent budget
+        # SIGINT / SIGTERM received while Exudyn integrates (deferred_signals): an exception raised
+        # inside an Exudyn user function would come back as Exudyn's own error with a long trace
+        self.interrupt: int | None = None
         self.left_model: str | None = None  # the message of a flight that left the model's range
         self.sc = exu.SystemContainer()
         mbs = self.mbs = self.sc.AddSystem()
@@ -127,6 +133,8 @@ class _Model:
     # Exudyn evaluates the force, then the torque, at each stage: the force call computes
     # both and leaves the torque for the call that follows at the same time and state.
     def _force(self, mbs, t, load):
+        if self.interrupt is not None:  # stopping: Exudyn may still evaluate loads on a state it resets
+            return [0.0, 0.0, 0.0]
         out = self.exu.OutputVariableType
         vx, vy, vz = mbs.GetNodeOutput(self.node, out.Velocity)
         c11 = mbs.GetNodeOutput(self.node, out.RotationMatrix)[0]  # (^N C^B R1^T)_11 = (^N C^B)_11
@@ -143,14 +151,15 @@ class _Model:
         if cached_t != t:
             self._force(mbs, t, load)
             torque = self._torque_cache[1]
-        return torque
+        return torque if self.interrupt is None else [0.0, 0.0, 0.0]
 
     def _prestep(self, mbs, t) -> bool:
         """Once per step: spend the budget, and stop where the force function found the flight
         outside the model's range (SolveDynamic stops on False; the adapter raises after it
         returns)."""
         self.stopped = self.budget.tick(t=t)
-        return self.stopped is None and self.left_model is None  # False stops SolveDynamic
+        # False stops SolveDynamic
+        return self.stopped is None and self.left_model is None and self.interrupt is None
 
     # -- time integration
     def advance(self, t0: float, t1: float) -> None:
@@ -160,6 +169,8 @@ class _Model:
         if ti.automaticStepSize:
             ti.initialStepSize = min(self.step, t1 - t0)
         ok = self.exu.SolveDynamic(self.mbs, self.settings, solverType=self.solver_type, updateInitialValues=True)
+        if self.interrupt is not None:
+            return  # deferred_signals raises the interrupt on the way out
         if self.stopped:
             raise BudgetError(self.stopped)
         if self.left_model:
@@ -207,6 +218,32 @@ def _simulation_settings(exu, integrator: str, rtol: float):
     return ss
 
 
+@contextlib.contextmanager
+def deferred_signals(model: _Model):
+    """While Exudyn integrates, SIGINT and SIGTERM only note themselves on ``model`` (its pre-step
+    function then stops SolveDynamic and its load functions return zeros); on the way out the
+    signal is handled as it would have been: KeyboardInterrupt for Ctrl-C, the CLI's exception
+    for SIGTERM."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def note(signum, frame):
+        model.interrupt = model.interrupt or signum
+
+    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    if model.interrupt is not None:
+        handler = previous[model.interrupt]
+        if callable(handler):
+            handler(model.interrupt, None)
+        raise KeyboardInterrupt
+
+
 def _simulate(run: Run):
     scenario = run.scenario
     ref = scenario.reference
@@ -224,10 +261,19 @@ def _simulate(run: Run):
     expansions[0] = expansion_point(init.velocity, init.dcm)
     if model.model.sliding_active:
         model.point_aero.set_expansion(expansions[0, :3], expansions[0, 3])
+    with deferred_signals(model):
+        _march(model, t, side, linear, angular, x, v, omega, dcm, expansions)
+    return x, v, omega, dcm, expansions
+
+
+def _march(model, t, side, linear, angular, x, v, omega, dcm, expansions) -> None:
+    """The pulse-to-pulse integration of :func:`_simulate`, filling its sample arrays."""
     now, pulse = 0.0, 0
-    for i in range(n):
+    for i in range(len(t)):
         if t[i] > now:
             model.advance(now, t[i])
+            if model.interrupt is not None:
+                return
             now = t[i]
         if side[i] > 0:  # post-pulse row: apply the jump first
             model.apply_pulse(now, linear[pulse], angular[pulse])
@@ -237,4 +283,3 @@ def _simulate(run: Run):
             expansions[pulse] = expansion_point(v[i], dcm[i])
             if model.model.sliding_active:
                 model.point_aero.set_expansion(expansions[pulse, :3], expansions[pulse, 3])
-    return x, v, omega, dcm, expansions

@@ -731,3 +731,29 @@ def test_a_hundred_thousand_pulses_stop_within_the_wall_time(tmp_path):
     assert done.returncode == 1 and "spent its wall-time budget (limits.wall_time = 5 s" in done.stderr
     assert time.perf_counter() - started < 60  # load, compile, 5 s of work and the way out
     assert json.loads((tmp_path / "r" / "run.json").read_text())["status"] == "failed"
+
+
+def test_ctrl_c_inside_exudyn_is_an_interrupt_and_resume_finishes_the_suite(tmp_path):
+    """An interrupt raised inside an Exudyn user function used to come back as Exudyn's error (a long
+    trace, exit 1) and, in a suite, as a failed run that the suite carried on past."""
+    slow = ["--set", "reference.exudyn_step=2e-6"]  # a run of about 15 s: the signal surely comes during it
+    run = subprocess.Popen([STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "exudyn", "--out",
+                            str(tmp_path / "r"), *slow], stderr=subprocess.PIPE, text=True)  # fmt: skip
+    time.sleep(2.5)
+    run.send_signal(signal.SIGINT)
+    err = run.communicate(timeout=60)[1]
+    assert run.returncode == 130 and "interrupted" in err and "Traceback" not in err and "Error" not in err
+    assert not (tmp_path / "r" / "run.json").exists()
+    args = [STATETIME, "suite", str(SCENARIOS / "ballistic-pulses.toml"), str(SCENARIOS / "type200-3s.toml"),
+            "--solvers", "scipy", "exudyn", "--allow-incomplete", "--out", str(tmp_path / "s")]  # fmt: skip
+    suite = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    for _ in range(600):  # until the ballistic runs are done and type200-3s is being solved
+        if (tmp_path / "s" / "ballistic-pulses" / "exudyn" / "run.json").exists():
+            break
+        time.sleep(0.02)
+    time.sleep(2.0)
+    suite.send_signal(signal.SIGINT)
+    out, err = suite.communicate(timeout=120)
+    assert suite.returncode == 130 and "Traceback" not in err, err[-2000:]
+    finished = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=300)
+    assert finished.returncode == 0 and "resume: kept" in finished.stderr, finished.stderr[-2000:]
