@@ -13,6 +13,7 @@ import socket
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -757,3 +758,30 @@ def test_ctrl_c_inside_exudyn_is_an_interrupt_and_resume_finishes_the_suite(tmp_
     assert suite.returncode == 130 and "Traceback" not in err, err[-2000:]
     finished = subprocess.run([*args, "--resume"], capture_output=True, text=True, timeout=300)
     assert finished.returncode == 0 and "resume: kept" in finished.stderr, finished.stderr[-2000:]
+
+
+@pytest.mark.parametrize("case", ["1e-6 s flight", "pulses 1e-7 s from the ends", "12,000 elements per interval"])
+def test_a_residual_stalled_at_its_round_off_floor_is_converged_and_said(case):
+    """Very short elements put the scaled residual's round-off floor above newton_tol = 1e-10 (it
+    grows as 1/h): Newton used to spend 25 iterations there and advise more elements, which only
+    raises the floor. Now the stalled stage is accepted at the floor, run.json says so, and the
+    result matches SciPy."""
+    doc = scenario_from_dict(tomllib.loads(MINIMAL)).to_document()
+    doc["statetime"]["elements_per_interval"] = 6
+    if case == "1e-6 s flight":
+        doc["duration"] = 1e-6
+        del doc["pulses"]
+    elif case == "pulses 1e-7 s from the ends":
+        doc["duration"] = 0.3
+        doc["pulses"] = {"times": [1e-7, 0.15, 0.3 - 1e-7], "linear_impulse": [0.03, 0.0015, 0.0]}
+    else:
+        doc["duration"] = 0.3
+        doc["pulses"] = {"start": 0.02, "rate": 25.0, "linear_impulse": [0.03, 0.0015, 0.0]}  # 96,000 elements
+        doc["statetime"]["elements_per_interval"] = 12_000
+    sc = scenario_from_dict(doc)
+    traj = get_solver("statetime").solve(sc, throw=True)
+    assert traj.info["residual_floor"] > sc.statetime.newton_tol / 4  # the floor is what stopped it
+    assert any(stage["at_floor"] for stage in traj.info["stages"])
+    assert any("round-off floor" in w for w in traj.info["warnings"])
+    ref = get_solver("scipy").solve(sc, throw=True)
+    assert np.abs(traj.x - ref.x).max() < 1e-9 and np.abs(traj.v - ref.v).max() < 1e-7

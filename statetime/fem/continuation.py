@@ -14,13 +14,16 @@ from statetime.fem.newton import StageRecord
 ADAPT_AFTER = 4
 MAX_HALVINGS = 4  # per continuation step: the scale step shrinks at most 16-fold
 MAX_STAGES = 24  # continuation stages in all, halvings included: past it, continuation has stalled
+STALL_FLOOR_FACTOR = 100.0  # a failed stage within this factor of the round-off floor stalled on round-off
 
 
-def continuation(st, u: NDArray, run_stage, info: dict) -> tuple[NDArray, list[StageRecord]]:
+def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None) -> tuple[NDArray, list[StageRecord]]:
     """The continuation over the aerodynamic scale from ``u`` (see :func:`solve_nodal`):
     ``run_stage(u, scale, record, polish, adapt_after) -> trial`` runs Newton at one scale
-    (on the whole flight, or on this rank's time slab). Returns the solution and the stage
-    records; ``info`` receives the stages as they end and ``continuation_used``."""
+    (on the whole flight, or on this rank's time slab) to ``tol`` (default newton_tol; the
+    messages name it). Returns the solution and the stage records; ``info`` receives the
+    stages as they end and ``continuation_used``."""
+    tol = st.newton_tol if tol is None else tol
     records: list[StageRecord] = []
     targets = [float(c) for c in st.continuation]
     done, halvings = None, 0  # the last converged scale
@@ -47,10 +50,15 @@ def continuation(st, u: NDArray, run_stage, info: dict) -> tuple[NDArray, list[S
             halvings += 1
             targets.insert(0, 0.5 * (done + scale))  # halve the step; restart from the converged stage
             continue
+        floor = info.get("residual_floor")
+        if floor is not None and record.residuals[-1] <= STALL_FLOOR_FACTOR * floor:  # stalled at round-off
+            advice = (f"The residual stalled near its round-off floor ({floor:.2g} for this mesh): fewer, longer "
+                      "elements or a larger newton_tol; more elements would raise the floor.")  # fmt: skip
+        else:
+            advice = "Try more continuation stages, more elements per interval, or a larger max_newton."
         raise ConvergenceError(
             f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
-            f"residual {record.residuals[-1]:.3g} > newton_tol {st.newton_tol:g} after {record.iterations} "
-            "iterations. Try more continuation stages, more elements per interval, or a larger max_newton."
+            f"residual {record.residuals[-1]:.3g} > tolerance {tol:g} after {record.iterations} iterations. " + advice
         )
     info["continuation_used"] = [r.scale for r in records if r.converged]
     return u, records

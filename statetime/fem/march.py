@@ -64,9 +64,17 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         def step(u, rhs, refactor, window=window):
             return linear.step(window, u, rhs, refactor=refactor)
 
-        u = newton_solve(window.residual, step, window.get(), row_scale=window.row_scale,
+        start = window.get()
+
+        def floor(window=window, start=start):  # asked for only if the window's Newton stagnates
+            now = window.get()
+            estimate = window.roundoff_floor(start)
+            window.set(now)
+            return estimate
+
+        u = newton_solve(window.residual, step, start, row_scale=window.row_scale,
                          col_scale=window.col_scale, tol=tol, max_iter=max_iter, record=record,
-                         reuse=True, polish=True, spend=spend)  # fmt: skip
+                         reuse=True, polish=True, spend=spend, floor=floor)  # fmt: skip
         linear.release()
         window.set(u)
         iterations.append(record.iterations)

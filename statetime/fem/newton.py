@@ -31,6 +31,12 @@ ADAPT_RATIO = 0.1  # adaptive continuation: a stage contracting by less than thi
 # A stage whose residual grows past this multiple of its first one (or turns non-finite) has
 # diverged: with adaptive continuation it is abandoned at once for a shorter step.
 DIVERGED_RATIO = 1e3
+# A stage within FLOOR_ACCEPT x the estimated round-off floor whose residual fell by less than
+# 1 / STALL_RATIO over two iterations has reached the floor (measured: a 96,000-element 0.3 s
+# flight stalled at 2.7e-10 .. 3.2e-10 with the floor estimated at 4.8e-10; the 15 s flight, floor
+# estimate 2.9e-10, reaches 1e-10 and never stalls)
+FLOOR_ACCEPT = 4.0
+STALL_RATIO = 0.5
 
 
 @dataclass
@@ -42,6 +48,7 @@ class StageRecord:
     converged: bool = False
     polished: bool = False  # one step taken after the residual test
     abandoned: bool = False  # given up for a smaller continuation step (adaptive continuation)
+    at_floor: bool = False  # stopped on the residual's round-off floor, above tol (see newton_solve)
     wall_s: float = 0.0  # the stage's wall time, and the parts of it in residuals and linear steps
     residual_s: float = 0.0
     step_s: float = 0.0
@@ -49,15 +56,16 @@ class StageRecord:
     def as_dict(self) -> dict:
         return {"aero_scale": self.scale, "iterations": self.iterations, "residuals": self.residuals,
                 "steps": self.steps, "converged": self.converged, "polished": self.polished,
-                "abandoned": self.abandoned, "wall_s": self.wall_s, "residual_s": self.residual_s,
+                "abandoned": self.abandoned, "at_floor": self.at_floor, "wall_s": self.wall_s,
+                "residual_s": self.residual_s,
                 "step_s": self.step_s}  # fmt: skip
 
 
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False, adapt_after: int | None = None,
-                 threads: int | None = None, budget=None) -> NDArray:  # fmt: skip
+                 threads: int | None = None, budget=None, floor=None) -> NDArray:  # fmt: skip
     """Newton on the whole flight at one continuation stage from ``u``; return the last
-    iterate (see :func:`newton_solve` for the options).
+    iterate (see :func:`newton_solve` for the options, ``floor`` among them).
 
     ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) from the discrete
     system itself (so the Jacobian's storage is its business) and solves. ``budget``
@@ -80,14 +88,14 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
     try:
         return newton_solve(system.residual, step, u, row_scale=system.row_scale, col_scale=system.col_scale, tol=tol,
                             max_iter=max_iter, record=record, reuse=reuse, polish=polish,
-                            adapt_after=adapt_after, spend=spend)  # fmt: skip
+                            adapt_after=adapt_after, spend=spend, floor=floor)  # fmt: skip
     finally:
         linear.release()
 
 
 def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: NDArray, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False,
-                 adapt_after: int | None = None, spend=None, reduce=None) -> NDArray:  # fmt: skip
+                 adapt_after: int | None = None, spend=None, reduce=None, floor=None) -> NDArray:  # fmt: skip
     """Newton-Raphson with backtracking on the scaled residual; returns the last iterate.
 
     ``residual(u) -> r`` and ``step(u, r, refactor) -> x`` with J(u) x = r. ``record``
@@ -100,7 +108,11 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     solve stops unconverged. ``reduce(local max) -> global max`` makes the norms global when
     ``u`` is one time slab of a distributed solve, so that every rank decides alike.
     ``spend()``, if given, is called after every iteration (the work budget: it raises to
-    stop).
+    stop). ``floor()``: the scaled residual's round-off floor (``DiscreteSystem.roundoff_floor``,
+    asked for only once the residual stagnates above ``tol``): a residual within FLOOR_ACCEPT x
+    the floor that has stopped falling is as small as double precision allows for this mesh; the
+    stage then counts as converged (``record.at_floor``) instead of spending its iterations on
+    round-off.
     """
 
     def largest(x):
@@ -120,7 +132,16 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     refactor = True
     polish_steps = 0
 
+    def stalled_at_floor() -> bool:
+        r = record.residuals
+        if floor is None or len(r) < 3 or r[-1] < STALL_RATIO * r[-3]:
+            return False
+        return res <= FLOOR_ACCEPT * floor()
+
     def wanted():
+        if res > tol and stalled_at_floor():
+            record.at_floor = True
+            return False
         if res > tol:
             slow = len(record.residuals) > 1 and record.residuals[-1] > ADAPT_RATIO * record.residuals[-2]
             if adapt_after is not None and record.iterations >= adapt_after and slow:
@@ -166,7 +187,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         if not (np.isfinite(res) and res <= DIVERGED_RATIO * record.residuals[0]):
             record.abandoned = adapt_after is not None  # diverged: a shorter continuation step may not
             break
-    record.converged = bool(res <= tol)
+    record.converged = bool(res <= tol or record.at_floor)
     record.wall_s += time.perf_counter() - start
     return u
 

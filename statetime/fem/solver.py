@@ -164,6 +164,14 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     linear = make_linear_solver(st)
     started = time.perf_counter()
     u = initial_guess(scenario, problem, budget)
+    estimates: list[float] = []
+
+    def floor() -> float:  # asked for only when Newton stagnates: two residual evaluations, once
+        if not estimates:
+            estimates.append(residual_floor(problem, initial, info))
+        return estimates[0]
+
+    initial = u
     amplitude, seed = guess_noise
     if amplitude:
         u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
@@ -171,12 +179,29 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
 
     def run_stage(u, scale, record, polish, adapt_after):
         return newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
+                            floor=floor,
                             reuse=st.newton == "modified", polish=polish, adapt_after=adapt_after, threads=threads,
                             budget=budget)  # fmt: skip
 
     u, records = continuation(st, u, run_stage, info)
+    if any(r.at_floor for r in records):
+        info.setdefault("warnings", []).append(
+            f"Newton stopped on the scaled residual's round-off floor (about {floor():.2g} for "
+            f"{problem.mesh.n_elements} elements of h >= {float(np.min(problem.mesh.lengths)):.3g} s) above "
+            f"newton_tol = {st.newton_tol:g}; fewer, longer elements lower the floor"
+        )
     nodal = assembly.nodal_values(problem, u)
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
+
+
+def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:
+    """The scaled residual's round-off floor at the initial guess (recorded in run.json as
+    ``residual_floor``): Newton accepts a residual stalled within a few times it (newton_solve)."""
+    from statetime.fem.system import DiscreteSystem
+
+    system = DiscreteSystem(problem, problem.aero(0.0), assembly.nodal_values(problem, u))
+    info["residual_floor"] = floor = system.roundoff_floor(u)
+    return floor
 
 
 def recovery_jumps(solution: StateTimeSolution) -> tuple[float, float]:

@@ -135,3 +135,15 @@ class DiscreteSystem:
             raise ValueError("an assembled Jacobian is built for the whole flight only")
         problem, model, nodal = self.problem, self.model, self.nodal
         return assembly.evaluate_model(problem, model, nodal, workspace=workspace, threads=self.threads)[1]
+
+    def roundoff_floor(self, u: NDArray, seed: int = 0) -> float:
+        """The scaled residual's round-off floor near ``u``: how much the residual moves when every
+        unknown moves by one rounding (u (1 +- eps)). Newton cannot get below it; it grows as 1/h
+        (velocities are differences of positions over h) and with |x|, |q| (measured: 4e-13 at
+        h = 1.7e-3 s, 5e-10 at h = 1.7e-6 s on a 0.3 s flight)."""
+        rng = np.random.default_rng(seed)
+        r0 = self.residual(u)
+        jiggled = u * (1.0 + np.finfo(float).eps * rng.choice((-1.0, 1.0), u.shape))
+        floor = float(np.max(np.abs((self.residual(jiggled) - r0) * self.row_scale), initial=0.0))
+        self.set(u)
+        return floor
