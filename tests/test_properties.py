@@ -132,3 +132,61 @@ def test_the_command_line_answers_bad_files_with_one_line(data, tmp_path_factory
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and err.startswith(f"statetime: error: {bad}: "), err
     assert not (folder / "out").exists()
+
+
+# -- file-system conditions: missing, not a regular file, a file in the way, a full disk ------------
+CONDITIONS = ("scenario missing", "scenario is a folder", "scenario is a FIFO", "scenario is a device",
+              "pulse table missing", "pulse table is a FIFO", "out is a file", "out inside a file", "disk full",
+              "out name too long", "none")  # fmt: skip
+
+
+@settings(max_examples=40, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])  # fmt: skip
+@given(condition=st.sampled_from(CONDITIONS), solver=st.sampled_from(["statetime", "scipy"]))
+def test_file_system_conditions_end_in_one_line_never_a_traceback(tmp_path_factory, capsys, monkeypatch,
+                                                                  condition, solver):  # fmt: skip
+    import errno
+    import os
+
+    root = tmp_path_factory.mktemp("fs")
+    scenario = root / "case.toml"
+    text = (SCENARIOS / "ballistic-pulses.toml").read_text()
+    if condition.startswith("pulse table"):
+        text = text.replace("[pulses]", '[pulses]\ntable = "pulses.csv"').replace("start = ", "# start = ")
+        text = "\n".join(line for line in text.splitlines() if not line.startswith(("rate", "count", "linear_imp",
+                                                                                    "angular_imp")))  # fmt: skip
+        if condition.endswith("FIFO"):
+            os.mkfifo(root / "pulses.csv")
+    if condition == "scenario is a folder":
+        scenario.mkdir()
+    elif condition == "scenario is a FIFO":
+        os.mkfifo(scenario)
+    elif condition == "scenario is a device":
+        scenario = Path("/dev/null")
+    elif condition != "scenario missing":
+        scenario.write_text(text)
+    out = root / "out"
+    if condition == "out is a file":
+        out.write_text("in the way")
+    elif condition == "out inside a file":
+        (root / "blocker").write_text("x")
+        out = root / "blocker" / "out"
+    elif condition == "out name too long":
+        out = root / ("o" * 300)
+    elif condition == "disk full":
+
+        def full(path, write):
+            raise OSError(errno.ENOSPC, "No space left on device", str(path))
+
+        monkeypatch.setattr("statetime.trajectory.write_atomic", full)
+    capsys.readouterr()
+    code = main(["run", str(scenario), "--solver", solver, "--out", str(out)])
+    err = capsys.readouterr().err
+    monkeypatch.undo()
+    lines = [line for line in err.strip().splitlines() if not line.startswith("statetime: preparing")]
+    assert "Traceback" not in err
+    if condition == "none":
+        assert code == 0
+        return
+    assert code in (1, 2) and len(lines) == 1, (condition, err)
+    assert lines[0].startswith("statetime: ")

@@ -785,3 +785,16 @@ def test_a_residual_stalled_at_its_round_off_floor_is_converged_and_said(case):
     assert any("round-off floor" in w for w in traj.info["warnings"])
     ref = get_solver("scipy").solve(sc, throw=True)
     assert np.abs(traj.x - ref.x).max() < 1e-9 and np.abs(traj.v - ref.v).max() < 1e-7
+
+
+def test_too_many_ranks_is_the_same_answer_for_parareal_and_the_state_time_solver(tmp_path):
+    mpiexec = Path(sys.executable).parent / "mpiexec"
+    if not mpiexec.exists():
+        pytest.skip("the mpi extra is not installed")
+    path = tmp_path / "two-intervals.toml"
+    path.write_text(MINIMAL.replace("duration = 0.5", "duration = 0.15"))  # one pulse at 0.1 s: two intervals
+    for solver in ("statetime", "parareal"):
+        done = subprocess.run([str(mpiexec), "-n", "3", STATETIME, "run", str(path), "--solver", solver, "--out",
+                               str(tmp_path / solver)], capture_output=True, text=True, timeout=120)  # fmt: skip
+        assert done.returncode == 2, (solver, done.stderr)
+        assert done.stderr.count("3 ranks for 2 pulse intervals") == 1 and "Traceback" not in done.stderr
