@@ -9,7 +9,7 @@ from statetime import load_scenario
 from statetime.solvers import get_solver
 
 scenario = load_scenario("scenarios/scale/type200-15s.toml")
-warm_up(scenario)
+warm_up()
 reference = get_solver("scipy").solve(scenario, rtol=1e-13, throw=True)
 print(f"reference SciPy rtol 1e-13: {reference.info['wall_time_s']:.1f} s", flush=True)
 RUNS = [("statetime", {"strategy": "sweep"}), ("statetime", {"strategy": "newton"})]

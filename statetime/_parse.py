@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import re
@@ -166,3 +167,37 @@ def check_regular_file(path: Path, source: str, key: str, limit: int) -> None:
         raise ScenarioError(source, key, f"{path} is {kind}: give a file")
     if info.st_size > limit:
         raise ScenarioError(source, key, f"{path} has {info.st_size} bytes, more than any sane one ({limit}): not read")
+
+
+def read_number_table(t: Table, name: str, path: Path, columns: tuple[str, ...], max_rows: int,
+                      what: str) -> list[tuple[float, ...]]:  # fmt: skip
+    """The rows of a CSV table of numbers with header ``columns`` (the pulse and the aerodynamic
+    tables): refused before reading if it is not a regular file or too large, and every problem a
+    ScenarioError naming the key ``name`` of table ``t``, the file and the line. Blank lines are
+    skipped; at most ``max_rows`` rows; every entry finite."""
+    check_regular_file(path, t.source, t.key(name), MAX_SCENARIO_BYTES)
+    try:
+        with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
+            rows = list(csv.reader(handle))
+    except OSError as exc:
+        t.fail(name, f"cannot read {what} {path} ({exc.strerror or exc})")
+    except UnicodeDecodeError as exc:
+        t.fail(name, f"{path}: not UTF-8 text (byte {exc.start})")
+    except csv.Error as exc:
+        t.fail(name, f"{path}: not a CSV table ({exc})")
+    if not rows or tuple(c.strip() for c in rows[0]) != columns:
+        t.fail(name, f"{path}: header must be {','.join(columns)}")
+    if len(rows) - 1 > max_rows:
+        t.fail(name, f"{path}: {len(rows) - 1} rows; at most {max_rows}")
+    out = []
+    for line, row in enumerate(rows[1:], start=2):
+        if not row or not any(c.strip() for c in row):
+            continue
+        try:
+            values = tuple(float(c) for c in row)
+        except ValueError:
+            t.fail(name, f"{path} line {line}: not a number")
+        if len(values) != len(columns) or not all(math.isfinite(v) for v in values):
+            t.fail(name, f"{path} line {line}: needs {len(columns)} finite numbers")
+        out.append(values)
+    return out

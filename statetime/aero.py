@@ -34,6 +34,8 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.plugins import entry_points, load
+
 TINY_SPEED = 1e-300  # guards v / |v| at rest (the sliding model's only non-smooth point)
 # F_D = FORCE_MAP @ (L, D, M) and M_D = MOMENT_MAP @ (L, D, M): drag against d1, lift
 # against d2, pitching moment about d3.
@@ -114,6 +116,17 @@ def expansion_at(v0, v1, v2, c, law, k, coef, out):  # pragma: no cover
         out[POINT_QCC + i] = k[i] * speed * speed * d2f
 
 
+@numba.njit(cache=True, nogil=True, inline="always")
+def _to_frame(i, q):  # pragma: no cover
+    """Component i of F_D = FORCE_MAP q and of M_D = MOMENT_MAP q, for q = (L, D, M) or one of its
+    derivatives (3,)."""
+    force, moment = 0.0, 0.0
+    for j in range(3):
+        force += FORCE_MAP[i, j] * q[j]
+        moment += MOMENT_MAP[i, j] * q[j]
+    return force, moment
+
+
 @numba.njit(cache=True, nogil=True)
 def loads_at(v0, v1, v2, c, law, point, k, sliding, derivatives, dq, coef, out):  # pragma: no cover
     """D-frame loads and, with ``derivatives``, their derivatives at one point, into ``out``
@@ -146,31 +159,15 @@ def loads_at(v0, v1, v2, c, law, point, k, sliding, derivatives, dq, coef, out):
                 dq[DQ_DC, i] = k[i] * speed2 * coef[LAW_DF + i]
     for i in range(3):
         out[LOAD_Q + i] = dq[DQ_Q, i]
-        force, moment = 0.0, 0.0
-        for j in range(3):
-            force += FORCE_MAP[i, j] * dq[DQ_Q, j]
-            moment += MOMENT_MAP[i, j] * dq[DQ_Q, j]
-        out[LOAD_F + i], out[LOAD_M + i] = force, moment
+        out[LOAD_F + i], out[LOAD_M + i] = _to_frame(i, dq[DQ_Q])
         if not derivatives:
             continue
-        df_dc, dm_dc = 0.0, 0.0
-        for j in range(3):
-            df_dc += FORCE_MAP[i, j] * dq[DQ_DC, j]
-            dm_dc += MOMENT_MAP[i, j] * dq[DQ_DC, j]
-        out[LOAD_DF_DC + i], out[LOAD_DM_DC + i] = df_dc, dm_dc
+        out[LOAD_DF_DC + i], out[LOAD_DM_DC + i] = _to_frame(i, dq[DQ_DC])
         for col in range(3):
-            df_dv, dm_dv = 0.0, 0.0
-            for j in range(3):
-                df_dv += FORCE_MAP[i, j] * dq[DQ_DV + j, col]
-                dm_dv += MOMENT_MAP[i, j] * dq[DQ_DV + j, col]
-            out[LOAD_DF_DV + 3 * i + col], out[LOAD_DM_DV + 3 * i + col] = df_dv, dm_dv
+            out[LOAD_DF_DV + 3 * i + col], out[LOAD_DM_DV + 3 * i + col] = _to_frame(i, dq[DQ_DV : DQ_DV + 3, col])
         if sliding:
             for s in range(2):
-                df_ext, dm_ext = 0.0, 0.0
-                for j in range(3):
-                    df_ext += FORCE_MAP[i, j] * dq[DQ_DVH + s, j]
-                    dm_ext += MOMENT_MAP[i, j] * dq[DQ_DVH + s, j]
-                out[LOAD_DF_DEXT + 2 * i + s], out[LOAD_DM_DEXT + 2 * i + s] = df_ext, dm_ext
+                out[LOAD_DF_DEXT + 2 * i + s], out[LOAD_DM_DEXT + 2 * i + s] = _to_frame(i, dq[DQ_DVH + s])
 
 
 @numba.njit(cache=True)
@@ -452,20 +449,8 @@ MODELS: dict[str, Callable] = {"none": no_law, "paper": paper_law, "table": tabl
 PLUGIN_GROUP = "statetime.aero_models"
 
 
-def _load_plugins() -> None:
-    from importlib import import_module, metadata
-
-    for entry in metadata.entry_points(group=PLUGIN_GROUP):
-        if entry.name not in MODELS:  # plugins add laws, they do not replace the built-in ones
-
-            def builder(aero, entry=entry):
-                module, _, attribute = entry.value.partition(":")
-                return getattr(import_module(module), attribute)(aero)
-
-            MODELS[entry.name] = builder
-
-
-_load_plugins()
+for _name, _target in entry_points(PLUGIN_GROUP, MODELS).items():
+    MODELS[_name] = lambda aero, target=_target: load(target)(aero)  # imported when a scenario flies it
 
 
 def model_for(scenario) -> AeroModel:

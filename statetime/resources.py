@@ -63,21 +63,25 @@ def available_memory(root: Path = Path("/"), environ: dict | None = None) -> flo
     in MB), so that a job is refused before the scheduler kills it. ``root`` and ``environ`` are
     for tests."""
     environ = os.environ if environ is None else environ
-    limits = [_meminfo(root)] + _cgroup_room(root)
+    available = _proc_bytes(root / "proc/meminfo", "MemAvailable:")
+    if available is None:
+        available = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    limits = [available] + _cgroup_room(root)
     slurm = _slurm_limit(environ)
-    if slurm is not None:
-        limits.append(slurm - peak_resident(root))
+    if slurm is not None:  # the job's limit counts what this process already holds (VmRSS)
+        limits.append(slurm - (_proc_bytes(root / "proc/self/status", "VmRSS:") or 0.0))
     return max(min(limits), 0.0)
 
 
-def _meminfo(root: Path) -> float:
+def _proc_bytes(path: Path, key: str) -> float | None:
+    """The ``key: N kB`` entry of a /proc file in bytes, or None where there is none."""
     try:
-        for line in (root / "proc/meminfo").read_text().splitlines():
-            if line.startswith("MemAvailable:"):
+        for line in path.read_text().splitlines():
+            if line.startswith(key):
                 return float(line.split()[1]) * 1024
-    except OSError:
+    except (OSError, ValueError, IndexError):
         pass
-    return float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    return None
 
 
 def _read_number(path: Path) -> float | None:
@@ -126,17 +130,6 @@ def _slurm_limit(environ) -> float | None:
     except ValueError:
         return None
     return None
-
-
-def peak_resident(root: Path = Path("/")) -> float:
-    """This process's resident memory now, bytes (VmRSS; 0 where unknown)."""
-    try:
-        for line in (root / "proc/self/status").read_text().splitlines():
-            if line.startswith("VmRSS:"):
-                return float(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return 0.0
 
 
 def check(scenario, solver: str, demands: list[Demand], memory: float | None = None) -> None:

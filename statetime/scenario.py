@@ -7,7 +7,6 @@ here; solvers receive typed objects, never dictionaries. Any problem raises
 
 from __future__ import annotations
 
-import csv
 import importlib.resources
 import math
 import re
@@ -17,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import statetime.scenario_model as scenario_model
-from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file
+from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file, read_number_table
 from statetime.aero import MIN_TABLE_ROWS
 from statetime.errors import ScenarioError
 from statetime.frames import dcm_from_tilt
@@ -56,7 +55,6 @@ MAX_NEWTON = 1000
 MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero
 MAX_STEPS = 10**12
 MAX_TABLE_ROWS = 100_000  # aerodynamic table rows: far more than any measured C11 law has
-MAX_TABLE_BYTES = 16 * 2**20  # an aerodynamic table file larger than this is not one
 TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynamic table CSV
 # The largest characteristic magnitude (speed, rate, force, ...) that a scenario may imply: its
 # square and its products with the others stay far from overflow (1e308).
@@ -207,16 +205,7 @@ def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, fl
     least MIN_TABLE_ROWS rows."""
     value = t.raw("table", required=True)
     if isinstance(value, str):
-        path = base_dir / value
-        check_regular_file(path, t.source, t.key("table"), MAX_TABLE_BYTES)
-        try:
-            rows = _read_aero_table(path)
-        except OSError as exc:
-            t.fail("table", f"cannot read aerodynamic table {path} ({exc.strerror or exc})")
-        except UnicodeDecodeError as exc:
-            t.fail("table", f"{path}: not UTF-8 text (byte {exc.start})")
-        except (ValueError, csv.Error) as exc:
-            t.fail("table", f"{path}: {exc}")
+        rows = read_number_table(t, "table", base_dir / value, TABLE_COLUMNS, MAX_TABLE_ROWS, "aerodynamic table")
     elif isinstance(value, list):
         if len(value) > MAX_TABLE_ROWS:
             t.fail("table", f"{len(value)} rows; at most {MAX_TABLE_ROWS}")
@@ -235,31 +224,6 @@ def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, fl
     if c[0] < -1.0 or c[-1] > 1.0:
         t.fail("table", f"C11 is a cosine: the rows must lie in [-1, 1], got [{c[0]:g}, {c[-1]:g}]")
     return tuple(tuple(float(v) for v in row) for row in rows)
-
-
-def _read_aero_table(path: Path) -> list[tuple[float, ...]]:
-    """Rows of an aerodynamic table CSV; ValueError naming the line of a malformed row."""
-    if path.is_file() and path.stat().st_size > MAX_TABLE_BYTES:
-        raise ValueError(f"larger than {MAX_TABLE_BYTES} bytes: not an aerodynamic table")
-    with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
-        reader = csv.reader(handle)
-        header = next(reader, None)
-        if header is None or tuple(h.strip() for h in header) != TABLE_COLUMNS:
-            raise ValueError(f"header must be {','.join(TABLE_COLUMNS)}")
-        rows = []
-        for line, row in enumerate(reader, start=2):
-            if not row or not any(cell.strip() for cell in row):
-                continue
-            try:
-                values = tuple(float(cell) for cell in row)
-            except ValueError:
-                raise ValueError(f"line {line}: not a number") from None
-            if len(values) != len(TABLE_COLUMNS):
-                raise ValueError(f"line {line}: needs {len(TABLE_COLUMNS)} numbers")
-            rows.append(values)
-            if len(rows) > MAX_TABLE_ROWS:
-                raise ValueError(f"more than {MAX_TABLE_ROWS} rows")
-    return rows
 
 
 def _initial(t: Table) -> Initial:

@@ -3,12 +3,11 @@ CSV table (contract.md). The jumps a pulse causes are in :mod:`statetime.pulses`
 
 from __future__ import annotations
 
-import csv
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from statetime._parse import MAX_SCENARIO_BYTES, check_regular_file
+from statetime._parse import read_number_table
 from statetime.errors import ScenarioError
 from statetime.scenario_model import Pulses
 
@@ -109,35 +108,7 @@ def _per_pulse(t: Table, name: str, count: int) -> list[list[float]]:
 
 
 def _read_table(t: Table, base_dir: Path) -> tuple[list[float], list[list[float]], list[list[float]]]:
-    name = t.string("table")
-    path = base_dir / name
-    check_regular_file(path, t.source, t.key("table"), MAX_SCENARIO_BYTES)
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
-            rows = list(csv.reader(handle))
-    except OSError as exc:
-        t.fail("table", f"cannot read pulse table {path} ({exc.strerror})")
-    except UnicodeDecodeError as exc:
-        t.fail("table", f"{path}: not UTF-8 text (byte {exc.start})")
-    except csv.Error as exc:
-        t.fail("table", f"{path}: not a CSV table ({exc})")
-    if not rows or tuple(c.strip() for c in rows[0]) != TABLE_COLUMNS:
-        t.fail("table", f"{path}: header must be {','.join(TABLE_COLUMNS)}")
-    times, linear, angular = [], [], []
-    if len(rows) - 1 > MAX_PULSES:
-        t.fail("table", f"{path}: {len(rows) - 1} rows; at most {MAX_PULSES} pulses")
-    for line, row in enumerate(rows[1:], start=2):
-        if not row or not any(c.strip() for c in row):
-            continue
-        try:
-            values = [float(c) for c in row]
-        except ValueError:
-            t.fail("table", f"{path} line {line}: not a number")
-        if len(values) != 7 or not all(math.isfinite(v) for v in values):
-            t.fail("table", f"{path} line {line}: needs 7 finite numbers")
-        times.append(values[0])
-        linear.append(values[1:4])
-        angular.append(values[4:7])
-    if not times:
-        t.fail("table", f"{path}: no pulses")
-    return times, linear, angular
+    rows = read_number_table(t, "table", base_dir / t.string("table"), TABLE_COLUMNS, MAX_PULSES, "pulse table")
+    if not rows:
+        t.fail("table", f"{base_dir / t.string('table')}: no pulses")
+    return [r[0] for r in rows], [list(r[1:4]) for r in rows], [list(r[4:7]) for r in rows]

@@ -37,7 +37,6 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
 
 from __future__ import annotations
 
-import importlib
 import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -48,6 +47,7 @@ import statetime.resources as resources
 from statetime.budget import Budget
 from statetime.checks import assess
 from statetime.errors import ConvergenceError, ResultError, SolverError, did_you_mean
+from statetime.plugins import entry_points, load
 from statetime.postprocess import trajectory_from_states
 from statetime.runinfo import measured
 from statetime.sampling import sample_grid
@@ -66,23 +66,7 @@ BUILTIN: dict[str, str] = {
 PLUGIN_GROUP = "statetime.solvers"
 
 
-def plugins(group: str, builtin) -> dict[str, str]:
-    """The entry points of installed distributions in ``group``: name -> "module:attribute"; a name
-    that a built-in already has is skipped with a warning (plugins add, they do not replace)."""
-    import warnings
-    from importlib import metadata
-
-    found = {}
-    for entry in metadata.entry_points(group=group):
-        if entry.name in builtin:
-            warnings.warn(f"{group}: the plugin {entry.value!r} is named {entry.name!r} like a built-in; skipped",
-                          stacklevel=2)  # fmt: skip
-            continue
-        found[entry.name] = entry.value
-    return found
-
-
-REGISTRY: dict[str, str] = {**BUILTIN, **plugins(PLUGIN_GROUP, BUILTIN)}
+REGISTRY: dict[str, str] = {**BUILTIN, **entry_points(PLUGIN_GROUP, BUILTIN)}
 
 
 WARMED: set[type] = set()  # the solver classes whose compiled parts this process has prepared
@@ -256,11 +240,11 @@ def solver_names() -> tuple[str, ...]:
 def solver_class(name: str) -> type[Solver]:
     """The class registered as ``name`` (its module is imported on first use)."""
     try:
-        module, cls = REGISTRY[name].split(":")
+        target = REGISTRY[name]
     except KeyError:
         hint = did_you_mean(name, REGISTRY)
         raise KeyError(f"no solver named {name!r}{hint}; known: {', '.join(REGISTRY)}") from None
-    return getattr(importlib.import_module(module), cls)
+    return load(target)
 
 
 def get_solver(name: str) -> Solver:

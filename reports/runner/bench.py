@@ -47,7 +47,7 @@ def bench_cases(solver: str, elements, threads) -> list[dict]:
     return [{"elements_per_interval": e, "threads": c} for e in levels for c in counts]
 
 
-def warm_up(scenario=None) -> None:
+def warm_up() -> None:
     """Prepare every solver's compiled parts (:meth:`Solver.prepare`), so that no timed run pays
     for compiling or loading them."""
     for name in solver_names():
@@ -63,7 +63,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     if study != "table" or out:  # a bad --out is bad input before any solving
         out = prepare_folder(Path(out or Path("out") / "bench" / scenario.name))
-    warm_up(scenario)
+    warm_up()
     if study == "table":
         return _table(scenario, elements, solvers, threads, out)
     from statetime.reports.compare.bench_report import (

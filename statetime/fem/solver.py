@@ -8,6 +8,7 @@ with the exact Jacobian.
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -164,14 +165,8 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     linear = make_linear_solver(st)
     started = time.perf_counter()
     u = initial_guess(scenario, problem, budget)
-    estimates: list[float] = []
-
-    def floor() -> float:  # asked for only when Newton stagnates: two residual evaluations, once
-        if not estimates:
-            estimates.append(residual_floor(problem, initial, info))
-        return estimates[0]
-
     initial = u
+    floor = functools.cache(lambda: residual_floor(problem, initial, info))  # asked for only if Newton stagnates
     amplitude, seed = guess_noise
     if amplitude:
         u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
