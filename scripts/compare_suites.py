@@ -33,7 +33,7 @@ def compare(before: Path, after: Path) -> tuple[float, float]:
         vector = {
             c: [d for d in columns if d[0] == c[0] and d[1:].isdigit()] if c[1:].isdigit() else [c] for c in columns
         }
-        rel = {c: float(np.max(np.abs(a[c] - b[c])) / max(np.max(np.abs(a[vector(c)].to_numpy())), 1e-300))
+        rel = {c: float(np.max(np.abs(a[c] - b[c])) / max(np.max(np.abs(a[vector[c]].to_numpy())), 1e-300))
                for c in columns}  # fmt: skip
         states = {c: v for c, v in rel.items() if c[0] in "xvwC" and c[1:].isdigit()}
         s, c = max(states, key=states.get), max(rel, key=rel.get)
