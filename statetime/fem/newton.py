@@ -23,8 +23,11 @@ MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residu
 # already this small (scaled) is round-off itself, and the extra step is skipped.
 POLISH_SKIP = 1e-14
 # With modified Newton (``reuse``) the polish is up to this many steps on the kept factorisation
-# instead of one full Newton step: each contracts by the chord rate (about 1e-3 on the march's
-# windows), two reach round-off for the price of two sweeps, not a new Jacobian.
+# instead of one full Newton step: each contracts by the chord rate (1e-3 .. 1e-6 on the march's
+# windows), two reach round-off for the price of two sweeps, not a new Jacobian. A further polish
+# step is skipped when the contraction of the last two steps predicts a correction below
+# POLISH_SKIP (the rate test of SciPy's implicit Runge-Kutta Newton): on the march's windows the
+# first polish step is about 1e-12 after a contraction near 1e-6, so the second would be 1e-18.
 CHORD_POLISH_STEPS = 2
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
 ADAPT_RATIO = 0.1  # adaptive continuation: a stage contracting by less than this per step is too far
@@ -149,6 +152,10 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
                 return False
             return record.iterations < max_iter
         last = record.steps[-1] if record.steps else np.inf
+        if polish_steps and len(record.steps) >= 2:
+            rate = last / record.steps[-2] if record.steps[-2] > 0 else 0.0
+            if rate < 1.0 and rate * last <= POLISH_SKIP:  # the next correction would be round-off
+                return False
         return polish and polish_steps < (CHORD_POLISH_STEPS if reuse else 1) and last > POLISH_SKIP
 
     while wanted():
