@@ -11,8 +11,9 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
    ``gate_reference`` (the gates compare against it: exactly one solver), ``gated`` (its
    result is what the gates judge: exactly one solver), ``options`` (each keyword option
    and the scenario setting it overrides, ``"section.key"``, or None for a run option that
-   is not part of the scenario, like assembly threads), ``trace_memory`` (record the
-   traced heap peak: costs time, so only where memory is a result).
+   is not part of the scenario, like assembly threads), ``traces_memory`` (its solve can
+   record the traced heap peak when asked, ``solve(..., trace_memory=True)``: tracing every
+   allocation slows a solve by up to 1.5x, so no timed run traces).
 3. :meth:`Solver._solve` solves the model of ``docs/formulation.md`` for
    ``run.scenario``, applies the pulse jumps, and returns :class:`States` at the run's
    sample rows (both one-sided limits at a pulse). It records solver facts (iterations,
@@ -112,7 +113,7 @@ class Solver:
     options: ClassVar[dict[str, str | None]] = {}
     # the options that are not scenario settings: name -> (type, default, unit, meaning)
     run_options: ClassVar[dict[str, tuple[str, Any, str, str]]] = {}
-    trace_memory: ClassVar[bool] = False
+    traces_memory: ClassVar[bool] = False
     distributed: ClassVar[bool] = False  # runs on every rank of an MPI launch (mpiexec -n P)
 
     # -- to implement
@@ -167,18 +168,21 @@ class Solver:
         self.warm_up()
         return time.perf_counter() - started
 
-    def solve(self, scenario, *, throw: bool = False, progress=None, **options) -> Trajectory:
+    def solve(self, scenario, *, throw: bool = False, progress=None, trace_memory: bool = False,
+              **options) -> Trajectory:  # fmt: skip
         """Solve ``scenario``; keyword options override its settings (see ``options``).
 
         Returns a converged Trajectory on the scenario's sample grid, or a failed one with
         the reason (``throw=True``: raise :class:`ConvergenceError` / :class:`SolverError`).
         ``progress``: a text stream for a periodic progress line (long runs).
+        ``trace_memory``: also record the traced heap peak (``peak_memory_mb``) where the
+        solver ``traces_memory``; its ``wall_time_s`` then includes the tracing's cost.
         """
         run = self.resolve(scenario, options, progress)
         info: dict = {"settings": {**self.settings(run), **run.options}, "compile_s": self.prepare(progress)}
         run.budget.restart()  # the budget and the progress lines count the solve, not the compilation
         try:
-            with measured(info, trace_memory=self.trace_memory):
+            with measured(info, trace_memory=trace_memory and self.traces_memory):
                 states = self._solve(run, info)
         except (ConvergenceError, SolverError) as exc:
             if throw:
@@ -192,7 +196,8 @@ class Solver:
         )  # fmt: skip
         verdict = assess(run.scenario, trajectory, mesh=info.get("mesh"))
         if verdict.warnings:
-            trajectory.info["warnings"] = list(verdict.warnings)  # the trajectory holds its own copy of info
+            # the trajectory holds its own copy of info; the solver's own warnings stay
+            trajectory.info["warnings"] = [*trajectory.info.get("warnings", []), *verdict.warnings]
         if verdict.status is None:
             return trajectory
         if throw:

@@ -13,7 +13,7 @@ from statetime.reports.compare.render import write_page
 
 from statetime.solvers import gate_pair, solver_class
 
-COST_COLUMNS = ("solver", "status", "wall time [s]", "peak memory [MiB]", "unknowns", "Newton iterations per stage",
+COST_COLUMNS = ("solver", "status", "wall time [s]", "process peak [MiB]", "unknowns", "Newton iterations per stage",
                 "final residual", "settings / message")  # fmt: skip
 
 
@@ -75,7 +75,7 @@ def _costs(s: ScenarioSummary) -> list:
     for solver, r in s.runs.items():
         info = r.info
         settings = r.message if not r.ok else ", ".join(f"{k}={fmt(v)}" for k, v in info.get("settings", {}).items())
-        rows.append([solver, r.status, info.get("wall_time_s", np.nan), info.get("peak_memory_mb", np.nan),
+        rows.append([solver, r.status, info.get("wall_time_s", np.nan), info.get("peak_rss_mb", np.nan),
                      info.get("unknowns", "-"), info.get("newton_iterations", "-"),
                      info.get("final_residual", np.nan), settings])  # fmt: skip
     classes = ["pass" if r.ok else "fail" for r in s.runs.values()]
