@@ -262,6 +262,12 @@ def _statetime(t: Table) -> StatetimeSettings:
         t.fail("continuation", "must start at 0.0 and end at 1.0")
     if any(b <= a for a, b in zip(continuation, continuation[1:], strict=False)):
         t.fail("continuation", "must be strictly increasing")
+    sequence = tuple(t.number_list("mesh_sequence", default=list(d.mesh_sequence)))
+    if any(m != int(m) or m < 1 for m in sequence):
+        t.fail("mesh_sequence", "must list whole numbers of elements per interval, each >= 1")
+    sequence = tuple(int(m) for m in sequence)
+    if any(b <= a for a, b in zip(sequence, sequence[1:], strict=False)):
+        t.fail("mesh_sequence", "must be strictly increasing (coarsest first)")
     settings = StatetimeSettings(
         order=order,
         elements_per_interval=t.integer(
@@ -278,7 +284,12 @@ def _statetime(t: Table) -> StatetimeSettings:
         gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
         strategy=t.choice("strategy", STRATEGIES, default=d.strategy),
+        mesh_sequence=sequence,
     )
+    if sequence and settings.strategy != "newton":
+        t.fail("mesh_sequence", "sequences the whole-flight Newton: it needs strategy = 'newton'")
+    if sequence and sequence[-1] >= settings.elements_per_interval:
+        t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
     minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")

@@ -150,6 +150,12 @@ class StatetimeSettings:
     gmres_tol: float = key(1e-8, "-", "relative tolerance of linear_solver = 'gmres'")
     newton: str = key("full", "-", "'modified': keep the factorisation while the residual contracts fast")
     strategy: str = key("newton", "-", "'newton': the whole flight at once; 'sweep': the same equations marched")
+    mesh_sequence: tuple[int, ...] = key(
+        (),
+        "-",
+        "coarser elements_per_interval solved first (coarsest first, the "
+        "continuation on it), each the next mesh's initial guess; strategy 'newton'",
+    )
 
 
 @dataclass(frozen=True)

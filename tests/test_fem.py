@@ -274,3 +274,47 @@ def test_sweep_gives_the_whole_flight_solution(name):
     for field in ("x", "v", "omega", "dcm"):
         a, b = getattr(newton, field), getattr(sweep, field)
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max() + 1e-12, field  # measured 2e-15 .. 1e-13
+
+
+@pytest.mark.parametrize(("coarse_order", "fine_order"), [(1, 3), (2, 2), (3, 2), (3, 3)])
+def test_prolongation_reproduces_the_coarse_polynomials(coarse_order, fine_order):
+    """The prolonged guess is the coarse interpolant itself: a field of degree <= k on every coarse
+    element comes out exact at the fine nodes, whatever the fine order and element count."""
+    from statetime.fem.sequencing import prolong
+
+    sc = scenario("ballistic-pulses")
+    coarse = TemporalMesh.from_scenario(sc.with_statetime(order=coarse_order, elements_per_interval=2))
+    fine = TemporalMesh.from_scenario(sc.with_statetime(order=fine_order, elements_per_interval=7))
+    powers = np.arange(15) % (coarse_order + 1)  # each of the 15 components a power t^p, p <= k
+    field = coarse.node_times[:, None] ** powers[None, :]
+    assert np.allclose(prolong(coarse, field, fine), fine.node_times[:, None] ** powers[None, :], rtol=0, atol=1e-13)
+
+
+def test_mesh_sequencing_finds_the_same_solution_in_one_fine_stage():
+    """Coarser meshes first (the continuation on the coarsest): the fine mesh then needs one stage at
+    full aerodynamics, and the discrete solution is the one the continuation finds."""
+    sc = scenario("type200-3s").with_statetime(order=3, elements_per_interval=48)
+    plain = solve(sc, throw=True)
+    sequenced = solve(sc.with_statetime(mesh_sequence=[4, 16]), throw=True)
+    levels = sequenced.info["mesh_sequence"]
+    assert [level["elements_per_interval"] for level in levels] == [4, 16]
+    assert len(levels[0]["stages"]) == len(sc.statetime.continuation) and len(levels[1]["stages"]) == 1
+    assert [s["aero_scale"] for s in sequenced.info["stages"]] == [1.0] and sequenced.info["stages"][0]["polished"]
+    assert sum(sequenced.info["newton_iterations"]) < sum(plain.info["newton_iterations"])
+    for field in ("x", "v", "omega", "dcm"):
+        a, b = getattr(plain, field), getattr(sequenced, field)
+        assert np.abs(a - b).max() <= 1e-10 * max(np.abs(a).max(), 1.0), field
+
+
+def test_mesh_sequencing_falls_back_to_the_continuation(monkeypatch):
+    """A coarse solution that the fine Newton cannot start from is not a failed run: the fine mesh is
+    solved again from the closed form with the continuation, and the run says so."""
+    from statetime.fem import sequencing
+
+    sc = scenario("type200-reduced-spin").with_statetime(elements_per_interval=8)
+    plain = solve(sc, throw=True)
+    monkeypatch.setattr(sequencing, "prolong", lambda coarse, nodal, fine: np.full((fine.n_nodes, 15), np.nan))
+    sequenced = solve(sc.with_statetime(mesh_sequence=[4]), throw=True)
+    assert any("mesh sequencing" in w for w in sequenced.info["warnings"])
+    assert [s["aero_scale"] for s in sequenced.info["stages"] if s["converged"]] == [0.0, 0.5, 1.0]
+    assert np.abs(plain.x - sequenced.x).max() <= 1e-10 * np.abs(plain.x).max()

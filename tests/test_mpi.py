@@ -36,7 +36,8 @@ def variant(tmp_path: Path, name: str = "type200-reduced-spin", **statetime) -> 
     if linearization:
         doc["aero"]["linearization"] = linearization
     doc["statetime"].update(statetime)
-    path = tmp_path / f"{name}-{'-'.join(f'{k}{v}' for k, v in statetime.items()) or 'base'}-{linearization}.toml"
+    label = "-".join(f"{k}{v}" for k, v in statetime.items()).replace(" ", "").replace(",", "_").strip("[]")
+    path = tmp_path / f"{name}-{label or 'base'}-{linearization}.toml"
     path.write_text(tomli_w.dumps(doc))
     return path
 
@@ -75,6 +76,7 @@ def test_time_slabs_are_whole_intervals_balanced_by_elements():
         ({"order": 3, "elements_per_interval": 16}, 2),
         ({"order": 2, "linearization": "sliding"}, 2),
         ({"order": 3, "elements_per_interval": 16, "linearization": "sliding"}, 4),  # 4 ranks on 2 cores
+        ({"order": 3, "elements_per_interval": 16, "mesh_sequence": [4, 8]}, 2),
         ({"order": 2}, 1),
     ],
 )  # fmt: skip

@@ -7,9 +7,11 @@ on a shared machine; nothing here is asserted by the tests. Studies (``--study``
 - ``work-precision``: wall time (median of ``--repeats``) against the max height,
   velocity and angular-rate errors, each run measured against a tight SciPy solution
   (DOP853, rtol 1e-13) sampled on the same rows: the state-time solver (newton and sweep,
-  k = 1, 2, 3, a refinement sweep each), Exudyn (RK44 at several steps, DOPRI5 at several
-  tolerances) and SciPy (DOP853 at several tolerances).
-- ``scaling``: wall time and traced peak memory of the state-time solver (newton and
+  k = 1, 2, 3, a refinement sweep each; k = 3 newton also with mesh sequencing), Exudyn (RK44
+  at several steps, DOPRI5 at several tolerances) and SciPy (DOP853 at several tolerances);
+  and each configuration's cost against SciPy's at the same final height error
+  (:func:`matched_cost`).
+- ``scaling``: wall time and traced peak memory (a second, traced run) of the state-time solver (newton and
   sweep) against the element count, with the fitted exponent.
 - ``breakdown``: where one state-time solve spends its time (initial guess, residuals,
   assembly with factorisation, the sweep recurrence, sampling), per Newton stage.
@@ -118,16 +120,30 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
     return 0
 
 
+def timed_and_traced(solver: str, scenario, **options):
+    """Solve twice: once timed, once with the heap traced (for solvers that trace it), since
+    tracing every allocation slows a solve by up to 1.5x. Returns the timed trajectory with
+    the traced run's ``peak_memory_mb`` in its info."""
+    traj = get_solver(solver).solve(scenario, **options)
+    if traj.ok and solver_class(solver).traces_memory:
+        traced = get_solver(solver).solve(scenario, trace_memory=True, **options)
+        traj.info["peak_memory_mb"] = traced.info.get("peak_memory_mb")
+    return traj
+
+
 def _table(scenario, elements, solvers, threads, out: Path | None = None) -> int:
     """Print one row per solver and case; with ``out``, also write them as table.csv there."""
     rows = []
-    print("traced MiB: peak of the solve's own allocations (state-time); process MiB: peak resident size")
+    print(
+        "traced MiB: peak of the solve's own allocations (state-time, from a second, traced run: the wall time is "
+        "the untraced run's); process MiB: peak resident size"
+    )
     print(f"{'solver':10s} {'elements/interval':>18s} {'threads':>8s} {'unknowns':>10s} {'wall [s]':>9s} "
           f"{'traced MiB':>11s} {'process MiB':>12s} {'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
     status = 0
     for solver in solvers:
         for case in bench_cases(solver, elements, threads):
-            traj = get_solver(solver).solve(scenario, **{k: v for k, v in case.items() if v is not None})
+            traj = timed_and_traced(solver, scenario, **{k: v for k, v in case.items() if v is not None})
             info = traj.info
             x1 = f"{traj.x[-1, 0]:.9f}" if traj.ok else "failed"
             status |= 0 if traj.ok else 1
@@ -173,6 +189,11 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
                         {"order": order, "elements_per_interval": max(epi, 1), "strategy": strategy},
                     )
                 )
+    for epi in per_order[3][-2:] if quick else per_order[3]:
+        sequence = sorted({max(epi // 15, 1), max(epi // 5, 1)} - {epi})
+        configs.append(Config("statetime", "state-time newton k=3 sequenced",
+                              {"order": 3, "elements_per_interval": max(epi, 1), "strategy": "newton",
+                               "mesh_sequence": sequence}))  # fmt: skip
     steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
     configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
     tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)
@@ -185,8 +206,30 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
 def _errors(traj, reference) -> dict:
     """Max errors (statetime.reports.compare.metrics): height (m), velocity (m/s), angular rate (rad/s)."""
     stats = error_statistics(traj, reference, ("height", "velocity", "angular_rate"))
-    return {"height_err": stats["height"]["max_abs"], "velocity_err": stats["velocity"]["max_abs"],
-            "rate_err": stats["angular_rate"]["max_abs"]}  # fmt: skip
+    return {"height_err": stats["height"]["max_abs"], "final_height_err": stats["height"]["final"],
+            "velocity_err": stats["velocity"]["max_abs"], "rate_err": stats["angular_rate"]["max_abs"]}  # fmt: skip
+
+
+MATCHED_FAMILY = "SciPy DOP853"  # the work-precision curve every other configuration is priced against
+
+
+def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY) -> pd.DataFrame:
+    """``frame`` with ``matched_s``: the wall time of ``family`` at each row's final height error
+    (log-log interpolation on its work-precision curve; NaN outside the curve's range, never
+    extrapolated), and ``vs_matched`` = wall_s / matched_s: below 1, that row is cheaper than
+    ``family`` at the same accuracy."""
+    frame = frame.copy()
+    if "final_height_err" not in frame:  # nothing converged
+        frame["final_height_err"] = np.nan
+    curve = frame[(frame["family"] == family) & frame["final_height_err"].gt(0)].sort_values("final_height_err")
+    frame["matched_s"] = np.nan
+    if len(curve) >= 2:
+        errors, walls = np.log(curve["final_height_err"].to_numpy()), np.log(curve["wall_s"].to_numpy())
+        target = np.log(frame["final_height_err"].where(frame["final_height_err"] > 0))
+        inside = target.between(errors[0], errors[-1])
+        frame.loc[inside, "matched_s"] = np.exp(np.interp(target[inside], errors, walls))
+    frame["vs_matched"] = frame["wall_s"] / frame["matched_s"]
+    return frame
 
 
 def work_precision(scenario, *, repeats: int = 3, quick: bool = False) -> pd.DataFrame:
@@ -216,7 +259,7 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False) -> pd.Dat
         rows.append(row)
         print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  "
               f"height {row.get('height_err', np.nan):.2e} m", flush=True)  # fmt: skip
-    return pd.DataFrame(rows)
+    return matched_cost(pd.DataFrame(rows))
 
 
 def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:
@@ -229,7 +272,7 @@ def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:
     rows = []
     for strategy in ("newton", "sweep"):
         for epi in levels:
-            traj = get_solver("statetime").solve(scenario, elements_per_interval=epi, strategy=strategy)
+            traj = timed_and_traced("statetime", scenario, elements_per_interval=epi, strategy=strategy)
             info = traj.info
             rows.append(
                 {

@@ -32,8 +32,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.analytic import closed_form
-from statetime.errors import BudgetError, SolverError, UsageError
-from statetime.fem import assembly
+from statetime.errors import BudgetError, ConvergenceError, SolverError, UsageError
+from statetime.fem import assembly, sequencing
 from statetime.fem.blocks import BlockSweep
 from statetime.fem.continuation import continuation
 from statetime.fem.linear import BACKENDS
@@ -201,14 +201,26 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     if threads is None and not os.environ.get("STATETIME_THREADS"):  # the ranks share the cores
         threads = max(1, (os.cpu_count() or 1) // comm.Get_size())
     started = time.perf_counter()
-    nodal = np.zeros((mesh.n_nodes, NODE_SIZE))  # only this slab's nodes and the ghost element's are used
     first = max(lo - 1, 0) * k
-    cf = closed_form(
-        scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia, budget=budget
-    )
-    nodal[first : hi * k + 1] = nodal_states(cf.x, cf.q, cf.dcm)
-    nodal[0] = problem.prescribed_node()
-    info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
+
+    def closed_form_guess() -> NDArray:  # only this slab's nodes and the ghost element's are used
+        nodal = np.zeros((mesh.n_nodes, NODE_SIZE))
+        cf = closed_form(
+            scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia, budget=budget
+        )
+        nodal[first : hi * k + 1] = nodal_states(cf.x, cf.q, cf.dcm)
+        nodal[0] = problem.prescribed_node()
+        return nodal
+
+    if st.mesh_sequence:  # the coarser meshes first, each distributed the same way
+
+        def coarse_solve(coarse, coarse_info):
+            return solve_distributed(coarse, comm, threads=threads, info=coarse_info, budget=budget)
+
+        nodal = sequencing.prolonged_guess(coarse_solve, scenario, mesh, info)
+    else:
+        nodal = closed_form_guess()
+    info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
     scaling = scales(problem)
     sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1])
 
@@ -242,7 +254,18 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
                             adapt_after=adapt_after, spend=spend, reduce=reduce)  # fmt: skip
 
     u = nodal[lo * k + 1 : hi * k + 1].ravel().copy()
-    u, records = continuation(st, u, run_stage, info)
+    if st.mesh_sequence:  # one stage at full aerodynamics from the coarser solution
+        try:  # every rank takes the same decision: Newton's norms are global
+            u, records = continuation(sequencing.fine_stage(st), u, run_stage, info)
+        except ConvergenceError as error:
+            info.setdefault("warnings", []).append(
+                f"mesh sequencing: the fine mesh did not converge from the coarser solution ({error}); solved "
+                "again from the closed form with the continuation"
+            )
+            nodal[:] = closed_form_guess()
+            u, records = continuation(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info)
+    else:
+        u, records = continuation(st, u, run_stage, info)
     parts = comm.allgather(u.reshape(-1, NODE_SIZE))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],

@@ -16,8 +16,8 @@ from numpy.typing import NDArray
 
 import statetime.resources as resources
 from statetime.analytic import closed_form
-from statetime.errors import ScenarioError, UsageError
-from statetime.fem import assembly
+from statetime.errors import ConvergenceError, ScenarioError, UsageError
+from statetime.fem import assembly, sequencing
 from statetime.fem.band import bandwidths
 from statetime.fem.basis import lagrange
 from statetime.fem.continuation import continuation
@@ -49,14 +49,15 @@ class StateTimeSolver(Solver):
     style = {"color": "C0", "lw": 1.6}
     role = "state-time"
     gated = True
-    trace_memory = True
+    traces_memory = True
     distributed = True
     options = {
         "order": "statetime.order", "elements_per_interval": "statetime.elements_per_interval",
         "kinematics": "statetime.kinematics", "linear_solver": "statetime.linear_solver",
         "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
         "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
-        "continuation": "statetime.continuation", "strategy": "statetime.strategy", "threads": None,
+        "continuation": "statetime.continuation", "strategy": "statetime.strategy",
+        "mesh_sequence": "statetime.mesh_sequence", "threads": None,
         "guess_noise": None, "guess_seed": None,
     }  # fmt: skip
     run_options = {
@@ -164,13 +165,17 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st)
     started = time.perf_counter()
-    u = initial_guess(scenario, problem, budget)
+    if st.mesh_sequence:  # the coarser meshes first (the coarsest from the perturbed closed form)
+
+        def coarse_solve(coarse, coarse_info):
+            return solve_nodal(coarse, threads=threads, info=coarse_info, budget=budget, guess_noise=guess_noise)
+
+        u = sequencing.prolonged_guess(coarse_solve, scenario, problem.mesh, info)[1:].ravel()
+    else:
+        u = closed_form_guess(scenario, problem, budget, guess_noise)
     initial = u
     floor = functools.cache(lambda: residual_floor(problem, initial, info))  # asked for only if Newton stagnates
-    amplitude, seed = guess_noise
-    if amplitude:
-        u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
-    info["breakdown"] = {"initial_guess_s": time.perf_counter() - started}
+    info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
 
     def run_stage(u, scale, record, polish, adapt_after):
         return newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
@@ -178,7 +183,18 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
                             reuse=st.newton == "modified", polish=polish, adapt_after=adapt_after, threads=threads,
                             budget=budget)  # fmt: skip
 
-    u, records = continuation(st, u, run_stage, info)
+    if st.mesh_sequence:  # one stage at full aerodynamics from the coarser solution
+        try:
+            u, records = continuation(sequencing.fine_stage(st), u, run_stage, info)
+        except ConvergenceError as error:  # outside the basin after all: the closed form and the continuation
+            info.setdefault("warnings", []).append(
+                f"mesh sequencing: the fine mesh did not converge from the coarser solution ({error}); solved "
+                "again from the closed form with the continuation"
+            )
+            u = closed_form_guess(scenario, problem, budget, guess_noise)
+            u, records = continuation(st, u, run_stage, info)
+    else:
+        u, records = continuation(st, u, run_stage, info)
     if any(r.at_floor for r in records):
         info.setdefault("warnings", []).append(
             f"Newton stopped on the scaled residual's round-off floor (about {floor():.2g} for "
@@ -187,6 +203,16 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         )
     nodal = assembly.nodal_values(problem, u)
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
+
+
+def closed_form_guess(scenario, problem: Problem, budget=None,
+                      guess_noise: tuple[float, int | None] = (0.0, None)) -> NDArray:  # fmt: skip
+    """:func:`initial_guess`, perturbed by ``guess_noise`` (see :func:`solve_nodal`)."""
+    u = initial_guess(scenario, problem, budget)
+    amplitude, seed = guess_noise
+    if amplitude:
+        u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
+    return u
 
 
 def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:

@@ -1,0 +1,70 @@
+"""Mesh sequencing: the whole flight solved on coarser meshes first, each solution the next
+mesh's initial guess (``[statetime] mesh_sequence``).
+
+The continuation over the aerodynamic scale runs on the coarsest mesh only, where a Newton
+iteration costs a fraction of the fine one's; every finer mesh starts from the coarser
+solution's interpolant and needs one Newton stage at full aerodynamics. The interpolant of a
+degree-k solution on elements of length H is within O(H^(k+1)) of the fine solution, well
+inside Newton's quadratic basin, so that stage takes two or three iterations where the
+closed-form guess takes three stages of 2-6 iterations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.fem.basis import lagrange
+from statetime.fem.mesh import TemporalMesh
+
+
+def prolong(coarse: TemporalMesh, nodal: NDArray, fine: TemporalMesh) -> NDArray:
+    """The coarse solution's interpolant at the fine mesh's nodes.
+
+    Parameters
+    ----------
+    coarse : TemporalMesh - the mesh of ``nodal``.
+    nodal : ndarray, shape (N_coarse + 1, 15) - nodal values (x, q, C) on ``coarse``.
+    fine : TemporalMesh - a mesh of the same flight (same pulses; any order and element count).
+
+    Returns
+    -------
+    ndarray, shape (N_fine + 1, 15) - the interpolant's values at the fine node times. x, q and
+    C are continuous in time (the pulses jump their derivatives only), so the nodes on pulse
+    boundaries take either neighbouring element's value alike.
+    """
+    t = fine.node_times
+    element = np.clip(np.searchsorted(coarse.boundaries, t, side="right") - 1, 0, coarse.n_elements - 1)
+    xi = np.clip((t - coarse.boundaries[element]) / coarse.lengths[element], 0.0, 1.0)
+    psi, _ = lagrange(coarse.order, xi)  # (N_fine + 1, k + 1)
+    return np.einsum("nb,nbi->ni", psi, nodal[coarse.element_nodes[element]])
+
+
+def coarser(scenario):
+    """The scenario of the next coarser mesh of ``scenario``'s ``mesh_sequence`` (its last
+    entry), carrying the rest of the sequence."""
+    st = scenario.statetime
+    return scenario.with_statetime(elements_per_interval=st.mesh_sequence[-1], mesh_sequence=st.mesh_sequence[:-1])
+
+
+def fine_stage(settings):
+    """The continuation of a sequenced mesh: one stage at full aerodynamics."""
+    return dataclasses.replace(settings, continuation=(1.0,))
+
+
+def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
+    """Nodal values (N + 1, 15) on ``mesh`` from ``solve(coarser scenario, info) -> solution`` (the
+    serial or the distributed solver, which runs the rest of the sequence itself). Each coarser
+    mesh's stages, iterations and own wall time go into ``info["mesh_sequence"]``, coarsest first."""
+    started, coarse_info = time.perf_counter(), {}
+    solved = solve(coarser(scenario), coarse_info)
+    levels = coarse_info.get("mesh_sequence", [])
+    own_s = time.perf_counter() - started - sum(level["wall_s"] for level in levels)
+    info["mesh_sequence"] = [*levels, {"elements_per_interval": scenario.statetime.mesh_sequence[-1],
+                                       "unknowns": solved.problem.mesh.n_unknowns,
+                                       "newton_iterations": [stage["iterations"] for stage in coarse_info["stages"]],
+                                       "stages": coarse_info["stages"], "wall_s": own_s}]  # fmt: skip
+    return prolong(solved.problem.mesh, solved.nodal, mesh)
