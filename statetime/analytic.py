@@ -20,11 +20,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from statetime.dynamics import gravity_vector
-from statetime.frames import rotation_exp
 from statetime.pulses import rate_jump, velocity_jump
 from statetime.quadrature import gauss_legendre
 from statetime.sampling import breakpoints, interval_index
@@ -109,26 +109,67 @@ def free_motion(tau: NDArray, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate) ->
 
 
 def _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
-    tau = np.atleast_1d(tau)
+    tau = np.ascontiguousarray(np.atleast_1d(tau), dtype=float)
     if inertia[1] != inertia[2]:
         return _motion_triaxial(tau, x_s, v_s, q_s, w_s, c_s, g, inertia)
     lam = transverse_rate(w_s[0], inertia, spin_rate)
-    x = x_s + v_s * tau[:, None] + 0.5 * g * tau[:, None] ** 2
-    v = v_s + g * tau[:, None]
+    # below this phase the exact (e^{i lam tau} - 1) / (i lam) loses digits: its series instead
+    series = abs(lam) * max(np.max(np.abs(tau), initial=0.0), 1e-300) < 1e-8
+    state = [np.ascontiguousarray(a, dtype=float) for a in (x_s, v_s, q_s, w_s, c_s, g)]
+    return _axisymmetric(tau, *state, float(lam), series)
+
+
+@numba.njit(cache=True, nogil=True)
+def _axisymmetric(tau, x_s, v_s, q_s, w_s, c_s, g, lam, series):  # pragma: no cover
+    """The axisymmetric closed form (module docstring) at every tau, in one compiled loop (the
+    march takes it once per window, the whole-flight guess once per pulse interval); no
+    allocation per row."""
+    n = len(tau)
+    x, v, q, omega = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+    dcm = np.empty((n, 3, 3))
     z0 = w_s[1] + 1j * w_s[2]
-    phase = np.exp(1j * lam * tau)
-    z = z0 * phase
-    if abs(lam) * max(np.max(np.abs(tau), initial=0.0), 1e-300) < 1e-8:
-        zq = z0 * tau * (1 + 0.5j * lam * tau)
-    else:
-        zq = z0 * (phase - 1.0) / (1j * lam)
-    omega = np.column_stack((np.full(tau.shape, w_s[0]), z.real, z.imag))
-    q = q_s + np.column_stack((w_s[0] * tau, zq.real, zq.imag))
-    big_omega = w_s + np.array([lam, 0.0, 0.0])
-    turn_back = np.zeros((len(tau), 3))
-    turn_back[:, 0] = -lam * tau
-    dcm = c_s @ rotation_exp(tau[:, None] * big_omega) @ rotation_exp(turn_back)
+    turn, back, both = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    for i in range(n):
+        t = tau[i]
+        for c in range(3):
+            x[i, c] = x_s[c] + v_s[c] * t + 0.5 * g[c] * t * t
+            v[i, c] = v_s[c] + g[c] * t
+        phase = np.exp(1j * lam * t)
+        z = z0 * phase
+        zq = z0 * t * (1 + 0.5j * lam * t) if series else z0 * (phase - 1.0) / (1j * lam)
+        omega[i, 0], omega[i, 1], omega[i, 2] = w_s[0], z.real, z.imag
+        q[i, 0], q[i, 1], q[i, 2] = q_s[0] + w_s[0] * t, q_s[1] + zq.real, q_s[2] + zq.imag
+        _rodrigues(t * (w_s[0] + lam), t * w_s[1], t * w_s[2], turn)
+        _rodrigues(-lam * t, 0.0, 0.0, back)
+        _product(turn, back, both)
+        _product(c_s, both, dcm[i])
     return x, v, q, omega, dcm
+
+
+@numba.njit(cache=True, nogil=True)
+def _rodrigues(p0, p1, p2, out):  # pragma: no cover
+    """out <- exp([phi x]) for phi = (p0, p1, p2): :func:`statetime.frames.rotation_exp` for one
+    vector (the tests hold them equal), with the same small-angle series."""
+    angle = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+    if angle < 1e-6:
+        a, b = 1.0 - angle**2 / 6.0, 0.5 - angle**2 / 24.0
+    else:
+        a, b = np.sin(angle) / angle, (1.0 - np.cos(angle)) / angle**2
+    # I + a [phi x] + b [phi x]^2, with [phi x]^2 = phi phi^T - |phi|^2 I
+    out[0, 0] = 1.0 + b * (p0 * p0 - angle * angle)
+    out[1, 1] = 1.0 + b * (p1 * p1 - angle * angle)
+    out[2, 2] = 1.0 + b * (p2 * p2 - angle * angle)
+    out[0, 1], out[1, 0] = -a * p2 + b * p0 * p1, a * p2 + b * p0 * p1
+    out[0, 2], out[2, 0] = a * p1 + b * p0 * p2, -a * p1 + b * p0 * p2
+    out[1, 2], out[2, 1] = -a * p0 + b * p1 * p2, a * p0 + b * p1 * p2
+
+
+@numba.njit(cache=True, nogil=True)
+def _product(a, b, out):  # pragma: no cover
+    """out <- a @ b for 3 x 3 matrices (a BLAS call per product would cost more than the product)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = a[i, 0] * b[0, j] + a[i, 1] * b[1, j] + a[i, 2] * b[2, j]
 
 
 def _motion_triaxial(tau, x_s, v_s, q_s, w_s, c_s, g, inertia):

@@ -45,3 +45,33 @@ def test_elliptic_rates_for_random_triaxial_bodies():
         sol = solve_ivp(lambda _t, w, i=inertia: -np.cross(w, i * w) / i, (0, 15), w0, rtol=1e-12, atol=1e-14,
                         t_eval=t)  # fmt: skip
         assert np.abs(elliptic_rates(inertia, w0, t) - sol.y.T).max() < 1e-9
+
+
+def test_compiled_rotation_and_closed_form_are_the_numpy_ones():
+    """The closed form's compiled loop (one row at a time) against frames.rotation_exp and the
+    vectorised statement of the same formula, across the small-angle series' threshold."""
+    from statetime.analytic import _product, _rodrigues, free_motion, transverse_rate
+
+    rng = np.random.default_rng(3)
+    for scale in (1e-9, 1e-7, 1e-6, 1e-3, 1.0, 30.0):
+        phi = scale * rng.standard_normal(3)
+        out = np.empty((3, 3))
+        _rodrigues(*phi, out)
+        assert np.allclose(out, rotation_exp(phi), rtol=0, atol=2e-16 * max(1.0, scale)), scale
+    a, b, out = rng.standard_normal((3, 3)), rng.standard_normal((3, 3)), np.empty((3, 3))
+    _product(a, b, out)
+    assert np.allclose(out, a @ b, rtol=0, atol=1e-15)
+    inertia, spin = np.array([1.3e-4, 8.5e-5, 8.5e-5]), 1047.2
+    tau = np.linspace(0.0, 0.04, 97)
+    x_s, v_s, q_s = rng.standard_normal((3, 3))
+    w_s, c_s, g = np.array([0.3, 2.0, -1.0]), dcm_from_tilt(1.0), np.array([-9.8, 0.0, 0.0])
+    x, v, q, omega, dcm = free_motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin)
+    lam = transverse_rate(w_s[0], inertia, spin)
+    z = (w_s[1] + 1j * w_s[2]) * np.exp(1j * lam * tau)
+    zq = (w_s[1] + 1j * w_s[2]) * (np.exp(1j * lam * tau) - 1.0) / (1j * lam)
+    turn = rotation_exp(tau[:, None] * (w_s + [lam, 0.0, 0.0])) @ rotation_exp(np.outer(-lam * tau, [1.0, 0.0, 0.0]))
+    assert np.allclose(x, x_s + np.outer(tau, v_s) + 0.5 * np.outer(tau**2, g), rtol=0, atol=1e-15)
+    assert np.allclose(v, v_s + np.outer(tau, g), rtol=0, atol=1e-15)
+    assert np.allclose(omega, np.column_stack((np.full_like(tau, w_s[0]), z.real, z.imag)), rtol=0, atol=1e-14)
+    assert np.allclose(q, q_s + np.column_stack((w_s[0] * tau, zq.real, zq.imag)), rtol=0, atol=1e-14)
+    assert np.allclose(dcm, c_s @ turn, rtol=0, atol=1e-14)
