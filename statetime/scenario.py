@@ -32,6 +32,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     NAME_PATTERN,
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
+    SLAB_INTERFACES,
     STRATEGIES,
     TRIANGLE_ROUNDING,
     Aero,
@@ -285,6 +286,7 @@ def _statetime(t: Table) -> StatetimeSettings:
         newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
         strategy=t.choice("strategy", STRATEGIES, default=d.strategy),
         mesh_sequence=sequence,
+        slab_interface=t.choice("slab_interface", SLAB_INTERFACES, default=d.slab_interface),
     )
     if sequence and settings.strategy != "newton":
         t.fail("mesh_sequence", "sequences the whole-flight Newton: it needs strategy = 'newton'")

@@ -25,6 +25,7 @@ KINEMATICS = ("galerkin", "paper")
 LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
 NEWTON_VARIANTS = ("full", "modified")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
+SLAB_INTERFACES = ("auto", "pipeline", "propagator")  # how time slabs pass the interface (fem/distributed.py)
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
     "RK44",
@@ -150,6 +151,12 @@ class StatetimeSettings:
     gmres_tol: float = key(1e-8, "-", "relative tolerance of linear_solver = 'gmres'")
     newton: str = key("full", "-", "'modified': keep the factorisation while the residual contracts fast")
     strategy: str = key("newton", "-", "'newton': the whole flight at once; 'sweep': the same equations marched")
+    slab_interface: str = key(
+        "auto",
+        "-",
+        "time slabs under mpiexec: 'pipeline' (the interface state rank to rank), "
+        "'propagator' (response columns, then a recurrence) or 'auto' (pipeline up to 12 ranks)",
+    )
     mesh_sequence: tuple[int, ...] = key(
         (),
         "-",

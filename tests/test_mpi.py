@@ -75,8 +75,10 @@ def test_time_slabs_are_whole_intervals_balanced_by_elements():
         ({"order": 2}, 2),
         ({"order": 3, "elements_per_interval": 16}, 2),
         ({"order": 2, "linearization": "sliding"}, 2),
-        ({"order": 3, "elements_per_interval": 16, "linearization": "sliding"}, 4),  # 4 ranks on 2 cores
+        ({"order": 3, "elements_per_interval": 16, "linearization": "sliding", "slab_interface": "propagator"}, 4),
         ({"order": 3, "elements_per_interval": 16, "mesh_sequence": [4, 8]}, 2),
+        ({"order": 2, "slab_interface": "propagator"}, 2),
+        ({"order": 3, "elements_per_interval": 16, "linearization": "sliding", "slab_interface": "pipeline"}, 4),
         ({"order": 2}, 1),
     ],
 )  # fmt: skip
@@ -147,6 +149,10 @@ def test_the_parallel_study_measures_and_projects(tmp_path):
     assert (measured["agreement"] < 1e-10).all()
     model = pd.read_csv(tmp_path / "parallel-model.csv")
     assert set(model["ranks"]) == {10, 100, 1_000, 10_000, 100_000} and (model["wall_s"] > 0).all()
+    assert set(measured.loc[measured["method"] == "statetime", "interface"]) == {"-", "pipeline", "propagator"}
+    assert {"state-time (pipeline)", "state-time (root recurrence, as built)"} <= set(model["method"])
     facts = json.loads((tmp_path / "parallel-facts.json").read_text())
-    assert facts["link"]["latency_s"] > 0 and facts["costs"]["assembly"] > 0
+    assert facts["link"]["latency_s"] > 0 and facts["costs"]["assembly"] > 0 and facts["costs"]["single"] > 0
+    assert set(facts["model_check"]["p2"]) == {"pipeline", "propagator"}
+    assert all(v["wall_ratio"] > 0 for v in facts["model_check"]["p2"].values())
     assert (tmp_path / "parallel.html").exists() and (tmp_path / "parallel.png").exists()

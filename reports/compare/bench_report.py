@@ -111,11 +111,17 @@ def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: P
     return out / "robustness.html"
 
 
-def parallel_figure(model: pd.DataFrame, facts: dict, path: Path) -> Path:
-    """Projected speedup over the march against P, with the paper's O(log2 N) claim."""
+def parallel_figure(model: pd.DataFrame, facts: dict, path: Path, measured: pd.DataFrame | None = None) -> Path:
+    """Projected speedup over the march against P, with the paper's O(log2 N) claim and the
+    measured runs that time scaling (P up to the core count)."""
     fig, ax = plt.subplots(figsize=(7.5, 4.6))
     for method, part in model.groupby("method", sort=False):
         ax.loglog(part["ranks"], part["speedup_vs_sweep"], "-o", ms=4, label=method)
+    if measured is not None:
+        timed = measured[(measured["status"] == "converged") & (measured["timing"] == "scaling")]
+        for (method, interface), part in timed.groupby(["method", "interface"], sort=False):
+            label = f"measured: {method}" + (f" ({interface})" if interface != "-" else "")
+            ax.loglog(part["ranks"], facts["sweep"]["wall_s"] / part["wall_s"], "s", ms=7, mfc="none", label=label)
     n = facts["elements"]
     p = np.logspace(0, 5, 60)
     claim = 1.0 / (1.0 / p + np.log2(np.maximum(p, 2)) / n)  # work / P + a depth of log2 P, in element steps
@@ -144,12 +150,19 @@ def write_parallel_report(frame: pd.DataFrame, model: pd.DataFrame, facts: dict,
                      f"{costs['assembly'] * 1e6:.1f} us, propagator sweep ({15 * facts['order'] + 18} columns) "
                      f"{costs['columns'] * 1e6:.1f} us, second sweep {costs['second'] * 1e6:.1f} us; residual "
                      f"{costs['residual'] * 1e6:.1f} us per evaluation; largest slab propagator norm (Newton's "
-                     f"column scales) {costs['propagator_norm']:.3g}."),
+                     f"column scales) {costs['propagator_norm']:.3g}. With the pipeline: assembly "
+                     f"{costs['pipeline_assembly'] * 1e6:.1f} us, single sweep {costs['single'] * 1e6:.1f} us."),
+        Paragraph.of("The model against the measurements: at P = 2 (predicted / measured wall) "
+                     + "; ".join(f"{k} {v['predicted_s']:.2f} / {v['measured_s']:.2f} s ({v['wall_ratio']:.2f})"
+                                 for k, v in facts["model_check"]["p2"].items())
+                     + "; per-rank compute against CPU time (largest relative deviation) "
+                     + "; ".join(f"{k}: {v['worst_relative_deviation']:+.1%}"
+                                 for k, v in facts["model_check"]["cpu"].items()) + "."),
         Heading(2, "Projected (critical-path model)"),
         Table.of(tuple(model.columns), model.values.tolist()),
         Paragraph.of(f"Break-even P against the march: {facts['break_even_vs_sweep']}; against SciPy: "
                      f"{facts['break_even_vs_scipy']}."),
-        Figure(parallel_figure(model, facts, out / "parallel.png"), "projected speedup against ranks"),
+        Figure(parallel_figure(model, facts, out / "parallel.png", frame), "projected speedup against ranks"),
     ]  # fmt: skip
     write_page(out, "parallel", Page(f"statetime bench: parallel in time ({scenario.name})", tuple(blocks)))
     return out / "parallel.html"

@@ -76,8 +76,22 @@ def _stage_counts(record: dict) -> tuple[int, int]:
     return sum(s["iterations"] for s in stages), sum(len(s["residuals"]) for s in stages)
 
 
+INTERFACES = ("pipeline", "propagator")  # [statetime] slab_interface: both are measured at every P > 1
+
+
+def _with_interface(scenario, interface: str, folder: Path) -> Path:
+    """``scenario`` as a self-contained TOML file (pulses inline) with ``slab_interface`` set."""
+    import tomli_w
+
+    document = scenario.to_document()
+    document["statetime"]["slab_interface"] = interface
+    path = folder / f"{scenario.name}-{interface}.toml"
+    path.write_text(tomli_w.dumps(document))
+    return path
+
+
 def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
-    """One row per (method, P); and the serial baselines and link."""
+    """One row per (method, interface, P); and the serial baselines and link."""
     scenario = load_scenario(path)
     cores = os.cpu_count() or 1
     baselines = {}
@@ -94,19 +108,23 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     reference = baselines["newton"]["trajectory"]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
-        for method in ("statetime", "parareal"):
-            for p in ranks:
-                if method == "parareal" and p == 1:
-                    continue
-                out = Path(tmp) / f"{method}-{p}"
-                record = _mpirun(p, path, method, out)
-                ok = record.get("status") == "converged"
-                traj = Trajectory.read(out) if ok else None
-                against = reference if method == "statetime" else baselines["fine"]["trajectory"]
-                per_rank = record.get("distributed", {}).get("per_rank", [])
-                solves, evaluations = _stage_counts(record)
-                rows.append({
-                    "method": method, "ranks": p, "status": record.get("status", "no result"),
+        files = {interface: _with_interface(scenario, interface, Path(tmp)) for interface in INTERFACES}
+        runs = [
+            ("statetime", "-" if p == 1 else interface, p)
+            for p in ranks
+            for interface in (INTERFACES[:1] if p == 1 else INTERFACES)
+        ]
+        runs += [("parareal", "-", p) for p in ranks if p > 1]
+        for method, interface, p in runs:
+            out = Path(tmp) / f"{method}-{interface}-{p}"
+            record = _mpirun(p, files.get(interface, path) if method == "statetime" else path, method, out)
+            ok = record.get("status") == "converged"
+            traj = Trajectory.read(out) if ok else None
+            against = reference if method == "statetime" else baselines["fine"]["trajectory"]
+            per_rank = record.get("distributed", {}).get("per_rank", [])
+            solves, evaluations = _stage_counts(record)
+            rows.append({
+                    "method": method, "interface": interface, "ranks": p, "status": record.get("status", "no result"),
                     "timing": "scaling" if p <= cores else "correctness only (oversubscribed)",
                     "wall_s": record.get("wall_time_s", np.nan), "process_wall_s": record["process_wall_s"],
                     "peak_rss_mb_per_rank": max((r["peak_rss_mb"] for r in per_rank), default=record.get(
@@ -117,10 +135,12 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
                     "per_rank": json.dumps(per_rank),
                 })  # fmt: skip
     post = reference.info.get("breakdown", {}).get("sampling_s", 0.0)
+    guess_s = reference.info.get("breakdown", {}).get("initial_guess_s", 0.0)
     baselines = {k: {"wall_s": v["wall_s"]} for k, v in baselines.items()}
     baselines["post_s"] = post
     baselines["link"] = link()
     baselines["elements"] = int(reference.info["elements"])
+    baselines["guess_s_per_element"] = guess_s / baselines["elements"]
     baselines["order"] = scenario.statetime.order
     baselines["intervals"] = scenario.pulses.count + 1
     baselines["flop_s"] = _flop_time()
@@ -129,18 +149,65 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     return frame, baselines
 
 
-def per_element_costs(frame: pd.DataFrame) -> dict:
-    """Seconds per element and Newton step on a rank with an incoming interface (the
-    2-rank distributed run's rank 1): assembly (kernels + block LU), the (1 + n_z)-column
-    propagator sweep, the second sweep, the residual (per evaluation)."""
-    row = frame[(frame["method"] == "statetime") & (frame["ranks"] == 2)].iloc[0]
+def _rank_costs(frame: pd.DataFrame, interface: str) -> tuple[pd.Series, dict, int]:
+    """The 2-rank distributed run with ``interface``: its row, its rank 1's record, rank 1's elements."""
+    row = frame[(frame["method"] == "statetime") & (frame["ranks"] == 2) & (frame["interface"] == interface)].iloc[0]
     rank1 = json.loads(row["per_rank"])[1]
-    elements = rank1["slab"][1] - rank1["slab"][0]
+    return row, rank1, rank1["slab"][1] - rank1["slab"][0]
+
+
+def per_element_costs(frame: pd.DataFrame) -> dict:
+    """Seconds per element and Newton step on a rank with an incoming interface (rank 1 of the
+    2-rank runs): with the propagator form, assembly (kernels + block LU), the (1 + n_z)-column
+    propagator sweep and the second sweep; with the pipeline, assembly and the single sweep;
+    the residual (per evaluation)."""
+    row, rank1, elements = _rank_costs(frame, "propagator")
     sec, solves, evaluations = rank1["seconds"], row["newton_solves"], row["residual_evaluations"]
+    pipe_row, pipe, pipe_elements = _rank_costs(frame, "pipeline")
+    per_pipe_step = pipe_elements * pipe_row["newton_solves"]
     return {"assembly": sec["assembly"] / (elements * solves), "columns": sec["sweep"] / (elements * solves),
             "second": sec["second_sweep"] / (elements * solves), "residual": sec["residual"] / (elements * evaluations),
+            "pipeline_assembly": pipe["seconds"]["assembly"] / per_pipe_step,
+            "single": pipe["seconds"]["sweep"] / per_pipe_step,
             "exchange_s": sec["exchange"] / max(evaluations + solves, 1), "solves": int(solves),
             "evaluations": int(evaluations), "propagator_norm": rank1["propagator_norm_max"]}  # fmt: skip
+
+
+VARIANTS = {"propagator": "state-time (root recurrence, as built)", "pipeline": "state-time (pipeline)"}
+
+
+def model_checks(frame: pd.DataFrame, costs: dict, baselines: dict) -> dict:
+    """The model against the measurements: its wall time at P = 2 against each 2-rank run
+    (``wall_ratio`` = predicted / measured), and its per-rank compute (assembly, sweeps,
+    residuals, the closed-form guess, from the per-element costs) against every rank's CPU time
+    at each measured P > 2 (oversubscribed runs measure CPU time, not speed): the largest
+    relative deviation per (interface, P)."""
+    checks: dict = {"p2": {}, "cpu": {}}
+    predicted = project(costs, baselines, ranks=(2,)).set_index("method")["wall_s"]
+    guess = baselines.get("guess_s_per_element", 0.0)
+    for interface, variant in VARIANTS.items():
+        row = frame[(frame["method"] == "statetime") & (frame["ranks"] == 2) & (frame["interface"] == interface)]
+        if len(row) and row["status"].iloc[0] == "converged":
+            measured = float(row["wall_s"].iloc[0])
+            checks["p2"][interface] = {"predicted_s": float(predicted[variant]), "measured_s": measured,
+                                       "wall_ratio": float(predicted[variant]) / measured}  # fmt: skip
+        for _, run in frame[(frame["method"] == "statetime") & (frame["interface"] == interface)
+                            & (frame["ranks"] > 2)].iterrows():  # fmt: skip
+            if run["status"] != "converged":
+                continue
+            deviations = []
+            for p, rank in enumerate(json.loads(run["per_rank"])):
+                n = rank["slab"][1] - rank["slab"][0]
+                if interface == "pipeline":
+                    step = costs["pipeline_assembly"] + costs["single"]
+                else:
+                    step = costs["assembly"] + (costs["single"] if p == 0 else costs["columns"] + costs["second"])
+                model = n * (run["newton_solves"] * step + run["residual_evaluations"] * costs["residual"] + guess)
+                deviations.append(model / rank["cpu_s"] - 1.0)
+            checks["cpu"][f"{interface}, P = {run['ranks']}"] = {
+                "worst_relative_deviation": float(max(deviations, key=abs)),
+                "per_rank": [round(d, 3) for d in deviations]}  # fmt: skip
+    return checks
 
 
 def _flop_time() -> float:
@@ -156,6 +223,9 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
 
     T(P) = S [ (n_e/P)(c_asm + c_col + c_2nd) + T_iface(P) + 2 T_red(P) ]
            + E [ (n_e/P) c_res + T_exch + T_red(P) ] + T_post
+
+    (the pipeline: S [ (n_e/P) c_asm + n_e c_single + (P - 1)(alpha + 8 n_z / beta) + 2 T_red(P) ]
+    + the same E and T_post terms)
 
     with S Newton solves and E residual evaluations (measured), T_red = 2 alpha log2 P (an
     allreduce), T_exch = alpha + 2 (k + 1) 15 8 B / beta, T_post the serial sampling (the
@@ -185,10 +255,19 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
         prefix = log_p * (2 * latency + 8 * n_z**2 / bandwidth + 2 * n_z**3 * flop)
         local = solves * (n_e / usable) * per_step + evaluations * ((n_e / usable) * costs["residual"] + exchange
                                                                      + reduce)  # fmt: skip
-        for variant, interface in (("state-time (root recurrence, as built)", root),
-                                   ("state-time (parallel prefix)", prefix)):  # fmt: skip
+        for variant, interface in ((VARIANTS["propagator"], root), ("state-time (parallel prefix)", prefix)):
             wall = local + solves * (interface + 2 * reduce) + post
             rows.append({"method": variant, "ranks": p, "usable_ranks": usable, "wall_s": wall})
+        # the pipeline: assembly in parallel, every element's single sweep on the critical path, and
+        # one interface message per slab boundary
+        pipe_step = (
+            (n_e / usable) * costs["pipeline_assembly"]
+            + n_e * costs["single"]
+            + (usable - 1) * (latency + 8 * n_z / bandwidth)
+        )
+        residuals = evaluations * ((n_e / usable) * costs["residual"] + exchange + reduce)
+        wall = solves * (pipe_step + 2 * reduce) + residuals + post
+        rows.append({"method": VARIANTS["pipeline"], "ranks": p, "usable_ranks": usable, "wall_s": wall})
         wall = (k_para + 1) * baselines["coarse"]["wall_s"] + (k_para + 1) * baselines["fine"]["wall_s"] / p
         rows.append({"method": f"Parareal (K = {k_para:g})", "ranks": p, "usable_ranks": p, "wall_s": wall})
     out = pd.DataFrame(rows)
@@ -213,6 +292,7 @@ def parallel_study(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, pd.DataF
     costs = per_element_costs(frame)
     model = project(costs, baselines)
     baselines["costs"] = costs
+    baselines["model_check"] = model_checks(frame, costs, baselines)
     baselines["break_even_vs_sweep"] = break_even(costs, baselines, "speedup_vs_sweep")
     baselines["break_even_vs_scipy"] = break_even(costs, baselines, "speedup_vs_scipy")
     return frame, model, baselines

@@ -21,6 +21,15 @@ z = (U_{lo-1} (15 k), the last node of U_{lo-2} (15), the sliding increment s_{j
 
 The extra work against the serial sweep is the n_z-column recurrence of step 1 and the
 second sweep of step 3; the memory is the slab's stored blocks (about total / P).
+
+For few ranks that extra work costs more than the parallel sweeps save, and the interface
+goes rank to rank instead (``[statetime] slab_interface = "pipeline"``): every rank
+assembles and factors its slab at once, then rank p waits for z_p from rank p - 1, sweeps
+its slab once (one column, the serial sweep's work) and sends z_{p+1} on. The sweeps run in
+turn (n_e single-column sweeps on the critical path), the assembly in parallel; per Newton
+step and element the propagator form costs (c_asm + c_col + c_2nd) / P against c_asm / P +
+c_single for the pipeline, so the pipeline wins while P < (c_col + c_2nd) / c_single
+(measured 13 at 15 s: :data:`PIPELINE_RANKS`, what ``"auto"`` uses).
 """
 
 from __future__ import annotations
@@ -51,19 +60,32 @@ S_SIZE = 2  # the sliding increment (dV_h, dc_h) of an interval
 # The ratio of the per-element costs measured on balanced slabs (type200-3s, 2 ranks, one thread
 # each: 54 us on rank 0 against 73 us on rank 1).
 FIRST_SLAB_WEIGHT = 1.35
+# "auto": the pipeline up to this many ranks, the propagator columns beyond. The crossover
+# (c_col + c_2nd) / c_single per element and Newton step, measured at 15 s: (17.7 + 3.1) / 1.6 us.
+PIPELINE_RANKS = 12
+PIPE_TAG = 17  # the tag of the interface messages from rank to rank
+SINGULAR = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
+
+
+def slab_interface(setting: str, ranks: int) -> str:
+    """The interface of ``ranks`` time slabs for ``[statetime] slab_interface`` = ``setting``."""
+    if setting != "auto":
+        return setting
+    return "pipeline" if ranks <= PIPELINE_RANKS else "propagator"
 
 
 class SlabSweep:
     """One rank's part of every Newton step (steps 1-3 of the module docstring)."""
 
     def __init__(self, comm, problem: Problem, slabs: list[tuple[int, int]], threads: int | None,
-                 col_scale: NDArray) -> None:  # fmt: skip
+                 col_scale: NDArray, interface: str = "propagator") -> None:  # fmt: skip
         self.comm, self.problem, self.slabs, self.threads = comm, problem, slabs, threads
+        self.interface = interface
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
         self.m = NODE_SIZE * problem.mesh.order
         self.n_z = self.m + NODE_SIZE + S_SIZE
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
-                        "residual": 0.0}  # fmt: skip
+                        "residual": 0.0, "wait": 0.0}  # fmt: skip
         self.propagator_norms: list[float] = []  # ||Phi_p|| (2-norm, Newton's column scales), every step
         self.col_scale = col_scale  # Newton's column scales (15 N,), for the propagator norms
         self.steps = 0
@@ -87,11 +109,26 @@ class SlabSweep:
                 ghost = next(system.jacobian_chunks(then=sweep.prepare, elements=slice(lo - 1, lo), chunk=1))
                 sweep.carry = ghost.tail
             chunks = list(system.jacobian_chunks(then=sweep.prepare))
-            started = self._clock("assembly", started)
-            groups = np.asarray(rhs, dtype=float).reshape(hi - lo, m)
-            out = np.empty_like(groups)
-            j0, j1 = mesh.element_interval[lo], mesh.element_interval[hi - 1]
-            if self.rank == 0:  # nothing enters the first slab: its sweep is the answer
+        except ZeroDivisionError:
+            failed, chunks = SINGULAR, []
+        started = self._clock("assembly", started)
+        groups = np.asarray(rhs, dtype=float).reshape(hi - lo, m)
+        out = np.empty_like(groups)
+        j0, j1 = mesh.element_interval[lo], mesh.element_interval[hi - 1]
+        if self.interface == "pipeline":
+            return self._pipeline(sweep, chunks, groups, out, lo, j0, j1, failed, started)
+        return self._propagator(sweep, chunks, groups, out, lo, hi, j0, j1, failed, started)
+
+    def _propagator(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, hi: int, j0: int,
+                    j1: int, failed: str, started: float) -> NDArray:  # fmt: skip
+        """Steps 1-3 of the module docstring: every slab at once with the propagator columns, the
+        interface recurrence on rank 0, the second sweep."""
+        mesh, m = self.problem.mesh, self.m
+        leaving, phi = np.zeros(self.n_z), np.zeros((self.n_z, self.n_z))
+        try:
+            if failed:
+                pass
+            elif self.rank == 0:  # nothing enters the first slab: its sweep is the answer
                 for chunk in chunks:
                     a = chunk.lo - lo
                     out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
@@ -113,7 +150,7 @@ class SlabSweep:
                 scaled = self._interface_scale(hi)[:, None] * phi / self._interface_scale(lo)[None, :]
                 self.propagator_norms.append(float(np.linalg.norm(scaled, 2)))
         except ZeroDivisionError:
-            failed = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
+            failed = SINGULAR
         started = self._clock("sweep", started)
         from mpi4py import MPI
 
@@ -138,6 +175,41 @@ class SlabSweep:
                 a = chunk.lo - lo
                 out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
             self._clock("second_sweep", started)
+        self.steps += 1
+        return out.ravel()
+
+    def _pipeline(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, j0: int, j1: int,
+                  failed: str, started: float) -> NDArray:  # fmt: skip
+        """The rank-to-rank interface (module docstring): wait for z_p, sweep once, pass z_{p+1} on.
+        A failed rank sends None, so the ranks after it fail too instead of waiting."""
+        m = self.m
+        if self.rank > 0:
+            z_in = self.comm.recv(source=self.rank - 1, tag=PIPE_TAG)
+            started = self._clock("wait", started)
+            if z_in is None:
+                failed = failed or "block sweep failed on an earlier time slab"
+            else:
+                sweep.state[:] = z_in[:m]
+                sweep.last_node[:] = z_in[m : m + NODE_SIZE]
+                sweep.s_values[:] = 0.0
+                sweep.s_values[j0 - 1] = z_in[m + NODE_SIZE :]
+        leaving = None
+        if not failed:
+            try:
+                for chunk in chunks:
+                    a = chunk.lo - lo
+                    out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
+                leaving = np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
+            except ZeroDivisionError:
+                failed = SINGULAR
+        if self.rank + 1 < self.size:
+            self.comm.send(leaving, dest=self.rank + 1, tag=PIPE_TAG)
+        self._clock("sweep", started)
+        from mpi4py import MPI
+
+        failed = self.comm.allreduce(failed, op=MPI.MAX)
+        if failed:
+            raise SolverError(failed)
         self.steps += 1
         return out.ravel()
 
@@ -193,14 +265,17 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     problem = Problem.from_scenario(scenario)
     mesh = problem.mesh
     k = mesh.order
-    slabs = time_slabs(mesh.interval_first_element, mesh.n_elements, comm.Get_size(), FIRST_SLAB_WEIGHT)
+    interface = slab_interface(st.slab_interface, comm.Get_size())
+    # the propagator form gives rank 0 less work per element; the pipeline the same on every rank
+    weight = FIRST_SLAB_WEIGHT if interface == "propagator" else 1.0
+    slabs = time_slabs(mesh.interval_first_element, mesh.n_elements, comm.Get_size(), weight)
     if min(hi - lo for lo, hi in slabs) < 2:
         raise UsageError("a time slab needs at least 2 elements: use fewer ranks or more elements per interval")
     rank = comm.Get_rank()
     lo, hi = slabs[rank]
     if threads is None and not os.environ.get("STATETIME_THREADS"):  # the ranks share the cores
         threads = max(1, (os.cpu_count() or 1) // comm.Get_size())
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     first = max(lo - 1, 0) * k
 
     def closed_form_guess() -> NDArray:  # only this slab's nodes and the ghost element's are used
@@ -222,7 +297,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         nodal = closed_form_guess()
     info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
     scaling = scales(problem)
-    sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1])
+    sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1], interface)
 
     def reduce(value: float) -> float:
         return comm.allreduce(value, op=MPI.MAX)
@@ -269,7 +344,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     parts = comm.allgather(u.reshape(-1, NODE_SIZE))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],
-                         "peak_rss_mb": peak_rss_mb(),
+                         "peak_rss_mb": peak_rss_mb(), "cpu_s": time.process_time() - cpu_started,
                          "propagator_norm_max": max(sweeper.propagator_norms, default=0.0)}, root=0)  # fmt: skip
-    info["distributed"] = comm.bcast({"ranks": comm.Get_size(), "per_rank": ranks}, root=0)
+    info["distributed"] = comm.bcast({"ranks": comm.Get_size(), "interface": interface, "per_rank": ranks}, root=0)
     return StateTimeSolution(problem=problem, nodal=full, stages=records, linear_stats=sweeper.stats())
