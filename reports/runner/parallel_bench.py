@@ -228,8 +228,9 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     + the same E and T_post terms)
 
     with S Newton solves and E residual evaluations (measured), T_red = 2 alpha log2 P (an
-    allreduce), T_exch = alpha + 2 (k + 1) 15 8 B / beta, T_post the serial sampling (the
-    nodal solution is gathered to every rank: 15 k n_e 8 B / beta), and the interface either
+    allreduce), T_exch = alpha + 2 (k + 1) 15 8 B / beta, T_post the sampling and recovery
+    (measured serially, spread over the slabs: / P) and the gathering of the nodal solution and
+    the sampled rows by every rank ((15 k n_e + 18 n_rows) 8 B / beta), and the interface either
     as built (rank 0 receives P propagators and runs the recurrence: (P - 1)(8 n_z^2 / beta +
     2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (log2 P compositions of
     (Phi, a) pairs: log2 P (2 alpha + 8 n_z^2 / beta + 2 n_z^3 flops)). Slabs need at least
@@ -243,7 +244,7 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     flop = baselines["flop_s"]
     solves, evaluations = costs["solves"], costs["evaluations"]
     per_step = costs["assembly"] + costs["columns"] + costs["second"]
-    post = baselines.get("post_s", 0.0) + 15 * k * n_e * 8 / bandwidth
+    intervals = baselines.get("intervals", 1)
     k_para = baselines["parareal_iterations"]
     rows = []
     for p in ranks:
@@ -253,6 +254,9 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
         exchange = latency + 2 * (k + 1) * 15 * 8 / bandwidth
         root = (usable - 1) * (8 * n_z**2 / bandwidth + 2 * n_z**2 * flop) + 2 * latency * log_p
         prefix = log_p * (2 * latency + 8 * n_z**2 / bandwidth + 2 * n_z**3 * flop)
+        # sampling and recovery are spread over the slabs (fem/solver.py: sample_slabs); every rank
+        # gathers the nodal solution and the sampled rows (18 values each)
+        post = baselines.get("post_s", 0.0) / usable + (15 * k * n_e + 18 * (n_e + intervals)) * 8 / bandwidth
         local = solves * (n_e / usable) * per_step + evaluations * ((n_e / usable) * costs["residual"] + exchange
                                                                      + reduce)  # fmt: skip
         for variant, interface in ((VARIANTS["propagator"], root), ("state-time (parallel prefix)", prefix)):

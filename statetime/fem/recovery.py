@@ -20,8 +20,11 @@ from statetime.fem.basis import lagrange
 from statetime.state import C, Q, X
 
 
-def boundary_rates(problem, nodal: NDArray, scale: float = 1.0) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+def boundary_rates(problem, nodal: NDArray, scale: float = 1.0,
+                   elements: slice | None = None) -> tuple[NDArray, NDArray, NDArray, NDArray]:  # fmt: skip
     """Recovered one-sided limits at element boundaries.
+
+    ``elements``: recover only these (a time slab's, under MPI); the other rows are NaN.
 
     Returns
     -------
@@ -30,10 +33,13 @@ def boundary_rates(problem, nodal: NDArray, scale: float = 1.0) -> tuple[NDArray
     v_end, w_end : ndarray, shape (n_e, 3) - v(t_e+1 -) and omega(t_e+1 -) at its end.
     """
     mesh = problem.mesh
-    re = assembly.element_residuals(problem, problem.aero(scale), nodal, slice(0, mesh.n_elements))
+    elements = elements or slice(0, mesh.n_elements)
+    re = assembly.element_residuals(problem, problem.aero(scale), nodal, elements)
     k = mesh.order
     m, inertia = problem.mass, problem.inertia
-    return re[:, 0, X] / m, re[:, 0, Q] / inertia, -re[:, k, X] / m, -re[:, k, Q] / inertia
+    out = np.full((4, mesh.n_elements, 3), np.nan)
+    out[:, elements] = re[:, 0, X] / m, re[:, 0, Q] / inertia, -re[:, k, X] / m, -re[:, k, Q] / inertia
+    return out[0], out[1], out[2], out[3]
 
 
 def interpolate(problem, nodal: NDArray, times: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:

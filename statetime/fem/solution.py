@@ -22,12 +22,16 @@ class StateTimeSolution:
     nodal: NDArray
     stages: list[StageRecord]
     linear_stats: dict
+    # the elements whose boundary rates are recovered (a time slab's under MPI: each rank samples
+    # its own rows); None: every element
+    elements: slice | None = None
 
     @functools.cached_property
     def recovered(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
         """The recovered one-sided rates at element boundaries (one residual pass over every
-        element, shared by sampling and the error indicator): v_start, w_start, v_end, w_end."""
-        return boundary_rates(self.problem, self.nodal)
+        element of ``elements``, shared by sampling and the error indicator): v_start, w_start,
+        v_end, w_end (NaN outside ``elements``)."""
+        return boundary_rates(self.problem, self.nodal, elements=self.elements)
 
     def boundary_states(self):
         """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and recovered

@@ -8,6 +8,7 @@ with the exact Jacobian.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import time
 
@@ -117,6 +118,10 @@ class StateTimeSolver(Solver):
             solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
         solved = time.perf_counter()
         problem, mesh = solution.problem, solution.problem.mesh
+        if comm is not None:
+            states, jumps = sample_slabs(solution, run.t, run.side, comm, info["distributed"]["per_rank"])
+        else:
+            states, jumps = sample(solution, run.t, run.side), recovery_jumps(solution)
         info.update(
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
@@ -126,9 +131,7 @@ class StateTimeSolver(Solver):
                             else info["sweep"]["max_final_residual"]),
             linear=solution.linear_stats,
         )  # fmt: skip
-        states = sample(solution, run.t, run.side)
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
-        jumps = recovery_jumps(solution)
         info["mesh"] = {"order": mesh.order, "elements": mesh.n_elements, "element_length": float(np.max(mesh.lengths)),
                         "velocity_jump": jumps[0], "rate_jump": jumps[1]}  # fmt: skip
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
@@ -228,14 +231,39 @@ def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:
 def recovery_jumps(solution: StateTimeSolution) -> tuple[float, float]:
     """Error indicators (m/s, rad/s): the largest difference between the recovered velocity
     and rates at an element's end and the derivatives of the interpolant there (O(h^k), the
-    interpolant's error; the recovered values are O(h^2k))."""
+    interpolant's error; the recovered values are O(h^2k)), over the solution's ``elements``."""
     mesh = solution.problem.mesh
-    _, _, v_end, w_end = solution.recovered
-    ye = solution.nodal[mesh.element_nodes]
+    elements = solution.elements or slice(0, mesh.n_elements)
+    _, _, v_end, w_end = (r[elements] for r in solution.recovered)
+    ye = solution.nodal[mesh.element_nodes[elements]]
     _, dpsi_end = lagrange(mesh.order, np.array([1.0]))
-    rates = np.einsum("b,ebi->ei", dpsi_end[0], ye) / mesh.lengths[:, None]
+    rates = np.einsum("b,ebi->ei", dpsi_end[0], ye) / mesh.lengths[elements, None]
     return (float(np.max(np.linalg.norm(rates[:, X] - v_end, axis=1), initial=0.0)),
             float(np.max(np.linalg.norm(rates[:, Q] - w_end, axis=1), initial=0.0)))  # fmt: skip
+
+
+def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
+                 per_rank: list[dict]) -> tuple[States, tuple[float, float]]:  # fmt: skip
+    """:func:`sample` and :func:`recovery_jumps` spread over the ranks of a distributed solve
+    (every rank holds the whole nodal solution): rank p recovers the rates of its slab's
+    elements and of the element before it, samples the rows from its slab's start (a row on the
+    boundary included: its post-pulse rate is the slab's first element's) to the next slab's,
+    and every rank gathers all rows in time order. ``per_rank``: the ranks' slabs."""
+    from mpi4py import MPI
+
+    mesh, rank = solution.problem.mesh, comm.Get_rank()
+    lo, hi = per_rank[rank]["slab"]
+    tol = BOUNDARY_MATCH * t[-1]
+    start = -np.inf if rank == 0 else mesh.boundaries[lo] - tol
+    stop = np.inf if rank == comm.Get_size() - 1 else mesh.boundaries[hi] - tol
+    rows = (t >= start) & (t < stop)
+    part = dataclasses.replace(solution, elements=slice(max(lo - 1, 0), hi))
+    mine = sample(part, t[rows], side[rows])
+    jumps = recovery_jumps(dataclasses.replace(part, elements=slice(lo, hi)))
+    parts = comm.allgather((mine.x, mine.v, mine.omega, mine.dcm))
+    x, v, omega, dcm = (np.concatenate(field) for field in zip(*parts, strict=True))
+    states = States(x=x, v=v, omega=omega, dcm=dcm, expansions=mine.expansions)  # the intervals': on every rank
+    return states, (comm.allreduce(jumps[0], op=MPI.MAX), comm.allreduce(jumps[1], op=MPI.MAX))
 
 
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
