@@ -6,6 +6,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 from conftest import MINIMAL, SCENARIOS
 from statetime.reports.cli import main
@@ -72,11 +73,30 @@ def test_bench_studies_write_csv_and_page(tmp_path, study):
     if study == "work-precision":
         assert {"statetime", "scipy", "exudyn"} <= set(frame["solver"]) and (frame["status"] == "converged").all()
         assert frame["height_err"].max() < 1e-3  # every point measured against the tight reference
+        assert "state-time newton k=3 sequenced" in set(frame["family"])
+        scipy = frame[frame["family"] == "SciPy DOP853"]
+        assert np.allclose(scipy["vs_matched"].dropna(), 1.0) and frame["vs_matched"].notna().any()
     if study == "scaling":
         assert set(frame["strategy"]) == {"newton", "sweep"} and frame["exponent"].notna().all()
     if study == "breakdown":
         total = frame[frame["part"] == "total (wall)"]["seconds"].iloc[0]
         assert 0 < frame[frame["part"] == "linear steps"]["seconds"].sum() < total
+
+
+def test_matched_cost_interpolates_scipys_curve_and_never_extrapolates():
+    import pandas as pd
+    from statetime.reports.runner.bench import matched_cost
+
+    frame = pd.DataFrame({
+        "family": ["SciPy DOP853"] * 3 + ["state-time sweep k=3"] * 3,
+        "wall_s": [1.0, 2.0, 4.0, 1.5, 1.0, 1.0],
+        "final_height_err": [1e-4, 1e-6, 1e-8, 1e-7, 1e-9, np.nan],
+    })  # fmt: skip
+    priced = matched_cost(frame)
+    assert priced["matched_s"].iloc[:3].tolist() == pytest.approx([1.0, 2.0, 4.0])  # SciPy against itself: 1
+    assert priced["matched_s"].iloc[3] == pytest.approx(np.sqrt(8.0))  # halfway in log error: the geometric mean
+    assert priced["vs_matched"].iloc[3] == pytest.approx(1.5 / np.sqrt(8.0))
+    assert priced["matched_s"].iloc[4:].isna().all()  # beyond the curve, and a failed run: no price
 
 
 def test_version_check_set_and_solvers(tmp_path):

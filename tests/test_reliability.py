@@ -516,6 +516,16 @@ def test_robustness_cases_are_reproducible_and_resolved():
     )
 
 
+def test_robustness_cases_keep_a_mesh_sequence_scaled_to_their_mesh():
+    from statetime.reports.runner.robustness import draw_case
+
+    base = scenario("type200-3s").with_statetime(mesh_sequence=[12, 48])  # 192 per interval: 1/16, 1/4
+    for index in range(20):
+        st = build(draw_case(base, 1, index)[0]).statetime  # a valid scenario: levels below the mesh
+        expected = sorted({max(1, round(m * st.elements_per_interval / 192)) for m in (12, 48)})
+        assert list(st.mesh_sequence) == [m for m in expected if m < st.elements_per_interval]
+
+
 def test_a_diverging_continuation_stage_is_retried_with_a_shorter_step():
     """A slowly spinning craft (17 rad/s, 4.6 s): the jump from aero scale 0 to 0.5 diverges;
     the stage is abandoned and the step halved down to 0.0625, then continuation climbs back."""

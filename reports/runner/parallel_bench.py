@@ -135,12 +135,10 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
                     "per_rank": json.dumps(per_rank),
                 })  # fmt: skip
     post = reference.info.get("breakdown", {}).get("sampling_s", 0.0)
-    guess_s = reference.info.get("breakdown", {}).get("initial_guess_s", 0.0)
     baselines = {k: {"wall_s": v["wall_s"]} for k, v in baselines.items()}
     baselines["post_s"] = post
     baselines["link"] = link()
     baselines["elements"] = int(reference.info["elements"])
-    baselines["guess_s_per_element"] = guess_s / baselines["elements"]
     baselines["order"] = scenario.statetime.order
     baselines["intervals"] = scenario.pulses.count + 1
     baselines["flop_s"] = _flop_time()
@@ -178,13 +176,12 @@ VARIANTS = {"propagator": "state-time (root recurrence, as built)", "pipeline": 
 
 def model_checks(frame: pd.DataFrame, costs: dict, baselines: dict) -> dict:
     """The model against the measurements: its wall time at P = 2 against each 2-rank run
-    (``wall_ratio`` = predicted / measured), and its per-rank compute (assembly, sweeps,
-    residuals, the closed-form guess, from the per-element costs) against every rank's CPU time
-    at each measured P > 2 (oversubscribed runs measure CPU time, not speed): the largest
-    relative deviation per (interface, P)."""
+    (``wall_ratio`` = predicted / measured), and its per-rank compute terms (assembly, sweeps,
+    residuals, from the per-element costs) against the CPU time every rank spent in those parts
+    at each measured P > 2 (oversubscribed runs measure CPU time, not speed; a rank waiting in
+    MPI may spin, so its waits are not counted): the largest relative deviation per (interface, P)."""
     checks: dict = {"p2": {}, "cpu": {}}
     predicted = project(costs, baselines, ranks=(2,)).set_index("method")["wall_s"]
-    guess = baselines.get("guess_s_per_element", 0.0)
     for interface, variant in VARIANTS.items():
         row = frame[(frame["method"] == "statetime") & (frame["ranks"] == 2) & (frame["interface"] == interface)]
         if len(row) and row["status"].iloc[0] == "converged":
@@ -202,8 +199,10 @@ def model_checks(frame: pd.DataFrame, costs: dict, baselines: dict) -> dict:
                     step = costs["pipeline_assembly"] + costs["single"]
                 else:
                     step = costs["assembly"] + (costs["single"] if p == 0 else costs["columns"] + costs["second"])
-                model = n * (run["newton_solves"] * step + run["residual_evaluations"] * costs["residual"] + guess)
-                deviations.append(model / rank["cpu_s"] - 1.0)
+                model = n * (run["newton_solves"] * step + run["residual_evaluations"] * costs["residual"])
+                cpu = rank["cpu_seconds"]
+                measured = cpu["assembly"] + cpu["sweep"] + cpu["second_sweep"] + cpu["residual"]
+                deviations.append(model / measured - 1.0)
             checks["cpu"][f"{interface}, P = {run['ranks']}"] = {
                 "worst_relative_deviation": float(max(deviations, key=abs)),
                 "per_rank": [round(d, 3) for d in deviations]}  # fmt: skip

@@ -102,7 +102,12 @@ def draw_case(base, seed: int, index: int, ranges: dict | None = None) -> tuple[
     orders = [k for k in ORDERS if max(elements_needed(k, angle), MIN_PER_INTERVAL * (count + 1)) <= MAX_ELEMENTS]
     order = int(rng.choice(orders))
     per_interval = max(MIN_PER_INTERVAL, math.ceil(elements_needed(order, angle) / (count + 1)))
-    doc["statetime"].update(order=order, elements_per_interval=per_interval)
+    # a base with mesh sequencing keeps it, scaled to the case's mesh (the same ratios, each level
+    # at least one element and coarser than the next)
+    base_per_interval = doc["statetime"].get("elements_per_interval", per_interval)
+    scaled = {max(1, round(m * per_interval / base_per_interval)) for m in doc["statetime"].get("mesh_sequence", [])}
+    doc["statetime"].update(order=order, elements_per_interval=per_interval,
+                            mesh_sequence=sorted(m for m in scaled if m < per_interval))  # fmt: skip
     doc["aero"]["linearization"] = str(rng.choice(["exact", "sliding"]))
     doc["output"] = {"sample": "nodes"}
     options = {"guess_noise": u("guess_noise"), "guess_seed": int(rng.integers(2**31)), "threads": 1}

@@ -86,20 +86,30 @@ class SlabSweep:
         self.n_z = self.m + NODE_SIZE + S_SIZE
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
                         "residual": 0.0, "wait": 0.0}  # fmt: skip
+        self.cpu_seconds = dict.fromkeys(self.seconds, 0.0)
         self.propagator_norms: list[float] = []  # ||Phi_p|| (2-norm, Newton's column scales), every step
         self.col_scale = col_scale  # Newton's column scales (15 N,), for the propagator norms
         self.steps = 0
 
-    def _clock(self, name: str, started: float) -> float:
-        now = time.perf_counter()
-        self.seconds[name] += now - started
+    @staticmethod
+    def now() -> tuple[float, float]:
+        """(wall, CPU) seconds: the clocks that :meth:`clock` reads."""
+        return time.perf_counter(), time.process_time()
+
+    def clock(self, name: str, started: tuple[float, float]) -> tuple[float, float]:
+        """Add the wall and CPU seconds since ``started`` to part ``name``; returns now. The CPU
+        seconds of the compute parts are what an oversubscribed run can check a cost model with
+        (its wall clocks are shared with other ranks, and a rank waiting in MPI may spin)."""
+        now = self.now()
+        self.seconds[name] += now[0] - started[0]
+        self.cpu_seconds[name] += now[1] - started[1]
         return now
 
     def step(self, system: DiscreteSystem, rhs: NDArray) -> NDArray:
         """x with J x = rhs on this rank's slab, ``system`` (rhs and x: the slab's rows, (15 k n,))."""
         mesh, m = self.problem.mesh, self.m
         lo, hi = self.slabs[self.rank]
-        started = time.perf_counter()
+        started = self.now()
         sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
                            s_rows=system.sliding_rows())  # fmt: skip
         assembly.impulse_jacobian(self.problem, sweep)
@@ -111,7 +121,7 @@ class SlabSweep:
             chunks = list(system.jacobian_chunks(then=sweep.prepare))
         except ZeroDivisionError:
             failed, chunks = SINGULAR, []
-        started = self._clock("assembly", started)
+        started = self.clock("assembly", started)
         groups = np.asarray(rhs, dtype=float).reshape(hi - lo, m)
         out = np.empty_like(groups)
         j0, j1 = mesh.element_interval[lo], mesh.element_interval[hi - 1]
@@ -120,7 +130,7 @@ class SlabSweep:
         return self._propagator(sweep, chunks, groups, out, lo, hi, j0, j1, failed, started)
 
     def _propagator(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, hi: int, j0: int,
-                    j1: int, failed: str, started: float) -> NDArray:  # fmt: skip
+                    j1: int, failed: str, started: tuple[float, float]) -> NDArray:  # fmt: skip
         """Steps 1-3 of the module docstring: every slab at once with the propagator columns, the
         interface recurrence on rank 0, the second sweep."""
         mesh, m = self.problem.mesh, self.m
@@ -151,7 +161,7 @@ class SlabSweep:
                 self.propagator_norms.append(float(np.linalg.norm(scaled, 2)))
         except ZeroDivisionError:
             failed = SINGULAR
-        started = self._clock("sweep", started)
+        started = self.clock("sweep", started)
         from mpi4py import MPI
 
         failed = self.comm.allreduce(failed, op=MPI.MAX)  # a message beats "": every rank fails together
@@ -165,7 +175,7 @@ class SlabSweep:
             for a_p, phi_p in parts[:-1]:
                 incoming.append(a_p + phi_p @ incoming[-1])
         z_in = self.comm.scatter(incoming, root=0)
-        started = self._clock("interface", started)
+        started = self.clock("interface", started)
         if self.rank > 0:  # step 3: the slab's own solution from what enters it
             sweep.state[:] = z_in[:m]
             sweep.last_node[:] = z_in[m : m + NODE_SIZE]
@@ -174,18 +184,18 @@ class SlabSweep:
             for chunk in chunks:
                 a = chunk.lo - lo
                 out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
-            self._clock("second_sweep", started)
+            self.clock("second_sweep", started)
         self.steps += 1
         return out.ravel()
 
     def _pipeline(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, j0: int, j1: int,
-                  failed: str, started: float) -> NDArray:  # fmt: skip
+                  failed: str, started: tuple[float, float]) -> NDArray:  # fmt: skip
         """The rank-to-rank interface (module docstring): wait for z_p, sweep once, pass z_{p+1} on.
         A failed rank sends None, so the ranks after it fail too instead of waiting."""
         m = self.m
         if self.rank > 0:
             z_in = self.comm.recv(source=self.rank - 1, tag=PIPE_TAG)
-            started = self._clock("wait", started)
+            started = self.clock("wait", started)
             if z_in is None:
                 failed = failed or "block sweep failed on an earlier time slab"
             else:
@@ -204,7 +214,7 @@ class SlabSweep:
                 failed = SINGULAR
         if self.rank + 1 < self.size:
             self.comm.send(leaving, dest=self.rank + 1, tag=PIPE_TAG)
-        self._clock("sweep", started)
+        self.clock("sweep", started)
         from mpi4py import MPI
 
         failed = self.comm.allreduce(failed, op=MPI.MAX)
@@ -228,7 +238,7 @@ class SlabSweep:
         expansion point is taken); receive the same from the previous rank (in place)."""
         from mpi4py import MPI
 
-        started = time.perf_counter()
+        started = self.now()
         lo, hi = self.slabs[self.rank]
         right = self.rank + 1 if self.rank + 1 < self.size else MPI.PROC_NULL
         left = self.rank - 1 if self.rank > 0 else MPI.PROC_NULL
@@ -237,7 +247,7 @@ class SlabSweep:
         self.comm.Sendrecv(send, dest=right, recvbuf=receive, source=left)
         if left != MPI.PROC_NULL:
             nodal[self._ghost_nodes(lo)] = receive
-        self._clock("exchange", started)
+        self.clock("exchange", started)
 
     def _ghost_nodes(self, boundary: int) -> NDArray:
         """Nodes that the slab starting at element ``boundary`` reads from the slab before it:
@@ -249,7 +259,8 @@ class SlabSweep:
 
     def stats(self) -> dict:
         return {"strategy": "distributed", "solves": self.steps,
-                "seconds": {k: round(v, 4) for k, v in self.seconds.items()}}  # fmt: skip
+                "seconds": {k: round(v, 4) for k, v in self.seconds.items()},
+                "cpu_seconds": {k: round(v, 4) for k, v in self.cpu_seconds.items()}}  # fmt: skip
 
 
 def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict, budget=None):
@@ -308,9 +319,9 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         def residual(x):
             slab.set(x)
             sweeper.exchange(nodal)
-            begun = time.perf_counter()
+            begun = sweeper.now()
             r = slab.residual()
-            sweeper.seconds["residual"] += time.perf_counter() - begun
+            sweeper.clock("residual", begun)
             return r
 
         def step(x, r, refactor):
@@ -344,6 +355,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     parts = comm.allgather(u.reshape(-1, NODE_SIZE))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],
+                         "cpu_seconds": sweeper.stats()["cpu_seconds"],
                          "peak_rss_mb": peak_rss_mb(), "cpu_s": time.process_time() - cpu_started,
                          "propagator_norm_max": max(sweeper.propagator_norms, default=0.0)}, root=0)  # fmt: skip
     info["distributed"] = comm.bcast({"ranks": comm.Get_size(), "interface": interface, "per_rank": ranks}, root=0)
