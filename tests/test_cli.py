@@ -75,7 +75,7 @@ def test_bench_studies_write_csv_and_page(tmp_path, study):
         assert frame["height_err"].max() < 1e-3  # every point measured against the tight reference
         assert "state-time newton k=3 sequenced" in set(frame["family"])
         scipy = frame[frame["family"] == "SciPy DOP853"]
-        assert np.allclose(scipy["vs_matched"].dropna(), 1.0) and frame["vs_matched"].notna().any()
+        assert len(scipy) >= 2 and np.allclose(scipy["vs_matched"], 1.0)  # SciPy priced against its own curve
     if study == "scaling":
         assert set(frame["strategy"]) == {"newton", "sweep"} and frame["exponent"].notna().all()
     if study == "breakdown":

@@ -198,7 +198,7 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
     tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)
     configs += [Config("exudyn", "Exudyn DOPRI5", {"integrator": "DOPRI5", "step": 1e-3, "rtol": r}) for r in tols]
-    scipy_tols = (1e-9,) if quick else (1e-4, 1e-5, 1e-6, 1e-7, 1e-9, 1e-11)
+    scipy_tols = (1e-7, 1e-9) if quick else (1e-4, 1e-5, 1e-6, 1e-7, 1e-9, 1e-11)  # a curve: two points at least
     configs += [Config("scipy", "SciPy DOP853", {"rtol": r}) for r in scipy_tols]
     return configs
 
