@@ -41,10 +41,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.analytic import closed_form
-from statetime.errors import BudgetError, ConvergenceError, SolverError, UsageError
+from statetime.errors import BudgetError, SolverError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.blocks import BlockSweep
-from statetime.fem.continuation import continuation
 from statetime.fem.linear import BACKENDS
 from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
@@ -135,32 +134,27 @@ class SlabSweep:
         interface recurrence on rank 0, the second sweep."""
         mesh, m = self.problem.mesh, self.m
         leaving, phi = np.zeros(self.n_z), np.zeros((self.n_z, self.n_z))
-        try:
-            if failed:
-                pass
-            elif self.rank == 0:  # nothing enters the first slab: its sweep is the answer
-                for chunk in chunks:
-                    a = chunk.lo - lo
-                    out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
-                leaving = np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
-                phi = np.zeros((self.n_z, self.n_z))
-            else:
-                columns = 1 + self.n_z
-                state = np.zeros((m, columns))
-                state[:, 1 : 1 + m] = np.eye(m)
-                last_node = np.zeros((NODE_SIZE, columns))
-                last_node[:, 1 + m : 1 + m + NODE_SIZE] = np.eye(NODE_SIZE)
-                s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, columns))
-                s_values[j0 - 1, :, 1 + m + NODE_SIZE :] = np.eye(S_SIZE)
-                for chunk in chunks:
-                    a = chunk.lo - lo
-                    sweep.sweep_columns(chunk, groups[a : a + chunk.n], state, last_node, s_values)
-                z = np.vstack((state, last_node, s_values[j1]))
-                leaving, phi = z[:, 0].copy(), z[:, 1:].copy()
-                scaled = self._interface_scale(hi)[:, None] * phi / self._interface_scale(lo)[None, :]
-                self.propagator_norms.append(float(np.linalg.norm(scaled, 2)))
-        except ZeroDivisionError:
-            failed = SINGULAR
+        if not failed:
+            try:
+                if self.rank == 0:  # nothing enters the first slab: its sweep is the answer
+                    leaving = self._sweep_once(sweep, chunks, groups, out, lo, j1)
+                else:
+                    columns = 1 + self.n_z
+                    state = np.zeros((m, columns))
+                    state[:, 1 : 1 + m] = np.eye(m)
+                    last_node = np.zeros((NODE_SIZE, columns))
+                    last_node[:, 1 + m : 1 + m + NODE_SIZE] = np.eye(NODE_SIZE)
+                    s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, columns))
+                    s_values[j0 - 1, :, 1 + m + NODE_SIZE :] = np.eye(S_SIZE)
+                    for chunk in chunks:
+                        a = chunk.lo - lo
+                        sweep.sweep_columns(chunk, groups[a : a + chunk.n], state, last_node, s_values)
+                    z = np.vstack((state, last_node, s_values[j1]))
+                    leaving, phi = z[:, 0].copy(), z[:, 1:].copy()
+                    scaled = self._interface_scale(hi)[:, None] * phi / self._interface_scale(lo)[None, :]
+                    self.propagator_norms.append(float(np.linalg.norm(scaled, 2)))
+            except ZeroDivisionError:
+                failed = SINGULAR
         started = self.clock("sweep", started)
         from mpi4py import MPI
 
@@ -177,13 +171,8 @@ class SlabSweep:
         z_in = self.comm.scatter(incoming, root=0)
         started = self.clock("interface", started)
         if self.rank > 0:  # step 3: the slab's own solution from what enters it
-            sweep.state[:] = z_in[:m]
-            sweep.last_node[:] = z_in[m : m + NODE_SIZE]
-            sweep.s_values[:] = 0.0
-            sweep.s_values[j0 - 1] = z_in[m + NODE_SIZE :]
-            for chunk in chunks:
-                a = chunk.lo - lo
-                out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
+            self._enter(sweep, z_in, j0)
+            self._sweep_once(sweep, chunks, groups, out, lo, j1)
             self.clock("second_sweep", started)
         self.steps += 1
         return out.ravel()
@@ -192,24 +181,17 @@ class SlabSweep:
                   failed: str, started: tuple[float, float]) -> NDArray:  # fmt: skip
         """The rank-to-rank interface (module docstring): wait for z_p, sweep once, pass z_{p+1} on.
         A failed rank sends None, so the ranks after it fail too instead of waiting."""
-        m = self.m
         if self.rank > 0:
             z_in = self.comm.recv(source=self.rank - 1, tag=PIPE_TAG)
             started = self.clock("wait", started)
             if z_in is None:
                 failed = failed or "block sweep failed on an earlier time slab"
             else:
-                sweep.state[:] = z_in[:m]
-                sweep.last_node[:] = z_in[m : m + NODE_SIZE]
-                sweep.s_values[:] = 0.0
-                sweep.s_values[j0 - 1] = z_in[m + NODE_SIZE :]
+                self._enter(sweep, z_in, j0)
         leaving = None
         if not failed:
             try:
-                for chunk in chunks:
-                    a = chunk.lo - lo
-                    out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
-                leaving = np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
+                leaving = self._sweep_once(sweep, chunks, groups, out, lo, j1)
             except ZeroDivisionError:
                 failed = SINGULAR
         if self.rank + 1 < self.size:
@@ -222,6 +204,24 @@ class SlabSweep:
             raise SolverError(failed)
         self.steps += 1
         return out.ravel()
+
+    def _enter(self, sweep: BlockSweep, z: NDArray, j0: int) -> None:
+        """Start the recurrence from the interface value z (n_z,) that enters the slab (U_{lo-1},
+        the last node of U_{lo-2}, the sliding increment of the interval before, j0 - 1)."""
+        m = self.m
+        sweep.state[:] = z[:m]
+        sweep.last_node[:] = z[m : m + NODE_SIZE]
+        sweep.s_values[:] = 0.0
+        sweep.s_values[j0 - 1] = z[m + NODE_SIZE :]
+
+    @staticmethod
+    def _sweep_once(sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, j1: int) -> NDArray:
+        """One single-column sweep of the slab's prepared chunks into ``out``; returns the interface
+        value (n_z,) that leaves the slab (the slab's last interval is j1)."""
+        for chunk in chunks:
+            a = chunk.lo - lo
+            out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
+        return np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
 
     def _interface_scale(self, boundary: int) -> NDArray:
         """Newton's column scales of the interface at an element boundary (U_{b-1}, the last
@@ -339,19 +339,11 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
                             tol=st.newton_tol, max_iter=st.max_newton, record=record, polish=polish,
                             adapt_after=adapt_after, spend=spend, reduce=reduce)  # fmt: skip
 
-    u = nodal[lo * k + 1 : hi * k + 1].ravel().copy()
-    if st.mesh_sequence:  # one stage at full aerodynamics from the coarser solution
-        try:  # every rank takes the same decision: Newton's norms are global
-            u, records = continuation(sequencing.fine_stage(st), u, run_stage, info)
-        except ConvergenceError as error:
-            info.setdefault("warnings", []).append(
-                f"mesh sequencing: the fine mesh did not converge from the coarser solution ({error}); solved "
-                "again from the closed form with the continuation"
-            )
-            nodal[:] = closed_form_guess()
-            u, records = continuation(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info)
-    else:
-        u, records = continuation(st, u, run_stage, info)
+    def restart() -> NDArray:  # the closed form again, in place: run_stage's slabs read ``nodal``
+        nodal[:] = closed_form_guess()
+        return nodal[lo * k + 1 : hi * k + 1].ravel().copy()
+
+    u, records = sequencing.stages(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info, restart)
     parts = comm.allgather(u.reshape(-1, NODE_SIZE))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],

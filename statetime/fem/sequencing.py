@@ -17,7 +17,9 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.errors import ConvergenceError
 from statetime.fem.basis import lagrange
+from statetime.fem.continuation import continuation
 from statetime.fem.mesh import TemporalMesh
 
 
@@ -50,9 +52,23 @@ def coarser(scenario):
     return scenario.with_statetime(elements_per_interval=st.mesh_sequence[-1], mesh_sequence=st.mesh_sequence[:-1])
 
 
-def fine_stage(settings):
-    """The continuation of a sequenced mesh: one stage at full aerodynamics."""
-    return dataclasses.replace(settings, continuation=(1.0,))
+def stages(settings, u: NDArray, run_stage, info: dict, restart) -> tuple[NDArray, list]:
+    """The Newton stages from ``u``: with a mesh sequence, one stage at full aerodynamics from
+    the prolonged guess; if that does not converge (outside the basin after all), the full
+    continuation from ``restart()`` (the closed-form guess) and a warning; without, the
+    continuation (:func:`statetime.fem.continuation.continuation`, same arguments). The serial
+    and the distributed solve both call this: under MPI every rank decides alike (Newton's norms
+    are global)."""
+    if not settings.mesh_sequence:
+        return continuation(settings, u, run_stage, info)
+    try:
+        return continuation(dataclasses.replace(settings, continuation=(1.0,)), u, run_stage, info)
+    except ConvergenceError as error:
+        info.setdefault("warnings", []).append(
+            f"mesh sequencing: the fine mesh did not converge from the coarser solution ({error}); solved "
+            "again from the closed form with the continuation"
+        )
+        return continuation(settings, restart(), run_stage, info)
 
 
 def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:

@@ -17,11 +17,10 @@ from numpy.typing import NDArray
 
 import statetime.resources as resources
 from statetime.analytic import closed_form
-from statetime.errors import ConvergenceError, ScenarioError, UsageError
+from statetime.errors import ScenarioError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.band import bandwidths
 from statetime.fem.basis import lagrange
-from statetime.fem.continuation import continuation
 from statetime.fem.distributed import solve_distributed
 from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
@@ -186,18 +185,9 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
                             reuse=st.newton == "modified", polish=polish, adapt_after=adapt_after, threads=threads,
                             budget=budget)  # fmt: skip
 
-    if st.mesh_sequence:  # one stage at full aerodynamics from the coarser solution
-        try:
-            u, records = continuation(sequencing.fine_stage(st), u, run_stage, info)
-        except ConvergenceError as error:  # outside the basin after all: the closed form and the continuation
-            info.setdefault("warnings", []).append(
-                f"mesh sequencing: the fine mesh did not converge from the coarser solution ({error}); solved "
-                "again from the closed form with the continuation"
-            )
-            u = closed_form_guess(scenario, problem, budget, guess_noise)
-            u, records = continuation(st, u, run_stage, info)
-    else:
-        u, records = continuation(st, u, run_stage, info)
+    u, records = sequencing.stages(
+        st, u, run_stage, info, restart=lambda: closed_form_guess(scenario, problem, budget, guess_noise)
+    )
     if any(r.at_floor for r in records):
         info.setdefault("warnings", []).append(
             f"Newton stopped on the scaled residual's round-off floor (about {floor():.2g} for "
@@ -228,12 +218,13 @@ def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:
     return floor
 
 
-def recovery_jumps(solution: StateTimeSolution) -> tuple[float, float]:
+def recovery_jumps(solution: StateTimeSolution, elements: slice | None = None) -> tuple[float, float]:
     """Error indicators (m/s, rad/s): the largest difference between the recovered velocity
     and rates at an element's end and the derivatives of the interpolant there (O(h^k), the
-    interpolant's error; the recovered values are O(h^2k)), over the solution's ``elements``."""
+    interpolant's error; the recovered values are O(h^2k)), over ``elements`` (default: the
+    solution's recovered ones)."""
     mesh = solution.problem.mesh
-    elements = solution.elements or slice(0, mesh.n_elements)
+    elements = elements or solution.elements or slice(0, mesh.n_elements)
     _, _, v_end, w_end = (r[elements] for r in solution.recovered)
     ye = solution.nodal[mesh.element_nodes[elements]]
     _, dpsi_end = lagrange(mesh.order, np.array([1.0]))
@@ -259,7 +250,7 @@ def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
     rows = (t >= start) & (t < stop)
     part = dataclasses.replace(solution, elements=slice(max(lo - 1, 0), hi))
     mine = sample(part, t[rows], side[rows])
-    jumps = recovery_jumps(dataclasses.replace(part, elements=slice(lo, hi)))
+    jumps = recovery_jumps(part, slice(lo, hi))  # the slab's own elements, from the rates just recovered
     parts = comm.allgather((mine.x, mine.v, mine.omega, mine.dcm))
     x, v, omega, dcm = (np.concatenate(field) for field in zip(*parts, strict=True))
     states = States(x=x, v=v, omega=omega, dcm=dcm, expansions=mine.expansions)  # the intervals': on every rank
