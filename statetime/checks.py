@@ -12,8 +12,9 @@ that says what to change, never as a result.
   drifted from a rotation (orthogonality defect above MAX_ORTH_DEFECT).
 - ``out_of_model``: the flight leaves the aerodynamic model's range (``AeroModel.out_of_range``).
 
-Warnings (not failures): an error indicator, the jump between the recovered and the
-interpolated nodal velocities and rates, above WARN_JUMP of the largest.
+Warnings (not failures): an error indicator above WARN_JUMP of the largest speed (rate): cG the
+jump between the recovered and the interpolated nodal velocities and rates, dG the jump between an
+element's start value and its upwind value.
 """
 
 from __future__ import annotations
@@ -47,6 +48,12 @@ WARN_JUMP = 2e-2
 # its mesh (rates measured within 4 %), 1.35 rad at 96 elements per interval (60 % off), 22 rad at
 # 48 (100 %); above MAX_PHASE_ERROR the rates, and with them the attitude, are not resolved.
 PADE_ERROR = {1: 1.0 / 12.0, 2: 1.0 / 720.0, 3: 1.0 / 100800.0}
+# dG(k) in time advances y' = z y by the subdiagonal Pade approximant R_k,k+1 (at the element ends
+# it is Radau IIA), error k! (k+1)! / ((2k+1)! (2k+2)!) z^(2k+2): for a rotation a real factor, so the
+# leading error is a loss of amplitude (dG damps an unresolved precession) and the phase follows at
+# the next order. The same sum over the elements estimates it (relative amplitude, against the same
+# MAX_PHASE_ERROR).
+DG_PADE_ERROR = {0: 1.0 / 2.0, 1: 1.0 / 72.0, 2: 1.0 / 7200.0, 3: 1.0 / 1411200.0}
 MAX_PHASE_ERROR = 1.0  # rad
 
 
@@ -72,18 +79,24 @@ def phase_per_element(scenario, omega: np.ndarray, element_length: float) -> flo
     return rate * element_length
 
 
-def phase_error(phase: float, order: int, elements: int) -> float:
-    """Accumulated phase error (rad) that ``elements`` elements of degree ``order`` make on a
-    rotation of ``phase`` rad per element (see PADE_ERROR)."""
-    return elements * PADE_ERROR[order] * phase ** (2 * order + 1)
+def error_power(order: int, formulation: str = "cg") -> int:
+    """The power of the rotation per element in the per-element error: 2k + 1 (cG), 2k + 2 (dG)."""
+    return 2 * order + (2 if formulation == "dg" else 1)
+
+
+def phase_error(phase: float, order: int, elements: int, formulation: str = "cg") -> float:
+    """Accumulated error (rad; dG: relative amplitude) that ``elements`` elements of degree
+    ``order`` make on a rotation of ``phase`` rad per element (see PADE_ERROR, DG_PADE_ERROR)."""
+    constant = DG_PADE_ERROR[order] if formulation == "dg" else PADE_ERROR[order]
+    return elements * constant * phase ** error_power(order, formulation)
 
 
 def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
     """Check one solver's sampled result.
 
-    ``mesh`` (state-time solvers) is ``{"order": k, "elements": n_e, "element_length": max h (s),
-    "velocity_jump": (m/s), "rate_jump": (rad/s)}`` (the error indicators); marching
-    references pass None.
+    ``mesh`` (state-time solvers) is ``{"order": k, "formulation": "cg" | "dg", "elements": n_e,
+    "element_length": max h (s), "velocity_jump": (m/s), "rate_jump": (rad/s)}`` (the error
+    indicators); marching references pass None.
     """
     arrays = (trajectory.x, trajectory.v, trajectory.omega, trajectory.dcm, trajectory.aero)
     bad = ~np.all(np.isfinite(np.column_stack([a.reshape(len(trajectory.t), -1) for a in arrays])), axis=1)
@@ -93,16 +106,18 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
                                   f"t = {trajectory.t[first]:.6g} s: the flight diverged")  # fmt: skip
     warnings = []
     if mesh is not None:
-        order = mesh["order"]
+        order, formulation = mesh["order"], mesh.get("formulation", "cg")
         phase = phase_per_element(scenario, trajectory.omega, mesh["element_length"])
-        error = phase_error(phase, order, mesh["elements"])
+        error = phase_error(phase, order, mesh["elements"], formulation)
         if error > MAX_PHASE_ERROR:
-            factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / (2 * order))))  # error ~ n_e h^(2k+1)
+            power = error_power(order, formulation) - 1  # error ~ n_e h^(power + 1) ~ n_e^-power
+            factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / power))) if power else 10**9
             now = scenario.statetime.elements_per_interval
+            what = "amplitude error (dG damping)" if formulation == "dg" else "phase error"
             return Assessment(
                 UNRESOLVED,
                 f"the mesh does not resolve the rotation: {phase:.3g} rad per element, "
-                f"an estimated {error:.3g} rad of accumulated phase error (order {order}); "
+                f"an estimated {error:.3g} rad of accumulated {what} (order {order}, {formulation}); "
                 f"use at least {factor}x the elements per interval (statetime.elements_per_interval = "
                 f"{factor * now} instead of {now}) or a higher order",
             )
@@ -118,7 +133,9 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
                                           NEGLIGIBLE_RATE)):  # fmt: skip
             jump, scale = mesh.get(key, 0.0), float(np.max(values, initial=0.0))
             if scale > floor and jump > WARN_JUMP * scale:
-                warnings.append(f"the mesh looks coarse: recovered and interpolated nodal {key.split('_')[0]}s "
+                what = ("the element polynomials' start and upwind " if formulation == "dg"
+                        else "recovered and interpolated nodal ")  # fmt: skip
+                warnings.append(f"the mesh looks coarse: {what}{key.split('_')[0]}s "
                                 f"differ by {jump:.3g} {unit} ({jump / scale:.1%} of the largest)")  # fmt: skip
     model = model_for(scenario)
     outside = model.out_of_range(trajectory.speed, trajectory.dcm[:, 0, 0])

@@ -25,6 +25,7 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     AERO_MODELS,
     AXISYMMETRY_TOL,
     EXUDYN_INTEGRATORS,
+    FORMULATIONS,
     GATE_KEYS,
     KINEMATICS,
     LINEAR_SOLVERS,
@@ -255,9 +256,12 @@ def _initial(t: Table) -> Initial:
 
 def _statetime(t: Table) -> StatetimeSettings:
     d = StatetimeSettings()
+    formulation = t.choice("formulation", FORMULATIONS, default=d.formulation)
     order = t.integer("order", default=d.order)
-    if order not in (1, 2, 3):
-        t.fail("order", f"must be 1, 2 or 3, got {order}")
+    if formulation == "dg" and order not in (0, 1, 2, 3):
+        t.fail("order", f"must be 0, 1, 2 or 3 for formulation = 'dg', got {order}")
+    if formulation == "cg" and order not in (1, 2, 3):
+        t.fail("order", f"must be 1, 2 or 3, got {order} (formulation 'cg'; 'dg' takes 0-3)")
     continuation = tuple(t.number_list("continuation", default=list(d.continuation)))
     if not continuation or continuation[0] != 0.0 or continuation[-1] != 1.0:
         t.fail("continuation", "must start at 0.0 and end at 1.0")
@@ -270,6 +274,7 @@ def _statetime(t: Table) -> StatetimeSettings:
     if any(b <= a for a, b in zip(sequence, sequence[1:], strict=False)):
         t.fail("mesh_sequence", "must be strictly increasing (coarsest first)")
     settings = StatetimeSettings(
+        formulation=formulation,
         order=order,
         elements_per_interval=t.integer(
             "elements_per_interval", default=d.elements_per_interval, minimum=1, maximum=MAX_ELEMENTS_PER_INTERVAL
@@ -292,6 +297,8 @@ def _statetime(t: Table) -> StatetimeSettings:
         t.fail("mesh_sequence", "sequences the whole-flight Newton: it needs strategy = 'newton'")
     if sequence and sequence[-1] >= settings.elements_per_interval:
         t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
+    if formulation == "dg" and settings.linear_solver != "block":
+        t.fail("linear_solver", "formulation = 'dg' is solved by the block sweep only ('block')")
     minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")

@@ -25,7 +25,9 @@ KINEMATICS = ("galerkin", "paper")
 LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
 NEWTON_VARIANTS = ("full", "modified")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
-SLAB_INTERFACES = ("auto", "pipeline", "propagator")  # how time slabs pass the interface (fem/distributed.py)
+SLAB_INTERFACES = ("auto", "pipeline", "propagator")
+# the names of statetime.fem.formulation.FORMULATIONS (tests/test_architecture.py checks they agree)
+FORMULATIONS = ("cg", "dg")  # how time slabs pass the interface (fem/distributed.py)
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
     "RK44",
@@ -139,7 +141,13 @@ class Pulses:
 class StatetimeSettings:
     """Discretisation and solver settings of the state-time method."""
 
-    order: int = key(2, "-", "Lagrange degree k of the elements: 1, 2 or 3")
+    formulation: str = key(
+        "cg",
+        "-",
+        "'cg': continuous Galerkin in time, the paper's (second-order form, k = 1-3); "
+        "'dg': discontinuous Galerkin in time (first-order form, upwind, k = 0-3)",
+    )
+    order: int = key(2, "-", "polynomial degree k of the elements: 1-3 (cg), 0-3 (dg)")
     elements_per_interval: int = key(12, "-", "elements between consecutive breakpoints (0, the pulses, T)")
     kinematics: str = key("galerkin", "-", "Poisson test functions: 'galerkin' (Legendre, O(h^2k)) or 'paper'")
     continuation: tuple[float, ...] = key((0.0, 0.5, 1.0), "-", "aerodynamic scale of each Newton stage, 0 to 1")

@@ -6,6 +6,8 @@
 - The *nodal state* of the state-time discretisation (15 per node): position x, the angle
   unknowns q with q' = w, and C row-major (formulation.md, section 3). Velocities are not
   unknowns there: they are x' and q'.
+- The *dG nodal state* of the discontinuous Galerkin formulation (formulation.md, section 8):
+  the first-order system's unknowns, which are the marching state y itself (18 per node).
 
 Index with these names, never with bare ranges.
 """
@@ -26,3 +28,9 @@ X = slice(0, 3)
 Q = slice(3, 6)
 C = slice(6, 15)
 C11 = 6  # the entry C11 = n1 . d1 (cosine of the tilt) in the nodal state
+
+# nodal state of the dG formulation: the marching state y; the equation rows use the same slots
+# (kinematics at X, Newton at V, Poisson at C, Euler at W); C and C11 sit where they do in (x, q, C)
+DG_NODE_SIZE = Y_SIZE
+V, W = Y_V, Y_W
+assert Y_C == C and Y_X == X  # the slots shared by both nodal layouts

@@ -10,7 +10,7 @@ STUDY_NEWTON_TOL = 1e-13  # tighter than the default so that Newton is not the e
 
 
 def order_study(linearization: str = "exact", kinematics: str = "galerkin", order: int = 2,
-                elements_per_interval: int = 4) -> Scenario:  # fmt: skip
+                elements_per_interval: int = 4, formulation: str = "cg") -> Scenario:  # fmt: skip
     """A reduced-spin lightcraft with aerodynamics, initial coning and forward speed over
     0.2 s, pulses at 0.05, 0.10 and 0.15 s (four equal intervals)."""
     return scenario_from_dict(
@@ -32,6 +32,7 @@ def order_study(linearization: str = "exact", kinematics: str = "galerkin", orde
                 "angular_impulse": [0.0, 0.0, 3.0e-5],
             },  # fmt: skip
             "statetime": {
+                "formulation": formulation,
                 "order": order,
                 "elements_per_interval": elements_per_interval,
                 "kinematics": kinematics,

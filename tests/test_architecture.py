@@ -143,6 +143,13 @@ def test_every_aero_model_name_has_a_model():
     assert set(MODELS) == set(AERO_MODELS)
 
 
+def test_formulations_are_one_registry():
+    from statetime.fem.formulation import FORMULATIONS
+    from statetime.scenario_model import FORMULATIONS as NAMES
+
+    assert set(FORMULATIONS) == set(NAMES) and all(cls.name == name for name, cls in FORMULATIONS.items())
+
+
 def test_linear_backends_are_one_registry_with_their_capabilities():
     from statetime.fem.linear import BACKENDS, LinearBackend
     from statetime.scenario_model import LINEAR_SOLVERS

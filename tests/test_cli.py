@@ -115,7 +115,10 @@ def test_version_check_set_and_solvers(tmp_path):
     expected = load_scenario("torque-free-top").with_statetime(order=3).replace(duration=1.5)
     assert resolved == expected and "state-time unknowns:" in proc.stdout and "valid" in proc.stdout
     proc = run_cli("check", "torque-free-top", "--set", "statetime.order=7")
-    assert proc.returncode == 2 and "statetime.order: must be 1, 2 or 3, got 7 (--set)" in proc.stderr
+    assert (
+        proc.returncode == 2
+        and "statetime.order: must be 1, 2 or 3, got 7 (formulation 'cg'; 'dg' takes 0-3) (--set)" in proc.stderr
+    )
     proc = run_cli("check", "torque-free-top", "--set", "statetime.elemnts_per_interval=4")
     assert proc.returncode == 2 and "did you mean 'elements_per_interval'" in proc.stderr
     out = tmp_path / "run"

@@ -80,6 +80,10 @@ def test_time_slabs_are_whole_intervals_balanced_by_elements():
         ({"order": 2, "slab_interface": "propagator"}, 2),
         ({"order": 3, "elements_per_interval": 16, "linearization": "sliding", "slab_interface": "pipeline"}, 4),
         ({"order": 2}, 1),
+        ({"formulation": "dg", "order": 2}, 2),
+        ({"formulation": "dg", "order": 1, "elements_per_interval": 120, "linearization": "sliding",
+          "slab_interface": "propagator"}, 4),
+        ({"formulation": "dg", "order": 3, "elements_per_interval": 16, "mesh_sequence": [4, 8]}, 2),
     ],
 )  # fmt: skip
 def test_distributed_newton_gives_the_serial_trajectory(tmp_path, settings, ranks):

@@ -175,10 +175,15 @@ def test_verify_writes_order_table(tmp_path, monkeypatch):
     import statetime.reports.runner.verify as verify
 
     monkeypatch.setattr(verify, "QUICK_LEVELS", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
+    monkeypatch.setattr(verify, "DG_QUICK_LEVELS", {0: [64, 128], 1: [4, 8], 2: [2, 4], 3: [1, 2]})
     assert verify.run_verification(tmp_path, quick=True) == 0
     table = pd.read_csv(tmp_path / "orders.csv")
-    assert set(table["kinematics"]) == {"galerkin", "paper"} and set(table["order_k"]) == {1, 2, 3}
+    cg, dg = table[table["formulation"] == "cg"], table[table["formulation"] == "dg"]
+    assert set(cg["kinematics"]) == {"galerkin", "paper"} and set(cg["order_k"]) == {1, 2, 3}
     assert set(table["aero"]) == {"exact", "sliding"}
-    galerkin = table[(table["kinematics"] == "galerkin") & (table["aero"] == "exact")]
+    galerkin = cg[(cg["kinematics"] == "galerkin") & (cg["aero"] == "exact")]
     assert np.allclose(galerkin["observed_fit"], 2 * galerkin["order_k"], atol=0.35)
+    at_nodes = dg[dg["where"] == "nodes"]
+    assert set(at_nodes["order_k"]) == {0, 1, 2, 3} and set(dg["where"]) == {"nodes", "interior"}
+    assert np.allclose(at_nodes["observed_fit"], at_nodes["expected"], atol=0.35)  # 2k + 1
     assert (tmp_path / "verification.html").exists() and (tmp_path / "orders.png").exists()

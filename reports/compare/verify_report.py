@@ -16,9 +16,14 @@ from statetime.reports.compare.render import write_page  # noqa: E402
 
 
 def expected_order(sweep, quantity: str) -> float | None:
-    """The order the theory predicts for a nodal quantity (None: no convergence expected)."""
+    """The order the theory predicts for a quantity (None: no convergence expected): cG(k) 2k at
+    the nodes; dG(k) 2k + 1 at the nodes (the element ends) and k + 1 between them."""
     if sweep.linearization != sweep.reference:
         return None  # converges to the linearisation error, not to zero
+    if sweep.formulation == "dg":
+        return 2.0 * sweep.order + 1.0 if sweep.where == "nodes" else sweep.order + 1.0
+    if sweep.where != "nodes":
+        return None  # measured: k + 1 for x and q-rates at k = 1, 3; 4 / 2 / 4 / 2 at k = 2
     if sweep.kinematics == "paper" and quantity != "angular_rate":
         return 2.0 if sweep.order == 2 else None  # measured, not predicted, for k = 1, 3
     return 2.0 * sweep.order
@@ -29,8 +34,9 @@ def order_table(sweeps) -> pd.DataFrame:
     for s in sweeps:
         fit, last = s.observed_orders(), s.last_orders()
         for q in QUANTITIES:
-            rows.append({"kinematics": s.kinematics, "aero": s.linearization, "reference": s.reference,
-                         "order_k": s.order, "quantity": q, "elements_per_interval": s.elements,
+            rows.append({"formulation": s.formulation, "where": s.where, "kinematics": s.kinematics,
+                         "aero": s.linearization, "reference": s.reference, "order_k": s.order, "quantity": q,
+                         "elements_per_interval": s.elements,
                          "errors": [float(e) for e in s.errors[q]], "observed_fit": round(fit[q], 2),
                          "observed_finest": round(last[q], 2), "expected": expected_order(s, q)})  # fmt: skip
     return pd.DataFrame(rows)
@@ -44,29 +50,34 @@ def write_verification_report(sweeps, out) -> Path:
     fig, axes = plt.subplots(2, 2, figsize=(10, 8))
     for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
         for s in sweeps:
-            style = "-o" if s.kinematics == "galerkin" else "--s"
-            label = f"k={s.order} {s.kinematics}" + ("" if s.linearization == "exact" else f" {s.linearization}")
+            style = ("-o" if s.kinematics == "galerkin" else "--s") if s.formulation == "cg" else ":^"
+            label = (f"k={s.order} {s.kinematics}" if s.formulation == "cg" else f"dG k={s.order} {s.where}") + (
+                "" if s.linearization == "exact" else f" {s.linearization}"
+            )
             if s.reference != s.linearization:
                 label += f" vs {s.reference}"
             ax.loglog(s.h, s.errors[q], style, ms=3, label=label)
-        ax.set(title=f"nodal {q} error", xlabel="element length h [s]", ylabel="max error")
+        ax.set(title=f"{q} error", xlabel="element length h [s]", ylabel="max error")
         ax.grid(alpha=0.3, which="both")
     axes[0, 0].legend(fontsize=7)
     fig.tight_layout()
     figure = out / "orders.png"
     fig.savefig(figure, dpi=DPI)
     plt.close(fig)
-    pivot = table.pivot_table(index=["kinematics", "aero", "reference", "order_k"], columns="quantity",
+    pivot = table.pivot_table(index=["formulation", "where", "kinematics", "aero", "reference", "order_k"],
+                              columns="quantity",
                               values="observed_fit", aggfunc="first").reset_index()  # fmt: skip
     blocks = (
         Paragraph.of("Refinement sweeps on the study problem (a reduced-spin lightcraft with aerodynamics, three "
                      "pulses, coning; 0.2 s). Errors are nodal (element boundaries) against SciPy DOP853 at rtol "
-                     "1e-13; velocities and rates are the flux-recovered values. Orders are least-squares slopes."),
+                     "1e-13; cG velocities and rates are the flux-recovered values, dG's its own unknowns. dG "
+                     "sweeps are measured at the nodes and at the element midpoints ('interior'). Orders are "
+                     "least-squares slopes."),
         Heading(2, "Observed orders"),
         Table.of(tuple(pivot.columns), pivot.values.tolist()),
         Heading(2, "All levels"),
-        Table.of(("kinematics", "aero", "reference", "k", "quantity", "elements per interval", "errors", "fit",
-                  "finest", "expected"), table.values.tolist()),
+        Table.of(("formulation", "where", "kinematics", "aero", "reference", "k", "quantity",
+                  "elements per interval", "errors", "fit", "finest", "expected"), table.values.tolist()),
         Figure(figure, "Nodal errors against element length (log-log)"),
     )  # fmt: skip
     write_page(out, "verification", Page("statetime verification: observed orders of convergence", blocks))

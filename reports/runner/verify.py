@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
-from statetime.reports.compare.metrics import error_statistics
+from statetime.reports.compare.metrics import error_series, error_statistics
 
 from statetime.sampling import element_boundaries
 from statetime.scenario import with_settings
@@ -19,9 +19,17 @@ from statetime.studies import STUDY_NEWTON_TOL, STUDY_RTOL, order_study
 
 
 def nodal_errors(trajectory, reference) -> dict[str, float]:
-    """Max errors over the sampled rows (the element boundaries): position (m), recovered
-    velocity (m/s), rotation (rad) and recovered angular rate (rad/s)."""
+    """Max errors over the sampled rows (the element boundaries): position (m), velocity (m/s;
+    cG: recovered), rotation (rad) and angular rate (rad/s; cG: recovered)."""
     return {name: stats["max_abs"] for name, stats in error_statistics(trajectory, reference, QUANTITIES).items()}
+
+
+def interior_errors(trajectory, reference, boundaries) -> dict[str, float]:
+    """Max errors over the sampled rows that are not element boundaries (the element midpoints of
+    a grid of spacing h / 2): the element polynomials themselves, between the nodes."""
+    inside = np.min(np.abs(trajectory.t[:, None] - boundaries[None, :]), axis=1) > 1e-9 * boundaries[-1]
+    return {name: float(np.max(np.abs(err[inside])))
+            for name, (err, _) in error_series(trajectory, reference, QUANTITIES).items()}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -33,6 +41,8 @@ class Sweep:
     elements: list[int]
     h: list[float]
     errors: dict[str, list[float]]
+    formulation: str = "cg"
+    where: str = "nodes"  # "nodes": element boundaries; "interior": element midpoints
 
     def observed_orders(self) -> dict[str, float]:
         """Least-squares slope of log error against log h over the sweep."""
@@ -46,49 +56,64 @@ class Sweep:
 
 
 def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "galerkin", linearization: str = "exact",
-                     reference: str | None = None, scenario=None) -> Sweep:  # fmt: skip
-    """Solve the study problem (or ``scenario``, a user's own, with its own kinematics and
-    aerodynamics) on ``elements`` (per interval) and measure nodal errors against SciPy solving
-    it with aerodynamics ``reference`` (default: the same linearisation as the state-time solve)
-    at the study's tight tolerances."""
+                     reference: str | None = None, scenario=None, formulation: str = "cg",
+                     where: str = "nodes") -> Sweep:  # fmt: skip
+    """Solve the study problem (or ``scenario``, a user's own, with its own formulation, kinematics
+    and aerodynamics) on ``elements`` (per interval) and measure errors against SciPy solving it
+    with aerodynamics ``reference`` (default: the same linearisation as the state-time solve) at
+    the study's tight tolerances: at the element boundaries (``where = "nodes"``) or at the element
+    midpoints (``"interior"``)."""
     errors = {q: [] for q in QUANTITIES}
     h = []
     if scenario is not None:
         kinematics, linearization = scenario.statetime.kinematics, scenario.aero.linearization
+        formulation = scenario.statetime.formulation
 
     def problem(lin: str, epi: int):
         if scenario is None:
-            return order_study(lin, kinematics, order, epi)
-        tight = with_settings(scenario, {"aero.linearization": lin, "reference.scipy_rtol": STUDY_RTOL,
-                                         "statetime.newton_tol": STUDY_NEWTON_TOL}, origin="verify")  # fmt: skip
-        return tight.with_statetime(order=order, elements_per_interval=epi)
+            sc = order_study(lin, kinematics, order, epi, formulation)
+        else:
+            tight = with_settings(scenario, {"aero.linearization": lin, "reference.scipy_rtol": STUDY_RTOL,
+                                             "statetime.newton_tol": STUDY_NEWTON_TOL}, origin="verify")  # fmt: skip
+            sc = tight.with_statetime(order=order, elements_per_interval=epi)
+        if where == "interior":
+            half = float(np.min(np.diff(element_boundaries(sc)))) / 2
+            sc = with_settings(sc, {"output.sample": half}, origin="verify")
+        return sc
 
     for epi in elements:
         sc = problem(linearization, epi)
         st = get_solver("statetime").solve(sc, throw=True)
         ref = get_solver("scipy").solve(problem(reference or linearization, epi), throw=True)
-        for q, value in nodal_errors(st, ref).items():
+        bounds = element_boundaries(sc)
+        found = nodal_errors(st, ref) if where == "nodes" else interior_errors(st, ref, bounds)
+        for q, value in found.items():
             errors[q].append(value)
-        h.append(float(np.max(np.diff(element_boundaries(sc)))))
-    return Sweep(order, kinematics, linearization, reference or linearization, list(elements), h, errors)
+        h.append(float(np.max(np.diff(bounds))))
+    return Sweep(order, kinematics, linearization, reference or linearization, list(elements), h, errors,
+                 formulation, where)  # fmt: skip
 
 
 # Levels chosen so that the finest errors stay well above the reference's error floor.
 DEFAULT_LEVELS = {1: [8, 16, 32, 64], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
 QUICK_LEVELS = {1: [16, 32, 64], 2: [4, 8, 16], 3: [2, 4, 8]}
+DG_LEVELS = {0: [64, 128, 256, 512], 1: [4, 8, 16, 32], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
+DG_QUICK_LEVELS = {0: [128, 256, 512], 1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4]}
 
 
 def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3), levels=None) -> int:
-    """The observed orders of the study problem (every order, both kinematics, both linearisations),
-    or of ``scenario`` (a user's own) at ``orders`` on ``levels`` (elements per interval; default
-    the study's levels per order); writes orders.csv, the figure and the page into ``out``."""
+    """The observed orders of the study problem (cG: every order, both kinematics, both linearisations;
+    dG: k = 0-3 at the nodes and at the element midpoints), or of ``scenario`` (a user's own) at
+    ``orders`` on ``levels`` (elements per interval; default the study's levels per order); writes
+    orders.csv, the figure and the page into ``out``."""
     from statetime.reports.compare.verify_report import write_verification_report
 
     from statetime.outputs import prepare_folder
 
     out = prepare_folder(out)  # a bad --out is bad input before any solving
     if scenario is not None:
-        sweeps = [refinement_sweep(k, levels or DEFAULT_LEVELS[k], scenario=scenario) for k in orders]
+        table = DG_LEVELS if scenario.statetime.formulation == "dg" else DEFAULT_LEVELS
+        sweeps = [refinement_sweep(k, levels or table[k], scenario=scenario) for k in orders]
         write_verification_report(sweeps, out)
         for s in sweeps:
             print(
@@ -102,5 +127,9 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
             sweeps.append(refinement_sweep(order, levels[order], kinematics=kinematics))
     sweeps.append(refinement_sweep(2, levels[2], linearization="sliding"))
     sweeps.append(refinement_sweep(2, levels[2], linearization="sliding", reference="exact"))
+    dg_levels = DG_QUICK_LEVELS if quick else DG_LEVELS
+    for order in (0, 1, 2, 3):  # the second formulation: at the nodes and between them
+        for where in ("nodes", "interior"):
+            sweeps.append(refinement_sweep(order, dg_levels[order], formulation="dg", where=where))
     write_verification_report(sweeps, out)
     return 0

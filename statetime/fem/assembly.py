@@ -18,9 +18,7 @@ from numpy.typing import NDArray
 
 from statetime.aero import TINY_SPEED
 from statetime.errors import UsageError
-from statetime.fem import element
 from statetime.fem.band import BandSink, Jacobian
-from statetime.fem.element import element_terms
 from statetime.state import C11, NODE_SIZE, C, Q, X
 
 # elements per batch of element Jacobians: bounds temporary memory, and a batch's blocks
@@ -48,11 +46,17 @@ def resolve_threads(threads: int | None) -> int:
 
 
 def nodal_values(problem, u: NDArray) -> NDArray:
-    """Unknown vector (15 N,) -> nodal array (N + 1, 15) with node 0 prescribed."""
-    return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, NODE_SIZE)))
+    """Unknown vector (n_s N,) -> nodal array (N + 1, n_s) with node 0 prescribed."""
+    return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, problem.mesh.node_size)))
 
 
 def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Sliding expansion point (v_h (P + 1, 3), c_h (P + 1,)) of every interval and its expansion
+    values (P + 1, POINT_SIZE), in the problem's formulation."""
+    return problem.formulation.expansion_points(problem, model, nodal)
+
+
+def cg_expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """Sliding expansion point (v_h (3), c_h) of every interval, and its expansion values
     (P + 1, POINT_SIZE) (:meth:`statetime.aero.AeroModel.expansion_values`).
 
@@ -130,9 +134,9 @@ def residual_rows(problem, model, nodal: NDArray, elements: slice, *,
 
 
 def element_residuals(problem, model, nodal: NDArray, elements: slice) -> NDArray:
-    """The element residuals re (n, k+1, 15) of ``elements``, in one batch."""
-    ye, lengths, points = element_inputs(problem, nodal, interval_expansions(problem, model, nodal), elements)
-    return element_terms(problem, model, ye, lengths, points, jacobian=False)[0]
+    """The element residuals re (n, s+1, n_s) of ``elements``, in one batch."""
+    points = interval_expansions(problem, model, nodal)
+    return problem.formulation.element_terms(problem, model, nodal, points, elements, jacobian=False)[0]
 
 
 def _element_rows(problem, model, nodal, elements: slice, sink, threads):
@@ -141,13 +145,13 @@ def _element_rows(problem, model, nodal, elements: slice, sink, threads):
     residuals into the rows of the nodes they touch, hand their Jacobians to ``sink``.
     Returns (first element, rows ((hi - first) k + 1, 15), the sliding expansion columns)."""
     mesh = problem.mesh
-    k, n_e = mesh.order, mesh.n_elements
+    k, n_e = mesh.stride, mesh.n_elements
     first = max(elements.start - 1, 0)
     interval_points = interval_expansions(problem, model, nodal)
+    terms = problem.formulation.element_terms
 
     def batch(sl: slice):
-        ye, lengths, points = element_inputs(problem, nodal, interval_points, sl)
-        re, je, je_ext = element_terms(problem, model, ye, lengths, points, jacobian=sink is not None)
+        re, je, je_ext = terms(problem, model, nodal, interval_points, sl, jacobian=sink is not None)
         if sink is not None:
             if sl.stop == n_e:
                 je[-1, k] = 0.0  # the test function of the last node N does not exist
@@ -163,11 +167,11 @@ def _element_rows(problem, model, nodal, elements: slice, sink, threads):
             results = list(pool.map(batch, batches))
     else:
         results = [batch(sl) for sl in batches]
-    rows = np.zeros(((elements.stop - first) * k + 1, NODE_SIZE))
+    rows = np.zeros(((elements.stop - first) * k + 1, mesh.node_size))
     ext_blocks = []
     for sl, re, je_ext in results:  # serial pass: rows shared by neighbouring elements
         a, b = k * (sl.start - first), k * (sl.stop - first)
-        rows[a:b] += re[:, :k].reshape(-1, NODE_SIZE)
+        rows[a:b] += re[:, :k].reshape(-1, mesh.node_size)
         rows[a + k : b + 1 : k] += re[:, k]
         if je_ext is not None:
             ext_blocks.append((np.arange(sl.start, sl.stop), je_ext))
@@ -178,7 +182,10 @@ def _element_rows(problem, model, nodal, elements: slice, sink, threads):
 
 def _natural_and_impulse_terms(problem, nodal, rows, elements: slice) -> None:
     """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node among the nodes lo k ..
-    hi k - 1 of ``elements``, into ``rows`` (the rows of the nodes from max(lo - 1, 0) k on)."""
+    hi k - 1 of ``elements``, into ``rows`` (the rows of the nodes from max(lo - 1, 0) k on).
+    cG only: dG's initial state and pulses are upwind values inside its element kernel."""
+    if not problem.formulation.pulse_rows:
+        return
     k = problem.mesh.order
     offset = max(elements.start - 1, 0) * k
     if elements.start == 0:
@@ -196,7 +203,9 @@ def _natural_and_impulse_terms(problem, nodal, rows, elements: slice) -> None:
 
 def impulse_jacobian(problem, sink, elements: slice | None = None) -> None:
     """d(-C(t_h) G_h)/dC at every pulse node (of the pulses at the nodes of ``elements``, if
-    given): single entries into ``sink`` (global indices)."""
+    given): single entries into ``sink`` (global indices). cG only (dG: in the element kernel)."""
+    if not problem.formulation.pulse_rows:
+        return
     pulse_nodes, impulses = problem.mesh.pulse_nodes, problem.linear_impulse
     if elements is not None:
         k = problem.mesh.order
@@ -220,12 +229,12 @@ def element_jacobians(problem, model, nodal, *, elements: slice | None = None, c
     theirs. ``elements`` (default all) is the range to assemble, in chunks of ``chunk``.
     The rows of the missing test N (last element, slot k) are zero."""
     mesh = problem.mesh
-    k, n_e = mesh.order, mesh.n_elements
+    k, n_e = mesh.stride, mesh.n_elements
     interval_points = interval_expansions(problem, model, nodal)
+    terms = problem.formulation.element_terms
 
     def batch(sl: slice):
-        fields = element.gauss_fields(model, *element_inputs(problem, nodal, interval_points, sl))
-        je, je_ext = element.element_jacobian(problem, fields)
+        _, je, je_ext = terms(problem, model, nodal, interval_points, sl, jacobian=True)
         if sl.stop == n_e:
             je[-1, k] = 0.0
         out = (sl.start, je, je_ext)
@@ -283,6 +292,11 @@ def _low_rank(problem, model, nodal, ext_blocks, n):
 
 
 def sliding_rows(problem, model, nodal: NDArray):
+    """S_j of the sliding coupling per interval, in the problem's formulation (:func:`cg_sliding_rows`)."""
+    return problem.formulation.sliding_rows(problem, model, nodal)
+
+
+def cg_sliding_rows(problem, model, nodal: NDArray):
     """S_j of the sliding coupling per interval: d(V_h, c_h)/d(unknowns), split into its action
     on U_{e0} (P + 1, 2, 15 k) (e0 the interval's first element) and on the last node of
     U_{e0 - 1}, the interval's start node (P + 1, 2, 15); None when the model does not slide.
@@ -290,7 +304,7 @@ def sliding_rows(problem, model, nodal: NDArray):
     if not model.sliding_active:
         return None
     mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
-    v_h, _, _ = expansion_points(problem, model, nodal)
+    v_h, _, _ = cg_expansion_points(problem, model, nodal)
     first = mesh.interval_first_element
     speed = np.linalg.norm(v_h, axis=1)
     unit = v_h / np.maximum(speed, TINY_SPEED)[:, None]

@@ -34,7 +34,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.state import NODE_SIZE, C, Q, X
+from statetime.state import NODE_SIZE, C
 
 # The sweep is a sequential recurrence over every element (135,360 at the paper's size): a
 # Python loop of NumPy calls costs ~5 us per element in call overhead alone. So the recurrence
@@ -91,13 +91,13 @@ def _lu_apply(a, lo, hi, piv, x, swaps):  # pragma: no cover
         x[i] = acc / a[i, i]
 
 
-def elimination_order(order: int) -> NDArray:
-    """The order in which a diagonal block's unknowns are eliminated, (15 k,) int: the
-    entries C[1, :], C[2, :], C[0, :] of every node (three blocks of 3 k), then x and q
-    (the last 6 k).
+def elimination_order(order: int, node_size: int = NODE_SIZE) -> NDArray:
+    """The order in which a diagonal block's unknowns are eliminated, (n_s k,) int for a group
+    of k nodes of n_s values: the entries C[1, :], C[2, :], C[0, :] of every node (three blocks
+    of 3 k), then every other field (cG: x and q, the last 6 k; dG: x, v and w, the last 9 k).
 
-    The Poisson rows of C[i, :] involve only C[i, :] and q (C' - C [q' x], row by row), so
-    in this order the block is
+    The Poisson rows of C[i, :] involve only C[i, :] and the rates (cG: C' - C [q' x]; dG:
+    C' - C [w x]; row by row), so in this order the block is
 
         [ D_1  0    0    G_1 ]      D_i (3k x 3k): Poisson rows of C[i, :] on C[i, :]
         [ 0    D_2  0    G_2 ]      G_i: the same rows on (x, q) (zero on x)
@@ -108,24 +108,18 @@ def elimination_order(order: int) -> NDArray:
     Schur complement S = A - sum F_i D_i^-1 G_i (with partial pivoting): about 3,000 flops
     for k = 2 against 18,000 for a dense LU of the 30 x 30 block."""
     c_rows = [np.arange(C.start + 3 * i, C.start + 3 * i + 3) for i in range(3)]  # C[i, :], row-major
-    fields = [c_rows[1], c_rows[2], c_rows[0], np.arange(X.start, Q.stop)]
-    nodes = NODE_SIZE * np.arange(order)
+    rest = np.setdiff1d(np.arange(node_size), np.arange(C.start, C.stop))
+    fields = [c_rows[1], c_rows[2], c_rows[0], rest]
+    nodes = node_size * np.arange(order)
     return np.concatenate([(nodes[:, None] + f[None, :]).ravel() for f in fields]).astype(np.int64)
 
 
 @numba.njit(cache=True, nogil=True)
-def _poisson_size(m):  # pragma: no cover
-    """The order 3 k of each Poisson block D_i of an ordered block of order m = 15 k
-    (m = 3 x 3k + 6k: three D_i, then the (x, q) part)."""
-    return m // 5
-
-
-@numba.njit(cache=True, nogil=True)
-def _condense(a, piv):  # pragma: no cover
-    """Factor an ordered block (:func:`elimination_order`) in place: LU of each D_i over its
-    rows, W_i = D_i^-1 G_i where G_i was, F_i kept, LU of S where A was. False if singular."""
+def _condense(a, piv, nc):  # pragma: no cover
+    """Factor an ordered block (:func:`elimination_order`; ``nc`` = 3 k, the order of each
+    Poisson block D_i) in place: LU of each D_i over its rows, W_i = D_i^-1 G_i where G_i was,
+    F_i kept, LU of S where A was. False if singular."""
     m = a.shape[0]
-    nc = _poisson_size(m)
     s0 = 3 * nc
     for blk in range(3):
         lo, hi = blk * nc, (blk + 1) * nc
@@ -156,10 +150,9 @@ def _condense(a, piv):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_condensed(a, piv, x):  # pragma: no cover
+def _solve_condensed(a, piv, x, nc):  # pragma: no cover
     """x <- A^-1 x (ordered, (m,)) for a block factored by :func:`_condense`."""
     m = x.shape[0]
-    nc = _poisson_size(m)
     s0 = 3 * nc
     for blk in range(3):  # y_i = D_i^-1 r_i
         _lu_apply(a, blk * nc, (blk + 1) * nc, piv, x, True)
@@ -181,16 +174,16 @@ def _solve_condensed(a, piv, x):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def factor_blocks(a, piv, ok):  # pragma: no cover
+def factor_blocks(a, piv, ok, nc):  # pragma: no cover
     """Factor every ordered block a[e] (n, m, m) in place (:func:`_condense`); pivots into
     piv (n, m); ok[e] False for an exactly singular block. Releases the GIL: runs beside the
     kernels in other threads."""
     for e in range(a.shape[0]):
-        ok[e] = _condense(a[e], piv[e])
+        ok[e] = _condense(a[e], piv[e], nc)
 
 
 @numba.njit(cache=True, nogil=True)
-def _first_block(a_first, e_own, s_own, order, piv):  # pragma: no cover
+def _first_block(a_first, e_own, s_own, order, piv, nc):  # pragma: no cover
     """The factored block of an element that opens a sliding interval: A + E S (ordered;
     E S touches the Newton and Euler rows on x and C11 only, so the structure holds)."""
     m = a_first.shape[0]
@@ -198,18 +191,18 @@ def _first_block(a_first, e_own, s_own, order, piv):  # pragma: no cover
     for i in range(m):
         for jj in range(m):
             a[i, jj] += e_own[order[i], 0] * s_own[0, order[jj]] + e_own[order[i], 1] * s_own[1, order[jj]]
-    if not _condense(a, piv):
+    if not _condense(a, piv, nc):
         raise ZeroDivisionError("singular diagonal block")
     return a
 
 
 @numba.njit(cache=True, nogil=True)
-def _lu_solve_ordered(lu, piv, order, x, work):  # pragma: no cover
+def _lu_solve_ordered(lu, piv, order, x, work, nc):  # pragma: no cover
     """Overwrite x (m,) with the solution for a block factored by :func:`factor_blocks`."""
     m = x.shape[0]
     for i in range(m):
         work[i] = x[order[i]]
-    _solve_condensed(lu, piv, work)
+    _solve_condensed(lu, piv, work, nc)
     for i in range(m):
         x[order[i]] = work[i]
 
@@ -245,11 +238,10 @@ def _lu_apply_columns(a, lo, hi, piv, x, swaps):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_ordered_columns(lu, piv, order, b):  # pragma: no cover
+def _solve_ordered_columns(lu, piv, order, b, nc):  # pragma: no cover
     """X (m, R) with A X = B for a block factored by :func:`factor_blocks` (the steps of
     :func:`_solve_condensed`, each carried along the R columns)."""
     m, r = b.shape
-    nc = _poisson_size(m)
     s0 = 3 * nc
     x = np.empty((m, r))
     for i in range(m):
@@ -290,36 +282,36 @@ def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # 
     later), and the sliding columns je_ext (n, k+1, 15, 2) -> E_own (n, m, 2), E_prev
     (n, 15, 2) (zero in interval 0, which expands about the fixed initial state). Every
     output entry is written."""
-    n, k1 = je.shape[0], je.shape[1]
+    n, k1, ns = je.shape[0], je.shape[1], je.shape[2]
     k = k1 - 1
     for e in range(n):
         b[e] = 0.0
         c[e] = 0.0
         for sa in range(k):
-            for i in range(NODE_SIZE):
-                row = sa * NODE_SIZE + i
+            for i in range(ns):
+                row = sa * ns + i
                 for sb in range(1, k1):
-                    for j in range(NODE_SIZE):
-                        a[e, position[row], position[(sb - 1) * NODE_SIZE + j]] = je[e, sa, i, sb, j]
-                for j in range(NODE_SIZE):
-                    b[e, row, (k - 1) * NODE_SIZE + j] = je[e, sa, i, 0, j]
+                    for j in range(ns):
+                        a[e, position[row], position[(sb - 1) * ns + j]] = je[e, sa, i, sb, j]
+                for j in range(ns):
+                    b[e, row, (k - 1) * ns + j] = je[e, sa, i, 0, j]
         if e > 0:  # element e - 1's last test row is group e's first node row
-            for i in range(NODE_SIZE):
+            for i in range(ns):
                 for sb in range(1, k1):
-                    for j in range(NODE_SIZE):
-                        b[e, i, (sb - 1) * NODE_SIZE + j] += je[e - 1, k, i, sb, j]
-                for j in range(NODE_SIZE):
+                    for j in range(ns):
+                        b[e, i, (sb - 1) * ns + j] += je[e - 1, k, i, sb, j]
+                for j in range(ns):
                     c[e, i, j] = je[e - 1, k, i, 0, j]
         e_own[e] = 0.0
         e_prev[e] = 0.0
         if has_ext:
             if interval[e] > 0:
                 for sa in range(k):
-                    for i in range(NODE_SIZE):
+                    for i in range(ns):
                         for s in range(2):
-                            e_own[e, sa * NODE_SIZE + i, s] = je_ext[e, sa, i, s]
+                            e_own[e, sa * ns + i, s] = je_ext[e, sa, i, s]
             if e > 0 and interval[e - 1] > 0:
-                for i in range(NODE_SIZE):
+                for i in range(ns):
                     for s in range(2):
                         e_prev[e, i, s] = je_ext[e - 1, k, i, s]
 
@@ -329,7 +321,8 @@ def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # 
 # their elimination order), ``a_first`` the unfactored (ordered) blocks of the elements that open
 # a sliding interval, in time order (their block gains E S first), B, C and the sliding columns
 # E (own interval, previous interval) of each group (:meth:`BlockSweep.prepare`);
-ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order a_first b c e_own e_prev")
+# ``poisson`` the order 3 k of each Poisson block D_i (:func:`_condense`);
+ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order poisson a_first b c e_own e_prev")
 # the sliding coupling of the chunk's groups: which open an interval, S_j on U_{e0} and on the
 # last node of U_{e0-1} (every interval), and each group's interval;
 Coupling = namedtuple("Coupling", "first s_own s_last interval")
@@ -348,16 +341,17 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
     solution rows: no temporary per element (the recurrence runs once per element and Newton
     step).
     """
-    lu, piv, order, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, a_first, b, c, e_own, e_prev = blocks
     first, s_own, s_last, interval = coupling
     state, last_node, s_values = recurrence
     n, m = rhs.shape
+    ns = last_node.shape[0]
     out = np.empty((n, m))
     work_piv = np.empty(m, dtype=piv.dtype)
     work = np.empty(m)
     s_tail = np.empty(2)
     opened = 0  # intervals opened so far in this chunk: index into a_first
-    tail = m - NODE_SIZE
+    tail = m - ns
     for e in range(n):
         j = interval[e]
         x = out[e]
@@ -366,24 +360,24 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
             for col in range(m):
                 acc -= b[e, i, col] * state[col]
             x[i] = acc
-        for i in range(NODE_SIZE):  # - C_e (last node of U_{e-2}), slot-0 rows only
+        for i in range(ns):  # - C_e (last node of U_{e-2}), slot-0 rows only
             acc = 0.0
-            for col in range(NODE_SIZE):
+            for col in range(ns):
                 acc += c[e, i, col] * last_node[col]
             x[i] -= acc
         if first[e]:  # first element of interval j >= 1: s_j depends on U_e itself
-            a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv)
+            a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv, nc)
             opened += 1
             for r in range(2):
                 acc = 0.0
-                for col in range(NODE_SIZE):
+                for col in range(ns):
                     acc += s_last[j, r, col] * state[tail + col]
                 s_tail[r] = acc
             for i in range(m):
                 x[i] -= e_own[e, i, 0] * s_tail[0] + e_own[e, i, 1] * s_tail[1]
-            for i in range(NODE_SIZE):  # the pulse node's row: interval j - 1
+            for i in range(ns):  # the pulse node's row: interval j - 1
                 x[i] -= e_prev[e, i, 0] * s_values[j - 1, 0] + e_prev[e, i, 1] * s_values[j - 1, 1]
-            _lu_solve_ordered(a_e, work_piv, order, x, work)
+            _lu_solve_ordered(a_e, work_piv, order, x, work, nc)
             for r in range(2):
                 acc = s_tail[r]
                 for col in range(m):
@@ -394,10 +388,10 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
             if s0 != 0.0 or s1 != 0.0:
                 for i in range(m):
                     x[i] -= e_own[e, i, 0] * s0 + e_own[e, i, 1] * s1
-                for i in range(NODE_SIZE):
+                for i in range(ns):
                     x[i] -= e_prev[e, i, 0] * s0 + e_prev[e, i, 1] * s1
-            _lu_solve_ordered(lu[e], piv[e], order, x, work)
-        for col in range(NODE_SIZE):
+            _lu_solve_ordered(lu[e], piv[e], order, x, work, nc)
+        for col in range(ns):
             last_node[col] = state[tail + col]
         for col in range(m):
             state[col] = x[col]
@@ -410,31 +404,32 @@ def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
     solution: the recurrence's ``state`` (m, R), ``last_node`` (15, R) and ``s_values``
     (P + 1, 2, R) are updated in place; ``rhs`` (n, m) enters column 0 only (the other columns
     carry the response to unit interface values: the propagator of a time slab)."""
-    lu, piv, order, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, a_first, b, c, e_own, e_prev = blocks
     first, s_own, s_last, interval = coupling
     state, last_node, s_values = recurrence
     n, m = rhs.shape
     r = state.shape[1]
+    ns = last_node.shape[0]
     work_piv = np.empty(m, dtype=piv.dtype)
     opened = 0  # intervals opened so far in this chunk: index into a_first
     for e in range(n):
         j = interval[e]
         rhs_e = -(b[e] @ state)
         rhs_e[:, 0] += rhs[e]
-        rhs_e[:NODE_SIZE] -= c[e] @ last_node
-        tail = np.ascontiguousarray(state[m - NODE_SIZE :])
+        rhs_e[:ns] -= c[e] @ last_node
+        tail = np.ascontiguousarray(state[m - ns :])
         if first[e]:
-            a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv)
+            a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv, nc)
             opened += 1
             rhs_e -= e_own[e] @ (s_last[j] @ tail)
-            rhs_e[:NODE_SIZE] -= e_prev[e] @ np.ascontiguousarray(s_values[j - 1])
-            x = _solve_ordered_columns(a_e, work_piv, order, rhs_e)
+            rhs_e[:ns] -= e_prev[e] @ np.ascontiguousarray(s_values[j - 1])
+            x = _solve_ordered_columns(a_e, work_piv, order, rhs_e, nc)
             s_values[j] = s_own[j] @ x + s_last[j] @ tail
         else:
             sj = np.ascontiguousarray(s_values[j])
             rhs_e -= e_own[e] @ sj
-            rhs_e[:NODE_SIZE] -= e_prev[e] @ sj
-            x = _solve_ordered_columns(lu[e], piv[e], order, rhs_e)
+            rhs_e[:ns] -= e_prev[e] @ sj
+            x = _solve_ordered_columns(lu[e], piv[e], order, rhs_e, nc)
         last_node[:] = tail
         state[:] = x
     return r
@@ -461,19 +456,21 @@ class BlockSweep:
 
     Parameters
     ----------
-    order : int - k.
+    order : int - the mesh's stride (nodes per group: k for cG, k + 1 for dG).
     n_elements : int.
     element_interval : ndarray of int (n_e,) - inter-pulse interval of each element.
     interval_first_element : ndarray of int (P + 1,).
-    s_rows : tuple (s_own (P+1, 2, m), s_last (P+1, 2, 15)) or None - the sliding model's
+    s_rows : tuple (s_own (P+1, 2, m), s_last (P+1, 2, n_s)) or None - the sliding model's
         S_j split into its action on U_{e0} and on the last node of U_{e0-1}.
+    node_size : int - values per node n_s (15 cG, 18 dG).
     """
 
     def __init__(self, order: int, n_elements: int, element_interval: NDArray, interval_first_element: NDArray,
-                 s_rows=None) -> None:  # fmt: skip
-        self.k, self.n_elements = order, n_elements
-        self.m = NODE_SIZE * order
-        self.order = elimination_order(order)  # ordered index -> natural index
+                 s_rows=None, node_size: int = NODE_SIZE) -> None:  # fmt: skip
+        self.k, self.n_elements, self.node_size = order, n_elements, node_size
+        self.m = node_size * order
+        self.poisson = 3 * order  # the order of each Poisson block D_i
+        self.order = elimination_order(order, node_size)  # ordered index -> natural index
         self.position = np.argsort(self.order)  # natural index -> ordered index
         self.interval = np.ascontiguousarray(element_interval, dtype=np.int64)
         is_first = np.zeros(n_elements, dtype=np.bool_)
@@ -481,18 +478,24 @@ class BlockSweep:
         self.first = is_first if s_rows is not None else np.zeros(n_elements, dtype=np.bool_)
         p1 = len(interval_first_element)
         if s_rows is None:
-            s_rows = (np.zeros((p1, 2, self.m)), np.zeros((p1, 2, NODE_SIZE)))
+            s_rows = (np.zeros((p1, 2, self.m)), np.zeros((p1, 2, node_size)))
         self.s_own, self.s_last = (np.ascontiguousarray(s) for s in s_rows)
         self.s_values = np.zeros((p1, 2))
         self.restart()
         self.carry = None  # element lo-1's slot-k rows: (je (15, k+1, 15), je_ext (15, 2) or None)
         self.pending: list[tuple[NDArray, NDArray, NDArray]] = []  # single entries (impulse terms)
 
+    @classmethod
+    def for_mesh(cls, mesh, s_rows=None) -> BlockSweep:
+        """The sweep of a :class:`statetime.fem.mesh.TemporalMesh` (its stride and node size)."""
+        return cls(mesh.stride, mesh.n_elements, mesh.element_interval, mesh.interval_first_element, s_rows=s_rows,
+                   node_size=mesh.node_size)  # fmt: skip
+
     def restart(self) -> None:
         """Zero the recurrence state, to sweep the same (joined) chunks again for another
         right-hand side."""
         self.state = np.zeros(self.m)  # U_{-1}: node 0 is prescribed, its increment is zero
-        self.last_node = np.zeros(NODE_SIZE)
+        self.last_node = np.zeros(self.node_size)
         self.s_values[:] = 0.0
 
     def add_entries(self, rows: NDArray, cols: NDArray, values: NDArray) -> None:
@@ -508,11 +511,11 @@ class BlockSweep:
         the diagonal blocks factored. Independent of the other chunks (the rows that the
         previous chunk's last element adds are joined in :meth:`sweep`), so chunks can be
         prepared in parallel threads."""
-        k, m = self.k, self.m
+        k, m, ns = self.k, self.m, self.node_size
         n = je.shape[0]
         hi = lo + n
         a, b = np.empty((n, m, m)), np.empty((n, m, m))
-        c, e_own, e_prev = np.empty((n, NODE_SIZE, NODE_SIZE)), np.empty((n, m, 2)), np.empty((n, NODE_SIZE, 2))
+        c, e_own, e_prev = np.empty((n, ns, ns)), np.empty((n, m, 2)), np.empty((n, ns, 2))
         has_ext = je_ext is not None
         _split(je, je_ext if has_ext else np.zeros((1, 1, 1, 1)), has_ext, self.interval[lo:hi], self.position, a, b,
                c, e_own, e_prev)  # fmt: skip
@@ -521,11 +524,13 @@ class BlockSweep:
         a_first = a[first]  # a copy, before factoring: one block per interval opened in this chunk
         piv = np.empty((n, m), dtype=np.int64)
         ok = np.empty(n, dtype=np.bool_)
-        factor_blocks(a, piv, ok)
+        factor_blocks(a, piv, ok, self.poisson)
         if not np.all(ok | first):
             raise ZeroDivisionError("singular diagonal block")
         tail = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
-        return PreparedChunk(lo=lo, blocks=ChunkBlocks(a, piv, self.order, a_first, b, c, e_own, e_prev), tail=tail)
+        return PreparedChunk(
+            lo=lo, blocks=ChunkBlocks(a, piv, self.order, self.poisson, a_first, b, c, e_own, e_prev), tail=tail
+        )
 
     def join(self, chunk: PreparedChunk) -> PreparedChunk:
         """Add to a prepared chunk's first group the rows that the previous chunk's last
@@ -535,7 +540,7 @@ class BlockSweep:
         lo, b, c, e_prev = chunk.lo, chunk.blocks.b, chunk.blocks.c, chunk.blocks.e_prev
         if self.carry is not None:  # rows of group lo that the previous chunk's last element adds
             carry_je, carry_ext = self.carry
-            b[0, :NODE_SIZE] += carry_je[:, 1:, :].reshape(NODE_SIZE, self.m)
+            b[0, : self.node_size] += carry_je[:, 1:, :].reshape(self.node_size, self.m)
             c[0] = carry_je[:, 0, :]
             if carry_ext is not None and self.interval[lo - 1] > 0:
                 e_prev[0] = carry_ext

@@ -40,18 +40,17 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.analytic import closed_form
 from statetime.errors import BudgetError, SolverError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.blocks import BlockSweep
+from statetime.fem.formulation import closed_form_nodes
 from statetime.fem.linear import BACKENDS
 from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
-from statetime.fem.system import DiscreteSystem, nodal_states, scales
+from statetime.fem.system import DiscreteSystem, scales
 from statetime.parallel import time_slabs
 from statetime.runinfo import peak_rss_mb
-from statetime.state import NODE_SIZE
 
 S_SIZE = 2  # the sliding increment (dV_h, dc_h) of an interval
 # Rank 0 has no incoming interface: per element and Newton step it assembles and sweeps one
@@ -81,8 +80,9 @@ class SlabSweep:
         self.comm, self.problem, self.slabs, self.threads = comm, problem, slabs, threads
         self.interface = interface
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
-        self.m = NODE_SIZE * problem.mesh.order
-        self.n_z = self.m + NODE_SIZE + S_SIZE
+        self.ns = problem.mesh.node_size
+        self.m = self.ns * problem.mesh.stride
+        self.n_z = self.m + self.ns + S_SIZE
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
                         "residual": 0.0, "wait": 0.0}  # fmt: skip
         self.cpu_seconds = dict.fromkeys(self.seconds, 0.0)
@@ -109,8 +109,7 @@ class SlabSweep:
         mesh, m = self.problem.mesh, self.m
         lo, hi = self.slabs[self.rank]
         started = self.now()
-        sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
-                           s_rows=system.sliding_rows())  # fmt: skip
+        sweep = BlockSweep.for_mesh(mesh, s_rows=system.sliding_rows())
         assembly.impulse_jacobian(self.problem, sweep)
         failed = ""
         try:
@@ -142,10 +141,11 @@ class SlabSweep:
                     columns = 1 + self.n_z
                     state = np.zeros((m, columns))
                     state[:, 1 : 1 + m] = np.eye(m)
-                    last_node = np.zeros((NODE_SIZE, columns))
-                    last_node[:, 1 + m : 1 + m + NODE_SIZE] = np.eye(NODE_SIZE)
+                    ns = self.ns
+                    last_node = np.zeros((ns, columns))
+                    last_node[:, 1 + m : 1 + m + ns] = np.eye(ns)
                     s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, columns))
-                    s_values[j0 - 1, :, 1 + m + NODE_SIZE :] = np.eye(S_SIZE)
+                    s_values[j0 - 1, :, 1 + m + ns :] = np.eye(S_SIZE)
                     for chunk in chunks:
                         a = chunk.lo - lo
                         sweep.sweep_columns(chunk, groups[a : a + chunk.n], state, last_node, s_values)
@@ -208,11 +208,11 @@ class SlabSweep:
     def _enter(self, sweep: BlockSweep, z: NDArray, j0: int) -> None:
         """Start the recurrence from the interface value z (n_z,) that enters the slab (U_{lo-1},
         the last node of U_{lo-2}, the sliding increment of the interval before, j0 - 1)."""
-        m = self.m
+        m, ns = self.m, self.ns
         sweep.state[:] = z[:m]
-        sweep.last_node[:] = z[m : m + NODE_SIZE]
+        sweep.last_node[:] = z[m : m + ns]
         sweep.s_values[:] = 0.0
-        sweep.s_values[j0 - 1] = z[m + NODE_SIZE :]
+        sweep.s_values[j0 - 1] = z[m + ns :]
 
     @staticmethod
     def _sweep_once(sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, j1: int) -> NDArray:
@@ -226,11 +226,11 @@ class SlabSweep:
     def _interface_scale(self, boundary: int) -> NDArray:
         """Newton's column scales of the interface at an element boundary (U_{b-1}, the last
         node of U_{b-2}; 1 for the sliding increments): Phi in these units is dimensionless."""
-        m = self.m
+        m, ns = self.m, self.ns
         col = self.col_scale
         return np.concatenate((col[m * (boundary - 1) : m * boundary],
-                               col[m * (boundary - 1) - NODE_SIZE : m * (boundary - 1)] if boundary > 1
-                               else np.ones(NODE_SIZE), np.ones(S_SIZE)))  # fmt: skip
+                               col[m * (boundary - 1) - ns : m * (boundary - 1)] if boundary > 1
+                               else np.ones(ns), np.ones(S_SIZE)))  # fmt: skip
 
     def exchange(self, nodal: NDArray) -> None:
         """Send to the next rank what its ghost element reads: the nodes of this slab's last
@@ -275,7 +275,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
                          f"{st.linear_solver!r} cannot")  # fmt: skip
     problem = Problem.from_scenario(scenario)
     mesh = problem.mesh
-    k = mesh.order
+    k = mesh.stride
     interface = slab_interface(st.slab_interface, comm.Get_size())
     # the propagator form gives rank 0 less work per element; the pipeline the same on every rank
     weight = FIRST_SLAB_WEIGHT if interface == "propagator" else 1.0
@@ -290,11 +290,8 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     first = max(lo - 1, 0) * k
 
     def closed_form_guess() -> NDArray:  # only this slab's nodes and the ghost element's are used
-        nodal = np.zeros((mesh.n_nodes, NODE_SIZE))
-        cf = closed_form(
-            scenario, mesh.node_times[first : hi * k + 1], gravity=False, inertia=problem.inertia, budget=budget
-        )
-        nodal[first : hi * k + 1] = nodal_states(cf.x, cf.q, cf.dcm)
+        nodal = np.zeros((mesh.n_nodes, mesh.node_size))
+        nodal[first : hi * k + 1] = closed_form_nodes(scenario, problem, slice(first, hi * k + 1), budget)
         nodal[0] = problem.prescribed_node()
         return nodal
 
@@ -344,7 +341,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         return nodal[lo * k + 1 : hi * k + 1].ravel().copy()
 
     u, records = sequencing.stages(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info, restart)
-    parts = comm.allgather(u.reshape(-1, NODE_SIZE))
+    parts = comm.allgather(u.reshape(-1, mesh.node_size))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],
                          "cpu_seconds": sweeper.stats()["cpu_seconds"],

@@ -246,8 +246,7 @@ class BlockSweepSolver(LinearBackend):
         """x with J x = rhs over the groups of ``system``'s elements, the unknowns of earlier
         groups held fixed."""
         problem, mesh, elements = system.problem, system.problem.mesh, system.elements
-        sweep = BlockSweep(mesh.order, mesh.n_elements, mesh.element_interval, mesh.interval_first_element,
-                           s_rows=system.sliding_rows())  # fmt: skip
+        sweep = BlockSweep.for_mesh(mesh, s_rows=system.sliding_rows())
         assembly.impulse_jacobian(problem, sweep, elements)
         chunks = system.jacobian_chunks(then=sweep.prepare)
         kept = [] if self.keep else None

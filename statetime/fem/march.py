@@ -28,19 +28,18 @@ from statetime.analytic import free_motion
 from statetime.errors import ConvergenceError
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
-from statetime.fem.system import DiscreteSystem, nodal_states, scales
-from statetime.state import NODE_SIZE
+from statetime.fem.system import DiscreteSystem, scales
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
           budget=None) -> NDArray:  # fmt: skip
     """Solve R = 0 window by window (one inter-pulse interval each); returns the unknowns
-    (15 N,). ``info`` receives the windows' Newton iterations; ``budget`` counts every
+    (n_s N,). ``info`` receives the windows' Newton iterations; ``budget`` counts every
     window's Newton iterations. Raises ConvergenceError naming the window that fails."""
     mesh = problem.mesh
-    k = mesh.order
+    k = mesh.stride
     model = problem.aero(1.0)
-    nodal = np.zeros((mesh.n_nodes, NODE_SIZE))
+    nodal = np.zeros((mesh.n_nodes, mesh.node_size))
     nodal[0] = problem.prescribed_node()
     starts = [*mesh.interval_first_element.tolist(), mesh.n_elements]
     state = (problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
@@ -52,7 +51,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         window = DiscreteSystem(problem, model, nodal, slice(lo, hi), scaling=scaling, threads=threads)
         tau = mesh.node_times[window.nodes] - mesh.node_times[lo * k]
         x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
-        window.set(nodal_states(x, q, dcm).ravel())
+        window.set(problem.formulation.motion_nodes(x, v, q, w, dcm).ravel())
         record = StageRecord(scale=1.0)
         spend = None
         if budget is not None:

@@ -1,8 +1,15 @@
 """Impulse-aware temporal mesh: every pulse time is an element boundary.
 
-Nodes are numbered 0..N (N = k n_e) in time order; element e owns nodes e k .. e k + k.
-Node 0 is prescribed, so the unknowns are the 15 values (x, q, C row-major) of nodes
-1..N, node-major: unknown index 15 (n - 1) + component.
+Nodes are numbered 0..N in time order, ``stride`` s per element: element e touches nodes
+e s .. e s + s. Node 0 is prescribed, so the unknowns are the values of nodes 1..N,
+node-major: unknown index n_s (n - 1) + component, n_s = ``node_size``.
+
+- ``cg`` (continuous Galerkin): s = k; element e shares its first node with element e - 1;
+  15 values per node (x, q, C row-major).
+- ``dg`` (discontinuous Galerkin): s = k + 1; element e owns the k + 1 nodes e s + 1 .. e s + s
+  (equally spaced on the element, both ends included; k = 0: the end only), and reads node e s,
+  the last node of element e - 1 (its end value, the upwind value) or node 0 for e = 0; 18 values
+  per node (the marching state y). A boundary time therefore carries two nodes, t- and t+.
 """
 
 from __future__ import annotations
@@ -13,7 +20,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.sampling import element_boundaries
-from statetime.state import NODE_SIZE
+from statetime.state import DG_NODE_SIZE, NODE_SIZE
+
+
+def dg_node_positions(order: int) -> NDArray:
+    """Where a dG element's own k + 1 nodes sit on [0, 1]: a / k, a = 0..k (k = 0: the end, 1),
+    so that the last is the element's end value, the next element's upwind value."""
+    return np.linspace(0.0, 1.0, order + 1) if order else np.ones(1)
 
 
 @dataclass(frozen=True)
@@ -22,17 +35,24 @@ class TemporalMesh:
 
     Attributes
     ----------
-    order : int - k.
+    order : int - the polynomial degree k.
+    formulation : str - 'cg' or 'dg'.
+    stride : int - nodes per element after its first (k for cg, k + 1 for dg).
+    node_size : int - values per node (15 for cg, 18 for dg).
     boundaries : ndarray, shape (n_e + 1,) - element boundary times, s.
     lengths : ndarray, shape (n_e,) - element lengths h_e, s.
     node_times : ndarray, shape (N + 1,) - s.
     element_nodes : ndarray of int, shape (n_e, k + 1).
-    pulse_nodes : ndarray of int, shape (P,) - node index of each pulse.
+    pulse_nodes : ndarray of int, shape (P,) - node index of each pulse (dg: the pre-pulse end
+        node of the interval before it).
     element_interval : ndarray of int, shape (n_e,) - inter-pulse interval of each element.
     interval_first_element : ndarray of int, shape (P + 1,).
     """
 
     order: int
+    formulation: str
+    stride: int
+    node_size: int
     boundaries: NDArray
     lengths: NDArray
     node_times: NDArray
@@ -51,27 +71,44 @@ class TemporalMesh:
 
     @property
     def n_unknowns(self) -> int:
-        return NODE_SIZE * (self.n_nodes - 1)
+        return self.node_size * (self.n_nodes - 1)
+
+    @property
+    def end_nodes(self) -> NDArray:
+        """The node at each element boundary, (n_e + 1,): node 0, then each element's last node
+        (its end value t-; in cg the node it shares with the next element)."""
+        return np.arange(0, self.n_nodes, self.stride)
 
     @classmethod
     def from_scenario(cls, scenario) -> TemporalMesh:
-        """The mesh of ``[statetime] order`` and ``elements_per_interval``."""
-        k = scenario.statetime.order
-        m = scenario.statetime.elements_per_interval
+        """The mesh of ``[statetime] formulation``, ``order`` and ``elements_per_interval``."""
+        st = scenario.statetime
+        k, m, formulation = st.order, st.elements_per_interval, st.formulation
         bounds = element_boundaries(scenario)
         lengths = np.diff(bounds)
         n_e = len(lengths)
-        frac = np.arange(k) / k
-        node_times = np.concatenate(((bounds[:-1, None] + lengths[:, None] * frac).ravel(), [bounds[-1]]))
-        element_nodes = k * np.arange(n_e)[:, None] + np.arange(k + 1)[None, :]
+        if formulation == "dg":
+            stride, node_size = k + 1, DG_NODE_SIZE
+            own = dg_node_positions(k)
+            own_times = bounds[:-1, None] + lengths[:, None] * own
+            own_times[:, -1] = bounds[1:]  # the end nodes on the boundaries exactly (pulse times compare equal)
+            node_times = np.concatenate(([bounds[0]], own_times.ravel()))
+        else:
+            stride, node_size = k, NODE_SIZE
+            frac = np.arange(k) / k
+            node_times = np.concatenate(((bounds[:-1, None] + lengths[:, None] * frac).ravel(), [bounds[-1]]))
+        element_nodes = stride * np.arange(n_e)[:, None] + np.arange(stride + 1)[None, :]
         p = scenario.pulses.count
         return cls(
             order=k,
+            formulation=formulation,
+            stride=stride,
+            node_size=node_size,
             boundaries=bounds,
             lengths=lengths,
             node_times=node_times,
             element_nodes=element_nodes,
-            pulse_nodes=k * m * np.arange(1, p + 1),
+            pulse_nodes=stride * m * np.arange(1, p + 1),
             element_interval=np.arange(n_e) // m,
             interval_first_element=m * np.arange(p + 1),
         )

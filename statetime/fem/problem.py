@@ -9,7 +9,8 @@ from numpy.typing import NDArray
 
 from statetime.aero import AeroModel, model_for
 from statetime.dynamics import gravity_vector
-from statetime.fem.basis import ElementTables, element_tables
+from statetime.fem.basis import ElementTables
+from statetime.fem.formulation import FORMULATIONS
 from statetime.fem.mesh import TemporalMesh
 from statetime.quadrature import default_points
 
@@ -24,7 +25,7 @@ class Problem:
     """
 
     mesh: TemporalMesh
-    tables: ElementTables
+    tables: ElementTables  # or statetime.fem.dg.DGTables
     duration: float
     mass: float
     inertia: NDArray
@@ -48,7 +49,7 @@ class Problem:
         _, g_imp, h_imp = scenario.pulses.arrays()
         return cls(
             mesh=mesh,
-            tables=element_tables(mesh.order, points, st.kinematics),
+            tables=FORMULATIONS[mesh.formulation].tables(mesh.order, points, st.kinematics),
             duration=scenario.duration,
             mass=craft.mass,
             inertia=np.asarray(craft.inertia, dtype=float),
@@ -67,6 +68,11 @@ class Problem:
         """The aerodynamic model with every coefficient scaled by ``scale`` (continuation)."""
         return self.model.scaled(scale)
 
+    @property
+    def formulation(self):
+        """The formulation's class (:data:`statetime.fem.formulation.FORMULATIONS`)."""
+        return FORMULATIONS[self.mesh.formulation]
+
     def prescribed_node(self) -> NDArray:
-        """Node 0's values (x0, q0 = 0, C0), shape (15,)."""
-        return np.concatenate((self.x0, np.zeros(3), self.c0.ravel()))
+        """Node 0's values: the initial state in the formulation's layout, (n_s,)."""
+        return self.formulation.prescribed_node(self)

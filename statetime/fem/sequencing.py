@@ -24,7 +24,8 @@ from statetime.fem.mesh import TemporalMesh
 
 
 def prolong(coarse: TemporalMesh, nodal: NDArray, fine: TemporalMesh) -> NDArray:
-    """The coarse solution's interpolant at the fine mesh's nodes.
+    """The coarse cG solution's interpolant at the fine mesh's nodes (dG:
+    :func:`statetime.fem.dg.prolong`).
 
     Parameters
     ----------
@@ -72,7 +73,7 @@ def stages(settings, u: NDArray, run_stage, info: dict, restart) -> tuple[NDArra
 
 
 def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
-    """Nodal values (N + 1, 15) on ``mesh`` from ``solve(coarser scenario, info) -> solution`` (the
+    """Nodal values (N + 1, n_s) on ``mesh`` from ``solve(coarser scenario, info) -> solution`` (the
     serial or the distributed solver, which runs the rest of the sequence itself). Each coarser
     mesh's stages, iterations and own wall time go into ``info["mesh_sequence"]``, coarsest first."""
     started, coarse_info = time.perf_counter(), {}
@@ -83,4 +84,4 @@ def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
                                        "unknowns": solved.problem.mesh.n_unknowns,
                                        "newton_iterations": [stage["iterations"] for stage in coarse_info["stages"]],
                                        "stages": coarse_info["stages"], "wall_s": own_s}]  # fmt: skip
-    return prolong(solved.problem.mesh, solved.nodal, mesh)
+    return solved.problem.formulation.prolong(solved.problem.mesh, solved.nodal, mesh)

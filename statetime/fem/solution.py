@@ -16,7 +16,8 @@ from statetime.state import C, X
 
 @dataclass(frozen=True)
 class StateTimeSolution:
-    """Converged nodal solution: ``nodal`` (N + 1, 15) with x, q, C per node."""
+    """Converged nodal solution: ``nodal`` (N + 1, n_s) in the formulation's layout (cG: x, q, C;
+    dG: the marching state y)."""
 
     problem: Problem
     nodal: NDArray
@@ -28,14 +29,18 @@ class StateTimeSolution:
 
     @functools.cached_property
     def recovered(self) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-        """The recovered one-sided rates at element boundaries (one residual pass over every
+        """cG: the recovered one-sided rates at element boundaries (one residual pass over every
         element of ``elements``, shared by sampling and the error indicator): v_start, w_start,
         v_end, w_end (NaN outside ``elements``)."""
         return boundary_rates(self.problem, self.nodal, elements=self.elements)
 
     def boundary_states(self):
-        """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and recovered
-        v, omega as (pre, post) pairs of shape (n_e+1, 3) each."""
+        """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and v, omega as (pre, post)
+        pairs of shape (n_e+1, 3) each, as the formulation reads them."""
+        return self.problem.formulation.boundary_states(self)
+
+    def cg_boundary_states(self):
+        """:meth:`boundary_states` of a cG solution: the nodes and the recovered rates."""
         mesh = self.problem.mesh
         bnodes = np.arange(0, mesh.n_nodes, mesh.order)
         v_start, w_start, v_end, w_end = self.recovered

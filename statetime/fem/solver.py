@@ -16,24 +16,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 import statetime.resources as resources
-from statetime.analytic import closed_form
 from statetime.errors import ScenarioError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.band import bandwidths
-from statetime.fem.basis import lagrange
 from statetime.fem.distributed import solve_distributed
+from statetime.fem.formulation import closed_form_nodes
 from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
-from statetime.fem.recovery import interpolate
 from statetime.fem.solution import StateTimeSolution
-from statetime.fem.system import nodal_states, scales
+from statetime.fem.system import scales
 from statetime.frames import orthogonality_defect
 from statetime.parallel import world
 from statetime.sampling import sample_grid
 from statetime.solvers import Run, Solver, States
-from statetime.state import NODE_SIZE, Q, X
+from statetime.state import DG_NODE_SIZE, NODE_SIZE
 from statetime.studies import order_study
 
 # A sample time within this fraction of the final time of an element boundary is that
@@ -88,7 +86,7 @@ class StateTimeSolver(Solver):
 
     def demands(self, scenario) -> list[resources.Demand]:
         st = scenario.statetime
-        unknowns = NODE_SIZE * st.order * resources.element_count(scenario)
+        unknowns = unknowns_per_element(st) * resources.element_count(scenario)
         backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BlockSweepSolver  # the march sweeps
         memory = backend.bytes_per_unknown * unknowns
         return [
@@ -124,24 +122,25 @@ class StateTimeSolver(Solver):
         info.update(
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
-            quadrature_points=len(problem.tables.weights), bandwidths=list(bandwidths(mesh.order)),
+            quadrature_points=len(problem.tables.weights), formulation=mesh.formulation,
+            bandwidths=list(bandwidths(mesh.order)) if mesh.formulation == "cg" else None,
             newton_iterations=[r.iterations for r in solution.stages if r.converged],
             final_residual=(solution.stages[-1].residuals[-1] if solution.stages
                             else info["sweep"]["max_final_residual"]),
             linear=solution.linear_stats,
         )  # fmt: skip
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
-        info["mesh"] = {"order": mesh.order, "elements": mesh.n_elements, "element_length": float(np.max(mesh.lengths)),
-                        "velocity_jump": jumps[0], "rate_jump": jumps[1]}  # fmt: skip
+        info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
+                        "element_length": float(np.max(mesh.lengths)), "velocity_jump": jumps[0],
+                        "rate_jump": jumps[1]}  # fmt: skip
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
         return states
 
 
 def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
-    """Unknowns (15 N,) of the unforced closed form (no gravity, no aerodynamics, pulses);
+    """Unknowns (n_s N,) of the unforced closed form (no gravity, no aerodynamics, pulses);
     ``budget`` is spent while it is built (a flight of many pulses)."""
-    cf = closed_form(scenario, problem.mesh.node_times, gravity=False, inertia=problem.inertia, budget=budget)
-    return nodal_states(cf.x, cf.q, cf.dcm)[1:].ravel()
+    return closed_form_nodes(scenario, problem, slice(1, problem.mesh.n_nodes), budget).ravel()
 
 
 def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None,
@@ -219,18 +218,12 @@ def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:
 
 
 def recovery_jumps(solution: StateTimeSolution, elements: slice | None = None) -> tuple[float, float]:
-    """Error indicators (m/s, rad/s): the largest difference between the recovered velocity
-    and rates at an element's end and the derivatives of the interpolant there (O(h^k), the
-    interpolant's error; the recovered values are O(h^2k)), over ``elements`` (default: the
-    solution's recovered ones)."""
-    mesh = solution.problem.mesh
-    elements = elements or solution.elements or slice(0, mesh.n_elements)
-    _, _, v_end, w_end = (r[elements] for r in solution.recovered)
-    ye = solution.nodal[mesh.element_nodes[elements]]
-    _, dpsi_end = lagrange(mesh.order, np.array([1.0]))
-    rates = np.einsum("b,ebi->ei", dpsi_end[0], ye) / mesh.lengths[elements, None]
-    return (float(np.max(np.linalg.norm(rates[:, X] - v_end, axis=1), initial=0.0)),
-            float(np.max(np.linalg.norm(rates[:, Q] - w_end, axis=1), initial=0.0)))  # fmt: skip
+    """Error indicators (m/s, rad/s) over ``elements`` (default: the solution's own): cG the
+    largest difference between the recovered velocity and rates at an element's end and the
+    derivatives of the interpolant there (O(h^k), the interpolant's error; the recovered values
+    are O(h^2k)); dG the largest jump between an element's start value and its upwind value
+    (O(h^(k+1)); the end values are O(h^(2k+1)))."""
+    return solution.problem.formulation.indicators(solution, elements)
 
 
 def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
@@ -266,7 +259,7 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
     at_boundary = (boundary < len(mesh.boundaries)) & np.isclose(
         mesh.boundaries[np.minimum(boundary, len(mesh.boundaries) - 1)], t, rtol=0, atol=BOUNDARY_MATCH * t[-1]
     )
-    x, v, omega, dcm = interpolate(problem, solution.nodal, t)
+    x, v, omega, dcm = problem.formulation.interpolate(problem, solution.nodal, t)
     b = boundary[at_boundary]
     post = side[at_boundary] >= 0
     x[at_boundary], dcm[at_boundary] = x_b[b], c_b[b]
@@ -290,11 +283,18 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
 SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
 
 
+def unknowns_per_element(settings) -> int:
+    """Unknowns per element of ``[statetime]`` ``settings``: 15 k (cG), 18 (k + 1) (dG)."""
+    if settings.formulation == "dg":
+        return DG_NODE_SIZE * (settings.order + 1)
+    return NODE_SIZE * settings.order
+
+
 def estimate(scenario) -> list[str]:
     """What a state-time run of ``scenario`` needs, in words: mesh, unknowns, memory, time."""
     st = scenario.statetime
     elements = resources.element_count(scenario)
-    unknowns = 15 * st.order * elements
+    unknowns = unknowns_per_element(st) * elements
     backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BACKENDS["block"]
     samples = resources.BYTES_PER_SAMPLE * resources.sample_count(scenario)
     memory = resources.BASE_BYTES + backend.bytes_per_unknown * unknowns + samples
@@ -302,7 +302,7 @@ def estimate(scenario) -> list[str]:
     return [
         f"mesh: {scenario.pulses.count + 1} intervals x {st.elements_per_interval} elements of order {st.order} = "
         f"{elements} elements",
-        f"state-time unknowns: {unknowns} (15 k per element)",
+        f"state-time unknowns: {unknowns} ({'18 (k + 1)' if st.formulation == 'dg' else '15 k'} per element)",
         f"memory: about {resources.gib(memory)} ({st.linear_solver if st.strategy == 'newton' else 'block'} backend, "
         f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
         f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",

@@ -40,14 +40,26 @@ def nodal_states(x: NDArray, q: NDArray, dcm: NDArray) -> NDArray:
 MIN_THREADED_ELEMENTS = 2 * assembly.CHUNK_ELEMENTS
 
 
-def scales(problem) -> tuple[NDArray, NDArray]:
-    """Row scaling (15 N,) of the residual and column scaling (15 N,) of the step."""
-    mesh = problem.mesh
+def reference_rates(problem) -> tuple[float, float]:
+    """v_ref (m/s) and w_ref (rad/s): the speeds that gravity and the pulses can reach (Newton's scales)."""
     g_total = np.abs(problem.linear_impulse).sum() / problem.mass
     v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * problem.duration + g_total, 1.0)
     w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
+    return float(v_ref), float(w_ref)
+
+
+def scales(problem) -> tuple[NDArray, NDArray]:
+    """Newton's row scaling of the residual and column scaling of the step (n_s N,) each, of the
+    problem's formulation."""
+    return problem.formulation.scales(problem)
+
+
+def cg_scales(problem) -> tuple[NDArray, NDArray]:
+    """Row scaling (15 N,) of the cG residual and column scaling (15 N,) of the step."""
+    mesh = problem.mesh
+    v_ref, w_ref = reference_rates(problem)
     n = mesh.n_nodes - 1
-    row_element = np.minimum(np.arange(n) // mesh.order, mesh.n_elements - 1)
+    row_element = np.minimum(np.arange(n) // mesh.stride, mesh.n_elements - 1)
     rows = np.empty((n, NODE_SIZE))
     rows[:, X] = 1.0 / (problem.mass * v_ref)
     rows[:, Q] = 1.0 / (problem.inertia.max() * w_ref)
@@ -73,9 +85,9 @@ class DiscreteSystem:
         self.elements = elements or slice(0, mesh.n_elements)
         self.lo, self.hi = self.elements.start, self.elements.stop
         self.threads = threads if self.hi - self.lo >= MIN_THREADED_ELEMENTS else 1
-        k = mesh.order
+        k, ns = mesh.stride, mesh.node_size
         self.nodes = slice(self.lo * k + 1, self.hi * k + 1)
-        rows = slice(NODE_SIZE * self.lo * k, NODE_SIZE * self.hi * k)
+        rows = slice(ns * self.lo * k, ns * self.hi * k)
         row_scale, col_scale = scaling if scaling is not None else scales(problem)
         self.row_scale, self.col_scale = row_scale[rows], col_scale[rows]
 
@@ -85,8 +97,8 @@ class DiscreteSystem:
 
     # -- unknowns
     def set(self, u: NDArray) -> None:
-        """Write unknowns (15 k (hi - lo),) into the shared nodal array."""
-        self.nodal[self.nodes] = np.reshape(u, (-1, NODE_SIZE))
+        """Write unknowns (n_s s (hi - lo),) into the shared nodal array."""
+        self.nodal[self.nodes] = np.reshape(u, (-1, self.problem.mesh.node_size))
 
     def get(self) -> NDArray:
         """A copy of the range's unknowns (a view would move with every trial point)."""
@@ -97,21 +109,14 @@ class DiscreteSystem:
         """The range's equations (15 k (hi - lo),) at unknowns ``u`` (default: as they are)."""
         if u is not None:
             self.set(u)
-        k = self.problem.mesh.order
+        k = self.problem.mesh.stride
         first, rows = assembly.residual_rows(self.problem, self.model, self.nodal, self.elements, threads=self.threads)
         offset = (self.lo - first) * k
         return rows[offset : offset + (self.hi - self.lo) * k].ravel()
 
     def end_state(self) -> tuple[NDArray, ...]:
-        """x, v-, q, omega-, C at the range's last node (rates recovered from the last element's
-        end test row: the boundary flux, pre-pulse)."""
-        problem = self.problem
-        k, node = problem.mesh.order, self.hi * problem.mesh.order
-        re = assembly.element_residuals(problem, self.model, self.nodal, slice(self.hi - 1, self.hi))
-        v = -re[-1, k, X] / problem.mass
-        w = -re[-1, k, Q] / problem.inertia
-        nodal = self.nodal[node]
-        return nodal[X].copy(), v, nodal[Q].copy(), w, nodal[C].reshape(3, 3).copy()
+        """x, v-, q, omega-, C at the range's last node, pre-pulse (the formulation's reading)."""
+        return self.problem.formulation.end_state(self)
 
     # -- what the linear backends take
     def jacobian_chunks(self, *, then=None, elements: slice | None = None, chunk: int | None = None):

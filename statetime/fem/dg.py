@@ -1,0 +1,436 @@
+"""Discontinuous Galerkin in time (``[statetime] formulation = "dg"``): element residuals and
+exact element Jacobians, one compiled loop over elements, and the formulation's own reading
+of its nodal solution (docs/formulation.md, section 8).
+
+The state is the first-order system y = (x, v, C, w) (the marching state,
+:mod:`statetime.state`), a polynomial of degree k on each element, discontinuous at element
+boundaries. With phi_a (a = 0..k) the Lagrange basis on the element's own nodes, y+ its start
+value and y^ the upwind value (the previous element's end value, plus the pulse's jump where a
+pulse sits on the boundary), element e's equations are
+
+    Rx[a] =   INT (x' - v) phi_a              + (x+ - x^) phi_a(0)
+    Rv[a] =   INT (m v' - C F_D - m g_N) phi_a + m (v+ - v^) phi_a(0),   m v^ = m v- + C- G_h
+    Rw[a] =   INT (I w' + w x h - M_D) phi_a  + I (w+ - w^) phi_a(0),    I w^ = I w- + H_h
+    RC[a] =   INT (C' - C [w x]) phi_a        + (C+ - C-) phi_a(0)
+
+with h = I w + I1 s d1 (the despun frame's momentum, as in the cG Euler rows). Element e reads
+only its own nodes and one earlier node (the upwind one), so the Jacobian is block lower
+bidiagonal in time and every block machinery of the cG system runs it unchanged.
+
+Kernel arrays use the mesh's stride s = k + 1 (:mod:`statetime.fem.mesh`): ``ye[e, 0]`` is the
+upwind node, ``ye[e, 1 + b]`` the own nodes; the k + 1 equations sit in the row slots 0..k and
+slot k + 1 is zero (no equation is shared with the next element, unlike cG's end test).
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.aero import (
+    DQ_ROWS,
+    LAW_SIZE,
+    LOAD_DF_DC,
+    LOAD_DF_DEXT,
+    LOAD_DF_DV,
+    LOAD_DM_DC,
+    LOAD_DM_DEXT,
+    LOAD_DM_DV,
+    LOAD_F,
+    LOAD_M,
+    LOADS_SIZE,
+    POINT_SIZE,
+    TINY_SPEED,
+    AeroModel,
+    loads_at,
+)  # fmt: skip
+from statetime.fem.basis import lagrange
+from statetime.fem.element import GENERATORS, MOMENT_ROWS_ARRAY, KernelAero, KernelCraft
+from statetime.fem.mesh import dg_node_positions
+from statetime.quadrature import gauss_legendre
+from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
+
+X0, V0, C0, W0 = X.start, V.start, C.start, W.start  # first slot of each field, for the compiled loop
+JUMP_SIZE = 6  # per element: G_h / m (3, D frame) and H_h / I (3) of the pulse on its start boundary
+
+# what the kernel takes from the element tables, packed (numba passes a named tuple as one argument)
+DGKernelTables = namedtuple("DGKernelTables", "weights phi phi_start dmat generators")
+
+
+@dataclass(frozen=True)
+class DGTables:
+    """Tables of one dG element of degree ``order`` on [0, 1].
+
+    weights (G,); phi, dphi (G, k+1) - the own nodes' Lagrange basis and d/dxi at the Gauss
+    points; phi_start (k+1,), phi_end (k+1,) - at xi = 0 and 1; dmat (k+1, k+1) =
+    INT phi_a phi_b' + phi_a(0) phi_b(0): the time derivative and the upwind term on the own
+    nodes (exact: degree 2k - 1).
+    """
+
+    order: int
+    weights: NDArray
+    phi: NDArray
+    dphi: NDArray
+    phi_start: NDArray
+    phi_end: NDArray
+    dmat: NDArray
+
+
+def basis(order: int, xi: NDArray) -> tuple[NDArray, NDArray]:
+    """The own nodes' Lagrange basis of a degree-``order`` dG element at ``xi``: values and d/dxi,
+    each (len(xi), k + 1) (:func:`statetime.fem.mesh.dg_node_positions`; k = 0: 1 and 0)."""
+    if order == 0:
+        xi = np.atleast_1d(xi)
+        return np.ones((len(xi), 1)), np.zeros((len(xi), 1))
+    return lagrange(order, xi)
+
+
+def element_tables(order: int, points: int) -> DGTables:
+    xi, w = gauss_legendre(points)
+    phi, dphi = basis(order, xi)
+    ends, _ = basis(order, np.array([0.0, 1.0]))
+    dmat = (w[:, None] * phi).T @ dphi + np.outer(ends[0], ends[0])
+    assert np.allclose(ends[1], np.eye(order + 1)[-1]) and dg_node_positions(order)[-1] == 1.0
+    return DGTables(order=order, weights=w, phi=phi, dphi=dphi, phi_start=ends[0], phi_end=ends[1], dmat=dmat)
+
+
+@numba.njit(cache=True, nogil=True)
+def _kernel(tables, craft, aero, ye, h, jump, want_jac, re, je, je_ext):  # pragma: no cover
+    """Residual ``re`` (n, k+2, 18) and, with ``want_jac``, Jacobian ``je`` (n, k+2, 18, k+2, 18)
+    and sliding columns ``je_ext`` (n, k+2, 18, 2) of n elements, written in full, from the
+    nodal values ye (n, k+2, 18) (slot 0 upwind, 1..k+1 own), lengths h (n,) and each element's
+    pulse jump (n, JUMP_SIZE). The formulas are the module docstring's, differentiated by hand."""
+    w, phi, phi0, dmat, gens = tables
+    mass, inertia, spin, gravity = craft
+    has_loads, has_ext, moment_rows, law, k_aero, point = aero
+    n, n_g, k1 = ye.shape[0], phi.shape[0], phi.shape[1]
+    ns = ye.shape[2]
+    v, om, cq = np.empty(3), np.empty(3), np.empty(9)
+    wx = np.empty((3, 3))
+    dg_dw = np.empty((3, 3))
+    cdf = np.empty((3, 3))
+    dfc = np.empty(3)
+    dp_dw = np.empty((9, 3))
+    f = np.empty(3)
+    gyro = np.empty(3)
+    hv = np.empty(3)
+    poisson = np.empty(9)
+    cdext = np.empty((3, 2))
+    yhat = np.empty(ns)
+    factor = np.ones(ns)  # each row's coefficient of y': 1 (x, C), m (v), I (w)
+    for i in range(3):
+        factor[V0 + i] = mass
+        factor[W0 + i] = inertia[i]
+    scratch, coef = np.zeros((DQ_ROWS, 3)), np.zeros(LAW_SIZE)
+    loads = np.zeros(LOADS_SIZE)
+    force, moment = loads[LOAD_F : LOAD_F + 3], loads[LOAD_M : LOAD_M + 3]
+    df_dc, dm_dc = loads[LOAD_DF_DC : LOAD_DF_DC + 3], loads[LOAD_DM_DC : LOAD_DM_DC + 3]
+    df_dv, dm_dv = loads[LOAD_DF_DV : LOAD_DF_DV + 9].reshape(3, 3), loads[LOAD_DM_DV : LOAD_DM_DV + 9].reshape(3, 3)
+    df_dext = loads[LOAD_DF_DEXT : LOAD_DF_DEXT + 6].reshape(3, 2)
+    dm_dext = loads[LOAD_DM_DEXT : LOAD_DM_DEXT + 6].reshape(3, 2)
+    for e in range(n):
+        he = h[e]
+        re[e] = 0.0
+        if want_jac:
+            je[e] = 0.0
+            if has_ext:
+                je_ext[e] = 0.0
+        # the upwind value: the previous end value, with the pulse's jump in v and w
+        for fld in range(ns):
+            yhat[fld] = ye[e, 0, fld]
+        for i in range(3):
+            acc = 0.0
+            for j in range(3):
+                acc += ye[e, 0, C0 + 3 * i + j] * jump[e, j]
+            yhat[V0 + i] += acc
+            yhat[W0 + i] += jump[e, 3 + i]
+        for a in range(k1):
+            for fld in range(ns):
+                acc = -phi0[a] * yhat[fld]
+                for b in range(k1):
+                    acc += dmat[a, b] * ye[e, 1 + b, fld]
+                re[e, a, fld] = factor[fld] * acc
+            if want_jac:
+                for fld in range(ns):
+                    je[e, a, fld, 0, fld] = -factor[fld] * phi0[a]
+                    for b in range(k1):
+                        je[e, a, fld, 1 + b, fld] = factor[fld] * dmat[a, b]
+                for i in range(3):  # m v^ = m v- + C- G: on the upwind C
+                    for j in range(3):
+                        je[e, a, V0 + i, 0, C0 + 3 * i + j] -= mass * phi0[a] * jump[e, j]
+        for g in range(n_g):
+            wg = w[g] * he
+            for fld in range(3):
+                acc_v, acc_w = 0.0, 0.0
+                for b in range(k1):
+                    acc_v += phi[g, b] * ye[e, 1 + b, V0 + fld]
+                    acc_w += phi[g, b] * ye[e, 1 + b, W0 + fld]
+                v[fld], om[fld] = acc_v, acc_w
+            for fld in range(9):
+                acc = 0.0
+                for b in range(k1):
+                    acc += phi[g, b] * ye[e, 1 + b, C0 + fld]
+                cq[fld] = acc
+            if has_loads:
+                loads_at(v[0], v[1], v[2], cq[0], law, point[e if has_ext else 0], k_aero, has_ext, want_jac, scratch,
+                         coef, loads)  # fmt: skip
+            o0, o1, o2 = om[0], om[1], om[2]
+            wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
+            wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0
+            wx[2, 0], wx[2, 1], wx[2, 2] = -o1, o0, 0.0
+            for i in range(3):
+                hv[i] = inertia[i] * om[i]
+            hv[0] += inertia[0] * spin
+            gyro[0] = o1 * hv[2] - o2 * hv[1]
+            gyro[1] = o2 * hv[0] - o0 * hv[2]
+            gyro[2] = o0 * hv[1] - o1 * hv[0]
+            for i in range(3):
+                acc = mass * gravity[i]
+                if has_loads:
+                    for j in range(3):
+                        acc += cq[3 * i + j] * force[j]
+                    gyro[i] -= moment[i]
+                f[i] = acc
+                for col in range(3):
+                    acc = 0.0
+                    for j in range(3):
+                        acc -= cq[3 * i + j] * wx[j, col]
+                    poisson[3 * i + col] = acc
+            for a in range(k1):
+                wp = wg * phi[g, a]
+                for i in range(3):
+                    re[e, a, X0 + i] -= wp * v[i]
+                    re[e, a, V0 + i] -= wp * f[i]
+                    re[e, a, W0 + i] += wp * gyro[i]
+                for r in range(9):
+                    re[e, a, C0 + r] += wp * poisson[r]
+            if not want_jac:
+                continue
+            for i in range(3):
+                for j in range(3):
+                    dg_dw[i, j] = wx[i, j] * inertia[j]
+            dg_dw[0, 1] += hv[2]
+            dg_dw[0, 2] -= hv[1]
+            dg_dw[1, 0] -= hv[2]
+            dg_dw[1, 2] += hv[0]
+            dg_dw[2, 0] += hv[1]
+            dg_dw[2, 1] -= hv[0]
+            for i in range(3):
+                for col in range(3):
+                    for kk in range(3):
+                        acc = 0.0
+                        for j in range(3):
+                            acc += cq[3 * i + j] * gens[kk, j, col]
+                        dp_dw[3 * i + col, kk] = -acc
+                if has_loads:
+                    dfc[i] = 0.0
+                    for j in range(3):
+                        acc = 0.0
+                        for mm in range(3):
+                            acc += cq[3 * i + mm] * df_dv[mm, j]
+                        cdf[i, j] = acc
+                        dfc[i] += cq[3 * i + j] * df_dc[j]
+            for a in range(k1):
+                for b in range(k1):
+                    pp = wg * phi[g, a] * phi[g, b]
+                    sb = 1 + b
+                    for i in range(3):
+                        je[e, a, X0 + i, sb, V0 + i] -= pp
+                        for j in range(3):
+                            je[e, a, W0 + i, sb, W0 + j] += pp * dg_dw[i, j]
+                        for p in range(3):
+                            for q in range(3):
+                                je[e, a, C0 + 3 * i + p, sb, C0 + 3 * i + q] -= pp * wx[q, p]
+                    for r in range(9):
+                        for kk in range(3):
+                            je[e, a, C0 + r, sb, W0 + kk] += pp * dp_dw[r, kk]
+                    if has_loads:
+                        for i in range(3):
+                            for j in range(3):
+                                je[e, a, V0 + i, sb, V0 + j] -= pp * cdf[i, j]
+                                je[e, a, V0 + i, sb, C0 + 3 * i + j] -= pp * force[j]
+                            je[e, a, V0 + i, sb, C11] -= pp * dfc[i]
+                        for i in moment_rows:
+                            for j in range(3):
+                                je[e, a, W0 + i, sb, V0 + j] -= pp * dm_dv[i, j]
+                            je[e, a, W0 + i, sb, C11] -= pp * dm_dc[i]
+            if has_ext:
+                for i in range(3):
+                    for s in range(2):
+                        acc = 0.0
+                        for j in range(3):
+                            acc += cq[3 * i + j] * df_dext[j, s]
+                        cdext[i, s] = acc
+                for a in range(k1):
+                    wp = wg * phi[g, a]
+                    for s in range(2):
+                        for i in range(3):
+                            je_ext[e, a, V0 + i, s] -= wp * cdext[i, s]
+                        for i in moment_rows:
+                            je_ext[e, a, W0 + i, s] -= wp * dm_dext[i, s]
+
+
+def element_jumps(problem, elements: slice) -> NDArray:
+    """Each element's pulse jump (n, JUMP_SIZE): G_h / m and H_h / I for an element that opens
+    interval j >= 1 (the pulse h = j - 1 on its start boundary), zero for every other."""
+    mesh = problem.mesh
+    idx = np.arange(elements.start, elements.stop)
+    jumps = np.zeros((len(idx), JUMP_SIZE))
+    interval = mesh.element_interval[idx]
+    opens = (interval >= 1) & (mesh.interval_first_element[interval] == idx)
+    pulse = interval[opens] - 1
+    jumps[opens, :3] = problem.linear_impulse[pulse] / problem.mass
+    jumps[opens, 3:] = problem.angular_impulse[pulse] / problem.inertia
+    return jumps
+
+
+def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: NDArray | None, elements: slice, *,
+                  jacobian: bool):  # fmt: skip
+    """Residual (and Jacobian) of the dG elements ``elements``: re (n, k+2, 18); je
+    (n, k+2, 18, k+2, 18) or None; je_ext (n, k+2, 18, 2) or None (sliding)."""
+    mesh, tb = problem.mesh, problem.tables
+    ye = np.ascontiguousarray(nodal[mesh.element_nodes[elements]], dtype=float)
+    n, s1 = ye.shape[0], ye.shape[1]
+    sliding = model.sliding_active
+    if sliding:
+        point = np.ascontiguousarray(interval_points[mesh.element_interval[elements]], dtype=float)
+    else:
+        point = np.zeros((1, POINT_SIZE))
+    re = np.empty((n, s1, DG_NODE_SIZE))
+    je = np.empty((n, s1, DG_NODE_SIZE, s1, DG_NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
+    je_ext = np.empty((n, s1, DG_NODE_SIZE, 2) if jacobian and sliding else (1, 1, 1, 1))
+    tables = DGKernelTables(tb.weights, tb.phi, tb.phi_start, tb.dmat, GENERATORS)
+    craft = KernelCraft(float(problem.mass), problem.inertia, float(problem.spin_rate), problem.gravity)
+    aero = KernelAero(model.active, sliding, MOMENT_ROWS_ARRAY, model.law.packed, np.asarray(model.k, dtype=float),
+                      point)  # fmt: skip
+    _kernel(tables, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), element_jumps(problem, elements),
+            jacobian, re, je, je_ext)  # fmt: skip
+    if not jacobian:
+        return re, None, None
+    return re, je, je_ext if sliding else None
+
+
+# -- the formulation's reading of its nodal solution
+
+
+def nodal_states(x: NDArray, v: NDArray, omega: NDArray, dcm: NDArray) -> NDArray:
+    """dG nodal values (n, 18) from x, v (n, 3), omega (n, 3) (D, rad/s) and C (n, 3, 3)."""
+    nodal = np.empty((len(x), DG_NODE_SIZE))
+    nodal[:, X], nodal[:, V], nodal[:, W], nodal[:, C] = x, v, omega, np.reshape(dcm, (-1, 9))
+    return nodal
+
+
+def node_sides(mesh) -> NDArray:
+    """Which limit each node takes at a boundary time (n_nodes,): -1 for an element's end node
+    (t-), +1 for the others (its start node is t+); node 0 is the initial state (+1)."""
+    side = np.ones(mesh.n_nodes, dtype=int)
+    side[mesh.end_nodes[1:]] = -1
+    return side
+
+
+def scales(problem) -> tuple[NDArray, NDArray]:
+    """Newton's row scaling (18 N,) of the dG residual and column scaling (18 N,) of the step:
+    the rows in the units of their field (x: m over v_ref h; v: momentum; w: I w_ref; C: h w_ref),
+    the columns x over v_ref T, v over v_ref, w over w_ref, C one."""
+    from statetime.fem.system import reference_rates
+
+    mesh = problem.mesh
+    v_ref, w_ref = reference_rates(problem)
+    n = mesh.n_nodes - 1
+    h = mesh.lengths[np.minimum(np.arange(n) // mesh.stride, mesh.n_elements - 1)]
+    rows = np.empty((n, DG_NODE_SIZE))
+    rows[:, X] = 1.0 / (v_ref * h)[:, None]
+    rows[:, V] = 1.0 / (problem.mass * v_ref)
+    rows[:, W] = 1.0 / (problem.inertia.max() * w_ref)
+    rows[:, C] = 1.0 / (h * w_ref)[:, None]
+    cols = np.empty((n, DG_NODE_SIZE))
+    cols[:, X] = 1.0 / (v_ref * problem.duration)
+    cols[:, V] = 1.0 / v_ref
+    cols[:, W] = 1.0 / w_ref
+    cols[:, C] = 1.0
+    return rows.ravel(), cols.ravel()
+
+
+def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+    """Sliding expansion point of every interval: v_h (P + 1, 3) and c_h (P + 1,) at the start
+    node (t+, post-pulse) of the interval's first element; interval 0 the initial state."""
+    mesh = problem.mesh
+    start = mesh.element_nodes[mesh.interval_first_element, 1]
+    v_h, c_h = nodal[start, V].copy(), nodal[start, C11].copy()
+    v_h[0], c_h[0] = problem.v0, problem.c0[0, 0]
+    return v_h, c_h, model.expansion_values(v_h, c_h)
+
+
+def sliding_rows(problem, model, nodal: NDArray):
+    """S_j (:func:`statetime.fem.assembly.sliding_rows`): V_h = |v| and c_h = C11 of the first
+    own node of the interval's first element, so S_j acts on U_{e0} only (s_last is zero)."""
+    if not model.sliding_active:
+        return None
+    mesh = problem.mesh
+    v_h, _, _ = expansion_points(problem, model, nodal)
+    p1, m = len(mesh.interval_first_element), DG_NODE_SIZE * mesh.stride
+    unit = v_h / np.maximum(np.linalg.norm(v_h, axis=1), TINY_SPEED)[:, None]
+    s_own = np.zeros((p1, 2, m))
+    s_own[:, 0, V] = unit
+    s_own[:, 1, C11] = 1.0
+    s_own[0] = 0.0  # interval 0 expands about the fixed initial state
+    return s_own, np.zeros((p1, 2, DG_NODE_SIZE))
+
+
+def interpolate(problem, nodal: NDArray, times: NDArray) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+    """x, v, omega and C of the element polynomials at ``times`` (inside elements)."""
+    mesh = problem.mesh
+    e = np.clip(np.searchsorted(mesh.boundaries, times, side="right") - 1, 0, mesh.n_elements - 1)
+    xi = (times - mesh.boundaries[e]) / mesh.lengths[e]
+    phi, _ = basis(mesh.order, xi)
+    vals = np.einsum("nb,nbc->nc", phi, nodal[mesh.element_nodes[e, 1:]])
+    return vals[:, X], vals[:, V], vals[:, W], vals[:, C].reshape(-1, 3, 3)
+
+
+def boundary_states(problem, nodal: NDArray):
+    """Element-boundary states from the end values (the superconvergent ones): x (n_e+1, 3),
+    C (n_e+1, 3, 3), and v, omega as (pre, post) pairs (n_e+1, 3); post = pre plus the pulse's
+    jump on a pulse boundary (the upwind value the next element starts from)."""
+    mesh = problem.mesh
+    ends = nodal[mesh.end_nodes]
+    v_pre, w_pre = ends[:, V].copy(), ends[:, W].copy()
+    v_post, w_post = v_pre.copy(), w_pre.copy()
+    b = mesh.pulse_nodes // mesh.stride  # the boundary index of each pulse
+    dcm = ends[:, C].reshape(-1, 3, 3)
+    v_post[b] += np.einsum("hij,hj->hi", dcm[b], problem.linear_impulse) / problem.mass
+    w_post[b] += problem.angular_impulse / problem.inertia
+    return ends[:, X], dcm, (v_pre, v_post), (w_pre, w_post)
+
+
+def upwind_jumps(problem, nodal: NDArray, elements: slice | None = None) -> tuple[float, float]:
+    """dG's error indicators (m/s, rad/s): the largest jump |y(t_e+) - y^| in v and w between an
+    element's start value and its upwind value over ``elements`` (O(h^(k+1)), the polynomials'
+    own error; the end values are O(h^(2k+1)))."""
+    mesh = problem.mesh
+    elements = elements or slice(0, mesh.n_elements)
+    ye = nodal[mesh.element_nodes[elements]]
+    start = np.einsum("b,ebi->ei", problem.tables.phi_start, ye[:, 1:])
+    up = ye[:, 0]
+    jumps = element_jumps(problem, elements)
+    dv = start[:, V] - up[:, V] - np.einsum("eij,ej->ei", up[:, C].reshape(-1, 3, 3), jumps[:, :3])
+    dw = start[:, W] - up[:, W] - jumps[:, 3:]
+    return (float(np.max(np.linalg.norm(dv, axis=1), initial=0.0)),
+            float(np.max(np.linalg.norm(dw, axis=1), initial=0.0)))  # fmt: skip
+
+
+def prolong(coarse, nodal: NDArray, fine) -> NDArray:
+    """A coarse dG solution's polynomials at the fine dG mesh's nodes, each node from the coarse
+    element on its side of a boundary (end nodes from the left, the others from the right)."""
+    t, side = fine.node_times, node_sides(fine)
+    left = np.searchsorted(coarse.boundaries, t, side="left") - 1
+    right = np.searchsorted(coarse.boundaries, t, side="right") - 1
+    element = np.clip(np.where(side < 0, left, right), 0, coarse.n_elements - 1)
+    xi = np.clip((t - coarse.boundaries[element]) / coarse.lengths[element], 0.0, 1.0)
+    phi, _ = basis(coarse.order, xi)
+    out = np.einsum("nb,nbi->ni", phi, nodal[coarse.element_nodes[element, 1:]])
+    out[0] = nodal[0]
+    return out

@@ -1,0 +1,151 @@
+"""Discontinuous Galerkin in time (``formulation = "dg"``): the mesh layout, the exact element
+Jacobian and the Newton step against finite differences, the observed orders, march = whole
+flight, exactness on the ballistic flight, the checks on a coarse mesh."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import scenario
+from statetime.reports.runner.verify import DG_QUICK_LEVELS, refinement_sweep
+
+from statetime.analytic import closed_form
+from statetime.checks import UNRESOLVED
+from statetime.fem import assembly, dg
+from statetime.fem.linear import BlockSweepSolver
+from statetime.fem.mesh import TemporalMesh
+from statetime.fem.problem import Problem
+from statetime.fem.solver import initial_guess
+from statetime.fem.system import DiscreteSystem
+from statetime.solvers import get_solver
+from statetime.state import DG_NODE_SIZE
+from statetime.studies import order_study
+
+
+def dg_problem(linearization="exact", order=2, elements=2):
+    sc = order_study(linearization, "galerkin", order, elements, "dg")
+    return sc, Problem.from_scenario(sc)
+
+
+@pytest.mark.parametrize("order", [0, 1, 2, 3])
+def test_mesh_layout(order):
+    sc = scenario("type200-reduced-spin").with_statetime(formulation="dg", order=order, elements_per_interval=3)
+    mesh = TemporalMesh.from_scenario(sc)
+    assert mesh.stride == order + 1 and mesh.node_size == DG_NODE_SIZE == 18
+    assert mesh.n_unknowns == 18 * (order + 1) * mesh.n_elements
+    ends = mesh.end_nodes
+    assert np.array_equal(mesh.node_times[ends], mesh.boundaries)  # every end node exactly on its boundary
+    if order:  # each element's first own node at its start: two nodes per inner boundary, t- and t+
+        assert np.array_equal(mesh.node_times[ends[:-1] + 1], mesh.boundaries[:-1])
+    assert set(mesh.node_times[mesh.pulse_nodes]) == set(sc.pulses.times)
+    assert np.all(dg.node_sides(mesh)[mesh.pulse_nodes] == -1)  # the pulse's upwind node is pre-pulse
+
+
+@pytest.mark.parametrize("linearization", ["exact", "sliding"])
+@pytest.mark.parametrize("order", [0, 1, 2, 3])
+def test_element_jacobian_against_finite_differences(linearization, order):
+    """d re / d (every nodal value an element reads), the pulse jump's dependence on the upwind C
+    included, and the sliding columns d re / d (V_h, c_h)."""
+    sc, problem = dg_problem(linearization, order)
+    mesh = problem.mesh
+    rng = np.random.default_rng(5)
+    nodal = assembly.nodal_values(problem, initial_guess(sc, problem))
+    nodal[1:] += 1e-3 * rng.standard_normal(nodal[1:].shape)
+    model = problem.aero(0.7)
+    points = assembly.interval_expansions(problem, model, nodal)
+    everything = slice(0, mesh.n_elements)
+    _, je, je_ext = dg.element_terms(problem, model, nodal, points, everything, jacobian=True)
+    assert np.all(je[:, order + 1] == 0.0)  # no equation in the last slot: nothing shared with the next element
+    eps = 1e-6
+    worst, scale = 0.0, np.abs(je).max()
+    for node in range(mesh.n_nodes):
+        elements, slots = np.nonzero(mesh.element_nodes == node)
+        for j in range(DG_NODE_SIZE):
+            plus, minus = nodal.copy(), nodal.copy()
+            plus[node, j] += eps
+            minus[node, j] -= eps
+            up = dg.element_terms(problem, model, plus, points, everything, jacobian=False)[0]
+            down = dg.element_terms(problem, model, minus, points, everything, jacobian=False)[0]
+            fd = (up - down) / (2 * eps)
+            for e, s in zip(elements, slots, strict=True):
+                worst = max(worst, np.abs(je[e, :, :, s, j] - fd[e]).max())
+    assert worst < 1e-7 * scale
+    if linearization == "sliding":
+        v_h, c_h, _ = dg.expansion_points(problem, model, nodal)
+        for s in range(2):
+            shifted = []
+            for sign in (1, -1):
+                v, c = v_h.copy(), c_h.copy()
+                if s == 0:
+                    v *= (1 + sign * eps / np.linalg.norm(v, axis=1))[:, None]  # V_h = |v_h| moves by eps
+                else:
+                    c += sign * eps
+                shifted.append(dg.element_terms(problem, model, nodal, model.expansion_values(v, c), everything,
+                                                jacobian=False)[0])  # fmt: skip
+            fd = (shifted[0] - shifted[1]) / (2 * eps)
+            assert np.abs(je_ext[..., s] - fd).max() < 1e-6 * np.abs(fd).max()
+
+
+@pytest.mark.parametrize("linearization", ["exact", "sliding"])
+def test_block_sweep_solves_the_newton_system(linearization):
+    """The sweep's step x with J x = r, checked against the residual's own directional derivative:
+    kernels, pulse jumps, the block split and the sliding coupling S_j together."""
+    sc, problem = dg_problem(linearization, 2, 3)
+    rng = np.random.default_rng(3)
+    u = initial_guess(sc, problem) + 1e-4 * rng.standard_normal(problem.mesh.n_unknowns)
+    nodal = assembly.nodal_values(problem, u)
+    system = DiscreteSystem(problem, problem.aero(0.8), nodal)
+    r = system.residual(u)
+    x = BlockSweepSolver().step(system, u, r)
+    eps = 1e-7 / np.abs(x * system.col_scale).max()
+    jx = (system.residual(u + eps * x) - system.residual(u - eps * x)) / (2 * eps)
+    assert np.abs((jx - r) * system.row_scale).max() < 1e-6 * np.abs(r * system.row_scale).max()
+
+
+@pytest.mark.parametrize("order", [0, 1, 2, 3])
+def test_observed_orders_at_the_nodes(order):
+    """dG(k) superconverges at the element ends: 2k + 1 for every quantity, the attitude too
+    (measured 1.00, 2.99-3.00, 4.98-5.00, 6.94-6.98 on the full levels)."""
+    sweep = refinement_sweep(order, DG_QUICK_LEVELS[order], formulation="dg")
+    for quantity, observed in sweep.observed_orders().items():
+        assert abs(observed - (2 * order + 1)) < 0.3, (quantity, observed, sweep.errors[quantity])
+
+
+def test_observed_order_between_the_nodes():
+    """Between the nodes the polynomials themselves: k + 1 (measured 3.0-3.05 at k = 2)."""
+    sweep = refinement_sweep(2, DG_QUICK_LEVELS[2], formulation="dg", where="interior")
+    for quantity, observed in sweep.observed_orders().items():
+        assert abs(observed - 3.0) < 0.3, (quantity, observed)
+
+
+def test_ballistic_pulses_exact_to_round_off():
+    """No aerodynamics: v is linear between pulses, so dG(k >= 1) is exact, pulses (jumps of the
+    upwind value) included."""
+    sc = scenario("ballistic-pulses").with_statetime(formulation="dg", order=1)
+    traj = get_solver("statetime").solve(sc, throw=True)
+    cf = closed_form(sc, traj.t, traj.side, gravity=True)
+    assert np.abs(traj.x - cf.x).max() < 1e-12 and np.abs(traj.v - cf.v).max() < 1e-12
+    assert np.abs(traj.dcm - cf.dcm).max() < 1e-13
+
+
+DG_BUNDLED = ("ballistic-pulses", "torque-free-top", "tumbling-brick", "type200-reduced-spin", "type200-3s",
+              "type200-3s-sliding", "type200-3s-cubic")  # fmt: skip
+
+
+@pytest.mark.parametrize("name", DG_BUNDLED)
+def test_sweep_gives_the_whole_flight_solution(name):
+    """The march solves the same dG equations window by window: the same solution to 1e-10."""
+    sc = scenario(name).with_statetime(formulation="dg")
+    newton = get_solver("statetime").solve(sc, throw=True)
+    sweep = get_solver("statetime").solve(sc.with_statetime(strategy="sweep"), throw=True)
+    assert newton.info["formulation"] == "dg" and sweep.info["sweep"]["windows"] >= 1
+    for field in ("x", "v", "omega", "dcm"):
+        a, b = getattr(newton, field), getattr(sweep, field)
+        assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max() + 1e-12, field
+
+
+def test_a_coarse_mesh_is_flagged_not_reported():
+    """dG(1) on the paper's mesh damps the unresolved precession: the check refuses the result."""
+    sc = scenario("type200-3s").with_statetime(formulation="dg", order=1)
+    traj = get_solver("statetime").solve(sc)
+    assert traj.status == UNRESOLVED and "amplitude error (dG damping)" in traj.message
