@@ -134,6 +134,9 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--repeats", type=_count, default=3, help="work-precision: repeats per point (median)")
     bench.add_argument("--out", type=Path, default=None, help="study output folder (default out/bench/NAME)")
     bench.add_argument("--quick", action="store_true", help="fewer points (for a smoke test)")
+    bench.add_argument("--family", action="append", default=None,
+                       help="work-precision: only the configurations whose family contains this text (repeatable; "
+                            "SciPy DOP853, the matched curve, is always kept)")  # fmt: skip
     bench.add_argument("--set", **setting)
     return parser
 
@@ -222,6 +225,7 @@ def main(argv: list[str] | None = None) -> int:
                 ranks=args.ranks,
                 settings=_settings(args.set),
                 executor=args.executor,
+                families=args.family,
             )
     except (ScenarioError, RunDataError, UsageError) as exc:
         _say(f"statetime: error: {exc}")

@@ -25,9 +25,15 @@ def breakpoints(scenario) -> NDArray:
 
 def element_boundaries(scenario) -> NDArray:
     """Element boundary times, shape (n_e + 1,): each interval between breakpoints split
-    into ``[statetime] elements_per_interval`` equal elements."""
+    into ``[statetime] elements_per_interval`` equal elements. With ``pulse_offset`` = theta > 0
+    (dG only) every pulse's interval starts theta of an element before the pulse, so that the
+    pulse falls inside its interval's first element."""
     m = scenario.statetime.elements_per_interval
     b = breakpoints(scenario)
+    theta = scenario.statetime.pulse_offset
+    if theta:
+        b = b.copy()
+        b[1:-1] -= theta * (b[2:] - b[1:-1]) / m
     frac = np.arange(m) / m
     inner = (b[:-1, None] + (b[1:] - b[:-1])[:, None] * frac[None, :]).ravel()
     return np.concatenate((inner, [b[-1]]))

@@ -130,6 +130,9 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     gates = _gates(top.table("gates"))
     limits = _limits(top.table("limits"))
     top.finish()
+    if statetime.pulse_offset and aero.linearization == "sliding":
+        message = "the sliding linearisation expands about the state just after each pulse: use pulse_offset = 0"
+        raise ScenarioError(source, "statetime.pulse_offset", message)
     scenario = Scenario(
         name=name,
         duration=duration,
@@ -276,6 +279,7 @@ def _statetime(t: Table) -> StatetimeSettings:
     settings = StatetimeSettings(
         formulation=formulation,
         order=order,
+        pulse_offset=t.number("pulse_offset", default=d.pulse_offset),
         elements_per_interval=t.integer(
             "elements_per_interval", default=d.elements_per_interval, minimum=1, maximum=MAX_ELEMENTS_PER_INTERVAL
         ),
@@ -297,6 +301,10 @@ def _statetime(t: Table) -> StatetimeSettings:
         t.fail("mesh_sequence", "sequences the whole-flight Newton: it needs strategy = 'newton'")
     if sequence and sequence[-1] >= settings.elements_per_interval:
         t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
+    if not 0.0 <= settings.pulse_offset < 1.0:
+        t.fail("pulse_offset", f"must be in [0, 1) (a fraction of an element), got {settings.pulse_offset:g}")
+    if settings.pulse_offset and formulation != "dg":
+        t.fail("pulse_offset", "puts pulses inside elements, which only formulation = 'dg' can carry")
     if formulation == "dg" and settings.linear_solver != "block":
         t.fail("linear_solver", "formulation = 'dg' is solved by the block sweep only ('block')")
     minimum = minimum_points(order)

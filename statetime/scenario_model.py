@@ -148,6 +148,12 @@ class StatetimeSettings:
         "'dg': discontinuous Galerkin in time (first-order form, upwind, k = 0-3)",
     )
     order: int = key(2, "-", "polynomial degree k of the elements: 1-3 (cg), 0-3 (dg)")
+    pulse_offset: float = key(
+        0.0,
+        "-",
+        "dg only: each pulse inside its element at this fraction of an element from the start "
+        "(the jump in the weak form); 0: every pulse on an element boundary (the jump upwind)",
+    )
     elements_per_interval: int = key(12, "-", "elements between consecutive breakpoints (0, the pulses, T)")
     kinematics: str = key("galerkin", "-", "Poisson test functions: 'galerkin' (Legendre, O(h^2k)) or 'paper'")
     continuation: tuple[float, ...] = key((0.0, 0.5, 1.0), "-", "aerodynamic scale of each Newton stage, 0 to 1")

@@ -74,6 +74,7 @@ def test_bench_studies_write_csv_and_page(tmp_path, study):
         assert {"statetime", "scipy", "exudyn"} <= set(frame["solver"]) and (frame["status"] == "converged").all()
         assert frame["height_err"].max() < 1e-3  # every point measured against the tight reference
         assert "state-time newton k=3 sequenced" in set(frame["family"])
+        assert {"state-time dG newton k=2", "state-time dG sweep k=3"} <= set(frame["family"])  # both formulations
         scipy = frame[frame["family"] == "SciPy DOP853"]
         assert len(scipy) >= 2 and np.allclose(scipy["vs_matched"], 1.0)  # SciPy priced against its own curve
     if study == "scaling":
@@ -81,6 +82,16 @@ def test_bench_studies_write_csv_and_page(tmp_path, study):
     if study == "breakdown":
         total = frame[frame["part"] == "total (wall)"]["seconds"].iloc[0]
         assert 0 < frame[frame["part"] == "linear steps"]["seconds"].sum() < total
+
+
+def test_work_precision_runs_the_families_asked_for_beside_scipys_curve(tmp_path):
+    import pandas as pd
+
+    code = main(["bench", str(SCENARIOS / "torque-free-top.toml"), "--study", "work-precision", "--quick",
+                 "--repeats", "1", "--family", "dG sweep", "--out", str(tmp_path)])  # fmt: skip
+    frame = pd.read_csv(tmp_path / "work-precision.csv")
+    assert code == 0 and set(frame["family"]) == {"state-time dG sweep k=2", "state-time dG sweep k=3", "SciPy DOP853"}
+    assert (frame["status"] == "converged").all() and frame["vs_matched"].notna().any()
 
 
 def test_matched_cost_interpolates_scipys_curve_and_never_extrapolates():

@@ -22,8 +22,8 @@ from statetime.state import DG_NODE_SIZE
 from statetime.studies import order_study
 
 
-def dg_problem(linearization="exact", order=2, elements=2):
-    sc = order_study(linearization, "galerkin", order, elements, "dg")
+def dg_problem(linearization="exact", order=2, elements=2, pulse_offset=0.0):
+    sc = order_study(linearization, "galerkin", order, elements, "dg").with_statetime(pulse_offset=pulse_offset)
     return sc, Problem.from_scenario(sc)
 
 
@@ -41,12 +41,16 @@ def test_mesh_layout(order):
     assert np.all(dg.node_sides(mesh)[mesh.pulse_nodes] == -1)  # the pulse's upwind node is pre-pulse
 
 
-@pytest.mark.parametrize("linearization", ["exact", "sliding"])
+@pytest.mark.parametrize(("linearization", "pulse_offset"), [("exact", 0.0), ("sliding", 0.0), ("exact", 0.4)])
 @pytest.mark.parametrize("order", [0, 1, 2, 3])
-def test_element_jacobian_against_finite_differences(linearization, order):
+def test_element_jacobian_against_finite_differences(linearization, pulse_offset, order):
     """d re / d (every nodal value an element reads), the pulse jump's dependence on the upwind C
-    included, and the sliding columns d re / d (V_h, c_h)."""
-    sc, problem = dg_problem(linearization, order)
+    (on a boundary) or on the element's own C (inside, ``pulse_offset``) included, and the sliding
+    columns d re / d (V_h, c_h)."""
+    sc, problem = dg_problem(linearization, order, pulse_offset=pulse_offset)
+    if pulse_offset:
+        xi = problem.mesh.pulse_xi  # the last interval is a little longer (its end is T, not shifted)
+        assert np.allclose(xi[:-1], pulse_offset) and 0 < xi[-1] < pulse_offset
     mesh = problem.mesh
     rng = np.random.default_rng(5)
     nodal = assembly.nodal_values(problem, initial_guess(sc, problem))
@@ -142,6 +146,19 @@ def test_sweep_gives_the_whole_flight_solution(name):
     for field in ("x", "v", "omega", "dcm"):
         a, b = getattr(newton, field), getattr(sweep, field)
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max() + 1e-12, field
+
+
+def test_a_pulse_inside_an_element_is_carried_by_the_weak_form():
+    """pulse_offset puts each pulse inside its element: the mesh no longer has a boundary there, the
+    ballistic flight's velocity still takes the whole jump (tested with phi = 1, the element's end
+    value carries it exactly), and the position is off by the jump smeared over one element."""
+    sc = scenario("ballistic-pulses").with_statetime(formulation="dg", order=2, pulse_offset=0.5)
+    mesh = TemporalMesh.from_scenario(sc)
+    assert not set(mesh.boundaries) & set(sc.pulses.times)
+    traj = get_solver("statetime").solve(sc, throw=True)
+    cf = closed_form(sc, traj.t, traj.side, gravity=True)
+    assert np.abs(traj.v - cf.v).max() < 1e-12  # at the boundaries: v is exact again after its element
+    assert 0 < np.abs(traj.x - cf.x).max() < 1e-3
 
 
 def test_a_coarse_mesh_is_flagged_not_reported():

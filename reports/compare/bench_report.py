@@ -33,7 +33,10 @@ def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
     ok = frame[frame["status"] == "converged"]
     for family, part in ok.groupby("family", sort=False):
         part = part.sort_values("wall_s")
-        style = "-o" if family.startswith("state-time newton") else ("--s" if "sweep" in family else ":^")
+        if family.startswith("state-time dG"):  # the second formulation: its own markers
+            style = "-D" if "newton" in family else "--v"
+        else:
+            style = "-o" if family.startswith("state-time newton") else ("--s" if "sweep" in family else ":^")
         for ax, (column, _) in zip(axes, ERRORS, strict=True):
             ax.loglog(part["wall_s"], np.maximum(part[column], 1e-16), style, ms=4, label=family)
     for ax, (_, label) in zip(axes, ERRORS, strict=True):

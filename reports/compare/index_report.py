@@ -13,8 +13,8 @@ from statetime.reports.compare.render import write_page
 
 from statetime.solvers import gate_pair, solver_class
 
-INDEX_COLUMNS = ("scenario", "solvers", "gates", "height err [m]", "velocity err [m/s]", "rate err [rad/s]",
-                 "wall times [s]")  # fmt: skip
+INDEX_COLUMNS = ("scenario", "state-time method", "solvers", "gates", "height err [m]", "velocity err [m/s]",
+                 "rate err [rad/s]", "wall times [s]")  # fmt: skip
 
 
 def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | None = None) -> tuple[Path, Path]:
@@ -36,6 +36,7 @@ def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | 
         rows.append(
             [
                 Link(f"{s.scenario.name}/report.html", s.scenario.name),
+                _method(s),
                 ", ".join(f"{k}: {'ok' if r.ok else 'FAILED'}" for k, r in s.runs.items()),
                 gate_text,
                 worst["height"],
@@ -58,6 +59,15 @@ def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | 
           for s in summaries if "height" in s.figures),
     ]  # fmt: skip
     return write_page(out, "index", Page("statetime suite report", tuple(blocks)))
+
+
+def _method(s: ScenarioSummary) -> str:
+    """The scenario's state-time formulation, degree, mesh and unknowns: cG and dG side by side."""
+    st = s.scenario.statetime
+    run = s.runs.get("statetime")
+    unknowns = run.info.get("unknowns") if run is not None and run.ok else None
+    text = f"{st.formulation.upper()}({st.order}), {st.elements_per_interval} per interval"
+    return text + (f", {unknowns:,} unknowns" if unknowns else "")
 
 
 def _worst(metrics: pd.DataFrame) -> dict:

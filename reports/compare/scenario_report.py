@@ -55,6 +55,14 @@ def _header(s: ScenarioSummary) -> list:
     ]
 
 
+def _formulation(st) -> str:
+    """The state-time formulation in words: which Galerkin method, its degree and test spaces."""
+    if st.formulation == "dg":
+        offset = f", pulses inside elements at {st.pulse_offset:g}" if st.pulse_offset else ""
+        return f"discontinuous Galerkin dG({st.order}) (first-order system, upwind){offset}"
+    return f"continuous Galerkin cG({st.order}), {st.kinematics} kinematics"
+
+
 def _parameters(sc) -> list:
     pulses = sc.pulses
     rate = f"{1.0 / np.diff(pulses.times).mean():.4g} Hz" if pulses.count > 1 else "-"
@@ -63,8 +71,8 @@ def _parameters(sc) -> list:
         ["duration [s]", sc.duration], ["mass [kg]", sc.craft.mass], ["inertia [kg m^2]", list(sc.craft.inertia)],
         ["spin rate [rad/s]", sc.craft.spin_rate], ["pulses", f"{pulses.count} ({rate})"],
         ["aerodynamics", f"{sc.aero.model} ({sc.aero.linearization})"],
-        ["state-time", f"order {st.order}, {st.elements_per_interval} elements per interval, {st.kinematics} "
-                       f"kinematics, continuation {list(st.continuation)}, {st.linear_solver} solver"],
+        ["state-time", f"{_formulation(st)}, {st.elements_per_interval} elements per interval, "
+                       f"continuation {list(st.continuation)}, {st.linear_solver} solver"],
         ["references", f"SciPy {ref.scipy_method} rtol {ref.scipy_rtol:g}; Exudyn {ref.exudyn_integrator} "
                        f"h = {ref.exudyn_step:g} s"],
     ]  # fmt: skip

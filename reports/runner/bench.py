@@ -59,7 +59,7 @@ def warm_up() -> None:
 def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, study: str = "table", repeats: int = 1,
               out=None, quick: bool = False, count: int = 500, seed: int = 1,
               jobs: int | None = None, ranks=(1, 2, 4, 8), settings: dict | None = None,
-              executor: str = "processes") -> int:  # fmt: skip
+              executor: str = "processes", families: list[str] | None = None) -> int:  # fmt: skip
     scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
@@ -108,7 +108,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         return 0 if summary["converged"] == summary["counted"] else 1
 
     if study == "work-precision":
-        frame = work_precision(scenario, repeats=repeats, quick=quick)
+        frame = work_precision(scenario, repeats=repeats, quick=quick, families=families)
     elif study == "scaling":
         frame = scaling(scenario, levels=elements, quick=quick)
     else:
@@ -194,6 +194,20 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
         configs.append(Config("statetime", "state-time newton k=3 sequenced",
                               {"order": 3, "elements_per_interval": max(epi, 1), "strategy": "newton",
                                "mesh_sequence": sequence}))  # fmt: skip
+    # the second formulation on the same flights: dG(k) is O(h^(2k+1)) at the nodes, so the same
+    # accuracy takes fewer elements than cG(k) (levels: base / 8 .. base for k = 2, 3)
+    dg_levels = {2: (base // 8, base // 4, base // 2, base), 3: (base // 16, base // 8, base // 4, base // 2)}
+    for strategy in ("newton", "sweep"):
+        for order, levels in dg_levels.items():
+            for epi in levels[-2:] if quick else levels:
+                configs.append(Config("statetime", f"state-time dG {strategy} k={order}",
+                                      {"formulation": "dg", "order": order, "elements_per_interval": max(epi, 1),
+                                       "strategy": strategy}))  # fmt: skip
+    for epi in dg_levels[3][-2:] if quick else dg_levels[3]:
+        sequence = sorted({max(epi // 15, 1), max(epi // 5, 1)} - {epi})
+        configs.append(Config("statetime", "state-time dG newton k=3 sequenced",
+                              {"formulation": "dg", "order": 3, "elements_per_interval": max(epi, 1),
+                               "strategy": "newton", "mesh_sequence": sequence}))  # fmt: skip
     steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
     configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
     tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)
@@ -232,13 +246,18 @@ def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY) -> pd.DataFr
     return frame
 
 
-def work_precision(scenario, *, repeats: int = 3, quick: bool = False) -> pd.DataFrame:
-    """Every configuration: median wall time over ``repeats`` and its errors against a tight
+def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
+                   families: list[str] | None = None) -> pd.DataFrame:  # fmt: skip
+    """Every configuration (or those whose family contains one of ``families``; SciPy's, the
+    matched curve, always): median wall time over ``repeats`` and its errors against a tight
     SciPy run on the same sample rows (the state-time mesh changes the rows, so the
     reference is solved once per mesh)."""
     references: dict = {}
     rows = []
-    for config in work_precision_configs(scenario, quick):
+    configs = work_precision_configs(scenario, quick)
+    if families:
+        configs = [c for c in configs if c.family == MATCHED_FAMILY or any(f in c.family for f in families)]
+    for config in configs:
         cls = solver_class(config.solver)
         mesh = {k: v for k, v in config.options.items() if k in ("elements_per_interval",)}
         grid = scenario.with_statetime(**mesh) if mesh else scenario

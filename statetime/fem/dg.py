@@ -99,11 +99,13 @@ def element_tables(order: int, points: int) -> DGTables:
 
 
 @numba.njit(cache=True, nogil=True)
-def _kernel(tables, craft, aero, ye, h, jump, want_jac, re, je, je_ext):  # pragma: no cover
+def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, je_ext):  # pragma: no cover
     """Residual ``re`` (n, k+2, 18) and, with ``want_jac``, Jacobian ``je`` (n, k+2, 18, k+2, 18)
     and sliding columns ``je_ext`` (n, k+2, 18, 2) of n elements, written in full, from the
-    nodal values ye (n, k+2, 18) (slot 0 upwind, 1..k+1 own), lengths h (n,) and each element's
-    pulse jump (n, JUMP_SIZE). The formulas are the module docstring's, differentiated by hand."""
+    nodal values ye (n, k+2, 18) (slot 0 upwind, 1..k+1 own), lengths h (n,), each element's
+    pulse jump (n, JUMP_SIZE), where the pulse sits xi (n,) (0: on the start boundary, the jump
+    of the upwind value; inside: the jump in the weak form, tested at xi) and the tests there
+    phi_pulse (n, k+1). The formulas are the module docstring's, differentiated by hand."""
     w, phi, phi0, dmat, gens = tables
     mass, inertia, spin, gravity = craft
     has_loads, has_ext, moment_rows, law, k_aero, point = aero
@@ -139,15 +141,18 @@ def _kernel(tables, craft, aero, ye, h, jump, want_jac, re, je, je_ext):  # prag
             je[e] = 0.0
             if has_ext:
                 je_ext[e] = 0.0
-        # the upwind value: the previous end value, with the pulse's jump in v and w
+        # the upwind value: the previous end value, with the pulse's jump in v and w when the
+        # pulse is on the start boundary
+        upwind = xi[e] == 0.0
         for fld in range(ns):
             yhat[fld] = ye[e, 0, fld]
-        for i in range(3):
-            acc = 0.0
-            for j in range(3):
-                acc += ye[e, 0, C0 + 3 * i + j] * jump[e, j]
-            yhat[V0 + i] += acc
-            yhat[W0 + i] += jump[e, 3 + i]
+        if upwind:
+            for i in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += ye[e, 0, C0 + 3 * i + j] * jump[e, j]
+                yhat[V0 + i] += acc
+                yhat[W0 + i] += jump[e, 3 + i]
         for a in range(k1):
             for fld in range(ns):
                 acc = -phi0[a] * yhat[fld]
@@ -159,9 +164,25 @@ def _kernel(tables, craft, aero, ye, h, jump, want_jac, re, je, je_ext):  # prag
                     je[e, a, fld, 0, fld] = -factor[fld] * phi0[a]
                     for b in range(k1):
                         je[e, a, fld, 1 + b, fld] = factor[fld] * dmat[a, b]
-                for i in range(3):  # m v^ = m v- + C- G: on the upwind C
+                if upwind:
+                    for i in range(3):  # m v^ = m v- + C- G: on the upwind C
+                        for j in range(3):
+                            je[e, a, V0 + i, 0, C0 + 3 * i + j] -= mass * phi0[a] * jump[e, j]
+            if not upwind:  # - m C(t_h) G phi_a(t_h), - H phi_a(t_h): the pulse tested where it acts
+                pa = phi_pulse[e, a]
+                for i in range(3):
+                    acc = 0.0
                     for j in range(3):
-                        je[e, a, V0 + i, 0, C0 + 3 * i + j] -= mass * phi0[a] * jump[e, j]
+                        c_ij = 0.0
+                        for b in range(k1):
+                            c_ij += phi_pulse[e, b] * ye[e, 1 + b, C0 + 3 * i + j]
+                        acc += c_ij * jump[e, j]
+                    re[e, a, V0 + i] -= mass * pa * acc
+                    re[e, a, W0 + i] -= inertia[i] * pa * jump[e, 3 + i]
+                    if want_jac:
+                        for j in range(3):
+                            for b in range(k1):
+                                je[e, a, V0 + i, 1 + b, C0 + 3 * i + j] -= mass * pa * phi_pulse[e, b] * jump[e, j]
         for g in range(n_g):
             wg = w[g] * he
             for fld in range(3):
@@ -274,18 +295,21 @@ def _kernel(tables, craft, aero, ye, h, jump, want_jac, re, je, je_ext):  # prag
                             je_ext[e, a, W0 + i, s] -= wp * dm_dext[i, s]
 
 
-def element_jumps(problem, elements: slice) -> NDArray:
+def element_jumps(problem, elements: slice) -> tuple[NDArray, NDArray]:
     """Each element's pulse jump (n, JUMP_SIZE): G_h / m and H_h / I for an element that opens
-    interval j >= 1 (the pulse h = j - 1 on its start boundary), zero for every other."""
+    interval j >= 1 (pulse h = j - 1), zero for every other; and where the pulse sits in it
+    (n,): 0 on its start boundary (the jump of the upwind value), xi in (0, 1) inside (the jump
+    in the weak form, ``pulse_offset``)."""
     mesh = problem.mesh
     idx = np.arange(elements.start, elements.stop)
-    jumps = np.zeros((len(idx), JUMP_SIZE))
+    jumps, xi = np.zeros((len(idx), JUMP_SIZE)), np.zeros(len(idx))
     interval = mesh.element_interval[idx]
     opens = (interval >= 1) & (mesh.interval_first_element[interval] == idx)
     pulse = interval[opens] - 1
     jumps[opens, :3] = problem.linear_impulse[pulse] / problem.mass
     jumps[opens, 3:] = problem.angular_impulse[pulse] / problem.inertia
-    return jumps
+    xi[opens] = mesh.pulse_xi[pulse]
+    return jumps, xi
 
 
 def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: NDArray | None, elements: slice, *,
@@ -307,8 +331,10 @@ def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: ND
     craft = KernelCraft(float(problem.mass), problem.inertia, float(problem.spin_rate), problem.gravity)
     aero = KernelAero(model.active, sliding, MOMENT_ROWS_ARRAY, model.law.packed, np.asarray(model.k, dtype=float),
                       point)  # fmt: skip
-    _kernel(tables, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), element_jumps(problem, elements),
-            jacobian, re, je, je_ext)  # fmt: skip
+    jumps, xi = element_jumps(problem, elements)
+    phi_pulse = basis(mesh.order, xi)[0]  # (n, k + 1): the tests at each element's pulse (read where xi > 0)
+    _kernel(tables, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi, phi_pulse, jacobian, re,
+            je, je_ext)  # fmt: skip
     if not jacobian:
         return re, None, None
     return re, je, je_ext if sliding else None
@@ -399,10 +425,11 @@ def boundary_states(problem, nodal: NDArray):
     ends = nodal[mesh.end_nodes]
     v_pre, w_pre = ends[:, V].copy(), ends[:, W].copy()
     v_post, w_post = v_pre.copy(), w_pre.copy()
-    b = mesh.pulse_nodes // mesh.stride  # the boundary index of each pulse
+    on_boundary = mesh.pulse_xi == 0.0  # a pulse inside an element is no boundary's
+    b = (mesh.pulse_nodes // mesh.stride)[on_boundary]  # the boundary index of each pulse
     dcm = ends[:, C].reshape(-1, 3, 3)
-    v_post[b] += np.einsum("hij,hj->hi", dcm[b], problem.linear_impulse) / problem.mass
-    w_post[b] += problem.angular_impulse / problem.inertia
+    v_post[b] += np.einsum("hij,hj->hi", dcm[b], problem.linear_impulse[on_boundary]) / problem.mass
+    w_post[b] += problem.angular_impulse[on_boundary] / problem.inertia
     return ends[:, X], dcm, (v_pre, v_post), (w_pre, w_post)
 
 
@@ -415,7 +442,8 @@ def upwind_jumps(problem, nodal: NDArray, elements: slice | None = None) -> tupl
     ye = nodal[mesh.element_nodes[elements]]
     start = np.einsum("b,ebi->ei", problem.tables.phi_start, ye[:, 1:])
     up = ye[:, 0]
-    jumps = element_jumps(problem, elements)
+    jumps, xi = element_jumps(problem, elements)
+    jumps[xi > 0] = 0.0  # a pulse inside an element: no jump at its start
     dv = start[:, V] - up[:, V] - np.einsum("eij,ej->ei", up[:, C].reshape(-1, 3, 3), jumps[:, :3])
     dw = start[:, W] - up[:, W] - jumps[:, 3:]
     return (float(np.max(np.linalg.norm(dv, axis=1), initial=0.0)),

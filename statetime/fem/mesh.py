@@ -45,6 +45,8 @@ class TemporalMesh:
     element_nodes : ndarray of int, shape (n_e, k + 1).
     pulse_nodes : ndarray of int, shape (P,) - node index of each pulse (dg: the pre-pulse end
         node of the interval before it).
+    pulse_xi : ndarray, shape (P,) - where each pulse sits in the first element of the interval it
+        opens, as a fraction of that element (0: on its start boundary; dg ``pulse_offset``).
     element_interval : ndarray of int, shape (n_e,) - inter-pulse interval of each element.
     interval_first_element : ndarray of int, shape (P + 1,).
     """
@@ -58,6 +60,7 @@ class TemporalMesh:
     node_times: NDArray
     element_nodes: NDArray
     pulse_nodes: NDArray
+    pulse_xi: NDArray
     element_interval: NDArray
     interval_first_element: NDArray
 
@@ -109,6 +112,10 @@ class TemporalMesh:
             node_times=node_times,
             element_nodes=element_nodes,
             pulse_nodes=stride * m * np.arange(1, p + 1),
+            pulse_xi=(np.asarray(scenario.pulses.times, dtype=float) - bounds[m * np.arange(1, p + 1)])
+            / lengths[m * np.arange(1, p + 1)]
+            if st.pulse_offset
+            else np.zeros(p),
             element_interval=np.arange(n_e) // m,
             interval_first_element=m * np.arange(p + 1),
         )

@@ -50,7 +50,8 @@ class StateTimeSolver(Solver):
     traces_memory = True
     distributed = True
     options = {
-        "order": "statetime.order", "elements_per_interval": "statetime.elements_per_interval",
+        "formulation": "statetime.formulation", "order": "statetime.order", "pulse_offset": "statetime.pulse_offset",
+        "elements_per_interval": "statetime.elements_per_interval",
         "kinematics": "statetime.kinematics", "linear_solver": "statetime.linear_solver",
         "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
         "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
@@ -96,7 +97,8 @@ class StateTimeSolver(Solver):
 
     def settings(self, run: Run) -> dict:
         st = run.scenario.statetime
-        return {"order": st.order, "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
+        return {"formulation": st.formulation, "order": st.order, "pulse_offset": st.pulse_offset,
+                "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
                 "continuation": list(st.continuation), "newton_tol": st.newton_tol, "max_newton": st.max_newton,
                 "linear_solver": st.linear_solver, "newton": st.newton, "strategy": st.strategy,
                 "aero_linearization": run.scenario.aero.linearization}  # fmt: skip
@@ -278,8 +280,8 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
 
 
 # Measured seconds per element of one state-time solve on 2 cores (type200-15s, k = 2: 135,360
-# elements, whole-flight Newton 18 s, march 5 s), per order k relative to k = 2 (k^2 of the block
-# work): a rough guide for ``statetime check``, not a promise.
+# elements, whole-flight Newton 18 s, march 5 s), scaled by the square of the unknowns per element
+# relative to its 30 (the block work): a rough guide for ``statetime check``, not a promise.
 SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
 
 
@@ -298,7 +300,8 @@ def estimate(scenario) -> list[str]:
     backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BACKENDS["block"]
     samples = resources.BYTES_PER_SAMPLE * resources.sample_count(scenario)
     memory = resources.BASE_BYTES + backend.bytes_per_unknown * unknowns + samples
-    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (st.order / 2) ** 2
+    # per element the block work grows as the square of its unknowns (30 for the measured cG(2))
+    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (unknowns_per_element(st) / 30) ** 2
     return [
         f"mesh: {scenario.pulses.count + 1} intervals x {st.elements_per_interval} elements of order {st.order} = "
         f"{elements} elements",
