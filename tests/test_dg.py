@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import scenario
+from conftest import scenario, solved
 from statetime.reports.runner.verify import DG_QUICK_LEVELS, refinement_sweep
 
 from statetime.analytic import closed_form
@@ -137,10 +137,18 @@ DG_BUNDLED = ("ballistic-pulses", "torque-free-top", "tumbling-brick", "type200-
 
 
 @pytest.mark.parametrize("name", DG_BUNDLED)
-def test_sweep_gives_the_whole_flight_solution(name):
-    """The march solves the same dG equations window by window: the same solution to 1e-10."""
+def test_sweep_gives_the_whole_flight_solution_within_the_scenarios_gates(name):
+    """The march solves the same dG equations window by window: the same solution to 1e-10; and
+    dG on each bundled scenario's own mesh passes that scenario's gates against SciPy (set from
+    cG's measured errors: dG(2) is closer on every one, `statetime suite --set
+    statetime.formulation=dg`)."""
+    from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics
+
     sc = scenario(name).with_statetime(formulation="dg")
     newton = get_solver("statetime").solve(sc, throw=True)
+    runs = {"statetime": newton, "scipy": solved(name, "scipy")}
+    gates = evaluate_gates(sc, scenario_metrics(runs), runs)
+    assert len(gates) and gates["passed"].all(), gates[["gate", "value", "limit"]].to_string()
     sweep = get_solver("statetime").solve(sc.with_statetime(strategy="sweep"), throw=True)
     assert newton.info["formulation"] == "dg" and sweep.info["sweep"]["windows"] >= 1
     for field in ("x", "v", "omega", "dcm"):

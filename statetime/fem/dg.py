@@ -49,7 +49,14 @@ from statetime.aero import (
     loads_at,
 )  # fmt: skip
 from statetime.fem.basis import lagrange
-from statetime.fem.element import GENERATORS, MOMENT_ROWS_ARRAY, KernelAero, KernelCraft
+from statetime.fem.element import (
+    GENERATORS,
+    MOMENT_ROWS_ARRAY,
+    KernelAero,
+    KernelCraft,
+    point_law,
+    point_law_derivatives,
+)
 from statetime.fem.mesh import dg_node_positions
 from statetime.quadrature import gauss_legendre
 from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
@@ -199,28 +206,7 @@ def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, j
             if has_loads:
                 loads_at(v[0], v[1], v[2], cq[0], law, point[e if has_ext else 0], k_aero, has_ext, want_jac, scratch,
                          coef, loads)  # fmt: skip
-            o0, o1, o2 = om[0], om[1], om[2]
-            wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
-            wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0
-            wx[2, 0], wx[2, 1], wx[2, 2] = -o1, o0, 0.0
-            for i in range(3):
-                hv[i] = inertia[i] * om[i]
-            hv[0] += inertia[0] * spin
-            gyro[0] = o1 * hv[2] - o2 * hv[1]
-            gyro[1] = o2 * hv[0] - o0 * hv[2]
-            gyro[2] = o0 * hv[1] - o1 * hv[0]
-            for i in range(3):
-                acc = mass * gravity[i]
-                if has_loads:
-                    for j in range(3):
-                        acc += cq[3 * i + j] * force[j]
-                    gyro[i] -= moment[i]
-                f[i] = acc
-                for col in range(3):
-                    acc = 0.0
-                    for j in range(3):
-                        acc -= cq[3 * i + j] * wx[j, col]
-                    poisson[3 * i + col] = acc
+            point_law(om, cq, mass, inertia, spin, gravity, has_loads, force, moment, wx, hv, gyro, f, poisson)
             for a in range(k1):
                 wp = wg * phi[g, a]
                 for i in range(3):
@@ -231,30 +217,7 @@ def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, j
                     re[e, a, C0 + r] += wp * poisson[r]
             if not want_jac:
                 continue
-            for i in range(3):
-                for j in range(3):
-                    dg_dw[i, j] = wx[i, j] * inertia[j]
-            dg_dw[0, 1] += hv[2]
-            dg_dw[0, 2] -= hv[1]
-            dg_dw[1, 0] -= hv[2]
-            dg_dw[1, 2] += hv[0]
-            dg_dw[2, 0] += hv[1]
-            dg_dw[2, 1] -= hv[0]
-            for i in range(3):
-                for col in range(3):
-                    for kk in range(3):
-                        acc = 0.0
-                        for j in range(3):
-                            acc += cq[3 * i + j] * gens[kk, j, col]
-                        dp_dw[3 * i + col, kk] = -acc
-                if has_loads:
-                    dfc[i] = 0.0
-                    for j in range(3):
-                        acc = 0.0
-                        for mm in range(3):
-                            acc += cq[3 * i + mm] * df_dv[mm, j]
-                        cdf[i, j] = acc
-                        dfc[i] += cq[3 * i + j] * df_dc[j]
+            point_law_derivatives(wx, hv, cq, inertia, gens, has_loads, df_dv, df_dc, dg_dw, dp_dw, cdf, dfc)
             for a in range(k1):
                 for b in range(k1):
                     pp = wg * phi[g, a] * phi[g, b]

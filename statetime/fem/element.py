@@ -92,6 +92,72 @@ def gauss_fields(model: AeroModel, ye: NDArray, lengths: NDArray, points: NDArra
 
 
 @numba.njit(cache=True, nogil=True)
+def point_law(
+    om, cq, mass, inertia, spin, gravity, has_loads, force, moment, wx, hv, gyro, f, poisson
+):  # pragma: no cover
+    """The rigid-body law at one point, the one statement that both formulations' kernels test: from
+    the despun rates om (3,), C row-major cq (9,) and the D-frame loads ``force``, ``moment`` (read
+    when ``has_loads``), fill [om x] ``wx`` (3, 3), h = I om + I1 s d1 ``hv`` (3,), the Euler term
+    ``gyro`` = om x h - M_D (3,), the Newton force ``f`` = m g_N + C F_D (3,) and the Poisson term
+    ``poisson`` = -C [om x] (9,) (the C' part is the formulation's)."""
+    o0, o1, o2 = om[0], om[1], om[2]
+    wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
+    wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0
+    wx[2, 0], wx[2, 1], wx[2, 2] = -o1, o0, 0.0
+    for i in range(3):
+        hv[i] = inertia[i] * om[i]
+    hv[0] += inertia[0] * spin
+    gyro[0] = o1 * hv[2] - o2 * hv[1]
+    gyro[1] = o2 * hv[0] - o0 * hv[2]
+    gyro[2] = o0 * hv[1] - o1 * hv[0]
+    for i in range(3):
+        acc = mass * gravity[i]
+        if has_loads:
+            for j in range(3):
+                acc += cq[3 * i + j] * force[j]
+            gyro[i] -= moment[i]
+        f[i] = acc
+        for col in range(3):
+            acc = 0.0
+            for j in range(3):
+                acc -= cq[3 * i + j] * wx[j, col]
+            poisson[3 * i + col] = acc
+
+
+@numba.njit(cache=True, nogil=True)
+def point_law_derivatives(
+    wx, hv, cq, inertia, gens, has_loads, df_dv, df_dc, dg_dw, dp_dw, cdf, dfc
+):  # pragma: no cover
+    """The derivatives of :func:`point_law` at one point: d gyro / d om ``dg_dw`` (3, 3) (without
+    the moment), d poisson / d om = -C E_k ``dp_dw`` (9, 3), and with ``has_loads`` C dF/dv ``cdf``
+    (3, 3) and C dF/dC11 ``dfc`` (3,)."""
+    for i in range(3):
+        for j in range(3):
+            dg_dw[i, j] = wx[i, j] * inertia[j]
+    dg_dw[0, 1] += hv[2]
+    dg_dw[0, 2] -= hv[1]
+    dg_dw[1, 0] -= hv[2]
+    dg_dw[1, 2] += hv[0]
+    dg_dw[2, 0] += hv[1]
+    dg_dw[2, 1] -= hv[0]
+    for i in range(3):
+        for col in range(3):
+            for kk in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += cq[3 * i + j] * gens[kk, j, col]
+                dp_dw[3 * i + col, kk] = -acc
+        if has_loads:
+            dfc[i] = 0.0
+            for j in range(3):
+                acc = 0.0
+                for mm in range(3):
+                    acc += cq[3 * i + mm] * df_dv[mm, j]
+                cdf[i, j] = acc
+                dfc[i] += cq[3 * i + j] * df_dc[j]
+
+
+@numba.njit(cache=True, nogil=True)
 def _kernel(tables, craft, aero, ye, h, want_jac, re, je, je_ext):  # pragma: no cover
     """Residual ``re`` (n, k+1, 15) and, with ``want_jac``, Jacobian ``je``
     (n, k+1, 15, k+1, 15) and sliding columns ``je_ext`` (n, k+1, 15, 2) of n elements,
@@ -148,28 +214,9 @@ def _kernel(tables, craft, aero, ye, h, want_jac, re, je, je_ext):  # pragma: no
             if has_loads:
                 loads_at(v[0], v[1], v[2], cq[0], law, point[e if has_ext else 0], k_aero, has_ext, want_jac, scratch,
                          coef, loads)  # fmt: skip
-            o0, o1, o2 = om[0], om[1], om[2]
-            wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
-            wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0
-            wx[2, 0], wx[2, 1], wx[2, 2] = -o1, o0, 0.0
-            for i in range(3):
-                hv[i] = inertia[i] * om[i]
-            hv[0] += inertia[0] * spin
-            gyro[0] = o1 * hv[2] - o2 * hv[1]
-            gyro[1] = o2 * hv[0] - o0 * hv[2]
-            gyro[2] = o0 * hv[1] - o1 * hv[0]
-            for i in range(3):
-                acc = mass * gravity[i]
-                if has_loads:
-                    for j in range(3):
-                        acc += cq[3 * i + j] * force[j]
-                    gyro[i] -= moment[i]
-                f[i] = acc
-                for col in range(3):
-                    acc = cd[3 * i + col]
-                    for j in range(3):
-                        acc -= cq[3 * i + j] * wx[j, col]
-                    poisson[3 * i + col] = acc
+            point_law(om, cq, mass, inertia, spin, gravity, has_loads, force, moment, wx, hv, gyro, f, poisson)
+            for r in range(9):
+                poisson[r] += cd[r]  # C' - C [q' x]
             for a in range(k1):
                 wd, wp, wt = wg * dpsi[g, a], wg * psi[g, a] * he, wg * tests[g, a] * he
                 for i in range(3):
@@ -180,30 +227,7 @@ def _kernel(tables, craft, aero, ye, h, want_jac, re, je, je_ext):  # pragma: no
             if not want_jac:
                 continue
             # pointwise derivatives: d gyro / d om; C dF/dv, C dF/dc; d poisson / d om = -C E_k
-            for i in range(3):
-                for j in range(3):
-                    dg_dw[i, j] = wx[i, j] * inertia[j]
-            dg_dw[0, 1] += hv[2]
-            dg_dw[0, 2] -= hv[1]
-            dg_dw[1, 0] -= hv[2]
-            dg_dw[1, 2] += hv[0]
-            dg_dw[2, 0] += hv[1]
-            dg_dw[2, 1] -= hv[0]
-            for i in range(3):
-                for col in range(3):
-                    for kk in range(3):
-                        acc = 0.0
-                        for j in range(3):
-                            acc += cq[3 * i + j] * gens[kk, j, col]
-                        dp_dw[3 * i + col, kk] = -acc
-                if has_loads:
-                    dfc[i] = 0.0
-                    for j in range(3):
-                        acc = 0.0
-                        for mm in range(3):
-                            acc += cq[3 * i + mm] * df_dv[mm, j]
-                        cdf[i, j] = acc
-                        dfc[i] += cq[3 * i + j] * df_dc[j]
+            point_law_derivatives(wx, hv, cq, inertia, gens, has_loads, df_dv, df_dc, dg_dw, dp_dw, cdf, dfc)
             for a in range(k1):
                 for b in range(k1):
                     pd = wg * psi[g, a] * dpsi[g, b]
