@@ -24,6 +24,7 @@ import time
 
 import numpy as np
 
+from statetime.errors import StatetimeError
 from statetime.fem.solver import sample, solve_nodal
 from statetime.frames import orthogonality_defect
 from statetime.sampling import sample_grid
@@ -62,7 +63,11 @@ def drift(times: float) -> None:
         for formulation, order in (("cg", 2), ("dg", 1), ("dg", 2), ("dg", 3)):
             sc = long.with_statetime(formulation=formulation, order=order, elements_per_interval=epi,
                                      strategy="sweep")  # fmt: skip
-            states, wall, _ = solved_states(sc)
+            try:
+                states, wall, _ = solved_states(sc)
+            except StatetimeError as error:  # a failed solve is reported as failed
+                print(f"{name + f' x{times:g}':28s} {formulation}({order})     failed: {error}", flush=True)
+                continue
             energy, momentum = rotational_invariants(sc, states.omega)
             e_drift = float(np.max(np.abs(energy / energy[0] - 1)))
             h_drift = float(np.max(np.abs(momentum / momentum[0] - 1)))

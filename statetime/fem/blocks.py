@@ -321,8 +321,10 @@ def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # 
 # their elimination order), ``a_first`` the unfactored (ordered) blocks of the elements that open
 # a sliding interval, in time order (their block gains E S first), B, C and the sliding columns
 # E (own interval, previous interval) of each group (:meth:`BlockSweep.prepare`);
-# ``poisson`` the order 3 k of each Poisson block D_i (:func:`_condense`);
-ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order poisson a_first b c e_own e_prev")
+# ``poisson`` the order 3 k of each Poisson block D_i (:func:`_condense`), ``b_first`` the first
+# column of B that can be non-zero (0 when element e - 1's last test row is shared with group e, as in
+# cG; m - n_s when group e reads only the last node of U_{e-1}, as in dG, whose C is then zero);
+ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order poisson b_first a_first b c e_own e_prev")
 # the sliding coupling of the chunk's groups: which open an interval, S_j on U_{e0} and on the
 # last node of U_{e0-1} (every interval), and each group's interval;
 Coupling = namedtuple("Coupling", "first s_own s_last interval")
@@ -341,7 +343,7 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
     solution rows: no temporary per element (the recurrence runs once per element and Newton
     step).
     """
-    lu, piv, order, nc, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev = blocks
     first, s_own, s_last, interval = coupling
     state, last_node, s_values = recurrence
     n, m = rhs.shape
@@ -355,16 +357,17 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
     for e in range(n):
         j = interval[e]
         x = out[e]
-        for i in range(m):  # r_e - B_e U_{e-1}
+        for i in range(m):  # r_e - B_e U_{e-1} (B's columns from b_first on: the others are zero)
             acc = rhs[e, i]
-            for col in range(m):
+            for col in range(b_first, m):
                 acc -= b[e, i, col] * state[col]
             x[i] = acc
-        for i in range(ns):  # - C_e (last node of U_{e-2}), slot-0 rows only
-            acc = 0.0
-            for col in range(ns):
-                acc += c[e, i, col] * last_node[col]
-            x[i] -= acc
+        if b_first == 0:  # - C_e (last node of U_{e-2}), slot-0 rows only: rows shared with e - 1 (cG)
+            for i in range(ns):
+                acc = 0.0
+                for col in range(ns):
+                    acc += c[e, i, col] * last_node[col]
+                x[i] -= acc
         if first[e]:  # first element of interval j >= 1: s_j depends on U_e itself
             a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv, nc)
             opened += 1
@@ -404,7 +407,7 @@ def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
     solution: the recurrence's ``state`` (m, R), ``last_node`` (15, R) and ``s_values``
     (P + 1, 2, R) are updated in place; ``rhs`` (n, m) enters column 0 only (the other columns
     carry the response to unit interface values: the propagator of a time slab)."""
-    lu, piv, order, nc, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev = blocks
     first, s_own, s_last, interval = coupling
     state, last_node, s_values = recurrence
     n, m = rhs.shape
@@ -414,9 +417,10 @@ def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
     opened = 0  # intervals opened so far in this chunk: index into a_first
     for e in range(n):
         j = interval[e]
-        rhs_e = -(b[e] @ state)
+        rhs_e = -(np.ascontiguousarray(b[e][:, b_first:]) @ np.ascontiguousarray(state[b_first:]))
         rhs_e[:, 0] += rhs[e]
-        rhs_e[:ns] -= c[e] @ last_node
+        if b_first == 0:
+            rhs_e[:ns] -= c[e] @ last_node
         tail = np.ascontiguousarray(state[m - ns :])
         if first[e]:
             a_e = _first_block(a_first[opened], e_own[e], s_own[j], order, work_piv, nc)
@@ -463,12 +467,15 @@ class BlockSweep:
     s_rows : tuple (s_own (P+1, 2, m), s_last (P+1, 2, n_s)) or None - the sliding model's
         S_j split into its action on U_{e0} and on the last node of U_{e0-1}.
     node_size : int - values per node n_s (15 cG, 18 dG).
+    shared_rows : bool - element e - 1's last test row belongs to group e (cG); False when each
+        element's equations are its own (dG): B then acts on the last node of U_{e-1} only, C is zero.
     """
 
     def __init__(self, order: int, n_elements: int, element_interval: NDArray, interval_first_element: NDArray,
-                 s_rows=None, node_size: int = NODE_SIZE) -> None:  # fmt: skip
+                 s_rows=None, node_size: int = NODE_SIZE, shared_rows: bool = True) -> None:  # fmt: skip
         self.k, self.n_elements, self.node_size = order, n_elements, node_size
         self.m = node_size * order
+        self.b_first = 0 if shared_rows else self.m - node_size
         self.poisson = 3 * order  # the order of each Poisson block D_i
         self.order = elimination_order(order, node_size)  # ordered index -> natural index
         self.position = np.argsort(self.order)  # natural index -> ordered index
@@ -489,7 +496,7 @@ class BlockSweep:
     def for_mesh(cls, mesh, s_rows=None) -> BlockSweep:
         """The sweep of a :class:`statetime.fem.mesh.TemporalMesh` (its stride and node size)."""
         return cls(mesh.stride, mesh.n_elements, mesh.element_interval, mesh.interval_first_element, s_rows=s_rows,
-                   node_size=mesh.node_size)  # fmt: skip
+                   node_size=mesh.node_size, shared_rows=mesh.shared_rows)  # fmt: skip
 
     def restart(self) -> None:
         """Zero the recurrence state, to sweep the same (joined) chunks again for another
@@ -529,7 +536,9 @@ class BlockSweep:
             raise ZeroDivisionError("singular diagonal block")
         tail = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
         return PreparedChunk(
-            lo=lo, blocks=ChunkBlocks(a, piv, self.order, self.poisson, a_first, b, c, e_own, e_prev), tail=tail
+            lo=lo,
+            blocks=ChunkBlocks(a, piv, self.order, self.poisson, self.b_first, a_first, b, c, e_own, e_prev),
+            tail=tail,
         )
 
     def join(self, chunk: PreparedChunk) -> PreparedChunk:

@@ -77,6 +77,12 @@ class TemporalMesh:
         return self.node_size * (self.n_nodes - 1)
 
     @property
+    def shared_rows(self) -> bool:
+        """Whether element e - 1's last test row is also an equation of element e's group (cg: the
+        node between them is shared) or every element's equations are its own (dg)."""
+        return self.formulation == "cg"
+
+    @property
     def end_nodes(self) -> NDArray:
         """The node at each element boundary, (n_e + 1,): node 0, then each element's last node
         (its end value t-; in cg the node it shares with the next element)."""
