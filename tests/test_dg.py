@@ -174,3 +174,33 @@ def test_a_coarse_mesh_is_flagged_not_reported():
     sc = scenario("type200-3s").with_statetime(formulation="dg", order=1)
     traj = get_solver("statetime").solve(sc)
     assert traj.status == UNRESOLVED and "amplitude error (dG damping)" in traj.message
+
+
+@pytest.mark.parametrize("order", [0, 1, 2, 3])
+def test_the_resolution_check_uses_dgs_own_pade_error(order):
+    """dG(k) advances y' = z y by the (k, k + 1) Pade approximant (Radau IIA): the check's constant is
+    its error constant, and the power 2k + 2 (cG's: 2k + 1)."""
+    from math import factorial
+
+    from statetime.checks import DG_PADE_ERROR, error_power, phase_error
+
+    constant = factorial(order) * factorial(order + 1) / (factorial(2 * order + 1) * factorial(2 * order + 2))
+    assert DG_PADE_ERROR[order] == pytest.approx(constant, rel=1e-15)
+    assert error_power(order, "dg") == 2 * order + 2
+    assert phase_error(0.5, order, 10, "dg") == pytest.approx(10 * constant * 0.5 ** (2 * order + 2))
+
+
+@pytest.mark.parametrize(("order", "elements"), [(1, 200), (2, 100)])
+def test_dgs_damping_of_the_precession_is_the_pade_estimate(order, elements):
+    """On the torque-free top the exact transverse rate keeps its magnitude; dG(k) loses
+    n_e C_k (lambda h)^(2k+2) of it, the amount the resolution check estimates (measured: 2.43e-2
+    against 2.48e-2 predicted at k = 1, 7.34e-4 against 7.51e-4 at k = 2)."""
+    from statetime.analytic import transverse_rate
+    from statetime.checks import DG_PADE_ERROR
+
+    sc = scenario("torque-free-top").with_statetime(formulation="dg", order=order, elements_per_interval=elements)
+    w = get_solver("statetime").solve(sc, throw=True).omega
+    lam = transverse_rate(w[0, 0], np.asarray(sc.craft.inertia), sc.craft.spin_rate)
+    predicted = elements * DG_PADE_ERROR[order] * (abs(lam) * sc.duration / elements) ** (2 * order + 2)
+    measured = 1 - np.linalg.norm(w[-1, 1:]) / np.linalg.norm(w[0, 1:])
+    assert measured == pytest.approx(predicted, rel=0.05)
