@@ -280,8 +280,8 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
 
 
 # Measured seconds per element of one state-time solve on 2 cores (type200-15s, k = 2: 135,360
-# elements, whole-flight Newton 18 s, march 5 s), scaled by the square of the unknowns per element
-# relative to its 30 (the block work): a rough guide for ``statetime check``, not a promise.
+# elements, whole-flight Newton 18 s, march 5 s), scaled by the unknowns per element relative to its
+# 30 (see estimate): a rough guide for ``statetime check``, not a promise.
 SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
 
 
@@ -300,8 +300,9 @@ def estimate(scenario) -> list[str]:
     backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BACKENDS["block"]
     samples = resources.BYTES_PER_SAMPLE * resources.sample_count(scenario)
     memory = resources.BASE_BYTES + backend.bytes_per_unknown * unknowns + samples
-    # per element the block work grows as the square of its unknowns (30 for the measured cG(2))
-    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (unknowns_per_element(st) / 30) ** 2
+    # per element the cost grows as its unknowns^1.5 (30 for the measured cG(2)): measured per element on
+    # type200-3s, cG(3) / cG(2) 1.6 and dG(2) / cG(2) 2.3 (whole flight)
+    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (unknowns_per_element(st) / 30) ** 1.5
     return [
         f"mesh: {scenario.pulses.count + 1} intervals x {st.elements_per_interval} elements of order {st.order} = "
         f"{elements} elements",
