@@ -6,7 +6,7 @@
 - The *nodal state* of the state-time discretisation (15 per node): position x, the angle
   unknowns q with q' = w, and C row-major (formulation.md, section 3). Velocities are not
   unknowns there: they are x' and q'.
-- The *dG nodal state* of the discontinuous Galerkin formulation (formulation.md, section 8):
+- The *dG nodal state* of the discontinuous Galerkin formulation (formulation.md, section 6):
   the first-order system's unknowns, which are the marching state y itself (18 per node).
 
 Index with these names, never with bare ranges.

@@ -148,6 +148,8 @@ def test_formulations_are_one_registry():
     from statetime.scenario_model import FORMULATIONS as NAMES
 
     assert set(FORMULATIONS) == set(NAMES) and all(cls.name == name for name, cls in FORMULATIONS.items())
+    hooks = [{k for k in vars(cls) if not k.startswith("_")} for cls in FORMULATIONS.values()]
+    assert all(h == hooks[0] for h in hooks)  # each formulation states every hook itself (none inherited)
 
 
 def test_linear_backends_are_one_registry_with_their_capabilities():

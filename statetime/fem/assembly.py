@@ -127,7 +127,8 @@ def residual_rows(problem, model, nodal: NDArray, elements: slice, *,
                   threads: int | None = None) -> tuple[int, NDArray]:  # fmt: skip
     """The residual rows that the elements lo - 1 .. hi - 1 of ``elements`` touch, with the
     natural and impulse terms of the nodes lo k .. hi k - 1: (first = max(lo - 1, 0), rows
-    of the nodes first k .. hi k, shape ((hi - first) k + 1, 15))."""
+    of the nodes first k .. hi k, shape ((hi - first) k + 1, n_s)); first = lo where no row is
+    shared between elements (dG: element lo - 1 adds nothing to the range)."""
     first, rows, _ = _element_rows(problem, model, nodal, elements, None, threads)
     _natural_and_impulse_terms(problem, nodal, rows, elements)
     return first, rows
@@ -146,7 +147,8 @@ def _element_rows(problem, model, nodal, elements: slice, sink, threads):
     Returns (first element, rows ((hi - first) k + 1, 15), the sliding expansion columns)."""
     mesh = problem.mesh
     k, n_e = mesh.stride, mesh.n_elements
-    first = max(elements.start - 1, 0)
+    # element lo - 1 adds its last test row to the range's first row where that row is shared (cG)
+    first = max(elements.start - 1, 0) if mesh.shared_rows else elements.start
     interval_points = interval_expansions(problem, model, nodal)
     terms = problem.formulation.element_terms
 

@@ -1,6 +1,6 @@
 """Discontinuous Galerkin in time (``[statetime] formulation = "dg"``): element residuals and
 exact element Jacobians, one compiled loop over elements, and the formulation's own reading
-of its nodal solution (docs/formulation.md, section 8).
+of its nodal solution (docs/formulation.md, section 6).
 
 The state is the first-order system y = (x, v, C, w) (the marching state,
 :mod:`statetime.state`), a polynomial of degree k on each element, discontinuous at element
@@ -58,6 +58,7 @@ from statetime.fem.element import (
     point_law_derivatives,
 )
 from statetime.fem.mesh import dg_node_positions
+from statetime.fem.system import reference_rates
 from statetime.quadrature import gauss_legendre
 from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 
@@ -218,6 +219,8 @@ def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, j
             if not want_jac:
                 continue
             point_law_derivatives(wx, hv, cq, inertia, gens, has_loads, df_dv, df_dc, dg_dw, dp_dw, cdf, dfc)
+            # the scatter repeats element.py's shape on purpose: one compiled helper for both (offsets and
+            # weights as arguments) made the cG Jacobian kernel 2x slower (638 -> 1270 us per 96 elements)
             for a in range(k1):
                 for b in range(k1):
                     pp = wg * phi[g, a] * phi[g, b]
@@ -258,21 +261,19 @@ def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, j
                             je_ext[e, a, W0 + i, s] -= wp * dm_dext[i, s]
 
 
-def element_jumps(problem, elements: slice) -> tuple[NDArray, NDArray]:
-    """Each element's pulse jump (n, JUMP_SIZE): G_h / m and H_h / I for an element that opens
-    interval j >= 1 (pulse h = j - 1), zero for every other; and where the pulse sits in it
-    (n,): 0 on its start boundary (the jump of the upwind value), xi in (0, 1) inside (the jump
-    in the weak form, ``pulse_offset``)."""
+def element_pulses(problem) -> tuple[NDArray, NDArray, NDArray]:
+    """What the kernel needs of the pulses, for every element (computed once per problem:
+    ``Problem.element_pulses``): the jump (n_e, JUMP_SIZE), G_h / m and H_h / I for an element
+    that opens interval j >= 1 (pulse h = j - 1), zero for every other; where the pulse sits in it
+    (n_e,), 0 on its start boundary (the jump of the upwind value), xi in (0, 1) inside (the jump in
+    the weak form, ``pulse_offset``); and the tests there (n_e, k + 1) (read where xi > 0)."""
     mesh = problem.mesh
-    idx = np.arange(elements.start, elements.stop)
-    jumps, xi = np.zeros((len(idx), JUMP_SIZE)), np.zeros(len(idx))
-    interval = mesh.element_interval[idx]
-    opens = (interval >= 1) & (mesh.interval_first_element[interval] == idx)
-    pulse = interval[opens] - 1
-    jumps[opens, :3] = problem.linear_impulse[pulse] / problem.mass
-    jumps[opens, 3:] = problem.angular_impulse[pulse] / problem.inertia
-    xi[opens] = mesh.pulse_xi[pulse]
-    return jumps, xi
+    jumps, xi = np.zeros((mesh.n_elements, JUMP_SIZE)), np.zeros(mesh.n_elements)
+    opens = mesh.interval_first_element[1:]  # the first element of each interval j >= 1: pulse j - 1
+    jumps[opens, :3] = problem.linear_impulse / problem.mass
+    jumps[opens, 3:] = problem.angular_impulse / problem.inertia
+    xi[opens] = mesh.pulse_xi
+    return jumps, xi, basis(mesh.order, xi)[0]
 
 
 def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: NDArray | None, elements: slice, *,
@@ -294,8 +295,7 @@ def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: ND
     craft = KernelCraft(float(problem.mass), problem.inertia, float(problem.spin_rate), problem.gravity)
     aero = KernelAero(model.active, sliding, MOMENT_ROWS_ARRAY, model.law.packed, np.asarray(model.k, dtype=float),
                       point)  # fmt: skip
-    jumps, xi = element_jumps(problem, elements)
-    phi_pulse = basis(mesh.order, xi)[0]  # (n, k + 1): the tests at each element's pulse (read where xi > 0)
+    jumps, xi, phi_pulse = (np.ascontiguousarray(a[elements]) for a in problem.element_pulses)
     _kernel(tables, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi, phi_pulse, jacobian, re,
             je, je_ext)  # fmt: skip
     if not jacobian:
@@ -325,8 +325,6 @@ def scales(problem) -> tuple[NDArray, NDArray]:
     """Newton's row scaling (18 N,) of the dG residual and column scaling (18 N,) of the step:
     the rows in the units of their field (x: m over v_ref h; v: momentum; w: I w_ref; C: h w_ref),
     the columns x over v_ref T, v over v_ref, w over w_ref, C one."""
-    from statetime.fem.system import reference_rates
-
     mesh = problem.mesh
     v_ref, w_ref = reference_rates(problem)
     n = mesh.n_nodes - 1
@@ -405,7 +403,7 @@ def upwind_jumps(problem, nodal: NDArray, elements: slice | None = None) -> tupl
     ye = nodal[mesh.element_nodes[elements]]
     start = np.einsum("b,ebi->ei", problem.tables.phi_start, ye[:, 1:])
     up = ye[:, 0]
-    jumps, xi = element_jumps(problem, elements)
+    jumps, xi = (a[elements].copy() for a in problem.element_pulses[:2])
     jumps[xi > 0] = 0.0  # a pulse inside an element: no jump at its start
     dv = start[:, V] - up[:, V] - np.einsum("eij,ej->ei", up[:, C].reshape(-1, 3, 3), jumps[:, :3])
     dw = start[:, W] - up[:, W] - jumps[:, 3:]

@@ -113,7 +113,7 @@ class SlabSweep:
         assembly.impulse_jacobian(self.problem, sweep)
         failed = ""
         try:
-            if lo > 0:  # element lo - 1's last test rows belong to this slab's first group
+            if lo > 0 and mesh.shared_rows:  # element lo - 1's last test rows belong to this slab's first group
                 ghost = next(system.jacobian_chunks(then=sweep.prepare, elements=slice(lo - 1, lo), chunk=1))
                 sweep.carry = ghost.tail
             chunks = list(system.jacobian_chunks(then=sweep.prepare))

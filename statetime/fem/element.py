@@ -295,13 +295,6 @@ def _run_kernel(problem, fields: GaussFields, *, jacobian: bool):
     return re, je, je_ext if has_ext else None
 
 
-def element_jacobian(problem, fields: GaussFields) -> tuple[NDArray, NDArray | None]:
-    """Exact element Jacobian d re / d ye (n, k+1, 15, k+1, 15) and, for the sliding model,
-    d re / d (V_h, c_h) (n, k+1, 15, 2) (else None)."""
-    _, je, je_ext = _run_kernel(problem, fields, jacobian=True)
-    return je, je_ext
-
-
 def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, points: NDArray | None, *,
                   jacobian: bool):  # fmt: skip
     """Residual (and Jacobian) contributions of a batch of elements.

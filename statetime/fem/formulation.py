@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.analytic import closed_form
-from statetime.fem import dg, element, recovery
+from statetime.fem import assembly, dg, element, recovery, sequencing, system
 from statetime.fem.basis import element_tables, lagrange
 from statetime.state import C, Q, X
 
@@ -40,47 +40,27 @@ class ContinuousGalerkin:
     @staticmethod
     def motion_nodes(x, v, q, omega, dcm) -> NDArray:
         """Nodal values (n, 15) of a motion given as x, v, q, omega (n, 3) and C (n, 3, 3)."""
-        from statetime.fem.system import nodal_states
-
-        return nodal_states(x, q, dcm)
+        return system.nodal_states(x, q, dcm)
 
     @staticmethod
     def element_terms(problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
-        from statetime.fem.assembly import element_inputs
-
-        ye, lengths, points = element_inputs(problem, nodal, interval_points, elements)
+        ye, lengths, points = assembly.element_inputs(problem, nodal, interval_points, elements)
         return element.element_terms(problem, model, ye, lengths, points, jacobian=jacobian)
 
-    @staticmethod
-    def scales(problem):
-        from statetime.fem.system import cg_scales
-
-        return cg_scales(problem)
+    scales = staticmethod(system.cg_scales)
+    expansion_points = staticmethod(assembly.cg_expansion_points)
+    sliding_rows = staticmethod(assembly.cg_sliding_rows)
 
     @staticmethod
-    def expansion_points(problem, model, nodal):
-        from statetime.fem.assembly import cg_expansion_points
-
-        return cg_expansion_points(problem, model, nodal)
-
-    @staticmethod
-    def sliding_rows(problem, model, nodal):
-        from statetime.fem.assembly import cg_sliding_rows
-
-        return cg_sliding_rows(problem, model, nodal)
-
-    @staticmethod
-    def end_state(system) -> tuple[NDArray, ...]:
+    def end_state(window) -> tuple[NDArray, ...]:
         """x, v-, q, omega-, C at the range's last node (rates recovered from the last element's
         end test row: the boundary flux, pre-pulse)."""
-        from statetime.fem import assembly
-
-        problem = system.problem
-        k, node = problem.mesh.order, system.hi * problem.mesh.order
-        re = assembly.element_residuals(problem, system.model, system.nodal, slice(system.hi - 1, system.hi))
+        problem = window.problem
+        k, node = problem.mesh.order, window.hi * problem.mesh.order
+        re = assembly.element_residuals(problem, window.model, window.nodal, slice(window.hi - 1, window.hi))
         v = -re[-1, k, X] / problem.mass
         w = -re[-1, k, Q] / problem.inertia
-        nodal = system.nodal[node]
+        nodal = window.nodal[node]
         return nodal[X].copy(), v, nodal[Q].copy(), w, nodal[C].reshape(3, 3).copy()
 
     @staticmethod
@@ -110,13 +90,11 @@ class ContinuousGalerkin:
 
     @staticmethod
     def prolong(coarse, nodal, fine):
-        from statetime.fem.sequencing import prolong
-
-        return prolong(coarse, nodal, fine)
+        return sequencing.prolong(coarse, nodal, fine)  # looked up at call time: one seam to replace
 
 
-class DiscontinuousGalerkin(ContinuousGalerkin):
-    """dG in time: the first-order system y = (x, v, C, w), upwind (docs/formulation.md, section 8)."""
+class DiscontinuousGalerkin:
+    """dG in time: the first-order system y = (x, v, C, w), upwind (docs/formulation.md, section 6)."""
 
     name = "dg"
     pulse_rows = False  # the pulses are jumps of the upwind value, inside the element kernel
@@ -140,9 +118,9 @@ class DiscontinuousGalerkin(ContinuousGalerkin):
     sliding_rows = staticmethod(dg.sliding_rows)
 
     @staticmethod
-    def end_state(system) -> tuple[NDArray, ...]:
+    def end_state(window) -> tuple[NDArray, ...]:
         """x, v-, q = 0 (no angle unknowns), omega-, C: the range's last node, its end value."""
-        y = system.nodal[system.hi * system.problem.mesh.stride]
+        y = window.nodal[window.hi * window.problem.mesh.stride]
         return y[X].copy(), y[dg.V].copy(), np.zeros(3), y[dg.W].copy(), y[C].reshape(3, 3).copy()
 
     node_sides = staticmethod(dg.node_sides)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,6 +64,13 @@ class Problem:
             angular_impulse=h_imp,
             model=model_for(scenario),
         )
+
+    @functools.cached_property
+    def element_pulses(self):
+        """dG's per-element pulse data (:func:`statetime.fem.dg.element_pulses`), built once."""
+        from statetime.fem.dg import element_pulses
+
+        return element_pulses(self)
 
     def aero(self, scale: float) -> AeroModel:
         """The aerodynamic model with every coefficient scaled by ``scale`` (continuation)."""
