@@ -31,10 +31,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from statetime.reports.compare.metrics import error_statistics
 
 from statetime.errors import UsageError
 from statetime.outputs import prepare_folder
+from statetime.reports.compare.metrics import error_statistics
 from statetime.scenario import load_scenario, with_settings
 from statetime.solvers import get_solver, solver_class, solver_names
 
@@ -227,22 +227,50 @@ def _errors(traj, reference) -> dict:
 MATCHED_FAMILY = "SciPy DOP853"  # the work-precision curve every other configuration is priced against
 
 
+def roundoff_floor(reference) -> float:
+    """The smallest final height error (m) the study can tell from the reference's own error:
+    ``REFERENCE_RTOL`` times the largest height of the reference flight. Below it an error is
+    round-off of one solver or the other, and its last bits differ from machine to machine (a
+    parabolic flight is exact for every solver, and its errors are 0 or a few ulp)."""
+    return REFERENCE_RTOL * float(np.max(np.abs(reference.x[:, 0])))
+
+
 def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY) -> pd.DataFrame:
     """``frame`` with ``matched_s``: the wall time of ``family`` at each row's final height error
-    (log-log interpolation on its work-precision curve; NaN outside the curve's range, never
-    extrapolated), and ``vs_matched`` = wall_s / matched_s: below 1, that row is cheaper than
-    ``family`` at the same accuracy."""
+    (log-log interpolation on its work-precision curve; never extrapolated), ``vs_matched`` =
+    wall_s / matched_s (below 1, that row is cheaper than ``family`` at the same accuracy), and
+    ``price_note``: why a row has no price, empty where it has one.
+
+    A row is left unpriced, with its reason, when its run failed, when its error is at or below
+    its ``final_height_floor`` (round-off: :func:`roundoff_floor`; rows without that column have
+    a floor of 0), when it lies outside the range of ``family``'s curve, or when fewer than two
+    of ``family``'s points lie above round-off (no curve to read)."""
     frame = frame.copy()
     if "final_height_err" not in frame:  # nothing converged
         frame["final_height_err"] = np.nan
-    curve = frame[(frame["family"] == family) & frame["final_height_err"].gt(0)].sort_values("final_height_err")
+    if "final_height_floor" not in frame:
+        frame["final_height_floor"] = 0.0
+    error, floor = frame["final_height_err"], frame["final_height_floor"].fillna(0.0)
+    measured = error.gt(floor) & error.gt(0)
+    curve = frame[(frame["family"] == family) & measured].sort_values("final_height_err")
     frame["matched_s"] = np.nan
+    note = pd.Series("", index=frame.index, dtype=object)
+    note[error.isna()] = "no error measured (the run failed)"
+    at_roundoff = error.notna() & ~measured
+    note[at_roundoff] = [f"at round-off: final height error {e:.2g} m <= floor {f:.2g} m"
+                         for e, f in zip(error[at_roundoff], floor[at_roundoff], strict=True)]  # fmt: skip
     if len(curve) >= 2:
         errors, walls = np.log(curve["final_height_err"].to_numpy()), np.log(curve["wall_s"].to_numpy())
-        target = np.log(frame["final_height_err"].where(frame["final_height_err"] > 0))
+        target = np.log(error.where(measured))
         inside = target.between(errors[0], errors[-1])
         frame.loc[inside, "matched_s"] = np.exp(np.interp(target[inside], errors, walls))
+        outside = measured & ~inside
+        note[outside] = (f"outside {family}'s curve ({curve['final_height_err'].iloc[0]:.2g} .. "
+                         f"{curve['final_height_err'].iloc[-1]:.2g} m): not extrapolated")  # fmt: skip
+    else:
+        note[measured] = f"{family} has {len(curve)} point(s) above round-off: no curve to price against"
     frame["vs_matched"] = frame["wall_s"] / frame["matched_s"]
+    frame["price_note"] = note
     return frame
 
 
@@ -275,6 +303,7 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
                "repeats": len(walls), "unknowns": traj.info.get("unknowns", np.nan),
                "newton_iterations": str(traj.info.get("newton_iterations", "-"))}  # fmt: skip
         row.update(_errors(traj, references[key]) if traj.ok else {})
+        row["final_height_floor"] = roundoff_floor(references[key])
         rows.append(row)
         print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  "
               f"height {row.get('height_err', np.nan):.2e} m", flush=True)  # fmt: skip
