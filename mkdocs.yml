@@ -39,3 +39,9 @@ markdown_extensions:
   - admonition
   - toc:
       permalink: true
+# every link checked, anchors too: with strict, any of these fails the build (make docs)
+validation:
+  omitted_files: warn
+  absolute_links: warn
+  unrecognized_links: warn
+  anchors: warn

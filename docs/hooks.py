@@ -53,10 +53,17 @@ def solver_options() -> str:
     return "\n".join(out)
 
 
+def site_links(markdown: str) -> str:
+    """README-relative links rewritten for the site: ``docs/X`` is the site's own ``X``; a link to
+    another file of the repository has no page on the site, and is left for the strict build to
+    refuse (a warning fails ``make docs``)."""
+    return re.sub(r"\]\(docs/", "](", markdown)
+
+
 def findings() -> str:
     readme = (ROOT / "README.md").read_text()
     section = readme.split("## Findings so far", 1)[1].split("\n## ", 1)[0]
-    return section.replace("](docs/figures/", "](figures/").strip()
+    return site_links(section).strip()
 
 
 def changelog() -> str:
