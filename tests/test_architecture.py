@@ -4,7 +4,9 @@ its contract, and resolved settings that reach every consumer."""
 from __future__ import annotations
 
 import ast
-from pathlib import Path
+import shutil
+import sys
+import tomllib
 
 import numpy as np
 import pytest
@@ -14,71 +16,88 @@ from statetime import ScenarioError
 from statetime.sampling import element_boundaries
 from statetime.solvers import REGISTRY, comparison_pairs, gate_pair, get_solver, solver_class, solver_names
 
-PACKAGES = ("statetime", "reference", "reports")
+sys.path.insert(0, str(ROOT / "scripts"))
+from lint_imports import lint, source_folders  # noqa: E402  (the layering gate of make test)
 
-
-def module_name(path: Path) -> str:
-    parts = list(path.relative_to(ROOT).with_suffix("").parts)
-    if parts[-1] == "__init__":
-        parts.pop()
-    return ".".join(parts)
+# every module of the source tree, named as installed (pyproject.toml's package-dir mapping:
+# reports/compare/metrics.py is statetime.reports.compare.metrics), since that is how the code imports it
+FOLDERS = source_folders(ROOT)
+MODULES = {
+    f"{package}.{path.stem}" if path.stem != "__init__" else package: path
+    for package, folder in FOLDERS.items()
+    for path in sorted(folder.glob("*.py"))
+}
 
 
 def project_imports() -> dict[str, set[str]]:
     """Every project module -> the project modules it imports (module level or lazily)."""
     graph = {}
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob("*.py")):
-            name = module_name(path)
-            is_package = path.name == "__init__.py"
-            targets = set()
-            for node in ast.walk(ast.parse(path.read_text())):
-                if isinstance(node, ast.Import):
-                    targets |= {alias.name for alias in node.names}
-                elif isinstance(node, ast.ImportFrom):
-                    if node.level:  # relative import
-                        base = name.split(".")[: len(name.split(".")) - node.level + (1 if is_package else 0)]
-                        stem = ".".join(base + ([node.module] if node.module else []))
-                    else:
-                        stem = node.module
-                    targets.add(stem)
-                    targets |= {f"{stem}.{alias.name}" for alias in node.names}
-            graph[name] = {t for t in targets if t.split(".")[0] in PACKAGES}
-    modules = set(graph)
-    return {name: {t for t in targets if t in modules} for name, targets in graph.items()}
+    for name, path in MODULES.items():
+        is_package = path.name == "__init__.py"
+        targets = set()
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Import):
+                targets |= {alias.name for alias in node.names}
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:  # relative import
+                    base = name.split(".")[: len(name.split(".")) - node.level + (1 if is_package else 0)]
+                    stem = ".".join(base + ([node.module] if node.module else []))
+                else:
+                    stem = node.module
+                targets.add(stem)
+                targets |= {f"{stem}.{alias.name}" for alias in node.names}
+        graph[name] = targets
+    return {name: {t for t in targets if t in MODULES and t != name} for name, targets in graph.items()}
 
 
 GRAPH = project_imports()
-SHARED = {m for m in GRAPH if m.startswith("statetime") and not m.startswith("statetime.fem")}
 
 
-def importers_of(prefix: str, among) -> list[tuple[str, str]]:
-    return sorted((m, t) for m in among for t in GRAPH[m] if t == prefix or t.startswith(prefix + "."))
-
-
-def test_the_graph_sees_the_project():
-    assert {"statetime.aero", "statetime.fem.element", "reference.exudyn_ref", "reports.cli"} <= set(GRAPH)
+def test_the_graph_sees_the_project_by_its_installed_names():
+    assert {"statetime.aero", "statetime.fem.element", "statetime.reference.exudyn_ref", "statetime.reports.cli",
+            "statetime.reports.compare.metrics"} <= set(GRAPH)  # fmt: skip
     assert "statetime.aero" in GRAPH["statetime.fem.element"]
+    into = {p: sum(t.startswith(p + ".") for targets in GRAPH.values() for t in targets)
+            for p in ("statetime.reports", "statetime.reference")}  # fmt: skip
+    assert into["statetime.reports"] > 20 and into["statetime.reference"] > 0, into  # 32 and 3 today
 
 
-def test_shared_physics_does_not_import_the_discretisation():
-    assert importers_of("statetime.fem", SHARED) == []
+def test_the_layering_contracts_hold():
+    result = lint()
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert "0 broken" in result.stdout
 
 
-def test_library_does_not_import_reports_or_references():
-    library = {m for m in GRAPH if m.startswith("statetime")}
-    assert importers_of("reports", library) == []
-    assert importers_of("reference", library) == []  # the registry names them, lazily, by string
+def test_the_core_contract_names_every_module_at_the_root():
+    """The core's contract lists its modules (import-linter cannot say 'statetime's root but not its
+    sub-packages'); a module added at the root must join it."""
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    core = next(c for c in contracts if c["name"].startswith("the core"))
+    root_modules = {m for m in MODULES if m.count(".") == 1 and (ROOT / "statetime" / f"{m[10:]}.py").exists()}
+    assert set(core["source_modules"]) == root_modules
 
 
-def test_references_do_not_import_the_state_time_solver():
-    assert importers_of("statetime.fem", {m for m in GRAPH if m.startswith("reference")}) == []
-
-
-def test_comparing_does_not_import_running():
-    compare = {m for m in GRAPH if m.startswith("reports.compare")}
-    assert importers_of("reports.runner", compare) == []
-    assert importers_of("reports.cli", compare) == []
+@pytest.mark.parametrize(
+    ("module", "breach", "contract"),
+    [
+        ("reports/compare/metrics.py", "import statetime.reports.runner.suite", "layers"),  # comparing runs
+        ("reference/scipy_ref.py", "from statetime.fem import solver", "layers"),  # a reference sees the FEM
+        ("statetime/fem/mesh.py", "import statetime.reference.scipy_ref", "layers"),  # and the other way
+        ("statetime/aero.py", "from statetime.reports.compare import metrics", "the core"),  # physics reports
+        ("statetime/scenario.py", "import statetime.fem.mesh", "the core"),  # the model knows the discretisation
+        ("reports/compare/figures.py", "from statetime.fem.blocks import BlockSweep", "no module outside"),
+    ],
+)
+def test_an_injected_forbidden_import_breaks_its_contract(tmp_path, module, breach, contract):
+    for folder in {path.relative_to(ROOT).parts[0] for path in FOLDERS.values()}:
+        shutil.copytree(ROOT / folder, tmp_path / folder, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path)
+    with open(tmp_path / module, "a") as f:
+        f.write(f"\n{breach}  # noqa: E402\n")
+    result = lint(tmp_path)
+    assert result.returncode == 1, result.stdout
+    broken = result.stdout.split("Broken contracts", 1)[1]
+    assert any(line.startswith(contract) for line in broken.splitlines()), broken
 
 
 def test_no_import_cycle():
@@ -166,23 +185,16 @@ def test_linear_backends_are_one_registry_with_their_capabilities():
         get_solver("statetime").solve(sc, newton="modified", linear_solver="block")
 
 
-def test_no_module_outside_fem_knows_a_backends_internals():
-    internals = ("statetime.fem.linear", "statetime.fem.blocks", "statetime.fem.band")
-    outside = {m for m in GRAPH if not m.startswith("statetime.fem")}
-    assert [(m, t) for prefix in internals for m, t in importers_of(prefix, outside)] == []
-
-
 def test_no_private_name_is_imported_across_modules():
     found = []
-    for package in PACKAGES:
-        for path in sorted((ROOT / package).rglob("*.py")):
-            for node in ast.walk(ast.parse(path.read_text())):
-                if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] in PACKAGES:
-                    found += [
-                        (module_name(path), node.module, a.name)
-                        for a in node.names
-                        if a.name.startswith("_") and not a.name.endswith("__")
-                    ]  # dunders are public
+    for name, path in MODULES.items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "statetime":
+                found += [
+                    (name, node.module, a.name)
+                    for a in node.names
+                    if a.name.startswith("_") and not a.name.endswith("__")
+                ]  # fmt: skip  (dunders are public)
     assert found == []
 
 
