@@ -5,8 +5,10 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 import re
 import stat
+import zlib
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -14,6 +16,45 @@ from statetime.errors import ScenarioError, did_you_mean
 
 _MISSING = object()
 BARE_KEY = re.compile(r"[A-Za-z0-9_-]+(\[\d+\])*")  # a bare key, with list indices
+
+PERTURB_ULP = "STATETIME_PERTURB_ULP"  # the round-off test mode (make roundoff): see perturbed()
+# the tables whose numbers the round-off mode perturbs: the flight's data (the top level's duration
+# among them), not the solver's settings, tolerances and gates, which no machine computes
+PHYSICAL_TABLES = ("duration", "craft", "environment", "aero", "initial", "pulses")
+
+
+def perturbed_document(data: dict, source: str) -> dict:
+    """A parsed scenario file with every float of its flight's tables (``PHYSICAL_TABLES``)
+    :func:`perturbed`; the same document where the round-off mode is off."""
+    if not int(os.environ.get(PERTURB_ULP, "0") or 0):
+        return data
+
+    def walk(value, key):
+        if isinstance(value, dict):
+            return {k: walk(v, f"{key}.{k}" if key else k) for k, v in value.items()}
+        if isinstance(value, list):
+            return [walk(v, f"{key}[{i}]") for i, v in enumerate(value)]
+        return perturbed(value, f"{source}:{key}") if isinstance(value, float) else value
+
+    return {k: walk(v, k) if k in PHYSICAL_TABLES else v for k, v in data.items()}
+
+
+def perturbed(value: float, key: str) -> float:
+    """``value`` moved by 1 to n ulp towards zero, n from the environment variable
+    ``STATETIME_PERTURB_ULP`` (unset or 0: ``value`` itself), the count fixed by the key path
+    (the file's name and the key), so that a run is repeatable wherever the checkout lies.
+
+    This is the round-off test mode: every number of a scenario's flight (``PHYSICAL_TABLES``),
+    in its file or in its tables, is read a few ulp off, as if another CPU, BLAS or compiler had
+    produced the last bits of everything computed from it; a test whose verdict survives it does
+    not hang on round-off. An exact zero stays zero: no machine changes it.
+    """
+    ulps = int(os.environ.get(PERTURB_ULP, "0") or 0)
+    if not ulps or value == 0.0 or not math.isfinite(value):  # a non-finite value is refused as it is
+        return value
+    for _ in range(1 + zlib.crc32(key.encode()) % ulps):
+        value = math.nextafter(value, 0.0)  # towards zero: a value at a bound (C11 = 1) stays inside it
+    return value
 
 
 class Table:
@@ -199,5 +240,5 @@ def read_number_table(t: Table, name: str, path: Path, columns: tuple[str, ...],
             t.fail(name, f"{path} line {line}: not a number")
         if len(values) != len(columns) or not all(math.isfinite(v) for v in values):
             t.fail(name, f"{path} line {line}: needs {len(columns)} finite numbers")
-        out.append(values)
+        out.append(tuple(perturbed(v, f"{path.name}:{line}:{i}") for i, v in enumerate(values)))
     return out

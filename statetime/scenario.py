@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 import statetime.scenario_model as scenario_model
-from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file, read_number_table
+from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file, perturbed_document, read_number_table
 from statetime.aero import MIN_TABLE_ROWS
 from statetime.errors import ScenarioError
 from statetime.frames import dcm_from_tilt
@@ -105,7 +105,7 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
     except ValueError as exc:  # e.g. an integer literal of more than 4300 digits
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
-    return scenario_from_dict(data, source=source, base_dir=path.parent)
+    return scenario_from_dict(perturbed_document(data, path.name), source=source, base_dir=path.parent)
 
 
 def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None = None) -> Scenario:
@@ -165,8 +165,11 @@ def _craft(t: Table) -> Craft:
         if inertia[i] > others * (1 + TRIANGLE_ROUNDING):
             t.fail(f"inertia[{i}]", f"violates the triangle inequality ({inertia[i]} > {others})")
     spin_rate = t.number("spin_rate", default=0.0)
-    if spin_rate != 0 and abs(inertia[1] - inertia[2]) > AXISYMMETRY_TOL * inertia[1]:
+    axisymmetric = abs(inertia[1] - inertia[2]) <= AXISYMMETRY_TOL * inertia[1]
+    if spin_rate != 0 and not axisymmetric:
         t.fail("inertia[2]", "a spinning body (spin_rate != 0) must be axisymmetric: I2 == I3")
+    if axisymmetric:  # equal within round-off is equal: every solver then takes the axisymmetric path alike
+        inertia[2] = inertia[1]
     t.finish()
     return Craft(mass=mass, inertia=tuple(inertia), spin_rate=spin_rate)
 
