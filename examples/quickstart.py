@@ -4,10 +4,10 @@ and plot the height. Run: .venv/bin/python examples/quickstart.py [OUTPUT.png]""
 import sys
 
 from matplotlib.figure import Figure
-from statetime.reports.compare import figures
-from statetime.reports.compare.metrics import error_statistics
 
 import statetime
+from statetime.reports.compare import figures
+from statetime.reports.compare.metrics import error_statistics
 
 scenario = statetime.load_scenario("type200-reduced-spin")  # the paper's Fig. 8 case: 0.5 s, 100 rad/s
 st = statetime.solve(scenario, throw=True)  # Galerkin finite elements in time, the whole flight at once

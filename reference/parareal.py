@@ -29,6 +29,9 @@ sweeper/propagator class, which is longer than this iteration.
 from __future__ import annotations
 
 import numpy as np
+
+from statetime.errors import ConvergenceError, UsageError
+from statetime.parallel import world
 from statetime.reference.scipy_ref import (
     ATOL_PER_RTOL,
     IntervalIntegrator,
@@ -36,9 +39,6 @@ from statetime.reference.scipy_ref import (
     initial_state,
     states_from_rows,
 )
-
-from statetime.errors import ConvergenceError, UsageError
-from statetime.parallel import world
 from statetime.solvers import Run, Solver, States
 from statetime.state import Y_SIZE
 

@@ -98,7 +98,6 @@ def coarse() -> None:
 
 def offset() -> None:
     from statetime.reports.runner.verify import DG_LEVELS, refinement_sweep
-
     from statetime.studies import order_study
 
     for order in (1, 2, 3):

@@ -9,9 +9,9 @@ from __future__ import annotations
 import argparse
 
 import pandas as pd
-from statetime.reports.runner.robustness import robustness, summarise
 
 from statetime import load_scenario
+from statetime.reports.runner.robustness import robustness, summarise
 
 LEVELS = (0.0, 1e-5, 1e-4, 3e-4, 1e-3)
 

@@ -10,10 +10,10 @@ and process peak memory. Run: .venv/bin/python scripts/long_flight.py scale/type
 import sys
 
 import numpy as np
-from statetime.reports.runner.bench import warm_up
 
 from statetime import load_scenario
 from statetime.aero import MAX_SPEED, model_for
+from statetime.reports.runner.bench import warm_up
 from statetime.solvers import get_solver
 
 scenario = load_scenario(sys.argv[1] if len(sys.argv) > 1 else "scale/type200-30s")

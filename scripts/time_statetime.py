@@ -4,9 +4,8 @@ compare them in one session: .venv/bin/python scripts/time_statetime.py [REPEATS
 
 import sys
 
-from statetime.reports.runner.bench import warm_up
-
 import statetime
+from statetime.reports.runner.bench import warm_up
 
 warm_up()
 for _ in range(int(sys.argv[1]) if len(sys.argv) > 1 else 1):

@@ -3,9 +3,9 @@ and Exudyn at several tolerances, every run against SciPy rtol 1e-13 on the same
 Run: .venv/bin/python scripts/type200_15s_compare.py"""
 
 import numpy as np
-from statetime.reports.runner.bench import warm_up
 
 from statetime import load_scenario
+from statetime.reports.runner.bench import warm_up
 from statetime.solvers import get_solver
 
 scenario = load_scenario("scenarios/scale/type200-15s.toml")

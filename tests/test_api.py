@@ -60,6 +60,7 @@ def test_figure_functions_draw_into_given_axes_and_select_no_backend():
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, check=True).stdout.split()
     assert out == ["False"]  # importing the figure helpers touches neither pyplot nor the (inline) backend
     from matplotlib.figure import Figure
+
     from statetime.reports.compare import figures
 
     runs = [statetime.solve("torque-free-top"), statetime.solve("torque-free-top", "scipy")]

@@ -8,11 +8,11 @@ import re
 
 import pytest
 from conftest import SCENARIOS, scenario, solved
-from statetime.reports.cli import main
 
 from statetime import scenario_from_dict
 from statetime.checks import assess
 from statetime.errors import ResultError
+from statetime.reports.cli import main
 from statetime.solvers import get_solver
 
 BUNDLED = ("ballistic-pulses", "torque-free-top", "tumbling-brick", "type200-reduced-spin", "type200-3s")

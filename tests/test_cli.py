@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 from conftest import MINIMAL, SCENARIOS
+
 from statetime.reports.cli import main
 
 
@@ -75,8 +76,7 @@ def test_bench_studies_write_csv_and_page(tmp_path, study):
         assert frame["height_err"].max() < 1e-3  # every point measured against the tight reference
         assert "state-time newton k=3 sequenced" in set(frame["family"])
         assert {"state-time dG newton k=2", "state-time dG sweep k=3"} <= set(frame["family"])  # both formulations
-        scipy = frame[frame["family"] == "SciPy DOP853"]
-        assert len(scipy) >= 2 and np.allclose(scipy["vs_matched"], 1.0)  # SciPy priced against its own curve
+        assert_priced_or_explained(frame)
     if study == "scaling":
         assert set(frame["strategy"]) == {"newton", "sweep"} and frame["exponent"].notna().all()
     if study == "breakdown":
@@ -91,11 +91,26 @@ def test_work_precision_runs_the_families_asked_for_beside_scipys_curve(tmp_path
                  "--repeats", "1", "--family", "dG sweep", "--out", str(tmp_path)])  # fmt: skip
     frame = pd.read_csv(tmp_path / "work-precision.csv")
     assert code == 0 and set(frame["family"]) == {"state-time dG sweep k=2", "state-time dG sweep k=3", "SciPy DOP853"}
-    assert (frame["status"] == "converged").all() and frame["vs_matched"].notna().any()
+    assert (frame["status"] == "converged").all()
+    assert_priced_or_explained(frame)
+
+
+def assert_priced_or_explained(frame):
+    """Every work-precision row has a price or says why not; on the top's parabolic flight the height
+    is exact for every solver, so SciPy's errors are round-off (0 to 1.2e-14 m measured under the
+    round-off mode's perturbations, 1 to 16 ulp: 110 times below the 1.4e-12 m floor) and nothing
+    can be priced by it."""
+    frame = frame.assign(price_note=frame["price_note"].fillna(""))  # an empty note reads back as NaN
+    assert (frame["matched_s"].notna() ^ (frame["price_note"] != "")).all()  # a price, or a reason: never a silent NaN
+    scipy = frame[frame["family"] == "SciPy DOP853"]
+    assert len(scipy) >= 2 and scipy["price_note"].str.startswith("at round-off").all(), scipy.T
+    priced = frame[frame["matched_s"].notna()]
+    assert np.isfinite(priced["vs_matched"]).all()
 
 
 def test_matched_cost_interpolates_scipys_curve_and_never_extrapolates():
     import pandas as pd
+
     from statetime.reports.runner.bench import matched_cost
 
     frame = pd.DataFrame({
@@ -108,6 +123,33 @@ def test_matched_cost_interpolates_scipys_curve_and_never_extrapolates():
     assert priced["matched_s"].iloc[3] == pytest.approx(np.sqrt(8.0))  # halfway in log error: the geometric mean
     assert priced["vs_matched"].iloc[3] == pytest.approx(1.5 / np.sqrt(8.0))
     assert priced["matched_s"].iloc[4:].isna().all()  # beyond the curve, and a failed run: no price
+    assert priced["price_note"].iloc[4].startswith("outside SciPy DOP853's curve")
+    assert priced["price_note"].iloc[5].startswith("no error measured")
+    assert (priced["price_note"].iloc[:4] == "").all()
+
+
+def test_matched_cost_leaves_errors_at_round_off_unpriced_with_the_reason():
+    import pandas as pd
+
+    from statetime.reports.runner.bench import matched_cost
+
+    floor = 1e-12
+    frame = pd.DataFrame({
+        "family": ["SciPy DOP853"] * 3 + ["state-time sweep k=3"] * 3,
+        "wall_s": [1.0, 2.0, 4.0, 1.5, 1.0, 2.0],
+        "final_height_err": [1e-6, 0.0, 7e-15, 1e-7, 5e-13, 1e-6],
+        "final_height_floor": [floor] * 6,
+    })  # fmt: skip
+    priced = matched_cost(frame)
+    assert priced["matched_s"].isna().all() and not np.isinf(priced["vs_matched"]).any()  # no log(0), no curve
+    notes = priced["price_note"]
+    assert notes.iloc[1].startswith("at round-off") and notes.iloc[2].startswith("at round-off")
+    assert notes.iloc[4].startswith("at round-off")
+    assert "1 point(s) above round-off" in notes.iloc[3] and "1 point(s)" in notes.iloc[0]
+    # with a curve above round-off, the rows above the floor are priced and those below are not
+    frame.loc[1, "final_height_err"] = 1e-8
+    priced = matched_cost(frame)
+    assert priced["matched_s"].iloc[[0, 1, 3, 5]].notna().all() and priced["matched_s"].iloc[[2, 4]].isna().all()
 
 
 def test_version_check_set_and_solvers(tmp_path):

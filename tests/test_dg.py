@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import scenario, solved
-from statetime.reports.runner.verify import DG_QUICK_LEVELS, refinement_sweep
 
 from statetime.analytic import closed_form
 from statetime.checks import UNRESOLVED
@@ -17,6 +16,7 @@ from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.fem.system import DiscreteSystem
+from statetime.reports.runner.verify import DG_QUICK_LEVELS, refinement_sweep
 from statetime.solvers import get_solver
 from statetime.state import DG_NODE_SIZE
 from statetime.studies import order_study

@@ -8,7 +8,6 @@ import dataclasses
 import numpy as np
 import pytest
 from conftest import scenario, solved
-from statetime.reports.runner.verify import refinement_sweep
 
 from statetime.analytic import closed_form
 from statetime.fem import assembly, band
@@ -17,6 +16,7 @@ from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.quadrature import default_points, gauss_legendre
+from statetime.reports.runner.verify import refinement_sweep
 from statetime.solvers import get_solver
 from statetime.studies import order_study
 

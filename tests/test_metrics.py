@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from statetime.reports.compare.metrics import NODAL_QUANTITIES, PAGE_QUANTITIES, QUANTITIES, error_statistics
-from statetime.reports.runner.verify import nodal_errors
 
 from statetime.frames import rotation_exp
+from statetime.reports.compare.metrics import NODAL_QUANTITIES, PAGE_QUANTITIES, QUANTITIES, error_statistics
+from statetime.reports.runner.verify import nodal_errors
 from statetime.trajectory import Trajectory
 
 

@@ -15,10 +15,10 @@ import tomli_w
 from conftest import SCENARIOS
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from statetime.reports.cli import main
 
 from statetime import load_scenario, scenario_from_dict
 from statetime.errors import ScenarioError
+from statetime.reports.cli import main
 from statetime.solvers import get_solver, solver_names
 
 FILES = sorted(SCENARIOS.glob("*.toml")) + sorted((SCENARIOS / "scale").glob("*.toml"))

@@ -19,13 +19,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import MINIMAL, SCENARIOS, scenario
-from statetime.reports.cli import main
-from statetime.reports.runner.suite import rebuild_reports, run_suite
 
 from statetime import resources, scenario_from_dict
 from statetime.budget import Budget
 from statetime.errors import RunDataError, ScenarioError, UsageError
 from statetime.outputs import LOCK, claim
+from statetime.reports.cli import main
+from statetime.reports.runner.suite import rebuild_reports, run_suite
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory
 
@@ -538,9 +538,8 @@ def test_a_diverging_continuation_stage_is_retried_with_a_shorter_step():
 
 
 def test_a_stalled_continuation_fails_with_a_bound(monkeypatch):
-    from statetime.reports.runner.robustness import draw_case
-
     import statetime.fem.continuation
+    from statetime.reports.runner.robustness import draw_case
 
     monkeypatch.setattr(statetime.fem.continuation, "MAX_STAGES", 4)
     doc, _ = draw_case(scenario("type200-3s"), 1, 3)

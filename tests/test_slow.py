@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from conftest import scenario, solved
-from statetime.reports.runner.verify import DEFAULT_LEVELS, refinement_sweep
 
+from statetime.reports.runner.verify import DEFAULT_LEVELS, refinement_sweep
 from statetime.solvers import get_solver
 
 pytestmark = pytest.mark.slow

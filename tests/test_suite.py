@@ -12,6 +12,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from conftest import SCENARIOS
+
 from statetime.reports.compare.metrics import pair_metrics
 from statetime.reports.runner.suite import rebuild_reports, run_suite
 

@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
+
 from statetime.reports.compare.figures import save_figure  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
 from statetime.reports.compare.render import write_page  # noqa: E402

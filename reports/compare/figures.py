@@ -16,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
-from statetime.reports.compare.metrics import error_series
 
+from statetime.reports.compare.metrics import error_series
 from statetime.solvers import comparison_pairs, solver_class
 
 DPI = 110  # PNG resolution of every report figure

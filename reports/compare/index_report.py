@@ -6,11 +6,11 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
 from statetime.reports.compare.metrics import gate_counts, suite_verdict, verdict
 from statetime.reports.compare.page import Figure, Heading, Link, Page, Paragraph, Table, Verdict
 from statetime.reports.compare.records import ScenarioSummary
 from statetime.reports.compare.render import write_page
-
 from statetime.solvers import gate_pair, solver_class
 
 INDEX_COLUMNS = ("scenario", "state-time method", "solvers", "gates", "height err [m]", "velocity err [m/s]",

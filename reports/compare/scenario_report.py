@@ -5,12 +5,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+
 from statetime.reports.compare.figures import FIGURES, scenario_figures
 from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
 from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
 from statetime.reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
 from statetime.reports.compare.render import write_page
-
 from statetime.solvers import gate_pair, solver_class
 
 COST_COLUMNS = ("solver", "status", "wall time [s]", "process peak [MiB]", "unknowns", "Newton iterations per stage",

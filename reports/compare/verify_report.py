@@ -9,6 +9,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
+
 from statetime.reports.compare.figures import DPI  # noqa: E402
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402

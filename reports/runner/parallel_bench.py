@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from statetime.reference.parareal import COARSE_RTOL
-from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
 
 from statetime.budget import unlimited
+from statetime.reference.parareal import COARSE_RTOL
+from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
 from statetime.scenario import load_scenario
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory

@@ -21,12 +21,12 @@ import time
 
 import numpy as np
 import pandas as pd
-from statetime.reports.compare.metrics import error_statistics
 
 from statetime.analytic import transverse_rate
 from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
 from statetime.frames import dcm_from_tilt
 from statetime.parallel import task_pool, worker_count
+from statetime.reports.compare.metrics import error_statistics
 from statetime.scenario import scenario_from_dict
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory

@@ -19,6 +19,11 @@ from concurrent.futures import BrokenExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
 
+from tqdm import tqdm
+
+from statetime.errors import RunDataError, ScenarioError, UsageError
+from statetime.outputs import RUN_FILES, claim
+from statetime.parallel import task_pool, worker_count
 from statetime.reports.compare.index_report import build_index
 from statetime.reports.compare.metrics import INCOMPLETE, gate_counts, verdict
 from statetime.reports.compare.records import (
@@ -30,11 +35,6 @@ from statetime.reports.compare.records import (
     save_scenario,
 )
 from statetime.reports.compare.scenario_report import build_scenario_report
-from tqdm import tqdm
-
-from statetime.errors import RunDataError, ScenarioError, UsageError
-from statetime.outputs import RUN_FILES, claim
-from statetime.parallel import task_pool, worker_count
 from statetime.runinfo import provenance
 from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
 from statetime.solvers import get_solver, run_solver, solver_names

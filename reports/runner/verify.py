@@ -9,9 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
 from statetime.reports.compare.metrics import error_series, error_statistics
-
 from statetime.sampling import element_boundaries
 from statetime.scenario import with_settings
 from statetime.solvers import get_solver
@@ -106,9 +106,8 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
     dG: k = 0-3 at the nodes and at the element midpoints), or of ``scenario`` (a user's own) at
     ``orders`` on ``levels`` (elements per interval; default the study's levels per order); writes
     orders.csv, the figure and the page into ``out``."""
-    from statetime.reports.compare.verify_report import write_verification_report
-
     from statetime.outputs import prepare_folder
+    from statetime.reports.compare.verify_report import write_verification_report
 
     out = prepare_folder(out)  # a bad --out is bad input before any solving
     if scenario is not None:

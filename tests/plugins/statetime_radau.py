@@ -5,9 +5,8 @@ model is the paper's quadratic law with 10 % more drag."""
 
 from __future__ import annotations
 
-from statetime.reference.scipy_ref import ScipySolver
-
 from statetime.aero import CoefficientLaw
+from statetime.reference.scipy_ref import ScipySolver
 from statetime.solvers import Run
 
 
