@@ -127,3 +127,40 @@ def test_missing_required_and_unreadable(write_toml, tmp_path):
         load_scenario(tmp_path / "absent.toml")
     with pytest.raises(ScenarioError, match="not valid TOML"):
         load_scenario(write_toml("name = \n"))
+
+
+def test_the_round_off_mode_moves_the_flights_numbers_a_few_ulp_and_nothing_else(monkeypatch, tmp_path):
+    """STATETIME_PERTURB_ULP=n (make roundoff): every float of the flight 1..n ulp towards zero, the
+    same wherever the file lies; zeros, settings and gates as written."""
+    plain = load_scenario("type200-3s")
+    monkeypatch.setenv("STATETIME_PERTURB_ULP", "4")
+    moved = load_scenario("type200-3s")
+    copy = tmp_path / "elsewhere" / "type200-3s.toml"
+    copy.parent.mkdir()
+    copy.write_text((SCENARIOS / "type200-3s.toml").read_text())
+    assert load_scenario(copy).to_document() == moved.to_document()  # keyed by the file's name, not its folder
+    pairs = [(plain.duration, moved.duration), (plain.craft.mass, moved.craft.mass),
+             *zip(plain.craft.inertia, moved.craft.inertia, strict=True),
+             *zip(plain.aero.drag, moved.aero.drag, strict=True),
+             *zip(plain.pulses.linear_impulse[0], moved.pulses.linear_impulse[0], strict=True)]  # fmt: skip
+    ulps = [round(abs(a - b) / math.ulp(a)) if a else None for a, b in pairs]
+    assert all(u is None or 1 <= u <= 4 for u in ulps) and sum(u or 0 for u in ulps) > len(ulps)
+    assert all(abs(b) <= abs(a) for a, b in pairs)  # towards zero: a bound (C11 = 1) stays inside
+    assert [b for a, b in pairs if a == 0.0] == [0.0] * sum(a == 0.0 for a, _ in pairs)
+    assert moved.statetime == plain.statetime and moved.gates == plain.gates and moved.reference == plain.reference
+
+
+def test_inertias_equal_within_round_off_are_equal():
+    """A spinning body with I3 a few ulp off I2 is axisymmetric (within 1e-12 relative), and is stored so:
+    the closed-form predictor once took the triaxial path for it and sent the flight to NaN."""
+    from statetime import scenario_from_dict, solve
+
+    doc = load_scenario("type200-reduced-spin").to_document()
+    i2 = doc["craft"]["inertia"][1]
+    doc["craft"]["inertia"][2] = i2 * (1 + 4e-16)
+    near = scenario_from_dict(doc)
+    assert near.craft.inertia[2] == near.craft.inertia[1] == i2
+    assert solve(near).ok
+    doc["craft"]["inertia"][2] = i2 * (1 + 1e-9)
+    with pytest.raises(ScenarioError, match=r"craft\.inertia\[2\]: a spinning body"):
+        scenario_from_dict(doc)
