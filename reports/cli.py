@@ -34,11 +34,20 @@ def _count(text: str) -> int:
     return value
 
 
+def _solver_name(text: str) -> str:
+    """A registered solver's name (read when the option is used: --version reads no plugin)."""
+    from statetime.errors import did_you_mean
+    from statetime.solvers import registry
+
+    if text not in registry():
+        raise argparse.ArgumentTypeError(f"no solver named {text!r}{did_you_mean(text, registry())}; known: "
+                                         f"{', '.join(registry())} (statetime solvers lists them)")  # fmt: skip
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     from statetime import __version__
-    from statetime.solvers import solver_names
 
-    solvers = list(solver_names())
     parser = _Parser(prog="statetime", description="State-time simulation of impulse-driven spinning rigid bodies.")
     parser.add_argument("--version", action="version", version=f"statetime {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -48,12 +57,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="solve one scenario with one solver")
     run.add_argument("scenario", type=Path, help=scenario_help)
-    run.add_argument("--solver", choices=solvers, default="statetime", help="the solver (default statetime)")
+    run.add_argument("--solver", type=_solver_name, default="statetime", help="the solver (default statetime)")
     run.add_argument("--out", type=Path, default=None, help="output folder (default out/NAME/SOLVER)")
     run.add_argument("--set", **setting)
 
-    check = sub.add_parser("check", help="validate a scenario; print it resolved, with its mesh and cost estimate")
+    check = sub.add_parser("check", help="validate a scenario as run would, before any solving; print it resolved, "
+                                         "with its mesh and cost estimate")  # fmt: skip
     check.add_argument("scenario", type=Path, help=scenario_help)
+    check.add_argument("--solver", type=_solver_name, default="statetime",
+                       help="the solver whose run to check (default statetime)")  # fmt: skip
     check.add_argument("--set", **setting)
 
     sub.add_parser("solvers", help="list the registered solvers and their options")
@@ -63,7 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
         "paths", nargs="*", type=Path, help="scenario files or folders (default: the bundled scenarios, without scale/)"
     )
     suite.add_argument("--tag", default=None, help="only scenarios with this tag")
-    suite.add_argument("--solvers", nargs="+", choices=solvers, default=None,
+    suite.add_argument("--solvers", nargs="+", type=_solver_name, default=None,
                        help="the solvers to run (default all; a gate whose solver is not run makes the scenario "
                             "INCOMPLETE)")  # fmt: skip
     suite.add_argument("--out", type=Path, default=Path("out/suite"), help="output folder (default out/suite)")
@@ -118,7 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument(
         "--solvers",
         nargs="+",
-        choices=solvers,
+        type=_solver_name,
         default=["statetime"],
         help="table: the solvers to time (default statetime)",
     )
@@ -255,12 +267,10 @@ def _run(args) -> int:
 
     from statetime.outputs import claim
     from statetime.parallel import world
-    from statetime.scenario import load_scenario, with_settings
-    from statetime.solvers import get_solver, run_solver, solver_class
+    from statetime.solvers import preflight, run_solver, solver_class
 
-    scenario = with_settings(load_scenario(args.scenario), _settings(args.set), origin="--set")
+    scenario = preflight(args.scenario, args.solver, _settings(args.set))  # before the folder is touched
     out = args.out or Path("out") / scenario.name / args.solver
-    get_solver(args.solver).check_resources(scenario)  # before the folder is touched
     comm = world()
     root = comm is None or comm.Get_rank() == 0
     if comm is not None and not solver_class(args.solver).distributed:
@@ -305,12 +315,14 @@ def _settings(assignments: list[str]) -> dict:
 
 
 def _check(args) -> int:
-    """``statetime check``: the resolved scenario (every key, defaults included) as TOML, then
-    what a state-time run of it needs."""
+    """``statetime check``: every refusal ``run`` can make before it solves (:func:`preflight`, the
+    same function), then the resolved scenario (every key, defaults included) as TOML and what a
+    state-time run of it needs."""
     from statetime.fem.solver import estimate
-    from statetime.scenario import load_scenario, to_toml, with_settings
+    from statetime.scenario import to_toml
+    from statetime.solvers import preflight
 
-    scenario = with_settings(load_scenario(args.scenario), _settings(args.set), origin="--set")
+    scenario = preflight(args.scenario, args.solver, _settings(args.set))
     print(to_toml(scenario.to_document()))
     for line in estimate(scenario):
         print(f"# {line}")

@@ -38,4 +38,8 @@ def solve(scenario: Scenario | str | os.PathLike, solver: str = "statetime", *, 
 
     if isinstance(scenario, (str, os.PathLike)):
         scenario = load_scenario(scenario)
+    elif not isinstance(scenario, Scenario):
+        hint = " (statetime.scenario_from_dict makes one of a parsed document)" if isinstance(scenario, dict) else ""
+        raise TypeError(f"statetime.solve takes a Scenario, the path of a scenario file or the name of a bundled "
+                        f"one, got {type(scenario).__name__}{hint}")  # fmt: skip
     return run_solver(solver, scenario, throw=throw, **options)

@@ -34,7 +34,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.plugins import entry_points, load
+from statetime.plugins import PluginError, plugins
 
 TINY_SPEED = 1e-300  # guards v / |v| at rest (the sliding model's only non-smooth point)
 # F_D = FORCE_MAP @ (L, D, M) and M_D = MOMENT_MAP @ (L, D, M): drag against d1, lift
@@ -309,7 +309,7 @@ class AeroModel:
         env, aero = scenario.environment, scenario.aero
         half = 0.5 * env.air_density * env.reference_area
         k = np.array([half, half, half * env.reference_length])
-        law = MODELS[aero.model](aero)
+        law = models()[aero.model](aero)
         return cls(k=k, law=law, sliding=aero.linearization == "sliding", enabled=aero.model != "none")
 
     def scaled(self, scale: float) -> AeroModel:
@@ -449,8 +449,24 @@ MODELS: dict[str, Callable] = {"none": no_law, "paper": paper_law, "table": tabl
 PLUGIN_GROUP = "statetime.aero_models"
 
 
-for _name, _target in entry_points(PLUGIN_GROUP, MODELS).items():
-    MODELS[_name] = lambda aero, target=_target: load(target)(aero)  # imported when a scenario flies it
+def models() -> dict[str, Callable]:
+    """Every law a scenario may name: the built-ins (MODELS), then the installed plugins' (read when
+    a scenario is first validated, imported when one flies it; statetime.plugins)."""
+    found = dict(MODELS)
+    for name, plugin in plugins(PLUGIN_GROUP, tuple(MODELS)).items():
+        found[name] = functools.partial(_plugin_law, plugin)
+    return found
+
+
+def _plugin_law(plugin, aero) -> CoefficientLaw:
+    builder = plugin.load()
+    try:
+        law = builder(aero)
+    except Exception as exc:  # the plugin's own failure names the plugin, not a traceback
+        raise PluginError(f"{plugin.describe()}: its law failed ({type(exc).__name__}: {exc})") from None
+    if not isinstance(law, CoefficientLaw):
+        raise PluginError(f"{plugin.describe()}: returned {type(law).__name__}, not a CoefficientLaw")
+    return law
 
 
 def model_for(scenario) -> AeroModel:

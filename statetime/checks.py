@@ -25,6 +25,7 @@ import numpy as np
 
 from statetime.aero import model_for
 from statetime.analytic import transverse_rate
+from statetime.trajectory import COLUMNS, Trajectory
 
 UNRESOLVED, OUT_OF_MODEL, FAILED = "unresolved", "out_of_model", "failed"
 # Orthogonality defect |C^T C - I|: the bundled flights stay below 1e-8 (tumbling-brick, h = 0.1 s),
@@ -151,3 +152,54 @@ def out_of_model_message(t: float, c11: float, speed: float) -> str:
     where = f"t = {t:.6g} s (C11 = {c11:.4g}, speed = {speed:.4g} m/s"
     return (f"the flight leaves the aerodynamic model's range at {where}; the model holds for near-axial "
             "ascent): shorten the flight or re-centre it with its side and pitching impulses")  # fmt: skip
+
+
+def _array_problem(name: str, value, shape: tuple[int, ...]) -> str | None:
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        return f"its {name} is not an array of numbers ({type(value).__name__})"
+    if array.shape != shape:
+        return f"its {name} has shape {array.shape}, expected {shape}"
+    if not np.all(np.isfinite(array)):
+        return f"its {name} holds non-finite values (NaN or inf)"
+    return None
+
+
+def states_problem(states, rows: int) -> str | None:
+    """Why what a solver's ``_solve`` returned is no set of states for ``rows`` sample rows
+    (not :class:`statetime.solvers.States`, an array of the wrong shape, a non-finite value), or
+    None. Checked before anything is computed from them."""
+    if not all(hasattr(states, name) for name in ("x", "v", "omega", "dcm")):
+        return f"{type(states).__name__} instead of States (x, v, omega, dcm)"
+    shapes = {"x": (rows, 3), "v": (rows, 3), "omega": (rows, 3), "dcm": (rows, 3, 3)}
+    return next((p for name, shape in shapes.items() if (p := _array_problem(name, getattr(states, name), shape))),
+                None)  # fmt: skip
+
+
+def result_problem(trajectory, duration: float | None = None) -> str | None:
+    """Why what a solver's ``solve`` returned cannot be a result, or None: not a Trajectory; or,
+    converged, arrays whose shapes disagree with its rows (the 25 columns of trajectory.csv
+    each one value per row), a non-finite value, sample times out of order or outside
+    [0, duration]. A failed Trajectory is a result (a failure)."""
+    if not isinstance(trajectory, Trajectory):
+        return f"{type(trajectory).__name__} instead of a Trajectory"
+    if not trajectory.ok:
+        return None
+    rows = int(np.size(trajectory.t))
+    if rows == 0:
+        return "no sample rows"
+    shapes = {"t": (rows,), "side": (rows,), "x": (rows, 3), "v": (rows, 3), "omega": (rows, 3),
+              "dcm": (rows, 3, 3), "aero": (rows, 3)}  # fmt: skip
+    problem = next((p for name, shape in shapes.items() if (p := _array_problem(name, getattr(trajectory, name),
+                                                                                 shape))), None)  # fmt: skip
+    if problem:
+        return problem
+    if trajectory.table().shape != (rows, len(COLUMNS)):
+        return f"its table has {trajectory.table().shape[1]} columns, not the {len(COLUMNS)} of trajectory.csv"
+    t = np.asarray(trajectory.t, dtype=float)
+    if np.any(np.diff(t) < 0):
+        return "its sample times are not in order"
+    if t[0] < 0 or (duration is not None and t[-1] > duration * (1 + 1e-12)):
+        return f"its sample times leave [0, {duration}] s"
+    return None

@@ -4,6 +4,7 @@ package that shapes a result, the code's commit and the machine."""
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import platform
 import resource
@@ -61,9 +62,35 @@ def machine() -> dict:
             "machine": platform.machine()}  # fmt: skip
 
 
+CODE_PACKAGES = ("statetime", "statetime.fem", "statetime.reference", "statetime.reports",
+                 "statetime.reports.compare", "statetime.reports.runner")  # fmt: skip
+
+
+@functools.cache
+def code_hash() -> str:
+    """The :func:`source_hash` of every package of the installed statetime, wherever the install
+    maps its folders: what actually computed a result. A commit string cannot say this:
+    ``HEAD+dirty`` stays the same across further edits."""
+    import importlib.util
+
+    return source_hash({p: importlib.util.find_spec(p).submodule_search_locations or [] for p in CODE_PACKAGES})
+
+
+def source_hash(folders: dict[str, list]) -> str:
+    """SHA-256 (16 hex digits) of the modules of each package's folders (package -> folders), by
+    module name and content."""
+    digest = hashlib.sha256()
+    for package, paths in sorted(folders.items()):
+        for folder in sorted(str(f) for f in paths):
+            for path in sorted(Path(folder).glob("*.py")):
+                digest.update(f"{package}.{path.stem}\0".encode())
+                digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
 def provenance() -> dict:
     """What run.json records of the code and the machine behind a result."""
-    return {"versions": versions(), "commit": commit(), "machine": machine()}
+    return {"versions": versions(), "commit": commit(), "code_hash": code_hash(), "machine": machine()}
 
 
 def peak_rss_mb() -> float:

@@ -17,12 +17,11 @@ import numpy as np
 
 import statetime.scenario_model as scenario_model
 from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file, perturbed_document, read_number_table
-from statetime.aero import MIN_TABLE_ROWS
+from statetime.aero import MIN_TABLE_ROWS, models
 from statetime.errors import ScenarioError
 from statetime.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
 from statetime.scenario_model import (  # noqa: F401  (re-exported: the public names of the model)
-    AERO_MODELS,
     AXISYMMETRY_TOL,
     EXUDYN_INTEGRATORS,
     FORMULATIONS,
@@ -187,7 +186,7 @@ def _environment(t: Table) -> Environment:
 
 
 def _aero(t: Table, base_dir: Path) -> Aero:
-    model = t.choice("model", AERO_MODELS, default="none")
+    model = t.choice("model", tuple(models()), default="none")
     if model == "table":
         for name in ("lift", "drag", "moment"):
             if t.has(name):
@@ -371,6 +370,9 @@ def _check_magnitudes(sc: Scenario) -> None:
     gained = _abs_sum(linear) / craft.mass  # m/s, an upper bound on what the pulses add
     speed = math.hypot(*init.velocity) + gained + env.gravity * sc.duration
     coefficient = max(abs(c) for c in (*sc.aero.lift, *sc.aero.drag, *sc.aero.moment))
+    tabulated = max((abs(v) for row in sc.aero.table for v in row[1:]), default=0.0)
+    aero_key = "aero.table" if tabulated > coefficient else "aero"
+    coefficient = max(coefficient, tabulated)
     load_factor = 0.5 * env.air_density * env.reference_area * max(env.reference_length, 1.0) * coefficient
     checks = [
         ("craft.mass", craft.mass * env.gravity, "weight"),
@@ -382,7 +384,7 @@ def _check_magnitudes(sc: Scenario) -> None:
         ("pulses.angular_impulse", _abs_sum(angular) / min(craft.inertia), "rate gained from the pulses"),
         ("duration", env.gravity * sc.duration, "speed gained from gravity"),
         ("duration", math.hypot(*init.position) + speed * sc.duration, "distance flown"),
-        ("aero", load_factor * speed**2 if speed <= MAX_MAGNITUDE else speed, "aerodynamic load"),
+        (aero_key, load_factor * speed**2 if speed <= MAX_MAGNITUDE else speed, "aerodynamic load"),
     ]
     for key, value, what in checks:
         if not value <= MAX_MAGNITUDE:

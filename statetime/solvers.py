@@ -3,9 +3,12 @@
 Every solver of the project, state-time or time-marching, is a subclass of :class:`Solver`
 and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
 
-1. It lives in one module and has one line in :data:`REGISTRY` (``name: "module:Class"``).
-   Nothing else names it: the command line, the suite, the figures and the gates read its
-   class attributes.
+1. It lives in one module and has one line in :data:`BUILTIN` (``name: "module:Class"``), or
+   an entry point of its distribution in the group ``statetime.solvers``. Nothing else names
+   it: the command line, the suite, the figures and the gates read its class attributes. A
+   plugin's class is checked against this contract when it is first loaded (its ``name`` is
+   its entry point's; it takes neither gate role; its options override scenario keys that
+   exist); one that breaks it is skipped with a warning (:mod:`statetime.plugins`).
 2. Class attributes: ``name`` (registry key, output folder), ``label`` (legend text),
    ``style`` (matplotlib line keywords), ``role`` (``"state-time"`` or ``"reference"``),
    ``gate_reference`` (the gates compare against it: exactly one solver), ``gated`` (its
@@ -33,11 +36,15 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
 6. The template then runs the a-posteriori checks of :mod:`statetime.checks` on the result
    (finite states, the flight inside the aerodynamic model's range and, for a solver that
    records ``info["mesh"]``, a mesh that resolves the motion): a result that fails them is
-   reported with status "unresolved", "out_of_model" or "failed", never as converged.
+   reported with status "unresolved", "out_of_model" or "failed", never as converged. Before
+   that, the states themselves must be states: ``States`` of the run's row count, each array
+   of its shape and finite (:func:`statetime.checks.states_problem`); a solver that returns
+   anything else has failed.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -46,13 +53,14 @@ from numpy.typing import NDArray
 
 import statetime.resources as resources
 from statetime.budget import Budget
-from statetime.checks import assess
-from statetime.errors import ConvergenceError, ResultError, SolverError, did_you_mean
-from statetime.plugins import entry_points, load
+from statetime.checks import assess, result_problem, states_problem
+from statetime.errors import ConvergenceError, ResultError, SolverError, StatetimeError, UsageError, did_you_mean
+from statetime.plugins import Plugin, PluginError, load, plugins, warn
 from statetime.postprocess import trajectory_from_states
 from statetime.runinfo import measured
 from statetime.sampling import sample_grid
-from statetime.scenario import with_settings
+from statetime.scenario import load_scenario, with_settings
+from statetime.scenario_model import Scenario
 from statetime.trajectory import Trajectory
 
 # name -> "module:Class", in run and report order. Adding a solver: one module, one line; or,
@@ -67,7 +75,15 @@ BUILTIN: dict[str, str] = {
 PLUGIN_GROUP = "statetime.solvers"
 
 
-REGISTRY: dict[str, str] = {**BUILTIN, **entry_points(PLUGIN_GROUP, BUILTIN)}
+def plugin_solvers() -> dict[str, Plugin]:
+    """The installed solver plugins whose names may be used (statetime.plugins), not yet imported."""
+    return plugins(PLUGIN_GROUP, tuple(BUILTIN))
+
+
+def registry() -> dict[str, str]:
+    """name -> "module:Class": the built-ins, then the plugins (whose classes are checked when first
+    loaded: :func:`solver_class`)."""
+    return {**BUILTIN, **{name: plugin.target for name, plugin in plugin_solvers().items()}}
 
 
 WARMED: set[type] = set()  # the solver classes whose compiled parts this process has prepared
@@ -178,12 +194,19 @@ class Solver:
         ``trace_memory``: also record the traced heap peak (``peak_memory_mb``) where the
         solver ``traces_memory``; its ``wall_time_s`` then includes the tracing's cost.
         """
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"{type(self).__name__}.solve takes a Scenario (statetime.load_scenario makes one), "
+                            f"got {type(scenario).__name__}")  # fmt: skip
         run = self.resolve(scenario, options, progress)
-        info: dict = {"settings": {**self.settings(run), **run.options}, "compile_s": self.prepare(progress)}
+        info: dict = {"settings": {**self.settings(run), **run.options}, "solver_code": solver_code(self.name),
+                      "compile_s": self.prepare(progress)}  # fmt: skip
         run.budget.restart()  # the budget and the progress lines count the solve, not the compilation
         try:
             with measured(info, trace_memory=trace_memory and self.traces_memory):
                 states = self._solve(run, info)
+            problem = states_problem(states, len(run.t))
+            if problem:
+                raise SolverError(f"{self.name} returned no valid result: {problem}")
         except (ConvergenceError, SolverError) as exc:
             if throw:
                 raise
@@ -238,41 +261,137 @@ def option_table(cls: type[Solver]) -> list[dict]:
 
 
 def solver_names() -> tuple[str, ...]:
-    """Every registered solver, in run and report order."""
-    return tuple(REGISTRY)
+    """Every usable solver, in run and report order: the built-ins, then the plugins that load and
+    keep the contract (one that does not is skipped, with its warning)."""
+    usable = list(BUILTIN)
+    for name in plugin_solvers():
+        try:
+            solver_class(name)
+        except PluginError as exc:
+            warn(f"{exc}; skipped")
+            continue
+        if name not in usable:
+            usable.append(name)
+    return tuple(usable)
 
 
 def solver_class(name: str) -> type[Solver]:
-    """The class registered as ``name`` (its module is imported on first use)."""
+    """The class registered as ``name`` (its module is imported on first use). KeyError for an
+    unknown name; PluginError (one line, naming the distribution) for a plugin that cannot be used."""
+    known = registry()
+    if name not in known:
+        hint = did_you_mean(name, known)
+        raise KeyError(f"no solver named {name!r}{hint}; known: {', '.join(known)}") from None
+    return _load_class(name)
+
+
+@functools.cache
+def _load_class(name: str) -> type[Solver]:
+    plugin = plugin_solvers().get(name)
+    if plugin is None:
+        return load(BUILTIN[name])
     try:
-        target = REGISTRY[name]
-    except KeyError:
-        hint = did_you_mean(name, REGISTRY)
-        raise KeyError(f"no solver named {name!r}{hint}; known: {', '.join(REGISTRY)}") from None
-    return load(target)
+        cls = plugin.load()
+        problem = contract_problem(cls, name)
+        if problem:
+            raise PluginError(f"{plugin.describe()}: {problem}")
+    except PluginError as exc:
+        if name not in BUILTIN:
+            raise
+        warn(f"{exc}; the built-in {name!r} runs instead")  # an override that cannot be used replaces nothing
+        return load(BUILTIN[name])
+    return cls
+
+
+def contract_problem(cls, name: str) -> str | None:
+    """Why a plugin's object breaks the Solver contract (module docstring), or None."""
+    import dataclasses
+    import typing
+
+    from statetime.scenario_model import Scenario
+
+    if not (isinstance(cls, type) and issubclass(cls, Solver)):
+        return f"names {cls!r}, which is not a subclass of statetime.solvers.Solver"
+    if getattr(cls, "name", None) != name:
+        return f"its class {cls.__name__} is named {getattr(cls, 'name', None)!r}, not its entry point's {name!r}"
+    if name not in BUILTIN and (cls.gated or cls.gate_reference):
+        return "declares gated or gate_reference: the gates judge the built-in state-time solver against SciPy"
+    if cls.role not in ("state-time", "reference") or not isinstance(getattr(cls, "label", None), str):
+        return f"needs a label (text) and a role 'state-time' or 'reference', got role {cls.role!r}"
+    sections = typing.get_type_hints(Scenario)
+    for option, target in dict(cls.options).items():
+        if target is None:
+            continue
+        section, _, key = str(target).partition(".")
+        model = sections.get(section)
+        if not (dataclasses.is_dataclass(model) and key in {f.name for f in dataclasses.fields(model)}):
+            return f"its option {option!r} overrides {target!r}, which is no scenario key"
+    return None
+
+
+def solver_code(name: str) -> dict:
+    """Where a solver's code comes from, for run.json and ``--resume``: a built-in is statetime's own
+    source (``code_hash``); a plugin its distribution, version and the SHA-256 of its module."""
+    plugin = plugin_solvers().get(name)
+    if plugin is None:
+        return {"builtin": name}
+    return {"distribution": plugin.distribution, "version": plugin.version, "module_sha256": plugin.code_hash()}
+
+
+def preflight(path, solver: str, settings: dict | None = None):
+    """Every refusal a run of ``solver`` makes before it solves, in one place for ``run`` and
+    ``check``: the file and its ``--set`` overrides validated, the solver loaded (a plugin's
+    contract), and its run resolved (options, memory and step budgets, backend capabilities).
+    Returns the scenario; raises ScenarioError / UsageError naming the file and key."""
+    scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
+    get_solver(solver).resolve(scenario, {})
+    return scenario
 
 
 def get_solver(name: str) -> Solver:
     return solver_class(name)()
 
 
-def run_solver(name: str, scenario, **options) -> Trajectory:
-    """Solve ``scenario`` with the named solver; a failure comes back as a failed Trajectory."""
-    return get_solver(name).solve(scenario, **options)
+def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajectory:
+    """Solve ``scenario`` with the named solver; a failure comes back as a failed Trajectory.
+
+    Whatever the solver is, what comes back is checked (:func:`statetime.checks.result_problem`)
+    before it can be called converged, and a solver that crashes (any exception but bad input,
+    an interrupt or running out of memory) has failed: one line, never a traceback."""
+    solver = get_solver(name)
+    try:
+        trajectory = solver.solve(scenario, throw=throw, **options)
+    except (StatetimeError, TypeError, MemoryError):  # bad input, or a failure the solver raised as asked
+        raise
+    except Exception as exc:
+        if throw:
+            raise
+        return Trajectory.failed(name, f"{name} crashed: {type(exc).__name__}: {exc}")
+    problem = result_problem(trajectory, getattr(scenario, "duration", None))
+    if problem:
+        message = f"{name} returned no valid result: {problem}"
+        if throw:
+            raise SolverError(message)
+        info = trajectory.info if isinstance(trajectory, Trajectory) else {}
+        return Trajectory.failed(name, message, info)
+    return trajectory
 
 
 def gate_pair() -> tuple[str, str]:
     """(the solver the gates judge, the solver they compare it against)."""
-    gated = [n for n in REGISTRY if solver_class(n).gated]
-    reference = [n for n in REGISTRY if solver_class(n).gate_reference]
-    assert len(gated) == 1 and len(reference) == 1, "exactly one gated solver and one gate reference"
+    names = solver_names()
+    gated = [n for n in names if solver_class(n).gated]
+    reference = [n for n in names if solver_class(n).gate_reference]
+    if len(gated) != 1 or len(reference) != 1:
+        raise UsageError(f"the solvers must have exactly one gated solver and one gate reference, got {gated} and "
+                         f"{reference} (a plugin that replaces a built-in must keep its role)")  # fmt: skip
     return gated[0], reference[0]
 
 
 def comparison_pairs(names: tuple[str, ...] | None = None) -> tuple[tuple[str, str], ...]:
     """Ordered (target, reference) pairs that the reports compare: every solver against the
     gate reference, and every state-time solver against every other reference."""
-    names = tuple(names or REGISTRY)
+    names = tuple(names or solver_names())
     _, gate_ref = gate_pair()
     pairs = []
     for a in names:

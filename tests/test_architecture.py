@@ -14,7 +14,7 @@ from conftest import ROOT, scenario
 
 from statetime import ScenarioError
 from statetime.sampling import element_boundaries
-from statetime.solvers import REGISTRY, comparison_pairs, gate_pair, get_solver, solver_class, solver_names
+from statetime.solvers import BUILTIN, comparison_pairs, gate_pair, get_solver, solver_class, solver_names
 
 sys.path.insert(0, str(ROOT / "scripts"))
 from lint_imports import lint, source_folders  # noqa: E402  (the layering gate of make test)
@@ -118,7 +118,7 @@ def test_no_import_cycle():
 
 
 def test_registry_contract():
-    assert solver_names() == tuple(REGISTRY)
+    assert solver_names()[: len(BUILTIN)] == tuple(BUILTIN)  # the built-ins first, then any plugin
     for name in solver_names():
         cls = solver_class(name)
         assert cls.name == name and cls.label and isinstance(cls.style, dict)

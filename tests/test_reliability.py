@@ -439,10 +439,16 @@ def test_the_suite_deletes_only_the_run_files_it_replaces(tmp_path):
     for path in keep:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text("{}")
-    stale = out / "ballistic-pulses" / "exudyn" / "run.json"
+    other = out / "ballistic-pulses" / "exudyn" / "run.json"
+    other.write_text("{}")
+    stale = out / "ballistic-pulses" / "scipy" / "run.json"
+    stale.parent.mkdir(parents=True, exist_ok=True)
     stale.write_text("{}")
     assert run_suite([SCENARIOS / "ballistic-pulses.toml"], out=out, solvers=["statetime", "scipy"]) == 0
-    assert all(path.exists() for path in keep) and not stale.exists()  # exudyn was not run: its old result goes
+    # exudyn was not run: its files are not this suite's to delete (nor on its pages); scipy's are replaced
+    assert all(path.exists() for path in keep) and other.read_text() == "{}" and Trajectory.read(stale.parent).ok
+    assert json.loads((out / "suite.json").read_text())["solvers"] == ["statetime", "scipy"]
+    assert "exudyn" not in (out / "ballistic-pulses" / "report.md").read_text()
 
 
 def test_an_output_folder_is_owned_only_while_the_run_lasts(tmp_path):

@@ -25,7 +25,7 @@ from statetime.errors import RunDataError, ScenarioError, UsageError
 from statetime.outputs import RUN_FILES, claim
 from statetime.parallel import task_pool, worker_count
 from statetime.reports.compare.index_report import build_index
-from statetime.reports.compare.metrics import INCOMPLETE, gate_counts, verdict
+from statetime.reports.compare.metrics import FAIL, INCOMPLETE, gate_counts, verdict
 from statetime.reports.compare.records import (
     RunOutcome,
     ScenarioSummary,
@@ -37,7 +37,7 @@ from statetime.reports.compare.records import (
 from statetime.reports.compare.scenario_report import build_scenario_report
 from statetime.runinfo import provenance
 from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
-from statetime.solvers import get_solver, run_solver, solver_names
+from statetime.solvers import get_solver, run_solver, solver_code, solver_names
 from statetime.trajectory import Trajectory, jsonable
 
 DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
@@ -127,8 +127,8 @@ def run_suite(
     kept = {(sc.name, solver) for sc in scenarios for solver in solvers
             if resume and reusable(out / sc.name / solver, sc, solver)}  # fmt: skip
 
-    def stale(folder: Path) -> list[Path]:  # run files this suite replaces; a solver not run leaves none
-        return [folder / sc.name / solver / name for sc in scenarios for solver in solver_names()
+    def stale(folder: Path) -> list[Path]:  # the run files this suite replaces: never a solver it does not run
+        return [folder / sc.name / solver / name for sc in scenarios for solver in solvers
                 if (sc.name, solver) not in kept for name in RUN_FILES]  # fmt: skip
 
     with claim(out, stale=stale):
@@ -151,8 +151,10 @@ def run_suite(
 
 def reusable(folder: Path, scenario, solver: str) -> bool:
     """A saved run that ``--resume`` keeps: converged, its files verified (rows, checksum),
-    of the same scenario content, with the same settings, made by the same code (the versions
-    of every package that shapes a result, and the commit when run from a checkout)."""
+    of the same scenario content, with the same settings, made by the same code: the content
+    hash of statetime's installed source (``code_hash``: a commit string stays ``HEAD+dirty``
+    across edits), the solver's own code (a plugin's distribution, version and module hash)
+    and the versions of every package that shapes a result."""
     try:
         run = Trajectory.read(folder)
     except RunDataError:
@@ -164,7 +166,8 @@ def reusable(folder: Path, scenario, solver: str) -> bool:
     settings = jsonable(instance.settings(instance.resolve(scenario, {})))
     now = provenance()
     return (saved.get("content_hash") == scenario.content_hash and run.info.get("settings") == settings
-            and run.info.get("versions") == now["versions"] and run.info.get("commit") == now["commit"])  # fmt: skip
+            and run.info.get("versions") == now["versions"] and run.info.get("code_hash") == now["code_hash"]
+            and run.info.get("solver_code") == jsonable(solver_code(solver)))  # fmt: skip
 
 
 def _run_tasks(tasks: list[SolveTask], jobs: int, executor: str = "processes") -> list[RunOutcome]:
@@ -214,7 +217,11 @@ def _lost(task: SolveTask) -> RunOutcome:
 
 def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome], out: Path,
                     wall: float | None, allow_incomplete: bool = False) -> int:  # fmt: skip
+    # a run fails if its worker said so or if its saved files say so (what the pages read): the exit
+    # code and the pages cannot disagree
     failed_runs = [r for r in results if not r.ok]
+    said = {(r.scenario, r.solver) for r in failed_runs}
+    failed_runs += [o for s in summaries for o in s.outcomes() if not o.ok and (o.scenario, o.solver) not in said]
     failed_gates = [
         (s.scenario.name, g.gate, g.value, g.limit)
         for s in summaries
@@ -247,7 +254,8 @@ def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome],
     timing = f" in {wall:.1f} s" if wall is not None else ""
     print(f"suite{timing}: {len(summaries)} scenarios, {len(failed_runs)} failed runs, "
           f"{len(failed_gates)} failed gates, {len(incomplete)} incomplete; report {out / 'index.html'}")  # fmt: skip
-    return 1 if failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
+    failed = any(verdict(bool(s.failed_runs), s.gates) == FAIL for s in summaries)
+    return 1 if failed or failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
 
 
 def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
