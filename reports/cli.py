@@ -214,9 +214,9 @@ def main(argv: list[str] | None = None) -> int:
 
             scenario = None
             if args.scenario is not None:
-                from statetime.scenario import load_scenario, with_settings
+                from statetime.scenario import load_scenario
 
-                scenario = with_settings(load_scenario(args.scenario), _settings(args.set), origin="--set")
+                scenario = load_scenario(args.scenario, _settings(args.set))
             return run_verification(args.out, quick=args.quick, scenario=scenario, orders=args.orders,
                                     levels=args.elements)  # fmt: skip
         if args.command == "bench":

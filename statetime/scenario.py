@@ -8,7 +8,9 @@ here; solvers receive typed objects, never dictionaries. Any problem raises
 from __future__ import annotations
 
 import importlib.resources
+import json
 import math
+import os
 import re
 import tomllib
 from pathlib import Path
@@ -60,6 +62,8 @@ TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynami
 # The largest characteristic magnitude (speed, rate, force, ...) that a scenario may imply: its
 # square and its products with the others stay far from overflow (1e308).
 MAX_MAGNITUDE = 1e100
+MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
+MAX_SAMPLE_ROWS = 10_000_000  # rows of a sample grid (the 30 s flight at 1e-5 s is 3e6)
 
 
 def bundled_scenarios() -> Path:
@@ -79,9 +83,11 @@ def scenario_path(path: str | Path) -> Path:
     return bundled if bundled.is_file() else path
 
 
-def load_scenario(path: str | Path) -> Scenario:
+def load_scenario(path: str | Path, settings: dict[str, object] | None = None, *,
+                  origin: str = "--set") -> Scenario:  # fmt: skip
     """Read and validate one scenario TOML file, or a bundled scenario by name (see
-    :func:`scenario_path`).
+    :func:`scenario_path`), with ``settings`` (key path -> value, as ``--set`` gives them)
+    applied to the file's own document before it is validated (:func:`overridden`).
 
     Raises
     ------
@@ -104,7 +110,13 @@ def load_scenario(path: str | Path) -> Scenario:
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
     except ValueError as exc:  # e.g. an integer literal of more than 4300 digits
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
-    return scenario_from_dict(perturbed_document(data, path.name), source=source, base_dir=path.parent)
+    data = perturbed_document(data, path.name)
+    if not settings:
+        return scenario_from_dict(data, source=source, base_dir=path.parent)
+    try:
+        return scenario_from_dict(overridden(data, settings, source, origin), source=source, base_dir=path.parent)
+    except ScenarioError as exc:
+        raise _from(exc, settings, origin) from None
 
 
 def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None = None) -> Scenario:
@@ -129,6 +141,9 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     gates = _gates(top.table("gates"))
     limits = _limits(top.table("limits"))
     top.finish()
+    if output.sample != "nodes" and duration / output.sample > MAX_SAMPLE_ROWS:
+        raise ScenarioError(source, "output.sample", f"{output.sample:g} s over {duration:g} s is "
+                            f"{duration / output.sample:.3g} sample rows; at most {MAX_SAMPLE_ROWS:.0e}")  # fmt: skip
     if statetime.pulse_offset and aero.linearization == "sliding":
         message = "the sliding linearisation expands about the state just after each pulse: use pulse_offset = 0"
         raise ScenarioError(source, "statetime.pulse_offset", message)
@@ -275,6 +290,9 @@ def _statetime(t: Table) -> StatetimeSettings:
     sequence = tuple(t.number_list("mesh_sequence", default=list(d.mesh_sequence)))
     if any(m != int(m) or m < 1 for m in sequence):
         t.fail("mesh_sequence", "must list whole numbers of elements per interval, each >= 1")
+    if len(sequence) > MAX_MESH_LEVELS:  # each level solves the whole flight (and nests the next)
+        t.fail("mesh_sequence", f"lists {len(sequence)} coarser meshes; at most {MAX_MESH_LEVELS} (each one solves the "
+                                "whole flight: two or three are the ones that pay)")  # fmt: skip
     sequence = tuple(int(m) for m in sequence)
     if any(b <= a for a, b in zip(sequence, sequence[1:], strict=False)):
         t.fail("mesh_sequence", "must be strictly increasing (coarsest first)")
@@ -411,29 +429,74 @@ def parse_assignment(text: str) -> tuple[str, object]:
     key = key.strip()
     if not sep or not key:
         raise ScenarioError("--set", text, "must be KEY=VALUE, e.g. statetime.order=3")
+    if "\n" in value or "\r" in value:
+        raise ScenarioError("--set", key, "must be one value on one line (a new line would start other keys)")
     try:
-        return key, tomllib.loads(f"value = {value.strip()}")["value"]
+        parsed = tomllib.loads(f"value = {value.strip()}")
     except tomllib.TOMLDecodeError:
         return key, value.strip()
+    if set(parsed) != {"value"}:
+        raise ScenarioError("--set", key, f"must be one TOML value, got {value.strip()!r}")
+    return key, parsed["value"]
 
 
-def with_settings(scenario: Scenario, settings: dict[str, object], *, origin: str = "an override") -> Scenario:
-    """``scenario`` with settings replaced (key paths ``"section.key"`` or top-level keys),
-    validated as a file would be: a bad value is a ScenarioError naming the key and saying
-    where the value came from (``origin``)."""
-    if not settings:
-        return scenario
-    document = scenario.to_document()
+# Keys that say the same thing another way: an override of one replaces the others (the initial
+# attitude as a tilt or a matrix; the pulses as a train, a list or a table, whose impulses are its
+# columns; the tabulated law's coefficients are its rows).
+TRAIN = ("pulses.start", "pulses.rate", "pulses.count")
+ALTERNATIVES: dict[str, tuple[str, ...]] = {
+    "initial.tilt_deg": ("initial.dcm",),
+    "initial.dcm": ("initial.tilt_deg",),
+    **{key: ("pulses.times", "pulses.table") for key in TRAIN},
+    "pulses.times": (*TRAIN, "pulses.table"),
+    "pulses.table": (*TRAIN, "pulses.times", "pulses.linear_impulse", "pulses.angular_impulse"),
+    "aero.table": ("aero.lift", "aero.drag", "aero.moment"),
+}
+PATH_KEYS = ("pulses.table", "aero.table")  # values that name a file
+
+
+def overridden(document: dict, settings: dict[str, object], source: str, origin: str = "--set") -> dict:
+    """A copy of ``document`` with ``settings`` (key path -> value) set, each replacing the keys that
+    say the same thing another way (ALTERNATIVES; ``aero.model`` other than 'table' drops the
+    table, 'table' the coefficients). A file named by an override is relative to the current
+    folder, like every path on the command line; one named in a file, to the file's folder."""
+    document = json.loads(json.dumps(document))
     for path, value in settings.items():
         *sections, key = path.split(".")
         table = document
         for section in sections:
             table = table.setdefault(section, {})
             if not isinstance(table, dict):
-                raise ScenarioError(scenario.source, path, f"{section} is not a table ({origin})")
+                raise ScenarioError(source, path, f"{section} is not a table ({origin})")
+        dropped = list(ALTERNATIVES.get(path, ()))
+        if path == "aero.model":
+            dropped = ["aero.lift", "aero.drag", "aero.moment"] if value == "table" else ["aero.table"]
+        for other in dropped:
+            if other not in settings:
+                _, _, name = other.rpartition(".")
+                document.get(other.split(".")[0], {}).pop(name, None)
+        if path in PATH_KEYS and isinstance(value, str):
+            value = os.path.abspath(value)
         table[key] = value
+    return document
+
+
+def _from(exc: ScenarioError, settings: dict, origin: str) -> ScenarioError:
+    """``exc`` saying where its value came from, when an override set it."""
+    if any(exc.key == k or exc.key.startswith(f"{k}[") for k in settings):
+        return ScenarioError(exc.source, exc.key, f"{exc.detail} ({origin})")
+    return exc
+
+
+def with_settings(scenario: Scenario, settings: dict[str, object], *, origin: str = "an override") -> Scenario:
+    """``scenario`` with settings replaced (key paths ``"section.key"`` or top-level keys; see
+    :func:`overridden`), validated as a file would be: a bad value is a ScenarioError naming the
+    key and saying where the value came from (``origin``)."""
+    if not settings:
+        return scenario
     try:
-        return scenario_from_dict(document, source=scenario.source)
+        return scenario_from_dict(overridden(scenario.to_document(), settings, scenario.source, origin),
+                                  source=scenario.source)  # fmt: skip
     except ScenarioError as exc:
         raise ScenarioError(exc.source, exc.key, f"{exc.detail} ({origin})") from None
 

@@ -175,7 +175,7 @@ class StatetimeSettings:
         (),
         "-",
         "coarser elements_per_interval solved first (coarsest first, the "
-        "continuation on it), each the next mesh's initial guess; strategy 'newton'",
+        "continuation on it), each the next mesh's initial guess; strategy 'newton'; at most 8",
     )
 
 

@@ -343,7 +343,7 @@ def preflight(path, solver: str, settings: dict | None = None):
     ``check``: the file and its ``--set`` overrides validated, the solver loaded (a plugin's
     contract), and its run resolved (options, memory and step budgets, backend capabilities).
     Returns the scenario; raises ScenarioError / UsageError naming the file and key."""
-    scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
+    scenario = load_scenario(path, settings)
     get_solver(solver).resolve(scenario, {})
     return scenario
 

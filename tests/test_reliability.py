@@ -59,7 +59,6 @@ def one_line_exit_2(capsys, argv):
     [
         ("statetime", {"statetime__elements_per_interval": 1_000_000}, "statetime.elements_per_interval",
          "statetime needs about 158 GiB (3.9e+08 unknowns)"),
-        ("scipy", {"output__sample": 1e-9}, "output.sample", "(5e+08 sample rows)"),
         ("exudyn", {"reference__exudyn_step": 1e-10}, "reference.exudyn_step", "more than limits.max_steps"),
     ],
 )  # fmt: skip

@@ -35,7 +35,7 @@ import pandas as pd
 from statetime.errors import UsageError
 from statetime.outputs import prepare_folder
 from statetime.reports.compare.metrics import error_statistics
-from statetime.scenario import load_scenario, with_settings
+from statetime.scenario import load_scenario
 from statetime.solvers import get_solver, solver_class, solver_names
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
@@ -60,7 +60,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
               out=None, quick: bool = False, count: int = 500, seed: int = 1,
               jobs: int | None = None, ranks=(1, 2, 4, 8), settings: dict | None = None,
               executor: str = "processes", families: list[str] | None = None) -> int:  # fmt: skip
-    scenario = with_settings(load_scenario(path), settings or {}, origin="--set")
+    scenario = load_scenario(path, settings)
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     if study != "table" or out:  # a bad --out is bad input before any solving

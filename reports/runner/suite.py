@@ -36,15 +36,16 @@ from statetime.reports.compare.records import (
 )
 from statetime.reports.compare.scenario_report import build_scenario_report
 from statetime.runinfo import provenance
-from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path, with_settings
+from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
 from statetime.solvers import get_solver, run_solver, solver_code, solver_names
 from statetime.trajectory import Trajectory, jsonable
 
 DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
 
 
-def discover(paths) -> list:
-    """Load every scenario file under ``paths`` (files or folders, sorted); names must be unique."""
+def discover(paths, settings: dict | None = None) -> list:
+    """Load every scenario file under ``paths`` (files or folders, sorted), with ``settings`` (``--set``)
+    applied to each file's document; names must be unique."""
     files = []
     for path in paths or DEFAULT_PATHS:
         path = scenario_path(path)
@@ -56,7 +57,7 @@ def discover(paths) -> list:
             raise ScenarioError(str(path), "", "no such scenario file or folder")
     scenarios, seen = [], {}
     for file in files:
-        sc = load_scenario(file)
+        sc = load_scenario(file, settings)
         if sc.name in seen:
             raise ScenarioError(str(file), "name", f"{sc.name!r} is also the name of {seen[sc.name]}")
         seen[sc.name] = file
@@ -106,7 +107,7 @@ def run_suite(
 ) -> int:
     """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2. ``settings``:
     key paths and values applied to every scenario (``--set``), validated like the files."""
-    scenarios = [with_settings(s, settings or {}, origin="--set") for s in discover(paths)]
+    scenarios = discover(paths, settings)
     if tag:
         scenarios = [s for s in scenarios if tag in s.tags]
     if not scenarios:
