@@ -178,6 +178,47 @@ def _say(message: str) -> None:
         print(message, file=sys.stderr, flush=True)
 
 
+def _end_the_job_on_a_signal(comm) -> None:
+    """Under an MPI launcher: a rank that gets SIGTERM or SIGINT ends the whole job at once.
+
+    The main thread may be blocked inside an MPI call, where no Python signal handler runs, and
+    the other ranks wait for this one in a collective: a rank that merely unwound would leave the
+    job hanging. So the signal is also written to a wakeup pipe (``signal.set_wakeup_fd``, from C,
+    whatever the main thread is doing), a watcher thread reads it, releases the folders this rank
+    owns (its lock and temporary files) and ends the process; the launcher then ends the other
+    ranks, and rank 0's janitor (statetime.outputs) cleans up after one that was killed."""
+    import os
+    import threading
+    import time
+
+    from statetime.outputs import abandon
+
+    read, write = os.pipe()
+    os.set_blocking(write, False)
+    signal.set_wakeup_fd(write, warn_on_full_buffer=False)
+    # the main thread must not unwind on its own: on its way out it would wait in MPI_Finalize for
+    # ranks that wait for it; the watcher ends the process (a Python handler is still needed, for the
+    # C handler to write the wakeup byte)
+    for number in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(number, lambda *_: None)
+    rank = comm.Get_rank()
+
+    def watch() -> None:
+        number = os.read(read, 1)[0]
+        if rank != 0:  # when the launcher signalled every rank, rank 0 speaks and the launcher ends the rest
+            time.sleep(0.2)
+        abandon()
+        try:
+            name = signal.Signals(number).name
+        except ValueError:
+            name = f"signal {number}"
+        print(f"statetime: rank {rank} of {comm.Get_size()} stopped ({name}): the MPI job ends; no partial result "
+              "was kept", file=sys.stderr, flush=True)  # fmt: skip
+        os._exit(128 + number)
+
+    threading.Thread(target=watch, daemon=True, name="statetime-mpi-signals").start()
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     with contextlib.suppress(ValueError):  # only the main thread may set a handler (tests call main in threads)
@@ -188,6 +229,9 @@ def main(argv: list[str] | None = None) -> int:
 
         resolve_threads(None)  # a bad STATETIME_THREADS is bad input before any work
         spread = getattr(args, "executor", "processes") == "mpi"
+        if world() is not None:
+            with contextlib.suppress(ValueError):  # the main thread only
+                _end_the_job_on_a_signal(world())
         if world() is not None and args.command != "run" and not spread:
             raise UsageError(
                 f"statetime {args.command} is not distributed: run it without mpiexec (suite and the "

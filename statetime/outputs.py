@@ -20,6 +20,7 @@ import fcntl
 import hashlib
 import json
 import os
+import signal
 import socket
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -179,14 +180,114 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
     directory = prepare_folder(Path(directory))
     _refuse_inside_a_claimed_folder(directory)
     lock, fd = _take_lock(directory)
+    janitor = _start_janitor(directory, lock)
+    CLAIMS[directory] = (lock, fd)
     try:
         for path in stale(directory) if stale else [directory / name for name in RUN_FILES]:
             path.unlink(missing_ok=True)
-        for partial in directory.glob(f".*{PARTIAL}"):
-            partial.unlink(missing_ok=True)
+        remove_partials(directory)
         yield directory
     finally:
+        CLAIMS.pop(directory, None)
+        remove_partials(directory)  # a worker killed while writing leaves its temporary file behind
         _release(lock, fd)
+        _stop_janitor(janitor)
+
+
+CLAIMS: dict[Path, tuple[Path, int]] = {}  # the folders this process owns now: lock path and descriptor
+
+
+def remove_partials(directory: Path) -> None:
+    """Remove the temporary files of atomic writes (``.NAME.partial``) under ``directory``."""
+    with contextlib.suppress(OSError):
+        for partial in Path(directory).rglob(f".*{PARTIAL}"):
+            with contextlib.suppress(OSError):
+                partial.unlink()
+
+
+def abandon() -> None:
+    """Release every folder this process owns, at once (the process is about to end without
+    unwinding: an MPI job aborting on a lost rank): their temporary files and locks go."""
+    for directory, (lock, fd) in list(CLAIMS.items()):
+        remove_partials(directory)
+        with contextlib.suppress(OSError):
+            _release(lock, fd)
+        CLAIMS.pop(directory, None)
+
+
+# The janitor: a process of its own session (a launcher that kills the job's processes does not
+# reach it) that holds the read end of a pipe whose write end only the owner holds. When the owner
+# releases its folder it writes a byte and the janitor exits; when the owner dies in any way
+# (SIGKILL included) the pipe reads end-of-file and the janitor removes what the owner left: its
+# temporary files and its lock, if the lock still names the dead owner and no one holds it.
+_JANITOR_FDS: set[int] = set()
+
+
+def _close_janitor_pipes_in_child() -> None:
+    for fd in list(_JANITOR_FDS):  # a forked worker must not keep the owner's end of the pipe open
+        with contextlib.suppress(OSError):
+            os.close(fd)
+    _JANITOR_FDS.clear()
+
+
+os.register_at_fork(after_in_child=_close_janitor_pipes_in_child)
+
+
+def _start_janitor(directory: Path, lock: Path) -> int | None:
+    """Fork the janitor of ``directory``; returns the owner's end of its pipe (None if it cannot)."""
+    owner = os.getpid()
+    try:
+        read, write = os.pipe()
+    except OSError:
+        return None
+    _JANITOR_FDS.add(write)
+    try:
+        pid = os.fork()
+    except OSError:
+        _JANITOR_FDS.discard(write)
+        os.close(read)
+        os.close(write)
+        return None
+    if pid == 0:  # the child: its own session, then a grandchild that nobody waits for
+        try:
+            # nothing of the owner's but the pipe: an inherited lock descriptor would hold its flock
+            os.closerange(3, read)
+            os.closerange(read + 1, os.sysconf("SC_OPEN_MAX") if hasattr(os, "sysconf") else 4096)
+            os.setsid()
+            if os.fork() == 0:
+                _janitor(read, directory, lock, owner)
+        finally:
+            os._exit(0)
+    os.close(read)
+    os.waitpid(pid, 0)
+    return write
+
+
+def _janitor(read: int, directory: Path, lock: Path, owner: int) -> None:
+    """Wait for the owner; if it died without releasing, clean up after it. Never returns."""
+    with contextlib.suppress(BaseException):
+        for fd in range(3):  # no terminal of the owner's: nothing to print, nothing to block on
+            with contextlib.suppress(OSError):
+                os.dup2(os.open(os.devnull, os.O_RDWR), fd)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
+        if os.read(read, 1) == b"":  # end of file: the owner is gone without releasing
+            fd = os.open(lock, os.O_RDWR)
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # raises if someone holds it: theirs now
+            if _lock_owner(fd).get("pid") == owner:
+                remove_partials(directory)
+                lock.unlink()
+            os.close(fd)
+    os._exit(0)
+
+
+def _stop_janitor(write: int | None) -> None:
+    if write is None:
+        return
+    with contextlib.suppress(OSError):
+        os.write(write, b"x")
+        os.close(write)
+    _JANITOR_FDS.discard(write)
 
 
 def write_atomic(path: Path, write: Callable[[Path], None]) -> None:

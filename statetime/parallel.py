@@ -134,24 +134,30 @@ def worker_count(jobs: int, tasks: int) -> int:
     return max(1, min(jobs, tasks, os.cpu_count() or 1))
 
 
-def task_pool(jobs: int, executor: str = "processes"):
-    """A pool of workers for independent runs (a suite's, the robustness study's): ``jobs`` local
-    processes, or (``executor = "mpi"``) the other ranks of an MPI launch through mpi4py.futures
-    (``mpiexec -n N python -m mpi4py.futures -m statetime.reports.cli suite ... --executor mpi``:
-    rank 0 runs the command, ranks 1 .. N - 1 solve). Returns (pool, workers)."""
+def require_executor(executor: str) -> None:
+    """Refuse, before any work, an executor that cannot run here: UsageError saying how to launch it."""
     if executor == "processes":
-        from concurrent.futures import ProcessPoolExecutor
-
-        return ProcessPoolExecutor(max_workers=jobs, initializer=die_with_parent), jobs
+        return
     if executor != "mpi":
         raise UsageError(f"--executor: must be 'processes' or 'mpi', got {executor!r}")
     try:
         from mpi4py import MPI
-        from mpi4py.futures import MPIPoolExecutor
     except ImportError:
         raise UsageError("--executor mpi: needs mpi4py (pip install 'statetime[mpi]')") from None
-    workers = MPI.COMM_WORLD.Get_size() - 1
-    if workers < 1:
+    if MPI.COMM_WORLD.Get_size() < 2:
         raise UsageError("--executor mpi: launch with mpiexec -n N (N >= 2) python -m mpi4py.futures -m "
                          "statetime.reports.cli ...; rank 0 runs the command, the others solve")  # fmt: skip
-    return MPIPoolExecutor(env={SERIAL_WORKER: "1"}), workers
+
+
+def task_pool(jobs: int, executor: str = "mpi"):
+    """The pool of workers for independent runs (a suite's, the robustness study's) over the other
+    ranks of an MPI launch through mpi4py.futures (``mpiexec -n N python -m mpi4py.futures -m
+    statetime.reports.cli suite ... --executor mpi``: rank 0 runs the command, ranks 1 .. N - 1
+    solve); local processes are :func:`statetime.workers.imap_unordered`'s. Returns (pool, workers)."""
+    if executor != "mpi":
+        raise UsageError(f"task_pool is the MPI executor's; local processes: statetime.workers (got {executor!r})")
+    require_executor(executor)
+    from mpi4py import MPI
+    from mpi4py.futures import MPIPoolExecutor
+
+    return MPIPoolExecutor(env={SERIAL_WORKER: "1"}), MPI.COMM_WORLD.Get_size() - 1

@@ -120,8 +120,16 @@ class Trajectory:
 
     def write(self, directory: str | Path, scenario=None) -> Path:
         """Write run.json and, for a converged solve, trajectory.csv into ``directory``
-        (atomically: see the module docstring)."""
+        (atomically: see the module docstring). An OSError names the file it was writing."""
         directory = prepare_folder(Path(directory))
+        try:
+            return self._write(directory, scenario)
+        except OSError as exc:
+            if exc.filename is None:  # a write that fails (a full disk) names no file of its own
+                raise OSError(exc.errno, exc.strerror or str(exc), str(directory / "trajectory.csv")) from None
+            raise
+
+    def _write(self, directory: Path, scenario) -> Path:
         record = {"solver": self.solver, "status": self.status, "message": self.message}
         if scenario is not None:
             record["scenario"] = {"name": scenario.name, "content_hash": scenario.content_hash,

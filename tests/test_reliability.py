@@ -200,9 +200,11 @@ def test_a_crash_after_a_good_run_leaves_no_old_result(tmp_path, monkeypatch):
         raise RuntimeError("a bug")
 
     monkeypatch.setattr(ScipySolver, "_solve", crash)
-    with pytest.raises(RuntimeError):
-        main(["run", str(SCENARIOS / "type200-reduced-spin.toml"), "--solver", "scipy", "--out", str(out)])
-    assert not (out / "run.json").exists() and not (out / "trajectory.csv").exists() and not (out / LOCK).exists()
+    # a crash is a failed run (one line, a failed run.json), and the old result is gone
+    assert main(["run", str(SCENARIOS / "type200-reduced-spin.toml"), "--solver", "scipy", "--out", str(out)]) == 1
+    record = json.loads((out / "run.json").read_text())
+    assert record["status"] == "failed" and record["message"] == "scipy crashed: RuntimeError: a bug"
+    assert not (out / "trajectory.csv").exists() and not (out / LOCK).exists()
 
 
 def test_a_second_writer_is_refused_and_a_dead_ones_lock_is_taken_over(tmp_path, capsys):

@@ -15,6 +15,7 @@ case can be rerun alone, and the study is the same on any number of processes.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import time
@@ -25,11 +26,12 @@ import pandas as pd
 from statetime.analytic import transverse_rate
 from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
 from statetime.frames import dcm_from_tilt
-from statetime.parallel import task_pool, worker_count
+from statetime.parallel import require_executor, task_pool, worker_count
 from statetime.reports.compare.metrics import error_statistics
 from statetime.scenario import scenario_from_dict
 from statetime.solvers import get_solver
 from statetime.trajectory import Trajectory
+from statetime.workers import WorkerLost, imap_unordered
 
 # The documented ranges of the study (uniform draws). Impulses per pulse: thrust G1 as a
 # multiple of the hover impulse m g / rate; side G2, G3 as a fraction of G1; pitching H2, H3
@@ -152,10 +154,17 @@ def robustness(base, *, count: int = 500, seed: int = 1, jobs: int | None = None
     """Solve ``count`` random cases around ``base`` (``ranges``: overrides of RANGES); one row
     per case, in case order. ``executor``: local processes (``jobs``) or the ranks of an MPI
     launch (statetime.parallel.task_pool)."""
+    require_executor(executor)
     jobs = jobs or os.cpu_count() or 1
     tasks = [(base.to_document(), base.source, seed, i, ranges) for i in range(count)]
     if jobs == 1 and executor == "processes":
         rows = [_solve_case(task) for task in tasks]
+    elif executor == "processes":
+        rows = [None] * len(tasks)
+        with contextlib.closing(imap_unordered(_solve_case, tasks, worker_count(jobs, len(tasks)))) as finished:
+            for index, row in finished:  # a case whose worker died is a failed case, not a broken study
+                rows[index] = {"case": index, "status": "failed", "message": row.reason} if isinstance(
+                    row, WorkerLost) else row  # fmt: skip
     else:
         pool, _ = task_pool(worker_count(jobs, len(tasks)), executor)
         with pool:

@@ -22,8 +22,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from statetime.errors import RunDataError, ScenarioError, UsageError
-from statetime.outputs import RUN_FILES, claim
-from statetime.parallel import task_pool, worker_count
+from statetime.outputs import PARTIAL, RUN_FILES, claim
+from statetime.parallel import require_executor, task_pool, worker_count
 from statetime.reports.compare.index_report import build_index
 from statetime.reports.compare.metrics import FAIL, INCOMPLETE, gate_counts, verdict
 from statetime.reports.compare.records import (
@@ -39,6 +39,7 @@ from statetime.runinfo import provenance
 from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
 from statetime.solvers import get_solver, run_solver, solver_code, solver_names
 from statetime.trajectory import Trajectory, jsonable
+from statetime.workers import WorkerLost, imap_unordered
 
 DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
 
@@ -107,6 +108,7 @@ def run_suite(
 ) -> int:
     """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2. ``settings``:
     key paths and values applied to every scenario (``--set``), validated like the files."""
+    require_executor(executor)
     scenarios = discover(paths, settings)
     if tag:
         scenarios = [s for s in scenarios if tag in s.tags]
@@ -172,18 +174,33 @@ def reusable(folder: Path, scenario, solver: str) -> bool:
 
 
 def _run_tasks(tasks: list[SolveTask], jobs: int, executor: str = "processes") -> list[RunOutcome]:
-    results = []
     bar = tqdm(total=len(tasks), desc="suite", unit="run", file=sys.stderr, dynamic_ncols=True)
+    try:
+        return _run_with(bar, tasks, jobs, executor)
+    finally:  # the bar's line ends before any message, an error's included
+        bar.close()
+
+
+def _run_with(bar, tasks: list[SolveTask], jobs: int, executor: str) -> list[RunOutcome]:
+    results = []
     if jobs <= 1 and executor == "processes":
         for task in tasks:
             bar.set_postfix_str(task.label)
             results.append(_solve_task(task))
             bar.update()
-    else:  # processes share the cores: one assembly thread each unless the user says otherwise
+    elif executor == "processes":  # processes share the cores: one assembly thread each unless the user says otherwise
         os.environ.setdefault("STATETIME_THREADS", "1")
+        with contextlib.closing(imap_unordered(_solve_task, tasks, worker_count(jobs, len(tasks)))) as finished:
+            for index, result in finished:
+                if isinstance(result, WorkerLost):
+                    result = _lost(tasks[index], result.reason)
+                bar.set_postfix_str(f"done {result.scenario} / {result.solver} ({result.status}, "
+                                    f"{result.seconds:.1f} s)")  # fmt: skip
+                results.append(result)
+                bar.update()
+    else:
         pool, workers = task_pool(worker_count(jobs, len(tasks)), executor)
-        if executor == "mpi":
-            print(f"suite: {workers} workers over MPI", file=sys.stderr, flush=True)
+        print(f"suite: {workers} workers over MPI", file=sys.stderr, flush=True)
         futures = {}
         try:
             with pool:
@@ -192,7 +209,8 @@ def _run_tasks(tasks: list[SolveTask], jobs: int, executor: str = "processes") -
                     try:
                         result = future.result()
                     except BrokenExecutor:  # a worker was killed (kill -9, the OOM killer): its runs failed
-                        result = _lost(futures[future])
+                        result = _lost(futures[future], "its worker process died (killed, or out of memory) before "
+                                                        "the run ended")  # fmt: skip
                     bar.set_postfix_str(f"done {result.scenario} / {result.solver} ({result.status}, "
                                         f"{result.seconds:.1f} s)")  # fmt: skip
                     results.append(result)
@@ -202,16 +220,19 @@ def _run_tasks(tasks: list[SolveTask], jobs: int, executor: str = "processes") -
             for child in multiprocessing.active_children():
                 child.terminate()
             raise
-    bar.close()
     return results
 
 
-def _lost(task: SolveTask) -> RunOutcome:
-    """The outcome of a run whose worker process died: a failed run.json, one line."""
-    message = "its worker process died (killed, or out of memory) before the run ended"
-    print(f"statetime: {task.label}: {message}", file=sys.stderr)
+def _lost(task: SolveTask, message: str) -> RunOutcome:
+    """The outcome of a run whose worker process died: its temporary files removed, a failed
+    run.json, one line."""
+    tqdm.write(f"statetime: {task.label}: {message}", file=sys.stderr)
+    folder = Path(task.directory) / task.solver
+    with contextlib.suppress(OSError):
+        for partial in folder.glob(f".*{PARTIAL}"):
+            partial.unlink(missing_ok=True)
     with contextlib.suppress(OSError, RunDataError):
-        Trajectory.failed(task.solver, message).write(Path(task.directory) / task.solver)
+        Trajectory.failed(task.solver, message).write(folder)
     name = task.content.get("name", "?")
     return RunOutcome(name, task.solver, "failed", 0.0, message)
 

@@ -1,0 +1,172 @@
+"""Processes that are stopped or lost: an MPI job ends within seconds of losing a rank, a suite's
+lost worker costs only its own run, a stopped suite ends within two seconds, and none of them
+leaves a lock or a temporary file (the signal watcher of an MPI rank, the janitor of an owned
+folder: statetime.outputs, reports.cli)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from conftest import SCENARIOS
+
+from statetime.outputs import LOCK
+from statetime.trajectory import Trajectory
+
+BIN = Path(sys.executable).parent
+MPIEXEC, STATETIME = BIN / "mpiexec", BIN / "statetime"
+LONG = SCENARIOS / "scale" / "type200-15s.toml"  # 7-15 s of solving: time to lose a rank in
+
+
+def debris(folder: Path) -> list[Path]:
+    return [p for p in folder.rglob(".*") if p.name == LOCK or p.name.endswith(".partial")]
+
+
+def wait_for(predicate, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            raise AssertionError("timed out")
+        time.sleep(0.05)
+
+
+def launch(ranks: int, out: Path, *args) -> subprocess.Popen:
+    tag = str(time.monotonic_ns())
+    cmd = [str(MPIEXEC), "-n", str(ranks), *args, "--out", str(out)]
+    process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               env={**os.environ, "STATETIME_TEST_LAUNCH": tag})  # fmt: skip
+    process.tag = tag
+    return process
+
+
+needs_mpi = pytest.mark.skipif(not MPIEXEC.exists(), reason="the MPI extra is not installed")
+
+
+@needs_mpi
+@pytest.mark.parametrize(
+    ("ranks", "target", "sig"),
+    [(2, 1, signal.SIGTERM), (2, "launcher", signal.SIGTERM), (3, 2, signal.SIGKILL), (3, 0, signal.SIGTERM)],
+)
+def test_an_mpi_run_ends_within_seconds_of_losing_a_rank(tmp_path, ranks, target, sig):
+    out = tmp_path / "run"
+    process = launch(ranks, out, str(STATETIME), "run", str(LONG))
+    pids = _ranks(process.tag, ranks)
+    wait_for(lambda: (out / LOCK).exists())  # rank 0 owns the folder: the solve is under way
+    time.sleep(1.0)
+    victim = process.pid if target == "launcher" else pids[target]
+    started = time.monotonic()
+    os.kill(victim, sig)
+    _, err = process.communicate(timeout=30)
+    assert time.monotonic() - started < 5.0 and process.returncode != 0
+    wait_for(lambda: not debris(tmp_path), 2)  # a killed rank 0's janitor cleans up in milliseconds
+    assert not (out / "run.json").exists()
+    ours = [line for line in err.splitlines() if line.startswith("statetime: rank")]
+    if sig == signal.SIGTERM:  # a signal a rank can see: one line from the job, ours
+        assert len(ours) == 1 and "the MPI job ends" in ours[0], err
+    assert "Traceback" not in err
+
+
+def _ranks(tag: str, ranks: int) -> dict[int, int]:
+    found: dict[int, int] = {}
+
+    def scan():
+        for environ in Path("/proc").glob("[0-9]*/environ"):
+            try:
+                text = environ.read_bytes().decode(errors="replace")
+            except OSError:
+                continue
+            env = dict(v.split("=", 1) for v in text.split("\0") if "=" in v)
+            if env.get("STATETIME_TEST_LAUNCH") == tag and "PMI_RANK" in env:
+                found[int(env["PMI_RANK"])] = int(environ.parent.name)
+        return len(found) >= ranks
+
+    wait_for(scan, 60)
+    return found
+
+
+@needs_mpi
+def test_an_mpi_suite_that_loses_a_worker_leaves_no_debris(tmp_path):
+    out = tmp_path / "suite"
+    paths = [str(SCENARIOS / "type200-3s.toml"), str(SCENARIOS / "type200-3s-dg.toml")]
+    process = launch(3, out, sys.executable, "-m", "mpi4py.futures", "-m", "statetime.reports.cli", "suite", *paths,
+                     "--solvers", "statetime", "scipy", "exudyn", "--executor", "mpi")  # fmt: skip
+    pids = _ranks(process.tag, 3)
+    wait_for(lambda: (out / LOCK).exists())
+    time.sleep(2.0)
+    started = time.monotonic()
+    os.kill(pids[1], signal.SIGKILL)
+    process.communicate(timeout=30)
+    assert time.monotonic() - started < 5.0 and process.returncode != 0
+    wait_for(lambda: not debris(tmp_path), 2)
+
+
+def test_an_mpi_executor_without_a_launch_is_refused_in_one_line(tmp_path):
+    proc = subprocess.run([str(STATETIME), "suite", str(SCENARIOS / "ballistic-pulses.toml"), "--executor", "mpi",
+                           "--out", str(tmp_path / "s")], capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 2 and proc.stderr.strip().count("\n") == 0
+    assert "--executor mpi: launch with mpiexec" in proc.stderr and not (tmp_path / "s").exists()
+
+
+def _children(pid: int) -> list[int]:
+    found = []
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        try:
+            found += [int(c) for c in (task / "children").read_text().split()]
+        except OSError:
+            pass
+    return found
+
+
+def _suite(tmp_path, jobs=2):
+    paths = [str(SCENARIOS / f"{n}.toml") for n in ("type200-3s", "type200-3s-dg", "type200-reduced-spin")]
+    cmd = [str(STATETIME), "suite", *paths, "--solvers", "scipy", "exudyn", "--jobs", str(jobs), "--allow-incomplete",
+           "--out", str(tmp_path / "s")]  # fmt: skip
+    parent = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for(lambda: len(_children(parent.pid)) >= jobs, 60)
+    return cmd, parent
+
+
+def test_a_stopped_suite_ends_within_two_seconds_and_resume_finishes_it(tmp_path):
+    cmd, parent = _suite(tmp_path)
+    wait_for(lambda: (tmp_path / "s" / LOCK).exists())
+    time.sleep(2.0)
+    started = time.monotonic()
+    parent.send_signal(signal.SIGTERM)
+    _, err = parent.communicate(timeout=30)
+    assert time.monotonic() - started < 2.0 + 0.5, err  # STOP_GRACE, and the interpreter's exit
+    assert parent.returncode == 143 and "Traceback" not in err
+    assert not debris(tmp_path)  # the suite released its folder itself
+    for record in (tmp_path / "s").glob("*/*/run.json"):
+        assert Trajectory.read(record.parent).ok  # what is there is complete
+    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
+    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+
+
+def test_a_killed_worker_costs_only_its_own_run(tmp_path):
+    cmd, parent = _suite(tmp_path)
+    time.sleep(1.5)
+    victim = _children(parent.pid)[0]
+    os.kill(victim, signal.SIGKILL)
+    out, err = parent.communicate(timeout=300)
+    assert parent.returncode == 1 and "Traceback" not in err, err
+    lost = [line for line in err.splitlines() if "its worker process died" in line]
+    assert len(lost) == 1 and "killed by signal 9" in lost[0]  # one run lost, not every queued one
+    assert out.count("FAILED RUN") == 1 and not debris(tmp_path)
+    runs = [Trajectory.read(r.parent) for r in (tmp_path / "s").glob("*/*/run.json")]
+    assert len(runs) == 6 and sum(r.ok for r in runs) == 5
+
+
+def test_a_killed_run_leaves_no_lock_and_no_temporary_file(tmp_path):
+    out = tmp_path / "run"
+    process = subprocess.Popen([str(STATETIME), "run", str(LONG), "--solver", "scipy", "--out", str(out)],
+                               stderr=subprocess.DEVNULL)  # fmt: skip
+    wait_for(lambda: (out / LOCK).exists())
+    time.sleep(1.0)
+    process.send_signal(signal.SIGKILL)
+    process.wait()
+    wait_for(lambda: not debris(tmp_path), 5)  # its janitor removed them
