@@ -204,7 +204,9 @@ def _end_the_job_on_a_signal(comm) -> None:
     rank = comm.Get_rank()
 
     def watch() -> None:
-        number = os.read(read, 1)[0]
+        number = 0
+        while number not in (signal.SIGTERM, signal.SIGINT):  # every handled signal writes its byte (SIGALRM too)
+            number = os.read(read, 1)[0]
         if rank != 0:  # when the launcher signalled every rank, rank 0 speaks and the launcher ends the rest
             time.sleep(0.2)
         abandon()

@@ -8,16 +8,68 @@ into a failed run that says which limit was spent and where. A solver that canno
 from a callback (Exudyn's pre-step function) asks :meth:`Budget.spent` instead and stops.
 With a ``progress`` stream, a line that says where the run is goes to it every
 PROGRESS_PERIOD seconds.
+
+Two things make the budget hold whatever a solver does:
+
+- compilation never counts: the seconds numba spends compiling or loading kernels (its
+  ``numba:compile`` events, wherever a first solve triggers them) are taken out of the
+  budget's clock and of the run's ``wall_time_s`` (they go to ``compile_s``);
+- :func:`watchdog` stops a solver that never comes back to its own budget check (a plugin
+  that loops, an integrator step that never ends on a NaN) from outside its loop: a timer
+  raises BudgetError in the solving thread shortly after the wall time is spent.
 """
 
 from __future__ import annotations
 
+import contextlib
+import signal
+import threading
 import time
 from typing import TextIO
+
+from numba.core import event
 
 from statetime.errors import BudgetError
 
 PROGRESS_PERIOD = 10.0  # s between progress lines of one run
+WATCHDOG_GRACE = 1.0  # s past the wall time before the watchdog stops a solver from outside
+
+
+class _CompileClock(event.Listener):
+    """Seconds spent inside numba's compile events (the union over threads: nested and concurrent
+    compilations count once)."""
+
+    def __init__(self) -> None:
+        self.lock = threading.Lock()
+        self.depth = 0
+        self.total = 0.0
+        self.since = 0.0
+
+    def on_start(self, _event) -> None:
+        with self.lock:
+            if self.depth == 0:
+                self.since = time.perf_counter()
+            self.depth += 1
+
+    def on_end(self, _event) -> None:
+        with self.lock:
+            self.depth -= 1
+            if self.depth == 0:
+                self.total += time.perf_counter() - self.since
+
+    def seconds(self) -> float:
+        with self.lock:
+            running = time.perf_counter() - self.since if self.depth else 0.0
+            return self.total + running
+
+
+COMPILING = _CompileClock()
+event.register("numba:compile", COMPILING)
+
+
+def compile_seconds() -> float:
+    """Seconds this process has spent compiling (or loading) numba kernels so far."""
+    return COMPILING.seconds()
 
 
 class Budget:
@@ -43,11 +95,17 @@ class Budget:
         self.progress = progress
         self.steps = 0
         self.started = time.perf_counter()
+        self._compiled_before = compile_seconds()
         self._reported = self.started
 
     def restart(self) -> None:
         """Start the wall-time budget (and the progress lines) now."""
         self.started = self._reported = time.perf_counter()
+        self._compiled_before = compile_seconds()
+
+    def elapsed(self) -> float:
+        """Seconds of the run so far, less the time spent compiling kernels."""
+        return time.perf_counter() - self.started - (compile_seconds() - self._compiled_before)
 
     def spent(self, t: float | None = None, where: str = "") -> str | None:
         """The message of a spent budget, or None (and a progress line when one is due).
@@ -57,7 +115,7 @@ class Budget:
             return (f"{self.solver} spent its step budget (limits.max_steps = {self.max_steps}; "
                     f"{self._place(t, where)}); raise [limits] max_steps, or coarsen the steps/mesh, or shorten "
                     "the flight")  # fmt: skip
-        if now - self.started > self.wall_time:
+        if now - self.started > self.wall_time and self.elapsed() > self.wall_time:
             return (f"{self.solver} spent its wall-time budget (limits.wall_time = {self.wall_time:g} s; after "
                     f"{self.steps} steps, {self._place(t, where)}); raise [limits] wall_time, or shorten the "
                     "flight")  # fmt: skip
@@ -83,6 +141,39 @@ class Budget:
     def _place(self, t: float | None, where: str) -> str:
         at = f"at t = {t:.6g} s of {self.duration:g} s" if t is not None else ""
         return ", ".join(p for p in (where, at) if p) or "before the final time"
+
+
+@contextlib.contextmanager
+def watchdog(budget: Budget):
+    """Enforce ``budget``'s wall time from outside the solver: WATCHDOG_GRACE seconds after it is
+    spent (compilation not counted), a SIGALRM timer raises BudgetError in this thread, wherever
+    the solver is (a loop of its own, a sleep, an integrator step that never ends). Only the main
+    thread can take a signal: elsewhere the budget is the solver's own checks. Nested watchdogs
+    (a solve inside a solve) restore the outer one."""
+    limit = budget.wall_time
+    if threading.current_thread() is not threading.main_thread() or not limit < float("inf"):
+        yield
+        return
+
+    def fire(_signum, _frame):
+        remaining = limit - budget.elapsed()
+        if remaining > 0:  # compilation moved the deadline on
+            signal.setitimer(signal.ITIMER_REAL, remaining + WATCHDOG_GRACE)
+            return
+        raise BudgetError(f"{budget.solver} spent its wall-time budget (limits.wall_time = {limit:g} s) and did not "
+                          "come back to its own checks: stopped from outside the solver; raise [limits] wall_time, "
+                          "or shorten the flight")  # fmt: skip
+
+    previous = signal.signal(signal.SIGALRM, fire)
+    outer = signal.setitimer(signal.ITIMER_REAL, limit + WATCHDOG_GRACE)
+    armed = time.monotonic()
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+        if outer[0] > 0:  # the outer watchdog's timer goes on, less the time spent here
+            signal.setitimer(signal.ITIMER_REAL, max(outer[0] - (time.monotonic() - armed), 1e-3))
 
 
 def unlimited(solver: str = "solver", duration: float = 0.0) -> Budget:

@@ -73,12 +73,18 @@ def _lock_owner(fd: int) -> dict:
     if not text:
         return {}
     if text.isdigit():
-        return {"host": socket.gethostname(), "pid": int(text)}
-    try:
-        owner = json.loads(text)
-    except ValueError:
+        owner = {"host": socket.gethostname(), "pid": int(text)}
+    else:
+        try:
+            owner = json.loads(text)
+        except ValueError:
+            return {}
+    if not isinstance(owner, dict):
         return {}
-    return owner if isinstance(owner, dict) else {}
+    pid = owner.get("pid")
+    if not (isinstance(pid, int) and not isinstance(pid, bool) and pid > 0):  # "0" or "-1" names no process
+        owner.pop("pid", None)
+    return owner
 
 
 def _take_lock(directory: Path) -> tuple[Path, int]:

@@ -101,14 +101,19 @@ def peak_rss_mb() -> float:
 @contextmanager
 def measured(info: dict, *, trace_memory: bool = False):
     """Record ``wall_time_s`` (and with ``trace_memory`` the traced heap peak
-    ``peak_memory_mb``) of the enclosed block into ``info``."""
+    ``peak_memory_mb``) of the enclosed block into ``info``. Kernel compilation inside the block
+    (a first solve of a kind) is not the solve's time: it is added to ``compile_s`` instead."""
+    from statetime.budget import compile_seconds
+
     if trace_memory:
         tracemalloc.start()
-    start = time.perf_counter()
+    start, compiled = time.perf_counter(), compile_seconds()
     try:
         yield info
     finally:
-        info["wall_time_s"] = time.perf_counter() - start
+        compiling = compile_seconds() - compiled
+        info["compile_s"] = info.get("compile_s", 0.0) + compiling
+        info["wall_time_s"] = time.perf_counter() - start - compiling
         if trace_memory:
             info["peak_memory_mb"] = tracemalloc.get_traced_memory()[1] / 2**20
             tracemalloc.stop()

@@ -63,6 +63,7 @@ TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynami
 # square and its products with the others stay far from overflow (1e308).
 MAX_MAGNITUDE = 1e100
 MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
+MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own floor)
 MAX_SAMPLE_ROWS = 10_000_000  # rows of a sample grid (the 30 s flight at 1e-5 s is 3e6)
 
 
@@ -343,6 +344,10 @@ def _reference(t: Table) -> ReferenceSettings:
         scipy_rtol=t.number("scipy_rtol", default=d.scipy_rtol, positive=True),
         exudyn_rtol=t.number("exudyn_rtol", default=d.exudyn_rtol, positive=True),
     )
+    for name in ("scipy_rtol", "exudyn_rtol"):  # below 100 ulp SciPy raises it itself; atol (1e-3 rtol) underflows
+        if getattr(settings, name) < MIN_RTOL:
+            t.fail(name, f"must be >= {MIN_RTOL:.3g} (100 ulp: no integrator resolves less), got "
+                         f"{getattr(settings, name):g}")  # fmt: skip
     if settings.exudyn_integrator not in EXUDYN_INTEGRATORS:
         t.fail("exudyn_integrator", f"must be one of {', '.join(EXUDYN_INTEGRATORS)}")
     t.finish()

@@ -52,7 +52,7 @@ from typing import Any, ClassVar
 from numpy.typing import NDArray
 
 import statetime.resources as resources
-from statetime.budget import Budget
+from statetime.budget import Budget, watchdog
 from statetime.checks import assess, result_problem, states_problem
 from statetime.errors import ConvergenceError, ResultError, SolverError, StatetimeError, UsageError, did_you_mean
 from statetime.plugins import Plugin, PluginError, load, plugins, warn
@@ -202,7 +202,7 @@ class Solver:
                       "compile_s": self.prepare(progress)}  # fmt: skip
         run.budget.restart()  # the budget and the progress lines count the solve, not the compilation
         try:
-            with measured(info, trace_memory=trace_memory and self.traces_memory):
+            with measured(info, trace_memory=trace_memory and self.traces_memory), watchdog(run.budget):
                 states = self._solve(run, info)
             problem = states_problem(states, len(run.t))
             if problem:
