@@ -208,7 +208,7 @@ def _end_the_job_on_a_signal(comm) -> None:
         while number not in (signal.SIGTERM, signal.SIGINT):  # every handled signal writes its byte (SIGALRM too)
             number = os.read(read, 1)[0]
         if rank != 0:  # when the launcher signalled every rank, rank 0 speaks and the launcher ends the rest
-            time.sleep(0.2)
+            time.sleep(1.0)
         abandon()
         try:
             name = signal.Signals(number).name

@@ -22,6 +22,7 @@ import json
 import os
 import signal
 import socket
+import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
@@ -227,6 +228,8 @@ def abandon() -> None:
 # (SIGKILL included) the pipe reads end-of-file and the janitor removes what the owner left: its
 # temporary files and its lock, if the lock still names the dead owner and no one holds it.
 _JANITOR_FDS: set[int] = set()
+JANITOR_SWEEPS = (0.0, 0.2, 0.5)  # s between the janitor's sweeps of temporary files
+JANITOR_WAIT = 2.0  # s the janitor waits for a dead owner's flock to go
 
 
 def _close_janitor_pipes_in_child() -> None:
@@ -279,9 +282,23 @@ def _janitor(read: int, directory: Path, lock: Path, owner: int) -> None:
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
         if os.read(read, 1) == b"":  # end of file: the owner is gone without releasing
             fd = os.open(lock, os.O_RDWR)
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # raises if someone holds it: theirs now
+            # a dying process closes its descriptors one by one: the pipe's may go before the lock's,
+            # whose flock is then still the dead owner's for a moment
+            deadline = time.monotonic() + JANITOR_WAIT
+            while True:
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                    break
+                except BlockingIOError:
+                    if time.monotonic() > deadline:
+                        raise  # held on: someone else's now
+                    time.sleep(0.02)
             if _lock_owner(fd).get("pid") == owner:
-                remove_partials(directory)
+                # the owner's workers (an MPI job's other ranks) may outlive it by a moment and
+                # leave a temporary file as they die: holding the lock, sweep until they are gone
+                for pause in JANITOR_SWEEPS:
+                    time.sleep(pause)
+                    remove_partials(directory)
                 lock.unlink()
             os.close(fd)
     os._exit(0)

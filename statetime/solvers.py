@@ -44,6 +44,7 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import time
 from dataclasses import dataclass, field
@@ -359,8 +360,11 @@ def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajec
     before it can be called converged, and a solver that crashes (any exception but bad input,
     an interrupt or running out of memory) has failed: one line, never a traceback."""
     solver = get_solver(name)
+    limits = getattr(scenario, "limits", None)
+    guard = watchdog(Budget(limits, name, scenario.duration)) if limits else contextlib.nullcontext()
     try:
-        trajectory = solver.solve(scenario, throw=throw, **options)
+        with guard:  # a solver with a solve of its own (a plugin's) is held to its wall time too
+            trajectory = solver.solve(scenario, throw=throw, **options)
     except (StatetimeError, TypeError, MemoryError):  # bad input, or a failure the solver raised as asked
         raise
     except Exception as exc:

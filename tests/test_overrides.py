@@ -59,6 +59,8 @@ CASES = {
     "modified Newton without a kept factorisation": ({"statetime.newton": "modified",
                                                       "statetime.linear_solver": "block"}, ["statetime"]),
     "a law whose loads overflow": ({"aero.lift": [1e300, 0.0, 0.0]}, ["statetime", "scipy", "exudyn"]),
+    "a table whose loads overflow": ({"aero.model": '"table"', "aero.table": "[[0.5, 1e300, 0, 0], [0.6, 0, 0, 0], "
+                                      "[0.8, 0, 0, 0], [1.0, 0, 0, 0]]"}, ["statetime", "scipy"]),
     "more unknowns than memory": ({"statetime.elements_per_interval": 1_000_000}, ["statetime"]),
     "more Exudyn steps than the budget": ({"reference.exudyn_step": 1e-10}, ["exudyn"]),
     "a plugin-free unknown option": ({"statetime.no_such_key": 1}, ["statetime", "scipy"]),
@@ -77,3 +79,28 @@ def test_check_refuses_what_run_refuses_before_solving(tmp_path, capsys, case):
         assert run == check == 2, (solver, run_err, check_err)
         assert run_err == check_err and "\n" not in run_err, (run_err, check_err)
         assert not (tmp_path / solver / "run.json").exists()  # refused before the solve
+
+
+@pytest.mark.parametrize("bad", [123, None, b"type200-3s", {"name": "x"}, ["type200-3s"]])
+def test_solve_names_what_it_takes(bad):
+    import statetime
+
+    with pytest.raises(TypeError, match="statetime.solve takes a Scenario, the path of a scenario file"):
+        statetime.solve(bad)
+
+
+def test_a_full_disk_during_a_suite_is_one_line_naming_the_file(tmp_path, capsys, monkeypatch):
+    import errno
+
+    from statetime.trajectory import Trajectory
+
+    def full(self, directory, scenario):
+        raise OSError(errno.ENOSPC, "No space left on device")  # a write names no file of its own
+
+    monkeypatch.setattr(Trajectory, "_write", full)
+    code = main(["suite", str(SCENARIOS / "ballistic-pulses.toml"), "--solvers", "scipy", "--out", str(tmp_path / "s")])
+    err = capsys.readouterr().err
+    last = err.splitlines()[-1]
+    assert code == 1 and "Traceback" not in err
+    where = tmp_path / "s" / "ballistic-pulses" / "scipy" / "trajectory.csv"
+    assert last == f"statetime: failed: {where}: No space left on device"  # on a line of its own

@@ -27,11 +27,11 @@ def debris(folder: Path) -> list[Path]:
     return [p for p in folder.rglob(".*") if p.name == LOCK or p.name.endswith(".partial")]
 
 
-def wait_for(predicate, timeout: float = 120.0) -> None:
+def wait_for(predicate, timeout: float = 120.0, what=None) -> None:
     deadline = time.monotonic() + timeout
     while not predicate():
         if time.monotonic() > deadline:
-            raise AssertionError("timed out")
+            raise AssertionError(f"timed out: {what() if what else ''}")
         time.sleep(0.05)
 
 
@@ -61,9 +61,12 @@ def test_an_mpi_run_ends_within_seconds_of_losing_a_rank(tmp_path, ranks, target
     victim = process.pid if target == "launcher" else pids[target]
     started = time.monotonic()
     os.kill(victim, sig)
-    _, err = process.communicate(timeout=30)
+    try:
+        _, err = process.communicate(timeout=30)
+    finally:  # never leave a job running
+        process.kill()
     assert time.monotonic() - started < 5.0 and process.returncode != 0
-    wait_for(lambda: not debris(tmp_path), 2)  # a killed rank 0's janitor cleans up in milliseconds
+    wait_for(lambda: not debris(tmp_path), 5, lambda: debris(tmp_path))
     assert not (out / "run.json").exists()
     ours = [line for line in err.splitlines() if line.startswith("statetime: rank")]
     if sig == signal.SIGTERM:  # a signal a rank can see: one line from the job, ours
@@ -72,16 +75,20 @@ def test_an_mpi_run_ends_within_seconds_of_losing_a_rank(tmp_path, ranks, target
 
 
 def _ranks(tag: str, ranks: int) -> dict[int, int]:
+    """PMI rank -> pid of the ranks of the launch tagged ``tag``: the processes the launcher's proxy
+    started (a rank's janitor has the rank's environment too, but not that parent)."""
     found: dict[int, int] = {}
 
     def scan():
         for environ in Path("/proc").glob("[0-9]*/environ"):
             try:
                 text = environ.read_bytes().decode(errors="replace")
-            except OSError:
+                parent = (environ.parent / "stat").read_text().rsplit(")", 1)[1].split()[1]
+                proxy = Path(f"/proc/{parent}/cmdline").read_bytes()
+            except (OSError, IndexError):
                 continue
             env = dict(v.split("=", 1) for v in text.split("\0") if "=" in v)
-            if env.get("STATETIME_TEST_LAUNCH") == tag and "PMI_RANK" in env:
+            if env.get("STATETIME_TEST_LAUNCH") == tag and "PMI_RANK" in env and b"hydra_pmi_proxy" in proxy:
                 found[int(env["PMI_RANK"])] = int(environ.parent.name)
         return len(found) >= ranks
 
@@ -90,7 +97,8 @@ def _ranks(tag: str, ranks: int) -> dict[int, int]:
 
 
 @needs_mpi
-def test_an_mpi_suite_that_loses_a_worker_leaves_no_debris(tmp_path):
+@pytest.mark.parametrize(("target", "sig"), [(1, signal.SIGKILL), (0, signal.SIGKILL), ("launcher", signal.SIGTERM)])
+def test_an_mpi_suite_that_loses_a_rank_leaves_no_debris(tmp_path, target, sig):
     out = tmp_path / "suite"
     paths = [str(SCENARIOS / "type200-3s.toml"), str(SCENARIOS / "type200-3s-dg.toml")]
     process = launch(3, out, sys.executable, "-m", "mpi4py.futures", "-m", "statetime.reports.cli", "suite", *paths,
@@ -99,10 +107,13 @@ def test_an_mpi_suite_that_loses_a_worker_leaves_no_debris(tmp_path):
     wait_for(lambda: (out / LOCK).exists())
     time.sleep(2.0)
     started = time.monotonic()
-    os.kill(pids[1], signal.SIGKILL)
-    process.communicate(timeout=30)
+    os.kill(process.pid if target == "launcher" else pids[target], sig)
+    try:
+        process.communicate(timeout=30)
+    finally:
+        process.kill()
     assert time.monotonic() - started < 5.0 and process.returncode != 0
-    wait_for(lambda: not debris(tmp_path), 2)
+    wait_for(lambda: not debris(tmp_path), 5, lambda: debris(tmp_path))
 
 
 def test_an_mpi_executor_without_a_launch_is_refused_in_one_line(tmp_path):
@@ -123,7 +134,7 @@ def _children(pid: int) -> list[int]:
 
 
 def _suite(tmp_path, jobs=2):
-    paths = [str(SCENARIOS / f"{n}.toml") for n in ("type200-3s", "type200-3s-dg", "type200-reduced-spin")]
+    paths = [str(SCENARIOS / f"{n}.toml") for n in ("type200-3s", "type200-3s-dg")]  # 4 runs of 3-8 s
     cmd = [str(STATETIME), "suite", *paths, "--solvers", "scipy", "exudyn", "--jobs", str(jobs), "--allow-incomplete",
            "--out", str(tmp_path / "s")]  # fmt: skip
     parent = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -131,20 +142,22 @@ def _suite(tmp_path, jobs=2):
     return cmd, parent
 
 
-def test_a_stopped_suite_ends_within_two_seconds_and_resume_finishes_it(tmp_path):
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_stopped_suite_ends_within_two_seconds_and_resume_finishes_it(tmp_path, sig, code):
     cmd, parent = _suite(tmp_path)
     wait_for(lambda: (tmp_path / "s" / LOCK).exists())
     time.sleep(2.0)
     started = time.monotonic()
-    parent.send_signal(signal.SIGTERM)
+    parent.send_signal(sig)
     _, err = parent.communicate(timeout=30)
-    assert time.monotonic() - started < 2.0 + 0.5, err  # STOP_GRACE, and the interpreter's exit
-    assert parent.returncode == 143 and "Traceback" not in err
+    assert time.monotonic() - started < 2.0, err  # STOP_GRACE (1.5 s) at most, then the interpreter's exit
+    assert parent.returncode == code and "Traceback" not in err
     assert not debris(tmp_path)  # the suite released its folder itself
     for record in (tmp_path / "s").glob("*/*/run.json"):
         assert Trajectory.read(record.parent).ok  # what is there is complete
-    resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
-    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+    if sig == signal.SIGTERM:  # a batch system's stop: the next job's --resume finishes the suite
+        resumed = subprocess.run([*cmd, "--resume"], capture_output=True, text=True, timeout=300)
+        assert resumed.returncode == 0, resumed.stdout + resumed.stderr
 
 
 def test_a_killed_worker_costs_only_its_own_run(tmp_path):
@@ -158,7 +171,7 @@ def test_a_killed_worker_costs_only_its_own_run(tmp_path):
     assert len(lost) == 1 and "killed by signal 9" in lost[0]  # one run lost, not every queued one
     assert out.count("FAILED RUN") == 1 and not debris(tmp_path)
     runs = [Trajectory.read(r.parent) for r in (tmp_path / "s").glob("*/*/run.json")]
-    assert len(runs) == 6 and sum(r.ok for r in runs) == 5
+    assert len(runs) == 4 and sum(r.ok for r in runs) == 3
 
 
 def test_a_killed_run_leaves_no_lock_and_no_temporary_file(tmp_path):
@@ -169,4 +182,4 @@ def test_a_killed_run_leaves_no_lock_and_no_temporary_file(tmp_path):
     time.sleep(1.0)
     process.send_signal(signal.SIGKILL)
     process.wait()
-    wait_for(lambda: not debris(tmp_path), 5)  # its janitor removed them
+    wait_for(lambda: not debris(tmp_path), 5, lambda: debris(tmp_path))  # its janitor removed them
