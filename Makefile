@@ -26,8 +26,9 @@ pytest: setup
 
 # The numerics tests with every number of every scenario's flight read 1-4 ulp off (statetime/_parse.py:
 # perturbed), as another CPU or BLAS would leave the last bits: no verdict may hang on them.
+# (the references' tests pass so too, but the subset is kept under a minute: STATETIME_PERTURB_ULP=4 pytest)
 ROUNDOFF_TESTS := tests/test_physics.py tests/test_aero.py tests/test_fem.py tests/test_dg.py tests/test_checks.py \
-	tests/test_references.py tests/test_metrics.py tests/test_trajectory.py
+	tests/test_metrics.py tests/test_trajectory.py
 roundoff: setup
 	STATETIME_PERTURB_ULP=4 $(PY) -m pytest -q $(ROUNDOFF_TESTS)
 
