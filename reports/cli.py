@@ -39,9 +39,10 @@ def _solver_name(text: str) -> str:
     from statetime.errors import did_you_mean
     from statetime.solvers import registry
 
-    if text not in registry():
-        raise argparse.ArgumentTypeError(f"no solver named {text!r}{did_you_mean(text, registry())}; known: "
-                                         f"{', '.join(registry())} (statetime solvers lists them)")  # fmt: skip
+    known = registry()
+    if text not in known:
+        raise argparse.ArgumentTypeError(f"no solver named {text!r}{did_you_mean(text, known)}; known: "
+                                         f"{', '.join(known)} (statetime solvers lists them)")  # fmt: skip
     return text
 
 

@@ -23,10 +23,16 @@ PERTURB_ULP = "STATETIME_PERTURB_ULP"  # the round-off test mode (make roundoff)
 PHYSICAL_TABLES = ("duration", "craft", "environment", "aero", "initial", "pulses")
 
 
+def perturb_ulps() -> int:
+    """n of the round-off mode (``STATETIME_PERTURB_ULP``; 0: off)."""
+    return int(os.environ.get(PERTURB_ULP, "0") or 0)
+
+
 def perturbed_document(data: dict, source: str) -> dict:
     """A parsed scenario file with every float of its flight's tables (``PHYSICAL_TABLES``)
     :func:`perturbed`; the same document where the round-off mode is off."""
-    if not int(os.environ.get(PERTURB_ULP, "0") or 0):
+    ulps = perturb_ulps()
+    if not ulps:
         return data
 
     def walk(value, key):
@@ -34,22 +40,21 @@ def perturbed_document(data: dict, source: str) -> dict:
             return {k: walk(v, f"{key}.{k}" if key else k) for k, v in value.items()}
         if isinstance(value, list):
             return [walk(v, f"{key}[{i}]") for i, v in enumerate(value)]
-        return perturbed(value, f"{source}:{key}") if isinstance(value, float) else value
+        return perturbed(value, f"{source}:{key}", ulps) if isinstance(value, float) else value
 
     return {k: walk(v, k) if k in PHYSICAL_TABLES else v for k, v in data.items()}
 
 
-def perturbed(value: float, key: str) -> float:
-    """``value`` moved by 1 to n ulp towards zero, n from the environment variable
-    ``STATETIME_PERTURB_ULP`` (unset or 0: ``value`` itself), the count fixed by the key path
-    (the file's name and the key), so that a run is repeatable wherever the checkout lies.
+def perturbed(value: float, key: str, ulps: int) -> float:
+    """``value`` moved by 1 to ``ulps`` ulp towards zero (0: ``value`` itself; :func:`perturb_ulps`
+    reads it from ``STATETIME_PERTURB_ULP``), the count fixed by the key path (the file's name and
+    the key), so that a run is repeatable wherever the checkout lies.
 
     This is the round-off test mode: every number of a scenario's flight (``PHYSICAL_TABLES``),
     in its file or in its tables, is read a few ulp off, as if another CPU, BLAS or compiler had
     produced the last bits of everything computed from it; a test whose verdict survives it does
     not hang on round-off. An exact zero stays zero: no machine changes it.
     """
-    ulps = int(os.environ.get(PERTURB_ULP, "0") or 0)
     if not ulps or value == 0.0 or not math.isfinite(value):  # a non-finite value is refused as it is
         return value
     for _ in range(1 + zlib.crc32(key.encode()) % ulps):
@@ -230,7 +235,7 @@ def read_number_table(t: Table, name: str, path: Path, columns: tuple[str, ...],
         t.fail(name, f"{path}: header must be {','.join(columns)}")
     if len(rows) - 1 > max_rows:
         t.fail(name, f"{path}: {len(rows) - 1} rows; at most {max_rows}")
-    out = []
+    out, ulps = [], perturb_ulps()
     for line, row in enumerate(rows[1:], start=2):
         if not row or not any(c.strip() for c in row):
             continue
@@ -240,5 +245,5 @@ def read_number_table(t: Table, name: str, path: Path, columns: tuple[str, ...],
             t.fail(name, f"{path} line {line}: not a number")
         if len(values) != len(columns) or not all(math.isfinite(v) for v in values):
             t.fail(name, f"{path} line {line}: needs {len(columns)} finite numbers")
-        out.append(tuple(perturbed(v, f"{path.name}:{line}:{i}") for i, v in enumerate(values)))
+        out.append(tuple(perturbed(v, f"{path.name}:{line}:{i}", ulps) for i, v in enumerate(values)))
     return out

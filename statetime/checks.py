@@ -25,7 +25,7 @@ import numpy as np
 
 from statetime.aero import model_for
 from statetime.analytic import transverse_rate
-from statetime.trajectory import COLUMNS, Trajectory
+from statetime.trajectory import Trajectory
 
 UNRESOLVED, OUT_OF_MODEL, FAILED = "unresolved", "out_of_model", "failed"
 # Orthogonality defect |C^T C - I|: the bundled flights stay below 1e-8 (tumbling-brick, h = 0.1 s),
@@ -166,22 +166,31 @@ def _array_problem(name: str, value, shape: tuple[int, ...]) -> str | None:
     return None
 
 
+def _arrays_problem(owner, rows: int, names: tuple[str, ...]) -> str | None:
+    """The first of ``owner``'s arrays ``names`` that is not of its time-first shape for ``rows``
+    sample rows (ARRAY_SHAPES) or not finite, said; None if all are."""
+    return next((p for name in names if (p := _array_problem(name, getattr(owner, name), (rows, *ARRAY_SHAPES[name])))),
+                None)  # fmt: skip
+
+
+ARRAY_SHAPES = {"t": (), "side": (), "x": (3,), "v": (3,), "omega": (3,), "dcm": (3, 3), "aero": (3,)}  # per row
+
+
 def states_problem(states, rows: int) -> str | None:
     """Why what a solver's ``_solve`` returned is no set of states for ``rows`` sample rows
     (not :class:`statetime.solvers.States`, an array of the wrong shape, a non-finite value), or
     None. Checked before anything is computed from them."""
-    if not all(hasattr(states, name) for name in ("x", "v", "omega", "dcm")):
+    names = ("x", "v", "omega", "dcm")
+    if not all(hasattr(states, name) for name in names):
         return f"{type(states).__name__} instead of States (x, v, omega, dcm)"
-    shapes = {"x": (rows, 3), "v": (rows, 3), "omega": (rows, 3), "dcm": (rows, 3, 3)}
-    return next((p for name, shape in shapes.items() if (p := _array_problem(name, getattr(states, name), shape))),
-                None)  # fmt: skip
+    return _arrays_problem(states, rows, names)
 
 
 def result_problem(trajectory, duration: float | None = None) -> str | None:
     """Why what a solver's ``solve`` returned cannot be a result, or None: not a Trajectory; or,
-    converged, arrays whose shapes disagree with its rows (the 25 columns of trajectory.csv
-    each one value per row), a non-finite value, sample times out of order or outside
-    [0, duration]. A failed Trajectory is a result (a failure)."""
+    converged, an array whose shape disagrees with its rows (so trajectory.csv would not have its
+    25 columns), a non-finite value, sample times out of order or outside [0, duration]. A failed
+    Trajectory is a result (a failure)."""
     if not isinstance(trajectory, Trajectory):
         return f"{type(trajectory).__name__} instead of a Trajectory"
     if not trajectory.ok:
@@ -189,14 +198,9 @@ def result_problem(trajectory, duration: float | None = None) -> str | None:
     rows = int(np.size(trajectory.t))
     if rows == 0:
         return "no sample rows"
-    shapes = {"t": (rows,), "side": (rows,), "x": (rows, 3), "v": (rows, 3), "omega": (rows, 3),
-              "dcm": (rows, 3, 3), "aero": (rows, 3)}  # fmt: skip
-    problem = next((p for name, shape in shapes.items() if (p := _array_problem(name, getattr(trajectory, name),
-                                                                                 shape))), None)  # fmt: skip
+    problem = _arrays_problem(trajectory, rows, tuple(ARRAY_SHAPES))
     if problem:
         return problem
-    if trajectory.table().shape != (rows, len(COLUMNS)):
-        return f"its table has {trajectory.table().shape[1]} columns, not the {len(COLUMNS)} of trajectory.csv"
     t = np.asarray(trajectory.t, dtype=float)
     if np.any(np.diff(t) < 0):
         return "its sample times are not in order"

@@ -309,8 +309,6 @@ def contract_problem(cls, name: str) -> str | None:
     import dataclasses
     import typing
 
-    from statetime.scenario_model import Scenario
-
     if not (isinstance(cls, type) and issubclass(cls, Solver)):
         return f"names {cls!r}, which is not a subclass of statetime.solvers.Solver"
     if getattr(cls, "name", None) != name:
@@ -356,14 +354,16 @@ def get_solver(name: str) -> Solver:
 def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajectory:
     """Solve ``scenario`` with the named solver; a failure comes back as a failed Trajectory.
 
-    Whatever the solver is, what comes back is checked (:func:`statetime.checks.result_problem`)
-    before it can be called converged, and a solver that crashes (any exception but bad input,
-    an interrupt or running out of memory) has failed: one line, never a traceback."""
+    Whatever the solver is, what comes back is checked before it can be called converged, and a
+    solver that crashes (any exception but bad input, an interrupt or running out of memory) has
+    failed: one line, never a traceback. The template (:meth:`Solver.solve`) checks the states
+    and holds the solve to its wall time itself; a solver with a ``solve`` of its own (a plugin's)
+    gets the same here (:func:`statetime.checks.result_problem`, the watchdog)."""
     solver = get_solver(name)
-    limits = getattr(scenario, "limits", None)
-    guard = watchdog(Budget(limits, name, scenario.duration)) if limits else contextlib.nullcontext()
+    own = type(solver).solve is not Solver.solve
+    guard = watchdog(Budget(scenario.limits, name, scenario.duration)) if own else contextlib.nullcontext()
     try:
-        with guard:  # a solver with a solve of its own (a plugin's) is held to its wall time too
+        with guard:
             trajectory = solver.solve(scenario, throw=throw, **options)
     except (StatetimeError, TypeError, MemoryError):  # bad input, or a failure the solver raised as asked
         raise
@@ -371,7 +371,7 @@ def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajec
         if throw:
             raise
         return Trajectory.failed(name, f"{name} crashed: {type(exc).__name__}: {exc}")
-    problem = result_problem(trajectory, getattr(scenario, "duration", None))
+    problem = result_problem(trajectory, scenario.duration) if own else None
     if problem:
         message = f"{name} returned no valid result: {problem}"
         if throw:

@@ -33,8 +33,8 @@ class WorkerLost:
     @property
     def reason(self) -> str:
         code = self.exitcode
-        how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-        return f"its worker process died ({how}: killed, or out of memory) before the run ended"
+        how = "" if code is None else f"killed by signal {-code}: " if code < 0 else f"exit code {code}: "
+        return f"its worker process died ({how}killed, or out of memory) before the run ended"
 
 
 @dataclass(frozen=True)

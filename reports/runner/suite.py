@@ -22,10 +22,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from statetime.errors import RunDataError, ScenarioError, UsageError
-from statetime.outputs import PARTIAL, RUN_FILES, claim
+from statetime.outputs import RUN_FILES, claim
 from statetime.parallel import require_executor, task_pool, worker_count
 from statetime.reports.compare.index_report import build_index
-from statetime.reports.compare.metrics import FAIL, INCOMPLETE, gate_counts, verdict
+from statetime.reports.compare.metrics import INCOMPLETE, gate_counts, verdict
 from statetime.reports.compare.records import (
     RunOutcome,
     ScenarioSummary,
@@ -209,8 +209,7 @@ def _run_with(bar, tasks: list[SolveTask], jobs: int, executor: str) -> list[Run
                     try:
                         result = future.result()
                     except BrokenExecutor:  # a worker was killed (kill -9, the OOM killer): its runs failed
-                        result = _lost(futures[future], "its worker process died (killed, or out of memory) before "
-                                                        "the run ended")  # fmt: skip
+                        result = _lost(futures[future], WorkerLost(None).reason)
                     bar.set_postfix_str(f"done {result.scenario} / {result.solver} ({result.status}, "
                                         f"{result.seconds:.1f} s)")  # fmt: skip
                     results.append(result)
@@ -224,15 +223,11 @@ def _run_with(bar, tasks: list[SolveTask], jobs: int, executor: str) -> list[Run
 
 
 def _lost(task: SolveTask, message: str) -> RunOutcome:
-    """The outcome of a run whose worker process died: its temporary files removed, a failed
-    run.json, one line."""
+    """The outcome of a run whose worker process died: a failed run.json, one line (the temporary
+    file it may have left goes when the suite releases its folder: statetime.outputs.claim)."""
     tqdm.write(f"statetime: {task.label}: {message}", file=sys.stderr)
-    folder = Path(task.directory) / task.solver
-    with contextlib.suppress(OSError):
-        for partial in folder.glob(f".*{PARTIAL}"):
-            partial.unlink(missing_ok=True)
     with contextlib.suppress(OSError, RunDataError):
-        Trajectory.failed(task.solver, message).write(folder)
+        Trajectory.failed(task.solver, message).write(Path(task.directory) / task.solver)
     name = task.content.get("name", "?")
     return RunOutcome(name, task.solver, "failed", 0.0, message)
 
@@ -276,8 +271,7 @@ def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome],
     timing = f" in {wall:.1f} s" if wall is not None else ""
     print(f"suite{timing}: {len(summaries)} scenarios, {len(failed_runs)} failed runs, "
           f"{len(failed_gates)} failed gates, {len(incomplete)} incomplete; report {out / 'index.html'}")  # fmt: skip
-    failed = any(verdict(bool(s.failed_runs), s.gates) == FAIL for s in summaries)
-    return 1 if failed or failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
+    return 1 if failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
 
 
 def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
