@@ -24,7 +24,7 @@ pytest: setup
 	@scripts/setup.sh --browser
 	$(PY) -m pytest -q
 
-# The numerics tests with every number of every scenario's flight read 1-4 ulp off (statetime/_parse.py:
+# The numerics tests with every number of every scenario's flight read 1-4 ulp off (statetime/scenario/parse.py:
 # perturbed), as another CPU or BLAS would leave the last bits: no verdict may hang on them.
 # (the references' tests pass so too, but the subset is kept under a minute: STATETIME_PERTURB_ULP=4 pytest)
 ROUNDOFF_TESTS := tests/test_physics.py tests/test_aero.py tests/test_fem.py tests/test_dg.py tests/test_checks.py \

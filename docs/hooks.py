@@ -18,7 +18,7 @@ def _cell(value) -> str:
 
 
 def scenario_keys() -> str:
-    from statetime.scenario import scenario_reference
+    from statetime.scenario.load import scenario_reference
 
     rows = ["| key | type | default | unit | meaning |", "|---|---|---|---|---|"]
     for row in scenario_reference():

@@ -20,14 +20,14 @@ import threading
 
 import numpy as np
 
-import statetime.resources as resources
-from statetime.aero import expansion_point, model_for
-from statetime.checks import OUT_OF_MODEL, out_of_model_message
+import statetime.running.resources as resources
 from statetime.errors import BudgetError, ResultError, SolverError
-from statetime.frames import rotation_about_axis1
-from statetime.pulses import rate_jump
+from statetime.physics.aero import expansion_point, model_for
+from statetime.physics.frames import rotation_about_axis1
+from statetime.physics.pulses import rate_jump
+from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
-from statetime.studies import order_study
 
 ADAPTIVE = ("DOPRI5", "ODE23")
 ATOL_PER_RTOL = 1e-2  # atol = rtol * 1e-2 for the adaptive integrators (never atol == rtol)

@@ -31,7 +31,6 @@ from __future__ import annotations
 import numpy as np
 
 from statetime.errors import ConvergenceError, UsageError
-from statetime.parallel import world
 from statetime.reference.scipy_ref import (
     ATOL_PER_RTOL,
     IntervalIntegrator,
@@ -39,6 +38,7 @@ from statetime.reference.scipy_ref import (
     initial_state,
     states_from_rows,
 )
+from statetime.running.parallel import world
 from statetime.solvers import Run, Solver, States
 from statetime.state import Y_SIZE
 

@@ -15,15 +15,15 @@ import math
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
 
-from statetime.aero import expansion_point, model_for
-from statetime.checks import OUT_OF_MODEL, out_of_model_message
-from statetime.dynamics import DespunRHS
 from statetime.errors import ResultError, SolverError
-from statetime.pulses import rate_jump, velocity_jump
+from statetime.physics.aero import expansion_point, model_for
+from statetime.physics.dynamics import DespunRHS
+from statetime.physics.pulses import rate_jump, velocity_jump
+from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
 from statetime.sampling import breakpoints, interval_index
+from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
-from statetime.studies import order_study
 
 ATOL_PER_RTOL = 1e-3  # atol = rtol * 1e-3: states are O(1) or larger in SI, never atol == rtol
 METHODS = {"DOP853": DOP853, "RK45": RK45, "Radau": Radau, "LSODA": LSODA, "BDF": BDF}

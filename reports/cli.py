@@ -165,7 +165,7 @@ def _terminate(signum, frame):
 
 def _speaks() -> bool:
     """Whether this process prints: every serial run, and rank 0 alone under an MPI launcher."""
-    from statetime.parallel import world
+    from statetime.running.parallel import world
 
     try:
         comm = world()
@@ -187,12 +187,12 @@ def _end_the_job_on_a_signal(comm) -> None:
     job hanging. So the signal is also written to a wakeup pipe (``signal.set_wakeup_fd``, from C,
     whatever the main thread is doing), a watcher thread reads it, releases the folders this rank
     owns (its lock and temporary files) and ends the process; the launcher then ends the other
-    ranks, and rank 0's janitor (statetime.outputs) cleans up after one that was killed."""
+    ranks, and rank 0's janitor (statetime.running.outputs) cleans up after one that was killed."""
     import os
     import threading
     import time
 
-    from statetime.outputs import abandon
+    from statetime.running.outputs import abandon
 
     read, write = os.pipe()
     os.set_blocking(write, False)
@@ -228,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         from statetime.fem.assembly import resolve_threads
-        from statetime.parallel import world
+        from statetime.running.parallel import world
 
         resolve_threads(None)  # a bad STATETIME_THREADS is bad input before any work
         spread = getattr(args, "executor", "processes") == "mpi"
@@ -261,7 +261,7 @@ def main(argv: list[str] | None = None) -> int:
 
             scenario = None
             if args.scenario is not None:
-                from statetime.scenario import load_scenario
+                from statetime.scenario.load import load_scenario
 
                 scenario = load_scenario(args.scenario, _settings(args.set))
             return run_verification(args.out, quick=args.quick, scenario=scenario, orders=args.orders,
@@ -299,7 +299,7 @@ def main(argv: list[str] | None = None) -> int:
         _say("statetime: interrupted (no partial result was kept)")
         return 130
     except MemoryError:
-        _say("statetime: failed: out of memory (the estimate of statetime.resources was too low: please "
+        _say("statetime: failed: out of memory (the estimate of statetime.running.resources was too low: please "
              "report the scenario)")  # fmt: skip
         return EXIT_FAILED
     except OSError as exc:  # disk full, a name too long, a folder made read-only under us: one line, no traceback
@@ -312,8 +312,8 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args) -> int:
     from contextlib import ExitStack
 
-    from statetime.outputs import claim
-    from statetime.parallel import world
+    from statetime.running.outputs import claim
+    from statetime.running.parallel import world
     from statetime.solvers import preflight, run_solver, solver_class
 
     scenario = preflight(args.scenario, args.solver, _settings(args.set))  # before the folder is touched
@@ -356,7 +356,7 @@ def _run(args) -> int:
 
 def _settings(assignments: list[str]) -> dict:
     """``--set KEY=VALUE`` arguments as {key path: value}."""
-    from statetime.scenario import parse_assignment
+    from statetime.scenario.load import parse_assignment
 
     return dict(parse_assignment(text) for text in assignments)
 
@@ -366,7 +366,7 @@ def _check(args) -> int:
     same function), then the resolved scenario (every key, defaults included) as TOML and what a
     state-time run of it needs."""
     from statetime.fem.solver import estimate
-    from statetime.scenario import to_toml
+    from statetime.scenario.load import to_toml
     from statetime.solvers import preflight
 
     scenario = preflight(args.scenario, args.solver, _settings(args.set))

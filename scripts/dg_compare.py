@@ -26,9 +26,9 @@ import numpy as np
 
 from statetime.errors import StatetimeError
 from statetime.fem.solver import sample, solve_nodal
-from statetime.frames import orthogonality_defect
+from statetime.physics.frames import orthogonality_defect
 from statetime.sampling import sample_grid
-from statetime.scenario import load_scenario, scenario_path
+from statetime.scenario.load import load_scenario, scenario_path
 from statetime.solvers import get_solver
 
 
@@ -98,7 +98,7 @@ def coarse() -> None:
 
 def offset() -> None:
     from statetime.reports.runner.verify import DG_LEVELS, refinement_sweep
-    from statetime.studies import order_study
+    from statetime.scenario.studies import order_study
 
     for order in (1, 2, 3):
         for theta in (0.0, 0.25, 0.5):

@@ -7,8 +7,8 @@ from __future__ import annotations
 import os
 
 from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError
-from statetime.scenario import Scenario, load_scenario, scenario_from_dict
-from statetime.trajectory import Trajectory
+from statetime.results.trajectory import Trajectory
+from statetime.scenario.load import Scenario, load_scenario, scenario_from_dict
 
 __version__ = "0.2.0"  # the one version source (pyproject.toml reads it)
 

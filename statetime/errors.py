@@ -38,7 +38,7 @@ class RunDataError(StatetimeError, ValueError):
 
 
 class ResultError(SolverError):
-    """A solve finished, but its result failed an a-posteriori check (``statetime.checks``):
+    """A solve finished, but its result failed an a-posteriori check (``statetime.results.checks``):
     ``status`` is "unresolved", "out_of_model" or "failed"."""
 
     def __init__(self, status: str, message: str) -> None:

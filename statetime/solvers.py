@@ -8,7 +8,7 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
    it: the command line, the suite, the figures and the gates read its class attributes. A
    plugin's class is checked against this contract when it is first loaded (its ``name`` is
    its entry point's; it takes neither gate role; its options override scenario keys that
-   exist); one that breaks it is skipped with a warning (:mod:`statetime.plugins`).
+   exist); one that breaks it is skipped with a warning (:mod:`statetime.running.plugins`).
 2. Class attributes: ``name`` (registry key, output folder), ``label`` (legend text),
    ``style`` (matplotlib line keywords), ``role`` (``"state-time"`` or ``"reference"``),
    ``gate_reference`` (the gates compare against it: exactly one solver), ``gated`` (its
@@ -28,17 +28,17 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
    run.json all see it), measures wall time and memory, adds the aerodynamic columns, and
    turns a failure into ``Trajectory.failed`` (or raises, with ``throw=True``).
 5. Before any work the template checks what the run will need (:meth:`Solver.demands`,
-   checked by :mod:`statetime.resources`: memory against what the machine has, fixed step
+   checked by :mod:`statetime.running.resources`: memory against what the machine has, fixed step
    counts against ``[limits] max_steps``) and rejects what cannot fit with a ScenarioError
-   naming the key. During the solve, ``run.budget`` (:class:`statetime.budget.Budget`)
+   naming the key. During the solve, ``run.budget`` (:class:`statetime.running.budget.Budget`)
    counts the solver's steps and wall time: a solver calls ``run.budget.spend`` per unit
    of work and stops with :class:`BudgetError` when ``[limits]`` is spent.
-6. The template then runs the a-posteriori checks of :mod:`statetime.checks` on the result
+6. The template then runs the a-posteriori checks of :mod:`statetime.results.checks` on the result
    (finite states, the flight inside the aerodynamic model's range and, for a solver that
    records ``info["mesh"]``, a mesh that resolves the motion): a result that fails them is
    reported with status "unresolved", "out_of_model" or "failed", never as converged. Before
    that, the states themselves must be states: ``States`` of the run's row count, each array
-   of its shape and finite (:func:`statetime.checks.states_problem`); a solver that returns
+   of its shape and finite (:func:`statetime.results.checks.states_problem`); a solver that returns
    anything else has failed.
 """
 
@@ -52,17 +52,17 @@ from typing import Any, ClassVar
 
 from numpy.typing import NDArray
 
-import statetime.resources as resources
-from statetime.budget import Budget, watchdog
-from statetime.checks import assess, result_problem, states_problem
+import statetime.running.resources as resources
 from statetime.errors import ConvergenceError, ResultError, SolverError, StatetimeError, UsageError, did_you_mean
-from statetime.plugins import Plugin, PluginError, load, plugins, warn
-from statetime.postprocess import trajectory_from_states
-from statetime.runinfo import measured
+from statetime.results.checks import assess, result_problem, states_problem
+from statetime.results.postprocess import trajectory_from_states
+from statetime.results.trajectory import Trajectory
+from statetime.running.budget import Budget, watchdog
+from statetime.running.plugins import Plugin, PluginError, load, plugins, warn
+from statetime.running.runinfo import measured
 from statetime.sampling import sample_grid
-from statetime.scenario import load_scenario, with_settings
-from statetime.scenario_model import Scenario
-from statetime.trajectory import Trajectory
+from statetime.scenario.load import load_scenario, with_settings
+from statetime.scenario.model import Scenario
 
 # name -> "module:Class", in run and report order. Adding a solver: one module, one line; or,
 # from a distribution of one's own, an entry point in the group "statetime.solvers"
@@ -77,7 +77,7 @@ PLUGIN_GROUP = "statetime.solvers"
 
 
 def plugin_solvers() -> dict[str, Plugin]:
-    """The installed solver plugins whose names may be used (statetime.plugins), not yet imported."""
+    """The installed solver plugins whose names may be used (statetime.running.plugins), not yet imported."""
     return plugins(PLUGIN_GROUP, tuple(BUILTIN))
 
 
@@ -167,7 +167,7 @@ class Solver:
         return Run(scenario=scenario, t=t, side=side, options=run_options, budget=budget)
 
     def check_resources(self, scenario) -> None:
-        """Raise ScenarioError if a run of ``scenario`` cannot fit (statetime.resources)."""
+        """Raise ScenarioError if a run of ``scenario`` cannot fit (statetime.running.resources)."""
         resources.check(scenario, self.name, self.demands(scenario))
 
     def prepare(self, progress=None) -> float:
@@ -241,7 +241,7 @@ def option_table(cls: type[Solver]) -> list[dict]:
     import dataclasses
     import typing
 
-    from statetime.scenario_model import Scenario
+    from statetime.scenario.model import Scenario
 
     sections = {f.name: f.type for f in dataclasses.fields(Scenario)}
     rows = []
@@ -358,7 +358,7 @@ def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajec
     solver that crashes (any exception but bad input, an interrupt or running out of memory) has
     failed: one line, never a traceback. The template (:meth:`Solver.solve`) checks the states
     and holds the solve to its wall time itself; a solver with a ``solve`` of its own (a plugin's)
-    gets the same here (:func:`statetime.checks.result_problem`, the watchdog)."""
+    gets the same here (:func:`statetime.results.checks.result_problem`, the watchdog)."""
     solver = get_solver(name)
     own = type(solver).solve is not Solver.solve
     guard = watchdog(Budget(scenario.limits, name, scenario.duration)) if own else contextlib.nullcontext()

@@ -54,9 +54,9 @@ GRAPH = project_imports()
 
 
 def test_the_graph_sees_the_project_by_its_installed_names():
-    assert {"statetime.aero", "statetime.fem.element", "statetime.reference.exudyn_ref", "statetime.reports.cli",
-            "statetime.reports.compare.metrics"} <= set(GRAPH)  # fmt: skip
-    assert "statetime.aero" in GRAPH["statetime.fem.element"]
+    assert {"statetime.physics.aero", "statetime.fem.element", "statetime.reference.exudyn_ref",
+            "statetime.reports.cli", "statetime.reports.compare.metrics"} <= set(GRAPH)  # fmt: skip
+    assert "statetime.physics.aero" in GRAPH["statetime.fem.element"]
     into = {p: sum(t.startswith(p + ".") for targets in GRAPH.values() for t in targets)
             for p in ("statetime.reports", "statetime.reference")}  # fmt: skip
     assert into["statetime.reports"] > 20 and into["statetime.reference"] > 0, into  # 32 and 3 today
@@ -69,12 +69,15 @@ def test_the_layering_contracts_hold():
 
 
 def test_the_core_contract_names_every_module_at_the_root():
-    """The core's contract lists its modules (import-linter cannot say 'statetime's root but not its
-    sub-packages'); a module added at the root must join it."""
+    """The core's contract lists its modules and sub-packages (import-linter cannot say 'statetime
+    but not fem'); a module or package added at the root must join it, and the root stays small."""
     contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
     core = next(c for c in contracts if c["name"].startswith("the core"))
-    root_modules = {m for m in MODULES if m.count(".") == 1 and (ROOT / "statetime" / f"{m[10:]}.py").exists()}
-    assert set(core["source_modules"]) == root_modules
+    root = ROOT / "statetime"
+    modules = {f"statetime.{p.stem}" for p in root.glob("*.py") if p.stem != "__init__"}
+    packages = {f"statetime.{p.parent.name}" for p in root.glob("*/__init__.py") if p.parent.name != "fem"}
+    assert set(core["source_modules"]) == modules | packages
+    assert len(modules) <= 12, sorted(modules)  # the rooms are the sub-packages
 
 
 @pytest.mark.parametrize(
@@ -83,8 +86,8 @@ def test_the_core_contract_names_every_module_at_the_root():
         ("reports/compare/metrics.py", "import statetime.reports.runner.suite", "layers"),  # comparing runs
         ("reference/scipy_ref.py", "from statetime.fem import solver", "layers"),  # a reference sees the FEM
         ("statetime/fem/mesh.py", "import statetime.reference.scipy_ref", "layers"),  # and the other way
-        ("statetime/aero.py", "from statetime.reports.compare import metrics", "the core"),  # physics reports
-        ("statetime/scenario.py", "import statetime.fem.mesh", "the core"),  # the model knows the discretisation
+        ("statetime/physics/aero.py", "from statetime.reports.compare import metrics", "the core"),  # physics reports
+        ("statetime/scenario/load.py", "import statetime.fem.mesh", "the core"),  # the model knows the discretisation
         ("reports/compare/figures.py", "from statetime.fem.blocks import BlockSweep", "no module outside"),
     ],
 )
@@ -156,15 +159,15 @@ def test_bad_override_is_a_scenario_error_naming_the_key():
 
 
 def test_every_aero_model_name_has_a_model():
-    from statetime.aero import MODELS
-    from statetime.scenario_model import AERO_MODELS
+    from statetime.physics.aero import MODELS
+    from statetime.scenario.model import AERO_MODELS
 
     assert set(MODELS) == set(AERO_MODELS)
 
 
 def test_formulations_are_one_registry():
     from statetime.fem.formulation import FORMULATIONS
-    from statetime.scenario_model import FORMULATIONS as NAMES
+    from statetime.scenario.model import FORMULATIONS as NAMES
 
     assert set(FORMULATIONS) == set(NAMES) and all(cls.name == name for name, cls in FORMULATIONS.items())
     hooks = [{k for k in vars(cls) if not k.startswith("_")} for cls in FORMULATIONS.values()]
@@ -173,7 +176,7 @@ def test_formulations_are_one_registry():
 
 def test_linear_backends_are_one_registry_with_their_capabilities():
     from statetime.fem.linear import BACKENDS, LinearBackend
-    from statetime.scenario_model import LINEAR_SOLVERS
+    from statetime.scenario.model import LINEAR_SOLVERS
 
     assert set(BACKENDS) == set(LINEAR_SOLVERS)
     for name, cls in BACKENDS.items():

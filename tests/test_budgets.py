@@ -11,7 +11,7 @@ import pytest
 from conftest import scenario
 
 from statetime import ScenarioError
-from statetime.budget import WATCHDOG_GRACE
+from statetime.running.budget import WATCHDOG_GRACE
 from statetime.solvers import Solver, States
 
 
@@ -84,7 +84,7 @@ def test_a_tolerance_below_round_off_is_refused(key):
 def test_a_lock_that_names_no_process_is_taken_over(tmp_path, content):
     import socket
 
-    from statetime.outputs import LOCK, claim
+    from statetime.running.outputs import LOCK, claim
 
     folder = tmp_path / "out"
     folder.mkdir()

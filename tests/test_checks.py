@@ -1,4 +1,4 @@
-"""A converged solve is not yet a result: the a-posteriori checks of statetime.checks, run by
+"""A converged solve is not yet a result: the a-posteriori checks of statetime.results.checks, run by
 the solver template on every solver's result."""
 
 from __future__ import annotations
@@ -10,9 +10,9 @@ import pytest
 from conftest import SCENARIOS, scenario, solved
 
 from statetime import scenario_from_dict
-from statetime.checks import assess
 from statetime.errors import ResultError
 from statetime.reports.cli import main
+from statetime.results.checks import assess
 from statetime.solvers import get_solver
 
 BUNDLED = ("ballistic-pulses", "torque-free-top", "tumbling-brick", "type200-reduced-spin", "type200-3s")

@@ -155,7 +155,7 @@ def test_matched_cost_leaves_errors_at_round_off_unpriced_with_the_reason():
 def test_version_check_set_and_solvers(tmp_path):
     import statetime
     from statetime import scenario_from_dict
-    from statetime.scenario import load_scenario
+    from statetime.scenario.load import load_scenario
 
     proc = run_cli("--version")
     assert proc.returncode == 0 and proc.stdout.strip() == f"statetime {statetime.__version__}"

@@ -14,8 +14,8 @@ import pandas as pd
 import pytest
 
 from statetime.errors import UsageError
-from statetime.outputs import LOCK, claim
-from statetime.resources import available_memory
+from statetime.running.outputs import LOCK, claim
+from statetime.running.resources import available_memory
 
 GIB = 2.0**30
 
@@ -71,7 +71,7 @@ def test_a_lock_that_is_a_folder_is_one_line(tmp_path):
 def test_many_concurrent_starts_never_overlap(tmp_path):
     """Twelve processes claim one folder at once, five times: their ownerships never overlap
     (a refused one exits; a later one may own the folder after the first has let go)."""
-    script = ("import sys, time\nfrom statetime.outputs import claim\nfrom statetime.errors import UsageError\n"
+    script = ("import sys, time\nfrom statetime.running.outputs import claim\nfrom statetime.errors import UsageError\n"
               "try:\n    with claim(sys.argv[1]):\n        t0 = time.time(); time.sleep(0.5)\n"
               "        print('owner', t0, time.time(), flush=True)\n"
               "except UsageError:\n    print('refused')\n")  # fmt: skip

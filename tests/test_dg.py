@@ -8,18 +8,18 @@ import numpy as np
 import pytest
 from conftest import scenario, solved
 
-from statetime.analytic import closed_form
-from statetime.checks import UNRESOLVED
 from statetime.fem import assembly, dg
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.fem.system import DiscreteSystem
+from statetime.physics.analytic import closed_form
 from statetime.reports.runner.verify import DG_QUICK_LEVELS, refinement_sweep
+from statetime.results.checks import UNRESOLVED
+from statetime.scenario.studies import order_study
 from statetime.solvers import get_solver
 from statetime.state import DG_NODE_SIZE
-from statetime.studies import order_study
 
 
 def dg_problem(linearization="exact", order=2, elements=2, pulse_offset=0.0):
@@ -182,7 +182,7 @@ def test_the_resolution_check_uses_dgs_own_pade_error(order):
     its error constant, and the power 2k + 2 (cG's: 2k + 1)."""
     from math import factorial
 
-    from statetime.checks import DG_PADE_ERROR, error_power, phase_error
+    from statetime.results.checks import DG_PADE_ERROR, error_power, phase_error
 
     constant = factorial(order) * factorial(order + 1) / (factorial(2 * order + 1) * factorial(2 * order + 2))
     assert DG_PADE_ERROR[order] == pytest.approx(constant, rel=1e-15)
@@ -195,8 +195,8 @@ def test_dgs_damping_of_the_precession_is_the_pade_estimate(order, elements):
     """On the torque-free top the exact transverse rate keeps its magnitude; dG(k) loses
     n_e C_k (lambda h)^(2k+2) of it, the amount the resolution check estimates (measured: 2.43e-2
     against 2.48e-2 predicted at k = 1, 7.34e-4 against 7.51e-4 at k = 2)."""
-    from statetime.analytic import transverse_rate
-    from statetime.checks import DG_PADE_ERROR
+    from statetime.physics.analytic import transverse_rate
+    from statetime.results.checks import DG_PADE_ERROR
 
     sc = scenario("torque-free-top").with_statetime(formulation="dg", order=order, elements_per_interval=elements)
     w = get_solver("statetime").solve(sc, throw=True).omega

@@ -32,7 +32,7 @@ def test_the_notebook_runs_top_to_bottom(tmp_path):
 def test_the_scenario_reference_names_every_key_the_bundled_files_use():
     import tomllib
 
-    from statetime.scenario import scenario_reference
+    from statetime.scenario.load import scenario_reference
 
     documented = {row["key"] for row in scenario_reference()}
     used = set()

@@ -9,16 +9,16 @@ import numpy as np
 import pytest
 from conftest import scenario, solved
 
-from statetime.analytic import closed_form
 from statetime.fem import assembly, band
 from statetime.fem.basis import lagrange, legendre_tests
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
+from statetime.physics.analytic import closed_form
 from statetime.quadrature import default_points, gauss_legendre
 from statetime.reports.runner.verify import refinement_sweep
+from statetime.scenario.studies import order_study
 from statetime.solvers import get_solver
-from statetime.studies import order_study
 
 
 def solve(scenario, **options):

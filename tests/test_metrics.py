@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from statetime.frames import rotation_exp
+from statetime.physics.frames import rotation_exp
 from statetime.reports.compare.metrics import NODAL_QUANTITIES, PAGE_QUANTITIES, QUANTITIES, error_statistics
 from statetime.reports.runner.verify import nodal_errors
-from statetime.trajectory import Trajectory
+from statetime.results.trajectory import Trajectory
 
 
 def trajectory(name, x, v, omega, dcm):

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from conftest import SCENARIOS, scenario
 
-from statetime.parallel import time_slabs
+from statetime.results.trajectory import Trajectory
+from statetime.running.parallel import time_slabs
 from statetime.solvers import get_solver
-from statetime.trajectory import Trajectory
 
 BIN = Path(sys.executable).parent
 MPIEXEC, STATETIME = BIN / "mpiexec", BIN / "statetime"

@@ -11,7 +11,7 @@ from conftest import SCENARIOS
 
 from statetime import ScenarioError, load_scenario
 from statetime.reports.cli import main
-from statetime.scenario import parse_assignment
+from statetime.scenario.load import parse_assignment
 
 BASE = SCENARIOS / "type200-reduced-spin.toml"  # tilt_deg, a regular train from 0.02 s at 25 Hz, the paper's law
 
@@ -92,7 +92,7 @@ def test_solve_names_what_it_takes(bad):
 def test_a_full_disk_during_a_suite_is_one_line_naming_the_file(tmp_path, capsys, monkeypatch):
     import errno
 
-    from statetime.trajectory import Trajectory
+    from statetime.results.trajectory import Trajectory
 
     def full(self, directory, scenario):
         raise OSError(errno.ENOSPC, "No space left on device")  # a write names no file of its own

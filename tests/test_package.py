@@ -45,7 +45,7 @@ def test_a_wheel_installed_outside_the_checkout_runs_a_bundled_scenario(tmp_path
     work = tmp_path / "elsewhere"
     work.mkdir()
     probe = ("import json, sys, statetime, statetime.fem.solver, statetime.reference.exudyn_ref, "
-             "statetime.reports.cli; from statetime.scenario import bundled_scenarios; "
+             "statetime.reports.cli; from statetime.scenario.load import bundled_scenarios; "
              "print(json.dumps({'file': statetime.__file__, 'scenarios': str(bundled_scenarios()), "
              "'top': sorted(m for m in sys.modules if m in ('reference', 'reports', 'scenarios'))}))")  # fmt: skip
     facts = json.loads(run(python, "-c", probe, cwd=work))

@@ -1,7 +1,7 @@
 """Processes that are stopped or lost: an MPI job ends within seconds of losing a rank, a suite's
 lost worker costs only its own run, a stopped suite ends within two seconds, and none of them
 leaves a lock or a temporary file (the signal watcher of an MPI rank, the janitor of an owned
-folder: statetime.outputs, reports.cli)."""
+folder: statetime.running.outputs, reports.cli)."""
 
 from __future__ import annotations
 
@@ -15,8 +15,8 @@ from pathlib import Path
 import pytest
 from conftest import SCENARIOS
 
-from statetime.outputs import LOCK
-from statetime.trajectory import Trajectory
+from statetime.results.trajectory import Trajectory
+from statetime.running.outputs import LOCK
 
 BIN = Path(sys.executable).parent
 MPIEXEC, STATETIME = BIN / "mpiexec", BIN / "statetime"

@@ -178,7 +178,7 @@ def test_file_system_conditions_end_in_one_line_never_a_traceback(tmp_path_facto
         def full(path, write):
             raise OSError(errno.ENOSPC, "No space left on device", str(path))
 
-        monkeypatch.setattr("statetime.trajectory.write_atomic", full)
+        monkeypatch.setattr("statetime.results.trajectory.write_atomic", full)
     capsys.readouterr()
     code = main(["run", str(scenario), "--solver", solver, "--out", str(out)])
     err = capsys.readouterr().err

@@ -20,14 +20,15 @@ import numpy as np
 import pytest
 from conftest import MINIMAL, SCENARIOS, scenario
 
-from statetime import resources, scenario_from_dict
-from statetime.budget import Budget
+from statetime import scenario_from_dict
 from statetime.errors import RunDataError, ScenarioError, UsageError
-from statetime.outputs import LOCK, claim
 from statetime.reports.cli import main
 from statetime.reports.runner.suite import rebuild_reports, run_suite
+from statetime.results.trajectory import Trajectory
+from statetime.running import resources
+from statetime.running.budget import Budget
+from statetime.running.outputs import LOCK, claim
 from statetime.solvers import get_solver
-from statetime.trajectory import Trajectory
 
 STATETIME = str(Path(sys.executable).with_name("statetime"))
 
@@ -128,9 +129,9 @@ def test_solvers_stop_where_the_flight_leaves_the_model(solver):
 def test_progress_lines_on_long_runs(monkeypatch):
     import io
 
-    import statetime.budget
+    import statetime.running.budget
 
-    monkeypatch.setattr(statetime.budget, "PROGRESS_PERIOD", 0.0)
+    monkeypatch.setattr(statetime.running.budget, "PROGRESS_PERIOD", 0.0)
     stream = io.StringIO()
     traj = get_solver("scipy").solve(scenario("type200-reduced-spin"), progress=stream)
     lines = stream.getvalue().splitlines()
@@ -653,7 +654,7 @@ def test_a_killed_worker_is_a_failed_run_not_a_traceback(tmp_path):
 
 
 def test_worker_count_is_capped_by_the_runs_and_the_cores():
-    from statetime.parallel import worker_count
+    from statetime.running.parallel import worker_count
 
     assert worker_count(1000, 36) == min(36, os.cpu_count() or 1)
     assert worker_count(1000, 1) == 1 and worker_count(2, 36) == min(2, os.cpu_count() or 1)
@@ -690,7 +691,7 @@ def test_os_errors_are_one_line(tmp_path, capsys, monkeypatch):
     def full(*args, **kwargs):
         raise OSError(errno.ENOSPC, "No space left on device", str(tmp_path / "r" / "trajectory.csv"))
 
-    monkeypatch.setattr("statetime.trajectory.Trajectory.write", full)
+    monkeypatch.setattr("statetime.results.trajectory.Trajectory.write", full)
     assert (
         main(["run", str(SCENARIOS / "ballistic-pulses.toml"), "--solver", "scipy", "--out", str(tmp_path / "r")]) == 1
     )

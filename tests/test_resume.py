@@ -8,9 +8,9 @@ import shutil
 
 from conftest import ROOT, SCENARIOS
 
-from statetime import runinfo
 from statetime.reports.runner.suite import run_suite
-from statetime.trajectory import Trajectory
+from statetime.results.trajectory import Trajectory
+from statetime.running import runinfo
 
 PATHS = [SCENARIOS / "ballistic-pulses.toml"]
 

@@ -39,7 +39,7 @@ def test_sliding_converges_to_its_own_model_not_to_the_exact_one():
 def test_type200_3s_refinement_is_fourth_order():
     sc = scenario("type200-3s")
     ref = solved("type200-3s", "scipy")  # sampled on the bundled (fine) mesh
-    # 128 per interval: the coarsest mesh whose rates the checks accept (96 is unresolved, statetime.checks)
+    # 128 per interval: the coarsest mesh whose rates the checks accept (96 is unresolved, statetime.results.checks)
     coarse = get_solver("statetime").solve(sc, elements_per_interval=128, throw=True)
     fine = solved("type200-3s", "statetime")  # 192 elements per interval
     from statetime.reports.compare.metrics import error_series

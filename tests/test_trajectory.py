@@ -8,8 +8,8 @@ import numpy as np
 from conftest import scenario, solved
 
 from statetime import Trajectory
+from statetime.results.trajectory import COLUMNS
 from statetime.sampling import sample_grid
-from statetime.trajectory import COLUMNS
 
 
 def test_round_trip_and_columns(tmp_path):
@@ -49,7 +49,7 @@ def test_failed_run_writes_no_trajectory(tmp_path):
 
 
 def test_spacing_grid_snaps_to_pulse_times():
-    from statetime.scenario import OutputSettings
+    from statetime.scenario.load import OutputSettings
 
     sc = scenario("type200-reduced-spin").replace(output=OutputSettings(sample=0.005))
     t, side = sample_grid(sc)
@@ -62,7 +62,7 @@ def test_spacing_grid_snaps_to_pulse_times():
 
 
 def test_spacing_sampled_solvers_agree():
-    from statetime.scenario import OutputSettings
+    from statetime.scenario.load import OutputSettings
     from statetime.solvers import run_solver
 
     sc = scenario("type200-reduced-spin").replace(output=OutputSettings(sample=0.005))

@@ -12,10 +12,10 @@ from pathlib import Path
 import pandas as pd
 
 from statetime.errors import RunDataError, ScenarioError
-from statetime.outputs import read_json_object, write_text_atomic
-from statetime.scenario import NAME_PATTERN, Scenario, scenario_from_dict
+from statetime.results.trajectory import Trajectory
+from statetime.running.outputs import read_json_object, write_text_atomic
+from statetime.scenario.load import NAME_PATTERN, Scenario, scenario_from_dict
 from statetime.solvers import solver_names
-from statetime.trajectory import Trajectory
 
 SCENARIO_FILE = "scenario.json"  # the normalised scenario saved beside its runs
 SUITE_FILE = "suite.json"  # the scenarios and solvers a suite ran

@@ -33,9 +33,9 @@ import numpy as np
 import pandas as pd
 
 from statetime.errors import UsageError
-from statetime.outputs import prepare_folder
 from statetime.reports.compare.metrics import error_statistics
-from statetime.scenario import load_scenario
+from statetime.running.outputs import prepare_folder
+from statetime.scenario.load import load_scenario
 from statetime.solvers import get_solver, solver_class, solver_names
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against

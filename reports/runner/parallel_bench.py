@@ -28,12 +28,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from statetime.budget import unlimited
 from statetime.reference.parareal import COARSE_RTOL
 from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
-from statetime.scenario import load_scenario
+from statetime.results.trajectory import Trajectory
+from statetime.running.budget import unlimited
+from statetime.scenario.load import load_scenario
 from statetime.solvers import get_solver
-from statetime.trajectory import Trajectory
 
 SCIPY_MATCHED_RTOL = 1e-7  # height error 2.6e-9 m on type200-3s, 1e-8 m at 15 s: below the state-time meshes'
 PROJECTED = (10, 100, 1_000, 10_000, 100_000)
@@ -55,9 +55,9 @@ def _mpirun(ranks: int, path: Path, solver: str, out: Path) -> dict:
 
 
 def link() -> dict:
-    """Latency and bandwidth between two ranks of this machine (statetime.parallel)."""
+    """Latency and bandwidth between two ranks of this machine (statetime.running.parallel)."""
     binary = Path(sys.executable).parent
-    done = subprocess.run([str(binary / "mpiexec"), "-n", "2", sys.executable, "-m", "statetime.parallel"],
+    done = subprocess.run([str(binary / "mpiexec"), "-n", "2", sys.executable, "-m", "statetime.running.parallel"],
                           capture_output=True, text=True, timeout=600)  # fmt: skip
     return json.loads(done.stdout.strip().splitlines()[-1])
 

@@ -6,7 +6,7 @@ lightcraft flights around the given scenario's craft and aerodynamics, within RA
 solved by the state-time solver from its initial guess plus a random perturbation, and
 reports the share that converge, the Newton iterations per continuation stage (histogram)
 and the worst cases. Every converged result has passed the a-posteriori checks of
-``statetime.checks`` (the solver template runs them): a result that fails them counts as
+``statetime.results.checks`` (the solver template runs them): a result that fails them counts as
 not converged, with its status.
 
 Each case is drawn from its own generator, ``numpy.random.default_rng([seed, index])``: a
@@ -23,15 +23,15 @@ import time
 import numpy as np
 import pandas as pd
 
-from statetime.analytic import transverse_rate
-from statetime.checks import MAX_PHASE_ERROR, PADE_ERROR
-from statetime.frames import dcm_from_tilt
-from statetime.parallel import require_executor, task_pool, worker_count
+from statetime.physics.analytic import transverse_rate
+from statetime.physics.frames import dcm_from_tilt
 from statetime.reports.compare.metrics import error_statistics
-from statetime.scenario import scenario_from_dict
+from statetime.results.checks import MAX_PHASE_ERROR, PADE_ERROR
+from statetime.results.trajectory import Trajectory
+from statetime.running.parallel import require_executor, task_pool, worker_count
+from statetime.running.workers import WorkerLost, imap_unordered
+from statetime.scenario.load import scenario_from_dict
 from statetime.solvers import get_solver
-from statetime.trajectory import Trajectory
-from statetime.workers import WorkerLost, imap_unordered
 
 # The documented ranges of the study (uniform draws). Impulses per pulse: thrust G1 as a
 # multiple of the hover impulse m g / rate; side G2, G3 as a fraction of G1; pitching H2, H3
@@ -153,7 +153,7 @@ def robustness(base, *, count: int = 500, seed: int = 1, jobs: int | None = None
                ranges: dict | None = None, executor: str = "processes") -> pd.DataFrame:  # fmt: skip
     """Solve ``count`` random cases around ``base`` (``ranges``: overrides of RANGES); one row
     per case, in case order. ``executor``: local processes (``jobs``) or the ranks of an MPI
-    launch (statetime.parallel.task_pool)."""
+    launch (statetime.running.parallel.task_pool)."""
     require_executor(executor)
     jobs = jobs or os.cpu_count() or 1
     tasks = [(base.to_document(), base.source, seed, i, ranges) for i in range(count)]

@@ -1,7 +1,7 @@
 """The suite runner: every selected scenario with every solver, then comparisons,
 gates and report pages. ``statetime suite`` and ``statetime report``.
 
-The suite owns its output folder for the length of the run (:func:`statetime.outputs.claim`:
+The suite owns its output folder for the length of the run (:func:`statetime.running.outputs.claim`:
 a second suite on the same folder is refused); it writes suite.json (which scenarios and
 solvers it runs) before the first run, removes the run files it is about to replace, and
 every run's files are atomic, so an interrupted suite leaves complete runs and missing ones,
@@ -22,8 +22,6 @@ from pathlib import Path
 from tqdm import tqdm
 
 from statetime.errors import RunDataError, ScenarioError, UsageError
-from statetime.outputs import RUN_FILES, claim
-from statetime.parallel import require_executor, task_pool, worker_count
 from statetime.reports.compare.index_report import build_index
 from statetime.reports.compare.metrics import INCOMPLETE, gate_counts, verdict
 from statetime.reports.compare.records import (
@@ -35,11 +33,13 @@ from statetime.reports.compare.records import (
     save_scenario,
 )
 from statetime.reports.compare.scenario_report import build_scenario_report
-from statetime.runinfo import provenance
-from statetime.scenario import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
+from statetime.results.trajectory import Trajectory, jsonable
+from statetime.running.outputs import RUN_FILES, claim
+from statetime.running.parallel import require_executor, task_pool, worker_count
+from statetime.running.runinfo import provenance
+from statetime.running.workers import WorkerLost, imap_unordered
+from statetime.scenario.load import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
 from statetime.solvers import get_solver, run_solver, solver_code, solver_names
-from statetime.trajectory import Trajectory, jsonable
-from statetime.workers import WorkerLost, imap_unordered
 
 DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
 
@@ -224,7 +224,7 @@ def _run_with(bar, tasks: list[SolveTask], jobs: int, executor: str) -> list[Run
 
 def _lost(task: SolveTask, message: str) -> RunOutcome:
     """The outcome of a run whose worker process died: a failed run.json, one line (the temporary
-    file it may have left goes when the suite releases its folder: statetime.outputs.claim)."""
+    file it may have left goes when the suite releases its folder: statetime.running.outputs.claim)."""
     tqdm.write(f"statetime: {task.label}: {message}", file=sys.stderr)
     with contextlib.suppress(OSError, RunDataError):
         Trajectory.failed(task.solver, message).write(Path(task.directory) / task.solver)

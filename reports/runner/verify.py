@@ -1,7 +1,7 @@
 """Verification: refinement sweeps and observed orders of convergence.
 
 Errors are measured at element boundaries (nodal order) against a tight SciPy solution of
-the same model, on :func:`statetime.studies.order_study`.
+the same model, on :func:`statetime.scenario.studies.order_study`.
 """
 
 from __future__ import annotations
@@ -13,9 +13,9 @@ import numpy as np
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
 from statetime.reports.compare.metrics import error_series, error_statistics
 from statetime.sampling import element_boundaries
-from statetime.scenario import with_settings
+from statetime.scenario.load import with_settings
+from statetime.scenario.studies import STUDY_NEWTON_TOL, STUDY_RTOL, order_study
 from statetime.solvers import get_solver
-from statetime.studies import STUDY_NEWTON_TOL, STUDY_RTOL, order_study
 
 
 def nodal_errors(trajectory, reference) -> dict[str, float]:
@@ -106,8 +106,8 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
     dG: k = 0-3 at the nodes and at the element midpoints), or of ``scenario`` (a user's own) at
     ``orders`` on ``levels`` (elements per interval; default the study's levels per order); writes
     orders.csv, the figure and the page into ``out``."""
-    from statetime.outputs import prepare_folder
     from statetime.reports.compare.verify_report import write_verification_report
+    from statetime.running.outputs import prepare_folder
 
     out = prepare_folder(out)  # a bad --out is bad input before any solving
     if scenario is not None:

@@ -16,9 +16,9 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from statetime.aero import TINY_SPEED
 from statetime.errors import UsageError
 from statetime.fem.band import BandSink, Jacobian
+from statetime.physics.aero import TINY_SPEED
 from statetime.state import C11, NODE_SIZE, C, Q, X
 
 # elements per batch of element Jacobians: bounds temporary memory, and a batch's blocks
@@ -58,7 +58,7 @@ def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, 
 
 def cg_expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
     """Sliding expansion point (v_h (3), c_h) of every interval, and its expansion values
-    (P + 1, POINT_SIZE) (:meth:`statetime.aero.AeroModel.expansion_values`).
+    (P + 1, POINT_SIZE) (:meth:`statetime.physics.aero.AeroModel.expansion_values`).
 
     Interval 0 expands about the initial state; interval j >= 1 about the state just after
     pulse j - 1: c_h = C11 at the pulse node and v_h = x' of the interpolant at the start of

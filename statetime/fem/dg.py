@@ -31,7 +31,18 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import (
+from statetime.fem.basis import lagrange
+from statetime.fem.element import (
+    GENERATORS,
+    MOMENT_ROWS_ARRAY,
+    KernelAero,
+    KernelCraft,
+    point_law,
+    point_law_derivatives,
+)
+from statetime.fem.mesh import dg_node_positions
+from statetime.fem.system import reference_rates
+from statetime.physics.aero import (
     DQ_ROWS,
     LAW_SIZE,
     LOAD_DF_DC,
@@ -48,17 +59,6 @@ from statetime.aero import (
     AeroModel,
     loads_at,
 )  # fmt: skip
-from statetime.fem.basis import lagrange
-from statetime.fem.element import (
-    GENERATORS,
-    MOMENT_ROWS_ARRAY,
-    KernelAero,
-    KernelCraft,
-    point_law,
-    point_law_derivatives,
-)
-from statetime.fem.mesh import dg_node_positions
-from statetime.fem.system import reference_rates
 from statetime.quadrature import gauss_legendre
 from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 

@@ -1,7 +1,7 @@
 """The whole-flight Newton solve distributed over MPI ranks in time slabs.
 
 Rank p owns the contiguous elements lo_p .. hi_p - 1 (whole pulse intervals, balanced by
-element count: :func:`statetime.parallel.time_slabs`): their unknowns, their element
+element count: :func:`statetime.running.parallel.time_slabs`): their unknowns, their element
 Jacobians and factored blocks, their residual rows. It also reads the nodes of element
 lo_p - 1 (the ghost element, owned by rank p - 1), exchanged before every evaluation.
 Newton's norms are global maxima (``allreduce``), so every rank takes the same steps.
@@ -49,8 +49,8 @@ from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
 from statetime.fem.system import DiscreteSystem, scales
-from statetime.parallel import time_slabs
-from statetime.runinfo import peak_rss_mb
+from statetime.running.parallel import time_slabs
+from statetime.running.runinfo import peak_rss_mb
 
 S_SIZE = 2  # the sliding increment (dV_h, dc_h) of an interval
 # Rank 0 has no incoming interface: per element and Newton step it assembles and sweeps one

@@ -14,7 +14,7 @@ named fields of :mod:`statetime.state` (rows: Newton at X, Euler at Q, Poisson a
 The kernels do not know how their blocks are stored: that is the assembly's business.
 
 The kernel (numba, ``nogil``) interpolates the fields at each Gauss point, evaluates the
-aerodynamic loads there (:func:`statetime.aero.loads_at`, the point form of every model:
+aerodynamic loads there (:func:`statetime.physics.aero.loads_at`, the point form of every model:
 its coefficient law and the loads structure) and integrates residual and Jacobian element by
 element, so that no (n, G, ...) temporaries are built and nothing is scattered into the
 blocks' sparse structure: per element (k = 2, one thread) about 3.5 us for residual and
@@ -30,7 +30,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import (
+from statetime.physics.aero import (
     DQ_ROWS,
     LAW_SIZE,
     LOAD_DF_DC,
@@ -47,7 +47,7 @@ from statetime.aero import (
     AeroModel,
     loads_at,
 )  # fmt: skip
-from statetime.frames import cross_matrix
+from statetime.physics.frames import cross_matrix
 from statetime.state import C11, NODE_SIZE, C, Q, X
 
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)
@@ -164,7 +164,7 @@ def _kernel(tables, craft, aero, ye, h, want_jac, re, je, je_ext):  # pragma: no
     written in full (the outputs need not be zeroed), from nodal values ye (n, k+1, 15)
     and lengths h (n,) (x', q', C, C' interpolated at each Gauss point); ``tables``
     (:class:`KernelTables`), ``craft`` (:class:`KernelCraft`), ``aero`` (:class:`KernelAero`:
-    what :func:`statetime.aero.loads_at` takes). One element at a time, so every pointwise
+    what :func:`statetime.physics.aero.loads_at` takes). One element at a time, so every pointwise
     product stays in registers and cache; the formulas are the module docstring's,
     differentiated by hand."""
     w, psi, dpsi, tests, stiff, mass_t, gens = tables

@@ -7,7 +7,7 @@ scales, the sliding expansion points, a window's end state, the closed-form gues
 and its reading of a nodal solution (boundary states, interpolant, error indicators,
 prolongation). The mesh layout (stride, values per node) is :class:`statetime.fem.mesh.TemporalMesh`'s.
 A new formulation is one class here and one line in :data:`FORMULATIONS` (and its name in
-:data:`statetime.scenario_model.FORMULATIONS`).
+:data:`statetime.scenario.model.FORMULATIONS`).
 """
 
 from __future__ import annotations
@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.analytic import closed_form
 from statetime.fem import assembly, dg, element, recovery, sequencing, system
 from statetime.fem.basis import element_tables, lagrange
+from statetime.physics.analytic import closed_form
 from statetime.state import C, Q, X
 
 

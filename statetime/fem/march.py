@@ -24,11 +24,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.analytic import free_motion
 from statetime.errors import ConvergenceError
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
 from statetime.fem.system import DiscreteSystem, scales
+from statetime.physics.analytic import free_motion
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,

@@ -72,7 +72,7 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
 
     ``linear`` is a backend of :mod:`statetime.fem.linear`: it builds J(u) from the discrete
     system itself (so the Jacobian's storage is its business) and solves. ``budget``
-    (statetime.budget.Budget) counts each iteration.
+    (statetime.running.budget.Budget) counts each iteration.
     """
     system = DiscreteSystem(problem, problem.aero(scale), assembly.nodal_values(problem, u), threads=threads)
     spend = None

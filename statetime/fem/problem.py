@@ -8,11 +8,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import AeroModel, model_for
-from statetime.dynamics import gravity_vector
 from statetime.fem.basis import ElementTables
 from statetime.fem.formulation import FORMULATIONS
 from statetime.fem.mesh import TemporalMesh
+from statetime.physics.aero import AeroModel, model_for
+from statetime.physics.dynamics import gravity_vector
 from statetime.quadrature import default_points
 
 

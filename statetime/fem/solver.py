@@ -1,7 +1,7 @@
 """The state-time solver: one sparse nonlinear system over the whole flight.
 
 The initial guess is the analytic solution of the unforced problem (no gravity, no
-aerodynamics, pulses included; ``statetime.analytic``); then the paper's continuation over
+aerodynamics, pulses included; ``statetime.physics.analytic``); then the paper's continuation over
 the aerodynamic scale c0 = 0 .. cn = 1. Every stage runs Newton on all 15 k n_e unknowns
 with the exact Jacobian.
 """
@@ -15,7 +15,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-import statetime.resources as resources
+import statetime.running.resources as resources
 from statetime.errors import ScenarioError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.band import bandwidths
@@ -27,12 +27,12 @@ from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
 from statetime.fem.system import scales
-from statetime.frames import orthogonality_defect
-from statetime.parallel import world
+from statetime.physics.frames import orthogonality_defect
+from statetime.running.parallel import world
 from statetime.sampling import sample_grid
+from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
 from statetime.state import DG_NODE_SIZE, NODE_SIZE
-from statetime.studies import order_study
 
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
@@ -154,7 +154,7 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     step is abandoned and its step in the aerodynamic scale halved (at most
     MAX_HALVINGS times per step), restarting from the last converged stage. ``info`` (the
     run record) receives every stage as it ends, so a failed run keeps its history.
-    ``budget`` (statetime.budget.Budget) counts Newton iterations. ``guess_noise`` (amplitude,
+    ``budget`` (statetime.running.budget.Budget) counts Newton iterations. ``guess_noise`` (amplitude,
     seed) perturbs the initial guess by amplitude x a standard normal in the units of Newton's
     column scales (the robustness study's "fairly random initial guesses"). Raises
     ConvergenceError if a stage fails, BudgetError if the budget is spent.

@@ -5,7 +5,7 @@ model is the paper's quadratic law with 10 % more drag."""
 
 from __future__ import annotations
 
-from statetime.aero import CoefficientLaw
+from statetime.physics.aero import CoefficientLaw
 from statetime.reference.scipy_ref import ScipySolver
 from statetime.solvers import Run
 
@@ -23,7 +23,7 @@ class RadauSolver(ScipySolver):
         return {**super().settings(run), "method": "Radau"}
 
     def _solve(self, run: Run, info: dict):
-        from statetime.scenario import with_settings
+        from statetime.scenario.load import with_settings
 
         run = Run(scenario=with_settings(run.scenario, {"reference.scipy_method": "Radau"}), t=run.t, side=run.side,
                   options=run.options, budget=run.budget)  # fmt: skip

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import model_for
+from statetime.physics.aero import model_for
+from statetime.results.trajectory import Trajectory
 from statetime.sampling import interval_index
-from statetime.trajectory import Trajectory
 
 
 def aero_at_samples(scenario, t, side, v, dcm, expansions: NDArray | None) -> NDArray:

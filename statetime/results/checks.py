@@ -23,9 +23,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.aero import model_for
-from statetime.analytic import transverse_rate
-from statetime.trajectory import Trajectory
+from statetime.physics.aero import model_for
+from statetime.physics.analytic import transverse_rate
+from statetime.results.trajectory import Trajectory
 
 UNRESOLVED, OUT_OF_MODEL, FAILED = "unresolved", "out_of_model", "failed"
 # Orthogonality defect |C^T C - I|: the bundled flights stay below 1e-8 (tumbling-brick, h = 0.1 s),

@@ -103,7 +103,7 @@ def measured(info: dict, *, trace_memory: bool = False):
     """Record ``wall_time_s`` (and with ``trace_memory`` the traced heap peak
     ``peak_memory_mb``) of the enclosed block into ``info``. Kernel compilation inside the block
     (a first solve of a kind) is not the solve's time: it is added to ``compile_s`` instead."""
-    from statetime.budget import compile_seconds
+    from statetime.running.budget import compile_seconds
 
     if trace_memory:
         tracemalloc.start()

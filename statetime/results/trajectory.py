@@ -4,7 +4,7 @@ Arrays are time-first: ``x[n, 3]``, ``dcm[n, 3, 3]``. A failed solve is a Trajec
 ``status == "failed"`` and no samples; it is written as run.json only, never as a
 trajectory.csv.
 
-Files are written atomically (:mod:`statetime.outputs`): trajectory.csv first, under a
+Files are written atomically (:mod:`statetime.running.outputs`): trajectory.csv first, under a
 temporary name, then run.json, which records the CSV's row count, final time and SHA-256;
 :meth:`Trajectory.read` verifies them, so a cut, changed or orphaned file is an error, never
 a result.
@@ -21,15 +21,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import RunDataError
-from statetime.frames import orthogonality_defect
-from statetime.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
+from statetime.physics.frames import orthogonality_defect
+from statetime.running.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
 
 COLUMNS = (
     "t", "side", "x1", "x2", "x3", "v1", "v2", "v3", "w1", "w2", "w3",
     "C11", "C12", "C13", "C21", "C22", "C23", "C31", "C32", "C33",
     "speed", "lift", "drag", "moment", "orth_defect",
 )  # fmt: skip
-CONVERGED, FAILED = "converged", "failed"  # other statuses: "unresolved", "out_of_model" (statetime.checks)
+CONVERGED, FAILED = "converged", "failed"  # other statuses: "unresolved", "out_of_model" (statetime.results.checks)
 
 
 @dataclass(frozen=True)

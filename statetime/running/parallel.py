@@ -99,7 +99,7 @@ def link_model(rows: list[dict]) -> tuple[float, float]:
     return float(max(times[0], 0.0) if intercept <= 0 else intercept), float(1.0 / slope)
 
 
-if __name__ == "__main__":  # mpiexec -n 2 python -m statetime.parallel: the link of this machine, as JSON
+if __name__ == "__main__":  # mpiexec -n 2 python -m statetime.running.parallel: the link of this machine, as JSON
     import json
 
     comm = world()
@@ -153,9 +153,11 @@ def task_pool(jobs: int, executor: str = "mpi"):
     """The pool of workers for independent runs (a suite's, the robustness study's) over the other
     ranks of an MPI launch through mpi4py.futures (``mpiexec -n N python -m mpi4py.futures -m
     statetime.reports.cli suite ... --executor mpi``: rank 0 runs the command, ranks 1 .. N - 1
-    solve); local processes are :func:`statetime.workers.imap_unordered`'s. Returns (pool, workers)."""
+    solve); local processes are :func:`statetime.running.workers.imap_unordered`'s. Returns (pool, workers)."""
     if executor != "mpi":
-        raise UsageError(f"task_pool is the MPI executor's; local processes: statetime.workers (got {executor!r})")
+        raise UsageError(
+            f"task_pool is the MPI executor's; local processes: statetime.running.workers (got {executor!r})"
+        )
     require_executor(executor)
     from mpi4py import MPI
     from mpi4py.futures import MPIPoolExecutor

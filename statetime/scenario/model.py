@@ -1,7 +1,7 @@
 """The scenario model: frozen dataclasses with the keys and defaults of docs/scenarios.md.
 
-Build them with :func:`statetime.scenario.load_scenario` (a TOML file) or
-:func:`statetime.scenario.scenario_from_dict`, which validate every key.
+Build them with :func:`statetime.scenario.load.load_scenario` (a TOML file) or
+:func:`statetime.scenario.load.scenario_from_dict`, which validate every key.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.aero import MODELS
+from statetime.physics.aero import MODELS
 
 AERO_MODELS = tuple(MODELS)  # the registered coefficient laws: "none", "paper", "table"
 LINEARIZATIONS = ("exact", "sliding")
@@ -283,7 +283,7 @@ class Scenario:
         return self.replace(statetime=dataclasses.replace(self.statetime, **settings))
 
 
-# The parser that validates every changed copy of a scenario (statetime.scenario registers
+# The parser that validates every changed copy of a scenario (statetime.scenario.load registers
 # scenario_from_dict here when it is imported: the model does not import its parser).
 VALIDATORS: list = []
 

@@ -18,7 +18,7 @@ A model is two things, each written once, in compiled point form:
 Every other form is derived from these two: the vectorised ones (:meth:`CoefficientLaw.__call__`,
 :meth:`AeroModel.loads`, :meth:`AeroModel.quantities`, :meth:`AeroModel.expansion_values`) are
 compiled loops over them, the state-time kernels (:mod:`statetime.fem.element`) and the
-despun right-hand side of the marching references (:mod:`statetime.dynamics`) call them point
+despun right-hand side of the marching references (:mod:`statetime.physics.dynamics`) call them point
 by point, and Exudyn's load functions call :meth:`AeroModel.point_loads`. A new law is one
 builder returning a :class:`CoefficientLaw` and one line in :data:`MODELS`; no solver changes.
 """
@@ -34,7 +34,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.plugins import PluginError, plugins
+from statetime.running.plugins import PluginError, plugins
 
 TINY_SPEED = 1e-300  # guards v / |v| at rest (the sliding model's only non-smooth point)
 # F_D = FORCE_MAP @ (L, D, M) and M_D = MOMENT_MAP @ (L, D, M): drag against d1, lift
@@ -451,7 +451,7 @@ PLUGIN_GROUP = "statetime.aero_models"
 
 def models() -> dict[str, Callable]:
     """Every law a scenario may name: the built-ins (MODELS), then the installed plugins' (read when
-    a scenario is first validated, imported when one flies it; statetime.plugins)."""
+    a scenario is first validated, imported when one flies it; statetime.running.plugins)."""
     found = dict(MODELS)
     for name, plugin in plugins(PLUGIN_GROUP, tuple(MODELS)).items():
         found[name] = functools.partial(_plugin_law, plugin)

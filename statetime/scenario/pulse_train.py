@@ -1,5 +1,5 @@
 """Reading the ``[pulses]`` table of a scenario: a regular train, an explicit list or a
-CSV table (contract.md). The jumps a pulse causes are in :mod:`statetime.pulses`."""
+CSV table (contract.md). The jumps a pulse causes are in :mod:`statetime.physics.pulses`."""
 
 from __future__ import annotations
 
@@ -7,12 +7,12 @@ import math
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from statetime._parse import read_number_table
 from statetime.errors import ScenarioError
-from statetime.scenario_model import Pulses
+from statetime.scenario.model import Pulses
+from statetime.scenario.parse import read_number_table
 
 if TYPE_CHECKING:
-    from statetime._parse import Table
+    from statetime.scenario.parse import Table
 
 TABLE_COLUMNS = ("t", "G1", "G2", "G3", "H1", "H2", "H3")
 # A regular train counts its pulses this many periods below the quotient (duration - start)

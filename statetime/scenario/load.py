@@ -1,4 +1,4 @@
-"""Scenario files: TOML -> validated, frozen dataclasses (:mod:`statetime.scenario_model`).
+"""Scenario files: TOML -> validated, frozen dataclasses (:mod:`statetime.scenario.model`).
 
 Every key, default and check is listed in ``docs/scenarios.md``. Parsing happens once,
 here; solvers receive typed objects, never dictionaries. Any problem raises
@@ -17,13 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-import statetime.scenario_model as scenario_model
-from statetime._parse import MAX_SCENARIO_BYTES, Table, check_regular_file, perturbed_document, read_number_table
-from statetime.aero import MIN_TABLE_ROWS, models
+import statetime.scenario.model as scenario_model
 from statetime.errors import ScenarioError
-from statetime.frames import dcm_from_tilt
+from statetime.physics.aero import MIN_TABLE_ROWS, models
+from statetime.physics.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
-from statetime.scenario_model import (  # noqa: F401  (re-exported: the public names of the model)
+from statetime.scenario.model import (  # noqa: F401  (re-exported: the public names of the model)
     AXISYMMETRY_TOL,
     EXUDYN_INTEGRATORS,
     FORMULATIONS,
@@ -49,10 +48,17 @@ from statetime.scenario_model import (  # noqa: F401  (re-exported: the public n
     Scenario,
     StatetimeSettings,
 )  # fmt: skip
-from statetime.scenario_pulses import parse_pulses
+from statetime.scenario.parse import (
+    MAX_SCENARIO_BYTES,
+    Table,
+    check_regular_file,
+    perturbed_document,
+    read_number_table,
+)
+from statetime.scenario.pulse_train import parse_pulses
 
 # Upper bounds on counts: far beyond any flight this machine can solve (the resource estimate
-# of statetime.resources is the real limit), low enough that no count overflows an index.
+# of statetime.running.resources is the real limit), low enough that no count overflows an index.
 MAX_ELEMENTS_PER_INTERVAL = 10_000_000
 MAX_NEWTON = 1000
 MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero

@@ -46,7 +46,7 @@ class _Failure:
 
 def _serve(connection, function: Callable) -> None:
     """A worker's life: answer tasks until told to stop; an interrupt ends it quietly."""
-    from statetime.parallel import die_with_parent
+    from statetime.running.parallel import die_with_parent
 
     die_with_parent()
     try:

@@ -77,7 +77,7 @@ class Budget:
 
     Parameters
     ----------
-    limits : statetime.scenario_model.Limits
+    limits : statetime.scenario.model.Limits
         ``max_steps`` (count) and ``wall_time`` (s).
     solver : str
         Solver name, for messages.

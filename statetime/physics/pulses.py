@@ -5,7 +5,7 @@ components. Across it x and C are continuous and
 
     v+ = v- + C G_h / m,        omega+ = omega- + I^-1 H_h
 
-The ``[pulses]`` table is read by :mod:`statetime.scenario_pulses`.
+The ``[pulses]`` table is read by :mod:`statetime.scenario.pulse_train`.
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@
 :func:`despun_derivative` is their one statement for the time-marching references, compiled:
 integrators call the right-hand side hundreds of thousands of times with a single 18-vector, and
 NumPy's per-call overhead on 3-vectors would cost far more than the arithmetic. The loads come
-from :func:`statetime.aero.loads_at`, the same point form that the state-time kernels integrate.
+from :func:`statetime.physics.aero.loads_at`, the same point form that the state-time kernels integrate.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.aero import DQ_ROWS, LAW_SIZE, LOAD_F, LOAD_M, LOADS_SIZE, AeroModel, loads_at
+from statetime.physics.aero import DQ_ROWS, LAW_SIZE, LOAD_F, LOAD_M, LOADS_SIZE, AeroModel, loads_at
 from statetime.state import Y_SIZE
 
 # The craft's constants packed for despun_derivative: mass (kg), I1, I2, I3 (kg m^2), spin rate
@@ -33,7 +33,7 @@ def gravity_vector(gravity: float) -> NDArray:
 def despun_derivative(y, craft, law, point, k, active, sliding, loads, out):  # pragma: no cover
     """d/dt of y = (x, v, C row-major, w) (the marching state, :mod:`statetime.state`) into
     ``out`` (18,). ``craft`` (CRAFT_SIZE) the packed constants; ``law``, ``point``, ``k``,
-    ``sliding`` as :func:`statetime.aero.loads_at` takes them (``active`` False: no loads);
+    ``sliding`` as :func:`statetime.physics.aero.loads_at` takes them (``active`` False: no loads);
     ``loads`` (LOADS_SIZE) workspace."""
     v0, v1, v2 = y[3], y[4], y[5]
     c11, c12, c13, c21, c22, c23, c31, c32, c33 = y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13], y[14]

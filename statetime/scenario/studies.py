@@ -3,7 +3,7 @@ solve at many mesh sizes (``statetime verify`` and the order-of-convergence test
 
 from __future__ import annotations
 
-from statetime.scenario import Scenario, scenario_from_dict
+from statetime.scenario.load import Scenario, scenario_from_dict
 
 STUDY_RTOL = 1e-13  # SciPy tolerance of the study's reference (the error floor of a sweep)
 STUDY_NEWTON_TOL = 1e-13  # tighter than the default so that Newton is not the error floor
