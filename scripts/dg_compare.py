@@ -97,7 +97,10 @@ def coarse() -> None:
 
 
 def offset() -> None:
-    from statetime.reports.runner.verify import DG_LEVELS, refinement_sweep
+    from statetime.fem.formulation import formulation
+    from statetime.reports.runner.verify import refinement_sweep
+
+    DG_LEVELS = formulation("dg").verify_levels
     from statetime.scenario.studies import order_study
 
     for order in (1, 2, 3):

@@ -166,12 +166,31 @@ def test_every_aero_model_name_has_a_model():
 
 
 def test_formulations_are_one_registry():
-    from statetime.fem.formulation import FORMULATIONS
-    from statetime.scenario.model import FORMULATIONS as NAMES
+    """Each registered formulation is a Formulation whose name is its key, with every hook its own
+    (none left abstract: it could not be made) and every capability stated."""
+    from statetime.fem.formulation import Formulation, formulation, registered
+    from statetime.fem.linear import BACKENDS
 
-    assert set(FORMULATIONS) == set(NAMES) and all(cls.name == name for name, cls in FORMULATIONS.items())
-    hooks = [{k for k in vars(cls) if not k.startswith("_")} for cls in FORMULATIONS.values()]
-    assert all(h == hooks[0] for h in hooks)  # each formulation states every hook itself (none inherited)
+    assert {"cg", "dg"} <= set(registered())  # the built-ins are registered (a third may join them)
+    capabilities = [name for name, value in vars(Formulation)["__annotations__"].items() if "ClassVar" in str(value)]
+    for name in registered():
+        form = formulation(name)
+        assert isinstance(form, Formulation) and form.name == name
+        assert all(hasattr(form, c) for c in capabilities), name
+        assert set(form.backends) <= set(BACKENDS) and set(form.error_constants) == set(form.orders)
+        assert all(set(levels) == set(form.orders) for levels in (form.verify_levels, form.verify_quick_levels))
+
+
+def test_no_module_asks_a_formulation_its_name():
+    """Outside the registry (the formulations' own modules and the registry's declaration) no code
+    compares a formulation's name: what differs is the formulation's attribute or method."""
+    import re
+
+    pattern = re.compile(r"""formulation\s*[!=]=\s*["']|["'](cg|dg)["']\s*[!=]=|\.formulation\s+in\s""")
+    own = {"statetime.fem.cg", "statetime.fem.dg", "statetime.fem.formulation", "statetime.scenario.model"}
+    hits = [(name, n) for name, path in MODULES.items() if name not in own
+            for n, line in enumerate(path.read_text().splitlines(), 1) if pattern.search(line)]  # fmt: skip
+    assert hits == []
 
 
 def test_linear_backends_are_one_registry_with_their_capabilities():

@@ -9,13 +9,14 @@ import pytest
 from conftest import scenario, solved
 
 from statetime.fem import assembly, dg
+from statetime.fem.formulation import formulation
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.fem.system import DiscreteSystem
 from statetime.physics.analytic import closed_form
-from statetime.reports.runner.verify import DG_QUICK_LEVELS, refinement_sweep
+from statetime.reports.runner.verify import refinement_sweep
 from statetime.results.checks import UNRESOLVED
 from statetime.scenario.studies import order_study
 from statetime.solvers import get_solver
@@ -110,14 +111,14 @@ def test_block_sweep_solves_the_newton_system(linearization):
 def test_observed_orders_at_the_nodes(order):
     """dG(k) superconverges at the element ends: 2k + 1 for every quantity, the attitude too
     (measured 1.00, 2.99-3.00, 4.98-5.00, 6.94-6.98 on the full levels)."""
-    sweep = refinement_sweep(order, DG_QUICK_LEVELS[order], formulation="dg")
+    sweep = refinement_sweep(order, formulation("dg").verify_quick_levels[order], formulation="dg")
     for quantity, observed in sweep.observed_orders().items():
         assert abs(observed - (2 * order + 1)) < 0.3, (quantity, observed, sweep.errors[quantity])
 
 
 def test_observed_order_between_the_nodes():
     """Between the nodes the polynomials themselves: k + 1 (measured 3.0-3.05 at k = 2)."""
-    sweep = refinement_sweep(2, DG_QUICK_LEVELS[2], formulation="dg", where="interior")
+    sweep = refinement_sweep(2, formulation("dg").verify_quick_levels[2], formulation="dg", where="interior")
     for quantity, observed in sweep.observed_orders().items():
         assert abs(observed - 3.0) < 0.3, (quantity, observed)
 
@@ -182,12 +183,13 @@ def test_the_resolution_check_uses_dgs_own_pade_error(order):
     its error constant, and the power 2k + 2 (cG's: 2k + 1)."""
     from math import factorial
 
-    from statetime.results.checks import DG_PADE_ERROR, error_power, phase_error
+    from statetime.fem.formulation import formulation
 
+    dg = formulation("dg")
     constant = factorial(order) * factorial(order + 1) / (factorial(2 * order + 1) * factorial(2 * order + 2))
-    assert DG_PADE_ERROR[order] == pytest.approx(constant, rel=1e-15)
-    assert error_power(order, "dg") == 2 * order + 2
-    assert phase_error(0.5, order, 10, "dg") == pytest.approx(10 * constant * 0.5 ** (2 * order + 2))
+    assert dg.error_constants[order] == pytest.approx(constant, rel=1e-15)
+    assert dg.error_power(order) == 2 * order + 2
+    assert dg.phase_error(0.5, order, 10) == pytest.approx(10 * constant * 0.5 ** (2 * order + 2))
 
 
 @pytest.mark.parametrize(("order", "elements"), [(1, 200), (2, 100)])
@@ -195,8 +197,8 @@ def test_dgs_damping_of_the_precession_is_the_pade_estimate(order, elements):
     """On the torque-free top the exact transverse rate keeps its magnitude; dG(k) loses
     n_e C_k (lambda h)^(2k+2) of it, the amount the resolution check estimates (measured: 2.43e-2
     against 2.48e-2 predicted at k = 1, 7.34e-4 against 7.51e-4 at k = 2)."""
+    from statetime.fem.dg import DG_PADE_ERROR
     from statetime.physics.analytic import transverse_rate
-    from statetime.results.checks import DG_PADE_ERROR
 
     sc = scenario("torque-free-top").with_statetime(formulation="dg", order=order, elements_per_interval=elements)
     w = get_solver("statetime").solve(sc, throw=True).omega

@@ -86,7 +86,7 @@ BAD_CASES = [
         "[initial]",
         '[statetime]\nformulation = "dg"\nlinear_solver = "direct"\n[initial]',
         "statetime.linear_solver",
-        "block sweep only",
+        "is solved only by 'block'",
     ),
     ("[initial]", "[statetime]\ncontinuation = [0.5, 1.0]\n[initial]", "statetime.continuation", "start at 0.0"),
     ("[initial]", "[statetime]\nmesh_sequence = [4, 2]\n[initial]", "statetime.mesh_sequence", "increasing"),

@@ -7,8 +7,11 @@ import numpy as np
 import pytest
 from conftest import scenario, solved
 
-from statetime.reports.runner.verify import DEFAULT_LEVELS, refinement_sweep
+from statetime.fem.formulation import formulation
+from statetime.reports.runner.verify import refinement_sweep
 from statetime.solvers import get_solver
+
+DEFAULT_LEVELS = formulation("cg").verify_levels
 
 pytestmark = pytest.mark.slow
 

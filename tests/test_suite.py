@@ -174,9 +174,10 @@ def test_report_figures_load_in_headless_chromium(suite_dir, tmp_path):
 
 def test_verify_writes_order_table(tmp_path, monkeypatch):
     import statetime.reports.runner.verify as verify
+    from statetime.fem.formulation import formulation
 
-    monkeypatch.setattr(verify, "QUICK_LEVELS", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
-    monkeypatch.setattr(verify, "DG_QUICK_LEVELS", {0: [64, 128], 1: [4, 8], 2: [2, 4], 3: [1, 2]})
+    monkeypatch.setattr(type(formulation("cg")), "verify_quick_levels", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
+    monkeypatch.setattr(type(formulation("dg")), "verify_quick_levels", {0: [64, 128], 1: [4, 8], 2: [2, 4], 3: [1, 2]})
     assert verify.run_verification(tmp_path, quick=True) == 0
     table = pd.read_csv(tmp_path / "orders.csv")
     cg, dg = table[table["formulation"] == "cg"], table[table["formulation"] == "dg"]

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from statetime.fem.formulation import formulation
 from statetime.reports.compare.figures import FIGURES, scenario_figures
 from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
 from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
@@ -57,10 +58,7 @@ def _header(s: ScenarioSummary) -> list:
 
 def _formulation(st) -> str:
     """The state-time formulation in words: which Galerkin method, its degree and test spaces."""
-    if st.formulation == "dg":
-        offset = f", pulses inside elements at {st.pulse_offset:g}" if st.pulse_offset else ""
-        return f"discontinuous Galerkin dG({st.order}) (first-order system, upwind){offset}"
-    return f"continuous Galerkin cG({st.order}), {st.kinematics} kinematics"
+    return formulation(st.formulation).describe(st)
 
 
 def _parameters(sc) -> list:

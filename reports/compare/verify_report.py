@@ -10,6 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from statetime.fem.formulation import formulation  # noqa: E402
 from statetime.reports.compare.figures import DPI  # noqa: E402
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
@@ -21,13 +22,7 @@ def expected_order(sweep, quantity: str) -> float | None:
     the nodes; dG(k) 2k + 1 at the nodes (the element ends) and k + 1 between them."""
     if sweep.linearization != sweep.reference:
         return None  # converges to the linearisation error, not to zero
-    if sweep.formulation == "dg":
-        return 2.0 * sweep.order + 1.0 if sweep.where == "nodes" else sweep.order + 1.0
-    if sweep.where != "nodes":
-        return None  # measured: k + 1 for x and q-rates at k = 1, 3; 4 / 2 / 4 / 2 at k = 2
-    if sweep.kinematics == "paper" and quantity != "angular_rate":
-        return 2.0 if sweep.order == 2 else None  # measured, not predicted, for k = 1, 3
-    return 2.0 * sweep.order
+    return formulation(sweep.formulation).expected_order(sweep, quantity)
 
 
 def order_table(sweeps) -> pd.DataFrame:
@@ -51,10 +46,9 @@ def write_verification_report(sweeps, out) -> Path:
     fig, axes = plt.subplots(2, 2, figsize=(10, 8))
     for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
         for s in sweeps:
-            style = ("-o" if s.kinematics == "galerkin" else "--s") if s.formulation == "cg" else ":^"
-            label = (f"k={s.order} {s.kinematics}" if s.formulation == "cg" else f"dG k={s.order} {s.where}") + (
-                "" if s.linearization == "exact" else f" {s.linearization}"
-            )
+            form = formulation(s.formulation)
+            style = form.style.get(s.kinematics) or form.style[s.where]
+            label = form.verify_label(s) + ("" if s.linearization == "exact" else f" {s.linearization}")
             if s.reference != s.linearization:
                 label += f" vs {s.reference}"
             ax.loglog(s.h, s.errors[q], style, ms=3, label=label)

@@ -23,10 +23,11 @@ import time
 import numpy as np
 import pandas as pd
 
+from statetime.fem.formulation import formulation
 from statetime.physics.analytic import transverse_rate
 from statetime.physics.frames import dcm_from_tilt
 from statetime.reports.compare.metrics import error_statistics
-from statetime.results.checks import MAX_PHASE_ERROR, PADE_ERROR
+from statetime.results.checks import MAX_PHASE_ERROR
 from statetime.results.trajectory import Trajectory
 from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.workers import WorkerLost, imap_unordered
@@ -68,11 +69,13 @@ REFERENCE_RTOL = 1e-9
 
 def elements_needed(order: int, angle: float) -> int:
     """Elements that carry a rotation of ``angle`` rad with TARGET_PHASE_ERROR accumulated
-    phase error (checks.phase_error: N c (angle / N)^(2k+1))."""
+    phase error with the paper's cG(k) (its ``phase_error``: N c (angle / N)^(2k+1))."""
     if angle <= 0:
         return 1
+    cg = formulation("cg")
+    power = cg.error_power(order)
     return math.ceil(
-        (PADE_ERROR[order] / TARGET_PHASE_ERROR) ** (1 / (2 * order)) * angle ** ((2 * order + 1) / (2 * order))
+        (cg.error_constants[order] / TARGET_PHASE_ERROR) ** (1 / (power - 1)) * angle ** (power / (power - 1))
     )
 
 

@@ -10,12 +10,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from statetime.fem.formulation import formulation, registered
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
 from statetime.reports.compare.metrics import error_series, error_statistics
 from statetime.sampling import element_boundaries
 from statetime.scenario.load import with_settings
 from statetime.scenario.studies import STUDY_NEWTON_TOL, STUDY_RTOL, order_study
 from statetime.solvers import get_solver
+
+PAPER = "cg"  # the seed paper's formulation, whose sliding linearisation the study measures too
 
 
 def nodal_errors(trajectory, reference) -> dict[str, float]:
@@ -94,13 +97,6 @@ def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "gale
                  formulation, where)  # fmt: skip
 
 
-# Levels chosen so that the finest errors stay well above the reference's error floor.
-DEFAULT_LEVELS = {1: [8, 16, 32, 64], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
-QUICK_LEVELS = {1: [16, 32, 64], 2: [4, 8, 16], 3: [2, 4, 8]}
-DG_LEVELS = {0: [64, 128, 256, 512], 1: [4, 8, 16, 32], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
-DG_QUICK_LEVELS = {0: [128, 256, 512], 1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4]}
-
-
 def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3), levels=None) -> int:
     """The observed orders of the study problem (cG: every order, both kinematics, both linearisations;
     dG: k = 0-3 at the nodes and at the element midpoints), or of ``scenario`` (a user's own) at
@@ -111,7 +107,7 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
 
     out = prepare_folder(out)  # a bad --out is bad input before any solving
     if scenario is not None:
-        table = DG_LEVELS if scenario.statetime.formulation == "dg" else DEFAULT_LEVELS
+        table = formulation(scenario.statetime.formulation).verify_levels
         sweeps = [refinement_sweep(k, levels or table[k], scenario=scenario) for k in orders]
         write_verification_report(sweeps, out)
         for s in sweeps:
@@ -119,16 +115,17 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
                 f"k = {s.order}: observed orders " + ", ".join(f"{q} {v:.2f}" for q, v in s.observed_orders().items())
             )
         return 0
-    levels = QUICK_LEVELS if quick else DEFAULT_LEVELS
     sweeps = []
-    for kinematics in ("galerkin", "paper"):
-        for order in (1, 2, 3):
-            sweeps.append(refinement_sweep(order, levels[order], kinematics=kinematics))
-    sweeps.append(refinement_sweep(2, levels[2], linearization="sliding"))
-    sweeps.append(refinement_sweep(2, levels[2], linearization="sliding", reference="exact"))
-    dg_levels = DG_QUICK_LEVELS if quick else DG_LEVELS
-    for order in (0, 1, 2, 3):  # the second formulation: at the nodes and between them
-        for where in ("nodes", "interior"):
-            sweeps.append(refinement_sweep(order, dg_levels[order], formulation="dg", where=where))
+    for name in registered():  # every formulation, every order: at the nodes (and between them, where
+        form = formulation(name)  # its interpolant has an order of its own), in each of its kinematics
+        levels = form.verify_quick_levels if quick else form.verify_levels
+        for kinematics in form.kinematics or ("galerkin",):
+            for order in form.orders:
+                for where in form.verify_where:
+                    sweeps.append(refinement_sweep(order, levels[order], kinematics=kinematics, formulation=name,
+                                                   where=where))  # fmt: skip
+        if name == PAPER:  # the paper's sliding linearisation: against its own limit and the exact law
+            sweeps.append(refinement_sweep(2, levels[2], linearization="sliding"))
+            sweeps.append(refinement_sweep(2, levels[2], linearization="sliding", reference="exact"))
     write_verification_report(sweeps, out)
     return 0

@@ -18,8 +18,7 @@ from numpy.typing import NDArray
 
 from statetime.errors import UsageError
 from statetime.fem.band import BandSink, Jacobian
-from statetime.physics.aero import TINY_SPEED
-from statetime.state import C11, NODE_SIZE, C, Q, X
+from statetime.state import NODE_SIZE
 
 # elements per batch of element Jacobians: bounds temporary memory, and a batch's blocks
 # (16 KB per element at k = 2) stay in the core's cache between the kernel and the
@@ -50,48 +49,16 @@ def nodal_values(problem, u: NDArray) -> NDArray:
     return np.vstack((problem.prescribed_node()[None, :], u.reshape(-1, problem.mesh.node_size)))
 
 
-def expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """Sliding expansion point (v_h (P + 1, 3), c_h (P + 1,)) of every interval and its expansion
-    values (P + 1, POINT_SIZE), in the problem's formulation."""
-    return problem.formulation.expansion_points(problem, model, nodal)
-
-
-def cg_expansion_points(problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
-    """Sliding expansion point (v_h (3), c_h) of every interval, and its expansion values
-    (P + 1, POINT_SIZE) (:meth:`statetime.physics.aero.AeroModel.expansion_values`).
-
-    Interval 0 expands about the initial state; interval j >= 1 about the state just after
-    pulse j - 1: c_h = C11 at the pulse node and v_h = x' of the interpolant at the start of
-    the interval's first element.
-    """
-    mesh, tb = problem.mesh, problem.tables
-    first = mesh.interval_first_element
-    nodes = mesh.element_nodes[first]
-    v_h = np.einsum("b,jbi->ji", tb.dpsi_start, nodal[nodes, X]) / mesh.lengths[first][:, None]
-    c_h = nodal[nodes[:, 0], C11].copy()
-    v_h[0], c_h[0] = problem.v0, problem.c0[0, 0]
-    return v_h, c_h, model.expansion_values(v_h, c_h)
-
-
 def interval_expansions(problem, model, nodal: NDArray) -> NDArray | None:
     """Each interval's sliding expansion values (P + 1, POINT_SIZE), or None when the model does not slide."""
     if not model.sliding_active:
         return None
-    return expansion_points(problem, model, nodal)[2]
+    return problem.formulation.expansion_points(problem, model, nodal)[2]
 
 
 def element_batches(n_elements: int, start: int = 0) -> list[slice]:
     """Consecutive element batches of at most CHUNK_ELEMENTS, from ``start``."""
     return [slice(s, min(s + CHUNK_ELEMENTS, n_elements)) for s in range(start, n_elements, CHUNK_ELEMENTS)]
-
-
-def element_inputs(problem, nodal: NDArray, interval_points: NDArray | None, elements: slice):
-    """What the kernels take for ``elements``: nodal values (n, k+1, 15), lengths (n,) and
-    each element's sliding expansion values (n, POINT_SIZE) (or None), from its interval's
-    (``interval_points``, from :func:`interval_expansions`)."""
-    mesh = problem.mesh
-    points = None if interval_points is None else interval_points[mesh.element_interval[elements]]
-    return nodal[mesh.element_nodes[elements]], mesh.lengths[elements], points
 
 
 def evaluate(problem, u: NDArray, scale: float, *, jacobian: bool = True, workspace: dict | None = None,
@@ -113,9 +80,9 @@ def evaluate_model(problem, model, nodal: NDArray, *, jacobian: bool = True, wor
     mesh = problem.mesh
     sink = BandSink(mesh.order, mesh.n_elements, mesh.n_unknowns, workspace) if jacobian else None
     _, rows, ext_blocks = _element_rows(problem, model, nodal, slice(0, mesh.n_elements), sink, threads)
-    _natural_and_impulse_terms(problem, nodal, rows, slice(0, mesh.n_elements))
+    problem.formulation.natural_terms(problem, nodal, rows, slice(0, mesh.n_elements))
     if sink is not None:
-        impulse_jacobian(problem, sink)
+        problem.formulation.impulse_jacobian(problem, sink)
     r = rows[:-1].ravel()
     if sink is None:
         return r, None
@@ -130,7 +97,7 @@ def residual_rows(problem, model, nodal: NDArray, elements: slice, *,
     of the nodes first k .. hi k, shape ((hi - first) k + 1, n_s)); first = lo where no row is
     shared between elements (dG: element lo - 1 adds nothing to the range)."""
     first, rows, _ = _element_rows(problem, model, nodal, elements, None, threads)
-    _natural_and_impulse_terms(problem, nodal, rows, elements)
+    problem.formulation.natural_terms(problem, nodal, rows, elements)
     return first, rows
 
 
@@ -180,46 +147,6 @@ def _element_rows(problem, model, nodal, elements: slice, sink, threads):
     if sink is not None:
         sink.finish_elements()
     return first, rows, ext_blocks
-
-
-def _natural_and_impulse_terms(problem, nodal, rows, elements: slice) -> None:
-    """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node among the nodes lo k ..
-    hi k - 1 of ``elements``, into ``rows`` (the rows of the nodes from max(lo - 1, 0) k on).
-    cG only: dG's initial state and pulses are upwind values inside its element kernel."""
-    if not problem.formulation.pulse_rows:
-        return
-    k = problem.mesh.order
-    offset = max(elements.start - 1, 0) * k
-    if elements.start == 0:
-        rows[0, X] -= problem.mass * problem.v0
-        rows[0, Q] -= problem.inertia * problem.w0
-    pulse_nodes = problem.mesh.pulse_nodes  # increasing
-    inside = slice(*np.searchsorted(pulse_nodes, (elements.start * k, elements.stop * k)))
-    nodes = pulse_nodes[inside]
-    if not len(nodes):
-        return
-    c_pulse = nodal[nodes, C].reshape(-1, 3, 3)
-    rows[nodes - offset, X] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse[inside])
-    rows[nodes - offset, Q] -= problem.angular_impulse[inside]
-
-
-def impulse_jacobian(problem, sink, elements: slice | None = None) -> None:
-    """d(-C(t_h) G_h)/dC at every pulse node (of the pulses at the nodes of ``elements``, if
-    given): single entries into ``sink`` (global indices). cG only (dG: in the element kernel)."""
-    if not problem.formulation.pulse_rows:
-        return
-    pulse_nodes, impulses = problem.mesh.pulse_nodes, problem.linear_impulse
-    if elements is not None:
-        k = problem.mesh.order
-        near = (pulse_nodes >= elements.start * k) & (pulse_nodes <= elements.stop * k)
-        pulse_nodes, impulses = pulse_nodes[near], impulses[near]
-    if not len(pulse_nodes):
-        return
-    rows = NODE_SIZE * pulse_nodes[:, None, None] + X.start + np.arange(3)[None, :, None]
-    cols = NODE_SIZE * (pulse_nodes[:, None, None] - 1) + C.start + 3 * np.arange(3)[None, :, None]
-    cols = cols + np.arange(3)[None, None, :]
-    vals = -np.broadcast_to(impulses[:, None, :], cols.shape)
-    sink.add_entries(np.broadcast_to(rows, cols.shape), cols, vals)
 
 
 def element_jacobians(problem, model, nodal, *, elements: slice | None = None, chunk: int = CHUNK_ELEMENTS,
@@ -277,7 +204,7 @@ def _low_rank(problem, model, nodal, ext_blocks, n):
     n_ext = 2 * (len(mesh.interval_first_element) - 1)
     e = sp.csc_matrix((np.concatenate(e_vals), (np.concatenate(e_rows), np.concatenate(e_cols))), shape=(n, n_ext))
     # S from the same per-interval rows that the block sweep takes: on U_{e0} and on the start node of e0
-    s_own, s_last = sliding_rows(problem, model, nodal)
+    s_own, s_last = problem.formulation.sliding_rows(problem, model, nodal)
     first = mesh.interval_first_element[1:]
     m = NODE_SIZE * k
     own_cols = m * first[:, None] + np.arange(m)[None, :]  # (P, 15 k)
@@ -291,30 +218,3 @@ def _low_rank(problem, model, nodal, ext_blocks, n):
                       shape=(n_ext, n))  # fmt: skip
     s.eliminate_zeros()
     return e, s
-
-
-def sliding_rows(problem, model, nodal: NDArray):
-    """S_j of the sliding coupling per interval, in the problem's formulation (:func:`cg_sliding_rows`)."""
-    return problem.formulation.sliding_rows(problem, model, nodal)
-
-
-def cg_sliding_rows(problem, model, nodal: NDArray):
-    """S_j of the sliding coupling per interval: d(V_h, c_h)/d(unknowns), split into its action
-    on U_{e0} (P + 1, 2, 15 k) (e0 the interval's first element) and on the last node of
-    U_{e0 - 1}, the interval's start node (P + 1, 2, 15); None when the model does not slide.
-    V_h is |x'| of the interpolant at the interval's start, c_h the start node's C11."""
-    if not model.sliding_active:
-        return None
-    mesh, tb, k = problem.mesh, problem.tables, problem.mesh.order
-    v_h, _, _ = cg_expansion_points(problem, model, nodal)
-    first = mesh.interval_first_element
-    speed = np.linalg.norm(v_h, axis=1)
-    unit = v_h / np.maximum(speed, TINY_SPEED)[:, None]
-    dv = unit[:, None, :] * tb.dpsi_start[None, :, None] / mesh.lengths[first][:, None, None]  # (P+1, k+1, 3)
-    s_own = np.zeros((len(first), 2, k, NODE_SIZE))
-    s_last = np.zeros((len(first), 2, NODE_SIZE))
-    s_own[:, 0, :, X] = dv[:, 1:, :]
-    s_last[:, 0, X] = dv[:, 0, :]
-    s_last[:, 1, C11] = 1.0
-    s_own[0], s_last[0] = 0.0, 0.0  # interval 0 expands about the fixed initial state
-    return s_own.reshape(len(first), 2, NODE_SIZE * k), s_last

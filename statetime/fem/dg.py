@@ -40,7 +40,7 @@ from statetime.fem.element import (
     point_law,
     point_law_derivatives,
 )
-from statetime.fem.mesh import dg_node_positions
+from statetime.fem.formulation import Formulation
 from statetime.fem.system import reference_rates
 from statetime.physics.aero import (
     DQ_ROWS,
@@ -62,11 +62,23 @@ from statetime.physics.aero import (
 from statetime.quadrature import gauss_legendre
 from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 
+# dG(k) in time advances y' = z y by the subdiagonal Pade approximant R_k,k+1 (at the element ends
+# it is Radau IIA), error k! (k+1)! / ((2k+1)! (2k+2)!) z^(2k+2): for a rotation a real factor, so the
+# leading error is a loss of amplitude (dG damps an unresolved precession) and the phase follows at
+# the next order. The same sum over the elements as cG's phase error estimates it (relative amplitude,
+# against the same statetime.results.checks.MAX_PHASE_ERROR).
+DG_PADE_ERROR = {0: 1.0 / 2.0, 1: 1.0 / 72.0, 2: 1.0 / 7200.0, 3: 1.0 / 1411200.0}
 X0, V0, C0, W0 = X.start, V.start, C.start, W.start  # first slot of each field, for the compiled loop
 JUMP_SIZE = 6  # per element: G_h / m (3, D frame) and H_h / I (3) of the pulse on its start boundary
 
 # what the kernel takes from the element tables, packed (numba passes a named tuple as one argument)
 DGKernelTables = namedtuple("DGKernelTables", "weights phi phi_start dmat generators")
+
+
+def node_positions(order: int) -> NDArray:
+    """Where a dG element's own k + 1 nodes sit on [0, 1]: a / k, a = 0..k (k = 0: the end, 1),
+    so that the last is the element's end value, the next element's upwind value."""
+    return np.linspace(0.0, 1.0, order + 1) if order else np.ones(1)
 
 
 @dataclass(frozen=True)
@@ -90,7 +102,7 @@ class DGTables:
 
 def basis(order: int, xi: NDArray) -> tuple[NDArray, NDArray]:
     """The own nodes' Lagrange basis of a degree-``order`` dG element at ``xi``: values and d/dxi,
-    each (len(xi), k + 1) (:func:`statetime.fem.mesh.dg_node_positions`; k = 0: 1 and 0)."""
+    each (len(xi), k + 1) (:func:`node_positions`; k = 0: 1 and 0)."""
     if order == 0:
         xi = np.atleast_1d(xi)
         return np.ones((len(xi), 1)), np.zeros((len(xi), 1))
@@ -102,7 +114,7 @@ def element_tables(order: int, points: int) -> DGTables:
     phi, dphi = basis(order, xi)
     ends, _ = basis(order, np.array([0.0, 1.0]))
     dmat = (w[:, None] * phi).T @ dphi + np.outer(ends[0], ends[0])
-    assert np.allclose(ends[1], np.eye(order + 1)[-1]) and dg_node_positions(order)[-1] == 1.0
+    assert np.allclose(ends[1], np.eye(order + 1)[-1]) and node_positions(order)[-1] == 1.0
     return DGTables(order=order, weights=w, phi=phi, dphi=dphi, phi_start=ends[0], phi_end=ends[1], dmat=dmat)
 
 
@@ -262,11 +274,12 @@ def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, j
 
 
 def element_pulses(problem) -> tuple[NDArray, NDArray, NDArray]:
-    """What the kernel needs of the pulses, for every element (computed once per problem:
-    ``Problem.element_pulses``): the jump (n_e, JUMP_SIZE), G_h / m and H_h / I for an element
-    that opens interval j >= 1 (pulse h = j - 1), zero for every other; where the pulse sits in it
-    (n_e,), 0 on its start boundary (the jump of the upwind value), xi in (0, 1) inside (the jump in
-    the weak form, ``pulse_offset``); and the tests there (n_e, k + 1) (read where xi > 0)."""
+    """What the kernel needs of the pulses, for every element (computed once per problem: the
+    formulation's ``prepare``, kept as ``Problem.prepared``): the jump (n_e, JUMP_SIZE), G_h / m
+    and H_h / I for an element that opens interval j >= 1 (pulse h = j - 1), zero for every other;
+    where the pulse sits in it (n_e,), 0 on its start boundary (the jump of the upwind value), xi in
+    (0, 1) inside (the jump in the weak form, ``pulse_offset``); and the tests there (n_e, k + 1)
+    (read where xi > 0)."""
     mesh = problem.mesh
     jumps, xi = np.zeros((mesh.n_elements, JUMP_SIZE)), np.zeros(mesh.n_elements)
     opens = mesh.interval_first_element[1:]  # the first element of each interval j >= 1: pulse j - 1
@@ -295,7 +308,7 @@ def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: ND
     craft = KernelCraft(float(problem.mass), problem.inertia, float(problem.spin_rate), problem.gravity)
     aero = KernelAero(model.active, sliding, MOMENT_ROWS_ARRAY, model.law.packed, np.asarray(model.k, dtype=float),
                       point)  # fmt: skip
-    jumps, xi, phi_pulse = (np.ascontiguousarray(a[elements]) for a in problem.element_pulses)
+    jumps, xi, phi_pulse = (np.ascontiguousarray(a[elements]) for a in problem.prepared)
     _kernel(tables, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi, phi_pulse, jacobian, re,
             je, je_ext)  # fmt: skip
     if not jacobian:
@@ -403,7 +416,7 @@ def upwind_jumps(problem, nodal: NDArray, elements: slice | None = None) -> tupl
     ye = nodal[mesh.element_nodes[elements]]
     start = np.einsum("b,ebi->ei", problem.tables.phi_start, ye[:, 1:])
     up = ye[:, 0]
-    jumps, xi = (a[elements].copy() for a in problem.element_pulses[:2])
+    jumps, xi = (a[elements].copy() for a in problem.prepared[:2])
     jumps[xi > 0] = 0.0  # a pulse inside an element: no jump at its start
     dv = start[:, V] - up[:, V] - np.einsum("eij,ej->ei", up[:, C].reshape(-1, 3, 3), jumps[:, :3])
     dw = start[:, W] - up[:, W] - jumps[:, 3:]
@@ -423,3 +436,100 @@ def prolong(coarse, nodal: NDArray, fine) -> NDArray:
     out = np.einsum("nb,nbi->ni", phi, nodal[coarse.element_nodes[element, 1:]])
     out[0] = nodal[0]
     return out
+
+
+class DiscontinuousGalerkin(Formulation):
+    """dG(k), k = 0-3, on the first-order system y = (x, v, C, w), upwind: orders 2k + 1 at the
+    element ends, k + 1 between them (docs/formulation.md, section 6)."""
+
+    name = "dg"
+    label = "dG"
+    title = "discontinuous Galerkin"
+    orders = (0, 1, 2, 3)
+    node_size = DG_NODE_SIZE
+    unknowns_formula = "18 (k + 1)"
+    shared_rows = False
+    banded = False
+    pulse_inside = True  # the jump enters the weak form through the tests where the pulse acts
+    backends = ("block",)  # the assembled band storage is written for the continuous layout
+    kinematics = ()  # no angle unknowns: C's equation is tested like the others
+    error_constants = DG_PADE_ERROR
+    error_kind = "amplitude error (dG damping)"
+    indicator = "the element polynomials' start and upwind "
+    verify_levels = {0: [64, 128, 256, 512], 1: [4, 8, 16, 32], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
+    verify_quick_levels = {0: [128, 256, 512], 1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4]}
+    verify_where = ("nodes", "interior")
+    style = {"nodes": ":^", "interior": ":^"}  # per kinematics, or per where when it has none
+
+    @classmethod
+    def stride(cls, order: int) -> int:
+        return order + 1
+
+    @classmethod
+    def error_power(cls, order: int) -> int:
+        return 2 * order + 2
+
+    @classmethod
+    def describe(cls, settings) -> str:
+        offset = f", pulses inside elements at {settings.pulse_offset:g}" if settings.pulse_offset else ""
+        return f"discontinuous Galerkin dG({settings.order}) (first-order system, upwind){offset}"
+
+    @classmethod
+    def verify_label(cls, sweep) -> str:
+        return f"dG k={sweep.order} {sweep.where}"
+
+    @classmethod
+    def expected_order(cls, sweep, quantity: str) -> float | None:
+        """2k + 1 at the nodes (the element ends), k + 1 between them."""
+        return 2.0 * sweep.order + 1.0 if sweep.where == "nodes" else sweep.order + 1.0
+
+    def node_times(self, boundaries: NDArray, lengths: NDArray, order: int) -> NDArray:
+        """Node 0, then each element's own k + 1 nodes (:func:`node_positions`), its end node on the boundary."""
+        own_times = boundaries[:-1, None] + lengths[:, None] * node_positions(order)
+        own_times[:, -1] = boundaries[1:]  # the end nodes on the boundaries exactly (pulse times compare equal)
+        return np.concatenate(([boundaries[0]], own_times.ravel()))
+
+    def tables(self, order: int, points: int, kinematics: str):
+        return element_tables(order, points)
+
+    def prepare(self, problem):
+        return element_pulses(problem)
+
+    def prescribed_node(self, problem) -> NDArray:
+        """Node 0: the initial state y0 (18,)."""
+        return nodal_states(problem.x0[None], problem.v0[None], problem.w0[None], problem.c0[None])[0]
+
+    def motion_nodes(self, x, v, q, omega, dcm) -> NDArray:
+        return nodal_states(x, v, omega, dcm)
+
+    def element_terms(self, problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
+        return element_terms(problem, model, nodal, interval_points, elements, jacobian=jacobian)
+
+    def scales(self, problem) -> tuple[NDArray, NDArray]:
+        return scales(problem)
+
+    def expansion_points(self, problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        return expansion_points(problem, model, nodal)
+
+    def sliding_rows(self, problem, model, nodal: NDArray):
+        return sliding_rows(problem, model, nodal)
+
+    def end_state(self, window) -> tuple[NDArray, ...]:
+        """x, v-, q = 0 (no angle unknowns), omega-, C: the range's last node, its end value."""
+        y = window.nodal[window.hi * window.problem.mesh.stride]
+        return y[X].copy(), y[V].copy(), np.zeros(3), y[W].copy(), y[C].reshape(3, 3).copy()
+
+    def node_sides(self, mesh) -> NDArray:
+        return node_sides(mesh)
+
+    def boundary_states(self, solution):
+        return boundary_states(solution.problem, solution.nodal)
+
+    def interpolate(self, problem, nodal: NDArray, times: NDArray):
+        return interpolate(problem, nodal, times)
+
+    def indicators(self, solution, elements: slice | None = None) -> tuple[float, float]:
+        return upwind_jumps(solution.problem, solution.nodal, elements or solution.elements)
+
+    def prolong(self, coarse, nodal: NDArray, fine) -> NDArray:
+        return prolong(coarse, nodal, fine)

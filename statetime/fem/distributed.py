@@ -41,14 +41,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import BudgetError, SolverError, UsageError
-from statetime.fem import assembly, sequencing
+from statetime.fem import sequencing
 from statetime.fem.blocks import BlockSweep
 from statetime.fem.formulation import closed_form_nodes
 from statetime.fem.linear import BACKENDS
 from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
-from statetime.fem.system import DiscreteSystem, scales
+from statetime.fem.system import DiscreteSystem
 from statetime.running.parallel import time_slabs
 from statetime.running.runinfo import peak_rss_mb
 
@@ -110,7 +110,7 @@ class SlabSweep:
         lo, hi = self.slabs[self.rank]
         started = self.now()
         sweep = BlockSweep.for_mesh(mesh, s_rows=system.sliding_rows())
-        assembly.impulse_jacobian(self.problem, sweep)
+        self.problem.formulation.impulse_jacobian(self.problem, sweep)
         failed = ""
         try:
             if lo > 0 and mesh.shared_rows:  # element lo - 1's last test rows belong to this slab's first group
@@ -304,7 +304,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     else:
         nodal = closed_form_guess()
     info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
-    scaling = scales(problem)
+    scaling = problem.formulation.scales(problem)
     sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1], interface)
 
     def reduce(value: float) -> float:

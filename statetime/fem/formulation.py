@@ -2,144 +2,204 @@
 discontinuous Galerkin in time, behind one interface, so that the discrete system, Newton with
 continuation, the block sweep, the march, the time slabs, sampling and the checks run either.
 
-A formulation supplies the element tables, the element kernel, the prescribed node 0, Newton's
-scales, the sliding expansion points, a window's end state, the closed-form guess on its nodes,
-and its reading of a nodal solution (boundary states, interpolant, error indicators,
-prolongation). The mesh layout (stride, values per node) is :class:`statetime.fem.mesh.TemporalMesh`'s.
-A new formulation is one class here and one line in :data:`FORMULATIONS` (and its name in
-:data:`statetime.scenario.model.FORMULATIONS`).
+A formulation is a subclass of :class:`Formulation` in a module of its own (:mod:`statetime.fem.cg`,
+:mod:`statetime.fem.dg`) and one line in :data:`statetime.scenario.model.FORMULATIONS` (name ->
+``"module:Class"``). It meets this contract:
+
+1. Its capabilities are class attributes: the node layout (:attr:`node_size`, :meth:`stride`,
+   :meth:`node_times`), the orders it takes, the linear backends that can solve it, whether a pulse
+   may sit inside an element, the kinematics options it reads, its error constants and the powers
+   of h its errors follow, the words of its checks, its verification levels, its label and style.
+   The scenario's validation, the a-posteriori checks, the reports and the verification read these;
+   nothing outside the registry asks a formulation its name.
+2. Its hooks are methods: the element tables, the element kernel, the prescribed node 0, Newton's
+   scales, the sliding expansion points, a window's end state, the closed-form guess on its nodes,
+   and its reading of a nodal solution (boundary states, interpolant, error indicators, prolongation).
+3. It owns its data: what it precomputes for a discretisation (:meth:`prepare`, kept on the
+   :class:`statetime.fem.problem.Problem` as ``prepared``) and what it derives once from a nodal
+   solution (:meth:`derive`, kept on the solution as ``derived``). Shared records carry no member
+   of one formulation.
 """
 
 from __future__ import annotations
 
-import numpy as np
+import abc
+from typing import ClassVar
+
 from numpy.typing import NDArray
 
-from statetime.fem import assembly, dg, element, recovery, sequencing, system
-from statetime.fem.basis import element_tables, lagrange
 from statetime.physics.analytic import closed_form
-from statetime.state import C, Q, X
+from statetime.scenario.model import FORMULATIONS, formulation
+
+__all__ = ["FORMULATIONS", "Formulation", "closed_form_nodes", "formulation", "registered"]
 
 
-class ContinuousGalerkin:
-    """The paper's formulation: (x, q, C) continuous, Newton and Euler in second-order weak form
-    (docs/formulation.md, sections 2-4)."""
+class Formulation(abc.ABC):
+    """The interface of a state-time formulation (the module docstring's contract)."""
 
-    name = "cg"
-    pulse_rows = True  # the pulses and the initial rates enter as natural terms at their nodes
+    name: ClassVar[str]  # its registry key, the value of [statetime] formulation
+    label: ClassVar[str]  # in legends, tables and pages: "cG", "dG"
+    title: ClassVar[str]  # in words, for the scenario page: "continuous Galerkin"
+    orders: ClassVar[tuple[int, ...]]  # the polynomial degrees k it takes
+    node_size: ClassVar[int]  # values per node
+    unknowns_formula: ClassVar[str]  # unknowns per element in words: "15 k"
+    shared_rows: ClassVar[bool]  # element e - 1's last test row is also one of element e's equations
+    banded: ClassVar[bool]  # its Jacobian has the banded layout of statetime.fem.band
+    pulse_inside: ClassVar[bool]  # a pulse may sit inside an element ([statetime] pulse_offset > 0)
+    backends: ClassVar[tuple[str, ...]]  # the linear backends (statetime.fem.linear.BACKENDS) that solve it
+    kinematics: ClassVar[tuple[str, ...]]  # the [statetime] kinematics it distinguishes
+    # per element, the error on a rotation of z rad is error_constants[k] z^error_power(k)
+    error_constants: ClassVar[dict[int, float]]
+    error_kind: ClassVar[str]  # what that error is: "phase error"
+    indicator: ClassVar[str]  # what its error indicators compare, for the coarse-mesh warning
+    verify_levels: ClassVar[dict[int, list[int]]]  # elements per interval of statetime verify, per order
+    verify_quick_levels: ClassVar[dict[int, list[int]]]
+    verify_where: ClassVar[tuple[str, ...]]  # where verify measures: "nodes", "interior" (element midpoints)
+    style: ClassVar[dict[str, str]]  # matplotlib format of its refinement curves, per kinematics (or where)
 
-    @staticmethod
-    def tables(order: int, points: int, kinematics: str):
-        return element_tables(order, points, kinematics)
+    # -- capabilities derived from the attributes
 
-    @staticmethod
-    def prescribed_node(problem) -> NDArray:
-        """Node 0: (x0, q0 = 0, C0), (15,)."""
-        return np.concatenate((problem.x0, np.zeros(3), problem.c0.ravel()))
+    @classmethod
+    @abc.abstractmethod
+    def stride(cls, order: int) -> int:
+        """Nodes per element less the shared one: the mesh's node stride."""
 
-    @staticmethod
-    def motion_nodes(x, v, q, omega, dcm) -> NDArray:
-        """Nodal values (n, 15) of a motion given as x, v, q, omega (n, 3) and C (n, 3, 3)."""
-        return system.nodal_states(x, q, dcm)
+    @classmethod
+    @abc.abstractmethod
+    def error_power(cls, order: int) -> int:
+        """The power of the rotation per element in the per-element error."""
 
-    @staticmethod
-    def element_terms(problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
-        ye, lengths, points = assembly.element_inputs(problem, nodal, interval_points, elements)
-        return element.element_terms(problem, model, ye, lengths, points, jacobian=jacobian)
+    @classmethod
+    def phase_error(cls, phase: float, order: int, elements: int) -> float:
+        """Accumulated error (rad, or relative amplitude) that ``elements`` elements of degree ``order``
+        make on a rotation of ``phase`` rad per element."""
+        return elements * cls.error_constants[order] * phase ** cls.error_power(order)
 
-    scales = staticmethod(system.cg_scales)
-    expansion_points = staticmethod(assembly.cg_expansion_points)
-    sliding_rows = staticmethod(assembly.cg_sliding_rows)
+    @classmethod
+    def unknowns_per_element(cls, order: int) -> int:
+        return cls.node_size * cls.stride(order)
 
-    @staticmethod
-    def end_state(window) -> tuple[NDArray, ...]:
-        """x, v-, q, omega-, C at the range's last node (rates recovered from the last element's
-        end test row: the boundary flux, pre-pulse)."""
-        problem = window.problem
-        k, node = problem.mesh.order, window.hi * problem.mesh.order
-        re = assembly.element_residuals(problem, window.model, window.nodal, slice(window.hi - 1, window.hi))
-        v = -re[-1, k, X] / problem.mass
-        w = -re[-1, k, Q] / problem.inertia
-        nodal = window.nodal[node]
-        return nodal[X].copy(), v, nodal[Q].copy(), w, nodal[C].reshape(3, 3).copy()
+    @classmethod
+    def check_settings(cls, settings, fail) -> None:
+        """Reject ``[statetime]`` ``settings`` this formulation cannot carry: ``fail(key, message)``
+        raises the parser's ScenarioError naming the key."""
+        if settings.order not in cls.orders:
+            others = "; ".join(f"{n!r} takes {_span(formulation(n).orders)}" for n in registered() if n != cls.name)
+            fail("order", f"must be {_listed(cls.orders)}, got {settings.order} (formulation {cls.name!r}; {others})")
+        if settings.pulse_offset and not cls.pulse_inside:
+            able = [repr(n) for n in registered() if formulation(n).pulse_inside]
+            fail("pulse_offset", f"puts pulses inside elements, which only formulation = {' or '.join(able)} can carry")
+        if settings.linear_solver not in cls.backends:
+            fail("linear_solver", f"formulation = {cls.name!r} is solved only by {_listed(cls.backends)}")
 
-    @staticmethod
-    def node_sides(mesh) -> NDArray | None:
-        return None  # (x, q, C) are continuous: a node on a pulse takes either limit alike
+    @classmethod
+    @abc.abstractmethod
+    def describe(cls, settings) -> str:
+        """The formulation of ``[statetime]`` ``settings`` in words (the scenario page)."""
 
-    @staticmethod
-    def boundary_states(solution):
-        return solution.cg_boundary_states()
+    @classmethod
+    @abc.abstractmethod
+    def verify_label(cls, sweep) -> str:
+        """A refinement sweep's legend (statetime verify)."""
 
-    @staticmethod
-    def interpolate(problem, nodal, times):
-        return recovery.interpolate(problem, nodal, times)
+    @classmethod
+    @abc.abstractmethod
+    def expected_order(cls, sweep, quantity: str) -> float | None:
+        """The order the theory predicts for ``quantity`` in a refinement ``sweep`` (None: none is)."""
 
-    @staticmethod
-    def indicators(solution, elements: slice | None = None) -> tuple[float, float]:
-        """The largest difference between the recovered velocity and rates at an element's end
-        and the interpolant's derivatives there (m/s, rad/s): O(h^k)."""
-        mesh = solution.problem.mesh
-        elements = elements or solution.elements or slice(0, mesh.n_elements)
-        _, _, v_end, w_end = (r[elements] for r in solution.recovered)
-        ye = solution.nodal[mesh.element_nodes[elements]]
-        _, dpsi_end = lagrange(mesh.order, np.array([1.0]))
-        rates = np.einsum("b,ebi->ei", dpsi_end[0], ye) / mesh.lengths[elements, None]
-        return (float(np.max(np.linalg.norm(rates[:, X] - v_end, axis=1), initial=0.0)),
-                float(np.max(np.linalg.norm(rates[:, Q] - w_end, axis=1), initial=0.0)))  # fmt: skip
+    # -- hooks of the discretisation
 
-    @staticmethod
-    def prolong(coarse, nodal, fine):
-        return sequencing.prolong(coarse, nodal, fine)  # looked up at call time: one seam to replace
+    @abc.abstractmethod
+    def node_times(self, boundaries: NDArray, lengths: NDArray, order: int) -> NDArray:
+        """The times of every node (n_nodes,) of a mesh with these element boundaries and lengths."""
+
+    @abc.abstractmethod
+    def tables(self, order: int, points: int, kinematics: str):
+        """The element tables at ``points`` Gauss points."""
+
+    def prepare(self, problem):
+        """What the formulation precomputes once for ``problem`` (None: nothing)."""
+        return None
+
+    @abc.abstractmethod
+    def prescribed_node(self, problem) -> NDArray:
+        """Node 0's values: the initial state in the layout, (n_s,)."""
+
+    @abc.abstractmethod
+    def motion_nodes(self, x, v, q, omega, dcm) -> NDArray:
+        """Nodal values (n, n_s) of a motion given as x, v, q, omega (n, 3) and C (n, 3, 3)."""
+
+    @abc.abstractmethod
+    def element_terms(self, problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
+        """Residual (and Jacobian) of the elements ``elements``: re, je or None, je_ext or None."""
+
+    def natural_terms(self, problem, nodal: NDArray, rows: NDArray, elements: slice) -> None:
+        """Add the terms at nodes (initial rates, pulses) of ``elements`` to their residual ``rows``;
+        none for a formulation whose pulses and initial state are inside its element kernel."""
+        return None
+
+    def impulse_jacobian(self, problem, sink, elements: slice | None = None) -> None:
+        """Add the Jacobian of :meth:`natural_terms` to ``sink``; none when it has none."""
+        return None
+
+    @abc.abstractmethod
+    def scales(self, problem) -> tuple[NDArray, NDArray]:
+        """Newton's row and column scalings (n_unknowns,) each."""
+
+    @abc.abstractmethod
+    def expansion_points(self, problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
+        """The sliding expansion point of every interval: v_h (P + 1, 3), c_h (P + 1,), the packed points."""
+
+    @abc.abstractmethod
+    def sliding_rows(self, problem, model, nodal: NDArray):
+        """S_j of :func:`statetime.fem.assembly.sliding_rows`, or None when not sliding."""
+
+    @abc.abstractmethod
+    def end_state(self, window) -> tuple[NDArray, ...]:
+        """x, v-, q, omega-, C at a window's last node."""
+
+    # -- hooks of the nodal solution's reading
+
+    def derive(self, solution):
+        """What the formulation derives once from a nodal ``solution`` for its reading (None: nothing)."""
+        return None
+
+    @abc.abstractmethod
+    def node_sides(self, mesh) -> NDArray | None:
+        """Which one-sided limit each node takes at a boundary (n_nodes,), or None: either alike."""
+
+    @abc.abstractmethod
+    def boundary_states(self, solution):
+        """x (n_e+1, 3), C (n_e+1, 3, 3) and v, omega as (pre, post) pairs at the element boundaries."""
+
+    @abc.abstractmethod
+    def interpolate(self, problem, nodal: NDArray, times: NDArray):
+        """x, v, omega, C of the element polynomials at ``times``."""
+
+    @abc.abstractmethod
+    def indicators(self, solution, elements: slice | None = None) -> tuple[float, float]:
+        """The error indicators (m/s, rad/s) over ``elements``."""
+
+    @abc.abstractmethod
+    def prolong(self, coarse, nodal: NDArray, fine) -> NDArray:
+        """A coarse mesh's nodal solution at a finer mesh's nodes (mesh sequencing)."""
 
 
-class DiscontinuousGalerkin:
-    """dG in time: the first-order system y = (x, v, C, w), upwind (docs/formulation.md, section 6)."""
-
-    name = "dg"
-    pulse_rows = False  # the pulses are jumps of the upwind value, inside the element kernel
-
-    @staticmethod
-    def tables(order: int, points: int, kinematics: str):
-        return dg.element_tables(order, points)
-
-    @staticmethod
-    def prescribed_node(problem) -> NDArray:
-        """Node 0: the initial state y0 (18,)."""
-        return dg.nodal_states(problem.x0[None], problem.v0[None], problem.w0[None], problem.c0[None])[0]
-
-    @staticmethod
-    def motion_nodes(x, v, q, omega, dcm) -> NDArray:
-        return dg.nodal_states(x, v, omega, dcm)
-
-    element_terms = staticmethod(dg.element_terms)
-    scales = staticmethod(dg.scales)
-    expansion_points = staticmethod(dg.expansion_points)
-    sliding_rows = staticmethod(dg.sliding_rows)
-
-    @staticmethod
-    def end_state(window) -> tuple[NDArray, ...]:
-        """x, v-, q = 0 (no angle unknowns), omega-, C: the range's last node, its end value."""
-        y = window.nodal[window.hi * window.problem.mesh.stride]
-        return y[X].copy(), y[dg.V].copy(), np.zeros(3), y[dg.W].copy(), y[C].reshape(3, 3).copy()
-
-    node_sides = staticmethod(dg.node_sides)
-
-    @staticmethod
-    def boundary_states(solution):
-        return dg.boundary_states(solution.problem, solution.nodal)
-
-    interpolate = staticmethod(dg.interpolate)
-
-    @staticmethod
-    def indicators(solution, elements: slice | None = None) -> tuple[float, float]:
-        return dg.upwind_jumps(solution.problem, solution.nodal, elements or solution.elements)
-
-    prolong = staticmethod(dg.prolong)
+def registered() -> tuple[str, ...]:
+    """The registered formulations' names."""
+    return tuple(FORMULATIONS)
 
 
-# [statetime] formulation -> its class. A new formulation: one class above and one line here.
-FORMULATIONS = {"cg": ContinuousGalerkin, "dg": DiscontinuousGalerkin}
+def _listed(items) -> str:
+    """``1, 2 or 3``; strings quoted."""
+    items = [repr(i) if isinstance(i, str) else str(i) for i in items]
+    return items[0] if len(items) == 1 else f"{', '.join(items[:-1])} or {items[-1]}"
+
+
+def _span(orders) -> str:
+    """``0-3`` for consecutive orders, else the list."""
+    consecutive = list(orders) == list(range(min(orders), max(orders) + 1)) and len(orders) > 2
+    return f"{min(orders)}-{max(orders)}" if consecutive else _listed(orders)
 
 
 def closed_form_nodes(scenario, problem, nodes: slice, budget=None) -> NDArray:

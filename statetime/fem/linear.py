@@ -35,7 +35,6 @@ import scipy.sparse.linalg as spla
 from scipy.linalg import lapack
 
 from statetime.errors import SolverError
-from statetime.fem import assembly
 from statetime.fem.blocks import BlockSweep
 
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
@@ -247,7 +246,7 @@ class BlockSweepSolver(LinearBackend):
         groups held fixed."""
         problem, mesh, elements = system.problem, system.problem.mesh, system.elements
         sweep = BlockSweep.for_mesh(mesh, s_rows=system.sliding_rows())
-        assembly.impulse_jacobian(problem, sweep, elements)
+        problem.formulation.impulse_jacobian(problem, sweep, elements)
         chunks = system.jacobian_chunks(then=sweep.prepare)
         kept = [] if self.keep else None
         out = self._sweep_chunks(sweep, chunks, rhs, elements, kept)

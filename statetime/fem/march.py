@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from statetime.errors import ConvergenceError
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
-from statetime.fem.system import DiscreteSystem, scales
+from statetime.fem.system import DiscreteSystem
 from statetime.physics.analytic import free_motion
 
 
@@ -43,7 +43,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     nodal[0] = problem.prescribed_node()
     starts = [*mesh.interval_first_element.tolist(), mesh.n_elements]
     state = (problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
-    scaling = scales(problem)
+    scaling = problem.formulation.scales(problem)
     linear = BlockSweepSolver(keep=True)
     iterations, worst = [], 0.0
     for j in range(len(starts) - 1):

@@ -4,6 +4,9 @@ Nodes are numbered 0..N in time order, ``stride`` s per element: element e touch
 e s .. e s + s. Node 0 is prescribed, so the unknowns are the values of nodes 1..N,
 node-major: unknown index n_s (n - 1) + component, n_s = ``node_size``.
 
+The stride, the values per node and the node times are the formulation's
+(:class:`statetime.fem.formulation.Formulation`):
+
 - ``cg`` (continuous Galerkin): s = k; element e shares its first node with element e - 1;
   15 values per node (x, q, C row-major).
 - ``dg`` (discontinuous Galerkin): s = k + 1; element e owns the k + 1 nodes e s + 1 .. e s + s
@@ -20,13 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.sampling import element_boundaries
-from statetime.state import DG_NODE_SIZE, NODE_SIZE
-
-
-def dg_node_positions(order: int) -> NDArray:
-    """Where a dG element's own k + 1 nodes sit on [0, 1]: a / k, a = 0..k (k = 0: the end, 1),
-    so that the last is the element's end value, the next element's upwind value."""
-    return np.linspace(0.0, 1.0, order + 1) if order else np.ones(1)
+from statetime.scenario.model import formulation
 
 
 @dataclass(frozen=True)
@@ -36,7 +33,7 @@ class TemporalMesh:
     Attributes
     ----------
     order : int - the polynomial degree k.
-    formulation : str - 'cg' or 'dg'.
+    formulation : str - its registry name (:data:`statetime.scenario.model.FORMULATIONS`).
     stride : int - nodes per element after its first (k for cg, k + 1 for dg).
     node_size : int - values per node (15 for cg, 18 for dg).
     boundaries : ndarray, shape (n_e + 1,) - element boundary times, s.
@@ -80,7 +77,7 @@ class TemporalMesh:
     def shared_rows(self) -> bool:
         """Whether element e - 1's last test row is also an equation of element e's group (cg: the
         node between them is shared) or every element's equations are its own (dg)."""
-        return self.formulation == "cg"
+        return formulation(self.formulation).shared_rows
 
     @property
     def end_nodes(self) -> NDArray:
@@ -92,25 +89,17 @@ class TemporalMesh:
     def from_scenario(cls, scenario) -> TemporalMesh:
         """The mesh of ``[statetime] formulation``, ``order`` and ``elements_per_interval``."""
         st = scenario.statetime
-        k, m, formulation = st.order, st.elements_per_interval, st.formulation
+        k, m, form = st.order, st.elements_per_interval, formulation(st.formulation)
         bounds = element_boundaries(scenario)
         lengths = np.diff(bounds)
         n_e = len(lengths)
-        if formulation == "dg":
-            stride, node_size = k + 1, DG_NODE_SIZE
-            own = dg_node_positions(k)
-            own_times = bounds[:-1, None] + lengths[:, None] * own
-            own_times[:, -1] = bounds[1:]  # the end nodes on the boundaries exactly (pulse times compare equal)
-            node_times = np.concatenate(([bounds[0]], own_times.ravel()))
-        else:
-            stride, node_size = k, NODE_SIZE
-            frac = np.arange(k) / k
-            node_times = np.concatenate(((bounds[:-1, None] + lengths[:, None] * frac).ravel(), [bounds[-1]]))
+        stride, node_size = form.stride(k), form.node_size
+        node_times = form.node_times(bounds, lengths, k)
         element_nodes = stride * np.arange(n_e)[:, None] + np.arange(stride + 1)[None, :]
         p = scenario.pulses.count
         return cls(
             order=k,
-            formulation=formulation,
+            formulation=form.name,
             stride=stride,
             node_size=node_size,
             boundaries=bounds,

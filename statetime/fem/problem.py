@@ -9,11 +9,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem.basis import ElementTables
-from statetime.fem.formulation import FORMULATIONS
 from statetime.fem.mesh import TemporalMesh
 from statetime.physics.aero import AeroModel, model_for
 from statetime.physics.dynamics import gravity_vector
 from statetime.quadrature import default_points
+from statetime.scenario.model import formulation
 
 
 @dataclass(frozen=True)
@@ -26,7 +26,7 @@ class Problem:
     """
 
     mesh: TemporalMesh
-    tables: ElementTables  # or statetime.fem.dg.DGTables
+    tables: ElementTables  # the formulation's: statetime.fem.dg.DGTables for dG
     duration: float
     mass: float
     inertia: NDArray
@@ -50,7 +50,7 @@ class Problem:
         _, g_imp, h_imp = scenario.pulses.arrays()
         return cls(
             mesh=mesh,
-            tables=FORMULATIONS[mesh.formulation].tables(mesh.order, points, st.kinematics),
+            tables=formulation(mesh.formulation).tables(mesh.order, points, st.kinematics),
             duration=scenario.duration,
             mass=craft.mass,
             inertia=np.asarray(craft.inertia, dtype=float),
@@ -66,11 +66,10 @@ class Problem:
         )
 
     @functools.cached_property
-    def element_pulses(self):
-        """dG's per-element pulse data (:func:`statetime.fem.dg.element_pulses`), built once."""
-        from statetime.fem.dg import element_pulses
-
-        return element_pulses(self)
+    def prepared(self):
+        """What the formulation precomputes once for this discretisation (its own data, read only
+        by its own hooks: :meth:`statetime.fem.formulation.Formulation.prepare`)."""
+        return self.formulation.prepare(self)
 
     def aero(self, scale: float) -> AeroModel:
         """The aerodynamic model with every coefficient scaled by ``scale`` (continuation)."""
@@ -78,8 +77,8 @@ class Problem:
 
     @property
     def formulation(self):
-        """The formulation's class (:data:`statetime.fem.formulation.FORMULATIONS`)."""
-        return FORMULATIONS[self.mesh.formulation]
+        """The formulation (:class:`statetime.fem.formulation.Formulation`) of the mesh."""
+        return formulation(self.mesh.formulation)
 
     def prescribed_node(self) -> NDArray:
         """Node 0's values: the initial state in the formulation's layout, (n_s,)."""

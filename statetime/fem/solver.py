@@ -20,19 +20,17 @@ from statetime.errors import ScenarioError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.band import bandwidths
 from statetime.fem.distributed import solve_distributed
-from statetime.fem.formulation import closed_form_nodes
+from statetime.fem.formulation import closed_form_nodes, formulation
 from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
-from statetime.fem.system import scales
 from statetime.physics.frames import orthogonality_defect
 from statetime.running.parallel import world
 from statetime.sampling import sample_grid
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
-from statetime.state import DG_NODE_SIZE, NODE_SIZE
 
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
@@ -125,7 +123,7 @@ class StateTimeSolver(Solver):
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
             quadrature_points=len(problem.tables.weights), formulation=mesh.formulation,
-            bandwidths=list(bandwidths(mesh.order)) if mesh.formulation == "cg" else None,
+            bandwidths=list(bandwidths(mesh.order)) if problem.formulation.banded else None,
             newton_iterations=[r.iterations for r in solution.stages if r.converged],
             final_residual=(solution.stages[-1].residuals[-1] if solution.stages
                             else info["sweep"]["max_final_residual"]),
@@ -205,7 +203,10 @@ def closed_form_guess(scenario, problem: Problem, budget=None,
     u = initial_guess(scenario, problem, budget)
     amplitude, seed = guess_noise
     if amplitude:
-        u = u + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / scales(problem)[1]
+        u = (
+            u
+            + amplitude * np.random.default_rng(seed).standard_normal(u.shape) / problem.formulation.scales(problem)[1]
+        )
     return u
 
 
@@ -274,7 +275,7 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
     expansions = None
     model = problem.aero(1.0)
     if model.sliding_active:
-        v_h, c_h, _ = assembly.expansion_points(problem, model, solution.nodal)
+        v_h, c_h, _ = problem.formulation.expansion_points(problem, model, solution.nodal)
         expansions = np.column_stack((v_h, c_h))
     return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions)
 
@@ -287,9 +288,7 @@ SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
 
 def unknowns_per_element(settings) -> int:
     """Unknowns per element of ``[statetime]`` ``settings``: 15 k (cG), 18 (k + 1) (dG)."""
-    if settings.formulation == "dg":
-        return DG_NODE_SIZE * (settings.order + 1)
-    return NODE_SIZE * settings.order
+    return formulation(settings.formulation).unknowns_per_element(settings.order)
 
 
 def estimate(scenario) -> list[str]:
@@ -306,7 +305,7 @@ def estimate(scenario) -> list[str]:
     return [
         f"mesh: {scenario.pulses.count + 1} intervals x {st.elements_per_interval} elements of order {st.order} = "
         f"{elements} elements",
-        f"state-time unknowns: {unknowns} ({'18 (k + 1)' if st.formulation == 'dg' else '15 k'} per element)",
+        f"state-time unknowns: {unknowns} ({formulation(st.formulation).unknowns_formula} per element)",
         f"memory: about {resources.gib(memory)} ({st.linear_solver if st.strategy == 'newton' else 'block'} backend, "
         f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
         f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",

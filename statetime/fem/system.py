@@ -23,17 +23,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem import assembly
-from statetime.state import NODE_SIZE, C, Q, X
-
-
-def nodal_states(x: NDArray, q: NDArray, dcm: NDArray) -> NDArray:
-    """Nodal values (n, 15) in the layout of :mod:`statetime.state` from positions x (n, 3) (m),
-    angle unknowns q (n, 3) (rad) and attitudes C (n, 3, 3): how a closed-form motion becomes an
-    initial guess."""
-    nodal = np.empty((len(x), NODE_SIZE))
-    nodal[:, X], nodal[:, Q], nodal[:, C] = x, q, np.reshape(dcm, (-1, 9))
-    return nodal
-
 
 # A range with fewer elements than this is assembled on one thread: a thread pool per Newton
 # step of a window of one pulse interval (360 elements at the paper's size) costs more than it saves.
@@ -46,29 +35,6 @@ def reference_rates(problem) -> tuple[float, float]:
     v_ref = max(np.linalg.norm(problem.v0) + np.linalg.norm(problem.gravity) * problem.duration + g_total, 1.0)
     w_ref = max(np.linalg.norm(problem.w0) + np.abs(problem.angular_impulse / problem.inertia).sum(), 1.0)
     return float(v_ref), float(w_ref)
-
-
-def scales(problem) -> tuple[NDArray, NDArray]:
-    """Newton's row scaling of the residual and column scaling of the step (n_s N,) each, of the
-    problem's formulation."""
-    return problem.formulation.scales(problem)
-
-
-def cg_scales(problem) -> tuple[NDArray, NDArray]:
-    """Row scaling (15 N,) of the cG residual and column scaling (15 N,) of the step."""
-    mesh = problem.mesh
-    v_ref, w_ref = reference_rates(problem)
-    n = mesh.n_nodes - 1
-    row_element = np.minimum(np.arange(n) // mesh.stride, mesh.n_elements - 1)
-    rows = np.empty((n, NODE_SIZE))
-    rows[:, X] = 1.0 / (problem.mass * v_ref)
-    rows[:, Q] = 1.0 / (problem.inertia.max() * w_ref)
-    rows[:, C] = 1.0 / (mesh.lengths[row_element] * w_ref)[:, None]
-    cols = np.empty((n, NODE_SIZE))
-    cols[:, X] = 1.0 / (v_ref * problem.duration)
-    cols[:, Q] = 1.0 / (w_ref * problem.duration)
-    cols[:, C] = 1.0
-    return rows.ravel(), cols.ravel()
 
 
 class DiscreteSystem:
@@ -88,7 +54,7 @@ class DiscreteSystem:
         k, ns = mesh.stride, mesh.node_size
         self.nodes = slice(self.lo * k + 1, self.hi * k + 1)
         rows = slice(ns * self.lo * k, ns * self.hi * k)
-        row_scale, col_scale = scaling if scaling is not None else scales(problem)
+        row_scale, col_scale = scaling if scaling is not None else problem.formulation.scales(problem)
         self.row_scale, self.col_scale = row_scale[rows], col_scale[rows]
 
     @property
@@ -131,7 +97,7 @@ class DiscreteSystem:
 
     def sliding_rows(self):
         """The sliding coupling's rows per interval (:func:`statetime.fem.assembly.sliding_rows`), or None."""
-        return assembly.sliding_rows(self.problem, self.model, self.nodal)
+        return self.problem.formulation.sliding_rows(self.problem, self.model, self.nodal)
 
     def assembled_jacobian(self, workspace: dict | None = None):
         """The whole flight's assembled Jacobian (band storage and the sliding coupling), for the

@@ -8,7 +8,7 @@ that says what to change, never as a result.
 
 - ``failed``: non-finite values in the states.
 - ``unresolved``: the mesh cannot carry the motion (the accumulated phase error it predicts
-  for the rotation, :func:`phase_error`, above MAX_PHASE_ERROR) or the Galerkin attitude has
+  for the rotation, the formulation's ``phase_error``, above MAX_PHASE_ERROR) or the Galerkin attitude has
   drifted from a rotation (orthogonality defect above MAX_ORTH_DEFECT).
 - ``out_of_model``: the flight leaves the aerodynamic model's range (``AeroModel.out_of_range``).
 
@@ -26,6 +26,7 @@ import numpy as np
 from statetime.physics.aero import model_for
 from statetime.physics.analytic import transverse_rate
 from statetime.results.trajectory import Trajectory
+from statetime.scenario.model import formulation
 
 UNRESOLVED, OUT_OF_MODEL, FAILED = "unresolved", "out_of_model", "failed"
 # Orthogonality defect |C^T C - I|: the bundled flights stay below 1e-8 (tumbling-brick, h = 0.1 s),
@@ -43,18 +44,12 @@ NEGLIGIBLE_SPEED = 1e-6
 # within 4 %); type200-3s at 96 elements per interval gives 3.7e-2 with rates 60 % off (the
 # indicator underestimates: it is a warning, not an error bound).
 WARN_JUMP = 2e-2
-# cG(k) in time is Gauss collocation: per element it advances a rotation by the diagonal Pade
-# approximant R_kk of exp, with error (k!)^2 / ((2k)! (2k+1)!) z^(2k+1) (z = i Omega h). Summed over
-# the elements this estimates the accumulated phase error of the rates: type200-3s 0.085 rad on
-# its mesh (rates measured within 4 %), 1.35 rad at 96 elements per interval (60 % off), 22 rad at
-# 48 (100 %); above MAX_PHASE_ERROR the rates, and with them the attitude, are not resolved.
-PADE_ERROR = {1: 1.0 / 12.0, 2: 1.0 / 720.0, 3: 1.0 / 100800.0}
-# dG(k) in time advances y' = z y by the subdiagonal Pade approximant R_k,k+1 (at the element ends
-# it is Radau IIA), error k! (k+1)! / ((2k+1)! (2k+2)!) z^(2k+2): for a rotation a real factor, so the
-# leading error is a loss of amplitude (dG damps an unresolved precession) and the phase follows at
-# the next order. The same sum over the elements estimates it (relative amplitude, against the same
-# MAX_PHASE_ERROR).
-DG_PADE_ERROR = {0: 1.0 / 2.0, 1: 1.0 / 72.0, 2: 1.0 / 7200.0, 3: 1.0 / 1411200.0}
+# Per element a formulation advances a rotation of z = Omega h rad with an error of
+# error_constants[k] z^error_power(k) (its Pade approximant of exp: statetime.fem.cg.PADE_ERROR,
+# statetime.fem.dg.DG_PADE_ERROR). Summed over the elements this estimates the accumulated phase
+# error (cG) or loss of amplitude (dG): cG(2) on type200-3s 0.085 rad on its mesh (rates within 4 %),
+# 1.35 rad at 96 elements per interval (60 % off), 22 rad at 48 (100 %); above this bound the rates,
+# and with them the attitude, are not resolved.
 MAX_PHASE_ERROR = 1.0  # rad
 
 
@@ -80,22 +75,10 @@ def phase_per_element(scenario, omega: np.ndarray, element_length: float) -> flo
     return rate * element_length
 
 
-def error_power(order: int, formulation: str = "cg") -> int:
-    """The power of the rotation per element in the per-element error: 2k + 1 (cG), 2k + 2 (dG)."""
-    return 2 * order + (2 if formulation == "dg" else 1)
-
-
-def phase_error(phase: float, order: int, elements: int, formulation: str = "cg") -> float:
-    """Accumulated error (rad; dG: relative amplitude) that ``elements`` elements of degree
-    ``order`` make on a rotation of ``phase`` rad per element (see PADE_ERROR, DG_PADE_ERROR)."""
-    constant = DG_PADE_ERROR[order] if formulation == "dg" else PADE_ERROR[order]
-    return elements * constant * phase ** error_power(order, formulation)
-
-
 def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
     """Check one solver's sampled result.
 
-    ``mesh`` (state-time solvers) is ``{"order": k, "formulation": "cg" | "dg", "elements": n_e,
+    ``mesh`` (state-time solvers) is ``{"order": k, "formulation": its name, "elements": n_e,
     "element_length": max h (s), "velocity_jump": (m/s), "rate_jump": (rad/s)}`` (the error
     indicators); marching references pass None.
     """
@@ -107,18 +90,17 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
                                   f"t = {trajectory.t[first]:.6g} s: the flight diverged")  # fmt: skip
     warnings = []
     if mesh is not None:
-        order, formulation = mesh["order"], mesh.get("formulation", "cg")
+        order, form = mesh["order"], formulation(mesh["formulation"])
         phase = phase_per_element(scenario, trajectory.omega, mesh["element_length"])
-        error = phase_error(phase, order, mesh["elements"], formulation)
+        error = form.phase_error(phase, order, mesh["elements"])
         if error > MAX_PHASE_ERROR:
-            power = error_power(order, formulation) - 1  # error ~ n_e h^(power + 1) ~ n_e^-power
+            power = form.error_power(order) - 1  # error ~ n_e h^(power + 1) ~ n_e^-power
             factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / power))) if power else 10**9
             now = scenario.statetime.elements_per_interval
-            what = "amplitude error (dG damping)" if formulation == "dg" else "phase error"
             return Assessment(
                 UNRESOLVED,
                 f"the mesh does not resolve the rotation: {phase:.3g} rad per element, "
-                f"an estimated {error:.3g} rad of accumulated {what} (order {order}, {formulation}); "
+                f"an estimated {error:.3g} rad of accumulated {form.error_kind} (order {order}, {form.name}); "
                 f"use at least {factor}x the elements per interval (statetime.elements_per_interval = "
                 f"{factor * now} instead of {now}) or a higher order",
             )
@@ -134,9 +116,7 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
                                           NEGLIGIBLE_RATE)):  # fmt: skip
             jump, scale = mesh.get(key, 0.0), float(np.max(values, initial=0.0))
             if scale > floor and jump > WARN_JUMP * scale:
-                what = ("the element polynomials' start and upwind " if formulation == "dg"
-                        else "recovered and interpolated nodal ")  # fmt: skip
-                warnings.append(f"the mesh looks coarse: {what}{key.split('_')[0]}s "
+                warnings.append(f"the mesh looks coarse: {form.indicator}{key.split('_')[0]}s "
                                 f"differ by {jump:.3g} {unit} ({jump / scale:.1%} of the largest)")  # fmt: skip
     model = model_for(scenario)
     outside = model.out_of_range(trajectory.speed, trajectory.dcm[:, 0, 0])

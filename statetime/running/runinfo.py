@@ -34,7 +34,7 @@ def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
 def commit() -> str | None:
     """The git commit of the code that runs (with ``+dirty`` for uncommitted changes) when it
     runs from a checkout; None for an installed package."""
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]  # the checkout: statetime/running/runinfo.py -> ../..
     if not (root / ".git").exists():
         return None
     try:

@@ -48,6 +48,7 @@ from statetime.scenario.model import (  # noqa: F401  (re-exported: the public n
     Scenario,
     StatetimeSettings,
 )  # fmt: skip
+from statetime.scenario.model import formulation as registered_formulation
 from statetime.scenario.parse import (
     MAX_SCENARIO_BYTES,
     Table,
@@ -283,12 +284,8 @@ def _initial(t: Table) -> Initial:
 
 def _statetime(t: Table) -> StatetimeSettings:
     d = StatetimeSettings()
-    formulation = t.choice("formulation", FORMULATIONS, default=d.formulation)
+    formulation = t.choice("formulation", tuple(FORMULATIONS), default=d.formulation)
     order = t.integer("order", default=d.order)
-    if formulation == "dg" and order not in (0, 1, 2, 3):
-        t.fail("order", f"must be 0, 1, 2 or 3 for formulation = 'dg', got {order}")
-    if formulation == "cg" and order not in (1, 2, 3):
-        t.fail("order", f"must be 1, 2 or 3, got {order} (formulation 'cg'; 'dg' takes 0-3)")
     continuation = tuple(t.number_list("continuation", default=list(d.continuation)))
     if not continuation or continuation[0] != 0.0 or continuation[-1] != 1.0:
         t.fail("continuation", "must start at 0.0 and end at 1.0")
@@ -330,10 +327,7 @@ def _statetime(t: Table) -> StatetimeSettings:
         t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
     if not 0.0 <= settings.pulse_offset < 1.0:
         t.fail("pulse_offset", f"must be in [0, 1) (a fraction of an element), got {settings.pulse_offset:g}")
-    if settings.pulse_offset and formulation != "dg":
-        t.fail("pulse_offset", "puts pulses inside elements, which only formulation = 'dg' can carry")
-    if formulation == "dg" and settings.linear_solver != "block":
-        t.fail("linear_solver", "formulation = 'dg' is solved by the block sweep only ('block')")
+    registered_formulation(formulation).check_settings(settings, t.fail)  # its orders, backends, pulse offsets
     minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")

@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import hashlib
+import importlib
 import json
 from dataclasses import dataclass, field
 
@@ -26,8 +27,10 @@ LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
 NEWTON_VARIANTS = ("full", "modified")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
 SLAB_INTERFACES = ("auto", "pipeline", "propagator")
-# the names of statetime.fem.formulation.FORMULATIONS (tests/test_architecture.py checks they agree)
-FORMULATIONS = ("cg", "dg")  # how time slabs pass the interface (fem/distributed.py)
+# [statetime] formulation -> "module:Class", a statetime.fem.formulation.Formulation: the one registry of
+# formulations. A class is imported when it is first asked for (as a solver is, statetime.solvers), so
+# the model does not import the discretisation; a third formulation is one module and one line here.
+FORMULATIONS = {"cg": "statetime.fem.cg:ContinuousGalerkin", "dg": "statetime.fem.dg:DiscontinuousGalerkin"}
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
     "RK44",
@@ -48,6 +51,14 @@ ORTHONORMAL_TOL = 1e-9  # bound on |C^T C - I| and |det C - 1| for an explicit d
 AXISYMMETRY_TOL = 1e-12  # relative bound on |I2 - I3| / I2 for a spinning body
 # a flat plate (I1 = I2 + I3) meets the triangle inequality with equality; allow its rounding
 TRIANGLE_ROUNDING = 1e-12
+
+
+@functools.cache
+def formulation(name: str):
+    """The formulation registered as ``name`` (:data:`FORMULATIONS`): the one instance of its class,
+    whose attributes are its capabilities and whose methods its hooks (statetime.fem.formulation)."""
+    module, _, cls = FORMULATIONS[name].partition(":")
+    return getattr(importlib.import_module(module), cls)()
 
 
 def key(default=dataclasses.MISSING, unit: str = "-", meaning: str = ""):
