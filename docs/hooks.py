@@ -18,15 +18,21 @@ def _cell(value) -> str:
 
 
 def scenario_keys() -> str:
-    from statetime.scenario.load import scenario_reference
+    from statetime.scenario.schema import key_reference
 
-    rows = ["| key | type | default | unit | meaning |", "|---|---|---|---|---|"]
-    for row in scenario_reference():
+    rows = ["| key | type | default | unit | rules | meaning |", "|---|---|---|---|---|---|"]
+    for row in key_reference():
         default = row["default"]
         shown = "required" if default == "required" else ("-" if default is None else f"`{default!r}`")
         rows.append(f"| `{row['key']}` | {_cell(row['type'])} | {shown} | {_cell(row['unit'])} | "
-                    f"{_cell(row['meaning'])} |")  # fmt: skip
+                    f"{_cell(row['rules'])} | {_cell(row['meaning'])} |")  # fmt: skip
     return "\n".join(rows)
+
+
+def scenario_toml() -> str:
+    from statetime.scenario.schema import toml_reference
+
+    return f"```toml\n{toml_reference()}```"
 
 
 def command_line() -> str:
@@ -70,8 +76,10 @@ def changelog() -> str:
     return (ROOT / "CHANGELOG.md").read_text().split("\n", 1)[1].strip()
 
 
-GENERATORS = {"scenario-keys": scenario_keys, "command-line": command_line, "solver-options": solver_options,
-              "findings": findings, "changelog": changelog}  # fmt: skip
+GENERATORS = {
+    "scenario-keys": scenario_keys, "scenario-toml": scenario_toml, "command-line": command_line,
+    "solver-options": solver_options, "findings": findings, "changelog": changelog,
+}  # fmt: skip
 
 
 def on_page_markdown(markdown, page, config, files):

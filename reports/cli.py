@@ -70,6 +70,8 @@ def build_parser() -> argparse.ArgumentParser:
     check.add_argument("--set", **setting)
 
     sub.add_parser("solvers", help="list the registered solvers and their options")
+    schema = sub.add_parser("schema", help="print the scenario files' JSON Schema (draft 2020-12) for an editor")
+    schema.add_argument("--out", type=Path, default=None, help="write it to this file instead of printing it")
 
     suite = sub.add_parser("suite", help="run scenarios with every solver, compare, report, gate")
     suite.add_argument(
@@ -222,6 +224,24 @@ def _end_the_job_on_a_signal(comm) -> None:
     threading.Thread(target=watch, daemon=True, name="statetime-mpi-signals").start()
 
 
+def _schema(out: Path | None) -> int:
+    """``statetime schema``: the JSON Schema of scenario files, from the keys' declarations."""
+    import json
+
+    from statetime.scenario.schema import json_schema
+
+    text = json.dumps(json_schema(), indent=2) + "\n"
+    if out is None:
+        sys.stdout.write(text)
+        return 0
+    try:
+        out.write_text(text)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot write {out} ({exc.strerror or exc})") from None
+    print(f"wrote {out}")
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     with contextlib.suppress(ValueError):  # only the main thread may set a handler (tests call main in threads)
@@ -246,6 +266,8 @@ def main(argv: list[str] | None = None) -> int:
             return _check(args)
         if args.command == "solvers":
             return _solvers()
+        if args.command == "schema":
+            return _schema(args.out)
         if args.command == "suite":
             from statetime.reports.runner.suite import run_suite
 

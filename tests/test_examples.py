@@ -32,9 +32,9 @@ def test_the_notebook_runs_top_to_bottom(tmp_path):
 def test_the_scenario_reference_names_every_key_the_bundled_files_use():
     import tomllib
 
-    from statetime.scenario.load import scenario_reference
+    from statetime.scenario.schema import key_reference
 
-    documented = {row["key"] for row in scenario_reference()}
+    documented = {row["key"] for row in key_reference()}
     used = set()
     for path in (ROOT / "scenarios").rglob("*.toml"):
         for name, value in tomllib.loads(path.read_text()).items():

@@ -19,7 +19,7 @@ import numpy as np
 
 import statetime.scenario.model as scenario_model
 from statetime.errors import ScenarioError
-from statetime.physics.aero import MIN_TABLE_ROWS, models
+from statetime.physics.aero import MIN_TABLE_ROWS
 from statetime.physics.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
 from statetime.scenario.model import (  # noqa: F401  (re-exported: the public names of the model)
@@ -30,6 +30,12 @@ from statetime.scenario.model import (  # noqa: F401  (re-exported: the public n
     KINEMATICS,
     LINEAR_SOLVERS,
     LINEARIZATIONS,
+    MAX_ELEMENTS_PER_INTERVAL,
+    MAX_MESH_LEVELS,
+    MAX_NEWTON,
+    MAX_QUADRATURE_POINTS,
+    MAX_STEPS,
+    MIN_RTOL,
     NAME_PATTERN,
     NEWTON_VARIANTS,
     ORTHONORMAL_TOL,
@@ -57,20 +63,13 @@ from statetime.scenario.parse import (
     read_number_table,
 )
 from statetime.scenario.pulse_train import parse_pulses
+from statetime.scenario.schema import FILE_KEYS, read_keys
 
-# Upper bounds on counts: far beyond any flight this machine can solve (the resource estimate
-# of statetime.running.resources is the real limit), low enough that no count overflows an index.
-MAX_ELEMENTS_PER_INTERVAL = 10_000_000
-MAX_NEWTON = 1000
-MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero
-MAX_STEPS = 10**12
 MAX_TABLE_ROWS = 100_000  # aerodynamic table rows: far more than any measured C11 law has
 TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynamic table CSV
 # The largest characteristic magnitude (speed, rate, force, ...) that a scenario may imply: its
 # square and its products with the others stay far from overflow (1e308).
 MAX_MAGNITUDE = 1e100
-MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
-MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own floor)
 MAX_SAMPLE_ROWS = 10_000_000  # rows of a sample grid (the 30 s flight at 1e-5 s is 3e6)
 
 
@@ -130,13 +129,11 @@ def load_scenario(path: str | Path, settings: dict[str, object] | None = None, *
 def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | None = None) -> Scenario:
     """Validate a parsed TOML document (a dict) into a :class:`Scenario`."""
     top = Table(data, "", source)
-    name = top.string("name", required=True)
+    keys = read_keys(top, Scenario)
+    name, duration, description, tags = keys["name"], keys["duration"], keys["description"], keys["tags"]
     if not re.fullmatch(NAME_PATTERN, name):
         raise ScenarioError(source, "name", f"must be 1-64 letters, digits, '.', '_' or '-', starting with a letter "
                                             f"or digit (it names output folders), got {name!r}")  # fmt: skip
-    duration = top.number("duration", required=True, positive=True)
-    description = top.string("description", default="")
-    tags = tuple(top.string_list("tags", default=[]))
 
     craft = _craft(top.table("craft", required=True))
     environment = _environment(top.table("environment"))
@@ -177,8 +174,8 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
 
 
 def _craft(t: Table) -> Craft:
-    mass = t.number("mass", required=True, positive=True)
-    inertia = t.vector("inertia", 3, required=True)
+    keys = read_keys(t, Craft)
+    mass, inertia, spin_rate = keys["mass"], list(keys["inertia"]), keys["spin_rate"]
     for i, value in enumerate(inertia):
         if value <= 0:
             t.fail(f"inertia[{i}]", f"must be > 0, got {value}")
@@ -186,7 +183,6 @@ def _craft(t: Table) -> Craft:
         others = sum(inertia) - inertia[i]
         if inertia[i] > others * (1 + TRIANGLE_ROUNDING):
             t.fail(f"inertia[{i}]", f"violates the triangle inequality ({inertia[i]} > {others})")
-    spin_rate = t.number("spin_rate", default=0.0)
     axisymmetric = abs(inertia[1] - inertia[2]) <= AXISYMMETRY_TOL * inertia[1]
     if spin_rate != 0 and not axisymmetric:
         t.fail("inertia[2]", "a spinning body (spin_rate != 0) must be axisymmetric: I2 == I3")
@@ -197,19 +193,14 @@ def _craft(t: Table) -> Craft:
 
 
 def _environment(t: Table) -> Environment:
-    d = Environment()
-    env = Environment(
-        gravity=t.number("gravity", default=d.gravity, nonnegative=True),
-        air_density=t.number("air_density", default=d.air_density, nonnegative=True),
-        reference_area=t.number("reference_area", default=d.reference_area, nonnegative=True),
-        reference_length=t.number("reference_length", default=d.reference_length, nonnegative=True),
-    )
+    env = Environment(**read_keys(t, Environment))
     t.finish()
     return env
 
 
 def _aero(t: Table, base_dir: Path) -> Aero:
-    model = t.choice("model", tuple(models()), default="none")
+    keys = read_keys(t, Aero)
+    model = keys["model"]
     if model == "table":
         for name in ("lift", "drag", "moment"):
             if t.has(name):
@@ -217,14 +208,7 @@ def _aero(t: Table, base_dir: Path) -> Aero:
         rows = _aero_table(t, base_dir)
     elif t.has("table"):
         t.fail("table", f"is read only with model = 'table' (model is {model!r})")
-    aero = Aero(
-        model=model,
-        linearization=t.choice("linearization", LINEARIZATIONS, default="exact"),
-        lift=tuple(t.vector("lift", 3, default=[0.0, 0.0, 0.0])),
-        drag=tuple(t.vector("drag", 3, default=[0.0, 0.0, 0.0])),
-        moment=tuple(t.vector("moment", 3, default=[0.0, 0.0, 0.0])),
-        table=rows if model == "table" else (),
-    )
+    aero = Aero(**keys, table=rows if model == "table" else ())
     t.finish()
     return aero
 
@@ -257,9 +241,7 @@ def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, fl
 
 
 def _initial(t: Table) -> Initial:
-    position = t.vector("position", 3, default=[0.0, 0.0, 0.0])
-    velocity = t.vector("velocity", 3, default=[0.0, 0.0, 0.0])
-    omega = t.vector("angular_velocity", 3, default=[0.0, 0.0, 0.0])
+    keys = read_keys(t, Initial)
     if t.has("dcm") and t.has("tilt_deg"):
         t.fail("dcm", "give either tilt_deg or dcm, not both")
     if t.has("dcm"):
@@ -272,26 +254,19 @@ def _initial(t: Table) -> Initial:
         if defect > ORTHONORMAL_TOL or abs(det - 1) > ORTHONORMAL_TOL:
             t.fail("dcm", f"must be orthonormal with det +1 (|C^T C - I| = {defect:.3g}, det = {det:.6g})")
     else:
-        dcm = dcm_from_tilt(t.number("tilt_deg", default=0.0)).tolist()
+        dcm = dcm_from_tilt(t.number("tilt_deg", default=FILE_KEYS["initial.tilt_deg"].default)).tolist()
     t.finish()
-    return Initial(
-        position=tuple(position),
-        velocity=tuple(velocity),
-        dcm=tuple(tuple(float(v) for v in row) for row in dcm),
-        angular_velocity=tuple(omega),
-    )
+    return Initial(**keys, dcm=tuple(tuple(float(v) for v in row) for row in dcm))
 
 
 def _statetime(t: Table) -> StatetimeSettings:
-    d = StatetimeSettings()
-    formulation = t.choice("formulation", tuple(FORMULATIONS), default=d.formulation)
-    order = t.integer("order", default=d.order)
-    continuation = tuple(t.number_list("continuation", default=list(d.continuation)))
+    keys = read_keys(t, StatetimeSettings, skip=("mesh_sequence",))
+    continuation = keys["continuation"]
     if not continuation or continuation[0] != 0.0 or continuation[-1] != 1.0:
         t.fail("continuation", "must start at 0.0 and end at 1.0")
     if any(b <= a for a, b in zip(continuation, continuation[1:], strict=False)):
         t.fail("continuation", "must be strictly increasing")
-    sequence = tuple(t.number_list("mesh_sequence", default=list(d.mesh_sequence)))
+    sequence = tuple(t.number_list("mesh_sequence", default=list(StatetimeSettings().mesh_sequence)))
     if any(m != int(m) or m < 1 for m in sequence):
         t.fail("mesh_sequence", "must list whole numbers of elements per interval, each >= 1")
     if len(sequence) > MAX_MESH_LEVELS:  # each level solves the whole flight (and nests the next)
@@ -300,34 +275,13 @@ def _statetime(t: Table) -> StatetimeSettings:
     sequence = tuple(int(m) for m in sequence)
     if any(b <= a for a, b in zip(sequence, sequence[1:], strict=False)):
         t.fail("mesh_sequence", "must be strictly increasing (coarsest first)")
-    settings = StatetimeSettings(
-        formulation=formulation,
-        order=order,
-        pulse_offset=t.number("pulse_offset", default=d.pulse_offset),
-        elements_per_interval=t.integer(
-            "elements_per_interval", default=d.elements_per_interval, minimum=1, maximum=MAX_ELEMENTS_PER_INTERVAL
-        ),
-        kinematics=t.choice("kinematics", KINEMATICS, default=d.kinematics),
-        continuation=continuation,
-        newton_tol=t.number("newton_tol", default=d.newton_tol, positive=True),
-        max_newton=t.integer("max_newton", default=d.max_newton, minimum=1, maximum=MAX_NEWTON),
-        linear_solver=t.choice("linear_solver", LINEAR_SOLVERS, default=d.linear_solver),
-        quadrature_points=t.integer(
-            "quadrature_points", default=d.quadrature_points, minimum=0, maximum=MAX_QUADRATURE_POINTS
-        ),
-        gmres_tol=t.number("gmres_tol", default=d.gmres_tol, positive=True),
-        newton=t.choice("newton", NEWTON_VARIANTS, default=d.newton),
-        strategy=t.choice("strategy", STRATEGIES, default=d.strategy),
-        mesh_sequence=sequence,
-        slab_interface=t.choice("slab_interface", SLAB_INTERFACES, default=d.slab_interface),
-    )
+    settings = StatetimeSettings(**keys, mesh_sequence=sequence)
     if sequence and settings.strategy != "newton":
         t.fail("mesh_sequence", "sequences the whole-flight Newton: it needs strategy = 'newton'")
     if sequence and sequence[-1] >= settings.elements_per_interval:
         t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
-    if not 0.0 <= settings.pulse_offset < 1.0:
-        t.fail("pulse_offset", f"must be in [0, 1) (a fraction of an element), got {settings.pulse_offset:g}")
-    registered_formulation(formulation).check_settings(settings, t.fail)  # its orders, backends, pulse offsets
+    registered_formulation(settings.formulation).check_settings(settings, t.fail)  # its orders, backends, pulse offsets
+    order = settings.order
     minimum = minimum_points(order)
     if 0 < settings.quadrature_points < minimum:
         t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")
@@ -336,20 +290,7 @@ def _statetime(t: Table) -> StatetimeSettings:
 
 
 def _reference(t: Table) -> ReferenceSettings:
-    d = ReferenceSettings()
-    settings = ReferenceSettings(
-        exudyn_integrator=t.string("exudyn_integrator", default=d.exudyn_integrator),
-        exudyn_step=t.number("exudyn_step", default=d.exudyn_step, positive=True),
-        scipy_method=t.choice("scipy_method", ("DOP853", "RK45", "Radau", "LSODA", "BDF"), default=d.scipy_method),
-        scipy_rtol=t.number("scipy_rtol", default=d.scipy_rtol, positive=True),
-        exudyn_rtol=t.number("exudyn_rtol", default=d.exudyn_rtol, positive=True),
-    )
-    for name in ("scipy_rtol", "exudyn_rtol"):  # below 100 ulp SciPy raises it itself; atol (1e-3 rtol) underflows
-        if getattr(settings, name) < MIN_RTOL:
-            t.fail(name, f"must be >= {MIN_RTOL:.3g} (100 ulp: no integrator resolves less), got "
-                         f"{getattr(settings, name):g}")  # fmt: skip
-    if settings.exudyn_integrator not in EXUDYN_INTEGRATORS:
-        t.fail("exudyn_integrator", f"must be one of {', '.join(EXUDYN_INTEGRATORS)}")
+    settings = ReferenceSettings(**read_keys(t, ReferenceSettings))
     t.finish()
     return settings
 
@@ -370,17 +311,13 @@ def _output(t: Table) -> OutputSettings:
 
 
 def _gates(t: Table) -> Gates:
-    gates = Gates(**{k: t.number(k, default=None, positive=True) for k in GATE_KEYS})
+    gates = Gates(**read_keys(t, Gates))
     t.finish()
     return gates
 
 
 def _limits(t: Table) -> Limits:
-    d = Limits()
-    limits = Limits(
-        wall_time=t.number("wall_time", default=d.wall_time, positive=True),
-        max_steps=t.integer("max_steps", default=d.max_steps, minimum=1, maximum=MAX_STEPS),
-    )
+    limits = Limits(**read_keys(t, Limits))
     t.finish()
     return limits
 
@@ -519,41 +456,3 @@ def to_toml(document: dict) -> str:
         if isinstance(table, dict):
             lines += ["", f"[{section}]", *(f"{k} = {value(v)}" for k, v in table.items())]
     return "\n".join(lines)
-
-
-# Keys that only the file has (the parser turns them into the model's fields): section.key ->
-# (default, unit, meaning).
-FILE_KEYS = {
-    "initial.tilt_deg": (0.0, "deg", "d1 tilted from n1 towards n2 (a rotation about n3); instead of dcm"),
-    "pulses.start": (None, "s", "a regular train: the first pulse (with rate)"),
-    "pulses.rate": (None, "Hz", "a regular train: pulses per second"),
-    "pulses.count": (None, "-", "a regular train: how many (default: every pulse before duration)"),
-    "pulses.table": (None, "-", "a CSV file t,G1,G2,G3,H1,H2,H3 (relative to the scenario file), instead of times"),
-}
-
-
-def scenario_reference() -> list[dict]:
-    """Every scenario key, in file order: key path, type, default ("required" where there is
-    none), unit and meaning, from the scenario model's fields and :data:`FILE_KEYS` (the
-    scenario reference page and ``statetime check`` read this, so they cannot drift)."""
-    import dataclasses
-    import typing
-
-    def rows_of(cls, prefix: str) -> list[dict]:
-        hints = typing.get_type_hints(cls)
-        out = []
-        for f in dataclasses.fields(cls):
-            if f.name == "source":
-                continue
-            if dataclasses.is_dataclass(hints[f.name]):
-                out += rows_of(hints[f.name], f"{f.name}.")
-                out += [{"key": k, "type": type(d).__name__ if d is not None else "-", "default": d, "unit": u,
-                         "meaning": m} for k, (d, u, m) in FILE_KEYS.items() if k.startswith(f"{f.name}.")]  # fmt: skip
-                continue
-            default = "required" if f.default is dataclasses.MISSING else f.default
-            kind = str(hints[f.name]).replace("typing.", "")
-            out.append({"key": prefix + f.name, "type": getattr(hints[f.name], "__name__", kind), "default": default,
-                        "unit": f.metadata.get("unit", "-"), "meaning": f.metadata.get("meaning", "")})  # fmt: skip
-        return out
-
-    return rows_of(Scenario, "")

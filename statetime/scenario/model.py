@@ -15,9 +15,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.physics.aero import MODELS
+from statetime.physics.aero import MODELS, models
 
-AERO_MODELS = tuple(MODELS)  # the registered coefficient laws: "none", "paper", "table"
+AERO_MODELS = tuple(MODELS)  # the built-in coefficient laws: "none", "paper", "table"
 LINEARIZATIONS = ("exact", "sliding")
 KINEMATICS = ("galerkin", "paper")
 # block: block forward substitution (default); direct: LAPACK banded LU; splu: SuperLU; gmres: GMRES-ILU
@@ -53,6 +53,22 @@ AXISYMMETRY_TOL = 1e-12  # relative bound on |I2 - I3| / I2 for a spinning body
 TRIANGLE_ROUNDING = 1e-12
 
 
+def formulations() -> tuple[str, ...]:
+    """The registered formulations' names (the choices of ``[statetime] formulation``)."""
+    return tuple(FORMULATIONS)
+
+
+def aero_models() -> tuple[str, ...]:
+    """The coefficient laws a scenario may name: the built-ins and the installed plugins' (``[aero] model``)."""
+    return tuple(models())
+
+
+# a pulse's impulse: one triple for every pulse, or one triple per pulse
+IMPULSE_SCHEMA = {"anyOf": [{"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3},
+                            {"type": "array", "items": {"type": "array", "items": {"type": "number"}, "minItems": 3,
+                                                        "maxItems": 3}}]}  # fmt: skip
+
+
 @functools.cache
 def formulation(name: str):
     """The formulation registered as ``name`` (:data:`FORMULATIONS`): the one instance of its class,
@@ -61,10 +77,29 @@ def formulation(name: str):
     return getattr(importlib.import_module(module), cls)()
 
 
-def key(default=dataclasses.MISSING, unit: str = "-", meaning: str = ""):
-    """A scenario key's field: its default (none: required), unit ("-" for none) and meaning
-    (``statetime solvers`` and the generated scenario reference read them)."""
-    return field(default=default, metadata={"unit": unit, "meaning": meaning})
+# Upper bounds on counts: far beyond any flight this machine can solve (the resource estimate
+# of statetime.running.resources is the real limit), low enough that no count overflows an index.
+MAX_ELEMENTS_PER_INTERVAL = 10_000_000
+MAX_NEWTON = 1000
+MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero
+MAX_STEPS = 10**12
+MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
+MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own floor)
+SCIPY_METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
+
+
+def key(default=dataclasses.MISSING, unit: str = "-", meaning: str = "", *, minimum=None, maximum=None,
+        above=None, below=None, choices=None, why: str = "", schema: dict | None = None):  # fmt: skip
+    """A scenario key's one declaration: its default (none: required), unit ("-" for none), meaning,
+    and what a value must be: ``minimum`` / ``maximum`` (inclusive), ``above`` / ``below`` (exclusive),
+    ``choices`` (a tuple, or a function that returns the registered names), ``why`` (said with a bound
+    that is broken). The parser validates every key from this (:func:`statetime.scenario.schema.read_keys`),
+    the JSON Schema and the docs' key reference are derived from it (:mod:`statetime.scenario.schema`);
+    ``schema`` gives the JSON Schema of a key with more than one form (a file name or rows)."""
+    rules = {"minimum": minimum, "maximum": maximum, "above": above, "below": below, "choices": choices, "why": why,
+             "schema": schema}  # fmt: skip
+    return field(default=default, metadata={"unit": unit, "meaning": meaning,
+                                            **{k: v for k, v in rules.items() if v not in (None, "")}})  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -72,8 +107,10 @@ class Craft:
     """Rigid body: mass in kg, principal inertia [I1, I2, I3] in kg m^2 (I1 about d1),
     spin_rate in rad/s (body relative to the despun frame)."""
 
-    mass: float = key(unit="kg", meaning="mass of the craft")
-    inertia: tuple[float, float, float] = key(unit="kg m^2", meaning="principal moments [I1, I2, I3] in D; I1 about d1")
+    mass: float = key(unit="kg", meaning="mass of the craft", above=0)
+    inertia: tuple[float, float, float] = key(
+        unit="kg m^2", meaning="principal moments [I1, I2, I3] in D; I1 about d1 (each > 0, a triangle)"
+    )
     spin_rate: float = key(0.0, "rad/s", "body spin relative to the despun frame (needs I2 = I3 when not 0)")
 
 
@@ -81,10 +118,10 @@ class Craft:
 class Environment:
     """Gravity (m/s^2, along -n1), air density (kg/m^3), S (m^2) and l (m)."""
 
-    gravity: float = key(9.80665, "m/s^2", "gravity along -n1")
-    air_density: float = key(1.225, "kg/m^3", "air density rho")
-    reference_area: float = key(0.01169, "m^2", "reference area S")
-    reference_length: float = key(0.122, "m", "reference length l in M = q S l cM")
+    gravity: float = key(9.80665, "m/s^2", "gravity along -n1", minimum=0)
+    air_density: float = key(1.225, "kg/m^3", "air density rho", minimum=0)
+    reference_area: float = key(0.01169, "m^2", "reference area S", minimum=0)
+    reference_length: float = key(0.122, "m", "reference length l in M = q S l cM", minimum=0)
 
 
 @dataclass(frozen=True)
@@ -92,15 +129,31 @@ class Aero:
     """Aerodynamic model: name, linearisation, the quadratic coefficients in C11 (``paper``)
     and the table rows (C11, cL, cD, cM) (``table``)."""
 
-    model: str = key("none", "-", "coefficient law: 'none', 'paper' (quadratic in C11), 'table', or a plugin's")
+    model: str = key(
+        "none", "-", "coefficient law: 'none', 'paper' (quadratic in C11), 'table', or a plugin's", choices=aero_models
+    )
     linearization: str = key(
-        "exact", "-", "'exact', or 'sliding' (the paper's linearisation about each interval's start)"
+        "exact",
+        "-",
+        "'exact', or 'sliding' (the paper's linearisation about each interval's start)",
+        choices=LINEARIZATIONS,
     )
     lift: tuple[float, float, float] = key((0.0, 0.0, 0.0), "-", "cL = l0 + l1 C11 + l2 C11^2 (model 'paper')")
     drag: tuple[float, float, float] = key((0.0, 0.0, 0.0), "-", "cD, the same form")
     moment: tuple[float, float, float] = key((0.0, 0.0, 0.0), "-", "cM, the same form")
     table: tuple[tuple[float, float, float, float], ...] = key(
-        (), "-", "model 'table': a CSV file (c11,lift,drag,moment) or inline rows [[C11, cL, cD, cM], ...]"
+        (),
+        "-",
+        "model 'table': a CSV file (c11,lift,drag,moment) or inline rows [[C11, cL, cD, cM], ...]",
+        schema={
+            "anyOf": [
+                {"type": "string"},
+                {
+                    "type": "array",
+                    "items": {"type": "array", "items": {"type": "number"}, "minItems": 4, "maxItems": 4},
+                },
+            ]
+        },
     )
 
     @property
@@ -128,10 +181,10 @@ class Pulses:
 
     times: tuple[float, ...] = key((), "s", "pulse times, strictly increasing inside (0, duration)")
     linear_impulse: tuple[tuple[float, float, float], ...] = key(
-        (), "N s", "G_h in D: one triple for every pulse, or one per pulse"
+        (), "N s", "G_h in D: one triple for every pulse, or one per pulse", schema=IMPULSE_SCHEMA
     )
     angular_impulse: tuple[tuple[float, float, float], ...] = key(
-        (), "N m s", "H_h in D: one triple for every pulse, or one per pulse"
+        (), "N m s", "H_h in D: one triple for every pulse, or one per pulse", schema=IMPULSE_SCHEMA
     )
 
     @property
@@ -157,30 +210,52 @@ class StatetimeSettings:
         "-",
         "'cg': continuous Galerkin in time, the paper's (second-order form, k = 1-3); "
         "'dg': discontinuous Galerkin in time (first-order form, upwind, k = 0-3)",
+        choices=formulations,
     )
-    order: int = key(2, "-", "polynomial degree k of the elements: 1-3 (cg), 0-3 (dg)")
+    # the orders are the formulation's (Formulation.orders): its check names them
+    order: int = key(2, "-", "polynomial degree k of the elements: 1-3 (cg), 0-3 (dg)",
+                     schema={"type": "integer", "minimum": 0, "maximum": 3})  # fmt: skip
     pulse_offset: float = key(
         0.0,
         "-",
         "dg only: each pulse inside its element at this fraction of an element from the start "
         "(the jump in the weak form); 0: every pulse on an element boundary (the jump upwind)",
+        minimum=0,
+        below=1,
+        why="a fraction of an element",
     )
-    elements_per_interval: int = key(12, "-", "elements between consecutive breakpoints (0, the pulses, T)")
-    kinematics: str = key("galerkin", "-", "Poisson test functions: 'galerkin' (Legendre, O(h^2k)) or 'paper'")
-    continuation: tuple[float, ...] = key((0.0, 0.5, 1.0), "-", "aerodynamic scale of each Newton stage, 0 to 1")
-    newton_tol: float = key(1e-10, "-", "Newton's tolerance on the scaled residual")
-    max_newton: int = key(25, "-", "Newton iterations per continuation stage")
-    linear_solver: str = key("block", "-", "linear backend: 'block', 'direct', 'splu' or 'gmres'")
-    quadrature_points: int = key(0, "-", "Gauss points per element; 0: ceil((3k+1)/2) + 1")
+    elements_per_interval: int = key(
+        12, "-", "elements between consecutive breakpoints (0, the pulses, T)", minimum=1,
+        maximum=MAX_ELEMENTS_PER_INTERVAL,
+    )  # fmt: skip
+    kinematics: str = key(
+        "galerkin", "-", "Poisson test functions: 'galerkin' (Legendre, O(h^2k)) or 'paper'", choices=KINEMATICS
+    )
+    continuation: tuple[float, ...] = key(
+        (0.0, 0.5, 1.0), "-", "aerodynamic scale of each Newton stage, 0 to 1 (strictly increasing)"
+    )
+    newton_tol: float = key(1e-10, "-", "Newton's tolerance on the scaled residual", above=0)
+    max_newton: int = key(25, "-", "Newton iterations per continuation stage", minimum=1, maximum=MAX_NEWTON)
+    linear_solver: str = key(
+        "block", "-", "linear backend: 'block', 'direct', 'splu' or 'gmres'", choices=LINEAR_SOLVERS
+    )
+    quadrature_points: int = key(
+        0, "-", "Gauss points per element; 0: ceil((3k+1)/2) + 1", minimum=0, maximum=MAX_QUADRATURE_POINTS
+    )
     # relative; double precision floors near cond(J) * eps (1e-12 .. 1e-9)
-    gmres_tol: float = key(1e-8, "-", "relative tolerance of linear_solver = 'gmres'")
-    newton: str = key("full", "-", "'modified': keep the factorisation while the residual contracts fast")
-    strategy: str = key("newton", "-", "'newton': the whole flight at once; 'sweep': the same equations marched")
+    gmres_tol: float = key(1e-8, "-", "relative tolerance of linear_solver = 'gmres'", above=0)
+    newton: str = key(
+        "full", "-", "'modified': keep the factorisation while the residual contracts fast", choices=NEWTON_VARIANTS
+    )
+    strategy: str = key(
+        "newton", "-", "'newton': the whole flight at once; 'sweep': the same equations marched", choices=STRATEGIES
+    )
     slab_interface: str = key(
         "auto",
         "-",
         "time slabs under mpiexec: 'pipeline' (the interface state rank to rank), "
         "'propagator' (response columns, then a recurrence) or 'auto' (pipeline up to 12 ranks)",
+        choices=SLAB_INTERFACES,
     )
     mesh_sequence: tuple[int, ...] = key(
         (),
@@ -194,18 +269,25 @@ class StatetimeSettings:
 class ReferenceSettings:
     """Settings of the time-marching references."""
 
-    exudyn_integrator: str = key("RK44", "-", "Exudyn integrator (explicit or implicit DynamicSolverType)")
-    exudyn_step: float = key(1.0e-5, "s", "Exudyn's step (the first step of DOPRI5, ODE23)")
-    scipy_method: str = key("DOP853", "-", "SciPy integrator: DOP853, RK45, Radau, LSODA or BDF")
-    scipy_rtol: float = key(1.0e-11, "-", "SciPy's relative tolerance (atol = rtol x 1e-3)")
-    exudyn_rtol: float = key(1.0e-10, "-", "relative tolerance of Exudyn's adaptive integrators (DOPRI5, ODE23)")
+    exudyn_integrator: str = key(
+        "RK44", "-", "Exudyn integrator (explicit or implicit DynamicSolverType)", choices=EXUDYN_INTEGRATORS
+    )
+    exudyn_step: float = key(1.0e-5, "s", "Exudyn's step (the first step of DOPRI5, ODE23)", above=0)
+    scipy_method: str = key("DOP853", "-", "SciPy integrator: DOP853, RK45, Radau, LSODA or BDF", choices=SCIPY_METHODS)
+    scipy_rtol: float = key(1.0e-11, "-", "SciPy's relative tolerance (atol = rtol x 1e-3)", minimum=MIN_RTOL,
+                            why="100 ulp: no integrator resolves less")  # fmt: skip
+    exudyn_rtol: float = key(1.0e-10, "-", "relative tolerance of Exudyn's adaptive integrators (DOPRI5, ODE23)",
+                             minimum=MIN_RTOL, why="100 ulp: no integrator resolves less")  # fmt: skip
 
 
 @dataclass(frozen=True)
 class OutputSettings:
     """Sampling: ``"nodes"`` (every element boundary) or a spacing in s (float)."""
 
-    sample: str | float = key("nodes", "s", "'nodes' (every element boundary) or a sample spacing")
+    sample: str | float = key(
+        "nodes", "s", "'nodes' (every element boundary) or a sample spacing",
+        schema={"anyOf": [{"const": "nodes"}, {"type": "number", "exclusiveMinimum": 0}]},
+    )  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -213,8 +295,9 @@ class Limits:
     """Work budget of every solver run: ``max_steps`` units of work (integrator steps, Newton
     iterations, marched windows) and ``wall_time`` seconds; past either the run fails."""
 
-    wall_time: float = key(3600.0, "s", "wall-time budget of every solver run")
-    max_steps: int = key(10_000_000, "-", "work budget: integrator steps, Newton iterations, marched windows")
+    wall_time: float = key(3600.0, "s", "wall-time budget of every solver run", above=0)
+    max_steps: int = key(10_000_000, "-", "work budget: integrator steps, Newton iterations, marched windows",
+                         minimum=1, maximum=MAX_STEPS)  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -225,11 +308,11 @@ class Gates:
     angular_rate (rad/s, vector), attitude (rad, angle between symmetry axes).
     """
 
-    height: float | None = key(None, "m", "max |x1 - x1_ref|")
-    velocity: float | None = key(None, "m/s", "max |v - v_ref|")
-    drag: float | None = key(None, "-", "max |D - D_ref| / max |D_ref|")
-    angular_rate: float | None = key(None, "rad/s", "max |omega - omega_ref|")
-    attitude: float | None = key(None, "rad", "max angle between the symmetry axes d1")
+    height: float | None = key(None, "m", "max |x1 - x1_ref|", above=0)
+    velocity: float | None = key(None, "m/s", "max |v - v_ref|", above=0)
+    drag: float | None = key(None, "-", "max |D - D_ref| / max |D_ref|", above=0)
+    angular_rate: float | None = key(None, "rad/s", "max |omega - omega_ref|", above=0)
+    attitude: float | None = key(None, "rad", "max angle between the symmetry axes d1", above=0)
 
     def items(self) -> list[tuple[str, float]]:
         return [(k, getattr(self, k)) for k in GATE_KEYS if getattr(self, k) is not None]
@@ -239,10 +322,11 @@ class Gates:
 class Scenario:
     """One validated scenario. Build with :func:`load_scenario` or :func:`scenario_from_dict`."""
 
-    name: str = key(unit="-", meaning="1-64 of A-Z a-z 0-9 . _ -, starting with a letter or digit (output folders)")
-    duration: float = key(unit="s", meaning="the flight is simulated over [0, duration]")
-    craft: Craft = key()
-    initial: Initial = key()
+    name: str = key(unit="-", meaning="1-64 of A-Z a-z 0-9 . _ -, starting with a letter or digit (output folders)",
+                    schema={"type": "string", "pattern": f"^{NAME_PATTERN}$"})  # fmt: skip
+    duration: float = key(unit="s", meaning="the flight is simulated over [0, duration]", above=0)
+    craft: Craft = key(meaning="the rigid body")
+    initial: Initial = key(meaning="the state at t = 0")
     description: str = key("", "-", "where the scenario's numbers come from")
     tags: tuple[str, ...] = key((), "-", "suite selection, e.g. --tag ci")
     environment: Environment = field(default_factory=Environment)

@@ -162,8 +162,9 @@ class Table:
             return None
         return self._check_number(self.key(name), value, positive, nonnegative)
 
-    def integer(self, name: str, default: int, *, minimum: int | None = None, maximum: int | None = None) -> int:
-        value = self.raw(name, default)
+    def integer(self, name: str, default: Any = _MISSING, *, required: bool = False, minimum: int | None = None,
+                maximum: int | None = None) -> int:  # fmt: skip
+        value = self.raw(name, default, required=required)
         if isinstance(value, bool) or not isinstance(value, int):
             self.fail(name, f"must be an integer, got {type(value).__name__}")
         if minimum is not None and value < minimum:
