@@ -24,7 +24,7 @@ import statetime.running.resources as resources
 from statetime.errors import BudgetError, ResultError, SolverError
 from statetime.physics.aero import expansion_point, model_for
 from statetime.physics.frames import rotation_about_axis1
-from statetime.physics.pulses import rate_jump
+from statetime.physics.pulses import rate_jump, velocity_jump
 from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
@@ -197,7 +197,7 @@ class _Model:
         craft = self.scenario.craft
         _, _, _, c_nd = self.despun_state(t)
         qt = np.array(self.mbs.systemData.GetODE2Coordinates_t(configuration=cfg))
-        qt[NODE_TRANSLATION] += c_nd @ np.asarray(linear_impulse) / craft.mass
+        qt[NODE_TRANSLATION] += velocity_jump(c_nd, linear_impulse, craft.mass)
         qt[NODE_ROTATION] += rotation_about_axis1(self.spin * t).T @ rate_jump(angular_impulse, craft.inertia)
         self.mbs.systemData.SetODE2Coordinates_t(qt, configuration=cfg)
 

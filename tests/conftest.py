@@ -4,11 +4,12 @@ is cached per session so that the slow references run once)."""
 from __future__ import annotations
 
 import functools
+import sys
 from pathlib import Path
 
 import pytest
 
-from statetime import load_scenario
+from statetime import load_scenario, scenario_from_dict
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
@@ -53,3 +54,45 @@ start = 0.1
 rate = 10.0
 linear_impulse = [0.02, 0.0, 0.0]
 """
+
+
+# -- shared by the reliability tests (bounded work, outputs, damaged data, bad input, signals)
+
+STATETIME = str(Path(sys.executable).with_name("statetime"))
+
+
+def document(name="type200-reduced-spin", **sections):
+    doc = scenario(name).to_document()
+    for path, value in sections.items():
+        section, key = path.split("__")
+        doc.setdefault(section, {})[key] = value
+    return doc
+
+
+def build(doc, source="<test>"):
+    return scenario_from_dict(doc, source=source)
+
+
+def one_line_exit_2(capsys, argv):
+    from statetime.reports.cli import main
+
+    code = main(argv)
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "\n" not in err and "Traceback" not in err, err
+    return err
+
+
+@pytest.fixture(scope="module")
+def good_run():
+    from statetime.solvers import get_solver
+
+    return get_solver("scipy").solve(scenario("type200-reduced-spin"), throw=True)
+
+
+@pytest.fixture
+def small_suite(tmp_path):
+    from statetime.reports.runner.suite import run_suite
+
+    out = tmp_path / "suite"
+    assert run_suite([SCENARIOS / "ballistic-pulses.toml"], out=out, solvers=["statetime", "scipy"]) == 0
+    return out

@@ -43,7 +43,7 @@ CASES = {name: with_model(scenario("type200-3s"), name, bump=0.05 if name == "ta
 
 
 def test_every_registered_model_is_tested():
-    assert set(CASES) == set(MODELS) == {"none", "paper", "table"}
+    assert set(CASES) == set(MODELS) and {"none", "paper", "table"} <= set(MODELS)  # the built-ins, and any other
 
 
 def models(name):

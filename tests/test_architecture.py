@@ -130,8 +130,9 @@ def test_registry_contract():
             assert target is None or target.count(".") == 1, (name, option)
     assert gate_pair() == ("statetime", "scipy")
     # the pairs that the reports compare, derived from the classes' roles
-    assert comparison_pairs() == (("statetime", "scipy"), ("statetime", "exudyn"), ("statetime", "parareal"),
-                                  ("exudyn", "scipy"), ("parareal", "scipy"))  # fmt: skip
+    built_in = (("statetime", "scipy"), ("statetime", "exudyn"), ("statetime", "parareal"), ("exudyn", "scipy"),
+                ("parareal", "scipy"))  # fmt: skip
+    assert set(built_in) <= set(comparison_pairs())  # and a plugin's pairs beside them
     with pytest.raises(KeyError, match="no solver named"):
         solver_class("autolev")
 
@@ -191,6 +192,13 @@ def test_no_module_asks_a_formulation_its_name():
     hits = [(name, n) for name, path in MODULES.items() if name not in own
             for n, line in enumerate(path.read_text().splitlines(), 1) if pattern.search(line)]  # fmt: skip
     assert hits == []
+
+
+def test_the_scipy_methods_are_the_references():
+    from statetime.reference.scipy_ref import METHODS
+    from statetime.scenario.model import SCIPY_METHODS
+
+    assert set(METHODS) == set(SCIPY_METHODS)  # the scenario's choices are the integrators the reference runs
 
 
 def test_linear_backends_are_one_registry_with_their_capabilities():

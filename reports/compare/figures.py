@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from statetime.reports.compare.metrics import error_series
+from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, error_series
 from statetime.solvers import comparison_pairs, solver_class
 
 DPI = 110  # PNG resolution of every report figure
@@ -100,11 +100,7 @@ def plot_rates(trajectories, axes=None):
     return axes
 
 
-ERROR_PANELS = (
-    ("height", "|x1 error| [m]"),
-    ("velocity", "|v error| [m/s]"),
-    ("angular_rate", "|omega error| [rad/s]"),
-)
+ERROR_PANELS = tuple((q, QUANTITIES[q].axis_label()) for q in HEADLINE_QUANTITIES)
 
 
 def plot_errors(trajectories, axes=None):

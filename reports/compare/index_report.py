@@ -7,14 +7,14 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from statetime.reports.compare.metrics import gate_counts, suite_verdict, verdict
+from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, gate_counts, suite_verdict, verdict
 from statetime.reports.compare.page import Figure, Heading, Link, Page, Paragraph, Table, Verdict
 from statetime.reports.compare.records import ScenarioSummary
 from statetime.reports.compare.render import write_page
 from statetime.solvers import gate_pair, solver_class
 
-INDEX_COLUMNS = ("scenario", "state-time method", "solvers", "gates", "height err [m]", "velocity err [m/s]",
-                 "rate err [rad/s]", "wall times [s]")  # fmt: skip
+INDEX_COLUMNS = ("scenario", "state-time method", "solvers", "gates",
+                 *(QUANTITIES[q].column() for q in HEADLINE_QUANTITIES), "wall times [s]")  # fmt: skip
 
 
 def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | None = None) -> tuple[Path, Path]:
@@ -39,9 +39,7 @@ def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | 
                 _method(s),
                 ", ".join(f"{k}: {'ok' if r.ok else 'FAILED'}" for k, r in s.runs.items()),
                 gate_text,
-                worst["height"],
-                worst["velocity"],
-                worst["angular_rate"],
+                *(worst[q] for q in HEADLINE_QUANTITIES),
                 ", ".join(f"{k} {r.info.get('wall_time_s', float('nan')):.1f}" for k, r in s.runs.items()),
             ]
         )
@@ -74,4 +72,4 @@ def _worst(metrics: pd.DataFrame) -> dict:
     pair = "-".join(gate_pair())
     sel = metrics[metrics["pair"] == pair] if len(metrics) else metrics
     return {q: (float(sel[sel["quantity"] == q]["max_abs"].iloc[0]) if len(sel[sel["quantity"] == q]) else np.nan)
-            for q in ("height", "velocity", "angular_rate")}  # fmt: skip
+            for q in HEADLINE_QUANTITIES}  # fmt: skip

@@ -28,6 +28,13 @@ class Quantity:
     unit: str
     description: str
     error: Callable
+    symbol: str = ""  # what the figures' axes and the index's columns call it
+
+    def axis_label(self) -> str:
+        return f"|{self.symbol} error| [{self.unit}]"
+
+    def column(self) -> str:
+        return f"{self.symbol} err [{self.unit}]"
 
 
 def _norm_error(field):
@@ -59,16 +66,18 @@ def _attitude(target, reference):
 # The error metrics: one definition each, used by the report pages, the gates, verify, bench and
 # the robustness study. "relative" is max error / max |reference value|.
 QUANTITIES: dict[str, Quantity] = {
-    "height": Quantity("m", "x1 - x1_ref", lambda a, b: (a.x[:, 0] - b.x[:, 0], b.x[:, 0])),
+    "height": Quantity("m", "x1 - x1_ref", lambda a, b: (a.x[:, 0] - b.x[:, 0], b.x[:, 0]), "x1"),
     "position": Quantity("m", "|x - x_ref|", _norm_error("x")),
     "vertical_velocity": Quantity("m/s", "v1 - v1_ref", lambda a, b: (a.v[:, 0] - b.v[:, 0], b.v[:, 0])),
-    "velocity": Quantity("m/s", "|v - v_ref|", _norm_error("v")),
+    "velocity": Quantity("m/s", "|v - v_ref|", _norm_error("v"), "v"),
     "drag": Quantity("N", "D - D_ref", lambda a, b: (a.drag - b.drag, b.drag)),
-    "angular_rate": Quantity("rad/s", "|omega - omega_ref| (despun)", _norm_error("omega")),
+    "angular_rate": Quantity("rad/s", "|omega - omega_ref| (despun)", _norm_error("omega"), "omega"),
     "transverse_rate": Quantity("rad/s", "sqrt(w2^2 + w3^2) - its reference", _transverse_rate),
     "attitude": Quantity("rad", "angle between the symmetry axes d1", _attitude),
     "rotation": Quantity("rad", "angle of the relative rotation C_ref^T C", _rotation),
 }
+# the headline errors: the figures' error panels, the suite index's columns and the benchmark rows
+HEADLINE_QUANTITIES = ("height", "velocity", "angular_rate")
 # the nodal errors of the refinement sweeps (statetime verify)
 NODAL_QUANTITIES = ("position", "velocity", "rotation", "angular_rate")
 # the quantities of the report pages

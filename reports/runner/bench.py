@@ -33,7 +33,7 @@ import numpy as np
 import pandas as pd
 
 from statetime.errors import UsageError
-from statetime.reports.compare.metrics import error_statistics
+from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, error_statistics
 from statetime.running.outputs import prepare_folder
 from statetime.scenario.load import load_scenario
 from statetime.solvers import get_solver, solver_class, solver_names
@@ -219,7 +219,7 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
 
 def _errors(traj, reference) -> dict:
     """Max errors (statetime.reports.compare.metrics): height (m), velocity (m/s), angular rate (rad/s)."""
-    stats = error_statistics(traj, reference, ("height", "velocity", "angular_rate"))
+    stats = error_statistics(traj, reference, HEADLINE_QUANTITIES)
     return {"height_err": stats["height"]["max_abs"], "final_height_err": stats["height"]["final"],
             "velocity_err": stats["velocity"]["max_abs"], "rate_err": stats["angular_rate"]["max_abs"]}  # fmt: skip
 

@@ -24,7 +24,6 @@ slot k + 1 is zero (no equation is shared with the next element, unlike cG's end
 
 from __future__ import annotations
 
-from collections import namedtuple
 from dataclasses import dataclass
 
 import numba
@@ -32,33 +31,17 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem.basis import lagrange
-from statetime.fem.element import (
-    GENERATORS,
-    MOMENT_ROWS_ARRAY,
-    KernelAero,
-    KernelCraft,
-    point_law,
-    point_law_derivatives,
-)
 from statetime.fem.formulation import Formulation
+from statetime.fem.gauss import (
+    GENERATORS,
+    KernelTables,
+    Layout,
+    gauss_point_integrator,
+    point_inputs,
+)
 from statetime.fem.system import reference_rates
-from statetime.physics.aero import (
-    DQ_ROWS,
-    LAW_SIZE,
-    LOAD_DF_DC,
-    LOAD_DF_DEXT,
-    LOAD_DF_DV,
-    LOAD_DM_DC,
-    LOAD_DM_DEXT,
-    LOAD_DM_DV,
-    LOAD_F,
-    LOAD_M,
-    LOADS_SIZE,
-    POINT_SIZE,
-    TINY_SPEED,
-    AeroModel,
-    loads_at,
-)  # fmt: skip
+from statetime.physics.aero import TINY_SPEED, AeroModel
+from statetime.physics.pulses import rate_jump, velocity_jump
 from statetime.quadrature import gauss_legendre
 from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 
@@ -70,9 +53,6 @@ from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 DG_PADE_ERROR = {0: 1.0 / 2.0, 1: 1.0 / 72.0, 2: 1.0 / 7200.0, 3: 1.0 / 1411200.0}
 X0, V0, C0, W0 = X.start, V.start, C.start, W.start  # first slot of each field, for the compiled loop
 JUMP_SIZE = 6  # per element: G_h / m (3, D frame) and H_h / I (3) of the pulse on its start boundary
-
-# what the kernel takes from the element tables, packed (numba passes a named tuple as one argument)
-DGKernelTables = namedtuple("DGKernelTables", "weights phi phi_start dmat generators")
 
 
 def node_positions(order: int) -> NDArray:
@@ -118,159 +98,90 @@ def element_tables(order: int, points: int) -> DGTables:
     return DGTables(order=order, weights=w, phi=phi, dphi=dphi, phi_start=ends[0], phi_end=ends[1], dmat=dmat)
 
 
+# dG's layout: kinematics at X, Newton at V, Euler at W, Poisson at C; v, w nodal; slot 0 the upwind node
+LAYOUT = Layout(newton=V0, euler=W0, poisson=C0, kinematics=X0, velocity=V0, rate=W0, own=1,
+                rates_are_derivatives=False, clears=False)  # fmt: skip
+# elements whose linear terms are written before their Gauss points are added: a block's Jacobians
+# (41 KB each at k = 2) stay in cache between the two
+BLOCK_ELEMENTS = 8
+_gauss_residual, _gauss_jacobian = gauss_point_integrator(LAYOUT, False), gauss_point_integrator(LAYOUT, True)
+
+
 @numba.njit(cache=True, nogil=True)
-def _kernel(tables, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, je_ext):  # pragma: no cover
+def _kernel(tables, phi0, dmat, craft, aero, ye, h, jump, xi, phi_pulse, want_jac, re, je, je_ext):  # pragma: no cover
     """Residual ``re`` (n, k+2, 18) and, with ``want_jac``, Jacobian ``je`` (n, k+2, 18, k+2, 18)
     and sliding columns ``je_ext`` (n, k+2, 18, 2) of n elements, written in full, from the
     nodal values ye (n, k+2, 18) (slot 0 upwind, 1..k+1 own), lengths h (n,), each element's
     pulse jump (n, JUMP_SIZE), where the pulse sits xi (n,) (0: on the start boundary, the jump
     of the upwind value; inside: the jump in the weak form, tested at xi) and the tests there
-    phi_pulse (n, k+1). The formulas are the module docstring's, differentiated by hand."""
-    w, phi, phi0, dmat, gens = tables
-    mass, inertia, spin, gravity = craft
-    has_loads, has_ext, moment_rows, law, k_aero, point = aero
-    n, n_g, k1 = ye.shape[0], phi.shape[0], phi.shape[1]
-    ns = ye.shape[2]
-    v, om, cq = np.empty(3), np.empty(3), np.empty(9)
-    wx = np.empty((3, 3))
-    dg_dw = np.empty((3, 3))
-    cdf = np.empty((3, 3))
-    dfc = np.empty(3)
-    dp_dw = np.empty((9, 3))
-    f = np.empty(3)
-    gyro = np.empty(3)
-    hv = np.empty(3)
-    poisson = np.empty(9)
-    cdext = np.empty((3, 2))
+    phi_pulse (n, k+1); ``phi0`` (k+1,) the tests at the start, ``dmat`` (DGTables). The
+    Gauss-point terms are the one point law's (statetime.fem.gauss); the linear time derivative,
+    the upwind value and the pulse are added here. The formulas are the module docstring's,
+    differentiated by hand."""
+    mass, inertia = craft[0], craft[1]
+    n, k1, ns = ye.shape[0], phi0.shape[0], ye.shape[2]
+    has_ext = aero[1]
     yhat = np.empty(ns)
     factor = np.ones(ns)  # each row's coefficient of y': 1 (x, C), m (v), I (w)
     for i in range(3):
         factor[V0 + i] = mass
         factor[W0 + i] = inertia[i]
-    scratch, coef = np.zeros((DQ_ROWS, 3)), np.zeros(LAW_SIZE)
-    loads = np.zeros(LOADS_SIZE)
-    force, moment = loads[LOAD_F : LOAD_F + 3], loads[LOAD_M : LOAD_M + 3]
-    df_dc, dm_dc = loads[LOAD_DF_DC : LOAD_DF_DC + 3], loads[LOAD_DM_DC : LOAD_DM_DC + 3]
-    df_dv, dm_dv = loads[LOAD_DF_DV : LOAD_DF_DV + 9].reshape(3, 3), loads[LOAD_DM_DV : LOAD_DM_DV + 9].reshape(3, 3)
-    df_dext = loads[LOAD_DF_DEXT : LOAD_DF_DEXT + 6].reshape(3, 2)
-    dm_dext = loads[LOAD_DM_DEXT : LOAD_DM_DEXT + 6].reshape(3, 2)
-    for e in range(n):
-        he = h[e]
-        re[e] = 0.0
-        if want_jac:
-            je[e] = 0.0
-            if has_ext:
-                je_ext[e] = 0.0
-        # the upwind value: the previous end value, with the pulse's jump in v and w when the
-        # pulse is on the start boundary
-        upwind = xi[e] == 0.0
-        for fld in range(ns):
-            yhat[fld] = ye[e, 0, fld]
-        if upwind:
-            for i in range(3):
-                acc = 0.0
-                for j in range(3):
-                    acc += ye[e, 0, C0 + 3 * i + j] * jump[e, j]
-                yhat[V0 + i] += acc
-                yhat[W0 + i] += jump[e, 3 + i]
-        for a in range(k1):
-            for fld in range(ns):
-                acc = -phi0[a] * yhat[fld]
-                for b in range(k1):
-                    acc += dmat[a, b] * ye[e, 1 + b, fld]
-                re[e, a, fld] = factor[fld] * acc
+    has_loads, moment_rows, law, k_aero, point = aero[0], aero[2], aero[3], aero[4], aero[5]
+    for lo in range(0, n, BLOCK_ELEMENTS):  # a block's linear terms, then its Gauss points, while in cache
+        hi = min(lo + BLOCK_ELEMENTS, n)
+        for e in range(lo, hi):
+            re[e] = 0.0
             if want_jac:
-                for fld in range(ns):
-                    je[e, a, fld, 0, fld] = -factor[fld] * phi0[a]
-                    for b in range(k1):
-                        je[e, a, fld, 1 + b, fld] = factor[fld] * dmat[a, b]
-                if upwind:
-                    for i in range(3):  # m v^ = m v- + C- G: on the upwind C
-                        for j in range(3):
-                            je[e, a, V0 + i, 0, C0 + 3 * i + j] -= mass * phi0[a] * jump[e, j]
-            if not upwind:  # - m C(t_h) G phi_a(t_h), - H phi_a(t_h): the pulse tested where it acts
-                pa = phi_pulse[e, a]
+                je[e] = 0.0
+                if has_ext:
+                    je_ext[e] = 0.0
+            # the upwind value: the previous end value, with the pulse's jump in v and w when the
+            # pulse is on the start boundary
+            upwind = xi[e] == 0.0
+            for fld in range(ns):
+                yhat[fld] = ye[e, 0, fld]
+            if upwind:
                 for i in range(3):
                     acc = 0.0
                     for j in range(3):
-                        c_ij = 0.0
+                        acc += ye[e, 0, C0 + 3 * i + j] * jump[e, j]
+                    yhat[V0 + i] += acc
+                    yhat[W0 + i] += jump[e, 3 + i]
+            for a in range(k1):
+                for fld in range(ns):
+                    acc = -phi0[a] * yhat[fld]
+                    for b in range(k1):
+                        acc += dmat[a, b] * ye[e, 1 + b, fld]
+                    re[e, a, fld] = factor[fld] * acc
+                if want_jac:
+                    for fld in range(ns):
+                        je[e, a, fld, 0, fld] = -factor[fld] * phi0[a]
                         for b in range(k1):
-                            c_ij += phi_pulse[e, b] * ye[e, 1 + b, C0 + 3 * i + j]
-                        acc += c_ij * jump[e, j]
-                    re[e, a, V0 + i] -= mass * pa * acc
-                    re[e, a, W0 + i] -= inertia[i] * pa * jump[e, 3 + i]
-                    if want_jac:
-                        for j in range(3):
-                            for b in range(k1):
-                                je[e, a, V0 + i, 1 + b, C0 + 3 * i + j] -= mass * pa * phi_pulse[e, b] * jump[e, j]
-        for g in range(n_g):
-            wg = w[g] * he
-            for fld in range(3):
-                acc_v, acc_w = 0.0, 0.0
-                for b in range(k1):
-                    acc_v += phi[g, b] * ye[e, 1 + b, V0 + fld]
-                    acc_w += phi[g, b] * ye[e, 1 + b, W0 + fld]
-                v[fld], om[fld] = acc_v, acc_w
-            for fld in range(9):
-                acc = 0.0
-                for b in range(k1):
-                    acc += phi[g, b] * ye[e, 1 + b, C0 + fld]
-                cq[fld] = acc
-            if has_loads:
-                loads_at(v[0], v[1], v[2], cq[0], law, point[e if has_ext else 0], k_aero, has_ext, want_jac, scratch,
-                         coef, loads)  # fmt: skip
-            point_law(om, cq, mass, inertia, spin, gravity, has_loads, force, moment, wx, hv, gyro, f, poisson)
-            for a in range(k1):
-                wp = wg * phi[g, a]
-                for i in range(3):
-                    re[e, a, X0 + i] -= wp * v[i]
-                    re[e, a, V0 + i] -= wp * f[i]
-                    re[e, a, W0 + i] += wp * gyro[i]
-                for r in range(9):
-                    re[e, a, C0 + r] += wp * poisson[r]
-            if not want_jac:
-                continue
-            point_law_derivatives(wx, hv, cq, inertia, gens, has_loads, df_dv, df_dc, dg_dw, dp_dw, cdf, dfc)
-            # the scatter repeats element.py's shape on purpose: one compiled helper for both (offsets and
-            # weights as arguments) made the cG Jacobian kernel 2x slower (638 -> 1270 us per 96 elements)
-            for a in range(k1):
-                for b in range(k1):
-                    pp = wg * phi[g, a] * phi[g, b]
-                    sb = 1 + b
+                            je[e, a, fld, 1 + b, fld] = factor[fld] * dmat[a, b]
+                    if upwind:
+                        for i in range(3):  # m v^ = m v- + C- G: on the upwind C
+                            for j in range(3):
+                                je[e, a, V0 + i, 0, C0 + 3 * i + j] -= mass * phi0[a] * jump[e, j]
+                if not upwind:  # - m C(t_h) G phi_a(t_h), - H phi_a(t_h): the pulse tested where it acts
+                    pa = phi_pulse[e, a]
                     for i in range(3):
-                        je[e, a, X0 + i, sb, V0 + i] -= pp
-                        for j in range(3):
-                            je[e, a, W0 + i, sb, W0 + j] += pp * dg_dw[i, j]
-                        for p in range(3):
-                            for q in range(3):
-                                je[e, a, C0 + 3 * i + p, sb, C0 + 3 * i + q] -= pp * wx[q, p]
-                    for r in range(9):
-                        for kk in range(3):
-                            je[e, a, C0 + r, sb, W0 + kk] += pp * dp_dw[r, kk]
-                    if has_loads:
-                        for i in range(3):
-                            for j in range(3):
-                                je[e, a, V0 + i, sb, V0 + j] -= pp * cdf[i, j]
-                                je[e, a, V0 + i, sb, C0 + 3 * i + j] -= pp * force[j]
-                            je[e, a, V0 + i, sb, C11] -= pp * dfc[i]
-                        for i in moment_rows:
-                            for j in range(3):
-                                je[e, a, W0 + i, sb, V0 + j] -= pp * dm_dv[i, j]
-                            je[e, a, W0 + i, sb, C11] -= pp * dm_dc[i]
-            if has_ext:
-                for i in range(3):
-                    for s in range(2):
                         acc = 0.0
                         for j in range(3):
-                            acc += cq[3 * i + j] * df_dext[j, s]
-                        cdext[i, s] = acc
-                for a in range(k1):
-                    wp = wg * phi[g, a]
-                    for s in range(2):
-                        for i in range(3):
-                            je_ext[e, a, V0 + i, s] -= wp * cdext[i, s]
-                        for i in moment_rows:
-                            je_ext[e, a, W0 + i, s] -= wp * dm_dext[i, s]
+                            c_ij = 0.0
+                            for b in range(k1):
+                                c_ij += phi_pulse[e, b] * ye[e, 1 + b, C0 + 3 * i + j]
+                            acc += c_ij * jump[e, j]
+                        re[e, a, V0 + i] -= mass * pa * acc
+                        re[e, a, W0 + i] -= inertia[i] * pa * jump[e, 3 + i]
+                        if want_jac:
+                            for j in range(3):
+                                for b in range(k1):
+                                    je[e, a, V0 + i, 1 + b, C0 + 3 * i + j] -= mass * pa * phi_pulse[e, b] * jump[e, j]
+        block = (has_loads, has_ext, moment_rows, law, k_aero, point[lo:hi] if has_ext else point)
+        if want_jac:
+            _gauss_jacobian(tables, craft, block, ye[lo:hi], h[lo:hi], re[lo:hi], je[lo:hi], je_ext[lo:hi])
+        else:
+            _gauss_residual(tables, craft, block, ye[lo:hi], h[lo:hi], re[lo:hi], je, je_ext)
 
 
 def element_pulses(problem) -> tuple[NDArray, NDArray, NDArray]:
@@ -284,7 +195,7 @@ def element_pulses(problem) -> tuple[NDArray, NDArray, NDArray]:
     jumps, xi = np.zeros((mesh.n_elements, JUMP_SIZE)), np.zeros(mesh.n_elements)
     opens = mesh.interval_first_element[1:]  # the first element of each interval j >= 1: pulse j - 1
     jumps[opens, :3] = problem.linear_impulse / problem.mass
-    jumps[opens, 3:] = problem.angular_impulse / problem.inertia
+    jumps[opens, 3:] = rate_jump(problem.angular_impulse, problem.inertia)
     xi[opens] = mesh.pulse_xi
     return jumps, xi, basis(mesh.order, xi)[0]
 
@@ -297,20 +208,16 @@ def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: ND
     ye = np.ascontiguousarray(nodal[mesh.element_nodes[elements]], dtype=float)
     n, s1 = ye.shape[0], ye.shape[1]
     sliding = model.sliding_active
-    if sliding:
-        point = np.ascontiguousarray(interval_points[mesh.element_interval[elements]], dtype=float)
-    else:
-        point = np.zeros((1, POINT_SIZE))
+    points = interval_points[mesh.element_interval[elements]] if sliding else None
     re = np.empty((n, s1, DG_NODE_SIZE))
     je = np.empty((n, s1, DG_NODE_SIZE, s1, DG_NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
     je_ext = np.empty((n, s1, DG_NODE_SIZE, 2) if jacobian and sliding else (1, 1, 1, 1))
-    tables = DGKernelTables(tb.weights, tb.phi, tb.phi_start, tb.dmat, GENERATORS)
-    craft = KernelCraft(float(problem.mass), problem.inertia, float(problem.spin_rate), problem.gravity)
-    aero = KernelAero(model.active, sliding, MOMENT_ROWS_ARRAY, model.law.packed, np.asarray(model.k, dtype=float),
-                      point)  # fmt: skip
+    no_matrix = np.zeros((1, 1))  # dG's linear terms are its kernel's own (dmat, the upwind value)
+    tables = KernelTables(tb.weights, tb.phi, tb.dphi, tb.phi, no_matrix, no_matrix, GENERATORS)  # Poisson tests: phi
+    craft, aero = point_inputs(problem, model, points)
     jumps, xi, phi_pulse = (np.ascontiguousarray(a[elements]) for a in problem.prepared)
-    _kernel(tables, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi, phi_pulse, jacobian, re,
-            je, je_ext)  # fmt: skip
+    _kernel(tables, tb.phi_start, tb.dmat, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi,
+            phi_pulse, jacobian, re, je, je_ext)  # fmt: skip
     if not jacobian:
         return re, None, None
     return re, je, je_ext if sliding else None
@@ -402,8 +309,8 @@ def boundary_states(problem, nodal: NDArray):
     on_boundary = mesh.pulse_xi == 0.0  # a pulse inside an element is no boundary's
     b = (mesh.pulse_nodes // mesh.stride)[on_boundary]  # the boundary index of each pulse
     dcm = ends[:, C].reshape(-1, 3, 3)
-    v_post[b] += np.einsum("hij,hj->hi", dcm[b], problem.linear_impulse[on_boundary]) / problem.mass
-    w_post[b] += problem.angular_impulse[on_boundary] / problem.inertia
+    v_post[b] += velocity_jump(dcm[b], problem.linear_impulse[on_boundary], problem.mass)
+    w_post[b] += rate_jump(problem.angular_impulse[on_boundary], problem.inertia)
     return ends[:, X], dcm, (v_pre, v_post), (w_pre, w_post)
 
 
@@ -418,7 +325,7 @@ def upwind_jumps(problem, nodal: NDArray, elements: slice | None = None) -> tupl
     up = ye[:, 0]
     jumps, xi = (a[elements].copy() for a in problem.prepared[:2])
     jumps[xi > 0] = 0.0  # a pulse inside an element: no jump at its start
-    dv = start[:, V] - up[:, V] - np.einsum("eij,ej->ei", up[:, C].reshape(-1, 3, 3), jumps[:, :3])
+    dv = start[:, V] - up[:, V] - velocity_jump(up[:, C].reshape(-1, 3, 3), jumps[:, :3], 1.0)  # jumps: G / m
     dw = start[:, W] - up[:, W] - jumps[:, 3:]
     return (float(np.max(np.linalg.norm(dv, axis=1), initial=0.0)),
             float(np.max(np.linalg.norm(dw, axis=1), initial=0.0)))  # fmt: skip

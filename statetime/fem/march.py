@@ -29,6 +29,7 @@ from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
 from statetime.fem.system import DiscreteSystem
 from statetime.physics.analytic import free_motion
+from statetime.physics.pulses import rate_jump, velocity_jump
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
@@ -87,8 +88,8 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
             )
         x_e, v_e, q_e, w_e, c_e = window.end_state()
         if j < len(problem.linear_impulse):  # the window ends at pulse j: apply its jump
-            v_e = v_e + c_e @ problem.linear_impulse[j] / problem.mass
-            w_e = w_e + problem.angular_impulse[j] / problem.inertia
+            v_e = v_e + velocity_jump(c_e, problem.linear_impulse[j], problem.mass)
+            w_e = w_e + rate_jump(problem.angular_impulse[j], problem.inertia)
         state = (x_e, v_e, q_e, w_e, c_e)
     if info is not None:
         counts = np.bincount(iterations)

@@ -84,6 +84,8 @@ class StateTimeSolver(Solver):
             sample(solution, t, side)
 
     def demands(self, scenario) -> list[resources.Demand]:
+        """The sample rows and the state-time unknowns' linear algebra: the one memory estimate, which
+        the check before a run and ``statetime check`` (:func:`estimate`) both read."""
         st = scenario.statetime
         unknowns = unknowns_per_element(st) * resources.element_count(scenario)
         backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BlockSweepSolver  # the march sweeps
@@ -296,9 +298,7 @@ def estimate(scenario) -> list[str]:
     st = scenario.statetime
     elements = resources.element_count(scenario)
     unknowns = unknowns_per_element(st) * elements
-    backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BACKENDS["block"]
-    samples = resources.BYTES_PER_SAMPLE * resources.sample_count(scenario)
-    memory = resources.BASE_BYTES + backend.bytes_per_unknown * unknowns + samples
+    memory = resources.BASE_BYTES + sum(d.nbytes for d in StateTimeSolver().demands(scenario))  # as the run checks
     # per element the cost grows as its unknowns^1.5 (30 for the measured cG(2)): measured per element on
     # type200-3s, cG(3) / cG(2) 1.6 and dG(2) / cG(2) 2.3 (whole flight)
     seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (unknowns_per_element(st) / 30) ** 1.5

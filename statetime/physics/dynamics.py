@@ -4,24 +4,24 @@
     I w' = M_D - w x (I w + I1 spin_rate d1)
     C'   = C [w x]
 
-:func:`despun_derivative` is their one statement for the time-marching references, compiled:
-integrators call the right-hand side hundreds of thousands of times with a single 18-vector, and
-NumPy's per-call overhead on 3-vectors would cost far more than the arithmetic. The loads come
-from :func:`statetime.physics.aero.loads_at`, the same point form that the state-time kernels integrate.
+:func:`point_law` is their one statement at a point, compiled, with its derivatives
+(:func:`point_law_derivatives`): the state-time kernels evaluate it at every Gauss point
+(:mod:`statetime.fem.gauss`) and :func:`despun_derivative`, the time-marching references' right-hand
+side, at every step (integrators call it hundreds of thousands of times with a single 18-vector, and
+NumPy's per-call overhead on 3-vectors would cost far more than the arithmetic). The loads come from
+:func:`statetime.physics.aero.loads_at`, the same point form for every solver.
 """
 
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
 from statetime.physics.aero import DQ_ROWS, LAW_SIZE, LOAD_F, LOAD_M, LOADS_SIZE, AeroModel, loads_at
-from statetime.state import Y_SIZE
-
-# The craft's constants packed for despun_derivative: mass (kg), I1, I2, I3 (kg m^2), spin rate
-# (rad/s), gravity magnitude (m/s^2, along -n1).
-CRAFT_MASS, CRAFT_INERTIA, CRAFT_SPIN, CRAFT_GRAVITY, CRAFT_SIZE = 0, 1, 4, 5, 6
+from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 
 def gravity_vector(gravity: float) -> NDArray:
@@ -29,33 +29,109 @@ def gravity_vector(gravity: float) -> NDArray:
     return np.array([-gravity, 0.0, 0.0])
 
 
+@numba.njit(cache=True, nogil=True)
+def point_law(
+    om, cq, mass, inertia, spin, gravity, has_loads, force, moment, wx, hv, gyro, f, poisson
+):  # pragma: no cover
+    """The rigid-body law at one point, the one statement that both formulations' kernels (statetime.fem.gauss)
+    and the marching right-hand side (:func:`despun_derivative`) evaluate: from
+    the despun rates om (3,), C row-major cq (9,) and the D-frame loads ``force``, ``moment`` (read
+    when ``has_loads``), fill [om x] ``wx`` (3, 3), h = I om + I1 s d1 ``hv`` (3,), the Euler term
+    ``gyro`` = om x h - M_D (3,), the Newton force ``f`` = m g_N + C F_D (3,) and the Poisson term
+    ``poisson`` = -C [om x] (9,) (the C' part is the formulation's)."""
+    o0, o1, o2 = om[0], om[1], om[2]
+    wx[0, 0], wx[0, 1], wx[0, 2] = 0.0, -o2, o1
+    wx[1, 0], wx[1, 1], wx[1, 2] = o2, 0.0, -o0
+    wx[2, 0], wx[2, 1], wx[2, 2] = -o1, o0, 0.0
+    for i in range(3):
+        hv[i] = inertia[i] * om[i]
+    hv[0] += inertia[0] * spin
+    gyro[0] = o1 * hv[2] - o2 * hv[1]
+    gyro[1] = o2 * hv[0] - o0 * hv[2]
+    gyro[2] = o0 * hv[1] - o1 * hv[0]
+    for i in range(3):
+        acc = mass * gravity[i]
+        if has_loads:
+            for j in range(3):
+                acc += cq[3 * i + j] * force[j]
+            gyro[i] -= moment[i]
+        f[i] = acc
+        for col in range(3):
+            acc = 0.0
+            for j in range(3):
+                acc -= cq[3 * i + j] * wx[j, col]
+            poisson[3 * i + col] = acc
+
+
+@numba.njit(cache=True, nogil=True)
+def point_law_derivatives(
+    wx, hv, cq, inertia, gens, has_loads, df_dv, df_dc, dg_dw, dp_dw, cdf, dfc
+):  # pragma: no cover
+    """The derivatives of :func:`point_law` at one point: d gyro / d om ``dg_dw`` (3, 3) (without
+    the moment), d poisson / d om = -C E_k ``dp_dw`` (9, 3), and with ``has_loads`` C dF/dv ``cdf``
+    (3, 3) and C dF/dC11 ``dfc`` (3,)."""
+    for i in range(3):
+        for j in range(3):
+            dg_dw[i, j] = wx[i, j] * inertia[j]
+    dg_dw[0, 1] += hv[2]
+    dg_dw[0, 2] -= hv[1]
+    dg_dw[1, 0] -= hv[2]
+    dg_dw[1, 2] += hv[0]
+    dg_dw[2, 0] += hv[1]
+    dg_dw[2, 1] -= hv[0]
+    for i in range(3):
+        for col in range(3):
+            for kk in range(3):
+                acc = 0.0
+                for j in range(3):
+                    acc += cq[3 * i + j] * gens[kk, j, col]
+                dp_dw[3 * i + col, kk] = -acc
+        if has_loads:
+            dfc[i] = 0.0
+            for j in range(3):
+                acc = 0.0
+                for mm in range(3):
+                    acc += cq[3 * i + mm] * df_dv[mm, j]
+                cdf[i, j] = acc
+                dfc[i] += cq[3 * i + j] * df_dc[j]
+
+
 @numba.njit(cache=True)
-def despun_derivative(y, craft, law, point, k, active, sliding, loads, out):  # pragma: no cover
-    """d/dt of y = (x, v, C row-major, w) (the marching state, :mod:`statetime.state`) into
-    ``out`` (18,). ``craft`` (CRAFT_SIZE) the packed constants; ``law``, ``point``, ``k``,
-    ``sliding`` as :func:`statetime.physics.aero.loads_at` takes them (``active`` False: no loads);
-    ``loads`` (LOADS_SIZE) workspace."""
-    v0, v1, v2 = y[3], y[4], y[5]
-    c11, c12, c13, c21, c22, c23, c31, c32, c33 = y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13], y[14]
-    w1, w2, w3 = y[15], y[16], y[17]
+def despun_derivative(y, craft, law, point, k, active, sliding, loads, work, out):  # pragma: no cover
+    """d/dt of y = (x, v, C row-major, w) (the marching state, :mod:`statetime.state`) into ``out``
+    (18,), from :func:`point_law`: v' = f / m, w' = -gyro / I, C' = -poisson. ``craft``: mass (kg),
+    inertia (3,), spin rate (rad/s), g_N (3,) (:data:`KernelCraft`); ``law``, ``point``, ``k``, ``sliding``
+    as :func:`statetime.physics.aero.loads_at` takes them (``active`` False: no loads); ``loads``
+    (LOADS_SIZE) and ``work`` (:func:`marching_workspace`) scratch."""
+    mass, inertia, spin, gravity = craft
+    om, cq, wx, hv, gyro, f, poisson, scratch, coef = work
+    for i in range(3):
+        om[i] = y[Y_W.start + i]
+    for r in range(9):
+        cq[r] = y[Y_C.start + r]
     if active:
-        loads_at(v0, v1, v2, c11, law, point, k, sliding, False, np.empty((DQ_ROWS, 3)), np.empty(LAW_SIZE), loads)
-        f1, f2, f3 = loads[LOAD_F], loads[LOAD_F + 1], loads[LOAD_F + 2]
-        m1, m2, m3 = loads[LOAD_M], loads[LOAD_M + 1], loads[LOAD_M + 2]
-    else:
-        f1 = f2 = f3 = m1 = m2 = m3 = 0.0
-    mass, i1, i2, i3 = craft[CRAFT_MASS], craft[CRAFT_INERTIA], craft[CRAFT_INERTIA + 1], craft[CRAFT_INERTIA + 2]
-    h1, h2, h3 = i1 * (w1 + craft[CRAFT_SPIN]), i2 * w2, i3 * w3
-    out[0], out[1], out[2] = v0, v1, v2
-    out[3] = (c11 * f1 + c12 * f2 + c13 * f3) / mass - craft[CRAFT_GRAVITY]
-    out[4] = (c21 * f1 + c22 * f2 + c23 * f3) / mass
-    out[5] = (c31 * f1 + c32 * f2 + c33 * f3) / mass
-    out[6], out[7], out[8] = c12 * w3 - c13 * w2, c13 * w1 - c11 * w3, c11 * w2 - c12 * w1
-    out[9], out[10], out[11] = c22 * w3 - c23 * w2, c23 * w1 - c21 * w3, c21 * w2 - c22 * w1
-    out[12], out[13], out[14] = c32 * w3 - c33 * w2, c33 * w1 - c31 * w3, c31 * w2 - c32 * w1
-    out[15] = (m1 - (w2 * h3 - w3 * h2)) / i1
-    out[16] = (m2 - (w3 * h1 - w1 * h3)) / i2
-    out[17] = (m3 - (w1 * h2 - w2 * h1)) / i3
+        v0 = Y_V.start
+        loads_at(y[v0], y[v0 + 1], y[v0 + 2], cq[0], law, point, k, sliding, False, scratch, coef, loads)
+    point_law(om, cq, mass, inertia, spin, gravity, active, loads[LOAD_F : LOAD_F + 3], loads[LOAD_M : LOAD_M + 3],
+              wx, hv, gyro, f, poisson)  # fmt: skip
+    for i in range(3):
+        out[Y_X.start + i] = y[Y_V.start + i]
+        out[Y_V.start + i] = f[i] / mass
+        out[Y_W.start + i] = -gyro[i] / inertia[i]
+    for r in range(9):
+        out[Y_C.start + r] = -poisson[r]
+
+
+@numba.njit(cache=True)
+def marching_workspace():  # pragma: no cover
+    """The scratch arrays of :func:`despun_derivative`."""
+    return (np.empty(3), np.empty(9), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3), np.empty(9),
+            np.empty((DQ_ROWS, 3)), np.empty(LAW_SIZE))  # fmt: skip
+
+
+# the craft's constants as the point law takes them (numba passes a named tuple as one typed argument):
+# mass (kg), principal inertia (3,) (kg m^2), spin rate (rad/s), g_N (3,) (m/s^2)
+KernelCraft = namedtuple("KernelCraft", "mass inertia spin gravity")
 
 
 class DespunRHS:
@@ -66,9 +142,11 @@ class DespunRHS:
 
     def __init__(self, scenario, model: AeroModel) -> None:
         craft = scenario.craft
-        self.craft = np.array([craft.mass, *craft.inertia, craft.spin_rate, scenario.environment.gravity], dtype=float)
+        self.craft = KernelCraft(float(craft.mass), np.asarray(craft.inertia, dtype=float), float(craft.spin_rate),
+                           gravity_vector(scenario.environment.gravity))  # fmt: skip
         self.aero = model.point_loads()  # its law, K and expansion point are what despun_derivative reads
         self.loads = np.zeros(LOADS_SIZE)
+        self.work = marching_workspace()
 
     def set_expansion(self, v_h: NDArray, c_h: float) -> None:
         """The sliding expansion point (v_h (3) in N, C11) of the current interval."""
@@ -77,5 +155,5 @@ class DespunRHS:
     def __call__(self, t: float, y: NDArray) -> NDArray:
         out = np.empty(Y_SIZE)
         a = self.aero
-        despun_derivative(y, self.craft, a.law, a.point, a.k, a.active, a.sliding, self.loads, out)
+        despun_derivative(y, self.craft, a.law, a.point, a.k, a.active, a.sliding, self.loads, self.work, out)
         return out

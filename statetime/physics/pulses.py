@@ -15,17 +15,22 @@ from numpy.typing import NDArray
 
 
 def velocity_jump(dcm: NDArray, linear_impulse: NDArray, mass: float) -> NDArray:
-    """Jump of the mass-centre velocity across a pulse, C G / m (m/s, N components).
+    """Jump of the mass-centre velocity across a pulse, C G / m (m/s, N components), of one pulse
+    or of a batch.
 
     Parameters
     ----------
-    dcm : ndarray, shape (3, 3) - C = ^N C^D at the pulse time.
-    linear_impulse : ndarray, shape (3,) - G in D components, N s.
+    dcm : ndarray, shape (3, 3) or (n, 3, 3) - C = ^N C^D at the pulse time(s).
+    linear_impulse : ndarray, shape (3,) or (n, 3) - G in D components, N s.
     mass : float - kg.
     """
-    return dcm @ linear_impulse / mass
+    dcm = np.asarray(dcm)
+    if dcm.ndim == 2:
+        return dcm @ np.asarray(linear_impulse) / mass
+    return np.einsum("hij,hj->hi", dcm, linear_impulse) / mass
 
 
 def rate_jump(angular_impulse: NDArray, inertia: NDArray) -> NDArray:
-    """Jump of the despun angular velocity across a pulse, I^-1 H (rad/s, D components)."""
+    """Jump of the despun angular velocity across a pulse, I^-1 H (rad/s, D components), of one
+    pulse (3,) or of a batch (n, 3); ``inertia`` the principal moments (3,), kg m^2."""
     return np.asarray(angular_impulse) / np.asarray(inertia)
