@@ -182,6 +182,29 @@ def test_formulations_are_one_registry():
         assert all(set(levels) == set(form.orders) for levels in (form.verify_levels, form.verify_quick_levels))
 
 
+def test_a_third_formulation_is_one_module_and_one_registry_line(monkeypatch):
+    """tests/third_formulation.py registered by one line of FORMULATIONS: the scenario takes it and
+    checks its orders, the mesh, the solver, the checks and the run record read it (it is dG renamed,
+    so its flight is dG's)."""
+    import numpy as np
+
+    from statetime.scenario import model
+
+    monkeypatch.setitem(model.FORMULATIONS, "upwind", "third_formulation:Upwind")
+    model.formulation.cache_clear()
+    try:
+        sc = scenario("torque-free-top").with_statetime(elements_per_interval=40, order=2)
+        third = get_solver("statetime").solve(sc.with_statetime(formulation="upwind"), throw=True)
+        dg = get_solver("statetime").solve(sc.with_statetime(formulation="dg"), throw=True)
+        assert third.info["mesh"]["formulation"] == "upwind" and np.array_equal(third.omega, dg.omega)
+        with pytest.raises(
+            ScenarioError, match=r"statetime\.order: must be 0, 1, 2 or 3, got 4 \(formulation 'upwind'"
+        ):
+            sc.with_statetime(formulation="upwind", order=4)
+    finally:
+        model.formulation.cache_clear()  # the entry goes with the monkeypatch; no instance of it stays
+
+
 def test_no_module_asks_a_formulation_its_name():
     """Outside the registry (the formulations' own modules and the registry's declaration) no code
     compares a formulation's name: what differs is the formulation's attribute or method."""

@@ -286,7 +286,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     lo, hi = slabs[rank]
     if threads is None and not os.environ.get("STATETIME_THREADS"):  # the ranks share the cores
         threads = max(1, (os.cpu_count() or 1) // comm.Get_size())
-    started, cpu_started = time.perf_counter(), time.process_time()
+    cpu_started = time.process_time()
     first = max(lo - 1, 0) * k
 
     def closed_form_guess() -> NDArray:  # only this slab's nodes and the ghost element's are used
@@ -295,15 +295,10 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         nodal[0] = problem.prescribed_node()
         return nodal
 
-    if st.mesh_sequence:  # the coarser meshes first, each distributed the same way
+    def coarse_solve(coarse, coarse_info):  # the coarser meshes first, each distributed the same way
+        return solve_distributed(coarse, comm, threads=threads, info=coarse_info, budget=budget)
 
-        def coarse_solve(coarse, coarse_info):
-            return solve_distributed(coarse, comm, threads=threads, info=coarse_info, budget=budget)
-
-        nodal = sequencing.prolonged_guess(coarse_solve, scenario, mesh, info)
-    else:
-        nodal = closed_form_guess()
-    info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
+    nodal = sequencing.first_guess(scenario, mesh, info, coarse_solve, closed_form_guess)
     scaling = problem.formulation.scales(problem)
     sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1], interface)
 

@@ -129,18 +129,13 @@ def gauss_point_integrator(layout: Layout, jacobian: bool):
                         je_ext[e] = 0.0
             for g in range(n_g):
                 wg = w[g]
-                for fld in range(3):
+                for fld in range(3):  # v and w: the derivatives of x and q (cG), or nodal fields of their own
                     acc_v, acc_w = 0.0, 0.0
-                    if derivatives:
-                        for b in range(k1):
-                            acc_v += deriv[g, b] * ye[e, own + b, vel + fld]
-                            acc_w += deriv[g, b] * ye[e, own + b, rate + fld]
-                        v[fld], om[fld] = acc_v / he, acc_w / he
-                    else:
-                        for b in range(k1):
-                            acc_v += value[g, b] * ye[e, own + b, vel + fld]
-                            acc_w += value[g, b] * ye[e, own + b, rate + fld]
-                        v[fld], om[fld] = acc_v, acc_w
+                    for b in range(k1):
+                        shape = deriv[g, b] if derivatives else value[g, b]
+                        acc_v += shape * ye[e, own + b, vel + fld]
+                        acc_w += shape * ye[e, own + b, rate + fld]
+                    v[fld], om[fld] = (acc_v / he, acc_w / he) if derivatives else (acc_v, acc_w)
                 for fld in range(9):
                     acc_c, acc_d = 0.0, 0.0
                     if derivatives:

@@ -85,3 +85,17 @@ def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
                                        "newton_iterations": [stage["iterations"] for stage in coarse_info["stages"]],
                                        "stages": coarse_info["stages"], "wall_s": own_s}]  # fmt: skip
     return solved.problem.formulation.prolong(solved.problem.mesh, solved.nodal, mesh)
+
+
+def first_guess(scenario, mesh: TemporalMesh, info: dict, coarse_solve, closed_form) -> NDArray:
+    """The first guess of a whole-flight solve on ``mesh``, as its nodal array (N + 1, n_s), the one
+    start of the serial and the distributed drivers: the coarser meshes' prolonged solution when
+    ``[statetime] mesh_sequence`` lists any (each solved by ``coarse_solve(coarse, coarse_info)``,
+    :func:`prolonged_guess`), else ``closed_form()``; its seconds in info["breakdown"]."""
+    started = time.perf_counter()
+    if scenario.statetime.mesh_sequence:
+        nodal = prolonged_guess(coarse_solve, scenario, mesh, info)
+    else:
+        nodal = closed_form()
+    info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
+    return nodal

@@ -167,18 +167,16 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
                                  linear_stats={"strategy": "sweep"})  # fmt: skip
     linear = make_linear_solver(st)
-    started = time.perf_counter()
-    if st.mesh_sequence:  # the coarser meshes first (the coarsest from the perturbed closed form)
 
-        def coarse_solve(coarse, coarse_info):
-            return solve_nodal(coarse, threads=threads, info=coarse_info, budget=budget, guess_noise=guess_noise)
+    def coarse_solve(coarse, coarse_info):  # the coarser meshes first (the coarsest from the perturbed closed form)
+        return solve_nodal(coarse, threads=threads, info=coarse_info, budget=budget, guess_noise=guess_noise)
 
-        u = sequencing.prolonged_guess(coarse_solve, scenario, problem.mesh, info)[1:].ravel()
-    else:
-        u = closed_form_guess(scenario, problem, budget, guess_noise)
+    def closed_form() -> NDArray:
+        return assembly.nodal_values(problem, closed_form_guess(scenario, problem, budget, guess_noise))
+
+    u = sequencing.first_guess(scenario, problem.mesh, info, coarse_solve, closed_form)[1:].ravel()
     initial = u
     floor = functools.cache(lambda: residual_floor(problem, initial, info))  # asked for only if Newton stagnates
-    info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
 
     def run_stage(u, scale, record, polish, adapt_after):
         return newton_stage(problem, u, scale, linear, tol=st.newton_tol, max_iter=st.max_newton, record=record,
