@@ -6,9 +6,13 @@ from __future__ import annotations
 
 import os
 
-from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError
-from statetime.results.trajectory import Trajectory
-from statetime.scenario.load import Scenario, load_scenario, scenario_from_dict
+from statetime.running.runinfo import use_numba_cache_of_this_code
+
+use_numba_cache_of_this_code()  # before any kernel is compiled or loaded
+
+from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError  # noqa: E402
+from statetime.results.trajectory import Trajectory  # noqa: E402
+from statetime.scenario.load import Scenario, load_scenario, scenario_from_dict  # noqa: E402
 
 __version__ = "0.2.0"  # the one version source (pyproject.toml reads it)
 

@@ -266,3 +266,12 @@ def test_nothing_in_the_repository_names_a_path_outside_it():
         text = path.read_text(errors="replace")
         hits += [(name, p) for p in patterns if p in text]
     assert hits == []
+
+
+def test_the_code_hash_covers_every_package():
+    """--resume keys on the hash of the installed code: every package that holds code is in it (the
+    data-only bundled scenarios aside), found on disk, not listed by hand."""
+    from statetime.running.runinfo import code_packages
+
+    packages = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    assert {p for p in packages if not p.startswith("statetime.scenarios")} <= set(code_packages())

@@ -62,8 +62,25 @@ def machine() -> dict:
             "machine": platform.machine()}  # fmt: skip
 
 
-CODE_PACKAGES = ("statetime", "statetime.fem", "statetime.reference", "statetime.reports",
-                 "statetime.reports.compare", "statetime.reports.runner")  # fmt: skip
+# the installed packages whose folders hold statetime's code (the others are found below them)
+CODE_ROOTS = ("statetime", "statetime.reference", "statetime.reports")
+
+
+def code_packages() -> dict[str, list[str]]:
+    """Every package of the installed statetime -> its folders: the roots (wherever the install maps
+    them) and every folder with an ``__init__.py`` below them, found on disk, so that a new package
+    is covered without a list to keep."""
+    import importlib.util
+
+    out: dict[str, list[str]] = {}
+    for root in CODE_ROOTS:
+        for folder in importlib.util.find_spec(root).submodule_search_locations or []:
+            out.setdefault(root, []).append(str(folder))
+            for init in sorted(Path(folder).rglob("__init__.py")):
+                if init.parent != Path(folder) and "__pycache__" not in init.parts:
+                    relative = init.parent.relative_to(folder).parts
+                    out.setdefault(".".join((root, *relative)), []).append(str(init.parent))
+    return out
 
 
 @functools.cache
@@ -71,9 +88,44 @@ def code_hash() -> str:
     """The :func:`source_hash` of every package of the installed statetime, wherever the install
     maps its folders: what actually computed a result. A commit string cannot say this:
     ``HEAD+dirty`` stays the same across further edits."""
-    import importlib.util
+    return source_hash(code_packages())
 
-    return source_hash({p: importlib.util.find_spec(p).submodule_search_locations or [] for p in CODE_PACKAGES})
+
+NUMBA_CACHE_VERSIONS = 4  # compiled-kernel folders kept (the newest versions of the code)
+
+
+def use_numba_cache_of_this_code(environ: dict | None = None) -> Path | None:
+    """Point numba's cache at a folder of this version of the code (``$XDG_CACHE_HOME`` or
+    ``~/.cache``, ``statetime/numba/<code hash>``), unless ``NUMBA_CACHE_DIR`` is set; returns it
+    (None when none could be made: numba then caches beside the modules, as it does by default).
+
+    numba keeps a kernel beside its module and checks only that module's own time stamp: a kernel
+    made of another module's code (the one Gauss-point integrator of both formulations) would load
+    stale machine code after that module changed, and an index that names a type the new code no
+    longer has fails to load at all. A folder per code version has neither; the oldest beyond
+    NUMBA_CACHE_VERSIONS are removed."""
+    import shutil
+
+    live = environ is None  # this process's environment (else a dict to fill, as a test does)
+    environ = os.environ if live else environ
+    if environ.get("NUMBA_CACHE_DIR"):
+        return None
+    try:
+        base = Path(environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "statetime" / "numba"
+        folder = base / code_hash()
+        folder.mkdir(parents=True, exist_ok=True)
+        os.utime(folder)  # the newest in use
+        older = sorted((p for p in base.iterdir() if p != folder), key=lambda p: p.stat().st_mtime)
+        for stale in older[: max(len(older) - (NUMBA_CACHE_VERSIONS - 1), 0)]:
+            shutil.rmtree(stale, ignore_errors=True)
+    except (OSError, RuntimeError, KeyError):  # no home, a read-only cache: numba's own default
+        return None
+    environ["NUMBA_CACHE_DIR"] = str(folder)
+    import sys
+
+    if live and "numba" in sys.modules:  # imported before statetime: its configuration is read already
+        sys.modules["numba"].config.CACHE_DIR = str(folder)
+    return folder
 
 
 def source_hash(folders: dict[str, list]) -> str:
