@@ -18,7 +18,7 @@ def test_solve_takes_a_path_or_a_bundled_name():
     by_name = statetime.solve("ballistic-pulses", "scipy")
     by_path = statetime.solve(ROOT / "scenarios" / "ballistic-pulses.toml", "scipy")
     assert by_name.ok and np.array_equal(by_name.x, by_path.x)
-    with pytest.raises(ScenarioError, match="cannot read file"):
+    with pytest.raises(ScenarioError, match="no such file, nor a bundled scenario"):
         statetime.solve("no-such-scenario")
 
 

@@ -65,6 +65,33 @@ class Trajectory:
         return self.status == CONVERGED
 
     @property
+    def success(self) -> bool:
+        """Whether the solve converged and passed its checks (SciPy's ``OdeResult.success``)."""
+        return self.ok
+
+    def __repr__(self) -> str:
+        """One line, not the arrays: solver, status, rows, time span and the message's first line."""
+        span = f", t = {self.t[0]:.6g} .. {self.t[-1]:.6g} s" if len(self.t) else ""
+        message = self.message.splitlines()[0] if self.message else ""
+        short = message if len(message) <= 80 else message[:77] + "..."
+        return (f"Trajectory(solver={self.solver!r}, status={self.status!r}, rows={len(self.t)}{span}"
+                + (f", message={short!r}" if short else "") + ")")  # fmt: skip
+
+    def _repr_html_(self) -> str:
+        """The notebook's view: the same facts as :meth:`__repr__` as a small table."""
+        import html
+
+        rows = [("solver", self.solver), ("status", self.status), ("rows", str(len(self.t)))]
+        if len(self.t):
+            rows.append(("t", f"{self.t[0]:.6g} .. {self.t[-1]:.6g} s"))
+            rows.append(("final height", f"{self.x[-1, 0]:.6g} m"))
+        if self.message:
+            rows.append(("message", self.message))
+        cells = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>"
+                        for k, v in rows)  # fmt: skip
+        return f"<table><caption>Trajectory</caption>{cells}</table>"
+
+    @property
     def speed(self) -> NDArray:
         return np.linalg.norm(self.v, axis=-1)
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import statetime.scenario.model as scenario_model
-from statetime.errors import ScenarioError
+from statetime.errors import ScenarioError, did_you_mean
 from statetime.physics.aero import MIN_TABLE_ROWS
 from statetime.physics.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
@@ -63,7 +63,7 @@ from statetime.scenario.parse import (
     read_number_table,
 )
 from statetime.scenario.pulse_train import parse_pulses
-from statetime.scenario.schema import FILE_KEYS, read_keys
+from statetime.scenario.schema import FILE_KEYS, declared, read_keys
 
 MAX_TABLE_ROWS = 100_000  # aerodynamic table rows: far more than any measured C11 law has
 TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynamic table CSV
@@ -90,6 +90,19 @@ def scenario_path(path: str | Path) -> Path:
     return bundled if bundled.is_file() else path
 
 
+def bundled_names() -> list[str]:
+    """The bundled scenarios' names, as :func:`scenario_path` takes them (``type200-3s``, ``scale/type200-15s``)."""
+    root = bundled_scenarios()
+    return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.toml"))
+
+
+def _bundled_hint(path: Path) -> str:
+    """`` (did you mean 'x'?); bundled: a, b, ...`` for a name that is not a file (a mistyped bundled one)."""
+    names = bundled_names()
+    typed = path.with_suffix("").as_posix() if path.suffix == ".toml" else path.as_posix()
+    return f"{did_you_mean(typed, names)}; bundled: {', '.join(names)}"
+
+
 def load_scenario(path: str | Path, settings: dict[str, object] | None = None, *,
                   origin: str = "--set") -> Scenario:  # fmt: skip
     """Read and validate one scenario TOML file, or a bundled scenario by name (see
@@ -107,6 +120,10 @@ def load_scenario(path: str | Path, settings: dict[str, object] | None = None, *
     check_regular_file(path, source, "", MAX_SCENARIO_BYTES)
     try:
         text = path.read_bytes().decode("utf-8-sig")  # a byte-order mark is not part of the TOML
+    except FileNotFoundError as exc:
+        if path.is_absolute():
+            raise ScenarioError(source, "", f"cannot read file ({exc.strerror or exc})") from None
+        raise ScenarioError(source, "", f"no such file, nor a bundled scenario{_bundled_hint(path)}") from None
     except OSError as exc:
         raise ScenarioError(source, "", f"cannot read file ({exc.strerror or exc})") from None
     except UnicodeDecodeError as exc:
@@ -145,6 +162,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     output = _output(top.table("output"))
     gates = _gates(top.table("gates"))
     limits = _limits(top.table("limits"))
+    _misplaced_keys(top)
     top.finish()
     if output.sample != "nodes" and duration / output.sample > MAX_SAMPLE_ROWS:
         raise ScenarioError(source, "output.sample", f"{output.sample:g} s over {duration:g} s is "
@@ -171,6 +189,17 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     )
     _check_magnitudes(scenario)
     return scenario
+
+
+def _misplaced_keys(top: Table) -> None:
+    """A top-level key that is a section's key (``order = 3`` for ``statetime.order``, from a file or
+    ``--set order=3``) is refused naming the section's key."""
+    sections = {k.name: k.section for k in declared(Scenario) if k.kind == "table"}
+    for name in top.unread():
+        owners = [f"{section}.{name}" for section, cls in sections.items() if name in {k.name for k in declared(cls)}]
+        owners += [key for key in FILE_KEYS if key.rpartition(".")[2] == name]
+        if owners:
+            top.fail(name, f"unknown key at the top level (did you mean {' or '.join(repr(o) for o in owners)}?)")
 
 
 def _craft(t: Table) -> Craft:

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from statetime.errors import ScenarioError, did_you_mean
 from statetime.physics.aero import MODELS, models
 
 AERO_MODELS = tuple(MODELS)  # the built-in coefficient laws: "none", "paper", "table"
@@ -371,11 +372,21 @@ class Scenario:
     def replace(self, **sections) -> Scenario:
         """Copy with whole sections or top-level keys replaced (``statetime=...``), validated
         as a file is: a bad value raises ScenarioError naming the key."""
-        return validated(dataclasses.replace(self, **sections))
+        return validated(_replaced(self, "", sections))
 
     def with_statetime(self, **settings) -> Scenario:
         """Copy with some ``[statetime]`` settings changed (for refinement studies), validated."""
-        return self.replace(statetime=dataclasses.replace(self.statetime, **settings))
+        return self.replace(statetime=_replaced(self.statetime, "statetime.", settings, self.source))
+
+
+def _replaced(record, prefix: str, changes: dict, source: str | None = None):
+    """``dataclasses.replace``, with an unknown name a ScenarioError naming the key (did you mean)."""
+    known = [f.name for f in dataclasses.fields(record) if f.name != "source"]
+    for name in changes:
+        if name not in known:
+            where = source if source is not None else getattr(record, "source", "<dict>")
+            raise ScenarioError(where, prefix + name, f"unknown key{did_you_mean(name, known)}")
+    return dataclasses.replace(record, **changes)
 
 
 # The parser that validates every changed copy of a scenario (statetime.scenario.load registers

@@ -104,11 +104,14 @@ class Table:
             self.fail(name, "is required")
         return default
 
+    def unread(self) -> list[str]:
+        """The keys that nothing has read yet (what :meth:`finish` refuses)."""
+        return [name for name in self.data if name not in self._read]
+
     def finish(self) -> None:
         """Raise for the first key that nothing read (a typo or an unsupported key)."""
-        for name in self.data:
-            if name not in self._read:
-                self.fail(name, f"unknown key{did_you_mean(name, self._read)}")
+        for name in self.unread():
+            self.fail(name, f"unknown key{did_you_mean(name, self._read)}")
 
     def table(self, name: str, *, required: bool = False) -> Table:
         value = self.raw(name, {}, required=required)
@@ -220,8 +223,9 @@ def read_number_table(t: Table, name: str, path: Path, columns: tuple[str, ...],
                       what: str) -> list[tuple[float, ...]]:  # fmt: skip
     """The rows of a CSV table of numbers with header ``columns`` (the pulse and the aerodynamic
     tables): refused before reading if it is not a regular file or too large, and every problem a
-    ScenarioError naming the key ``name`` of table ``t``, the file and the line. Blank lines are
-    skipped; at most ``max_rows`` rows; every entry finite."""
+    ScenarioError naming the key ``name`` of table ``t``, the file and the line. Blank lines and
+    comment lines (starting with ``#``, before or after the header) are skipped; at most ``max_rows``
+    rows; every entry finite."""
     check_regular_file(path, t.source, t.key(name), MAX_SCENARIO_BYTES)
     try:
         with path.open(newline="", encoding="utf-8-sig") as handle:  # a byte-order mark is not a column
@@ -232,13 +236,18 @@ def read_number_table(t: Table, name: str, path: Path, columns: tuple[str, ...],
         t.fail(name, f"{path}: not UTF-8 text (byte {exc.start})")
     except csv.Error as exc:
         t.fail(name, f"{path}: not a CSV table ({exc})")
-    if not rows or tuple(c.strip() for c in rows[0]) != columns:
+
+    def skipped(row) -> bool:  # blank, or a comment
+        return not row or not any(c.strip() for c in row) or row[0].lstrip().startswith("#")
+
+    head = next((i for i, row in enumerate(rows) if not skipped(row)), None)
+    if head is None or tuple(c.strip() for c in rows[head]) != columns:
         t.fail(name, f"{path}: header must be {','.join(columns)}")
-    if len(rows) - 1 > max_rows:
-        t.fail(name, f"{path}: {len(rows) - 1} rows; at most {max_rows}")
+    if len(rows) - 1 - head > max_rows:
+        t.fail(name, f"{path}: {len(rows) - 1 - head} rows; at most {max_rows}")
     out, ulps = [], perturb_ulps()
-    for line, row in enumerate(rows[1:], start=2):
-        if not row or not any(c.strip() for c in row):
+    for line, row in enumerate(rows[head + 1 :], start=head + 2):
+        if skipped(row):
             continue
         try:
             values = tuple(float(c) for c in row)

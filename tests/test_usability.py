@@ -1,0 +1,57 @@
+"""What a researcher used to solve_ivp meets first: a result that says what it is in one line, and
+mistakes that are answered with the key they meant (issue 28's smaller items)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import SCENARIOS, scenario
+
+from statetime import ScenarioError, load_scenario
+from statetime.results.trajectory import Trajectory
+from statetime.solvers import get_solver
+
+
+def test_a_result_is_one_line_and_says_whether_it_succeeded():
+    trajectory = get_solver("scipy").solve(scenario("type200-reduced-spin"), throw=True)
+    text = repr(trajectory)
+    assert len(text) < 200 and "status='converged'" in text and f"rows={len(trajectory.t)}" in text  # not 12 kB
+    assert trajectory.success and "<table" in trajectory._repr_html_()
+    failed = Trajectory.failed("scipy", "the budget is spent\nsecond line")
+    assert not failed.success and repr(failed).endswith("message='the budget is spent')")
+
+
+def test_a_mistyped_setting_from_python_names_the_key():
+    with pytest.raises(ScenarioError, match=r"statetime\.ordr: unknown key \(did you mean 'order'\?\)"):
+        scenario("type200-reduced-spin").with_statetime(ordr=3)
+    with pytest.raises(ScenarioError, match=r"duratoin: unknown key \(did you mean 'duration'\?\)"):
+        scenario("type200-reduced-spin").replace(duratoin=1.0)
+
+
+def test_a_mistyped_bundled_name_lists_the_bundled_ones():
+    with pytest.raises(ScenarioError, match=r"no such file, nor a bundled scenario \(did you mean 'type200-3s'\?\); "
+                                            r"bundled: .*scale/type200-15s"):  # fmt: skip
+        load_scenario("type200-3ss")
+
+
+def test_a_section_key_at_the_top_level_is_answered_with_its_section():
+    with pytest.raises(
+        ScenarioError, match=r"order: unknown key at the top level \(did you mean 'statetime.order'\?\)"
+    ):
+        load_scenario(SCENARIOS / "type200-reduced-spin.toml", {"order": 3})
+
+
+def test_an_aerodynamic_table_may_carry_comment_lines(tmp_path):
+    sc = scenario("type200-3s")
+    rows = [(c, *(float(np.polyval(p[::-1], c)) for p in (sc.aero.lift, sc.aero.drag, sc.aero.moment)))
+            for c in np.linspace(0.8, 1.0, 6)]  # fmt: skip
+    body = "\n".join(",".join(repr(float(v)) for v in r) for r in rows)
+    plain, commented = tmp_path / "plain.csv", tmp_path / "commented.csv"
+    plain.write_text("c11,lift,drag,moment\n" + body)
+    commented.write_text("# measured by ...\n# C11, cL, cD, cM\nc11,lift,drag,moment\n# the first rows\n" + body)
+    text = (SCENARIOS / "type200-reduced-spin.toml").read_text()
+    start, end = text.index("[aero]"), text.index("\n[", text.index("[aero]") + 1)
+    for name in ("plain", "commented"):
+        (tmp_path / f"{name}.toml").write_text(text[:start] + f'[aero]\nmodel = "table"\ntable = "{name}.csv"\n'
+                                               + text[end:])  # fmt: skip
+    assert load_scenario(tmp_path / "commented.toml").aero.table == load_scenario(tmp_path / "plain.toml").aero.table
