@@ -153,15 +153,15 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
                                             f"or digit (it names output folders), got {name!r}")  # fmt: skip
 
     craft = _craft(top.table("craft", required=True))
-    environment = _environment(top.table("environment"))
+    environment = _declared(top.table("environment"), Environment)
     aero = _aero(top.table("aero"), base_dir or Path("."))
     initial = _initial(top.table("initial", required=True))
     pulses = parse_pulses(top.table("pulses"), duration, base_dir or Path("."))
     statetime = _statetime(top.table("statetime"))
-    reference = _reference(top.table("reference"))
+    reference = _declared(top.table("reference"), ReferenceSettings)
     output = _output(top.table("output"))
-    gates = _gates(top.table("gates"))
-    limits = _limits(top.table("limits"))
+    gates = _declared(top.table("gates"), Gates)
+    limits = _declared(top.table("limits"), Limits)
     _misplaced_keys(top)
     top.finish()
     if output.sample != "nodes" and duration / output.sample > MAX_SAMPLE_ROWS:
@@ -202,6 +202,13 @@ def _misplaced_keys(top: Table) -> None:
             top.fail(name, f"unknown key at the top level (did you mean {' or '.join(repr(o) for o in owners)}?)")
 
 
+def _declared(t: Table, section: type):
+    """A section whose keys have no form of their own and no rule between them: its declarations'."""
+    value = section(**read_keys(t, section))
+    t.finish()
+    return value
+
+
 def _craft(t: Table) -> Craft:
     keys = read_keys(t, Craft)
     mass, inertia, spin_rate = keys["mass"], list(keys["inertia"]), keys["spin_rate"]
@@ -219,12 +226,6 @@ def _craft(t: Table) -> Craft:
         inertia[2] = inertia[1]
     t.finish()
     return Craft(mass=mass, inertia=tuple(inertia), spin_rate=spin_rate)
-
-
-def _environment(t: Table) -> Environment:
-    env = Environment(**read_keys(t, Environment))
-    t.finish()
-    return env
 
 
 def _aero(t: Table, base_dir: Path) -> Aero:
@@ -310,16 +311,9 @@ def _statetime(t: Table) -> StatetimeSettings:
     if sequence and sequence[-1] >= settings.elements_per_interval:
         t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
     registered_formulation(settings.formulation).check_settings(settings, t.fail)  # its orders, backends, pulse offsets
-    order = settings.order
-    minimum = minimum_points(order)
+    minimum = minimum_points(settings.order)
     if 0 < settings.quadrature_points < minimum:
-        t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {order}")
-    t.finish()
-    return settings
-
-
-def _reference(t: Table) -> ReferenceSettings:
-    settings = ReferenceSettings(**read_keys(t, ReferenceSettings))
+        t.fail("quadrature_points", f"must be 0 (automatic) or >= {minimum} for order {settings.order}")
     t.finish()
     return settings
 
@@ -337,18 +331,6 @@ def _output(t: Table) -> OutputSettings:
         t.fail("sample", f'must be "nodes" or a positive spacing in s, got {raw!r}')
     t.finish()
     return OutputSettings(sample=sample)
-
-
-def _gates(t: Table) -> Gates:
-    gates = Gates(**read_keys(t, Gates))
-    t.finish()
-    return gates
-
-
-def _limits(t: Table) -> Limits:
-    limits = Limits(**read_keys(t, Limits))
-    t.finish()
-    return limits
 
 
 def _check_magnitudes(sc: Scenario) -> None:
