@@ -10,16 +10,18 @@ step's dense output (memory grows with the samples, never with the steps).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
-from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
+from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 
 from statetime.errors import ResultError, SolverError
 from statetime.physics.aero import expansion_point, model_for
 from statetime.physics.dynamics import DespunRHS
 from statetime.physics.pulses import rate_jump, velocity_jump
 from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.results.continuous import DENSE_OUTPUT
 from statetime.sampling import breakpoints, interval_index
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
@@ -49,9 +51,12 @@ class ScipySolver(Solver):
         return {"method": ref.scipy_method, "rtol": ref.scipy_rtol, "atol": ref.scipy_rtol * ATOL_PER_RTOL}
 
     def _solve(self, run: Run, info: dict) -> States:
-        y, expansions, nfev = _integrate(run)
-        info["function_evaluations"] = nfev
-        return states_from_rows(run.scenario, y, expansions)
+        y, expansions, fine = _integrate(run)
+        info["function_evaluations"] = fine.nfev
+        states = states_from_rows(run.scenario, y, expansions)
+        if fine.steps is None:
+            return states
+        return dataclasses.replace(states, dense=(fine.evaluate, np.concatenate(fine.steps), DENSE_OUTPUT))
 
 
 def states_from_rows(scenario, y: np.ndarray, expansions: np.ndarray) -> States:
@@ -69,10 +74,11 @@ def initial_state(scenario) -> np.ndarray:
 
 
 def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, method: str, rtol: float,
-             budget, model) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
+             budget, model, dense: list | None = None) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
     """Integrate one segment step by step; return the states at ``t_eval`` (inside (t0, t1)),
     shape (n, 18), the state at t1 and the function evaluations. Each step spends the budget;
-    a state outside the model's range raises ResultError ("out_of_model")."""
+    a state outside the model's range raises ResultError ("out_of_model"). ``dense``: a list
+    that receives every step's interpolant (solve_ivp's ``dense_output``)."""
     watched = model.enabled
     if watched:
         assert Y_V == slice(3, 6)
@@ -90,6 +96,8 @@ def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, meth
         budget.spend(t=solver.t)
         if watched:
             _check_range(model, solver.t, solver.y)
+        if dense is not None:
+            dense.append(solver.dense_output())
         upto = np.searchsorted(t_eval, solver.t, side="right")
         if upto > done:
             out[done:upto] = solver.dense_output()(t_eval[done:upto]).T
@@ -110,9 +118,10 @@ class IntervalIntegrator:
     reference and the Parareal peer (reference.parareal), whose propagators are two of these.
 
     ``t``, ``side`` (n,): the sample rows, or None for a propagator that samples nothing.
+    ``dense``: keep every step's interpolant (:meth:`evaluate`, the run's continuous solution).
     """
 
-    def __init__(self, scenario, method: str, rtol: float, budget, t=None, side=None) -> None:
+    def __init__(self, scenario, method: str, rtol: float, budget, t=None, side=None, dense: bool = False) -> None:
         self.scenario, self.method, self.rtol, self.budget = scenario, method, rtol, budget
         self.model = model_for(scenario)
         self.rhs = DespunRHS(scenario, self.model)
@@ -122,6 +131,16 @@ class IntervalIntegrator:
         self.t, self.side = t, side
         self.segment = interval_index(t, side, self.pulse_times) if t is not None else None
         self.nfev = 0
+        self.pieces: dict[int, OdeSolution] = {}  # interval -> its steps' interpolants (dense)
+        self.steps: list[np.ndarray] | None = [] if dense else None  # the step ends of each interval
+
+    def evaluate(self, t: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
+        """x, v, omega, dcm at rows (t, side) from the kept interpolants (``dense=True``)."""
+        y = np.empty((len(t), Y_SIZE))
+        piece = interval_index(t, side, self.pulse_times)
+        for s in np.unique(piece):  # one interpolant per inter-pulse interval: a loop over pulses
+            y[piece == s] = self.pieces[int(s)](t[piece == s]).T
+        return y[:, Y_X], y[:, Y_V], y[:, Y_W], y[:, Y_C].reshape(-1, 3, 3)
 
     def run(self, y: np.ndarray, first: int, stop: int, out: np.ndarray | None = None,
             expansions: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
@@ -141,16 +160,22 @@ class IntervalIntegrator:
                 expansions[s] = point
             if self.model.sliding_active:
                 self.rhs.set_expansion(point[:3], point[3])
+            dense = [] if self.steps is not None else None
             if out is None:
                 _, y_end, evaluations = _segment(self.rhs, bounds[s], bounds[s + 1], y, np.zeros(0), self.method,
-                                                 self.rtol, self.budget, self.model)  # fmt: skip
+                                                 self.rtol, self.budget, self.model, dense)  # fmt: skip
             else:
                 rows = self.segment == s
                 inner = rows & (t > bounds[s]) & (t < bounds[s + 1])
                 out[inner], y_end, evaluations = _segment(self.rhs, bounds[s], bounds[s + 1], y, t[inner],
-                                                          self.method, self.rtol, self.budget, self.model)  # fmt: skip
+                                                          self.method, self.rtol, self.budget, self.model,
+                                                          dense)  # fmt: skip
                 out[rows & (t == bounds[s])] = y
                 out[rows & (t == bounds[s + 1])] = y_end
+            if dense is not None:
+                ends = np.array([bounds[s], *(step.t for step in dense)])
+                self.pieces[s] = OdeSolution(ends, dense)
+                self.steps.append(ends)
             self.nfev += evaluations
             y = y_end
         return y
@@ -159,8 +184,8 @@ class IntervalIntegrator:
 def _integrate(run: Run):
     scenario = run.scenario
     ref = scenario.reference
-    fine = IntervalIntegrator(scenario, ref.scipy_method, ref.scipy_rtol, run.budget, run.t, run.side)
+    fine = IntervalIntegrator(scenario, ref.scipy_method, ref.scipy_rtol, run.budget, run.t, run.side, run.dense)
     out = np.empty((len(run.t), Y_SIZE))
     expansions = np.empty((len(fine.bounds) - 1, 4))
     fine.run(initial_state(scenario), 0, len(fine.bounds) - 1, out, expansions)
-    return out, expansions, fine.nfev
+    return out, expansions, fine

@@ -13,9 +13,12 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.errors import UsageError
+
 # Relative distance (of the duration) under which a spacing-grid time is a pulse time or the
 # final time: k * dt lands within a few ulps of them (60 * 0.005 = 0.30000000000000004).
 SNAP = 1e-9
+MAX_ROWS = 10**7  # the most sample rows a run reports (statetime.running.resources refuses more)
 
 
 def breakpoints(scenario) -> NDArray:
@@ -62,6 +65,24 @@ def sample_grid(scenario) -> tuple[NDArray, NDArray]:
         base = np.union1d(grid, marks)
         base = base[base <= scenario.duration]
     return with_pulse_sides(base, pulse_times)
+
+
+def requested_times(scenario, t_eval) -> NDArray:
+    """``t_eval`` (solve_ivp's: the times to report, s) as sorted unique times; a time within
+    rounding of a pulse or of the final time is that time (as the spacing grid's). Raises
+    UsageError for times that are not finite, not 1-D, outside [0, duration] or more than
+    MAX_ROWS."""
+    t = np.asarray(t_eval, dtype=float)
+    duration = scenario.duration
+    if t.ndim != 1 or not len(t):
+        raise UsageError(f"t_eval must be a non-empty 1-D array of times, got shape {t.shape}")
+    if len(t) > MAX_ROWS:
+        raise UsageError(f"t_eval has {len(t)} times; at most {MAX_ROWS:.0e} sample rows are reported")
+    if not np.all(np.isfinite(t)) or t.min() < 0 or t.max() > duration * (1 + SNAP):
+        raise UsageError(f"t_eval must be finite times inside the flight, [0, {duration:g}] s")
+    marks = np.concatenate((np.asarray(scenario.pulses.times, dtype=float), [duration]))
+    nearest = _nearest(marks, t)
+    return np.unique(np.where(np.abs(t - nearest) <= SNAP * duration, nearest, t))
 
 
 def _nearest(marks: NDArray, times: NDArray) -> NDArray:

@@ -45,22 +45,26 @@ and meets this contract (numbered, as SciPy's ``OdeSolver`` does):
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+import numpy as np
 from numpy.typing import NDArray
 
 import statetime.running.resources as resources
 from statetime.errors import ConvergenceError, ResultError, SolverError, StatetimeError, UsageError, did_you_mean
 from statetime.results.checks import assess, result_problem, states_problem
+from statetime.results.continuous import ContinuousSolution
+from statetime.results.events import as_events, locate, truncated
 from statetime.results.postprocess import trajectory_from_states
 from statetime.results.trajectory import Trajectory
 from statetime.running.budget import Budget, watchdog
 from statetime.running.plugins import Plugin, PluginError, load, plugins, warn
 from statetime.running.runinfo import measured
-from statetime.sampling import sample_grid
+from statetime.sampling import requested_times, sample_grid, with_pulse_sides
 from statetime.scenario.load import load_scenario, with_settings
 from statetime.scenario.model import Scenario
 
@@ -103,6 +107,10 @@ class Run:
     side: NDArray
     options: dict = field(default_factory=dict)
     budget: Budget | None = None
+    # the rows the caller asked for (t_eval), or None: all of them. The solver samples the scenario's
+    # own grid as well, so that the checks see the whole flight
+    keep: NDArray | None = None
+    dense: bool = False  # the caller wants the solver's dense output (dense_output=True, or events)
 
 
 @dataclass(frozen=True)
@@ -116,6 +124,9 @@ class States:
     omega: NDArray
     dcm: NDArray
     expansions: NDArray | None = None
+    # the solver's continuous solution, if it has one: (evaluate, breaks, kind) of
+    # statetime.results.continuous.ContinuousSolution
+    dense: tuple | None = None
 
 
 class Solver:
@@ -150,10 +161,11 @@ class Solver:
         return [resources.sample_demand(scenario)]
 
     # -- the template
-    def resolve(self, scenario, options: dict, progress=None) -> Run:
+    def resolve(self, scenario, options: dict, progress=None, *, t_eval=None, dense: bool = False) -> Run:
         """Apply ``options`` once: scenario overrides into a validated copy of the scenario,
-        the rest into the run options; check the run's demands. Unknown options raise
-        ``TypeError``; a run that cannot fit raises ScenarioError."""
+        the rest into the run options; check the run's demands; the sample rows: the scenario's
+        grid, and the times of ``t_eval`` among them. Unknown options raise ``TypeError``; a run
+        that cannot fit raises ScenarioError; a bad ``t_eval`` UsageError."""
         unknown = sorted(set(options) - set(self.options))
         if unknown:
             hints = [f"{name!r}{did_you_mean(name, self.options)}" for name in unknown]
@@ -163,8 +175,13 @@ class Solver:
         scenario = with_overrides(scenario, overrides)
         self.check_resources(scenario)
         t, side = sample_grid(scenario)
+        keep = None
+        if t_eval is not None:
+            wanted = requested_times(scenario, t_eval)
+            t, side = with_pulse_sides(np.union1d(t, wanted), np.asarray(scenario.pulses.times, dtype=float))
+            keep = np.isin(t, wanted)
         budget = Budget(scenario.limits, self.name, scenario.duration, progress)
-        return Run(scenario=scenario, t=t, side=side, options=run_options, budget=budget)
+        return Run(scenario=scenario, t=t, side=side, options=run_options, budget=budget, keep=keep, dense=dense)
 
     def check_resources(self, scenario) -> None:
         """Raise ScenarioError if a run of ``scenario`` cannot fit (statetime.running.resources)."""
@@ -185,8 +202,8 @@ class Solver:
         self.warm_up()
         return time.perf_counter() - started
 
-    def solve(self, scenario, *, throw: bool = False, progress=None, trace_memory: bool = False,
-              **options) -> Trajectory:  # fmt: skip
+    def solve(self, scenario, *, throw: bool = False, progress=None, trace_memory: bool = False, t_eval=None,
+              events=None, dense_output: bool = False, **options) -> Trajectory:  # fmt: skip
         """Solve ``scenario``; keyword options override its settings (see ``options``).
 
         Returns a converged Trajectory on the scenario's sample grid, or a failed one with
@@ -194,11 +211,18 @@ class Solver:
         ``progress``: a text stream for a periodic progress line (long runs).
         ``trace_memory``: also record the traced heap peak (``peak_memory_mb``) where the
         solver ``traces_memory``; its ``wall_time_s`` then includes the tracing's cost.
+        ``t_eval``: report these times (s) instead of the sample grid (a pulse time twice, both
+        limits); the checks still read the whole grid.
+        ``events``: event functions g(t, y) or their names (:mod:`statetime.results.events`); their
+        occurrences go into ``t_events`` / ``y_events`` and run.json; a terminal one ends the flight.
+        ``dense_output``: keep the solver's own continuous solution where it has one only on
+        request (SciPy's per-step interpolants); a state-time run always has its element polynomials.
         """
         if not isinstance(scenario, Scenario):
             raise TypeError(f"{type(self).__name__}.solve takes a Scenario (statetime.load_scenario makes one), "
                             f"got {type(scenario).__name__}")  # fmt: skip
-        run = self.resolve(scenario, options, progress)
+        events = as_events(events)
+        run = self.resolve(scenario, options, progress, t_eval=t_eval, dense=dense_output or bool(events))
         info: dict = {"settings": {**self.settings(run), **run.options}, "solver_code": solver_code(self.name),
                       "compile_s": self.prepare(progress)}  # fmt: skip
         run.budget.restart()  # the budget and the progress lines count the solve, not the compilation
@@ -223,10 +247,33 @@ class Solver:
             # the trajectory holds its own copy of info; the solver's own warnings stay
             trajectory.info["warnings"] = [*trajectory.info.get("warnings", []), *verdict.warnings]
         if verdict.status is None:
-            return trajectory
+            return finished(run, trajectory, states, events)
         if throw:
             raise ResultError(verdict.status, verdict.message)
         return Trajectory.failed(self.name, verdict.message, info, status=verdict.status)
+
+
+def finished(run: Run, trajectory: Trajectory, states: States, events: list) -> Trajectory:
+    """A converged run as the caller asked for it: with its continuous solution (``sol``), its
+    events located on it (a terminal one ends the flight there), and only the ``t_eval`` rows."""
+    if states.dense is not None:
+        evaluate, breaks, kind = states.dense
+        sol = ContinuousSolution(run.scenario, trajectory.solver, evaluate, np.asarray(breaks, dtype=float), kind,
+                                 states.expansions)  # fmt: skip
+        trajectory = dataclasses.replace(trajectory, sol=sol)
+    stop = None
+    if events:
+        records, stop = locate(trajectory, events)
+        trajectory.info["events"] = records
+        if stop is not None:
+            trajectory.info["terminated"] = stop
+            message = f"terminal event {stop['event']} at t = {stop['t']:.9g} s"
+            trajectory = dataclasses.replace(trajectory, message=message)
+    if run.keep is not None:
+        keep = run.keep if stop is None else run.keep & (run.t <= stop["t"])
+        fields = ("t", "side", "x", "v", "omega", "dcm", "aero")
+        return dataclasses.replace(trajectory, **{f: getattr(trajectory, f)[keep] for f in fields})
+    return trajectory if stop is None else truncated(trajectory, stop)
 
 
 def with_overrides(scenario, overrides: dict[str, Any]):

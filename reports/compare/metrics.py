@@ -1,8 +1,9 @@
-"""Error metrics between two solutions of one scenario, on the same sample rows.
+"""Error metrics between two solutions of one scenario, on common rows.
 
-Both trajectories must be sampled on the same grid (every solver reports on
-``statetime.sampling.sample_grid``, both limits at pulses), so errors are measured where
-the state-time method claims its accuracy: at element boundaries.
+Every solver reports on ``statetime.sampling.sample_grid`` (both limits at pulses), so runs of
+one scenario share their rows and errors are measured where the state-time method claims its
+accuracy: at element boundaries. Runs on different rows (another mesh, ``t_eval``) are compared
+at one run's rows through the other's continuous solution (:func:`on_common_rows`).
 """
 
 from __future__ import annotations
@@ -92,10 +93,34 @@ GATES = {
 }
 
 
+def same_rows(a, b) -> bool:
+    """Whether two trajectories are sampled on the same rows (times within SAME_TIMES, same sides)."""
+    return (len(a.t) == len(b.t) and np.allclose(a.t, b.t, rtol=0, atol=SAME_TIMES)
+            and np.array_equal(a.side, b.side))  # fmt: skip
+
+
+def on_common_rows(target, reference):
+    """The two runs on one set of rows. Runs on the same rows are returned as they are; otherwise
+    the run that carries its solver's continuous solution (``sol``: a state-time run, or a
+    time-marching one solved with ``dense_output=True``) is evaluated at the other's rows (the
+    reference at the target's if both do), so that any two runs of one scenario compare, whatever
+    their meshes. Raises RunDataError when neither does (interpolating samples would add its own
+    error to the comparison)."""
+    if same_rows(target, reference):
+        return target, reference
+    if reference.sol is not None:
+        return target, reference.at(target.t, target.side)
+    if target.sol is not None:
+        return target.at(reference.t, reference.side), reference
+    raise RunDataError(f"{target.solver} and {reference.solver} are not sampled at the same times and neither carries "
+                       "its continuous solution (a run read from disk does not): solve one of them with "
+                       "t_eval=<the other's times> or dense_output=True")  # fmt: skip
+
+
 def error_series(target, reference, quantities=PAGE_QUANTITIES) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per quantity: (signed or absolute error per row, reference value per row)."""
-    if len(target.t) != len(reference.t) or not np.allclose(target.t, reference.t, rtol=0, atol=SAME_TIMES):
-        raise RunDataError(f"{target.solver} and {reference.solver} are not sampled at the same times")
+    """Per quantity: (signed or absolute error per row, reference value per row), on the rows of
+    :func:`on_common_rows`."""
+    target, reference = on_common_rows(target, reference)
     return {name: QUANTITIES[name].error(target, reference) for name in quantities}
 
 
@@ -103,6 +128,7 @@ def error_statistics(target, reference, quantities=PAGE_QUANTITIES) -> dict[str,
     """Per quantity: max_abs, rms, final (at the final time), relative (max_abs / max |reference|,
     NaN where the reference is identically zero) and t_worst (s)."""
     out = {}
+    target, reference = on_common_rows(target, reference)
     for name, (err, ref) in error_series(target, reference, quantities).items():
         abs_err = np.abs(err)
         worst = int(np.argmax(abs_err))

@@ -27,6 +27,7 @@ from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
 from statetime.physics.frames import orthogonality_defect
+from statetime.results.continuous import ELEMENT_POLYNOMIALS
 from statetime.running.parallel import world
 from statetime.sampling import sample_grid
 from statetime.scenario.studies import order_study
@@ -136,7 +137,8 @@ class StateTimeSolver(Solver):
                         "element_length": float(np.max(mesh.lengths)), "velocity_jump": jumps[0],
                         "rate_jump": jumps[1]}  # fmt: skip
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
-        return states
+        return dataclasses.replace(states, dense=(functools.partial(states_at, solution), mesh.boundaries,
+                                                  ELEMENT_POLYNOMIALS))  # fmt: skip
 
 
 def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
@@ -253,6 +255,12 @@ def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
     return states, (comm.allreduce(jumps[0], op=MPI.MAX), comm.allreduce(jumps[1], op=MPI.MAX))
 
 
+def states_at(solution: StateTimeSolution, t: NDArray, side: NDArray) -> tuple[NDArray, ...]:
+    """x, v, omega, dcm at rows (t, side): the continuous solution of a state-time run."""
+    states = sample(solution, t, side)
+    return states.x, states.v, states.omega, states.dcm
+
+
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
     """States at sample rows (t, side): boundary rows from the nodes and the recovered
     one-sided rates, rows inside elements from the interpolant."""
@@ -260,7 +268,10 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
     x_b, c_b, (v_pre, v_post), (w_pre, w_post) = solution.boundary_states()
     boundary = np.searchsorted(mesh.boundaries, t)
     at_boundary = (boundary < len(mesh.boundaries)) & np.isclose(
-        mesh.boundaries[np.minimum(boundary, len(mesh.boundaries) - 1)], t, rtol=0, atol=BOUNDARY_MATCH * t[-1]
+        mesh.boundaries[np.minimum(boundary, len(mesh.boundaries) - 1)],
+        t,
+        rtol=0,
+        atol=BOUNDARY_MATCH * mesh.boundaries[-1],
     )
     x, v, omega, dcm = problem.formulation.interpolate(problem, solution.nodal, t)
     b = boundary[at_boundary]

@@ -16,13 +16,16 @@ import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.errors import RunDataError
+from statetime.errors import RunDataError, UsageError
 from statetime.physics.frames import orthogonality_defect
+from statetime.results.interpolate import evaluation_rows, sampled_table
 from statetime.running.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
+from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 COLUMNS = (
     "t", "side", "x1", "x2", "x3", "v1", "v2", "v3", "w1", "w2", "w3",
@@ -45,7 +48,9 @@ class Trajectory:
     dcm : ndarray, shape (n, 3, 3) - C = ^N C^D.
     aero : ndarray, shape (n, 3) - lift (N), drag (N), moment (N m).
     status : "converged" or "failed"; message : what happened, for the user.
-    solver : solver name; info : run facts for run.json (settings, costs, iterations).
+    solver : solver name; info : run facts for run.json (settings, costs, iterations, events).
+    sol : the run's continuous solution (:class:`statetime.results.continuous.ContinuousSolution`),
+        or None (a run read from disk, a solver without one): :meth:`at` then interpolates the samples.
     """
 
     t: NDArray
@@ -59,6 +64,12 @@ class Trajectory:
     status: str = CONVERGED
     message: str = ""
     info: dict = field(default_factory=dict)
+    sol: Any = field(default=None, repr=False, compare=False)
+
+    def __getstate__(self) -> dict:
+        # the continuous solution holds the solver's live objects (compiled functions, closures):
+        # a Trajectory sent to another process keeps its samples and :meth:`at` interpolates them
+        return {**self.__dict__, "sol": None}
 
     @property
     def ok(self) -> bool:
@@ -90,6 +101,44 @@ class Trajectory:
         cells = "".join(f"<tr><th style='text-align:left'>{html.escape(k)}</th><td>{html.escape(v)}</td></tr>"
                         for k, v in rows)  # fmt: skip
         return f"<table><caption>Trajectory</caption>{cells}</table>"
+
+    def at(self, t, side=1) -> Trajectory:
+        """The states at ``t`` (s; a number or an array inside the flight) as a Trajectory of those
+        rows, from the run's continuous solution (:attr:`sol_kind` says which, and
+        :mod:`statetime.results.continuous` how accurate it is). At a pulse time ``side`` = -1 is the
+        pre-pulse limit and +1 (the default) the post-pulse one."""
+        if self.sol is not None:
+            return self.sol(t, side)
+        pulse_times = np.unique(self.t[self.side != 0])
+        if not self.ok or len(self.t) < 2:
+            raise UsageError(f"{self.solver}: a run without samples has no states to evaluate")
+        t, side = evaluation_rows(t, side, pulse_times, float(self.t[-1]))
+        out = sampled_table(self.t, self.side, self.table(), t, side)
+        return Trajectory(t=t, side=side, x=out[:, 2:5], v=out[:, 5:8], omega=out[:, 8:11],
+                          dcm=out[:, 11:20].reshape(-1, 3, 3), aero=out[:, 21:24], solver=self.solver)  # fmt: skip
+
+    @property
+    def sol_kind(self) -> str:
+        """What :meth:`at` evaluates: "element polynomials", "dense output" or "interpolated samples"."""
+        return self.sol.kind if self.sol is not None else "interpolated samples"
+
+    @property
+    def y(self) -> NDArray:
+        """The rows as marching states (n, 18): x, v, C row-major, omega (statetime.state's Y_ slots),
+        the state an event function is given."""
+        y = np.empty((len(self.t), Y_SIZE))
+        y[:, Y_X], y[:, Y_V], y[:, Y_C], y[:, Y_W] = self.x, self.v, self.dcm.reshape(len(self.t), 9), self.omega
+        return y
+
+    @property
+    def t_events(self) -> list[NDArray]:
+        """Per event function asked for (``events=``), the times it occurred at (s), as SciPy's."""
+        return [np.asarray(e["t"], dtype=float) for e in self.info.get("events", [])]
+
+    @property
+    def y_events(self) -> list[NDArray]:
+        """Per event function, the marching states (k, 18) at its occurrences (:attr:`y`'s layout)."""
+        return [np.asarray(e["y"], dtype=float).reshape(-1, Y_SIZE) for e in self.info.get("events", [])]
 
     @property
     def speed(self) -> NDArray:

@@ -22,6 +22,7 @@ from statetime.errors import ScenarioError, did_you_mean
 from statetime.physics.aero import MIN_TABLE_ROWS
 from statetime.physics.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
+from statetime.sampling import MAX_ROWS as MAX_SAMPLE_ROWS  # the 30 s flight at 1e-5 s is 3e6
 from statetime.scenario.model import (  # noqa: F401  (re-exported: the public names of the model)
     AXISYMMETRY_TOL,
     EXUDYN_INTEGRATORS,
@@ -70,7 +71,6 @@ TABLE_COLUMNS = ("c11", "lift", "drag", "moment")  # the header of an aerodynami
 # The largest characteristic magnitude (speed, rate, force, ...) that a scenario may imply: its
 # square and its products with the others stay far from overflow (1e308).
 MAX_MAGNITUDE = 1e100
-MAX_SAMPLE_ROWS = 10_000_000  # rows of a sample grid (the 30 s flight at 1e-5 s is 3e6)
 
 
 def bundled_scenarios() -> Path:

@@ -1,0 +1,175 @@
+"""Events as SciPy's ``solve_ivp`` has them, located on a run's continuous solution.
+
+An event is a function ``g(t, y) -> float`` of the time (s) and the marching state y (18,): x, v,
+C row-major, omega (:attr:`Trajectory.y`'s layout, ``statetime.state``'s ``Y_`` slots), with
+optional attributes ``terminal`` (bool, or the number of occurrences after which the flight
+ends) and ``direction`` (> 0: only g rising through zero, < 0: only falling, 0: both). An
+occurrence is a root of g along the flight between pulses: g is evaluated at the continuous
+solution's breaks (element boundaries, steps, samples) and each sign change between two of
+them in one inter-pulse interval is refined by Brent's method on the continuous solution
+(:meth:`Trajectory.at`), so for a state-time run it is a root of the element polynomials. As in
+``solve_ivp``, two roots between two breaks cancel and are not seen, a root at the start of the
+flight is not an event, and a jump of g at a pulse is not a crossing.
+
+Every solver locates events the same way after its solve, so a terminal event ends the reported
+flight at the event (a whole-flight method solves the whole flight first).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+from scipy.optimize import brentq
+
+from statetime.errors import UsageError
+from statetime.sampling import with_pulse_sides
+from statetime.state import Y_V, Y_X, C
+
+EPS = np.finfo(float).eps
+
+
+def apogee(t: float, y) -> float:
+    """The vertical velocity v1 falling through zero: the top of a climb."""
+    return y[Y_V.start]
+
+
+apogee.direction = -1
+
+
+def touchdown(t: float, y) -> float:
+    """The height x1 falling through zero: the craft back on the ground; ends the flight."""
+    return y[Y_X.start]
+
+
+touchdown.direction, touchdown.terminal = -1, True
+
+
+def height_crossing(height: float, direction: int = 0, terminal: bool | int = False) -> Callable:
+    """An event at the height x1 = ``height`` (m)."""
+
+    def crossing(t: float, y) -> float:
+        return y[Y_X.start] - height
+
+    crossing.__name__ = f"height_{height:g}m"
+    crossing.direction, crossing.terminal = direction, terminal
+    return crossing
+
+
+def tilt_threshold(c11: float, terminal: bool | int = False) -> Callable:
+    """An event when the tilt's cosine C11 = n1 . d1 falls through ``c11`` (the symmetry axis
+    tilting past arccos(c11) from the vertical)."""
+
+    def tilt(t: float, y) -> float:
+        return y[C.start] - c11
+
+    tilt.__name__ = f"tilt_c11_{c11:g}"
+    tilt.direction, tilt.terminal = -1, terminal
+    return tilt
+
+
+NAMED = {"apogee": apogee, "touchdown": touchdown}  # the lightcraft's named events
+
+
+def as_events(events) -> list[Callable]:
+    """``events`` (one function, a name of :data:`NAMED`, or a sequence of them) as functions;
+    UsageError for anything else."""
+    if events is None:
+        return []
+    items = [events] if callable(events) or isinstance(events, str) else list(events)
+    out = []
+    for item in items:
+        if isinstance(item, str):
+            if item not in NAMED:
+                raise UsageError(f"no event named {item!r}; named events: {', '.join(NAMED)}")
+            item = NAMED[item]
+        if not callable(item):
+            raise UsageError(f"an event is a function g(t, y) or the name of one, got {type(item).__name__}")
+        out.append(item)
+    return out
+
+
+def name_of(event: Callable) -> str:
+    return getattr(event, "__name__", type(event).__name__)
+
+
+def _terminal_count(event: Callable) -> int:
+    """How many occurrences end the flight (0: never), from ``terminal`` as solve_ivp reads it."""
+    terminal = getattr(event, "terminal", False)
+    if isinstance(terminal, bool) or terminal is None:
+        return int(bool(terminal))
+    if not isinstance(terminal, (int, np.integer)) or terminal < 0:
+        raise UsageError(f"event {name_of(event)}: terminal must be a bool or a count >= 0, got {terminal!r}")
+    return int(terminal)
+
+
+def locate(trajectory, events: Sequence[Callable]) -> tuple[list[dict], dict | None]:
+    """Every occurrence of each event on ``trajectory``'s continuous solution, up to the first
+    terminal one.
+
+    Returns
+    -------
+    records : per event, {"name", "direction", "terminal", "t" (k,), "side" (k,), "y" (k, 18)}.
+    stop : None, or the terminal occurrence that ends the flight {"event", "t", "side"}.
+    """
+    t_rows, side_rows = trajectory.t, trajectory.side
+    pulse_times = np.unique(t_rows[side_rows != 0])
+    breaks = trajectory.sol.breaks if trajectory.sol is not None else t_rows
+    times = np.union1d(np.unique(t_rows), np.clip(breaks, t_rows[0], t_rows[-1]))
+    grid = trajectory.at(*with_pulse_sides(times, pulse_times))
+    piece = np.searchsorted(pulse_times, grid.t, side="left") + (grid.side > 0)
+    y = grid.y
+    found = []
+    for event in events:
+        g = np.array([float(event(t, row)) for t, row in zip(grid.t, y, strict=True)])
+        if not np.all(np.isfinite(g)):
+            raise UsageError(f"event {name_of(event)} is not finite at t = {grid.t[~np.isfinite(g)][0]:g} s")
+        direction = float(getattr(event, "direction", 0) or 0)
+        same = piece[1:] == piece[:-1]
+        up = (g[:-1] < 0) & (g[1:] >= 0)
+        down = (g[:-1] > 0) & (g[1:] <= 0)
+        mask = same & (up if direction > 0 else down if direction < 0 else up | down)
+        roots = [_root(event, trajectory, grid, i) for i in np.flatnonzero(mask)]
+        found.append((event, roots))
+    stop = None
+    for event, roots in found:
+        count = _terminal_count(event)
+        if count and len(roots) >= count and (stop is None or roots[count - 1][0] < stop["t"]):
+            stop = {"event": name_of(event), "t": roots[count - 1][0], "side": roots[count - 1][1]}
+    records = []
+    for event, roots in found:
+        kept = [r for r in roots if stop is None or r[0] <= stop["t"]]
+        states = trajectory.at([r[0] for r in kept], [r[1] for r in kept]).y if kept else np.zeros((0, 18))
+        records.append({"name": name_of(event), "direction": float(getattr(event, "direction", 0) or 0),
+                        "terminal": _terminal_count(event), "t": [r[0] for r in kept],
+                        "side": [r[1] for r in kept], "y": states})  # fmt: skip
+    return records, stop
+
+
+def _root(event: Callable, trajectory, grid, i: int) -> tuple[float, int]:
+    """The root of ``event`` between grid rows i and i + 1 (one inter-pulse interval), and the side
+    it is on (-1 if it is the interval's end at a pulse, +1 its start, else 0)."""
+    a, b, side_a, side_b = grid.t[i], grid.t[i + 1], grid.side[i], grid.side[i + 1]
+    ga, gb = float(event(a, grid.y[i])), float(event(b, grid.y[i + 1]))
+    if gb == 0.0:
+        return float(b), int(side_b)
+
+    def g(tau: float) -> float:
+        side = side_a if tau == a else side_b if tau == b else 0
+        return float(event(tau, trajectory.at(tau, side).y[0]))
+
+    if ga == 0.0:
+        return float(a), int(side_a)
+    root = brentq(g, a, b, xtol=4 * EPS, rtol=4 * EPS)
+    return float(root), int(side_a if root == a else side_b if root == b else 0)
+
+
+def truncated(trajectory, stop: dict):
+    """``trajectory``'s rows before a terminal event's time, then the state at the event."""
+    import dataclasses
+
+    keep = trajectory.t < stop["t"]
+    last = trajectory.at(stop["t"], stop["side"])
+    fields = ("t", "side", "x", "v", "omega", "dcm", "aero")
+    return dataclasses.replace(trajectory, **{f: np.concatenate((getattr(trajectory, f)[keep], getattr(last, f)))
+                                              for f in fields})  # fmt: skip
