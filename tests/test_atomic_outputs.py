@@ -127,6 +127,30 @@ def test_a_killed_run_leaves_no_result_and_its_lock_is_taken_over(tmp_path):
     assert Trajectory.read(out).ok
 
 
+def test_a_run_started_while_a_dead_owners_janitor_sweeps_waits_for_it(tmp_path):
+    # the janitor holds the flock of a lock that names its dead owner while it sweeps; a run started
+    # in that moment (CI's failure: a fast machine started the rerun within the sweeps) must wait
+    gone = subprocess.Popen([sys.executable, "-c", "pass"])
+    gone.wait()
+    lock = tmp_path / LOCK
+    lock.write_text(json.dumps({"host": socket.gethostname(), "pid": gone.pid}) + "\n")
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import fcntl, os, sys, time; fd = os.open(sys.argv[1], os.O_RDWR); "
+         "fcntl.flock(fd, fcntl.LOCK_EX); print('held', flush=True); time.sleep(0.8); os.unlink(sys.argv[1])",
+         str(lock)], stdout=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    assert holder.stdout.readline().strip() == "held"
+    with claim(tmp_path):
+        assert json.loads(lock.read_text())["pid"] == os.getpid()
+    holder.wait(timeout=10)
+    # a live owner's lock is still refused at once
+    with claim(tmp_path / "live"):
+        rival = subprocess.run([sys.executable, "-c", "import sys; from statetime.running.outputs import claim\n"
+                                "with claim(sys.argv[1]): pass", str(tmp_path / "live")],
+                               capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert rival.returncode != 0 and "another statetime process" in rival.stderr
+
+
 # -- names are not paths ---------------------------------------------------------------------------
 
 

@@ -93,7 +93,10 @@ def _take_lock(directory: Path) -> tuple[Path, int]:
     flock until :func:`_release`). Raises UsageError while another writer holds it."""
     lock = directory / LOCK
     host = socket.gethostname()
-    for _ in range(100):  # a rival that removes its lock between our open and our flock: try again
+    # a dead owner's janitor holds the flock while it sweeps (JANITOR_SWEEPS): a run started at once
+    # after a kill waits for it instead of calling the folder busy
+    cleanup_deadline = time.monotonic() + JANITOR_WAIT + sum(JANITOR_SWEEPS) + 1.0
+    for _ in range(1000):  # a rival that removes its lock between our open and our flock: try again
         try:
             fd = os.open(lock, os.O_CREAT | os.O_RDWR, 0o644)
         except IsADirectoryError:
@@ -105,6 +108,10 @@ def _take_lock(directory: Path) -> tuple[Path, int]:
         except BlockingIOError:
             owner = _lock_owner(fd)
             os.close(fd)
+            dead = owner.get("host") == host and owner.get("pid") is not None and not _pid_alive(int(owner["pid"]))
+            if dead and time.monotonic() < cleanup_deadline:
+                time.sleep(0.02)
+                continue
             raise UsageError(_busy(directory, lock, owner, host)) from None
         except OSError:
             pass  # a file system without flock (some network mounts): the host and pid below still decide
