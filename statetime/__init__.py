@@ -11,6 +11,7 @@ from statetime.running.runinfo import use_numba_cache_of_this_code
 use_numba_cache_of_this_code()  # before any kernel is compiled or loaded
 
 from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError  # noqa: E402
+from statetime.results import events  # noqa: E402
 from statetime.results.trajectory import Trajectory  # noqa: E402
 from statetime.scenario.load import Scenario, load_scenario, scenario_from_dict  # noqa: E402
 
@@ -18,7 +19,7 @@ __version__ = "0.2.0"  # the one version source (pyproject.toml reads it)
 
 __all__ = [
     "ConvergenceError", "RunDataError", "Scenario", "ScenarioError", "SolverError", "StatetimeError",
-    "Trajectory", "__version__", "load_scenario", "scenario_from_dict", "solve",
+    "Trajectory", "__version__", "events", "load_scenario", "scenario_from_dict", "solve", "sweep",
 ]  # fmt: skip
 
 
@@ -47,3 +48,13 @@ def solve(scenario: Scenario | str | os.PathLike, solver: str = "statetime", *, 
         raise TypeError(f"statetime.solve takes a Scenario, the path of a scenario file or the name of a bundled "
                         f"one, got {type(scenario).__name__}{hint}")  # fmt: skip
     return run_solver(solver, scenario, throw=throw, **options)
+
+
+def sweep(scenario: Scenario | str | os.PathLike, grid: dict, **options):
+    """Solve ``scenario`` at every combination of ``grid``'s values (``{"statetime.order": [2, 3],
+    "craft.mass": [0.05, 0.06]}``) with some solvers; a DataFrame of results and errors, one row per
+    point and solver. ``solvers``, ``jobs``, ``executor`` and the solves' ``options``: see
+    :func:`statetime.reports.runner.sweep.sweep`."""
+    from statetime.reports.runner.sweep import sweep as run_sweep
+
+    return run_sweep(scenario, grid, **options)
