@@ -70,6 +70,48 @@ def test_figure_functions_draw_into_given_axes_and_select_no_backend():
     assert list(figures.plot_errors(runs, axes=axes)) == list(axes) and len(axes[0].lines) == 1
 
 
+def test_figures_draw_every_run_with_the_callers_labels(tmp_path):
+    from matplotlib.figure import Figure
+
+    from statetime.reports.compare import figures
+
+    top = statetime.load_scenario("torque-free-top")
+    k2, k3, ref = statetime.solve(top), statetime.solve(top, order=3), statetime.solve(top, "scipy")
+    ax = Figure().subplots()
+    figures.plot_height([k2, k3, ref], ax=ax)  # two runs of one solver drew one line before
+    labels = [line.get_label() for line in ax.lines]
+    assert (
+        len(labels) == 3 and labels[0].startswith("state-time order=2") and labels[1].startswith("state-time order=3")
+    )
+    assert len({line.get_color() for line in ax.lines}) == 3
+    ax = Figure().subplots()
+    figures.plot_height({"mine": k2, "k = 3": k3}, ax=ax)  # KeyError: no solver named 'mine' before
+    assert [line.get_label().split(":")[0] for line in ax.lines] == ["mine", "k = 3"]
+    one = Figure().subplots()
+    assert figures.plot_rates([k2, ref], axes=one) is one and len(one.lines) == 6  # TypeError before
+    assert figures.plot_errors({"k = 2": k2, "k = 3": k3, "SciPy": ref}, axes=one) is one
+    paths = figures.scenario_figures({"statetime": k2, "scipy": ref}, tmp_path)
+    assert all(path.with_suffix(".svg").read_text().lstrip().startswith("<?xml") for path in paths.values())
+
+
+def test_a_rate_that_oscillates_faster_than_the_panel_is_drawn_as_its_envelope():
+    from matplotlib.figure import Figure
+
+    from statetime.reports.compare import figures
+    from statetime.results.trajectory import Trajectory
+
+    t = np.linspace(0.0, 3.0, 30001)
+    omega = np.column_stack((np.zeros_like(t), 0.5 * np.sin(2 * np.pi * 90 * t), 0.5 * np.cos(2 * np.pi * 90 * t)))
+    zeros = np.zeros((len(t), 3))
+    run = Trajectory(t=t, side=np.zeros(len(t), int), x=zeros, v=zeros, omega=omega,
+                     dcm=np.broadcast_to(np.eye(3), (len(t), 3, 3)), aero=zeros, solver="scipy")  # fmt: skip
+    axes = figures.plot_rates(run, axes=Figure().subplots(3, 1))
+    assert axes[0].lines[0].get_xdata().size == len(t)  # omega1: a line of every row
+    edges = axes[1].lines
+    assert "envelope" in edges[0].get_label() and edges[0].get_xdata().size <= figures.ENVELOPE_BINS
+    np.testing.assert_allclose(edges[0].get_ydata(), 0.5, atol=0.01)  # the greatest value per bin
+
+
 def test_verify_takes_a_scenario_of_ones_own(tmp_path):
     cmd = [sys.executable, "-m", "statetime.reports.cli", "verify", "torque-free-top", "--orders", "2",
            "--elements", "100", "200", "400", "--out", str(tmp_path)]  # fmt: skip

@@ -1,26 +1,40 @@
 """Report figures (the paper's Fig. 6-8 and errors against time): functions that draw into
-given matplotlib axes and return them, for notebooks and scripts, and the PNG writers of the
-report pages built on them.
+given matplotlib axes and return them, for notebooks and scripts, and the PNG and SVG writers of
+the report pages built on them.
 
 Nothing here selects a matplotlib backend or touches pyplot: the writers draw on a bare
 :class:`matplotlib.figure.Figure` (rendered by Agg when saved), so importing this module keeps
 a notebook's inline plotting.
 
     fig, ax = plt.subplots()
-    plot_height({"statetime": st, "scipy": ref}, ax=ax)
+    plot_height({"k = 2": run2, "k = 3": run3, "SciPy": ref}, ax=ax)   # labels of one's own
+    plot_height([run2, run3, ref], ax=ax)                              # labelled from their solvers
+
+Runs are given as one Trajectory, a list (labelled by their solver, and, for several runs of one
+solver, by the settings in which they differ) or a dict of label -> Trajectory. Any number of runs
+of one solver are drawn, each in its own colour. Where several panels are drawn, one Axes is
+accepted too: the panels share it (a second y axis for drag; the three rates or the error
+quantities with their names in the legend). A series that oscillates faster than a panel can show
+(the despun transverse rates over seconds) is drawn as its envelope: the least and greatest
+value per bin (at most ENVELOPE_BINS, each spanning two oscillations or more), instead of a
+solid block of lines.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
 
-from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, error_series
+from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, error_series, on_common_rows
 from statetime.solvers import comparison_pairs, solver_class
 
 DPI = 110  # PNG resolution of every report figure
+FORMATS = ("png", "svg")  # every report figure is written in each
+ENVELOPE_BINS = 400  # bins of an envelope (about a panel's width in pixels)
+MAX_WIGGLES = 300  # sign changes about its mean beyond which a series is drawn as its envelope
 
 
 def style(name: str) -> dict:
@@ -40,29 +54,88 @@ FIGURES = {
 }
 
 
-def _runs(trajectories) -> dict:
-    """{solver name: Trajectory} from a dict, a list of trajectories or one trajectory."""
+@dataclass(frozen=True)
+class Curve:
+    """One run as the figures draw it: its label, line keywords and trajectory."""
+
+    label: str
+    style: dict
+    run: object
+
+
+def curves(trajectories) -> list[Curve]:
+    """The runs to draw (see the module docstring), each with its label and style: a solver's
+    first run in the solver's style, its further runs in the same line style and the next colours."""
     if isinstance(trajectories, dict):
-        return trajectories
-    if hasattr(trajectories, "solver"):
-        trajectories = [trajectories]
-    return {tr.solver: tr for tr in trajectories}
+        items = [(str(key), run) for key, run in trajectories.items()]
+        items = [(label(key) if key == run.solver else key, run) for key, run in items]
+    else:
+        runs = [trajectories] if hasattr(trajectories, "solver") else list(trajectories)
+        items = list(zip(_labels(runs), runs, strict=True))
+    out, seen = [], {}
+    taken = {style(run.solver).get("color") for _, run in items}
+    spare = iter([f"C{i}" for i in range(10) if f"C{i}" not in taken] * len(items))
+    for text, run in items:
+        keywords = style(run.solver)
+        count = seen[run.solver] = seen.get(run.solver, 0) + 1
+        if count > 1:  # the solver's colour is its first run's; the others take colours no solver has
+            keywords["color"] = next(spare)
+        out.append(Curve(text, keywords, run))
+    return out
+
+
+def _labels(runs: list) -> list[str]:
+    """A label per run: its solver's, and for several runs of one solver the settings in which
+    they differ (``state-time order=3``), else their position."""
+    labels = []
+    for run in runs:
+        same = [r for r in runs if r.solver == run.solver]
+        text = label(run.solver)
+        if len(same) > 1:
+            settings = [r.info.get("settings", {}) for r in same]
+            keys = sorted({k for st in settings for k in st if any(st.get(k) != o.get(k) for o in settings)})
+            mine = run.info.get("settings", {})
+            differ = " ".join(f"{k}={mine.get(k)}" for k in keys)
+            text += f" {differ}" if differ else f" #{[r is run for r in same].index(True) + 1}"
+        labels.append(text)
+    return labels
 
 
 def _axes(axes, rows: int, figsize):
-    """The given axes (one, or a sequence of ``rows``), or new ones on a bare Figure."""
+    """The given axes (one Axes, or a sequence of ``rows``), or new ones on a bare Figure. One Axes
+    for several panels comes back as that Axes ``rows`` times (the panels share it)."""
     if axes is None:
-        return Figure(figsize=figsize).subplots(rows, 1, sharex=True)
-    if rows > 1 and len(axes) != rows:
-        raise ValueError(f"needs {rows} axes, got {len(axes)}")
+        made = Figure(figsize=figsize).subplots(rows, 1, sharex=True)
+        return [made] if rows == 1 else list(made)
+    if hasattr(axes, "plot"):
+        return [axes] * rows
+    axes = list(np.ravel(axes))
+    if len(axes) != rows:
+        raise ValueError(f"needs one Axes or {rows}, got {len(axes)}")
     return axes
 
 
+def _draw(ax, t, y, curve: Curve, text: str | None = None):
+    """``y`` against ``t``, or its envelope where it oscillates faster than the panel shows."""
+    text = curve.label if text is None else text
+    wiggles = np.count_nonzero(np.diff(np.sign(y - np.mean(y))))
+    if wiggles <= MAX_WIGGLES or len(t) < 4 * ENVELOPE_BINS:
+        return ax.plot(t, y, label=text, **curve.style)
+    # each bin spans two oscillations or more (two sign changes each), so its extremes are the envelope's
+    bins = np.array_split(np.arange(len(t)), min(ENVELOPE_BINS, wiggles // 4))
+    tb = np.array([t[b].mean() for b in bins])  # ENVELOPE_BINS means: a loop over bins, not rows
+    low, high = np.array([y[b].min() for b in bins]), np.array([y[b].max() for b in bins])
+    edges = ax.plot(tb, high, label=f"{text} (envelope)", **{**curve.style, "lw": 0.8})
+    edges += ax.plot(tb, low, **{**curve.style, "lw": 0.8})
+    ax.fill_between(tb, low, high, color=edges[0].get_color(), alpha=0.15, lw=0)
+    return edges
+
+
 def plot_height(trajectories, ax=None):
-    """Height x1 (m) against time for each trajectory, into ``ax`` (new when None); returns it."""
-    ax = _axes(ax, 1, (7, 3.6))
-    for name, tr in _runs(trajectories).items():
-        ax.plot(tr.t, tr.x[:, 0], label=f"{label(name)}: x1(T) = {tr.x[-1, 0]:.6f} m", **style(name))
+    """Height x1 (m) against time for each run, into ``ax`` (new when None); returns it."""
+    (ax,) = _axes(ax, 1, (7, 3.6))
+    for c in curves(trajectories):
+        _draw(ax, c.run.t, c.run.x[:, 0], c, f"{c.label}: x1(T) = {c.run.x[-1, 0]:.6f} m")
     ax.set(xlabel="t [s]", ylabel="height x1 [m]")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -70,60 +143,71 @@ def plot_height(trajectories, ax=None):
 
 
 def plot_velocity_drag(trajectories, axes=None):
-    """Vertical velocity (m/s) and drag (N) against time, into two axes; returns them."""
+    """Vertical velocity (m/s) and drag (N) against time, into two axes (one: drag on a second y
+    axis); returns them."""
     ax1, ax2 = _axes(axes, 2, (7, 5))
-    for name, tr in _runs(trajectories).items():
-        ax1.plot(tr.t, tr.v[:, 0], label=label(name), **style(name))
-        ax2.plot(tr.t, tr.drag, label=label(name), **style(name))
+    twin = ax2 is ax1
+    if twin:
+        ax2 = ax1.twinx()
+    for c in curves(trajectories):
+        _draw(ax1, c.run.t, c.run.v[:, 0], c)
+        _draw(ax2, c.run.t, c.run.drag, c, f"{c.label}: drag" if twin else None)
     ax1.set(ylabel="vertical velocity v1 [m/s]")
     ax2.set(xlabel="t [s]", ylabel="drag D [N]")
-    for ax in (ax1, ax2):
+    for ax in {ax1, ax2}:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     return ax1, ax2
 
 
 def plot_rates(trajectories, axes=None):
-    """The despun angular rates omega1..3 (rad/s) against time, into three axes; returns them."""
+    """The despun angular rates omega1..3 (rad/s) against time, into three axes (one: all three);
+    returns them."""
     axes = _axes(axes, 3, (7, 6))
-    for name, tr in _runs(trajectories).items():
+    shared = axes[0] is axes[1]
+    for c in curves(trajectories):
         for i, ax in enumerate(axes):
-            ax.plot(tr.t, tr.omega[:, i], label=label(name), **style(name))
+            _draw(ax, c.run.t, c.run.omega[:, i], c, f"{c.label}: omega{i + 1}" if shared else None)
     for i, ax in enumerate(axes):
-        ax.set(ylabel=f"omega{i + 1} [rad/s]")
+        ax.set(ylabel="omega [rad/s]" if shared else f"omega{i + 1} [rad/s]")
         ax.grid(alpha=0.3)
         low, high = ax.get_ylim()
         if high - low < 1e-9:  # a rate that stays zero: show it as zero, not as round-off
             ax.set_ylim(-1.0, 1.0)
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
-    return axes
+    return axes[0] if shared else axes
 
 
 ERROR_PANELS = tuple((q, QUANTITIES[q].axis_label()) for q in HEADLINE_QUANTITIES)
 
 
 def plot_errors(trajectories, axes=None):
-    """Errors between the compared pairs (statetime.solvers.comparison_pairs) against time, log
-    scale, one axis per quantity of ERROR_PANELS; returns the axes."""
-    runs = _runs(trajectories)
+    """Errors between the compared runs against time, log scale, one axis per quantity of
+    ERROR_PANELS (one Axes: all of them); returns the axes. Each run is compared with each run of
+    the solver it is compared against (statetime.solvers.comparison_pairs), on common rows."""
+    drawn = curves(trajectories)
     axes = _axes(axes, len(ERROR_PANELS), (7, 6.5))
+    shared = axes[0] is axes[1]
     for a, b in comparison_pairs():
-        if a not in runs or b not in runs:
-            continue
-        series = error_series(runs[a], runs[b], tuple(q for q, _ in ERROR_PANELS))
-        for ax, (q, _) in zip(axes, ERROR_PANELS, strict=True):
-            ax.semilogy(runs[a].t, np.maximum(np.abs(series[q][0]), 1e-17), lw=0.9, label=f"{label(a)} vs {label(b)}")
+        for ca in (c for c in drawn if c.run.solver == a):
+            for cb in (c for c in drawn if c.run.solver == b):
+                target, reference = on_common_rows(ca.run, cb.run)
+                series = error_series(target, reference, tuple(q for q, _ in ERROR_PANELS))
+                for ax, (q, _) in zip(axes, ERROR_PANELS, strict=True):
+                    text = f"{ca.label} vs {cb.label}" + (f": {QUANTITIES[q].axis_label()}" if shared else "")
+                    ax.semilogy(target.t, np.maximum(np.abs(series[q][0]), 1e-17), lw=0.9, label=text)
     for ax, (_, ylabel) in zip(axes, ERROR_PANELS, strict=True):
-        ax.set(ylabel=ylabel)
+        ax.set(ylabel="error" if shared else ylabel)
         ax.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
-    return axes
+    return axes[0] if shared else axes
 
 
 def save_figure(fig, path: Path) -> Path:
-    """Lay out and write ``fig`` at DPI (and close it, if pyplot manages it); returns ``path``."""
+    """Lay out and write ``fig`` (PNG at DPI, or any format matplotlib knows from ``path``'s suffix),
+    and close it, if pyplot manages it; returns ``path``."""
     fig.tight_layout()
     fig.savefig(path, dpi=DPI)
     if fig.canvas.manager is not None:  # made by pyplot, which is then already imported
@@ -133,34 +217,25 @@ def save_figure(fig, path: Path) -> Path:
     return path
 
 
-def _figure_of(axes):
-    return np.ravel(axes)[0].figure
+PLOTS = {"height": plot_height, "velocity_drag": plot_velocity_drag, "rates": plot_rates, "errors": plot_errors}
 
 
-def height_figure(trajectories, path: Path) -> Path:
-    return save_figure(_figure_of(plot_height(trajectories)), path)
-
-
-def velocity_drag_figure(trajectories, path: Path) -> Path:
-    return save_figure(_figure_of(plot_velocity_drag(trajectories)), path)
-
-
-def rates_figure(trajectories, path: Path) -> Path:
-    return save_figure(_figure_of(plot_rates(trajectories)), path)
-
-
-def errors_figure(trajectories, path: Path) -> Path:
-    return save_figure(_figure_of(plot_errors(trajectories)), path)
+def write_figure(key: str, trajectories, directory: Path) -> Path:
+    """Draw figure ``key`` of FIGURES on a new Figure and write it in every format of FORMATS;
+    returns the PNG's path (the SVG beside it)."""
+    axes = PLOTS[key](trajectories)
+    fig = np.ravel(axes)[0].figure
+    fig.tight_layout()
+    for fmt in FORMATS:
+        fig.savefig(directory / f"{key}.{fmt}", dpi=DPI)
+    return directory / f"{key}.{FORMATS[0]}"
 
 
 def scenario_figures(trajectories: dict, directory: Path) -> dict[str, Path]:
-    """Write every figure of a scenario page; only converged runs are drawn."""
+    """Write every figure of a scenario page (PNG and SVG); only converged runs are drawn."""
     runs = {name: tr for name, tr in trajectories.items() if tr.ok}
     if not runs:
         return {}
     directory.mkdir(parents=True, exist_ok=True)
-    makers = {"height": height_figure, "velocity_drag": velocity_drag_figure, "rates": rates_figure}
-    out = {key: make(runs, directory / f"{key}.png") for key, make in makers.items()}
-    if len(runs) > 1:
-        out["errors"] = errors_figure(runs, directory / "errors.png")
-    return out
+    keys = [key for key in FIGURES if key != "errors" or len(runs) > 1]
+    return {key: write_figure(key, runs, directory) for key in keys}

@@ -68,7 +68,9 @@ def render_html(page: Page, *, embed: bool = True) -> str:
         elif isinstance(block, Figure):
             src = _data_uri(block.path) if embed else html.escape(Path(block.path).name)
             caption = html.escape(block.caption)
-            parts.append(f"<figure><img src='{src}' alt='{caption}'><figcaption>{caption}</figcaption></figure>")
+            vector = Path(block.path).with_suffix(".svg")
+            link = f" (<a href='{html.escape(vector.name)}'>SVG</a>)" if vector.is_file() and not embed else ""
+            parts.append(f"<figure><img src='{src}' alt='{caption}'><figcaption>{caption}{link}</figcaption></figure>")
     parts.append("</body></html>")
     return "\n".join(parts)
 
@@ -87,7 +89,9 @@ def render_markdown(page: Page, base: Path) -> str:
             lines.append("")
         elif isinstance(block, Figure):
             rel = Path(block.path).resolve().relative_to(base.resolve())
-            lines += [f"![{block.caption}]({rel.as_posix()})", ""]
+            vector = Path(block.path).with_suffix(".svg")
+            link = f" ([SVG]({rel.with_suffix('.svg').as_posix()}))" if vector.is_file() else ""
+            lines += [f"![{block.caption}]({rel.as_posix()}){link}", ""]
     return "\n".join(lines)
 
 
