@@ -98,6 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="exit 0 although a gate could not be evaluated (its solver was not selected)",
     )
+    junit = {"type": Path, "default": None, "metavar": "FILE",
+             "help": "also write the verdicts as JUnit XML (a test case per gate and per run) for CI"}  # fmt: skip
+    suite.add_argument("--junit", **junit)
 
     report = sub.add_parser("report", help="rebuild the report pages from saved runs")
     report.add_argument("directory", type=Path, help="a suite output folder (with its suite.json)")
@@ -106,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="exit 0 although a gate could not be evaluated (its solver was not run)",
     )
+    report.add_argument("--junit", **junit)
 
     verify = sub.add_parser("verify", help="refinement sweeps: observed orders of convergence")
     verify.add_argument(
@@ -273,11 +277,11 @@ def main(argv: list[str] | None = None) -> int:
 
             return run_suite(args.paths, tag=args.tag, solvers=args.solvers, out=args.out, jobs=args.jobs,
                              resume=args.resume, allow_incomplete=args.allow_incomplete,
-                             settings=_settings(args.set), executor=args.executor)  # fmt: skip
+                             settings=_settings(args.set), executor=args.executor, junit=args.junit)  # fmt: skip
         if args.command == "report":
             from statetime.reports.runner.suite import rebuild_reports
 
-            return rebuild_reports(args.directory, allow_incomplete=args.allow_incomplete)
+            return rebuild_reports(args.directory, allow_incomplete=args.allow_incomplete, junit=args.junit)
         if args.command == "verify":
             from statetime.reports.runner.verify import run_verification
 

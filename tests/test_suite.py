@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -17,6 +19,21 @@ from statetime.reports.compare.metrics import pair_metrics
 from statetime.reports.runner.suite import rebuild_reports, run_suite
 
 FAST = [SCENARIOS / "ballistic-pulses.toml", SCENARIOS / "torque-free-top.toml"]
+JUNIT_SCHEMA = Path(__file__).parent / "data" / "junit-10.xsd"  # Jenkins' JUnit schema, as pytest's tests use
+
+
+def junit_cases(path: Path) -> dict[str, str]:
+    """The JUnit file, validated against the schema CI systems read: {testcase name: its outcome}."""
+    import xml.etree.ElementTree as ET
+
+    import xmlschema
+
+    xmlschema.XMLSchema(JUNIT_SCHEMA).validate(path)
+    outcomes = {}
+    for case in ET.parse(path).getroot().iter("testcase"):
+        kinds = [child.tag for child in case if child.tag in ("failure", "error", "skipped")]
+        outcomes[f"{case.get('classname')}: {case.get('name')}"] = kinds[0] if kinds else "passed"
+    return outcomes
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +84,15 @@ def test_impossible_gate_fails_and_is_marked(tmp_path):
     path = tmp_path / "impossible.toml"
     path.write_text(text.replace('name = "ballistic-pulses"', 'name = "impossible-gate"'))
     out = tmp_path / "out"
-    assert run_suite([path], out=out, solvers=["statetime", "scipy"]) == 1
+    assert run_suite([path], out=out, solvers=["statetime", "scipy"], junit=tmp_path / "a.xml") == 1
+    assert junit_cases(tmp_path / "a.xml") == {
+        "impossible-gate: run statetime": "passed", "impossible-gate: run scipy": "passed",
+        "impossible-gate: gate height": "failure", "impossible-gate: gate velocity": "passed",
+    }  # fmt: skip
+    verdicts = json.loads((out / "verdicts.json").read_text())
+    assert verdicts["verdict"] == "FAIL" and verdicts["exit_code"] == 1
+    (scenario,) = verdicts["scenarios"]
+    assert scenario["verdict"] == "FAIL" and scenario["gates"][0]["status"] == "fail"
     gates = pd.read_csv(out / "impossible-gate" / "gates.csv").set_index("gate")
     assert not gates.loc["height", "passed"] and gates.loc["velocity", "passed"]
     page = (out / "impossible-gate" / "report.html").read_text()
@@ -80,7 +105,9 @@ def test_impossible_gate_fails_and_is_marked(tmp_path):
     assert "verdict-incomplete'>INCOMPLETE" in (out2 / "impossible-gate" / "report.html").read_text()
     assert "INCOMPLETE" in (out2 / "index.html").read_text()
     assert run_suite([path], out=out2, solvers=["scipy", "exudyn"], allow_incomplete=True) == 0
-    assert rebuild_reports(out2) == 1 and rebuild_reports(out2, allow_incomplete=True) == 0
+    assert rebuild_reports(out2) == 1 and rebuild_reports(out2, allow_incomplete=True, junit=tmp_path / "b.xml") == 0
+    assert set(junit_cases(tmp_path / "b.xml").values()) == {"passed", "skipped"}  # the runs, the gates not run
+    assert json.loads((out2 / "verdicts.json").read_text())["verdict"] == "INCOMPLETE"
 
 
 def test_a_scenario_without_gates_says_no_gates(tmp_path, capsys):
@@ -104,7 +131,10 @@ def test_failed_solve_is_recorded_and_suite_goes_on(tmp_path):
     path = tmp_path / "no-convergence.toml"
     path.write_text(text.replace('name = "torque-free-top"', 'name = "no-convergence"'))
     out = tmp_path / "out"
-    assert run_suite([path, FAST[0]], out=out) == 1
+    assert run_suite([path, FAST[0]], out=out, junit=tmp_path / "c.xml") == 1
+    cases = junit_cases(tmp_path / "c.xml")
+    assert cases["no-convergence: run statetime"] == "error" and cases["no-convergence: gate height"] == "error"
+    assert cases["ballistic-pulses: gate height"] == "passed"
     page = (out / "no-convergence" / "report.html").read_text()
     assert "failed" in page and "did not converge" in page
     assert not (out / "no-convergence" / "statetime" / "trajectory.csv").exists()

@@ -55,3 +55,16 @@ def test_an_aerodynamic_table_may_carry_comment_lines(tmp_path):
         (tmp_path / f"{name}.toml").write_text(text[:start] + f'[aero]\nmodel = "table"\ntable = "{name}.csv"\n'
                                                + text[end:])  # fmt: skip
     assert load_scenario(tmp_path / "commented.toml").aero.table == load_scenario(tmp_path / "plain.toml").aero.table
+
+
+def test_a_runs_peak_memory_is_its_own_not_the_workers_so_far():
+    from statetime.running.runinfo import measured, peak_rss_mb
+
+    earlier = np.ones(50_000_000)  # 400 MB touched by an earlier run of this worker, then freed
+    high = peak_rss_mb()
+    del earlier
+    info: dict = {}
+    with measured(info):
+        np.ones(1000)
+    assert info["peak_rss_scope"] == "run"  # Linux resets VmHWM through /proc/self/clear_refs
+    assert info["peak_rss_mb"] < high - 300, (info["peak_rss_mb"], high)  # was the worker's 465 MiB for SciPy

@@ -14,7 +14,7 @@ from statetime.reports.compare.records import ScenarioSummary, load_runs, load_s
 from statetime.reports.compare.render import write_page
 from statetime.solvers import gate_pair, solver_class
 
-COST_COLUMNS = ("solver", "status", "wall time [s]", "process peak [MiB]", "unknowns", "Newton iterations per stage",
+COST_COLUMNS = ("solver", "status", "wall time [s]", "peak RSS [MiB]", "unknowns", "Newton iterations per stage",
                 "final residual", "settings / message")  # fmt: skip
 
 

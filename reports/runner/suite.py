@@ -11,6 +11,7 @@ never half-written ones. ``--resume`` keeps the saved runs that :func:`reusable`
 from __future__ import annotations
 
 import contextlib
+import json
 import multiprocessing
 import os
 import sys
@@ -33,8 +34,9 @@ from statetime.reports.compare.records import (
     save_scenario,
 )
 from statetime.reports.compare.scenario_report import build_scenario_report
+from statetime.reports.compare.verdicts import VERDICTS_FILE, junit_xml, suite_record
 from statetime.results.trajectory import Trajectory, jsonable
-from statetime.running.outputs import RUN_FILES, claim
+from statetime.running.outputs import RUN_FILES, claim, write_text_atomic
 from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.runinfo import provenance
 from statetime.running.workers import WorkerLost, imap_unordered
@@ -105,9 +107,11 @@ def run_suite(
     allow_incomplete: bool = False,
     settings: dict | None = None,
     executor: str = "processes",
+    junit: Path | None = None,
 ) -> int:
     """Run, compare, report. Returns 0 (all converged, all gates pass), 1 or 2. ``settings``:
-    key paths and values applied to every scenario (``--set``), validated like the files."""
+    key paths and values applied to every scenario (``--set``), validated like the files. The
+    verdicts go to ``out``/verdicts.json, and as JUnit XML to ``junit`` if given."""
     require_executor(executor)
     scenarios = discover(paths, settings)
     if tag:
@@ -148,8 +152,8 @@ def run_suite(
         wall = time.perf_counter() - start
         summaries = [build_scenario_report(out / sc.name, solvers) for sc in scenarios]
         build_index(out, summaries, wall)
-    results += [o for s in summaries for o in s.outcomes() if (o.scenario, o.solver) in kept]
-    return _report_outcome(summaries, results, out, wall, allow_incomplete)
+        results += [o for s in summaries for o in s.outcomes() if (o.scenario, o.solver) in kept]
+        return _report_outcome(summaries, results, out, wall, allow_incomplete, junit)
 
 
 def reusable(folder: Path, scenario, solver: str) -> bool:
@@ -233,7 +237,7 @@ def _lost(task: SolveTask, message: str) -> RunOutcome:
 
 
 def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome], out: Path,
-                    wall: float | None, allow_incomplete: bool = False) -> int:  # fmt: skip
+                    wall: float | None, allow_incomplete: bool = False, junit: Path | None = None) -> int:  # fmt: skip
     # a run fails if its worker said so or if its saved files say so (what the pages read): the exit
     # code and the pages cannot disagree
     failed_runs = [r for r in results if not r.ok]
@@ -271,10 +275,16 @@ def _report_outcome(summaries: list[ScenarioSummary], results: list[RunOutcome],
     timing = f" in {wall:.1f} s" if wall is not None else ""
     print(f"suite{timing}: {len(summaries)} scenarios, {len(failed_runs)} failed runs, "
           f"{len(failed_gates)} failed gates, {len(incomplete)} incomplete; report {out / 'index.html'}")  # fmt: skip
-    return 1 if failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
+    code = 1 if failed_runs or failed_gates or (incomplete and not allow_incomplete) else 0
+    record = suite_record(summaries, code, wall)
+    write_text_atomic(out / VERDICTS_FILE, json.dumps(jsonable(record), indent=2) + "\n")
+    if junit is not None:
+        write_text_atomic(Path(junit), junit_xml(record))
+        print(f"JUnit XML: {junit}")
+    return code
 
 
-def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
+def rebuild_reports(directory, *, allow_incomplete: bool = False, junit: Path | None = None) -> int:
     """``statetime report DIR``: rebuild every page from saved runs, solving nothing. Every
     scenario and solver of the folder's suite.json must be there and verify: a missing or
     damaged run is a failed run (exit 1), a missing or damaged scenario.json or suite.json
@@ -284,7 +294,7 @@ def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
         raise RunDataError(f"{directory}: no such suite output folder")
     with claim(directory, stale=lambda folder: []):  # not while a suite (or another report) writes there
         try:
-            return _rebuild(directory, allow_incomplete)
+            return _rebuild(directory, allow_incomplete, junit)
         except RunDataError:  # a page that can no longer be rebuilt must not keep saying PASS
             for page in [*directory.glob("index.*"), *directory.glob("*/report.*")]:
                 if page.suffix in (".html", ".md"):
@@ -292,7 +302,7 @@ def rebuild_reports(directory, *, allow_incomplete: bool = False) -> int:
             raise
 
 
-def _rebuild(directory: Path, allow_incomplete: bool) -> int:
+def _rebuild(directory: Path, allow_incomplete: bool, junit: Path | None = None) -> int:
     hashes, solvers = load_manifest(directory)
     summaries = []
     for name, content_hash in hashes.items():
@@ -304,4 +314,4 @@ def _rebuild(directory: Path, allow_incomplete: bool) -> int:
         summaries.append(build_scenario_report(folder, solvers))
     results = [outcome for s in summaries for outcome in s.outcomes()]
     build_index(directory, summaries)
-    return _report_outcome(summaries, results, directory, None, allow_incomplete)
+    return _report_outcome(summaries, results, directory, None, allow_incomplete, junit)

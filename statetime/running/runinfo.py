@@ -3,6 +3,7 @@ package that shapes a result, the code's commit and the machine."""
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import hashlib
 import os
@@ -145,20 +146,44 @@ def provenance() -> dict:
     return {"versions": versions(), "commit": commit(), "code_hash": code_hash(), "machine": machine()}
 
 
+def reset_peak_rss() -> bool:
+    """Start this process's peak resident memory afresh (Linux: ``5`` to /proc/self/clear_refs resets
+    VmHWM), so that :func:`peak_rss_mb` is one run's peak, not the worker's since it began. False
+    where the system cannot (the peak is then the process's)."""
+    try:
+        with open("/proc/self/clear_refs", "w", encoding="ascii") as handle:
+            handle.write("5")
+    except OSError:
+        return False
+    return _vm_hwm_kib() is not None
+
+
+def _vm_hwm_kib() -> int | None:
+    with contextlib.suppress(OSError, ValueError), open("/proc/self/status", encoding="ascii") as handle:
+        for line in handle:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    return None
+
+
 def peak_rss_mb() -> float:
-    """Peak resident memory of this process so far, MiB (Linux reports KiB)."""
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    """Peak resident memory of this process since the last :func:`reset_peak_rss` (or since it
+    began), MiB: Linux's VmHWM, else the getrusage high-water mark (KiB on Linux)."""
+    hwm = _vm_hwm_kib()
+    return (hwm if hwm is not None else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss) / 1024.0
 
 
 @contextmanager
 def measured(info: dict, *, trace_memory: bool = False):
-    """Record ``wall_time_s`` (and with ``trace_memory`` the traced heap peak
-    ``peak_memory_mb``) of the enclosed block into ``info``. Kernel compilation inside the block
+    """Record ``wall_time_s``, the peak resident memory ``peak_rss_mb`` (of this block where the
+    system can reset it: ``peak_rss_scope``) and with ``trace_memory`` the traced heap peak
+    ``peak_memory_mb`` of the enclosed block into ``info``. Kernel compilation inside the block
     (a first solve of a kind) is not the solve's time: it is added to ``compile_s`` instead."""
     from statetime.running.budget import compile_seconds
 
     if trace_memory:
         tracemalloc.start()
+    info["peak_rss_scope"] = "run" if reset_peak_rss() else "process"  # "process": since the worker began
     start, compiled = time.perf_counter(), compile_seconds()
     try:
         yield info
