@@ -125,7 +125,8 @@ def build_parser() -> argparse.ArgumentParser:
         type=_count,
         nargs="+",
         default=None,
-        help="with a scenario: elements per interval of each level (default: the study's)",
+        help="with a scenario: elements per interval of each level (levels that do not resolve the rotation are "
+        "left out; default: doublings from the coarsest that does, 4 levels or 3 with --quick)",
     )
     verify.add_argument("--set", **setting)
     verify.add_argument("--out", type=Path, default=Path("out/verify"), help="output folder (default out/verify)")
@@ -392,6 +393,7 @@ def _check(args) -> int:
     same function), then the resolved scenario (every key, defaults included) as TOML and what a
     state-time run of it needs."""
     from statetime.fem.solver import estimate
+    from statetime.results.checks import predicted_unresolved
     from statetime.scenario.load import to_toml
     from statetime.solvers import preflight
 
@@ -399,6 +401,10 @@ def _check(args) -> int:
     print(to_toml(scenario.to_document()))
     for line in estimate(scenario):
         print(f"# {line}")
+    problem = predicted_unresolved(scenario) if args.solver in (None, "statetime") else None
+    if problem:  # valid, but the state-time run would be reported unresolved: say so now, not after it
+        print(f"# {scenario.source}: valid, but a state-time run would be unresolved: {problem}")
+        return EXIT_FAILED
     print(f"# {scenario.source}: valid")
     return EXIT_OK
 

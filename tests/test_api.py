@@ -122,3 +122,19 @@ def test_verify_takes_a_scenario_of_ones_own(tmp_path):
     orders = pd.read_csv(tmp_path / "orders.csv").set_index("quantity")
     assert abs(orders.loc["rotation", "observed_fit"] - 4.0) < 0.3  # nodal O(h^2k), k = 2
     assert abs(orders.loc["angular_rate", "observed_fit"] - 4.0) < 0.3
+
+
+def test_verify_quick_on_ones_own_scenario_starts_where_the_mesh_resolves_it(tmp_path, capsys):
+    from statetime.reports.runner.verify import own_levels, run_verification
+
+    flight = statetime.load_scenario("type200-reduced-spin")
+    # the study's coarsest level for k = 1 (16 per interval) is unresolved here: verify aborted on it
+    assert own_levels(flight, 1, None, 3) == [32, 64, 128]
+    assert own_levels(flight, 1, [8, 32, 64], 3) == [32, 64] and "levels [8] do not resolve" in capsys.readouterr().out
+    with pytest.raises(statetime.StatetimeError, match="needs two levels that resolve the rotation"):
+        own_levels(flight, 1, [8, 16, 32], 3)
+    assert run_verification(tmp_path, quick=True, scenario=flight, orders=(1,), levels=[32, 64]) == 0
+    import pandas as pd
+
+    orders = pd.read_csv(tmp_path / "orders.csv").set_index("quantity")
+    assert abs(orders.loc["rotation", "observed_fit"] - 2.0) < 0.3  # nodal O(h^2k), k = 1

@@ -68,3 +68,14 @@ def test_a_runs_peak_memory_is_its_own_not_the_workers_so_far():
         np.ones(1000)
     assert info["peak_rss_scope"] == "run"  # Linux resets VmHWM through /proc/self/clear_refs
     assert info["peak_rss_mb"] < high - 300, (info["peak_rss_mb"], high)  # was the worker's 465 MiB for SciPy
+
+
+def test_check_says_what_run_would_call_an_unresolved_mesh(capsys):
+    from statetime.reports.cli import main
+
+    args = ["check", "type200-3s", "--set", "statetime.elements_per_interval=12"]
+    assert main(args) == 1  # was "valid", and run then reported the mesh unresolved
+    out = capsys.readouterr().out.strip().splitlines()[-1]
+    assert "valid, but a state-time run would be unresolved" in out and "elements_per_interval = 108" in out
+    assert main(["check", "type200-3s"]) == 0 and capsys.readouterr().out.strip().endswith("valid")
+    assert main(["check", "type200-3s", "--solver", "scipy", "--set", "statetime.elements_per_interval=12"]) == 0

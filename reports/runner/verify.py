@@ -97,6 +97,37 @@ def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "gale
                  formulation, where)  # fmt: skip
 
 
+QUICK_LEVELS, LEVELS = 3, 4  # refinement levels of a user's scenario (--quick, or not), as the study's
+LEVEL_DOUBLINGS = 24  # the most doublings of the elements per interval sought for a resolved coarsest level
+
+
+def own_levels(scenario, order: int, levels: list[int] | None, count: int) -> list[int]:
+    """The refinement levels (elements per interval) of a user's ``scenario`` at ``order``: those of
+    ``levels`` that a state-time run would call resolved (the rest dropped, said), or, without
+    ``levels``, ``count`` doublings from the coarsest resolved one (the study's levels are the study
+    problem's: a flight of one's own may need many more elements before its rotation is carried).
+    Raises UsageError when fewer than two levels remain."""
+    from statetime.errors import UsageError
+    from statetime.results.checks import predicted_unresolved
+
+    def resolved(epi: int) -> bool:
+        return predicted_unresolved(scenario.with_statetime(order=order, elements_per_interval=epi)) is None
+
+    if levels:
+        kept = [epi for epi in levels if resolved(epi)]
+        if len(kept) < len(levels):
+            print(f"k = {order}: levels {sorted(set(levels) - set(kept))} do not resolve the rotation: left out")
+    else:
+        epi = 1
+        while not resolved(epi) and epi < 2**LEVEL_DOUBLINGS:
+            epi *= 2
+        kept = [epi * 2**i for i in range(count)]
+    if len(kept) < 2:
+        raise UsageError(f"verify: k = {order} needs two levels that resolve the rotation, got {kept}: give finer "
+                         "--elements")  # fmt: skip
+    return kept
+
+
 def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3), levels=None) -> int:
     """The observed orders of the study problem (cG: every order, both kinematics, both linearisations;
     dG: k = 0-3 at the nodes and at the element midpoints), or of ``scenario`` (a user's own) at
@@ -107,8 +138,10 @@ def run_verification(out, *, quick: bool = False, scenario=None, orders=(1, 2, 3
 
     out = prepare_folder(out)  # a bad --out is bad input before any solving
     if scenario is not None:
-        table = formulation(scenario.statetime.formulation).verify_levels
-        sweeps = [refinement_sweep(k, levels or table[k], scenario=scenario) for k in orders]
+        count = len(formulation(scenario.statetime.formulation).verify_quick_levels[2 if quick else 1]) + (
+            0 if quick else 1
+        )
+        sweeps = [refinement_sweep(k, own_levels(scenario, k, levels, count), scenario=scenario) for k in orders]
         write_verification_report(sweeps, out)
         for s in sweeps:
             print(

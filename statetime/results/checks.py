@@ -75,6 +75,40 @@ def phase_per_element(scenario, omega: np.ndarray, element_length: float) -> flo
     return rate * element_length
 
 
+def rotation_unresolved(scenario, omega: np.ndarray, mesh: dict) -> str | None:
+    """Why a mesh (``order``, ``formulation``, ``elements``, ``element_length`` s) cannot carry the
+    rotation of the rates ``omega`` (n, 3), rad/s: its accumulated phase error above
+    MAX_PHASE_ERROR, with the elements per interval that would; None if it can."""
+    order, form = mesh["order"], formulation(mesh["formulation"])
+    phase = phase_per_element(scenario, omega, mesh["element_length"])
+    error = form.phase_error(phase, order, mesh["elements"])
+    if error <= MAX_PHASE_ERROR:
+        return None
+    power = form.error_power(order) - 1  # error ~ n_e h^(power + 1) ~ n_e^-power
+    factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / power))) if power else 10**9
+    now = scenario.statetime.elements_per_interval
+    return (f"the mesh does not resolve the rotation: {phase:.3g} rad per element, an estimated {error:.3g} rad of "
+            f"accumulated {form.error_kind} (order {order}, {form.name}); use at least {factor}x the elements per "
+            f"interval (statetime.elements_per_interval = {factor * now} instead of {now}) or a higher "
+            "order")  # fmt: skip
+
+
+def predicted_unresolved(scenario) -> str | None:
+    """:func:`rotation_unresolved` before any solve (``statetime check``): the rates of the unforced
+    closed form (pulses, no aerodynamics; ``statetime.physics.analytic``) on the scenario's own mesh,
+    which is what the state-time run's check will judge to within its aerodynamic torques."""
+    from statetime.physics.analytic import closed_form
+    from statetime.sampling import element_boundaries, with_pulse_sides
+
+    boundaries = element_boundaries(scenario)
+    t, side = with_pulse_sides(boundaries, np.asarray(scenario.pulses.times, dtype=float))
+    omega = closed_form(scenario, t, side).omega
+    st = scenario.statetime
+    mesh = {"order": st.order, "formulation": st.formulation, "elements": len(boundaries) - 1,
+            "element_length": float(np.max(np.diff(boundaries)))}  # fmt: skip
+    return rotation_unresolved(scenario, omega, mesh)
+
+
 def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
     """Check one solver's sampled result.
 
@@ -90,20 +124,10 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
                                   f"t = {trajectory.t[first]:.6g} s: the flight diverged")  # fmt: skip
     warnings = []
     if mesh is not None:
-        order, form = mesh["order"], formulation(mesh["formulation"])
-        phase = phase_per_element(scenario, trajectory.omega, mesh["element_length"])
-        error = form.phase_error(phase, order, mesh["elements"])
-        if error > MAX_PHASE_ERROR:
-            power = form.error_power(order) - 1  # error ~ n_e h^(power + 1) ~ n_e^-power
-            factor = int(np.ceil((error / MAX_PHASE_ERROR) ** (1.0 / power))) if power else 10**9
-            now = scenario.statetime.elements_per_interval
-            return Assessment(
-                UNRESOLVED,
-                f"the mesh does not resolve the rotation: {phase:.3g} rad per element, "
-                f"an estimated {error:.3g} rad of accumulated {form.error_kind} (order {order}, {form.name}); "
-                f"use at least {factor}x the elements per interval (statetime.elements_per_interval = "
-                f"{factor * now} instead of {now}) or a higher order",
-            )
+        form = formulation(mesh["formulation"])
+        problem = rotation_unresolved(scenario, trajectory.omega, mesh)
+        if problem:
+            return Assessment(UNRESOLVED, problem)
         defect = float(np.max(trajectory.orth_defect))
         if defect > MAX_ORTH_DEFECT:
             return Assessment(
