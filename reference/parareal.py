@@ -145,6 +145,7 @@ def parareal(run: Run, info: dict) -> tuple[np.ndarray, np.ndarray]:
     evaluations = fine.nfev + coarse.nfev + sampler.nfev
     if comm is not None:
         evaluations = comm.allreduce(evaluations)
+    info["counts"] = {"nfev": evaluations}
     info.update(parareal_iterations=len(history), parareal_changes=history, slabs=n, function_evaluations=evaluations,
                 fine_evaluations=fine.nfev, coarse_evaluations=coarse.nfev)  # fmt: skip
     return out, expansions

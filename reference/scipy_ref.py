@@ -53,6 +53,7 @@ class ScipySolver(Solver):
     def _solve(self, run: Run, info: dict) -> States:
         y, expansions, fine = _integrate(run)
         info["function_evaluations"] = fine.nfev
+        info["counts"] = {"nfev": fine.nfev, "njev": fine.njev, "nlu": fine.nlu}
         states = states_from_rows(run.scenario, y, expansions)
         if fine.steps is None:
             return states
@@ -73,11 +74,11 @@ def initial_state(scenario) -> np.ndarray:
     return np.concatenate((init.position, init.velocity, np.ravel(init.dcm), init.angular_velocity)).astype(float)
 
 
-def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, method: str, rtol: float,
-             budget, model, dense: list | None = None) -> tuple[np.ndarray, np.ndarray, int]:  # fmt: skip
+def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, method: str, rtol: float, budget, model,
+             dense: list | None = None) -> tuple[np.ndarray, np.ndarray, tuple[int, int, int]]:  # fmt: skip
     """Integrate one segment step by step; return the states at ``t_eval`` (inside (t0, t1)),
-    shape (n, 18), the state at t1 and the function evaluations. Each step spends the budget;
-    a state outside the model's range raises ResultError ("out_of_model"). ``dense``: a list
+    shape (n, 18), the state at t1 and the evaluations (function, Jacobian, LU). Each step spends
+    the budget; a state outside the model's range raises ResultError ("out_of_model"). ``dense``: a list
     that receives every step's interpolant (solve_ivp's ``dense_output``)."""
     watched = model.enabled
     if watched:
@@ -102,7 +103,7 @@ def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, meth
         if upto > done:
             out[done:upto] = solver.dense_output()(t_eval[done:upto]).T
             done = upto
-    return out, solver.y, solver.nfev
+    return out, solver.y, (solver.nfev, solver.njev, solver.nlu)
 
 
 def _check_range(model, t: float, y: np.ndarray) -> None:
@@ -130,7 +131,7 @@ class IntervalIntegrator:
         self.bounds = breakpoints(scenario)
         self.t, self.side = t, side
         self.segment = interval_index(t, side, self.pulse_times) if t is not None else None
-        self.nfev = 0
+        self.nfev = self.njev = self.nlu = 0
         self.pieces: dict[int, OdeSolution] = {}  # interval -> its steps' interpolants (dense)
         self.steps: list[np.ndarray] | None = [] if dense else None  # the step ends of each interval
 
@@ -176,7 +177,8 @@ class IntervalIntegrator:
                 ends = np.array([bounds[s], *(step.t for step in dense)])
                 self.pieces[s] = OdeSolution(ends, dense)
                 self.steps.append(ends)
-            self.nfev += evaluations
+            self.nfev, self.njev, self.nlu = (a + b for a, b in zip((self.nfev, self.njev, self.nlu), evaluations,
+                                                                     strict=True))  # fmt: skip
             y = y_end
         return y
 

@@ -238,6 +238,7 @@ class Solver:
             status = exc.status if isinstance(exc, ResultError) else "failed"
             return Trajectory.failed(self.name, str(exc), info, status=status)
         info["steps"] = run.budget.steps
+        info["counts"] = {"nfev": None, "njev": None, "nlu": None, **info.get("counts", {}), "steps": run.budget.steps}
         trajectory = trajectory_from_states(
             run.scenario, self.name, run.t, run.side, states.x, states.v, states.omega, states.dcm,
             expansions=states.expansions, info=info,

@@ -79,3 +79,27 @@ def test_check_says_what_run_would_call_an_unresolved_mesh(capsys):
     assert "valid, but a state-time run would be unresolved" in out and "elements_per_interval = 108" in out
     assert main(["check", "type200-3s"]) == 0 and capsys.readouterr().out.strip().endswith("valid")
     assert main(["check", "type200-3s", "--solver", "scipy", "--set", "statetime.elements_per_interval=12"]) == 0
+
+
+@pytest.mark.parametrize(("name", "options", "counted"), [
+    ("statetime", {}, ("nfev", "njev", "nlu", "newton_iterations")),
+    ("scipy", {"method": "Radau"}, ("nfev", "njev", "nlu")),
+    ("parareal", {}, ("nfev",)),
+])  # fmt: skip
+def test_the_work_counts_are_where_a_scipy_user_looks(name, options, counted):
+    run = get_solver(name).solve(scenario("type200-reduced-spin"), throw=True, **options)
+    assert all(isinstance(run.counts[key], int) and run.counts[key] > 0 for key in counted)
+    assert (run.nfev, run.njev, run.nlu) == (run.counts["nfev"], run.counts["njev"], run.counts["nlu"])
+    assert run.counts["steps"] == run.info["steps"]
+
+
+def test_to_xarray_has_units_and_the_pulse_side_as_a_dimension():
+    run = get_solver("scipy").solve(scenario("type200-reduced-spin"), throw=True)
+    ds = run.to_xarray()
+    pulse = run.t[run.side == 1][0]
+    assert ds.sizes["t"] == len(np.unique(run.t)) and list(ds.side.values) == [-1, 1]
+    jump = ds.v.sel(t=pulse, axis=1).values
+    np.testing.assert_array_equal(jump, run.v[run.t == pulse, 0])  # pre, then post
+    calm = run.t[run.side == 0][5]
+    assert ds.x.sel(t=calm, axis=1).values.tolist() == [run.x[run.t == calm, 0][0]] * 2  # one state, both sides
+    assert ds.drag.attrs["units"] == "N" and ds.t.attrs["units"] == "s" and ds.attrs["solver"] == "scipy"

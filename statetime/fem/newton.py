@@ -55,13 +55,14 @@ class StageRecord:
     wall_s: float = 0.0  # the stage's wall time, and the parts of it in residuals and linear steps
     residual_s: float = 0.0
     step_s: float = 0.0
+    residual_evaluations: int = 0  # the residual's evaluations, backtracking included
 
     def as_dict(self) -> dict:
         return {"aero_scale": self.scale, "iterations": self.iterations, "residuals": self.residuals,
                 "steps": self.steps, "converged": self.converged, "polished": self.polished,
                 "abandoned": self.abandoned, "at_floor": self.at_floor, "wall_s": self.wall_s,
-                "residual_s": self.residual_s,
-                "step_s": self.step_s}  # fmt: skip
+                "residual_s": self.residual_s, "step_s": self.step_s,
+                "residual_evaluations": self.residual_evaluations}  # fmt: skip
 
 
 def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_iter: int,
@@ -128,7 +129,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         return largest(r * row_scale)
 
     start = time.perf_counter()
-    residual, step = _timed(residual, record, "residual_s"), _timed(step, record, "step_s")
+    residual, step = _timed(residual, record, "residual_s", "residual_evaluations"), _timed(step, record, "step_s")
     r = residual(u)
     res = scaled(r)
     record.residuals.append(res)
@@ -199,10 +200,12 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     return u
 
 
-def _timed(function, record: StageRecord, name: str):
-    """``function`` that adds its wall time to ``record.<name>``."""
+def _timed(function, record: StageRecord, name: str, count: str | None = None):
+    """``function`` that adds its wall time to ``record.<name>`` (and 1 to ``record.<count>``)."""
 
     def wrapped(*args):
+        if count is not None:
+            setattr(record, count, getattr(record, count) + 1)
         start = time.perf_counter()
         try:
             return function(*args)

@@ -132,6 +132,11 @@ class StateTimeSolver(Solver):
                             else info["sweep"]["max_final_residual"]),
             linear=solution.linear_stats,
         )  # fmt: skip
+        iterations = sum(r.iterations for r in solution.stages) if solution.stages else info["sweep"][
+            "newton_iterations_total"]  # fmt: skip
+        factorizations = solution.linear_stats.get("factorizations")
+        info["counts"] = {"nfev": sum(r.residual_evaluations for r in solution.stages) if solution.stages else None,
+                          "njev": factorizations, "nlu": factorizations, "newton_iterations": iterations}  # fmt: skip
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
         info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
                         "element_length": float(np.max(mesh.lengths)), "velocity_jump": jumps[0],

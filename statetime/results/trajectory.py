@@ -118,6 +118,26 @@ class Trajectory:
                           dcm=out[:, 11:20].reshape(-1, 3, 3), aero=out[:, 21:24], solver=self.solver)  # fmt: skip
 
     @property
+    def counts(self) -> dict:
+        """The solver's work, SciPy's names where they mean the same: ``nfev`` (right-hand side or
+        residual evaluations), ``njev`` (Jacobian evaluations), ``nlu`` (LU factorisations),
+        ``steps`` (the budget's units: steps, Newton iterations); a solver's own, such as
+        ``newton_iterations``; None where the solver does not count it."""
+        return dict(self.info.get("counts", {}))
+
+    @property
+    def nfev(self) -> int | None:
+        return self.counts.get("nfev")
+
+    @property
+    def njev(self) -> int | None:
+        return self.counts.get("njev")
+
+    @property
+    def nlu(self) -> int | None:
+        return self.counts.get("nlu")
+
+    @property
     def sol_kind(self) -> str:
         """What :meth:`at` evaluates: "element polynomials", "dense output" or "interpolated samples"."""
         return self.sol.kind if self.sol is not None else "interpolated samples"
@@ -193,6 +213,42 @@ class Trajectory:
 
         frame = pd.DataFrame(self.table() if len(self.t) else np.zeros((0, len(COLUMNS))), columns=list(COLUMNS))
         return frame.astype({"side": "int8"})
+
+    def to_xarray(self):
+        """The samples as an xarray Dataset (the optional extra ``statetime[xarray]``): dimensions
+        ``t`` (s, each sample time once), ``side`` (-1 the pre-pulse limit, +1 the post-pulse one;
+        away from pulses both hold the same state) and ``axis`` / ``row``, ``col`` (1-3); variables
+        x, v (N), omega (D), dcm, lift, drag, moment, speed, each with its ``units``; the run's solver,
+        status and message as attributes. ``ds.sel(side=1)`` is the flight as the next interval starts it."""
+        import xarray as xr
+
+        times, index = np.unique(self.t, return_inverse=True)
+        sides = np.array([-1, 1])
+        on = {(-1): [0], 0: [0, 1], 1: [1]}
+
+        def gridded(values: NDArray) -> NDArray:
+            out = np.full((len(times), 2, *values.shape[1:]), np.nan)
+            for side, columns in on.items():  # three row kinds, not a loop over rows
+                rows = self.side == side
+                for column in columns:
+                    out[index[rows], column] = values[rows]
+            return out
+
+        axis = ("t", "side", "axis")
+        variables = {
+            "x": (axis, gridded(self.x), {"units": "m", "long_name": "position in N"}),
+            "v": (axis, gridded(self.v), {"units": "m/s", "long_name": "velocity in N"}),
+            "omega": (axis, gridded(self.omega), {"units": "rad/s", "long_name": "angular velocity, D components"}),
+            "dcm": (("t", "side", "row", "col"), gridded(self.dcm), {"units": "1", "long_name": "C = ^N C^D"}),
+            "speed": (("t", "side"), gridded(self.speed), {"units": "m/s"}),
+            "lift": (("t", "side"), gridded(self.lift), {"units": "N"}),
+            "drag": (("t", "side"), gridded(self.drag), {"units": "N"}),
+            "moment": (("t", "side"), gridded(self.moment), {"units": "N m"}),
+        }
+        coords = {"t": ("t", times, {"units": "s"}), "side": ("side", sides), "axis": [1, 2, 3], "row": [1, 2, 3],
+                  "col": [1, 2, 3]}  # fmt: skip
+        return xr.Dataset(variables, coords=coords,
+                          attrs={"solver": self.solver, "status": self.status, "message": self.message})  # fmt: skip
 
     def write(self, directory: str | Path, scenario=None) -> Path:
         """Write run.json and, for a converged solve, trajectory.csv into ``directory``
