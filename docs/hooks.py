@@ -10,6 +10,22 @@ import re
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+# The API pages read the modules as installed (reports/ as statetime.reports: pyproject.toml's
+# package-dir), laid out by the same function as the layering gate's, when this file is loaded:
+# before mkdocstrings collects anything (mkdocs.yml: paths: [out/api-layout]).
+API_LAYOUT = ROOT / "out" / "api-layout"
+
+
+def _lay_out_api() -> None:
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("lint_imports", ROOT / "scripts" / "lint_imports.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    module.lay_out(ROOT, API_LAYOUT)
+
+
+_lay_out_api()
 
 
 def _cell(value) -> str:

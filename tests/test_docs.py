@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import re
 import shutil
 import subprocess
 
@@ -10,9 +12,12 @@ from conftest import ROOT
 
 
 def site_copy(tmp_path):
+    """The site's sources copied (to be broken) and the code they read linked, under ``tmp_path``."""
     for name in ("docs", "mkdocs.yml", "README.md", "CHANGELOG.md"):
         source = ROOT / name
         (shutil.copytree if source.is_dir() else shutil.copy)(source, tmp_path / name)
+    for name in ("pyproject.toml", "scripts", "statetime", "reports", "reference", "scenarios", "tests"):
+        (tmp_path / name).symlink_to(ROOT / name)  # the API pages, the layout and the snippets read these
     return tmp_path
 
 
@@ -46,3 +51,62 @@ def test_the_findings_page_links_the_sites_own_pages():
     spec.loader.exec_module(hooks)
     findings = hooks.findings()
     assert "](docs/" not in findings and "](formulation.md" in findings
+
+
+def chromium():
+    return next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
+
+
+def dump_dom(browser, url: str, profile) -> str:
+    proc = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
+         "--virtual-time-budget=15000", "--dump-dom", url],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert "<body" in proc.stdout, proc.stderr[-2000:]
+    return proc.stdout
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
+def test_the_site_works_opened_from_the_file_system(tmp_path):
+    browser = chromium()
+    assert browser, "CI must run the browser test: scripts/setup.sh --browser installs Debian's chromium"
+    root = site_copy(tmp_path)
+    assert gate(root).returncode == 0
+    site = root / "site"
+    index = (site / "index.html").read_text()
+    links = {h for h in re.findall(r'href="([^"#:?]+)"', index) if not h.startswith(("http", "/"))}
+    pages = {h for h in links if h.endswith(".html")}
+    assert {"getting-started.html", "reference/api.html", "reference/plugins.html"} <= pages
+    for href in links:  # a link to a folder opened a directory listing from file:// (directory URLs)
+        assert (site / href).is_file(), href
+    api = dump_dom(browser, (site / "reference" / "api.html").as_uri(), tmp_path / "p")
+    assert 'id="statetime.solve"' in api and "Python API" in api
+    found = dump_dom(browser, (site / "index.html").as_uri() + "?q=trajectory", tmp_path / "p")
+    count = re.search(r'md-search-result__meta">(\d+) matching document', found)
+    assert count and int(count.group(1)) > 0, "search found nothing from the file system"
+    assert "unpkg.com" not in index and "fonts.googleapis" not in index  # nothing from the network
+
+
+def test_the_api_pages_render_the_house_docstrings(tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("griffe_house", ROOT / "docs" / "griffe_house.py")
+    house = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(house)
+    text = (
+        "Do it with :func:`statetime.solve` and ``t_eval``.\n\nParameters\n----------\n"
+        "t : ndarray, shape (n,) - s; a pulse time twice.\nthrow : raise instead.\nx : float\n    m.\n"
+    )
+    assert house.rewrite(text, {"statetime.solve"}).splitlines() == [
+        "Do it with [`statetime.solve`][statetime.solve] and `t_eval`.", "", "Parameters", "----------",
+        "t : ndarray, shape (n,)", "    s; a pulse time twice.", "throw", "    raise instead.", "x : float", "    m.",
+    ]  # fmt: skip
+    root = site_copy(tmp_path)
+    assert gate(root).returncode == 0
+    api = (root / "site" / "reference" / "api.html").read_text()
+    assert ":func:" not in api and ":class:" not in api and "``" not in api  # printed literally before
+    assert 'id="statetime.reports.compare.metrics.error_statistics"' in api  # the getting-started page's names
+    assert 'id="statetime.solvers.States"' in (root / "site" / "reference" / "plugins.html").read_text()
