@@ -21,6 +21,8 @@ def test_the_notebook_runs_top_to_bottom(tmp_path):
     from nbclient import NotebookClient
 
     notebook = nbformat.read(ROOT / "examples" / "quickstart.ipynb", as_version=4)
+    source = "\n".join(cell.source for cell in notebook.cells if cell.cell_type == "code")
+    assert all(use in source for use in (".at(", "events=", "statetime.sweep("))  # what a solve_ivp user looks for
     NotebookClient(
         notebook, timeout=600, kernel_name="python3", resources={"metadata": {"path": str(tmp_path)}}
     ).execute()
