@@ -105,6 +105,42 @@ def test_distributed_newton_gives_the_serial_trajectory(tmp_path, settings, rank
     assert np.all(np.abs(steps) <= 1)
 
 
+@pytest.mark.parametrize("formulation", ["dg", "cg"])
+def test_the_parallel_prefix_gives_the_serial_trajectory_in_log2_rounds(tmp_path, formulation):
+    path = variant(tmp_path, formulation=formulation, order=2, slab_interface="prefix")
+    from statetime import load_scenario
+
+    serial = get_solver("statetime").solve(load_scenario(path), throw=True)
+    for ranks in (2, 4, 8):  # 8 ranks on this machine's 2 cores: oversubscribed, a correctness check
+        out = tmp_path / f"prefix-{ranks}"
+        done = run_ranks(ranks, path, out)
+        assert done.returncode == 0, done.stderr[-3000:]
+        assert_same(serial, Trajectory.read(out))
+        facts = json.loads((out / "run.json").read_text())["distributed"]
+        assert facts["interface"] == "prefix" and facts["interface_at_end"] == "prefix"
+        assert facts["interface_rounds"] == int(np.ceil(np.log2(ranks))) == len(facts["prefix_growth"])
+        # the 0.5 s flight's slab maps compose safely (on 2 ranks the one composition is with f_0 = 0)
+        assert facts["prefix_amplification"] < 1e8 and (ranks == 2 or facts["prefix_amplification"] > 0)
+
+
+def test_the_prefix_falls_back_to_the_root_recurrence_where_composing_would_lose_the_step(tmp_path, monkeypatch):
+    path = variant(tmp_path, formulation="cg", order=2, slab_interface="prefix")
+    from statetime import load_scenario
+
+    serial = get_solver("statetime").solve(load_scenario(path), throw=True)
+    out = tmp_path / "fallback"
+    env_run = subprocess.run([str(MPIEXEC), "-n", "4", sys.executable, "-c",
+                              "import sys, statetime.fem.distributed as d; d.PREFIX_MAX_AMPLIFICATION = 1.0; "
+                              "from statetime.reports.cli import main; sys.exit(main(sys.argv[1:]))",
+                              "run", str(path), "--solver", "statetime", "--out", str(out)],
+                             capture_output=True, text=True, timeout=300)  # fmt: skip
+    assert env_run.returncode == 0, env_run.stderr[-3000:]
+    assert_same(serial, Trajectory.read(out))  # never a wrong step
+    record = json.loads((out / "run.json").read_text())
+    assert record["distributed"]["interface_at_end"] == "pipeline"
+    assert any("would lose the step" in w for w in record["warnings"])
+
+
 def test_serial_solvers_under_mpiexec_run_once_on_rank_0(tmp_path):
     done = run_ranks(2, SCENARIOS / "ballistic-pulses.toml", tmp_path / "scipy", solver="scipy")
     assert done.returncode == 0, done.stderr[-2000:]

@@ -15,8 +15,12 @@ z = (U_{lo-1} (15 k), the last node of U_{lo-2} (15), the sliding increment s_{j
 1. every rank assembles and factors its slab's blocks (kept for step 3) and sweeps them;
    ranks p > 0 carry 1 + n_z columns (the right-hand side and the response to each unit
    interface value), which yields a_p and the slab propagator Phi_p (n_z x n_z);
-2. rank 0 runs the interface recurrence over the P slabs (P - 1 small matrix-vector
-   products) and scatters z_p;
+2. the interface recurrence over the P slabs: rank 0 runs it (P - 1 small matrix-vector
+   products) and scatters z_p (``slab_interface = "propagator"``), or the ranks solve it by a
+   parallel prefix of the affine maps z -> a_p + Phi_p z (``"prefix"``: recursive doubling,
+   ceil(log2 P) rounds of one exchange and one n_z x n_z composition, the paper's log-depth
+   interface), which falls back to rank 0's recurrence where composing the maps as matrices
+   would lose the step to rounding (cG's long slabs);
 3. ranks p > 0 sweep their stored blocks once more from z_p (one column): x_p.
 
 The extra work against the serial sweep is the n_z-column recurrence of step 1 and the
@@ -29,7 +33,7 @@ its slab once (one column, the serial sweep's work) and sends z_{p+1} on. The sw
 turn (n_e single-column sweeps on the critical path), the assembly in parallel; per Newton
 step and element the propagator form costs (c_asm + c_col + c_2nd) / P against c_asm / P +
 c_single for the pipeline, so the pipeline wins while P < (c_col + c_2nd) / c_single
-(measured 13 at 15 s: :data:`PIPELINE_RANKS`, what ``"auto"`` uses).
+(measured 13 at 15 s: :data:`PIPELINE_RANKS`, what ``"auto"`` uses; beyond it, the prefix).
 """
 
 from __future__ import annotations
@@ -62,6 +66,12 @@ FIRST_SLAB_WEIGHT = 1.35
 # (c_col + c_2nd) / c_single per element and Newton step, measured at 15 s: (17.7 + 3.1) / 1.6 us.
 PIPELINE_RANKS = 12
 PIPE_TAG = 17  # the tag of the interface messages from rank to rank
+PREFIX_TAG = 18  # the tag of the parallel prefix's exchanges
+# The parallel prefix composes the slab maps as matrices; a composition X o Y rounds to about
+# eps ||X|| ||Y|| in Newton's scales, where the interface values are O(1). Up to 1e8 that is a
+# step error of about 2e-8 per round, which Newton's next iteration removes; beyond, the step
+# would be lost: the root recurrence (maps applied to vectors, one after the other) takes over.
+PREFIX_MAX_AMPLIFICATION = 1e8
 SINGULAR = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
 
 
@@ -69,7 +79,7 @@ def slab_interface(setting: str, ranks: int) -> str:
     """The interface of ``ranks`` time slabs for ``[statetime] slab_interface`` = ``setting``."""
     if setting != "auto":
         return setting
-    return "pipeline" if ranks <= PIPELINE_RANKS else "propagator"
+    return "pipeline" if ranks <= PIPELINE_RANKS else "prefix"
 
 
 class SlabSweep:
@@ -87,6 +97,10 @@ class SlabSweep:
                         "residual": 0.0, "wait": 0.0}  # fmt: skip
         self.cpu_seconds = dict.fromkeys(self.seconds, 0.0)
         self.propagator_norms: list[float] = []  # ||Phi_p|| (2-norm, Newton's column scales), every step
+        self.prefix_rounds = 0  # the parallel prefix's rounds, ceil(log2 P)
+        self.prefix_growth: list[float] = []  # per round, the largest ||X|| ||Y|| of its compositions, any step
+        self.prefix_amplification = 0.0  # the largest ||X|| ||Y|| of a composition X o Y (scaled)
+        self.warnings: list[str] = []
         self.col_scale = col_scale  # Newton's column scales (15 N,), for the propagator norms
         self.steps = 0
 
@@ -127,6 +141,56 @@ class SlabSweep:
             return self._pipeline(sweep, chunks, groups, out, lo, j0, j1, failed, started)
         return self._propagator(sweep, chunks, groups, out, lo, hi, j0, j1, failed, started)
 
+    def _root_recurrence(self, leaving: NDArray, phi: NDArray) -> NDArray:
+        """Step 2 as the propagator form runs it: rank 0 gathers every (a_p, Phi_p), runs the
+        recurrence (P - 1 products) and scatters z_p."""
+        parts = self.comm.gather((leaving, phi), root=0)
+        incoming = None
+        if self.rank == 0:
+            incoming = [np.zeros(self.n_z)]
+            for a_p, phi_p in parts[:-1]:
+                incoming.append(a_p + phi_p @ incoming[-1])
+        return self.comm.scatter(incoming, root=0)
+
+    def _parallel_prefix(self, leaving: NDArray, phi: NDArray, lo: int, hi: int) -> NDArray | None:
+        """Step 2 as an exclusive parallel prefix of the affine maps f_p(z) = Phi_p z + a_p over the
+        ranks (recursive doubling: ceil(log2 P) rounds of one exchange and one composition each):
+        rank p ends with f_(p-1) o ... o f_0, whose value at 0 is z_p. The maps are composed in
+        Newton's column scales (the interface's units, where the unknowns are O(1)); each
+        composition X o Y costs rounding of about eps ||X|| ||Y||, and the largest such product over
+        every rank and round (``amplification``) decides: above PREFIX_MAX_AMPLIFICATION this step's
+        z comes from the root recurrence instead (None is returned), and the solve goes on with the
+        pipeline (a warning in run.json), never with a wrong step."""
+        from mpi4py import MPI
+
+        # nothing enters the first slab (Phi_0 = 0): its input has no scale to take
+        s_in = self._interface_scale(lo) if lo > 0 else np.ones(self.n_z)
+        s_out = self._interface_scale(hi)
+        total = (s_out[:, None] * phi / s_in[None, :], s_out * leaving)  # f_p in scaled units
+        result = (np.eye(self.n_z), np.zeros(self.n_z))  # the identity: nothing composed yet
+        amplification, growth, distance = 0.0, [], 1
+        while distance < self.size:  # round r: receive the map of the window that ends at rank p - 2^r
+            right = self.rank + distance if self.rank + distance < self.size else MPI.PROC_NULL
+            left = self.rank - distance if self.rank >= distance else MPI.PROC_NULL
+            theirs = self.comm.sendrecv(total, dest=right, sendtag=PREFIX_TAG, source=left, recvtag=PREFIX_TAG)
+            this_round = 0.0
+            if theirs is not None:
+                norms = np.linalg.norm(total[0], 2), np.linalg.norm(result[0], 2), np.linalg.norm(theirs[0], 2)
+                this_round = float(max(norms[0] * norms[2], norms[1] * norms[2]))
+                result = (result[0] @ theirs[0], result[0] @ theirs[1] + result[1])
+                total = (total[0] @ theirs[0], total[0] @ theirs[1] + total[1])
+            growth.append(this_round)
+            amplification = max(amplification, this_round)
+            distance *= 2
+        amplification = self.comm.allreduce(amplification, op=MPI.MAX)
+        growth = [self.comm.allreduce(g, op=MPI.MAX) for g in growth] if growth else []
+        self.prefix_rounds = len(growth)
+        self.prefix_growth = [max(a, b) for a, b in zip(self.prefix_growth, growth, strict=False)] or growth
+        self.prefix_amplification = max(self.prefix_amplification, amplification)
+        if amplification > PREFIX_MAX_AMPLIFICATION:
+            return None
+        return result[1] / s_in  # z_p = (f_(p-1) o ... o f_0)(0), back in the unknowns' units
+
     def _propagator(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, hi: int, j0: int,
                     j1: int, failed: str, started: tuple[float, float]) -> NDArray:  # fmt: skip
         """Steps 1-3 of the module docstring: every slab at once with the propagator columns, the
@@ -161,14 +225,17 @@ class SlabSweep:
         failed = self.comm.allreduce(failed, op=MPI.MAX)  # a message beats "": every rank fails together
         if failed:
             raise SolverError(failed)
-        # step 2: the interface recurrence, on rank 0
-        parts = self.comm.gather((leaving, phi), root=0)
-        incoming = None
-        if self.rank == 0:
-            incoming = [np.zeros(self.n_z)]
-            for a_p, phi_p in parts[:-1]:
-                incoming.append(a_p + phi_p @ incoming[-1])
-        z_in = self.comm.scatter(incoming, root=0)
+        # step 2: the interface, by the root recurrence or the parallel prefix
+        z_in = self._parallel_prefix(leaving, phi, lo, hi) if self.interface == "prefix" else None
+        if z_in is None:
+            if self.interface == "prefix":  # the composed maps would lose the step to rounding
+                self.interface = "pipeline"
+                self.warnings.append(
+                    f"slab_interface 'prefix': the composed slab maps amplify rounding by "
+                    f"{self.prefix_amplification:.3g} (> {PREFIX_MAX_AMPLIFICATION:.0e}) in Newton's scales, which "
+                    "would lose the step; this step took the root recurrence and the solve went on with the pipeline"
+                )
+            z_in = self._root_recurrence(leaving, phi)
         started = self.clock("interface", started)
         if self.rank > 0:  # step 3: the slab's own solution from what enters it
             self._enter(sweep, z_in, j0)
@@ -258,7 +325,7 @@ class SlabSweep:
         return np.concatenate((mesh.element_nodes[last], mesh.element_nodes[opening]))
 
     def stats(self) -> dict:
-        return {"strategy": "distributed", "solves": self.steps,
+        return {"strategy": "distributed", "solves": self.steps, "interface": self.interface,
                 "seconds": {k: round(v, 4) for k, v in self.seconds.items()},
                 "cpu_seconds": {k: round(v, 4) for k, v in self.cpu_seconds.items()}}  # fmt: skip
 
@@ -278,7 +345,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     k = mesh.stride
     interface = slab_interface(st.slab_interface, comm.Get_size())
     # the propagator form gives rank 0 less work per element; the pipeline the same on every rank
-    weight = FIRST_SLAB_WEIGHT if interface == "propagator" else 1.0
+    weight = FIRST_SLAB_WEIGHT if interface in ("propagator", "prefix") else 1.0
     slabs = time_slabs(mesh.interval_first_element, mesh.n_elements, comm.Get_size(), weight)
     if min(hi - lo for lo, hi in slabs) < 2:
         raise UsageError("a time slab needs at least 2 elements: use fewer ranks or more elements per interval")
@@ -342,5 +409,12 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
                          "cpu_seconds": sweeper.stats()["cpu_seconds"],
                          "peak_rss_mb": peak_rss_mb(), "cpu_s": time.process_time() - cpu_started,
                          "propagator_norm_max": max(sweeper.propagator_norms, default=0.0)}, root=0)  # fmt: skip
-    info["distributed"] = comm.bcast({"ranks": comm.Get_size(), "interface": interface, "per_rank": ranks}, root=0)
+    facts = {"ranks": comm.Get_size(), "interface": interface, "per_rank": ranks}
+    if interface == "prefix":
+        facts.update(interface_rounds=sweeper.prefix_rounds, prefix_growth=sweeper.prefix_growth,
+                     prefix_amplification=sweeper.prefix_amplification,
+                     interface_at_end=sweeper.interface)  # fmt: skip
+    info["distributed"] = comm.bcast(facts, root=0)
+    if sweeper.warnings:
+        info.setdefault("warnings", []).extend(dict.fromkeys(sweeper.warnings))
     return StateTimeSolution(problem=problem, nodal=full, stages=records, linear_stats=sweeper.stats())

@@ -27,7 +27,7 @@ KINEMATICS = ("galerkin", "paper")
 LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
 NEWTON_VARIANTS = ("full", "modified")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
-SLAB_INTERFACES = ("auto", "pipeline", "propagator")
+SLAB_INTERFACES = ("auto", "pipeline", "propagator", "prefix")
 # [statetime] formulation -> "module:Class", a statetime.fem.formulation.Formulation: the one registry of
 # formulations. A class is imported when it is first asked for (as a solver is, statetime.solvers), so
 # the model does not import the discretisation; a third formulation is one module and one line here.
@@ -255,7 +255,8 @@ class StatetimeSettings:
         "auto",
         "-",
         "time slabs under mpiexec: 'pipeline' (the interface state rank to rank), "
-        "'propagator' (response columns, then a recurrence) or 'auto' (pipeline up to 12 ranks)",
+        "'propagator' (response columns, then a recurrence on rank 0), 'prefix' (response columns, then a "
+        "parallel prefix over the ranks: ceil(log2 P) rounds) or 'auto' (pipeline up to 12 ranks, then prefix)",
         choices=SLAB_INTERFACES,
     )
     mesh_sequence: tuple[int, ...] = key(
