@@ -189,10 +189,17 @@ def test_the_parallel_study_measures_and_projects(tmp_path):
     assert (measured["agreement"] < 1e-10).all()
     model = pd.read_csv(tmp_path / "parallel-model.csv")
     assert set(model["ranks"]) == {10, 100, 1_000, 10_000, 100_000} and (model["wall_s"] > 0).all()
-    assert set(measured.loc[measured["method"] == "statetime", "interface"]) == {"-", "pipeline", "propagator"}
-    assert {"state-time (pipeline)", "state-time (root recurrence, as built)"} <= set(model["method"])
+    assert set(measured.loc[measured["method"] == "statetime", "interface"]) == {
+        "-",
+        "pipeline",
+        "propagator",
+        "prefix",
+    }
+    assert {"state-time (pipeline)", "state-time (root recurrence, as built)", "state-time (parallel prefix)"} <= set(
+        model["method"]
+    )
     facts = json.loads((tmp_path / "parallel-facts.json").read_text())
     assert facts["link"]["latency_s"] > 0 and facts["costs"]["assembly"] > 0 and facts["costs"]["single"] > 0
-    assert set(facts["model_check"]["p2"]) == {"pipeline", "propagator"}
+    assert set(facts["model_check"]["p2"]) == {"pipeline", "propagator", "prefix"}
     assert all(v["wall_ratio"] > 0 for v in facts["model_check"]["p2"].values())
     assert (tmp_path / "parallel.html").exists() and (tmp_path / "parallel.png").exists()

@@ -76,7 +76,7 @@ def _stage_counts(record: dict) -> tuple[int, int]:
     return sum(s["iterations"] for s in stages), sum(len(s["residuals"]) for s in stages)
 
 
-INTERFACES = ("pipeline", "propagator")  # [statetime] slab_interface: both are measured at every P > 1
+INTERFACES = ("pipeline", "propagator", "prefix")  # [statetime] slab_interface: each is measured at every P > 1
 
 
 def _with_interface(scenario, interface: str, folder: Path) -> Path:
@@ -132,6 +132,8 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
                     "agreement": _agreement(against, traj) if ok else np.nan,
                     "newton_solves": solves, "residual_evaluations": evaluations,
                     "parareal_iterations": record.get("parareal_iterations", np.nan),
+                    "interface_at_end": record.get("distributed", {}).get("interface_at_end", interface),
+                    "prefix_amplification": record.get("distributed", {}).get("prefix_amplification", np.nan),
                     "per_rank": json.dumps(per_rank),
                 })  # fmt: skip
     post = reference.info.get("breakdown", {}).get("sampling_s", 0.0)
@@ -171,7 +173,11 @@ def per_element_costs(frame: pd.DataFrame) -> dict:
             "evaluations": int(evaluations), "propagator_norm": rank1["propagator_norm_max"]}  # fmt: skip
 
 
-VARIANTS = {"propagator": "state-time (root recurrence, as built)", "pipeline": "state-time (pipeline)"}
+VARIANTS = {
+    "propagator": "state-time (root recurrence, as built)",
+    "pipeline": "state-time (pipeline)",
+    "prefix": "state-time (parallel prefix)",
+}
 
 
 def model_checks(frame: pd.DataFrame, costs: dict, baselines: dict) -> dict:
@@ -195,9 +201,9 @@ def model_checks(frame: pd.DataFrame, costs: dict, baselines: dict) -> dict:
             deviations = []
             for p, rank in enumerate(json.loads(run["per_rank"])):
                 n = rank["slab"][1] - rank["slab"][0]
-                if interface == "pipeline":
+                if interface == "pipeline" or run.get("interface_at_end") == "pipeline":
                     step = costs["pipeline_assembly"] + costs["single"]
-                else:
+                else:  # the propagator columns on every rank but the first: the root recurrence and the prefix
                     step = costs["assembly"] + (costs["single"] if p == 0 else costs["columns"] + costs["second"])
                 model = n * (run["newton_solves"] * step + run["residual_evaluations"] * costs["residual"])
                 cpu = rank["cpu_seconds"]
