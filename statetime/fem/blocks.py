@@ -439,6 +439,53 @@ def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
     return r
 
 
+@numba.njit(cache=True, nogil=True)
+def _element_maps(blocks, coupling, rhs, opened_before, maps, offsets):  # pragma: no cover
+    """Each element's step of the recurrence of :func:`_sweep` as an affine map of the interface
+    z = (U_{e-1} (m), the last node of U_{e-2} (n_s), the sliding increment of U_{e-1}'s
+    interval (2)): z_{e+1} = maps[e] z_e + offsets[e], for the n elements of one chunk
+    (independent of each other: no recurrence). ``opened_before[e]``: the intervals the chunk
+    opens before element e (the index into ``a_first``)."""
+    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev = blocks
+    first, s_own, s_last, interval = coupling
+    n, m = rhs.shape
+    ns = c.shape[1]
+    nz = m + ns + 2
+    work_piv = np.empty(m, dtype=piv.dtype)
+    eye = np.eye(nz)
+    for e in range(n):
+        j = interval[e]
+        state = np.ascontiguousarray(eye[:m])  # column 0 of the maps is the offset: kept apart below
+        last_node = np.ascontiguousarray(eye[m : m + ns])
+        s_in = np.ascontiguousarray(eye[m + ns :])
+        rhs_e = -(np.ascontiguousarray(b[e][:, b_first:]) @ np.ascontiguousarray(state[b_first:]))
+        if b_first == 0:
+            rhs_e[:ns] -= c[e] @ last_node
+        tail = np.ascontiguousarray(state[m - ns :])
+        columns = np.empty((m, nz + 1))  # the response to z (nz columns), then the right-hand side
+        if first[e]:
+            a_e = _first_block(a_first[opened_before[e]], e_own[e], s_own[j], order, work_piv, nc)
+            rhs_e -= e_own[e] @ (s_last[j] @ tail)
+            rhs_e[:ns] -= e_prev[e] @ s_in
+            columns[:, :nz] = rhs_e
+            columns[:, nz] = rhs[e]
+            x = _solve_ordered_columns(a_e, work_piv, order, columns, nc)
+            s_out = s_own[j] @ x + s_last[j] @ np.concatenate((tail, np.zeros((ns, 1))), axis=1)
+        else:
+            rhs_e -= e_own[e] @ s_in
+            rhs_e[:ns] -= e_prev[e] @ s_in
+            columns[:, :nz] = rhs_e
+            columns[:, nz] = rhs[e]
+            x = _solve_ordered_columns(lu[e], piv[e], order, columns, nc)
+            s_out = np.concatenate((s_in, np.zeros((2, 1))), axis=1)
+        maps[e, :m] = x[:, :nz]
+        offsets[e, :m] = x[:, nz]
+        maps[e, m : m + ns] = tail
+        offsets[e, m : m + ns] = 0.0
+        maps[e, m + ns :] = s_out[:, :nz]
+        offsets[e, m + ns :] = s_out[:, nz]
+
+
 @dataclass
 class PreparedChunk:
     """The blocks of the groups lo .. lo + n - 1, their diagonal blocks factored
@@ -576,6 +623,19 @@ class BlockSweep:
         self.join(chunk)
         _sweep_columns(chunk.blocks, self._coupling(chunk), np.ascontiguousarray(rhs),
                        Recurrence(state, last_node, s_values))  # fmt: skip
+
+    def element_maps(self, chunk: PreparedChunk, rhs: NDArray) -> tuple[NDArray, NDArray]:
+        """Each element's step as an affine map of the interface (:func:`_element_maps`):
+        (maps (n, n_z, n_z), offsets (n, n_z)), n_z = 15 k + 17 (cG) or 18 (k + 2) + 2 (dG).
+        Chunks strictly in time order (each is joined to the one before)."""
+        self.join(chunk)
+        n, m, ns = chunk.n, self.m, self.node_size
+        nz = m + ns + 2
+        first = self.first[chunk.lo : chunk.lo + n]
+        opened_before = (np.cumsum(first) - first).astype(np.int64)
+        maps, offsets = np.empty((n, nz, nz)), np.empty((n, nz))
+        _element_maps(chunk.blocks, self._coupling(chunk), np.ascontiguousarray(rhs), opened_before, maps, offsets)
+        return maps, offsets
 
     def _add_pending(self, lo: int, hi: int, a: NDArray, b: NDArray) -> None:
         """Add the single entries whose rows fall in groups lo .. hi - 1 into A (ordered) or B (reads

@@ -48,7 +48,7 @@ class ContinuousGalerkin(Formulation):
     shared_rows = True
     banded = True
     pulse_inside = False  # a pulse is a jump of x' and q': it has to sit on a node
-    backends = ("block", "direct", "gmres", "splu")
+    backends = ("block", "direct", "gmres", "splu", "scan")
     kinematics = ("galerkin", "paper")
     error_constants = PADE_ERROR
     error_kind = "phase error"

@@ -358,7 +358,7 @@ class DiscontinuousGalerkin(Formulation):
     shared_rows = False
     banded = False
     pulse_inside = True  # the jump enters the weak form through the tests where the pulse acts
-    backends = ("block",)  # the assembled band storage is written for the continuous layout
+    backends = ("block", "scan")  # the assembled band storage is written for the continuous layout
     kinematics = ()  # no angle unknowns: C's equation is tested like the others
     error_constants = DG_PADE_ERROR
     error_kind = "amplitude error (dG damping)"

@@ -286,9 +286,62 @@ class BlockSweepSolver(LinearBackend):
         return out.ravel()
 
 
+class ElementScanSolver(BlockSweepSolver):
+    """The element recurrence by an associative scan (:mod:`statetime.fem.scan`): every element's
+    diagonal block factored and its step's map built at once, then composed in depth log2 N. A
+    step whose compositions would amplify rounding beyond ``scan.MAX_AMPLIFICATION`` is the block
+    sweep's instead (counted in ``swept_steps``, said in run.json's warnings)."""
+
+    name = "scan"
+    # the maps and their prefixes: about 4 x n_z^2 doubles per element (n_z = 47 for cG(2), 15 k = 30 unknowns)
+    bytes_per_unknown = 4000
+    ranges = False
+
+    def __init__(self) -> None:
+        super().__init__(keep=False)
+        self.seconds = {"assembly": 0.0, "maps": 0.0, "scan": 0.0, "solve": 0.0}
+        self.levels, self.amplification, self.swept_steps = 0, 0.0, 0
+
+    def step(self, system, u, rhs, *, refactor: bool = True):
+        from statetime.fem.scan import MAX_AMPLIFICATION, interface_scales, scan_solution
+
+        system.set(u)
+        problem, mesh, elements = system.problem, system.problem.mesh, system.elements
+        sweep = BlockSweep.for_mesh(mesh, s_rows=system.sliding_rows())
+        problem.formulation.impulse_jacobian(problem, sweep, elements)
+        m, n = sweep.m, elements.stop - elements.start
+        groups = np.asarray(rhs, dtype=float).reshape(n, m)
+        try:
+            with self._clock("assembly"):
+                chunks = list(system.jacobian_chunks(then=sweep.prepare))
+            with self._clock("maps"):
+                start = elements.start
+                parts = [sweep.element_maps(chunk, groups[chunk.lo - start : chunk.lo - start + chunk.n])
+                         for chunk in chunks]  # fmt: skip
+        except ZeroDivisionError:
+            raise SolverError("element scan: a diagonal block of the Jacobian is singular") from None
+        self.factorizations += 1
+        maps, offsets = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        with self._clock("scan"):
+            scales = interface_scales(system.col_scale, n, m, mesh.node_size)
+            solution, facts = scan_solution(maps, offsets, scales, m)
+        self.levels = max(self.levels, facts["levels"])
+        self.amplification = max(self.amplification, facts["amplification"])
+        if facts["amplification"] > MAX_AMPLIFICATION:  # the scan's answer would have lost the step
+            self.swept_steps += 1
+            sweep.restart()
+            return self._sweep_chunks(sweep, iter(chunks), rhs, elements, None)
+        self.solves += 1
+        return solution.ravel()
+
+    def stats(self) -> dict:
+        return {**super().stats(), "scan_levels": self.levels, "scan_amplification": self.amplification,
+                "swept_steps": self.swept_steps}  # fmt: skip
+
+
 # [statetime] linear_solver -> backend. A new backend: one class above and one line here.
 BACKENDS: dict[str, type[LinearBackend]] = {"block": BlockSweepSolver, "direct": BandedLU, "splu": SparseLU,
-                                           "gmres": GmresILU}  # fmt: skip
+                                           "gmres": GmresILU, "scan": ElementScanSolver}  # fmt: skip
 
 
 def make_linear_solver(settings) -> LinearBackend:

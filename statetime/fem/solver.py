@@ -137,6 +137,12 @@ class StateTimeSolver(Solver):
         factorizations = solution.linear_stats.get("factorizations")
         info["counts"] = {"nfev": sum(r.residual_evaluations for r in solution.stages) if solution.stages else None,
                           "njev": factorizations, "nlu": factorizations, "newton_iterations": iterations}  # fmt: skip
+        swept = solution.linear_stats.get("swept_steps", 0)
+        if swept:  # the element scan gave way to the block sweep where composing would lose the step
+            info.setdefault("warnings", []).append(
+                f"linear_solver 'scan': {swept} Newton steps swept instead (their element maps amplify rounding by "
+                f"{solution.linear_stats['scan_amplification']:.3g} when composed)"
+            )
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
         info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
                         "element_length": float(np.max(mesh.lengths)), "velocity_jump": jumps[0],

@@ -24,7 +24,7 @@ KINEMATICS = ("galerkin", "paper")
 # block: block forward substitution (default); direct: LAPACK banded LU; splu: SuperLU; gmres: GMRES-ILU
 # the names of statetime.fem.linear.BACKENDS (the scenario model does not import the discretisation;
 # tests/test_architecture.py checks the two lists agree): their capabilities are on the classes
-LINEAR_SOLVERS = ("block", "direct", "gmres", "splu")
+LINEAR_SOLVERS = ("block", "direct", "gmres", "splu", "scan")
 NEWTON_VARIANTS = ("full", "modified")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
 SLAB_INTERFACES = ("auto", "pipeline", "propagator", "prefix")
@@ -238,7 +238,10 @@ class StatetimeSettings:
     newton_tol: float = key(1e-10, "-", "Newton's tolerance on the scaled residual", above=0)
     max_newton: int = key(25, "-", "Newton iterations per continuation stage", minimum=1, maximum=MAX_NEWTON)
     linear_solver: str = key(
-        "block", "-", "linear backend: 'block', 'direct', 'splu' or 'gmres'", choices=LINEAR_SOLVERS
+        "block",
+        "-",
+        "linear backend: 'block', 'direct', 'splu', 'gmres' or 'scan' (the element recurrence by an associative scan)",
+        choices=LINEAR_SOLVERS,
     )
     quadrature_points: int = key(
         0, "-", "Gauss points per element; 0: ceil((3k+1)/2) + 1", minimum=0, maximum=MAX_QUADRATURE_POINTS

@@ -1,0 +1,93 @@
+"""The element recurrence of a Newton step solved by an associative scan: depth log2 N in the
+elements, the seed paper's O(log2 N_elements) turnaround for one process with many lanes.
+
+The block forward substitution (:mod:`statetime.fem.blocks`) is a recurrence over the elements:
+element e's step maps the interface z_e = (U_{e-1}, the last node of U_{e-2}, the sliding
+increment) to z_{e+1} affinely, z_{e+1} = A_e z_e + b_e, and its solution is the first part of
+z_{e+1}. With every element's map built at once (its diagonal block factored, its n_z + 1
+columns solved: no recurrence), the prefix compositions f_e o ... o f_0, applied to z_0 = 0,
+are an associative scan of the maps under composition, (A2, b2) o (A1, b1) = (A2 A1, A2 b1 + b2):
+here the algorithm of ``jax.lax.associative_scan`` (pairwise reduction, a scan of half the
+length, then the even positions: 2 log2 N levels, about 2 N compositions of n_z x n_z
+matrices), each level one batched matrix product in NumPy. On one CPU that is far more work
+than the sweep (the maps carry n_z + 1 columns where the sweep carries one, and each
+composition is an n_z^3 product where the sweep does n_z^2): it is the form that a device
+with thousands of lanes runs in depth log2 N.
+
+The maps are composed in Newton's column scales, where the unknowns are O(1); a composition
+X o Y rounds to about eps ||X|| ||Y|| (Frobenius norms here, a bound of the 2-norms), and the
+largest such product of a step decides whether the scan's answer can be trusted
+(:data:`MAX_AMPLIFICATION`); otherwise the step is the block sweep's.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+# Above this, a composition's rounding (eps x amplification, about 2e-8) would no longer be
+# removed by Newton's next iteration alone: the step is swept instead (cG's long products).
+MAX_AMPLIFICATION = 1e8
+
+
+def compose(later: tuple[NDArray, NDArray], earlier: tuple[NDArray, NDArray]) -> tuple[NDArray, NDArray]:
+    """Batched ``later o earlier`` of affine maps (A (n, d, d), b (n, d))."""
+    (a2, b2), (a1, b1) = later, earlier
+    return a2 @ a1, np.einsum("nij,nj->ni", a2, b1) + b2
+
+
+def _amplification(later, earlier) -> float:
+    return float(np.max(np.linalg.norm(later[0], axis=(1, 2)) * np.linalg.norm(earlier[0], axis=(1, 2)), initial=0.0))
+
+
+def associative_scan(maps: NDArray, offsets: NDArray) -> tuple[NDArray, NDArray, dict]:
+    """Inclusive prefix compositions of the maps f_e = (maps[e], offsets[e]) in time order:
+    (P (n, d, d), p (n, d)) with P_e, p_e the map f_e o ... o f_0; and the facts: ``levels``
+    (sequential levels, 2 log2 n) and ``amplification`` (the largest ||X|| ||Y|| of a
+    composition)."""
+    facts = {"levels": 0, "amplification": 0.0}
+
+    def scan(elems):
+        n = len(elems[1])
+        if n < 2:
+            return elems
+        facts["levels"] += 1
+        earlier = (elems[0][0 : n - 1 : 2], elems[1][0 : n - 1 : 2])
+        later = (elems[0][1::2], elems[1][1::2])
+        facts["amplification"] = max(facts["amplification"], _amplification(later, earlier))
+        odd = scan(compose(later, earlier))  # the prefixes ending at 1, 3, 5, ...
+        facts["levels"] += 1
+        even_later = (elems[0][2::2], elems[1][2::2])
+        prior = (odd[0][: len(even_later[1])], odd[1][: len(even_later[1])])
+        if len(even_later[1]):
+            facts["amplification"] = max(facts["amplification"], _amplification(even_later, prior))
+        even = compose(even_later, prior)  # the prefixes ending at 2, 4, ...
+        out_a, out_b = np.empty_like(elems[0]), np.empty_like(elems[1])
+        out_a[0], out_b[0] = elems[0][0], elems[1][0]
+        out_a[1::2], out_b[1::2] = odd
+        out_a[2::2], out_b[2::2] = even
+        return out_a, out_b
+
+    prefix_a, prefix_b = scan((maps, offsets))
+    return prefix_a, prefix_b, facts
+
+
+def interface_scales(col_scale: NDArray, n_elements: int, m: int, ns: int) -> NDArray:
+    """Newton's column scales of the interface z_e at every element boundary e = 0 .. n (n + 1, n_z):
+    U_{e-1}'s, the last node of U_{e-2}'s, 1 for the sliding increment (and 1 where there is no
+    element before)."""
+    groups = col_scale.reshape(n_elements, m)
+    scales = np.ones((n_elements + 1, m + ns + 2))
+    scales[1:, :m] = groups
+    scales[2:, m : m + ns] = groups[:-1, m - ns :]
+    return scales
+
+
+def scan_solution(maps: NDArray, offsets: NDArray, scales: NDArray, m: int) -> tuple[NDArray, dict]:
+    """The elements' solution U_e (n, m) of z_{e+1} = maps[e] z_e + offsets[e] from z_0 = 0, by
+    :func:`associative_scan` in the scaled units ``scales`` (n + 1, n_z); and the scan's facts."""
+    scaled_maps = scales[1:, :, None] * maps / scales[:-1, None, :]
+    scaled_offsets = scales[1:] * offsets
+    _, prefix_b, facts = associative_scan(scaled_maps, scaled_offsets)
+    z = prefix_b / scales[1:]  # z_{e+1} = (f_e o ... o f_0)(0)
+    return z[:, :m], facts

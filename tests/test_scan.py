@@ -1,0 +1,59 @@
+"""The element scan backend (issue 27, item 4): the block recurrence of a Newton step solved by an
+associative scan in depth log2 N equals the block sweep, and gives way to it where composing the
+element maps would lose the step."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import scenario
+
+from statetime.errors import ScenarioError
+from statetime.fem import scan
+from statetime.solvers import get_solver
+
+
+def test_the_associative_scan_is_the_prefix_of_compositions():
+    rng = np.random.default_rng(7)
+    n, d = 37, 5  # an odd count: every branch of the pairwise reduction
+    maps = np.eye(d) + 0.3 * rng.standard_normal((n, d, d)) / np.sqrt(d)
+    offsets = rng.standard_normal((n, d))
+    prefix_a, prefix_b, facts = scan.associative_scan(maps, offsets)
+    a, b = np.eye(d), np.zeros(d)
+    for e in range(n):  # the serial recurrence: f_e o ... o f_0
+        a, b = maps[e] @ a, maps[e] @ b + offsets[e]
+        np.testing.assert_allclose(prefix_a[e], a, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(prefix_b[e], b, rtol=1e-12, atol=1e-12)
+    assert facts["levels"] <= 2 * int(np.ceil(np.log2(n))) and facts["amplification"] > 0
+
+
+def same(a, b, tol=1e-10) -> float:
+    return max(float(np.max(np.abs(getattr(a, f) - getattr(b, f)))) / float(np.max(np.abs(getattr(a, f))))
+               for f in ("x", "v", "omega", "dcm"))  # fmt: skip
+
+
+@pytest.mark.parametrize("formulation", ["dg", "cg"])
+def test_the_scan_backend_equals_the_block_sweep(formulation):
+    flight = scenario("type200-reduced-spin").with_statetime(formulation=formulation)
+    block = get_solver("statetime").solve(flight, throw=True)
+    scanned = get_solver("statetime").solve(flight, throw=True, linear_solver="scan")
+    assert same(block, scanned) < 1e-10
+    linear = scanned.info["linear"]
+    elements = scanned.info["elements"]
+    assert linear["swept_steps"] == 0 and 0 < linear["scan_amplification"] < scan.MAX_AMPLIFICATION
+    assert linear["scan_levels"] <= 2 * int(np.ceil(np.log2(elements)))  # depth log2 N, not N
+
+
+def test_a_scan_that_would_lose_the_step_is_swept_instead(monkeypatch):
+    monkeypatch.setattr(scan, "MAX_AMPLIFICATION", 1.0)
+    flight = scenario("type200-reduced-spin")
+    block = get_solver("statetime").solve(flight, throw=True)
+    scanned = get_solver("statetime").solve(flight, throw=True, linear_solver="scan")
+    assert same(block, scanned) < 1e-12 and scanned.info["linear"]["swept_steps"] > 0
+    assert any("steps swept instead" in w for w in scanned.info["warnings"])
+
+
+def test_the_scan_takes_either_formulation_and_no_time_slabs():
+    scenario("type200-reduced-spin").with_statetime(formulation="dg", linear_solver="scan")  # was 'block' only
+    with pytest.raises(ScenarioError, match="formulation = 'dg' is solved only by 'block' or 'scan'"):
+        scenario("type200-reduced-spin").with_statetime(formulation="dg", linear_solver="direct")
