@@ -330,6 +330,22 @@ class SlabSweep:
                 "cpu_seconds": {k: round(v, 4) for k, v in self.cpu_seconds.items()}}  # fmt: skip
 
 
+def warm_slab_columns(solution: StateTimeSolution) -> None:
+    """Compile (or load) the propagator-column sweep on a solved problem's first chunk."""
+    problem = solution.problem
+    system = DiscreteSystem(problem, problem.aero(1.0), solution.nodal.copy(), threads=1)
+    sweep = BlockSweep.for_mesh(problem.mesh, s_rows=system.sliding_rows())
+    chunk = next(system.jacobian_chunks(then=sweep.prepare))
+    columns = 1 + sweep.m + problem.mesh.node_size + S_SIZE
+    sweep.sweep_columns(
+        chunk,
+        np.zeros((chunk.n, sweep.m)),
+        np.zeros((sweep.m, columns)),
+        np.zeros((problem.mesh.node_size, columns)),
+        np.zeros((len(sweep.s_values), S_SIZE, columns)),
+    )
+
+
 def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict, budget=None):
     """The whole-flight Newton with continuation on ``comm``'s ranks; returns the
     :class:`~statetime.fem.solution.StateTimeSolution` (the full nodal solution, on every rank)."""

@@ -19,7 +19,7 @@ import statetime.running.resources as resources
 from statetime.errors import ScenarioError, UsageError
 from statetime.fem import assembly, sequencing
 from statetime.fem.band import bandwidths
-from statetime.fem.distributed import solve_distributed
+from statetime.fem.distributed import solve_distributed, warm_slab_columns
 from statetime.fem.formulation import closed_form_nodes, formulation
 from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
@@ -83,6 +83,10 @@ class StateTimeSolver(Solver):
             solution = solve_nodal(tiny.with_statetime(strategy=strategy), threads=1)
             t, side = sample_grid(tiny)
             sample(solution, t, side)
+        # the kernels that only the time slabs (the propagator columns) and the element scan run: compiled
+        # here, not inside the first timed Newton step of a distributed solve
+        solve_nodal(tiny.with_statetime(linear_solver="scan"), threads=1)
+        warm_slab_columns(solution)
 
     def demands(self, scenario) -> list[resources.Demand]:
         """The sample rows and the state-time unknowns' linear algebra: the one memory estimate, which
