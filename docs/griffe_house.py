@@ -23,7 +23,7 @@ ENTRY = re.compile(r"^(?P<name>[\w*][\w, *]*?) : (?P<type>[^\n]+?) - (?P<descrip
 PLAIN = re.compile(r"^(?P<name>[\w*][\w, *]*?) : (?P<rest>.+)$")
 # the first words of a type; any other lowercase first word begins a description ("throw : raise ...")
 TYPE_WORDS = {"ndarray", "array", "array_like", "float", "int", "str", "bool", "dict", "list", "tuple", "set",
-              "callable", "sequence", "iterable", "optional", "none", "object", "path", "bytes", "type"}
+              "callable", "sequence", "iterable", "optional", "none", "object", "path", "bytes", "type"}  # fmt: skip
 API_PAGE = Path(__file__).parent / "reference" / "api.md"
 
 
