@@ -68,14 +68,20 @@ def dump_dom(browser, url: str, profile) -> str:
     return proc.stdout
 
 
+@pytest.fixture(scope="module")
+def built_site(tmp_path_factory):
+    """The site as it is, built by the docs gate into a copy (shared by the tests that only read it)."""
+    root = site_copy(tmp_path_factory.mktemp("site"))
+    assert gate(root).returncode == 0
+    return root / "site"
+
+
 @pytest.mark.browser
 @pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
-def test_the_site_works_opened_from_the_file_system(tmp_path):
+def test_the_site_works_opened_from_the_file_system(built_site, tmp_path):
     browser = chromium()
     assert browser, "CI must run the browser test: scripts/setup.sh --browser installs Debian's chromium"
-    root = site_copy(tmp_path)
-    assert gate(root).returncode == 0
-    site = root / "site"
+    site = built_site
     index = (site / "index.html").read_text()
     links = {h for h in re.findall(r'href="([^"#:?]+)"', index) if not h.startswith(("http", "/"))}
     pages = {h for h in links if h.endswith(".html")}
@@ -90,7 +96,7 @@ def test_the_site_works_opened_from_the_file_system(tmp_path):
     assert "unpkg.com" not in index and "fonts.googleapis" not in index  # nothing from the network
 
 
-def test_the_api_pages_render_the_house_docstrings(tmp_path):
+def test_the_api_pages_render_the_house_docstrings(built_site):
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("griffe_house", ROOT / "docs" / "griffe_house.py")
@@ -104,9 +110,7 @@ def test_the_api_pages_render_the_house_docstrings(tmp_path):
         "Do it with [`statetime.solve`][statetime.solve] and `t_eval`.", "", "Parameters", "----------",
         "t : ndarray, shape (n,)", "    s; a pulse time twice.", "throw", "    raise instead.", "x : float", "    m.",
     ]  # fmt: skip
-    root = site_copy(tmp_path)
-    assert gate(root).returncode == 0
-    api = (root / "site" / "reference" / "api.html").read_text()
+    api = (built_site / "reference" / "api.html").read_text()
     assert ":func:" not in api and ":class:" not in api and "``" not in api  # printed literally before
     assert 'id="statetime.reports.compare.metrics.error_statistics"' in api  # the getting-started page's names
-    assert 'id="statetime.solvers.States"' in (root / "site" / "reference" / "plugins.html").read_text()
+    assert 'id="statetime.solvers.States"' in (built_site / "reference" / "plugins.html").read_text()

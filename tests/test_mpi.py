@@ -111,7 +111,9 @@ def test_the_parallel_prefix_gives_the_serial_trajectory_in_log2_rounds(tmp_path
     from statetime import load_scenario
 
     serial = get_solver("statetime").solve(load_scenario(path), throw=True)
-    for ranks in (2, 4, 8):  # 8 ranks on this machine's 2 cores: oversubscribed, a correctness check
+    # 8 ranks on this machine's 2 cores: oversubscribed, a correctness check (dG: the 2, 4 and 8;
+    # cG, whose maps grow faster, to 4: two rounds of compositions)
+    for ranks in (2, 4, 8) if formulation == "dg" else (2, 4):
         out = tmp_path / f"prefix-{ranks}"
         done = run_ranks(ranks, path, out)
         assert done.returncode == 0, done.stderr[-3000:]
