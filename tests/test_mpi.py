@@ -132,7 +132,7 @@ def test_the_prefix_falls_back_to_the_root_recurrence_where_composing_would_lose
     serial = get_solver("statetime").solve(load_scenario(path), throw=True)
     out = tmp_path / "fallback"
     env_run = subprocess.run([str(MPIEXEC), "-n", "4", sys.executable, "-c",
-                              "import sys, statetime.fem.distributed as d; d.PREFIX_MAX_AMPLIFICATION = 1.0; "
+                              "import sys, statetime.fem.scan as s; s.MAX_AMPLIFICATION = 1.0; "
                               "from statetime.reports.cli import main; sys.exit(main(sys.argv[1:]))",
                               "run", str(path), "--solver", "statetime", "--out", str(out)],
                              capture_output=True, text=True, timeout=300)  # fmt: skip

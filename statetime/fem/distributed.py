@@ -45,7 +45,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import BudgetError, SolverError, UsageError
-from statetime.fem import sequencing
+from statetime.fem import scan, sequencing
 from statetime.fem.blocks import BlockSweep
 from statetime.fem.formulation import closed_form_nodes
 from statetime.fem.linear import BACKENDS
@@ -67,11 +67,6 @@ FIRST_SLAB_WEIGHT = 1.35
 PIPELINE_RANKS = 12
 PIPE_TAG = 17  # the tag of the interface messages from rank to rank
 PREFIX_TAG = 18  # the tag of the parallel prefix's exchanges
-# The parallel prefix composes the slab maps as matrices; a composition X o Y rounds to about
-# eps ||X|| ||Y|| in Newton's scales, where the interface values are O(1). Up to 1e8 that is a
-# step error of about 2e-8 per round, which Newton's next iteration removes; beyond, the step
-# would be lost: the root recurrence (maps applied to vectors, one after the other) takes over.
-PREFIX_MAX_AMPLIFICATION = 1e8
 SINGULAR = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
 
 
@@ -158,7 +153,8 @@ class SlabSweep:
         rank p ends with f_(p-1) o ... o f_0, whose value at 0 is z_p. The maps are composed in
         Newton's column scales (the interface's units, where the unknowns are O(1)); each
         composition X o Y costs rounding of about eps ||X|| ||Y||, and the largest such product over
-        every rank and round (``amplification``) decides: above PREFIX_MAX_AMPLIFICATION this step's
+        every rank and round (``amplification``) decides, as for the element scan (one composition and
+        one bound: :mod:`statetime.fem.scan`): above ``scan.MAX_AMPLIFICATION`` this step's
         z comes from the root recurrence instead (None is returned), and the solve goes on with the
         pipeline (a warning in run.json), never with a wrong step."""
         from mpi4py import MPI
@@ -175,10 +171,12 @@ class SlabSweep:
             theirs = self.comm.sendrecv(total, dest=right, sendtag=PREFIX_TAG, source=left, recvtag=PREFIX_TAG)
             this_round = 0.0
             if theirs is not None:
-                norms = np.linalg.norm(total[0], 2), np.linalg.norm(result[0], 2), np.linalg.norm(theirs[0], 2)
-                this_round = float(max(norms[0] * norms[2], norms[1] * norms[2]))
-                result = (result[0] @ theirs[0], result[0] @ theirs[1] + result[1])
-                total = (total[0] @ theirs[0], total[0] @ theirs[1] + total[1])
+                # result and total each composed with the window received: one batched composition
+                pair = (np.stack((result[0], total[0])), np.stack((result[1], total[1])))
+                received = (np.stack((theirs[0], theirs[0])), np.stack((theirs[1], theirs[1])))
+                this_round = scan.amplification(pair, received, spectral=True)
+                composed = scan.compose(pair, received)
+                result, total = (composed[0][0], composed[1][0]), (composed[0][1], composed[1][1])
             growth.append(this_round)
             amplification = max(amplification, this_round)
             distance *= 2
@@ -187,7 +185,7 @@ class SlabSweep:
         self.prefix_rounds = len(growth)
         self.prefix_growth = [max(a, b) for a, b in zip(self.prefix_growth, growth, strict=False)] or growth
         self.prefix_amplification = max(self.prefix_amplification, amplification)
-        if amplification > PREFIX_MAX_AMPLIFICATION:
+        if amplification > scan.MAX_AMPLIFICATION:
             return None
         return result[1] / s_in  # z_p = (f_(p-1) o ... o f_0)(0), back in the unknowns' units
 
@@ -232,7 +230,7 @@ class SlabSweep:
                 self.interface = "pipeline"
                 self.warnings.append(
                     f"slab_interface 'prefix': the composed slab maps amplify rounding by "
-                    f"{self.prefix_amplification:.3g} (> {PREFIX_MAX_AMPLIFICATION:.0e}) in Newton's scales, which "
+                    f"{self.prefix_amplification:.3g} (> {scan.MAX_AMPLIFICATION:.0e}) in Newton's scales, which "
                     "would lose the step; this step took the root recurrence and the solve went on with the pipeline"
                 )
             z_in = self._root_recurrence(leaving, phi)

@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 # Above this, a composition's rounding (eps x amplification, about 2e-8) would no longer be
-# removed by Newton's next iteration alone: the step is swept instead (cG's long products).
+# removed by Newton's next iteration alone: the step is swept instead (cG's long products). The
+# time slabs' parallel prefix (statetime.fem.distributed) composes and judges its maps the same way.
 MAX_AMPLIFICATION = 1e8
 
 
@@ -36,8 +37,12 @@ def compose(later: tuple[NDArray, NDArray], earlier: tuple[NDArray, NDArray]) ->
     return a2 @ a1, np.einsum("nij,nj->ni", a2, b1) + b2
 
 
-def _amplification(later, earlier) -> float:
-    return float(np.max(np.linalg.norm(later[0], axis=(1, 2)) * np.linalg.norm(earlier[0], axis=(1, 2)), initial=0.0))
+def amplification(later, earlier, *, spectral: bool = False) -> float:
+    """The largest ||X|| ||Y|| of the batched compositions ``later o earlier``: Frobenius norms (a
+    bound of the 2-norms, cheap for N maps), or with ``spectral`` the 2-norms (for a few maps)."""
+    norm = 2 if spectral else "fro"
+    return float(np.max(np.linalg.norm(later[0], ord=norm, axis=(1, 2))
+                        * np.linalg.norm(earlier[0], ord=norm, axis=(1, 2)), initial=0.0))  # fmt: skip
 
 
 def associative_scan(maps: NDArray, offsets: NDArray) -> tuple[NDArray, NDArray, dict]:
@@ -54,13 +59,13 @@ def associative_scan(maps: NDArray, offsets: NDArray) -> tuple[NDArray, NDArray,
         facts["levels"] += 1
         earlier = (elems[0][0 : n - 1 : 2], elems[1][0 : n - 1 : 2])
         later = (elems[0][1::2], elems[1][1::2])
-        facts["amplification"] = max(facts["amplification"], _amplification(later, earlier))
+        facts["amplification"] = max(facts["amplification"], amplification(later, earlier))
         odd = scan(compose(later, earlier))  # the prefixes ending at 1, 3, 5, ...
         facts["levels"] += 1
         even_later = (elems[0][2::2], elems[1][2::2])
         prior = (odd[0][: len(even_later[1])], odd[1][: len(even_later[1])])
         if len(even_later[1]):
-            facts["amplification"] = max(facts["amplification"], _amplification(even_later, prior))
+            facts["amplification"] = max(facts["amplification"], amplification(even_later, prior))
         even = compose(even_later, prior)  # the prefixes ending at 2, 4, ...
         out_a, out_b = np.empty_like(elems[0]), np.empty_like(elems[1])
         out_a[0], out_b[0] = elems[0][0], elems[1][0]

@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.optimize import brentq
 
 from statetime.errors import UsageError
@@ -129,7 +130,7 @@ def locate(trajectory, events: Sequence[Callable]) -> tuple[list[dict], dict | N
         up = (g[:-1] < 0) & (g[1:] >= 0)
         down = (g[:-1] > 0) & (g[1:] <= 0)
         mask = same & (up if direction > 0 else down if direction < 0 else up | down)
-        roots = [_root(event, trajectory, grid, i) for i in np.flatnonzero(mask)]
+        roots = [_root(event, trajectory, grid.t, grid.side, g, i) for i in np.flatnonzero(mask)]
         found.append((event, roots))
     stop = None
     for event, roots in found:
@@ -146,21 +147,20 @@ def locate(trajectory, events: Sequence[Callable]) -> tuple[list[dict], dict | N
     return records, stop
 
 
-def _root(event: Callable, trajectory, grid, i: int) -> tuple[float, int]:
-    """The root of ``event`` between grid rows i and i + 1 (one inter-pulse interval), and the side
-    it is on (-1 if it is the interval's end at a pulse, +1 its start, else 0)."""
-    a, b, side_a, side_b = grid.t[i], grid.t[i + 1], grid.side[i], grid.side[i + 1]
-    ga, gb = float(event(a, grid.y[i])), float(event(b, grid.y[i + 1]))
-    if gb == 0.0:
+def _root(event: Callable, trajectory, t: NDArray, side: NDArray, g: NDArray, i: int) -> tuple[float, int]:
+    """The root of ``event`` between grid rows i and i + 1 (one inter-pulse interval; ``g`` its values
+    on the grid), and the side it is on (-1 if it is the interval's end at a pulse, +1 its start,
+    else 0)."""
+    a, b, side_a, side_b = t[i], t[i + 1], side[i], side[i + 1]
+    if g[i + 1] == 0.0:
         return float(b), int(side_b)
 
-    def g(tau: float) -> float:
-        side = side_a if tau == a else side_b if tau == b else 0
-        return float(event(tau, trajectory.at(tau, side).y[0]))
+    def at(tau: float) -> float:
+        if tau == a or tau == b:  # the grid's own values: no second evaluation
+            return float(g[i] if tau == a else g[i + 1])
+        return float(event(tau, trajectory.at(tau, 0).y[0]))
 
-    if ga == 0.0:
-        return float(a), int(side_a)
-    root = brentq(g, a, b, xtol=4 * EPS, rtol=4 * EPS)
+    root = brentq(at, a, b, xtol=4 * EPS, rtol=4 * EPS)
     return float(root), int(side_a if root == a else side_b if root == b else 0)
 
 

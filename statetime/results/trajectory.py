@@ -113,9 +113,14 @@ class Trajectory:
         if not self.ok or len(self.t) < 2:
             raise UsageError(f"{self.solver}: a run without samples has no states to evaluate")
         t, side = evaluation_rows(t, side, pulse_times, float(self.t[-1]))
-        out = sampled_table(self.t, self.side, self.table(), t, side)
-        return Trajectory(t=t, side=side, x=out[:, 2:5], v=out[:, 5:8], omega=out[:, 8:11],
-                          dcm=out[:, 11:20].reshape(-1, 3, 3), aero=out[:, 21:24], solver=self.solver)  # fmt: skip
+        return Trajectory.from_table(sampled_table(self.t, self.side, self.table(), t, side), self.solver)
+
+    @classmethod
+    def from_table(cls, data: NDArray, solver: str, **fields) -> Trajectory:
+        """The Trajectory of rows of trajectory.csv's table (n, 25), in COLUMNS order (:meth:`table`'s
+        inverse; speed and orth_defect are derived, not read)."""
+        return cls(t=data[:, 0], side=data[:, 1].astype(int), x=data[:, 2:5], v=data[:, 5:8], omega=data[:, 8:11],
+                   dcm=data[:, 11:20].reshape(-1, 3, 3), aero=data[:, 21:24], solver=solver, **fields)  # fmt: skip
 
     @property
     def counts(self) -> dict:
@@ -314,11 +319,7 @@ class Trajectory:
         if len(data) != expected["rows"] or data[-1, 0] != expected["t_end"]:
             raise RunDataError(f"{path}: {len(data)} rows ending at t = {data[-1, 0]:g} s; run.json says "
                                f"{expected['rows']} rows ending at {expected['t_end']:g} s")  # fmt: skip
-        return cls(
-            t=data[:, 0], side=data[:, 1].astype(int), x=data[:, 2:5], v=data[:, 5:8],
-            omega=data[:, 8:11], dcm=data[:, 11:20].reshape(-1, 3, 3), aero=data[:, 21:24],
-            solver=solver, status=status, message=message, info=record,
-        )  # fmt: skip
+        return cls.from_table(data, solver, status=status, message=message, info=record)
 
 
 def read_record(path: Path) -> dict:
