@@ -32,6 +32,21 @@ def lagrange(order: int, xi: NDArray) -> tuple[NDArray, NDArray]:
     return values, derivs
 
 
+def nodal_basis(nodes: NDArray, xi: NDArray, derivative: int = 0) -> NDArray:
+    """The Lagrange basis on ``nodes`` (on [0, 1]) or its ``derivative``-th d/dxi at ``xi`` (any shape):
+    shape (*xi.shape, len(nodes)). From the monomial coefficients (the degrees here are at most 3)."""
+    nodes, xi = np.asarray(nodes, dtype=float), np.asarray(xi, dtype=float)
+    n = len(nodes)
+    coefficients = np.linalg.inv(np.vander(nodes, n, increasing=True))  # row p: the xi^p coefficient of each
+    powers = np.arange(n)
+    factor = np.ones(n)
+    for d in range(derivative):
+        factor = factor * np.maximum(powers - d, 0)
+    exponent = np.maximum(powers - derivative, 0)
+    monomials = factor * xi[..., None] ** exponent  # (..., n)
+    return monomials @ coefficients
+
+
 def legendre_tests(order: int, xi: NDArray) -> NDArray:
     """P_j(2 xi - 1), j = 0..order-1, shape (len(xi), order): the discontinuous degree
     k - 1 test space of the ``galerkin`` Poisson equation."""

@@ -21,11 +21,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem import assembly, element, sequencing
-from statetime.fem.basis import element_tables, lagrange
+from statetime.fem.basis import element_tables, lagrange, nodal_basis
 from statetime.fem.formulation import Formulation
 from statetime.fem.system import reference_rates
 from statetime.physics.aero import TINY_SPEED
-from statetime.state import C11, NODE_SIZE, C, Q, X
+from statetime.state import C11, NODE_SIZE, Y_C, Y_SIZE, Y_V, Y_W, Y_X, C, Q, X
 
 # cG(k) in time is Gauss collocation: per element it advances a rotation by the diagonal Pade
 # approximant R_kk of exp, with error (k!)^2 / ((2k)! (2k+1)!) z^(2k+1) (z = i Omega h). Summed over
@@ -250,6 +250,26 @@ class ContinuousGalerkin(Formulation):
 
     def prolong(self, coarse, nodal, fine):
         return sequencing.prolong(coarse, nodal, fine)
+
+    def motion(self, problem, nodal: NDArray, elements: slice, xi: NDArray) -> tuple[NDArray, NDArray]:
+        """The marching state of the element polynomials and its time derivative at ``xi`` (n, s) in
+        each of the n elements ``elements``: x, v = x', C, w = q' and (v, x'', C', q''), each (n, s, 18)."""
+        mesh = problem.mesh
+        nodes = np.linspace(0.0, 1.0, mesh.order + 1)
+        ye = nodal[mesh.element_nodes[elements]]  # (n, k + 1, 15)
+        h = mesh.lengths[elements][:, None, None]
+        psi, dpsi, ddpsi = (nodal_basis(nodes, xi, d) for d in range(3))  # (n, s, k + 1)
+        # the derivatives from differences to the element's first node: the weights sum to zero, and x ~ 10 m
+        # against its change over an element ~ 1e-3 m would leave x'' = O(eps |x| / h^2) of rounding
+        rel = ye - ye[:, :1]
+        vals = ye[:, :1] + np.einsum("nsb,nbc->nsc", psi, rel)
+        ders = np.einsum("nsb,nbc->nsc", dpsi, rel) / h
+        seconds = np.einsum("nsb,nbc->nsc", ddpsi, rel[:, :, np.r_[X, Q]]) / h**2
+        y, dy = np.empty((*xi.shape, Y_SIZE)), np.empty((*xi.shape, Y_SIZE))
+        y[..., Y_X], y[..., Y_V], y[..., Y_C], y[..., Y_W] = vals[..., X], ders[..., X], vals[..., C], ders[..., Q]
+        dy[..., Y_X], dy[..., Y_V], dy[..., Y_C], dy[..., Y_W] = ders[..., X], seconds[..., :3], ders[..., C], seconds[
+            ..., 3:]  # fmt: skip
+        return y, dy
 
 
 def boundary_rates(problem, nodal: NDArray, scale: float = 1.0,

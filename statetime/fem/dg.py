@@ -30,7 +30,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.fem.basis import lagrange
+from statetime.fem.basis import lagrange, nodal_basis
 from statetime.fem.formulation import Formulation
 from statetime.fem.gauss import (
     GENERATORS,
@@ -440,3 +440,14 @@ class DiscontinuousGalerkin(Formulation):
 
     def prolong(self, coarse, nodal: NDArray, fine) -> NDArray:
         return prolong(coarse, nodal, fine)
+
+    def motion(self, problem, nodal: NDArray, elements: slice, xi: NDArray) -> tuple[NDArray, NDArray]:
+        """The element polynomials (the marching state itself) and their time derivative at ``xi`` (n, s)
+        in each of the n elements ``elements``, each (n, s, 18)."""
+        mesh = problem.mesh
+        nodes = node_positions(mesh.order)
+        ye = nodal[mesh.element_nodes[elements, 1:]]  # the own nodes (n, k + 1, 18)
+        h = mesh.lengths[elements][:, None, None]
+        phi, dphi = nodal_basis(nodes, xi), nodal_basis(nodes, xi, 1)
+        rel = ye - ye[:, :1]  # differences to the first own node: the derivative's rounding stays O(eps |dy|)
+        return ye[:, :1] + np.einsum("nsb,nbc->nsc", phi, rel), np.einsum("nsb,nbc->nsc", dphi, rel) / h

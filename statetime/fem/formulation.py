@@ -184,6 +184,11 @@ class Formulation(abc.ABC):
     def prolong(self, coarse, nodal: NDArray, fine) -> NDArray:
         """A coarse mesh's nodal solution at a finer mesh's nodes (mesh sequencing)."""
 
+    @abc.abstractmethod
+    def motion(self, problem, nodal: NDArray, elements: slice, xi: NDArray) -> tuple[NDArray, NDArray]:
+        """The marching state y of the element polynomials and dy/dt at local positions ``xi`` (n, s) of
+        the n elements ``elements``: (n, s, 18) each (the a-posteriori estimate's residual f(y) - y')."""
+
 
 def registered() -> tuple[str, ...]:
     """The registered formulations' names."""

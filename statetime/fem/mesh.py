@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.sampling import element_boundaries
+from statetime.sampling import breakpoints, element_boundaries
 from statetime.scenario.model import formulation
 
 
@@ -86,17 +86,30 @@ class TemporalMesh:
         return np.arange(0, self.n_nodes, self.stride)
 
     @classmethod
-    def from_scenario(cls, scenario) -> TemporalMesh:
-        """The mesh of ``[statetime] formulation``, ``order`` and ``elements_per_interval``."""
+    def from_scenario(cls, scenario, boundaries: NDArray | None = None) -> TemporalMesh:
+        """The mesh of ``[statetime] formulation``, ``order`` and ``elements_per_interval``; or, with
+        ``boundaries`` (n_e + 1,) (s), the mesh of those element boundaries (an adapted mesh: every
+        breakpoint among them, any number of elements per interval; pulses on boundaries)."""
         st = scenario.statetime
         k, m, form = st.order, st.elements_per_interval, formulation(st.formulation)
-        bounds = element_boundaries(scenario)
+        p = scenario.pulses.count
+        if boundaries is None:
+            bounds = element_boundaries(scenario)
+            first = m * np.arange(p + 1)
+            times = np.asarray(scenario.pulses.times, dtype=float)
+            pulse_xi = (times - bounds[first[1:]]) / np.diff(bounds)[first[1:]] if st.pulse_offset else np.zeros(p)
+        else:
+            bounds = np.asarray(boundaries, dtype=float)
+            breaks = breakpoints(scenario)
+            first = np.searchsorted(bounds, breaks[:-1])
+            if not np.array_equal(bounds[first], breaks[:-1]) or bounds[-1] != breaks[-1]:
+                raise ValueError("an adapted mesh must keep 0, every pulse time and the final time as boundaries")
+            pulse_xi = np.zeros(p)
         lengths = np.diff(bounds)
         n_e = len(lengths)
         stride, node_size = form.stride(k), form.node_size
         node_times = form.node_times(bounds, lengths, k)
         element_nodes = stride * np.arange(n_e)[:, None] + np.arange(stride + 1)[None, :]
-        p = scenario.pulses.count
         return cls(
             order=k,
             formulation=form.name,
@@ -106,11 +119,8 @@ class TemporalMesh:
             lengths=lengths,
             node_times=node_times,
             element_nodes=element_nodes,
-            pulse_nodes=stride * m * np.arange(1, p + 1),
-            pulse_xi=(np.asarray(scenario.pulses.times, dtype=float) - bounds[m * np.arange(1, p + 1)])
-            / lengths[m * np.arange(1, p + 1)]
-            if st.pulse_offset
-            else np.zeros(p),
-            element_interval=np.arange(n_e) // m,
-            interval_first_element=m * np.arange(p + 1),
+            pulse_nodes=stride * first[1:],
+            pulse_xi=pulse_xi,
+            element_interval=np.repeat(np.arange(p + 1), np.diff(np.append(first, n_e))),
+            interval_first_element=first,
         )

@@ -41,10 +41,11 @@ class Problem:
     model: AeroModel
 
     @classmethod
-    def from_scenario(cls, scenario) -> Problem:
-        """The discretisation that ``scenario``'s ``[statetime]`` settings describe."""
+    def from_scenario(cls, scenario, boundaries: NDArray | None = None) -> Problem:
+        """The discretisation that ``scenario``'s ``[statetime]`` settings describe (on the element
+        ``boundaries`` of an adapted mesh, if given: :meth:`TemporalMesh.from_scenario`)."""
         st = scenario.statetime
-        mesh = TemporalMesh.from_scenario(scenario)
+        mesh = TemporalMesh.from_scenario(scenario, boundaries)
         points = st.quadrature_points or default_points(mesh.order)
         init, craft = scenario.initial, scenario.craft
         _, g_imp, h_imp = scenario.pulses.arrays()

@@ -53,20 +53,23 @@ def coarser(scenario):
     return scenario.with_statetime(elements_per_interval=st.mesh_sequence[-1], mesh_sequence=st.mesh_sequence[:-1])
 
 
-def stages(settings, u: NDArray, run_stage, info: dict, restart) -> tuple[NDArray, list]:
-    """The Newton stages from ``u``: with a mesh sequence, one stage at full aerodynamics from
-    the prolonged guess; if that does not converge (outside the basin after all), the full
-    continuation from ``restart()`` (the closed-form guess) and a warning; without, the
+def stages(settings, u: NDArray, run_stage, info: dict, restart, *,
+           prolonged: bool | None = None) -> tuple[NDArray, list]:  # fmt: skip
+    """The Newton stages from ``u``: from a prolonged guess (a mesh sequence's, or an adapted mesh's
+    previous solution: ``prolonged``, default whether there is a mesh sequence), one stage at full
+    aerodynamics; if that does not converge (outside the basin after all), the full
+    continuation from ``restart()`` (the closed-form guess) and a warning; otherwise the
     continuation (:func:`statetime.fem.continuation.continuation`, same arguments). The serial
     and the distributed solve both call this: under MPI every rank decides alike (Newton's norms
     are global)."""
-    if not settings.mesh_sequence:
+    if not (bool(settings.mesh_sequence) if prolonged is None else prolonged):
         return continuation(settings, u, run_stage, info)
     try:
         return continuation(dataclasses.replace(settings, continuation=(1.0,)), u, run_stage, info)
     except ConvergenceError as error:
         info.setdefault("warnings", []).append(
-            f"mesh sequencing: the fine mesh did not converge from the coarser solution ({error}); solved "
+            f"{'mesh sequencing' if settings.mesh_sequence else 'mesh adaptation'}: the fine mesh did not converge "
+            f"from the coarser solution ({error}); solved "
             "again from the closed form with the continuation"
         )
         return continuation(settings, restart(), run_stage, info)

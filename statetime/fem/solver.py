@@ -55,7 +55,8 @@ class StateTimeSolver(Solver):
         "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
         "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
         "continuation": "statetime.continuation", "strategy": "statetime.strategy",
-        "mesh_sequence": "statetime.mesh_sequence", "threads": None,
+        "mesh_sequence": "statetime.mesh_sequence", "tolerance": "statetime.tolerance",
+        "tolerance_goal": "statetime.tolerance_goal", "max_adapt_cycles": "statetime.max_adapt_cycles", "threads": None,
         "guess_noise": None, "guess_seed": None,
     }  # fmt: skip
     run_options = {
@@ -106,7 +107,8 @@ class StateTimeSolver(Solver):
                 "elements_per_interval": st.elements_per_interval, "kinematics": st.kinematics,
                 "continuation": list(st.continuation), "newton_tol": st.newton_tol, "max_newton": st.max_newton,
                 "linear_solver": st.linear_solver, "newton": st.newton, "strategy": st.strategy,
-                "aero_linearization": run.scenario.aero.linearization}  # fmt: skip
+                "aero_linearization": run.scenario.aero.linearization, "tolerance": st.tolerance,
+                "tolerance_goal": st.tolerance_goal}  # fmt: skip
 
     def _solve(self, run: Run, info: dict) -> States:
         resources.keep_freed_memory()
@@ -117,6 +119,8 @@ class StateTimeSolver(Solver):
         if comm is not None:  # mpiexec -n P: time slabs over the ranks
             if run.scenario.statetime.strategy != "newton":
                 raise UsageError("statetime.strategy: the march ('sweep') is serial; run it without mpiexec")
+            if run.scenario.statetime.tolerance:
+                raise UsageError("statetime.tolerance: the adapted mesh is solved serially; run it without mpiexec")
             solution = solve_distributed(run.scenario, comm, threads=threads, info=info, budget=run.budget)
         else:
             solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
@@ -151,9 +155,19 @@ class StateTimeSolver(Solver):
         info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
                         "element_length": float(np.max(mesh.lengths)), "velocity_jump": jumps[0],
                         "rate_jump": jumps[1]}  # fmt: skip
+        if run.scenario.statetime.tolerance:  # an adapted mesh: its rotation is judged on its own lengths
+            info["mesh"]["phase_length"] = phase_length(mesh)
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
         return dataclasses.replace(states, dense=(functools.partial(states_at, solution), mesh.boundaries,
                                                   ELEMENT_POLYNOMIALS))  # fmt: skip
+
+
+def phase_length(mesh) -> float:
+    """The one element length (s) whose n_e copies make the rotation error of ``mesh``'s elements: the
+    mean of h_e^p to the power 1/p, p the formulation's error power (the largest length on a uniform
+    mesh; an adapted mesh's small elements add little of it)."""
+    power = formulation(mesh.formulation).error_power(mesh.order)
+    return float(np.mean((mesh.lengths / mesh.lengths.max()) ** power) ** (1.0 / power) * mesh.lengths.max())
 
 
 def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
@@ -173,12 +187,29 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     run record) receives every stage as it ends, so a failed run keeps its history.
     ``budget`` (statetime.running.budget.Budget) counts Newton iterations. ``guess_noise`` (amplitude,
     seed) perturbs the initial guess by amplitude x a standard normal in the units of Newton's
-    column scales (the robustness study's "fairly random initial guesses"). Raises
-    ConvergenceError if a stage fails, BudgetError if the budget is spent.
+    column scales (the robustness study's "fairly random initial guesses"). With ``[statetime]
+    tolerance`` the mesh is adapted until the goal's estimated error is below it
+    (:func:`statetime.fem.adapt.solve_adaptive`). Raises ConvergenceError if a stage fails (or the
+    tolerance is not reached), BudgetError if the budget is spent.
     """
-    st = scenario.statetime
-    problem = Problem.from_scenario(scenario)
     info = info if info is not None else {}
+    options = {"threads": threads, "budget": budget, "guess_noise": guess_noise}
+    if scenario.statetime.tolerance:
+        from statetime.fem.adapt import solve_adaptive
+
+        def solve_mesh(problem, previous, cycle_info):
+            return solve_problem(scenario, problem, info=cycle_info, previous=previous, **options)
+
+        return solve_adaptive(scenario, solve_mesh, info)[0]
+    return solve_problem(scenario, Problem.from_scenario(scenario), info=info, **options)
+
+
+def solve_problem(scenario, problem: Problem, *, threads: int | None = None, info: dict, budget=None,
+                  guess_noise: tuple[float, int | None] = (0.0, None), previous=None) -> StateTimeSolution:  # fmt: skip
+    """:func:`solve_nodal` on the discretisation ``problem`` of ``scenario`` (its mesh the scenario's or
+    an adapted one); ``previous``: a solution on another mesh to start from (its polynomials at this
+    mesh's nodes, then one Newton stage at full aerodynamics), else the scenario's first guess."""
+    st = scenario.statetime
     if st.strategy == "sweep":
         u = march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=threads, info=info, budget=budget)
         return StateTimeSolution(problem=problem, nodal=assembly.nodal_values(problem, u), stages=[],
@@ -191,7 +222,12 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     def closed_form() -> NDArray:
         return assembly.nodal_values(problem, closed_form_guess(scenario, problem, budget, guess_noise))
 
-    u = sequencing.first_guess(scenario, problem.mesh, info, coarse_solve, closed_form)[1:].ravel()
+    if previous is None:
+        u = sequencing.first_guess(scenario, problem.mesh, info, coarse_solve, closed_form)[1:].ravel()
+    else:
+        started = time.perf_counter()
+        u = previous.problem.formulation.prolong(previous.problem.mesh, previous.nodal, problem.mesh)[1:].ravel()
+        info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
     initial = u
     floor = functools.cache(lambda: residual_floor(problem, initial, info))  # asked for only if Newton stagnates
 
@@ -202,7 +238,12 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
                             budget=budget)  # fmt: skip
 
     u, records = sequencing.stages(
-        st, u, run_stage, info, restart=lambda: closed_form_guess(scenario, problem, budget, guess_noise)
+        st,
+        u,
+        run_stage,
+        info,
+        restart=lambda: closed_form_guess(scenario, problem, budget, guess_noise),
+        prolonged=True if previous is not None else None,
     )
     if any(r.at_floor for r in records):
         info.setdefault("warnings", []).append(

@@ -20,7 +20,19 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.physics.aero import DQ_ROWS, LAW_SIZE, LOAD_F, LOAD_M, LOADS_SIZE, AeroModel, loads_at
+from statetime.physics.aero import (
+    DQ_ROWS,
+    LAW_SIZE,
+    LOAD_DF_DC,
+    LOAD_DF_DV,
+    LOAD_DM_DC,
+    LOAD_DM_DV,
+    LOAD_F,
+    LOAD_M,
+    LOADS_SIZE,
+    AeroModel,
+    loads_at,
+)
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 
@@ -157,3 +169,55 @@ class DespunRHS:
         a = self.aero
         despun_derivative(y, self.craft, a.law, a.point, a.k, a.active, a.sliding, self.loads, self.work, out)
         return out
+
+
+@numba.njit(cache=True, nogil=True)
+def despun_linearization(ys, craft, law, points, point_of, k, active, sliding, f_out, a_out):  # pragma: no cover
+    """The right-hand side and its Jacobian at many marching states: f(y) (:func:`despun_derivative`, the one
+    law) into ``f_out`` (n, 18) and df/dy into ``a_out`` (n, 18, 18), for states ``ys`` (n, 18). ``points``
+    (P + 1, POINT_SIZE): the sliding expansion points, row ``point_of[n]`` at state n (held fixed: the
+    derivative is the marching law's at a given expansion point); the other arguments as
+    :func:`despun_derivative` takes them. The Jacobian is written from the law's terms (v' = (m g + C F_D) / m,
+    w' = -(w x h - M_D) / I, C' = C [w x]) and tested against differences of :func:`despun_derivative`."""
+    mass, inertia, spin, gravity = craft
+    work = marching_workspace()
+    cq, wx, hv = work[1], work[2], work[3]
+    loads, dq, coef = np.zeros(LOADS_SIZE), np.zeros((DQ_ROWS, 3)), np.zeros(LAW_SIZE)
+    for n in range(ys.shape[0]):
+        y, a = ys[n], a_out[n]
+        point = points[point_of[n]]
+        despun_derivative(y, craft, law, point, k, active, sliding, loads, work, f_out[n])
+        a[:, :] = 0.0
+        for i in range(3):
+            a[Y_X.start + i, Y_V.start + i] = 1.0
+        # Euler: d(-gyro / I) / dw, gyro = w x h, h = I w + I1 s d1
+        for i in range(3):
+            for j in range(3):
+                a[Y_W.start + i, Y_W.start + j] = -wx[i, j] * inertia[j] / inertia[i]
+        a[Y_W.start + 0, Y_W.start + 1] -= hv[2] / inertia[0]
+        a[Y_W.start + 0, Y_W.start + 2] += hv[1] / inertia[0]
+        a[Y_W.start + 1, Y_W.start + 0] += hv[2] / inertia[1]
+        a[Y_W.start + 1, Y_W.start + 2] -= hv[0] / inertia[1]
+        a[Y_W.start + 2, Y_W.start + 0] -= hv[1] / inertia[2]
+        a[Y_W.start + 2, Y_W.start + 1] += hv[0] / inertia[2]
+        # Poisson: (C [w x])_ic = sum_j C_ij [w x]_jc, [w x]_jc = -eps_jcl w_l
+        for i in range(3):
+            for c in range(3):
+                row = Y_C.start + 3 * i + c
+                for j in range(3):
+                    a[row, Y_C.start + 3 * i + j] = wx[j, c]
+                c1, c2 = (c + 1) % 3, (c + 2) % 3
+                # cyclic c, c1, c2: [w x]_(c1, c) = w_c2 and [w x]_(c2, c) = -w_c1
+                a[row, Y_W.start + c2] += cq[3 * i + c1]
+                a[row, Y_W.start + c1] -= cq[3 * i + c2]
+        if active:
+            v0 = Y_V.start
+            loads_at(y[v0], y[v0 + 1], y[v0 + 2], cq[0], law, point, k, sliding, True, dq, coef, loads)
+            for i in range(3):
+                for j in range(3):
+                    a[Y_V.start + i, Y_C.start + 3 * i + j] += loads[LOAD_F + j] / mass
+                    a[Y_W.start + i, Y_V.start + j] += loads[LOAD_DM_DV + 3 * i + j] / inertia[i]
+                    for m in range(3):
+                        a[Y_V.start + i, Y_V.start + m] += cq[3 * i + j] * loads[LOAD_DF_DV + 3 * j + m] / mass
+                    a[Y_V.start + i, Y_C.start] += cq[3 * i + j] * loads[LOAD_DF_DC + j] / mass
+                a[Y_W.start + i, Y_C.start] += loads[LOAD_DM_DC + i] / inertia[i]

@@ -76,11 +76,13 @@ def phase_per_element(scenario, omega: np.ndarray, element_length: float) -> flo
 
 
 def rotation_unresolved(scenario, omega: np.ndarray, mesh: dict) -> str | None:
-    """Why a mesh (``order``, ``formulation``, ``elements``, ``element_length`` s) cannot carry the
+    """Why a mesh (``order``, ``formulation``, ``elements``, ``element_length`` s, and for an adapted
+    mesh ``phase_length`` s: :func:`statetime.fem.solver.phase_length`) cannot carry the
     rotation of the rates ``omega`` (n, 3), rad/s: its accumulated phase error above
     MAX_PHASE_ERROR, with the elements per interval that would; None if it can."""
     order, form = mesh["order"], formulation(mesh["formulation"])
-    phase = phase_per_element(scenario, omega, mesh["element_length"])
+    # an adapted mesh's elements differ: its error is that of n_e elements of its phase_length
+    phase = phase_per_element(scenario, omega, mesh.get("phase_length", mesh["element_length"]))
     error = form.phase_error(phase, order, mesh["elements"])
     if error <= MAX_PHASE_ERROR:
         return None

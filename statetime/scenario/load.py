@@ -310,6 +310,10 @@ def _statetime(t: Table) -> StatetimeSettings:
         t.fail("mesh_sequence", "sequences the whole-flight Newton: it needs strategy = 'newton'")
     if sequence and sequence[-1] >= settings.elements_per_interval:
         t.fail("mesh_sequence", f"must be coarser than elements_per_interval = {settings.elements_per_interval}")
+    if settings.tolerance and settings.pulse_offset:
+        t.fail("tolerance", "adapts meshes whose pulses sit on element boundaries: it needs pulse_offset = 0")
+    if settings.tolerance and sequence:
+        t.fail("tolerance", "starts from elements_per_interval and refines it: leave mesh_sequence out")
     registered_formulation(settings.formulation).check_settings(settings, t.fail)  # its orders, backends, pulse offsets
     minimum = minimum_points(settings.order)
     if 0 < settings.quadrature_points < minimum:

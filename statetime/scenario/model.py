@@ -85,6 +85,8 @@ MAX_NEWTON = 1000
 MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are degree 3k + 1 (k <= 3) times smooth aero
 MAX_STEPS = 10**12
 MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
+MAX_ADAPT_CYCLES = 30  # [statetime] max_adapt_cycles
+TOLERANCE_GOALS = ("final_height", "final_position", "apogee")  # statetime.fem.estimate.GOALS
 MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own floor)
 SCIPY_METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
 
@@ -267,6 +269,24 @@ class StatetimeSettings:
         "-",
         "coarser elements_per_interval solved first (coarsest first, the "
         "continuation on it), each the next mesh's initial guess; strategy 'newton'; at most 8",
+    )
+    tolerance: float = key(
+        0.0,
+        "m",
+        "adapt the mesh until the estimated error of tolerance_goal is below this (elements_per_interval is the "
+        "starting mesh, refined where the dual-weighted residual's element shares are large); 0: the mesh of "
+        "elements_per_interval",
+        minimum=0,
+    )
+    tolerance_goal: str = key(
+        "final_height",
+        "-",
+        "what tolerance bounds: 'final_height', 'final_position' (the norm of its error) or 'apogee' (the greatest "
+        "height)",
+        choices=TOLERANCE_GOALS,
+    )
+    max_adapt_cycles: int = key(
+        8, "-", "solve-estimate-refine cycles of a tolerance before the run fails", minimum=1, maximum=MAX_ADAPT_CYCLES
     )
 
 

@@ -1,0 +1,109 @@
+"""A tolerance instead of a mesh: solve, estimate the goal's error, refine, until the estimate is
+below ``[statetime] tolerance`` (goal ``tolerance_goal``).
+
+Each cycle solves the flight on the current mesh (the first on ``elements_per_interval``'s, every
+later one from the previous solution's polynomials: one Newton stage at full aerodynamics, or the
+march again), estimates the goal's error by the dual-weighted residual
+(:func:`statetime.fem.estimate.goal_error`) and, while the estimate is above the tolerance, splits
+the elements into equal pieces, as many per element as equidistribute the shares |eta_e| at the
+tolerance (:func:`refined`; an element's share falls as h^(p+1), p the nodal order: cG 2k, dG
+2k + 1; at most MAX_SPLIT pieces per cycle): most cycles after the first land within the tolerance.
+Pulses stay element boundaries; the starting mesh's boundaries are kept (the a-posteriori checks
+judge the rotation on them), so the mesh is refined, never coarsened below it.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from numpy.typing import NDArray
+
+from statetime.errors import ConvergenceError
+from statetime.fem.estimate import GoalEstimate, goal_error
+from statetime.fem.problem import Problem
+from statetime.sampling import element_boundaries
+
+# The refined mesh aims at SAFETY x tolerance: its estimate is known only after it is solved.
+SAFETY = 0.5
+MAX_SPLIT = 8  # pieces of one element per cycle: beyond it the h^(p+1) rate is not yet to be trusted
+
+
+def refined(mesh, indicators: NDArray, estimate: float, tolerance: float) -> NDArray:
+    """The element boundaries (n + 1,) of ``mesh`` with its elements split into equal pieces so that the
+    predicted estimate is SAFETY x ``tolerance``: from the element shares |eta_e| (``indicators`` (n_e,), m)
+    and the estimate |sum eta_e| (m).
+
+    Splitting element e into n_e pieces divides its share by n_e^p (p + 1 the power of h in a share); the
+    fewest elements for sum |eta_e| n_e^-p <= target have n_e proportional to |eta_e|^(1 / (p + 1)) (the
+    equidistribution of the shares). The target is the tolerance scaled by the cancellation the signed
+    sum shows (estimate / sum |eta_e|), which refinement by pieces of one size per element keeps."""
+    power = mesh_power(mesh) - 1
+    shares = np.maximum(indicators, 0.0)
+    total = float(shares.sum())
+    if total == 0.0:
+        return mesh.boundaries
+    target = SAFETY * tolerance * total / max(estimate, np.finfo(float).tiny)  # in the units of sum |eta_e|
+    scale = (np.sum(shares ** (1.0 / (power + 1))) / target) ** (1.0 / power)
+    pieces = np.clip(np.ceil(scale * shares ** (1.0 / (power + 1))), 1, MAX_SPLIT).astype(int)
+    starts = np.repeat(mesh.boundaries[:-1], pieces)
+    within = np.arange(int(pieces.sum())) - np.repeat(np.cumsum(pieces) - pieces, pieces)
+    inner = starts + np.repeat(mesh.lengths / pieces, pieces) * within
+    return np.append(inner, mesh.boundaries[-1])
+
+
+def mesh_power(mesh) -> int:
+    """The power of h in one element's share of the goal's error: the formulation's per-element error power."""
+    from statetime.scenario.model import formulation
+
+    return formulation(mesh.formulation).error_power(mesh.order)
+
+
+def solve_adaptive(scenario, solve_mesh, info: dict):
+    """The solution whose estimated goal error is below the scenario's tolerance, and its estimate.
+
+    ``solve_mesh(problem, previous, cycle_info) -> StateTimeSolution`` solves the flight on ``problem``
+    (``previous``: the last cycle's solution, to start from, or None). ``info`` receives
+    ``adaptivity`` (tolerance, goal, reached, every cycle's elements, unknowns, estimate and seconds)
+    and the final cycle's solve record. Raises ConvergenceError when ``max_adapt_cycles`` cycles end
+    above the tolerance (the run fails: an estimate above the tolerance is no result of it)."""
+    st = scenario.statetime
+    boundaries = element_boundaries(scenario)
+    record = info.setdefault("adaptivity", {"tolerance": st.tolerance, "goal": st.tolerance_goal, "cycles": []})
+    previous = None
+    for cycle in range(st.max_adapt_cycles):
+        started = time.perf_counter()
+        problem = Problem.from_scenario(scenario, boundaries)
+        cycle_info: dict = {}
+        solution = solve_mesh(problem, previous, cycle_info)
+        solved = time.perf_counter()
+        estimate = goal_error(problem, solution.nodal, st.tolerance_goal)
+        mesh = problem.mesh
+        record["cycles"].append({
+            "cycle": cycle, "elements": mesh.n_elements, "unknowns": mesh.n_unknowns,
+            "estimate": estimate.estimate, "signed": [float(v) for v in estimate.signed],
+            "newton_iterations": [s["iterations"] for s in cycle_info.get("stages", [])],
+            "solve_s": solved - started, "estimate_s": estimate.seconds,
+            "min_element": float(np.min(mesh.lengths)), "max_element": float(np.max(mesh.lengths)),
+        })  # fmt: skip
+        if estimate.estimate <= st.tolerance:
+            record["reached"] = True
+            info.update({k: v for k, v in cycle_info.items() if k != "adaptivity"})
+            info["error_estimate"] = estimate_record(estimate)
+            return solution, estimate
+        boundaries = refined(mesh, estimate.indicators, estimate.estimate, st.tolerance)
+        previous = solution
+    record["reached"] = False
+    info["error_estimate"] = estimate_record(estimate)
+    raise ConvergenceError(
+        f"statetime.tolerance: the estimated error of the {st.tolerance_goal.replace('_', ' ')} is "
+        f"{estimate.estimate:.3g} m after {st.max_adapt_cycles} cycles ({mesh.n_elements} elements), above "
+        f"tolerance = {st.tolerance:g} m; raise max_adapt_cycles, loosen the tolerance or raise the order"
+    )
+
+
+def estimate_record(estimate: GoalEstimate) -> dict:
+    """run.json's ``error_estimate``: the goal, its value, the estimate (m), where and how it was taken."""
+    return {"goal": estimate.goal, "value": estimate.value, "estimate": estimate.estimate,
+            "signed": [float(v) for v in estimate.signed], "time": estimate.time, "points": estimate.points,
+            "seconds": round(estimate.seconds, 4)}  # fmt: skip
