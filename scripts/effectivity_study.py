@@ -1,6 +1,7 @@
 """Effectivity of the goal-error estimate (issue 29): estimate / true error of the final height on the
-bundled flights and their variants, over meshes whose errors span 1e-4 .. 1e-10 m, against SciPy DOP853
-at rtol 1e-13 (its own final-height error measured against rtol 1e-12 and printed beside).
+bundled flights and their variants (a tabulated law, sliding, the paper's kinematics),
+over meshes whose errors span 1e-4 .. 1e-10 m, and of runs adapted to tolerances 1e-4 .. 1e-10 m, against
+SciPy DOP853 at rtol 1e-13 (its own final-height error against rtol 1e-12 printed beside).
 
     .venv/bin/python scripts/effectivity_study.py [--out docs/bench/effectivity.csv] [--quick]
 """
@@ -41,9 +42,30 @@ CASES = {  # scenario -> [(formulation, order, elements per interval), ...]
     ],
     "type200-3s-sliding": [("cg", 2, 192), ("dg", 2, 96)],
     "type200-3s-paper-kinematics": [("cg", 2, 192)],
-    "type200-3s-cubic": [("cg", 2, 192), ("dg", 2, 96)],
+    "type200-3s-table": [("cg", 2, 192), ("dg", 2, 96)],
 }
+TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]  # adapted runs of type200-reduced-spin from 4 per interval
 QUICK = {"type200-reduced-spin": CASES["type200-reduced-spin"][:5]}
+
+
+def tabulated():
+    """type200-3s with its law tabulated: the paper's coefficients sampled every 0.05 of C11 plus a smooth
+    non-polynomial bump, a spline law of its own (as tests/test_aero.py builds it)."""
+    import numpy as np
+
+    from statetime.physics.aero import paper_law
+
+    base = statetime.load_scenario("type200-3s")
+    c11 = np.linspace(0.5, 1.0, 11)
+    f = paper_law(base.aero)(c11)[0] + 0.05 * np.cos(7.0 * c11)[:, None] * np.array([1.0, 0.5, 0.2])
+    doc = base.to_document()
+    doc["aero"] = {
+        "model": "table",
+        "linearization": "exact",
+        "table": [[float(c), *map(float, r)] for c, r in zip(c11, f, strict=True)],
+    }
+    doc["name"] = "type200-3s-table"
+    return statetime.scenario_from_dict(doc, source="type200-3s (tabulated law)")
 
 
 def main(argv=None) -> int:
@@ -53,7 +75,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     rows = []
     for name, meshes in (QUICK if args.quick else CASES).items():
-        sc = statetime.load_scenario(name)
+        sc = tabulated() if name == "type200-3s-table" else statetime.load_scenario(name)
         ref = statetime.solve(sc, "scipy", rtol=1e-13, throw=True).x[-1, 0]
         ref_error = abs(statetime.solve(sc, "scipy", rtol=1e-12, throw=True).x[-1, 0] - ref)
         for form, order, m in meshes:
@@ -68,6 +90,24 @@ def main(argv=None) -> int:
                    "estimate_m": f"{estimate.signed[0]:.4e}", "effectivity": f"{estimate.signed[0] / true:.4f}",
                    "reference_error_m": f"{ref_error:.1e}", "points": estimate.points, "solve_s": f"{solved:.2f}",
                    "estimate_s": f"{estimate.seconds:.2f}"}  # fmt: skip
+            rows.append(row)
+            print(",".join(str(v) for v in row.values()), flush=True)
+    sc = statetime.load_scenario("type200-reduced-spin")
+    ref = statetime.solve(sc, "scipy", rtol=1e-13, throw=True).x[-1, 0]
+    for form, order in [("cg", 2), ("dg", 2)] if not args.quick else [("cg", 2)]:
+        for tolerance in TOLERANCES:
+            started = time.perf_counter()
+            run = statetime.solve(sc, formulation=form, order=order, elements_per_interval=4, tolerance=tolerance,
+                                  max_adapt_cycles=12, throw=True)  # fmt: skip
+            seconds = time.perf_counter() - started
+            estimate = run.info["error_estimate"]
+            true = ref - run.x[-1, 0]
+            row = {"scenario": f"adapted to {tolerance:g} m", "formulation": form, "order": order,
+                   "elements_per_interval": f"{len(run.info['adaptivity']['cycles'])} cycles",
+                   "unknowns": run.info["unknowns"], "true_error_m": f"{true:.4e}",
+                   "estimate_m": f"{estimate['signed'][0]:.4e}", "effectivity": f"{estimate['signed'][0] / true:.4f}",
+                   "reference_error_m": "", "points": estimate["points"], "solve_s": f"{seconds:.2f}",
+                   "estimate_s": f"{estimate['seconds']:.2f}"}  # fmt: skip
             rows.append(row)
             print(",".join(str(v) for v in row.values()), flush=True)
     if args.out:

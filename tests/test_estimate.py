@@ -108,15 +108,20 @@ def test_an_adapted_mesh_keeps_the_pulses_and_the_starting_mesh(flight):
         TemporalMesh.from_scenario(flight, np.linspace(0.0, flight.duration, 11))
 
 
-@pytest.mark.parametrize("formulation", ["cg", "dg"])
-def test_a_tolerance_is_reached_and_recorded(flight, reference, formulation):
+@pytest.mark.parametrize(("formulation", "strategy"), [("cg", "newton"), ("dg", "newton"), ("cg", "sweep")])
+def test_a_tolerance_is_reached_and_recorded(flight, reference, formulation, strategy):
     tolerance = 1e-7
-    run = statetime.solve(flight, formulation=formulation, elements_per_interval=4, tolerance=tolerance, throw=True)
+    run = statetime.solve(flight, formulation=formulation, strategy=strategy, elements_per_interval=4,
+                          tolerance=tolerance, throw=True)  # fmt: skip
     record = run.info["adaptivity"]
     assert record["reached"] and len(record["cycles"]) >= 2
     assert record["cycles"][-1]["estimate"] <= tolerance < record["cycles"][0]["estimate"]
     assert [c["unknowns"] for c in record["cycles"]] == sorted(c["unknowns"] for c in record["cycles"])
     assert run.info["error_estimate"]["estimate"] <= tolerance
+    # each inter-pulse interval's (the march's window's) share, summing to the estimate
+    shares = run.info["error_estimate"]["interval_shares"]
+    assert len(shares) == flight.pulses.count + 1
+    assert abs(sum(shares) - run.info["error_estimate"]["signed"][0]) <= 1e-6 * sum(abs(v) for v in shares)
     true = abs(reference.x[-1, 0] - run.x[-1, 0])
     assert true <= 3 * tolerance
     assert run.info["mesh"]["elements"] == record["cycles"][-1]["elements"]
@@ -144,3 +149,28 @@ def test_the_problem_of_an_adapted_mesh_solves_like_any(flight):
     plain = solve_nodal(flight)
     again = Problem.from_scenario(flight, TemporalMesh.from_scenario(flight).boundaries)
     assert again.mesh.n_unknowns == plain.problem.mesh.n_unknowns
+
+
+def test_the_suite_runs_a_scenario_by_tolerance_and_its_page_shows_the_mesh(tmp_path):
+    from conftest import SCENARIOS
+
+    from statetime.reports.runner.suite import run_suite
+
+    out = tmp_path / "suite"
+    settings = {"statetime.tolerance": 1e-7, "statetime.elements_per_interval": 4}
+    code = run_suite([SCENARIOS / "type200-reduced-spin.toml"], out=out, solvers=["statetime", "scipy"],
+                     settings=settings, allow_incomplete=True)  # fmt: skip
+    folder = out / "type200-reduced-spin"
+    page = (folder / "report.html").read_text()
+    assert "Adapted mesh (statetime)" in page and "reached in" in page
+    assert (folder / "figures" / "mesh.svg").is_file()
+    assert code in (0, 1)  # the gates judge the run; the tolerance run itself converged (the page says so)
+
+
+def test_check_predicts_the_cost_of_a_tolerance(capsys):
+    from statetime.reports.cli import main
+
+    assert main(["check", "type200-reduced-spin", "--set", "statetime.tolerance=1e-8"]) == 0
+    out = capsys.readouterr().out
+    assert "# tolerance 1e-08 m on the final height: the probe (9 elements per interval" in out
+    assert "# predicted: about " in out and " cycles, about " in out

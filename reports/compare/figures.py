@@ -51,6 +51,7 @@ FIGURES = {
     "velocity_drag": "Vertical velocity and drag against time (paper Fig. 7)",
     "rates": "Despun angular rates against time (paper Fig. 8)",
     "errors": "Errors between solvers against time (log scale)",
+    "mesh": "Element lengths of the adapted state-time mesh against time, and the pulse train",
 }
 
 
@@ -205,6 +206,31 @@ def plot_errors(trajectories, axes=None):
     return axes[0] if shared else axes
 
 
+def adapted(run) -> bool:
+    """Whether ``run`` solved on a mesh adapted to a tolerance (its run.json has the element lengths)."""
+    return bool((run.info or {}).get("adaptivity", {}).get("element_lengths"))
+
+
+def plot_mesh(trajectories, ax=None):
+    """Element length (s) against time of every adapted run (``[statetime] tolerance``), with the pulse
+    times (each run's pre-pulse rows) marked along the bottom; returns the Axes."""
+    (ax,) = _axes(ax, 1, (7, 3.2))
+    for c in curves(trajectories):
+        if not adapted(c.run):
+            continue
+        runs = np.array(c.run.info["adaptivity"]["element_lengths"], dtype=float)
+        starts, lengths, counts = runs.T
+        ends = starts + lengths * counts
+        t = np.column_stack((starts, ends)).ravel()
+        ax.plot(t, np.repeat(lengths, 2), **{**c.style, "label": f"{c.label}: {int(counts.sum())} elements"})
+        pulses = c.run.t[c.run.side < 0]
+        ax.plot(pulses, np.full(len(pulses), lengths.min() / 1.6), "|", color="0.4", ms=6)
+    ax.set(xlabel="t [s]", ylabel="element length h [s]", yscale="log")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return ax
+
+
 def save_figure(fig, path: Path) -> Path:
     """Lay out and write ``fig`` (PNG at DPI, or any format matplotlib knows from ``path``'s suffix),
     and close it, if pyplot manages it; returns ``path``."""
@@ -217,7 +243,8 @@ def save_figure(fig, path: Path) -> Path:
     return path
 
 
-PLOTS = {"height": plot_height, "velocity_drag": plot_velocity_drag, "rates": plot_rates, "errors": plot_errors}
+PLOTS = {"height": plot_height, "velocity_drag": plot_velocity_drag, "rates": plot_rates, "errors": plot_errors,
+         "mesh": plot_mesh}  # fmt: skip
 
 
 def write_figure(key: str, trajectories, directory: Path) -> Path:
@@ -237,5 +264,6 @@ def scenario_figures(trajectories: dict, directory: Path) -> dict[str, Path]:
     if not runs:
         return {}
     directory.mkdir(parents=True, exist_ok=True)
-    keys = [key for key in FIGURES if key != "errors" or len(runs) > 1]
+    shown = {"errors": len(runs) > 1, "mesh": any(adapted(run) for run in runs.values())}
+    keys = [key for key in FIGURES if shown.get(key, True)]
     return {key: write_figure(key, runs, directory) for key in keys}

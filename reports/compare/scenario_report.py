@@ -32,7 +32,8 @@ def build_scenario_report(directory: Path, solvers: list[str]) -> ScenarioSummar
                               directory=directory)  # fmt: skip
     target, reference = (solver_class(n).label for n in gate_pair())
     page = Page(f"{scenario.name}: {target} against the references",
-                (*_header(summary), *_costs(summary), *_final_state(summary), *_gates(summary, target, reference),
+                (*_header(summary), *_costs(summary), *_adaptivity(summary), *_final_state(summary),
+                 *_gates(summary, target, reference),
                  *_metrics(summary), *_figures(summary)))  # fmt: skip
     write_page(directory, "report", page)
     return summary
@@ -86,6 +87,25 @@ def _costs(s: ScenarioSummary) -> list:
                      info.get("final_residual", np.nan), settings])  # fmt: skip
     classes = ["pass" if r.ok else "fail" for r in s.runs.values()]
     return [Heading(2, "Runs and costs"), Table.of(COST_COLUMNS, rows, classes)]
+
+
+def _adaptivity(s: ScenarioSummary) -> list:
+    """Each run solved to a tolerance: its cycles (elements, unknowns, estimate, seconds); none else."""
+    blocks: list = []
+    for solver, r in s.runs.items():
+        record = (r.info or {}).get("adaptivity")
+        if not record:
+            continue
+        goal = record["goal"].replace("_", " ")
+        reached = "reached" if record.get("reached") else "not reached"
+        blocks += [Heading(2, f"Adapted mesh ({solver})"),
+                   Paragraph.of(f"Tolerance {record['tolerance']:g} m on the {goal}: {reached} in "
+                                f"{len(record['cycles'])} cycles. The estimate is the dual-weighted residual of the "
+                                "element polynomials (docs/formulation.md, section 4).")]  # fmt: skip
+        rows = [[c["cycle"], c["elements"], c["unknowns"], c["estimate"], c["solve_s"], c["estimate_s"]]
+                for c in record["cycles"]]  # fmt: skip
+        blocks.append(Table.of(("cycle", "elements", "unknowns", "estimate [m]", "solve [s]", "estimate [s]"), rows))
+    return blocks
 
 
 def _final_state(s: ScenarioSummary) -> list:

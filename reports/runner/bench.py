@@ -208,6 +208,14 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
         configs.append(Config("statetime", "state-time dG newton k=3 sequenced",
                               {"formulation": "dg", "order": 3, "elements_per_interval": max(epi, 1),
                                "strategy": "newton", "mesh_sequence": sequence}))  # fmt: skip
+    # a tolerance instead of a mesh: the march, adapted from a starting mesh that resolves the rotation
+    tolerances = (1e-7, 1e-8) if quick else (1e-6, 1e-7, 1e-8, 1e-9)
+    for family, start in (
+        ("state-time adaptive sweep k=3", {"elements_per_interval": max(per_order[3][1], 1)}),
+        ("state-time dG adaptive sweep k=3", {"formulation": "dg", "elements_per_interval": max(dg_levels[3][1], 1)}),
+    ):
+        configs += [Config("statetime", family, {**start, "order": 3, "strategy": "sweep", "tolerance": tol})
+                    for tol in tolerances]  # fmt: skip
     steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
     configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
     tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)

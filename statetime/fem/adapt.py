@@ -86,15 +86,16 @@ def solve_adaptive(scenario, solve_mesh, info: dict):
             "solve_s": solved - started, "estimate_s": estimate.seconds,
             "min_element": float(np.min(mesh.lengths)), "max_element": float(np.max(mesh.lengths)),
         })  # fmt: skip
+        record["element_lengths"] = element_runs(mesh)  # the latest mesh's, as runs of equal elements
         if estimate.estimate <= st.tolerance:
             record["reached"] = True
             info.update({k: v for k, v in cycle_info.items() if k != "adaptivity"})
-            info["error_estimate"] = estimate_record(estimate)
+            info["error_estimate"] = estimate_record(estimate, mesh)
             return solution, estimate
         boundaries = refined(mesh, estimate.indicators, estimate.estimate, st.tolerance)
         previous = solution
     record["reached"] = False
-    info["error_estimate"] = estimate_record(estimate)
+    info["error_estimate"] = estimate_record(estimate, mesh)
     raise ConvergenceError(
         f"statetime.tolerance: the estimated error of the {st.tolerance_goal.replace('_', ' ')} is "
         f"{estimate.estimate:.3g} m after {st.max_adapt_cycles} cycles ({mesh.n_elements} elements), above "
@@ -102,8 +103,64 @@ def solve_adaptive(scenario, solve_mesh, info: dict):
     )
 
 
-def estimate_record(estimate: GoalEstimate) -> dict:
-    """run.json's ``error_estimate``: the goal, its value, the estimate (m), where and how it was taken."""
+def estimate_record(estimate: GoalEstimate, mesh) -> dict:
+    """run.json's ``error_estimate``: the goal, its value, the estimate (m), where and how it was taken,
+    and each inter-pulse interval's share of the signed estimate (m; the march's windows are these
+    intervals: a window's contribution to the goal's error)."""
+    shares = np.zeros(len(mesh.interval_first_element))
+    np.add.at(shares, mesh.element_interval, estimate.shares)
     return {"goal": estimate.goal, "value": estimate.value, "estimate": estimate.estimate,
             "signed": [float(v) for v in estimate.signed], "time": estimate.time, "points": estimate.points,
-            "seconds": round(estimate.seconds, 4)}  # fmt: skip
+            "seconds": round(estimate.seconds, 4), "interval_shares": [float(v) for v in shares]}  # fmt: skip
+
+
+def element_runs(mesh) -> list[list[float]]:
+    """The mesh's element lengths as runs of equal lengths: [[start time (s), length (s), count], ...]
+    (a refined element's pieces are one run: a few hundred runs where there are 1e5 elements)."""
+    lengths = mesh.lengths
+    change = np.flatnonzero(~np.isclose(lengths[1:], lengths[:-1], rtol=1e-9, atol=0.0)) + 1
+    starts = np.concatenate(([0], change))
+    counts = np.diff(np.append(starts, len(lengths)))
+    return [[float(mesh.boundaries[i]), float(lengths[i]), int(c)] for i, c in zip(starts, counts, strict=True)]
+
+
+# Measured seconds per element of the estimate (type200-3s, cG(2), 4 points: 2.5 s for 14,592 elements on
+# 2 cores), scaled like the solve's by the unknowns per element: a guide for ``statetime check``.
+ESTIMATE_SECONDS_PER_ELEMENT = 1.7e-4
+PROBE_FRACTION = 4  # the probe solve of ``statetime check``: elements_per_interval / this
+
+
+def predicted_cost(scenario, seconds_per_element: float) -> list[str]:
+    """What a tolerance is predicted to cost, in words (``statetime check``): the goal's error of a probe
+    solve on a quarter of the starting mesh's elements per interval, scaled by h^p to the starting mesh
+    and to the mesh that meets the tolerance (refinement is near uniform where the errors are spread
+    evenly, as on the bundled flights), and the time of the cycles at ``seconds_per_element`` (s) for a
+    solve plus the estimate's. A probe that fails says so instead."""
+    from statetime.errors import StatetimeError
+    from statetime.fem.solver import solve_nodal, unknowns_per_element
+
+    st = scenario.statetime
+    probe_m = max(1, st.elements_per_interval // PROBE_FRACTION)
+    probe = scenario.with_statetime(elements_per_interval=probe_m, tolerance=0.0)
+    started = time.perf_counter()
+    try:
+        solution = solve_nodal(probe)
+        estimate = goal_error(solution.problem, solution.nodal, st.tolerance_goal)
+    except StatetimeError as error:
+        return [f"tolerance: no prediction: the probe solve on {probe_m} elements per interval failed ({error})"]
+    probe_s = time.perf_counter() - started
+    power = mesh_power(solution.problem.mesh) - 1
+    n_probe = solution.problem.mesh.n_elements
+    n_start = n_probe * st.elements_per_interval // probe_m
+    at_start = estimate.estimate * (probe_m / st.elements_per_interval) ** power
+    n_final = max(n_start, int(np.ceil(n_probe * (estimate.estimate / (SAFETY * st.tolerance)) ** (1.0 / power))))
+    cycles = 1 if at_start <= st.tolerance else 1 + int(np.ceil(np.log(n_final / n_start) / np.log(MAX_SPLIT)))
+    per_element = seconds_per_element + ESTIMATE_SECONDS_PER_ELEMENT * (unknowns_per_element(st) / 30) ** 1.5
+    seconds = per_element * (n_start + (n_final if cycles > 1 else 0) * (cycles - 1))
+    goal = st.tolerance_goal.replace("_", " ")
+    return [
+        f"tolerance {st.tolerance:g} m on the {goal}: the probe ({probe_m} elements per interval, {probe_s:.2g} s) "
+        f"estimates {estimate.estimate:.3g} m, so the starting mesh about {at_start:.3g} m",
+        f"predicted: about {n_final} elements ({n_final * unknowns_per_element(st)} unknowns) after {cycles} "
+        f"cycle{'s' if cycles > 1 else ''}, about {seconds:.3g} s on 2 cores (a guide, not a promise)",
+    ]

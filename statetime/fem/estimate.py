@@ -29,12 +29,14 @@ each pulse is left out of the adjoint).
 from __future__ import annotations
 
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.fem.assembly import resolve_threads
 from statetime.fem.basis import nodal_basis
 from statetime.physics.dynamics import KernelCraft, despun_linearization
 from statetime.physics.pulses import velocity_jump
@@ -47,11 +49,14 @@ GOALS = {
     "final_position": ("the position at the final time (the norm of its error)", "m"),
     "apogee": ("the greatest height of the flight", "m"),
 }
-CHUNK_ELEMENTS = 2048  # elements per batched collocation (about 70 MB of (18 s)^2 systems at s = 4)
+CHUNK_ELEMENTS = 1024  # elements per batched collocation (about 30 MB of (15 s)^2 systems at s = 4), per thread
 # Gauss points per element beyond the degree k: k + 1 points would integrate lambda . r exactly where
 # the Galerkin residual is orthogonal to it (the estimate vanishes: measured 1e-4 of the error for cG(3)
 # at 3 points); k + 2 gives effectivities within 0.4 % of those at 8 points on type200-3s (cG(2), cG(3),
-# dG(1), dG(2); the adjoint's own collocation error enters multiplied by the residual).
+# dG(1), dG(2); the adjoint's own collocation error enters multiplied by the residual). The adjoint needs
+# as many: the residual is orthogonal to the polynomials of degree < k + 1, so the estimate lives in the
+# adjoint's degree >= k + 1 part (measured: an adjoint of 1-3 collocation points interpolated to the
+# k + 2 quadrature points gives 1e-5 .. 1e-3 of the error on type200-3s, cG(2), cG(3), dG(2)).
 EXTRA_POINTS = 2
 MIN_POINTS = 3
 _C0, _V0 = Y_C.start, Y_V.start  # the compiled recurrence's offsets
@@ -68,6 +73,7 @@ class GoalEstimate:
     estimate : float - the estimated error |J(y) - J(Y)| (m); for a scalar goal also signed in ``signed``.
     signed : ndarray, shape (q,) - the estimated J(y) - J(Y) per goal component (m).
     indicators : ndarray, shape (n_e,) - |eta_e|, each element's share (m): what refinement reads.
+    shares : ndarray, shape (n_e,) - eta_e with its sign (the first component's for a vector goal), m.
     time : float - where the goal is taken (s): the final time or the apogee.
     points : int - Gauss points per element of the residual and the adjoint.
     seconds : float - wall time of the estimate.
@@ -78,6 +84,7 @@ class GoalEstimate:
     estimate: float
     signed: NDArray
     indicators: NDArray
+    shares: NDArray
     time: float
     points: int
     seconds: float
@@ -93,9 +100,10 @@ def collocation_tables(points: int) -> tuple[NDArray, NDArray, NDArray]:
 
 
 def goal_error(problem, nodal: NDArray, goal: str = "final_height", *, model=None,
-               points: int | None = None) -> GoalEstimate:  # fmt: skip
+               points: int | None = None, threads: int | None = None) -> GoalEstimate:  # fmt: skip
     """The dual-weighted residual estimate of ``goal``'s error for the nodal solution ``nodal`` of
-    ``problem`` (at full aerodynamics, or ``model``): the module docstring's sum."""
+    ``problem`` (at full aerodynamics, or ``model``): the module docstring's sum. ``points``: Gauss points
+    per element (default k + 2); ``threads``: as the assembly's (None: $STATETIME_THREADS, else every core)."""
     started = time.perf_counter()
     mesh, form = problem.mesh, problem.formulation
     model = model if model is not None else problem.aero(1.0)
@@ -110,10 +118,14 @@ def goal_error(problem, nodal: NDArray, goal: str = "final_height", *, model=Non
                  else np.atleast_2d(loads.point))  # fmt: skip
     point_of = mesh.element_interval if model.sliding_active else np.zeros(n_e, dtype=np.int64)
     maps, weighted = np.zeros((n_e, Y_SIZE, Y_SIZE)), np.zeros((n_e, Y_SIZE))
-    for lo in range(0, last + 1, CHUNK_ELEMENTS):
+
+    def chunk(lo):  # the batched LAPACK solves and the compiled law release the GIL: chunks run in threads
         hi = min(lo + CHUNK_ELEMENTS, last + 1)
         maps[lo:hi], weighted[lo:hi] = _element_adjoint(problem, nodal, slice(lo, hi), extent[lo:hi], c, b, a,
                                                         craft, loads, expansion, point_of[lo:hi])  # fmt: skip
+
+    with ThreadPoolExecutor(max_workers=resolve_threads(threads)) as pool:
+        list(pool.map(chunk, range(0, last + 1, CHUNK_ELEMENTS)))
     jumps, pulse_g = _boundary_defects(problem, nodal)
     lam_end, lam_start = _backward(maps, pulse_g, weights, last, problem.mass)
     eta = np.einsum("ei,eiq->eq", weighted, lam_end) - np.einsum("ei,eiq->eq", jumps, lam_start)
@@ -121,7 +133,7 @@ def goal_error(problem, nodal: NDArray, goal: str = "final_height", *, model=Non
     value = _goal_value(problem, nodal, goal, last, extent)
     indicators = np.abs(eta[:, 0]) if eta.shape[1] == 1 else np.linalg.norm(eta, axis=1)
     return GoalEstimate(goal=goal, value=value, estimate=float(np.linalg.norm(signed)), signed=signed,
-                        indicators=indicators, time=t_goal, points=s,
+                        indicators=indicators, shares=eta[:, 0], time=t_goal, points=s,
                         seconds=time.perf_counter() - started)  # fmt: skip
 
 
@@ -169,6 +181,12 @@ def _goal_value(problem, nodal, goal, last, extent) -> float:
     return float(y[0, 0, Y_X.start])
 
 
+# Nothing in the law depends on the position: lambda_x' = 0, and lambda_x (constant over an element, and
+# across pulses) enters the rest only through x' = v. The collocation solves for the other 15 values.
+_R = np.arange(Y_V.start, Y_SIZE)  # v, C, w: the adjoint values the collocation solves for
+_NR = len(_R)
+
+
 def _element_adjoint(problem, nodal, elements: slice, extent, c, b, a, craft, loads, expansion, point_of):
     """Per element of ``elements``: the adjoint's end-to-start map T_e (n, 18, 18) and the weighted
     residual rho_e (n, 18), from Gauss collocation of lambda' = -A^T lambda at the nodes c."""
@@ -180,19 +198,27 @@ def _element_adjoint(problem, nodal, elements: slice, extent, c, b, a, craft, lo
                          np.repeat(point_of, s).astype(np.int64), loads.k, loads.active, loads.sliding, f,
                          jac)  # fmt: skip
     r = f.reshape(n, s, Y_SIZE) - dy
-    bt = np.swapaxes(jac.reshape(n, s, Y_SIZE, Y_SIZE), 2, 3)  # A^T at each node
-    # stages: K_i = lambda_end + h sum_j (b_j - a_ij) A_j^T K_j (the backward collocation equations)
-    system = np.empty((n, s, Y_SIZE, s, Y_SIZE))
+    bt = np.swapaxes(jac.reshape(n, s, Y_SIZE, Y_SIZE)[:, :, _R[:, None], _R[None, :]], 2, 3)  # A_rr^T per node
+    # stages: K_i = lambda_r,end + h sum_j (b_j - a_ij) (A_rr,j^T K_j + E lambda_x), E lambda_x = lambda_x in v's
+    # rows; sum_j (b_j - a_ij) = 1 - c_i
+    system = np.empty((n, s, _NR, s, _NR))
     weight = (b[None, :] - a)[None, :, :] * h[:, None, None]  # (n, i, j)
     system[:] = -weight[:, :, None, :, None] * bt.transpose(0, 2, 1, 3)[:, None, :, :, :]
-    system.reshape(n, s * Y_SIZE, s * Y_SIZE)[:, np.arange(s * Y_SIZE), np.arange(s * Y_SIZE)] += 1.0
-    stages = np.linalg.solve(
-        system.reshape(n, s * Y_SIZE, s * Y_SIZE),
-        np.broadcast_to(np.tile(np.eye(Y_SIZE), (s, 1)), (n, s * Y_SIZE, Y_SIZE)),
-    )
-    stages = stages.reshape(n, s, Y_SIZE, Y_SIZE)  # lambda at node i = stages[:, i] @ lambda_end
-    maps = np.eye(Y_SIZE)[None] + h[:, None, None] * np.tensordot(b, np.matmul(bt, stages), axes=(0, 1))
-    weighted = h[:, None] * np.matmul((b[None, :, None] * r)[:, :, None, :], stages)[:, :, 0, :].sum(axis=1)
+    system.reshape(n, s * _NR, s * _NR)[:, np.arange(s * _NR), np.arange(s * _NR)] += 1.0
+    rhs = np.zeros((n, s, _NR, Y_SIZE))  # columns: lambda_end's 18 values
+    rhs[:, :, np.arange(_NR), _R] = 1.0
+    rhs[:, :, np.arange(3), np.arange(3)] = h[:, None, None] * (1.0 - c)[None, :, None]  # v rows <- lambda_x
+    stages = np.linalg.solve(system.reshape(n, s * _NR, s * _NR), rhs.reshape(n, s * _NR, Y_SIZE))
+    stages = stages.reshape(n, s, _NR, Y_SIZE)  # lambda_r at node i = stages[:, i] @ lambda_end
+    maps = np.zeros((n, Y_SIZE, Y_SIZE))
+    maps[:, np.arange(3), np.arange(3)] = 1.0  # lambda_x
+    maps[:, _R, _R] = 1.0
+    maps[:, np.arange(Y_V.start, Y_V.stop), np.arange(3)] += h[:, None]  # h E lambda_x
+    maps[:, _R] += h[:, None, None] * np.tensordot(b, np.matmul(bt, stages), axes=(0, 1))
+    # rho_e = h sum_i b_i (K_i^T r_r,i + r_x,i on lambda_x)
+    br = b[None, :, None] * r
+    weighted = h[:, None] * np.matmul(br[:, :, None, _R], stages)[:, :, 0, :].sum(axis=1)
+    weighted[:, :3] += h[:, None] * br[:, :, :3].sum(axis=1)
     return maps, weighted
 
 

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 import statetime.running.resources as resources
 from statetime.errors import ScenarioError, UsageError
-from statetime.fem import assembly, sequencing
+from statetime.fem import adapt, assembly, sequencing
 from statetime.fem.band import bandwidths
 from statetime.fem.distributed import solve_distributed, warm_slab_columns
 from statetime.fem.formulation import closed_form_nodes, formulation
@@ -374,4 +374,5 @@ def estimate(scenario) -> list[str]:
         f"memory: about {resources.gib(memory)} ({st.linear_solver if st.strategy == 'newton' else 'block'} backend, "
         f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
         f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",
+        *(adapt.predicted_cost(scenario, seconds / elements) if st.tolerance else []),
     ]
