@@ -13,7 +13,7 @@ import pytest
 from conftest import build, document, scenario
 
 import statetime
-from statetime.fem.adapt import refined
+from statetime.fem.adapt import adapted
 from statetime.fem.estimate import GOALS, goal_error
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
@@ -94,16 +94,27 @@ def test_the_final_position_and_the_apogee(reference):
     assert EFFECTIVITY[0] < position.estimate / np.linalg.norm(errors) < EFFECTIVITY[1]
 
 
-def test_an_adapted_mesh_keeps_the_pulses_and_the_starting_mesh(flight):
+def test_an_adapted_mesh_keeps_the_pulses_and_equidistributes(flight):
+    from statetime.sampling import breakpoints
+
     mesh = TemporalMesh.from_scenario(flight)
     same = TemporalMesh.from_scenario(flight, mesh.boundaries)
     for field in ("pulse_nodes", "element_interval", "interval_first_element", "node_times"):
         np.testing.assert_array_equal(getattr(mesh, field), getattr(same, field))
-    shares = np.zeros(mesh.n_elements)
-    shares[5] = 1e-6
-    finer = refined(mesh, shares, 1e-6, 1e-9)
-    assert set(mesh.boundaries) <= set(finer) and len(finer) > len(mesh.boundaries)
-    assert np.all(np.diff(finer) > 0)
+    longest = np.diff(breakpoints(flight)) / flight.statetime.elements_per_interval  # per interval
+    shares = np.full(mesh.n_elements, 1e-12)
+    shares[mesh.interval_first_element[3] + 5] = 1e-6  # one interval carries the error
+    finer = TemporalMesh.from_scenario(flight, adapted(mesh, shares, 1e-6, 1e-8, longest))
+    grown = np.bincount(finer.element_interval) // np.bincount(mesh.element_interval)
+    assert grown[3] > 1 and np.all(np.delete(grown, 3) == 1)  # the others keep the starting mesh
+    assert np.all(np.diff(finer.boundaries) > 0) and np.max(finer.lengths) <= np.max(longest) * (1 + 1e-9)
+    # uniform shares: every interval by the uniform factor (estimate / (tolerance / 2))^(1/p)
+    uniform = TemporalMesh.from_scenario(flight, adapted(mesh, np.full(mesh.n_elements, 1e-9), 1e-6, 1e-8, longest))
+    factor = (1e-6 / 0.5e-8) ** (1 / 4)  # cG(2): p = 4
+    assert np.all(np.bincount(uniform.element_interval) == np.ceil(38 * factor - 1e-9))
+    # a mesh finer than its shares need is coarsened back, never beyond the starting mesh
+    coarse = adapted(uniform, np.full(uniform.n_elements, 1e-20), 1e-20, 1e-6, longest)
+    np.testing.assert_allclose(coarse, mesh.boundaries, rtol=0, atol=1e-15)
     with pytest.raises(ValueError, match="pulse time"):
         TemporalMesh.from_scenario(flight, np.linspace(0.0, flight.duration, 11))
 

@@ -4,12 +4,13 @@ below ``[statetime] tolerance`` (goal ``tolerance_goal``).
 Each cycle solves the flight on the current mesh (the first on ``elements_per_interval``'s, every
 later one from the previous solution's polynomials: one Newton stage at full aerodynamics, or the
 march again), estimates the goal's error by the dual-weighted residual
-(:func:`statetime.fem.estimate.goal_error`) and, while the estimate is above the tolerance, splits
-the elements into equal pieces, as many per element as equidistribute the shares |eta_e| at the
-tolerance (:func:`refined`; an element's share falls as h^(p+1), p the nodal order: cG 2k, dG
-2k + 1; at most MAX_SPLIT pieces per cycle): most cycles after the first land within the tolerance.
-Pulses stay element boundaries; the starting mesh's boundaries are kept (the a-posteriori checks
-judge the rotation on them), so the mesh is refined, never coarsened below it.
+(:func:`statetime.fem.estimate.goal_error`) and, while the estimate is above the tolerance, re-draws
+every inter-pulse interval (every window of the march) with equal elements, as many as its share of
+the goal's error asks for (:func:`adapted`; a share falls as h^(p+1), p the nodal order: cG 2k, dG
+2k + 1; at most MAX_SPLIT times its elements per cycle): more where the shares are large, fewer where
+they are small, never longer than the starting mesh's elements (the a-posteriori checks judge the
+rotation on them). Pulses stay element boundaries; the starting mesh's other boundaries need not
+(its sample rows are then read inside elements, from the polynomials).
 """
 
 from __future__ import annotations
@@ -22,34 +23,48 @@ from numpy.typing import NDArray
 from statetime.errors import ConvergenceError
 from statetime.fem.estimate import GoalEstimate, goal_error
 from statetime.fem.problem import Problem
-from statetime.sampling import element_boundaries
+from statetime.sampling import breakpoints, element_boundaries
 
 # The refined mesh aims at SAFETY x tolerance: its estimate is known only after it is solved.
 SAFETY = 0.5
-MAX_SPLIT = 8  # pieces of one element per cycle: beyond it the h^(p+1) rate is not yet to be trusted
+MAX_SPLIT = 8  # an interval's elements grow at most this much per cycle: beyond it h^(p+1) is not to be trusted
 
 
-def refined(mesh, indicators: NDArray, estimate: float, tolerance: float) -> NDArray:
-    """The element boundaries (n + 1,) of ``mesh`` with its elements split into equal pieces so that the
-    predicted estimate is SAFETY x ``tolerance``: from the element shares |eta_e| (``indicators`` (n_e,), m)
-    and the estimate |sum eta_e| (m).
+def adapted(mesh, shares: NDArray, estimate: float, tolerance: float, longest: NDArray) -> NDArray:
+    """The element boundaries of the next mesh: each inter-pulse interval re-drawn with equal elements,
+    as many as its share of the goal's error asks for, so that the predicted estimate is SAFETY x
+    ``tolerance``; from the signed element shares eta_e (``shares`` (n_e,), m) and the estimate
+    |sum eta_e| (m); no element longer than ``longest`` (P + 1,) s per interval (the starting mesh's:
+    the rotation stays resolved).
 
-    Splitting element e into n_e pieces divides its share by n_e^p (p + 1 the power of h in a share); the
-    fewest elements for sum |eta_e| n_e^-p <= target have n_e proportional to |eta_e|^(1 / (p + 1)) (the
-    equidistribution of the shares). The target is the tolerance scaled by the cancellation the signed
-    sum shows (estimate / sum |eta_e|), which refinement by pieces of one size per element keeps."""
+    The shares cancel: on type200-3s neighbouring elements' shares alternate in sign and the intervals'
+    sum to 2e-6 m from +-1e-7 m each. Equidistributing |eta_e| element by element chases that noise
+    (measured: 8 cycles to 104,338 elements where a uniform mesh needs 58,000), and a prediction from
+    the signed interval shares weighted by unequal factors is a cancellation of its own (measured: 10x
+    below the aim). So each interval is re-drawn with equal elements, which scales its shares alike:
+    f_j times its elements divides its share magnitude E_j = sum |eta_e| by f_j^p (p + 1 the power of h
+    in a share). Its density g_j = (E_j per element)^(1 / (p + 1)) (the equidistribution's) sets
+    f_j = c g_j, with c such that sum_j E_j f_j^-p is SAFETY x ``tolerance`` times the cancellation the
+    signed sum shows now (sum_j E_j / estimate): a uniform density gives the uniform factor
+    (estimate / (SAFETY x tolerance))^(1/p) exactly."""
     power = mesh_power(mesh) - 1
-    shares = np.maximum(indicators, 0.0)
-    total = float(shares.sum())
-    if total == 0.0:
-        return mesh.boundaries
-    target = SAFETY * tolerance * total / max(estimate, np.finfo(float).tiny)  # in the units of sum |eta_e|
-    scale = (np.sum(shares ** (1.0 / (power + 1))) / target) ** (1.0 / power)
-    pieces = np.clip(np.ceil(scale * shares ** (1.0 / (power + 1))), 1, MAX_SPLIT).astype(int)
-    starts = np.repeat(mesh.boundaries[:-1], pieces)
-    within = np.arange(int(pieces.sum())) - np.repeat(np.cumsum(pieces) - pieces, pieces)
-    inner = starts + np.repeat(mesh.lengths / pieces, pieces) * within
-    return np.append(inner, mesh.boundaries[-1])
+    first = mesh.interval_first_element
+    counts = np.diff(np.append(first, mesh.n_elements))
+    magnitude = np.zeros(len(first))
+    np.add.at(magnitude, mesh.element_interval, np.abs(shares))
+    density = (magnitude / counts) ** (1.0 / (power + 1))
+    density = np.where(density > 0, density, np.max(density, initial=0.0) or 1.0)
+    # sum_j E_j (c g_j)^-p = SAFETY x tolerance x sum_j E_j / estimate: the magnitudes' sum, at the
+    # cancellation the signed sum shows now (a uniform density gives the uniform factor exactly)
+    goal = SAFETY * tolerance * float(magnitude.sum()) / max(estimate, np.finfo(float).tiny)
+    scale = (float(np.sum(magnitude * density**-power)) / goal) ** (1.0 / power)
+    lengths = np.diff(mesh.boundaries[np.append(first, mesh.n_elements)])
+    wanted = np.ceil(counts * np.minimum(scale * density, MAX_SPLIT) - 1e-9)
+    per_interval = np.maximum(wanted, np.ceil(lengths / longest - 1e-9)).astype(int)
+    within = np.arange(int(per_interval.sum())) - np.repeat(np.cumsum(per_interval) - per_interval, per_interval)
+    starts = np.repeat(mesh.boundaries[first], per_interval)
+    boundaries = np.append(starts + np.repeat(lengths / per_interval, per_interval) * within, mesh.boundaries[-1])
+    return boundaries
 
 
 def mesh_power(mesh) -> int:
@@ -69,6 +84,7 @@ def solve_adaptive(scenario, solve_mesh, info: dict):
     above the tolerance (the run fails: an estimate above the tolerance is no result of it)."""
     st = scenario.statetime
     boundaries = element_boundaries(scenario)
+    starting_lengths = np.diff(breakpoints(scenario)) / st.elements_per_interval  # per inter-pulse interval
     record = info.setdefault("adaptivity", {"tolerance": st.tolerance, "goal": st.tolerance_goal, "cycles": []})
     previous = None
     for cycle in range(st.max_adapt_cycles):
@@ -92,7 +108,7 @@ def solve_adaptive(scenario, solve_mesh, info: dict):
             info.update({k: v for k, v in cycle_info.items() if k != "adaptivity"})
             info["error_estimate"] = estimate_record(estimate, mesh)
             return solution, estimate
-        boundaries = refined(mesh, estimate.indicators, estimate.estimate, st.tolerance)
+        boundaries = adapted(mesh, estimate.shares, estimate.estimate, st.tolerance, starting_lengths)
         previous = solution
     record["reached"] = False
     info["error_estimate"] = estimate_record(estimate, mesh)

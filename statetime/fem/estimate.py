@@ -16,7 +16,8 @@ O(h^k) and the sum O(h^2k) (cG) or O(h^(2k+1)) (dG): the estimate lives in that 
 is computed with the element's own polynomials at Gauss points, never from samples.
 
 The adjoint is solved backward element by element by Gauss collocation at the same s points (order
-2s at element ends): one batched factorisation of a (18 s)^2 system per element gives its end-to-start
+2s at element ends): one batched factorisation of a (15 s)^2 system per element (lambda_x is constant:
+nothing in the law depends on the position) gives its end-to-start
 map T_e and the weighted residual rho_e, with which eta_e = rho_e . lambda(t_(e+1)-) - j_e . T_e
 lambda(t_(e+1)-); then one compiled backward recurrence over the elements (the block sweep's transpose,
 in the marching state's 18 values). The formulation only supplies its polynomials: the same code
