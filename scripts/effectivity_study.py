@@ -1,7 +1,9 @@
 """Effectivity of the goal-error estimate (issue 29): estimate / true error of the final height on the
-bundled flights and their variants (a tabulated law, sliding, the paper's kinematics),
-over meshes whose errors span 1e-4 .. 1e-10 m, and of runs adapted to tolerances 1e-4 .. 1e-10 m, against
-SciPy DOP853 at rtol 1e-13 (its own final-height error against rtol 1e-12 printed beside).
+bundled scenarios (each at its own settings, "own") and their variants (a tabulated law, sliding, the paper's
+kinematics, a top spinning twice as fast), over meshes whose errors span 1e-4 .. 1e-10 m, and of runs adapted
+to tolerances 1e-4 .. 1e-10 m, against SciPy DOP853 at rtol 1e-13 (its own final-height error against rtol
+1e-12 printed beside). Where the elements represent the height exactly (the closed-form checks at k >= 1),
+true error and estimate are both round-off and the index is written "round-off", not a ratio of noise.
 
     .venv/bin/python scripts/effectivity_study.py [--out docs/bench/effectivity.csv] [--quick]
 """
@@ -17,8 +19,13 @@ import statetime
 from statetime.fem.estimate import goal_error
 from statetime.fem.solver import solve_nodal
 
+OWN = (None, None, None)  # the scenario's own [statetime] settings
 CASES = {  # scenario -> [(formulation, order, elements per interval), ...]
+    "ballistic-pulses": [OWN, ("dg", 0, 2), ("dg", 0, 8)],
+    "torque-free-top": [OWN, ("dg", 0, 200)],
+    "tumbling-brick": [OWN, ("dg", 0, 300)],
     "type200-reduced-spin": [
+        OWN,
         ("cg", 2, 4),
         ("cg", 2, 16),
         ("cg", 2, 64),
@@ -40,12 +47,19 @@ CASES = {  # scenario -> [(formulation, order, elements per interval), ...]
         ("dg", 2, 48),
         ("dg", 2, 96),
     ],
-    "type200-3s-sliding": [("cg", 2, 192), ("dg", 2, 96)],
-    "type200-3s-paper-kinematics": [("cg", 2, 192)],
+    "type200-3s-cubic": [OWN, ("cg", 1, 128)],
+    "type200-3s-dg": [OWN, ("dg", 0, 192), ("dg", 1, 192)],
+    "type200-3s-sliding": [OWN, ("dg", 2, 96)],
+    "type200-3s-paper-kinematics": [OWN],
     "type200-3s-table": [("cg", 2, 192), ("dg", 2, 96)],
+    "type200-3s-fast-spin": [("cg", 2, 192), ("dg", 2, 96)],
+    "scale/type200-15s": [OWN],
+    "scale/type200-30s": [OWN],
 }
+VARIANTS = {"type200-3s-table": "tabulated", "type200-3s-fast-spin": "fast_spin"}
+ROUND_OFF = 1e-11  # m: below this on both sides the index is a ratio of rounding errors
 TOLERANCES = [1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10]  # adapted runs of type200-reduced-spin from 4 per interval
-QUICK = {"type200-reduced-spin": CASES["type200-reduced-spin"][:5]}
+QUICK = {"type200-reduced-spin": CASES["type200-reduced-spin"][:6], "ballistic-pulses": CASES["ballistic-pulses"]}
 
 
 def tabulated():
@@ -68,6 +82,23 @@ def tabulated():
     return statetime.scenario_from_dict(doc, source="type200-3s (tabulated law)")
 
 
+def fast_spin():
+    """type200-3s spinning twice as fast (2094.4 rad/s, 20,000 rpm): the transverse precession twice as
+    fast, so the same mesh resolves it half as well."""
+    base = statetime.load_scenario("type200-3s")
+    doc = base.to_document()
+    doc["craft"]["spin_rate"] = 2.0 * base.craft.spin_rate
+    doc["name"] = "type200-3s-fast-spin"
+    return statetime.scenario_from_dict(doc, source="type200-3s (spin doubled)")
+
+
+def effectivity(estimate, true):
+    """The index estimate / true error, or "round-off" where both are below ROUND_OFF."""
+    if abs(true) < ROUND_OFF and abs(estimate) < ROUND_OFF:
+        return "round-off"
+    return f"{estimate / true:.4f}"
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=None)
@@ -75,19 +106,21 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     rows = []
     for name, meshes in (QUICK if args.quick else CASES).items():
-        sc = tabulated() if name == "type200-3s-table" else statetime.load_scenario(name)
+        sc = globals()[VARIANTS[name]]() if name in VARIANTS else statetime.load_scenario(name)
         ref = statetime.solve(sc, "scipy", rtol=1e-13, throw=True).x[-1, 0]
         ref_error = abs(statetime.solve(sc, "scipy", rtol=1e-12, throw=True).x[-1, 0] - ref)
         for form, order, m in meshes:
-            case = sc.with_statetime(formulation=form, order=order, elements_per_interval=m)
+            case = sc if form is None else sc.with_statetime(formulation=form, order=order, elements_per_interval=m)
             started = time.perf_counter()
             solution = solve_nodal(case)
             solved = time.perf_counter() - started
             estimate = goal_error(solution.problem, solution.nodal, "final_height")
             true = ref - estimate.value
-            row = {"scenario": name, "formulation": form, "order": order, "elements_per_interval": m,
+            st = case.statetime
+            row = {"scenario": name + (" (own)" if form is None else ""), "formulation": st.formulation,
+                   "order": st.order, "elements_per_interval": st.elements_per_interval,
                    "unknowns": solution.problem.mesh.n_unknowns, "true_error_m": f"{true:.4e}",
-                   "estimate_m": f"{estimate.signed[0]:.4e}", "effectivity": f"{estimate.signed[0] / true:.4f}",
+                   "estimate_m": f"{estimate.signed[0]:.4e}", "effectivity": effectivity(estimate.signed[0], true),
                    "reference_error_m": f"{ref_error:.1e}", "points": estimate.points, "solve_s": f"{solved:.2f}",
                    "estimate_s": f"{estimate.seconds:.2f}"}  # fmt: skip
             rows.append(row)
@@ -105,7 +138,8 @@ def main(argv=None) -> int:
             row = {"scenario": f"adapted to {tolerance:g} m", "formulation": form, "order": order,
                    "elements_per_interval": f"{len(run.info['adaptivity']['cycles'])} cycles",
                    "unknowns": run.info["unknowns"], "true_error_m": f"{true:.4e}",
-                   "estimate_m": f"{estimate['signed'][0]:.4e}", "effectivity": f"{estimate['signed'][0] / true:.4f}",
+                   "estimate_m": f"{estimate['signed'][0]:.4e}",
+                   "effectivity": effectivity(estimate["signed"][0], true),
                    "reference_error_m": "", "points": estimate["points"], "solve_s": f"{seconds:.2f}",
                    "estimate_s": f"{estimate['seconds']:.2f}"}  # fmt: skip
             rows.append(row)

@@ -74,6 +74,21 @@ def test_the_estimate_of_the_final_height_is_honest(flight, reference, formulati
     assert estimate.indicators.shape == (solution.problem.mesh.n_elements,)
 
 
+@pytest.mark.parametrize("name", ["ballistic-pulses", "torque-free-top"])
+def test_an_exact_height_is_estimated_exact_and_a_piecewise_constant_one_is_not(name):
+    """The closed-form checks: quadratic elements hold their parabolas exactly, so the estimate must be
+    round-off too (no false alarm); dG(0)'s steps miss them by centimetres, which it must see."""
+    sc = scenario(name)
+    height = statetime.solve(sc, "scipy", rtol=1e-12, throw=True).x[-1, 0]
+    exact = solve_nodal(sc)
+    assert abs(goal_error(exact.problem, exact.nodal, "final_height").estimate) < 1e-11
+    steps = solve_nodal(sc.with_statetime(formulation="dg", order=0))
+    estimate = goal_error(steps.problem, steps.nodal, "final_height")
+    true = height - estimate.value
+    assert abs(true) > 1e-3
+    assert EFFECTIVITY[0] < estimate.signed[0] / true < EFFECTIVITY[1]
+
+
 def test_the_final_position_and_the_apogee(reference):
     sc = lofted()
     tight = statetime.solve(sc, "scipy", rtol=1e-12, dense_output=True, events=["apogee"], throw=True)
