@@ -140,9 +140,10 @@ def element_runs(mesh) -> list[list[float]]:
     return [[float(mesh.boundaries[i]), float(lengths[i]), int(c)] for i, c in zip(starts, counts, strict=True)]
 
 
-# Measured seconds per element of the estimate (type200-3s, cG(2), 4 points: 2.5 s for 14,592 elements on
-# 2 cores), scaled like the solve's by the unknowns per element: a guide for ``statetime check``.
-ESTIMATE_SECONDS_PER_ELEMENT = 1.7e-4
+# Measured seconds per element of the estimate (type200-3s, cG(2), 4 points: 1.03 s for 14,592 elements
+# and 4.18 s for 52,899 on 2 cores), scaled like the solve's by the unknowns per element: a guide for
+# ``statetime check``.
+ESTIMATE_SECONDS_PER_ELEMENT = 7.5e-5
 PROBE_FRACTION = 4  # the probe solve of ``statetime check``: elements_per_interval / this
 
 
@@ -171,8 +172,11 @@ def predicted_cost(scenario, seconds_per_element: float) -> list[str]:
     at_start = estimate.estimate * (probe_m / st.elements_per_interval) ** power
     n_final = max(n_start, int(np.ceil(n_probe * (estimate.estimate / (SAFETY * st.tolerance)) ** (1.0 / power))))
     cycles = 1 if at_start <= st.tolerance else 1 + int(np.ceil(np.log(n_final / n_start) / np.log(MAX_SPLIT)))
-    per_element = seconds_per_element + ESTIMATE_SECONDS_PER_ELEMENT * (unknowns_per_element(st) / 30) ** 1.5
-    seconds = per_element * (n_start + (n_final if cycles > 1 else 0) * (cycles - 1))
+    estimate_s = ESTIMATE_SECONDS_PER_ELEMENT * (unknowns_per_element(st) / 30) ** 1.5
+    # a later cycle's Newton starts from the previous polynomials: one stage of the continuation (the
+    # march marches again)
+    later_s = seconds_per_element / len(st.continuation) if st.strategy == "newton" else seconds_per_element
+    seconds = (seconds_per_element + estimate_s) * n_start + (later_s + estimate_s) * n_final * (cycles - 1)
     goal = st.tolerance_goal.replace("_", " ")
     return [
         f"tolerance {st.tolerance:g} m on the {goal}: the probe ({probe_m} elements per interval, {probe_s:.2g} s) "
