@@ -199,12 +199,14 @@ def _element_adjoint(problem, nodal, elements: slice, extent, c, b, a, craft, lo
                          np.repeat(point_of, s).astype(np.int64), loads.k, loads.active, loads.sliding, f,
                          jac)  # fmt: skip
     r = f.reshape(n, s, Y_SIZE) - dy
-    bt = np.swapaxes(jac.reshape(n, s, Y_SIZE, Y_SIZE)[:, :, _R[:, None], _R[None, :]], 2, 3)  # A_rr^T per node
+    rr = jac.reshape(n, s, Y_SIZE, Y_SIZE)[:, :, Y_V.start :, Y_V.start :]
+    bt = np.swapaxes(rr, 2, 3)  # A_rr^T per node (n, s, 15, 15)
     # stages: K_i = lambda_r,end + h sum_j (b_j - a_ij) (A_rr,j^T K_j + E lambda_x), E lambda_x = lambda_x in v's
-    # rows; sum_j (b_j - a_ij) = 1 - c_i
-    system = np.empty((n, s, _NR, s, _NR))
-    weight = (b[None, :] - a)[None, :, :] * h[:, None, None]  # (n, i, j)
-    system[:] = -weight[:, :, None, :, None] * bt.transpose(0, 2, 1, 3)[:, None, :, :, :]
+    # rows; sum_j (b_j - a_ij) = 1 - c_i. The system's rows (i, p), columns (j, q): A_rr^T laid out
+    # (n, p, j, q) contiguous first, so that the broadcast product streams (a strided one took as long
+    # as the solve)
+    weight = (a - b[None, :])[None, :, :] * h[:, None, None]  # (n, i, j)
+    system = np.multiply(weight[:, :, None, :, None], np.ascontiguousarray(rr.transpose(0, 3, 1, 2))[:, None])
     system.reshape(n, s * _NR, s * _NR)[:, np.arange(s * _NR), np.arange(s * _NR)] += 1.0
     rhs = np.zeros((n, s, _NR, Y_SIZE))  # columns: lambda_end's 18 values
     rhs[:, :, np.arange(_NR), _R] = 1.0
