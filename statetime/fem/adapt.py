@@ -20,7 +20,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.errors import ConvergenceError
+from statetime.errors import ConvergenceError, StatetimeError
 from statetime.fem.estimate import GoalEstimate, goal_error
 from statetime.fem.problem import Problem
 from statetime.sampling import breakpoints, element_boundaries
@@ -147,14 +147,13 @@ ESTIMATE_SECONDS_PER_ELEMENT = 7.5e-5
 PROBE_FRACTION = 4  # the probe solve of ``statetime check``: elements_per_interval / this
 
 
-def predicted_cost(scenario, seconds_per_element: float) -> list[str]:
+def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_per_element: int) -> list[str]:
     """What a tolerance is predicted to cost, in words (``statetime check``): the goal's error of a probe
-    solve on a quarter of the starting mesh's elements per interval, scaled by h^p to the starting mesh
-    and to the mesh that meets the tolerance (refinement is near uniform where the errors are spread
-    evenly, as on the bundled flights), and the time of the cycles at ``seconds_per_element`` (s) for a
-    solve plus the estimate's. A probe that fails says so instead."""
-    from statetime.errors import StatetimeError
-    from statetime.fem.solver import solve_nodal, unknowns_per_element
+    solve (``solve_nodal(scenario)``, the solver's: this module sits below it) on a quarter of the starting
+    mesh's elements per interval, scaled by h^p to the starting mesh and to the mesh that meets the
+    tolerance (refinement is near uniform where the errors are spread evenly, as on the bundled flights),
+    and the time of the cycles at ``seconds_per_element`` (s) for a solve plus the estimate's
+    (``unknowns_per_element`` scales the latter). A probe that fails says so instead."""
 
     st = scenario.statetime
     probe_m = max(1, st.elements_per_interval // PROBE_FRACTION)
@@ -172,7 +171,7 @@ def predicted_cost(scenario, seconds_per_element: float) -> list[str]:
     at_start = estimate.estimate * (probe_m / st.elements_per_interval) ** power
     n_final = max(n_start, int(np.ceil(n_probe * (estimate.estimate / (SAFETY * st.tolerance)) ** (1.0 / power))))
     cycles = 1 if at_start <= st.tolerance else 1 + int(np.ceil(np.log(n_final / n_start) / np.log(MAX_SPLIT)))
-    estimate_s = ESTIMATE_SECONDS_PER_ELEMENT * (unknowns_per_element(st) / 30) ** 1.5
+    estimate_s = ESTIMATE_SECONDS_PER_ELEMENT * (unknowns_per_element / 30) ** 1.5
     # a later cycle's Newton starts from the previous polynomials: one stage of the continuation (the
     # march marches again)
     later_s = seconds_per_element / len(st.continuation) if st.strategy == "newton" else seconds_per_element
@@ -181,6 +180,6 @@ def predicted_cost(scenario, seconds_per_element: float) -> list[str]:
     return [
         f"tolerance {st.tolerance:g} m on the {goal}: the probe ({probe_m} elements per interval, {probe_s:.2g} s) "
         f"estimates {estimate.estimate:.3g} m, so the starting mesh about {at_start:.3g} m",
-        f"predicted: about {n_final} elements ({n_final * unknowns_per_element(st)} unknowns) after {cycles} "
+        f"predicted: about {n_final} elements ({n_final * unknowns_per_element} unknowns) after {cycles} "
         f"cycle{'s' if cycles > 1 else ''}, about {seconds:.3g} s on 2 cores (a guide, not a promise)",
     ]

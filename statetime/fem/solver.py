@@ -374,5 +374,9 @@ def estimate(scenario) -> list[str]:
         f"memory: about {resources.gib(memory)} ({st.linear_solver if st.strategy == 'newton' else 'block'} backend, "
         f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
         f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",
-        *(adapt.predicted_cost(scenario, seconds / elements) if st.tolerance else []),
+        *(
+            adapt.predicted_cost(scenario, seconds / elements, solve_nodal, unknowns_per_element(st))
+            if st.tolerance
+            else []
+        ),
     ]
