@@ -21,7 +21,6 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import brentq
 
 from statetime.errors import UsageError
 from statetime.sampling import with_pulse_sides
@@ -159,6 +158,8 @@ def _root(event: Callable, trajectory, t: NDArray, side: NDArray, g: NDArray, i:
         if tau == a or tau == b:  # the grid's own values: no second evaluation
             return float(g[i] if tau == a else g[i + 1])
         return float(event(tau, trajectory.at(tau, 0).y[0]))
+
+    from scipy.optimize import brentq  # here: scipy.optimize is half of `import statetime`'s time
 
     root = brentq(at, a, b, xtol=4 * EPS, rtol=4 * EPS)
     return float(root), int(side_a if root == a else side_b if root == b else 0)
