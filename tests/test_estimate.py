@@ -14,6 +14,7 @@ from conftest import build, document, scenario
 
 import statetime
 from statetime.fem.adapt import adapted
+from statetime.fem.basis import lagrange, nodal_basis
 from statetime.fem.estimate import GOALS, goal_error
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
@@ -40,6 +41,20 @@ def lofted():
     doc = document("type200-reduced-spin")
     doc["pulses"] = {key: values[:5] for key, values in doc["pulses"].items()}
     return build(doc)
+
+
+@pytest.mark.parametrize("order", [1, 2, 3])
+def test_the_nodal_basis_is_the_elements_lagrange_basis(order):
+    """nodal_basis (any nodes, any derivative: the estimate's) against lagrange (the element tables')
+    on the equally spaced nodes, and its second derivative against differences of its first."""
+    xi = np.linspace(-0.1, 1.1, 13)
+    values, derivs = lagrange(order, xi)
+    nodes = np.linspace(0.0, 1.0, order + 1)
+    np.testing.assert_allclose(nodal_basis(nodes, xi), values, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(nodal_basis(nodes, xi, 1), derivs, rtol=0, atol=1e-11)
+    d = 1e-4
+    second = (nodal_basis(nodes, xi + d, 1) - nodal_basis(nodes, xi - d, 1)) / (2 * d)
+    np.testing.assert_allclose(nodal_basis(nodes, xi, 2), second, rtol=0, atol=1e-6)
 
 
 def test_the_goals_are_the_schemas():

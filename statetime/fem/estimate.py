@@ -38,7 +38,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem.assembly import resolve_threads
-from statetime.fem.basis import nodal_basis
 from statetime.physics.dynamics import KernelCraft, despun_linearization
 from statetime.physics.pulses import velocity_jump
 from statetime.quadrature import gauss_legendre
@@ -230,9 +229,8 @@ def _boundary_defects(problem, nodal) -> tuple[NDArray, NDArray]:
     the pulse on each element's start boundary (zero where none)."""
     mesh, form = problem.mesh, problem.formulation
     n_e = mesh.n_elements
-    everything = slice(0, n_e)
-    start = form.motion(problem, nodal, everything, np.zeros((n_e, 1)))[0][:, 0]
-    end = form.motion(problem, nodal, everything, np.ones((n_e, 1)))[0][:, 0]
+    ends = form.motion(problem, nodal, slice(0, n_e), np.broadcast_to([0.0, 1.0], (n_e, 2)))[0]
+    start, end = ends[:, 0], ends[:, 1]
     before = np.empty_like(start)
     before[0, Y_X], before[0, Y_V], before[0, Y_W] = problem.x0, problem.v0, problem.w0
     before[0, Y_C] = problem.c0.ravel()
@@ -281,4 +279,4 @@ def _backward(maps, pulse_g, weights, last, mass) -> tuple[NDArray, NDArray]:
     return lam_end, lam_start
 
 
-__all__ = ["GOALS", "GoalEstimate", "apogee", "collocation_tables", "goal_error", "nodal_basis"]
+__all__ = ["GOALS", "GoalEstimate", "apogee", "collocation_tables", "goal_error"]
