@@ -220,6 +220,27 @@ def test_block_sweep_step_matches_banded_lu(monkeypatch, linearization, kinemati
         assert np.abs(x - reference).max() < 1e-10 * np.abs(reference).max()
 
 
+def test_a_single_entry_where_the_sweep_does_not_read_is_refused():
+    """The sweep reads B's rows past the first node on the last node of U_{e-1} only (the rest is
+    zero by structure): an added entry elsewhere in such a row would be silently dropped, so it is
+    refused; one in the first node's rows is taken."""
+    from statetime.fem.blocks import BlockSweep
+
+    n_e, k = 4, 2
+    m = 15 * k
+    je = np.zeros((2, k + 1, 15, k + 1, 15))
+    for slot in range(k):  # A_e = I: test slot a on trial slot a + 1
+        je[:, slot, :, slot + 1, :] = np.eye(15)
+    for row, col in ((3 * m + 2, 2 * m + 1), (3 * m + 20, 2 * m + m - 1)):  # first-node row; a row on the last node
+        sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]))
+        sweep.add_entries(np.array([row]), np.array([col]), np.array([1.5]))
+        assert sweep.prepare(2, je, None).blocks.b[1, row % m, col % m] == 1.5
+    sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]))
+    sweep.add_entries(np.array([3 * m + 20]), np.array([2 * m + 1]), np.array([1.5]))
+    with pytest.raises(ValueError, match="the sweep reads neither"):
+        sweep.prepare(2, je, None)
+
+
 @pytest.mark.parametrize("linearization", ["exact", "sliding"])
 def test_the_discrete_system_of_any_element_range_is_the_global_systems_rows(linearization):
     """The whole-flight Newton, the march's windows and the MPI slabs solve one discrete system:

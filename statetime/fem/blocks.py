@@ -27,6 +27,7 @@ structure (:func:`elimination_order`): three small Poisson blocks, then a Schur 
 
 from __future__ import annotations
 
+import functools
 from collections import namedtuple
 from dataclasses import dataclass
 
@@ -89,6 +90,22 @@ def _lu_apply(a, lo, hi, piv, x, swaps):  # pragma: no cover
         for j in range(i + 1, hi):
             acc -= a[i, j] * x[j]
         x[i] = acc / a[i, i]
+
+
+@functools.cache
+def block_layout(order: int, node_size: int = NODE_SIZE) -> tuple[NDArray, NDArray, NDArray]:
+    """The diagonal blocks' layout for groups of ``order`` nodes of ``node_size`` values, computed
+    once (every march window asks): (the :func:`elimination_order` (m,), its inverse ``position``
+    (natural index -> ordered index) (m,), and ``gather`` (m, m): where ordered entry (i, j) of A_e
+    lies in element e's flattened Jacobian je (slots k + 1, fields n_s, slots, fields)), read-only."""
+    ordering = elimination_order(order, node_size)
+    position = np.argsort(ordering)
+    row_size = (order + 1) * node_size
+    # ordered (i, j): test row order[i] (slot < k), trial column order[j] of the slots 1 .. k
+    gather = ordering[:, None] * row_size + node_size + ordering[None, :]
+    for table in (ordering, position, gather):
+        table.flags.writeable = False
+    return ordering, position, gather
 
 
 def elimination_order(order: int, node_size: int = NODE_SIZE) -> NDArray:
@@ -275,33 +292,36 @@ def _solve_ordered_columns(lu, piv, order, b, nc):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # pragma: no cover
-    """Element Jacobians je (n, k+1, 15, k+1, 15) -> the blocks A (n, m, m; rows and columns
-    in the elimination order: A[position[i], position[j]] = A_e[i, j]), B (n, m, m), C (n, 15, 15)
-    of groups lo .. lo + n - 1 (module docstring; element lo - 1's slot-k rows are joined
-    later), and the sliding columns je_ext (n, k+1, 15, 2) -> E_own (n, m, 2), E_prev
-    (n, 15, 2) (zero in interval 0, which expands about the fixed initial state). Every
-    output entry is written."""
-    n, k1, ns = je.shape[0], je.shape[1], je.shape[2]
-    k = k1 - 1
+def _split(je, je_ext, has_ext, interval, gather, a, b, c, e_own, e_prev):  # pragma: no cover
+    """Element Jacobians je (n, (k+1) 15 (k+1) 15), each flattened, -> the blocks A (n, m, m; rows
+    and columns in the elimination order: A[i, j] = je[gather[i, j]], :func:`block_layout`), B (n, m,
+    m), C (n, 15, 15) of groups lo .. lo + n - 1 (module docstring; element lo - 1's slot-k rows are
+    joined later), and the sliding columns je_ext (n, k+1, 15, 2) -> E_own (n, m, 2), E_prev (n, 15,
+    2) (zero in interval 0, which expands about the fixed initial state). Every output entry is
+    written, each block row by row (a gather: writes in the order of the elimination would scatter)."""
+    n, m, ns = je.shape[0], a.shape[1], c.shape[1]
+    k = m // ns
+    k1 = k + 1
+    row_size = k1 * ns  # a test row's entries in the flattened je: trial slots sb and fields j
+    last = k * ns * row_size  # where slot k's rows start
     for e in range(n):
+        src = je[e]
+        for i in range(m):
+            for j in range(m):
+                a[e, i, j] = src[gather[i, j]]
         b[e] = 0.0
         c[e] = 0.0
-        for sa in range(k):
-            for i in range(ns):
-                row = sa * ns + i
-                for sb in range(1, k1):
-                    for j in range(ns):
-                        a[e, position[row], position[(sb - 1) * ns + j]] = je[e, sa, i, sb, j]
-                for j in range(ns):
-                    b[e, row, (k - 1) * ns + j] = je[e, sa, i, 0, j]
+        for row in range(m):  # the last node of U_{e-1} is slot 0 of element e
+            for j in range(ns):
+                b[e, row, (k - 1) * ns + j] = src[row * row_size + j]
         if e > 0:  # element e - 1's last test row is group e's first node row
+            prev = je[e - 1]
             for i in range(ns):
-                for sb in range(1, k1):
-                    for j in range(ns):
-                        b[e, i, (sb - 1) * ns + j] += je[e - 1, k, i, sb, j]
+                at = last + i * row_size
+                for col in range(m):
+                    b[e, i, col] += prev[at + ns + col]
                 for j in range(ns):
-                    c[e, i, j] = je[e - 1, k, i, 0, j]
+                    c[e, i, j] = prev[at + j]
         e_own[e] = 0.0
         e_prev[e] = 0.0
         if has_ext:
@@ -314,6 +334,24 @@ def _split(je, je_ext, has_ext, interval, position, a, b, c, e_own, e_prev):  # 
                 for i in range(ns):
                     for s in range(2):
                         e_prev[e, i, s] = je_ext[e - 1, k, i, s]
+
+
+@numba.njit(cache=True, nogil=True)
+def _add_entries(a, b, lo, rows, cols, values, position, ns):  # pragma: no cover
+    """Add single entries (global rows and columns, all in groups lo .. lo + n - 1) into the ordered
+    diagonal blocks A (n, m, m) or into B (n, m, m); False (nothing added past the first bad
+    entry) for an entry that neither holds or that lies where :func:`_sweep` does not read B."""
+    m = a.shape[1]
+    for t in range(rows.shape[0]):
+        group, col_group = rows[t] // m, cols[t] // m
+        i, j = rows[t] % m, cols[t] % m
+        if col_group == group:
+            a[group - lo, position[i], position[j]] += values[t]
+        elif col_group == group - 1 and (i < ns or j >= m - ns):
+            b[group - lo, i, j] += values[t]
+        else:
+            return False
+    return True
 
 
 # What the compiled sweeps take, packed and named (numba passes a named tuple as one typed argument):
@@ -359,7 +397,9 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
         x = out[e]
         for i in range(m):  # r_e - B_e U_{e-1} (B's columns from b_first on: the others are zero)
             acc = rhs[e, i]
-            for col in range(b_first, m):
+            # rows past the first node's see only the last node of U_{e-1} (their element's slot 0):
+            # in cG 44 % of B (k = 3) is structurally zero there, and B's product is half the sweep
+            for col in range(b_first if i < ns else tail, m):
                 acc -= b[e, i, col] * state[col]
             x[i] = acc
         if b_first == 0:  # - C_e (last node of U_{e-2}), slot-0 rows only: rows shared with e - 1 (cG)
@@ -524,8 +564,8 @@ class BlockSweep:
         self.m = node_size * order
         self.b_first = 0 if shared_rows else self.m - node_size
         self.poisson = 3 * order  # the order of each Poisson block D_i
-        self.order = elimination_order(order, node_size)  # ordered index -> natural index
-        self.position = np.argsort(self.order)  # natural index -> ordered index
+        # ordered index -> natural index, its inverse, and where A_e's entries lie in je
+        self.order, self.position, self.gather = block_layout(order, node_size)
         self.interval = np.ascontiguousarray(element_interval, dtype=np.int64)
         is_first = np.zeros(n_elements, dtype=np.bool_)
         is_first[interval_first_element[1:]] = True
@@ -571,8 +611,8 @@ class BlockSweep:
         a, b = np.empty((n, m, m)), np.empty((n, m, m))
         c, e_own, e_prev = np.empty((n, ns, ns)), np.empty((n, m, 2)), np.empty((n, ns, 2))
         has_ext = je_ext is not None
-        _split(je, je_ext if has_ext else np.zeros((1, 1, 1, 1)), has_ext, self.interval[lo:hi], self.position, a, b,
-               c, e_own, e_prev)  # fmt: skip
+        _split(np.ascontiguousarray(je).reshape(n, -1), je_ext if has_ext else np.zeros((1, 1, 1, 1)), has_ext,
+               self.interval[lo:hi], self.gather, a, b, c, e_own, e_prev)  # fmt: skip
         first = self.first[lo:hi]
         self._add_pending(lo, hi, a, b)
         a_first = a[first]  # a copy, before factoring: one block per interval opened in this chunk
@@ -646,10 +686,8 @@ class BlockSweep:
             rows, cols, values = rows[inside], cols[inside], values[inside]
             if not len(rows):
                 continue
-            group, col_group = rows // m, cols // m
-            here = (group >= lo) & (group < hi)
-            own, prev = here & (col_group == group), here & (col_group == group - 1)
-            if np.any(here & ~(own | prev)):
-                raise ValueError("an entry outside the diagonal and first sub-diagonal blocks")
-            np.add.at(a, (group[own] - lo, self.position[rows[own] % m], self.position[cols[own] % m]), values[own])
-            np.add.at(b, (group[prev] - lo, rows[prev] % m, cols[prev] % m), values[prev])
+            if not _add_entries(a, b, lo, rows, cols, values, self.position, self.node_size):
+                raise ValueError(
+                    "an entry outside the diagonal and first sub-diagonal blocks, or in a row of "
+                    "B past its first node on a column before its last (the sweep reads neither)"
+                )

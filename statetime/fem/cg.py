@@ -132,7 +132,10 @@ class ContinuousGalerkin(Formulation):
         pulse_nodes, impulses = problem.mesh.pulse_nodes, problem.linear_impulse
         if elements is not None:
             k = problem.mesh.order
-            near = (pulse_nodes >= elements.start * k) & (pulse_nodes <= elements.stop * k)
+            near = slice(
+                np.searchsorted(pulse_nodes, elements.start * k),
+                np.searchsorted(pulse_nodes, elements.stop * k, side="right"),
+            )  # increasing
             pulse_nodes, impulses = pulse_nodes[near], impulses[near]
         if not len(pulse_nodes):
             return
