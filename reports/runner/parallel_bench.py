@@ -28,6 +28,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from statetime.fem.distributed import S_SIZE
+from statetime.fem.formulation import formulation
 from statetime.reference.parareal import COARSE_RTOL
 from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
 from statetime.results.trajectory import Trajectory
@@ -142,6 +144,11 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     baselines["link"] = link()
     baselines["elements"] = int(reference.info["elements"])
     baselines["order"] = scenario.statetime.order
+    layout = formulation(scenario.statetime.formulation)
+    # the slab interface z = (U_{e-1}, the last node of U_{e-2}, the sliding increment), SlabSweep's n_z
+    baselines["node_size"] = layout.node_size
+    baselines["stride"] = layout.stride(scenario.statetime.order)
+    baselines["interface_size"] = layout.node_size * (baselines["stride"] + 1) + S_SIZE
     baselines["intervals"] = scenario.pulses.count + 1
     baselines["flop_s"] = _flop_time()
     frame = pd.DataFrame(rows)
@@ -233,19 +240,23 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     + the same E and T_post terms)
 
     with S Newton solves and E residual evaluations (measured), T_red = 2 alpha log2 P (an
-    allreduce), T_exch = alpha + 2 (k + 1) 15 8 B / beta, T_post the sampling and recovery
+    allreduce), T_exch = alpha + 2 (k + 1) n_s 8 B / beta, T_post the sampling and recovery
     (measured serially, spread over the slabs: / P) and the gathering of the nodal solution and
-    the sampled rows by every rank ((15 k n_e + 18 n_rows) 8 B / beta), and the interface either
+    the sampled rows by every rank ((n_s s n_e + 18 n_rows) 8 B / beta, s the mesh's node stride), and
+    the interface either
     as built (rank 0 receives P propagators and runs the recurrence: (P - 1)(8 n_z^2 / beta +
-    2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (log2 P compositions of
-    (Phi, a) pairs: log2 P (2 alpha + 8 n_z^2 / beta + 2 n_z^3 flops)). Slabs need at least
+    2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (an inclusive scan: log2 P rounds of one
+    exchange of a (Phi, a) pair and one composition, then one exchange of a vector: log2 P (alpha +
+    8 (n_z^2 + n_z) / beta + 2 n_z^3 flops) + alpha + 8 n_z / beta; its failure flag and growth
+    reach every rank in one of the solve's two reductions). Slabs need at least
     2 elements: P is capped at n_e / 2. Parareal: T(P) = (K + 1) T_G + (K + 1) T_F / P with
     the measured coarse and fine times and K, the largest K measured (held beyond). Every
     input is a measurement in ``costs`` and ``baselines``: the projection is reproducible.
     """
     latency, bandwidth = baselines["link"]["latency_s"], baselines["link"]["bandwidth_bytes_per_s"]
     n_e, k = baselines["elements"], baselines["order"]
-    n_z = 15 * k + 17
+    n_z = baselines.get("interface_size", 15 * k + 17)  # studies measured before it was recorded: cG's
+    node_size, stride = baselines.get("node_size", 15), baselines.get("stride", k)
     flop = baselines["flop_s"]
     solves, evaluations = costs["solves"], costs["evaluations"]
     per_step = costs["assembly"] + costs["columns"] + costs["second"]
@@ -256,12 +267,14 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
         usable = min(p, n_e // 2)
         log_p = math.log2(max(usable, 1))
         reduce = 2 * latency * log_p
-        exchange = latency + 2 * (k + 1) * 15 * 8 / bandwidth
+        exchange = latency + 2 * (k + 1) * node_size * 8 / bandwidth
         root = (usable - 1) * (8 * n_z**2 / bandwidth + 2 * n_z**2 * flop) + 2 * latency * log_p
-        prefix = log_p * (2 * latency + 8 * n_z**2 / bandwidth + 2 * n_z**3 * flop)
+        prefix = log_p * (latency + 8 * (n_z**2 + n_z) / bandwidth + 2 * n_z**3 * flop) + latency + 8 * n_z / bandwidth
         # sampling and recovery are spread over the slabs (fem/solver.py: sample_slabs); every rank
         # gathers the nodal solution and the sampled rows (18 values each)
-        post = baselines.get("post_s", 0.0) / usable + (15 * k * n_e + 18 * (n_e + intervals)) * 8 / bandwidth
+        post = (
+            baselines.get("post_s", 0.0) / usable + (node_size * stride * n_e + 18 * (n_e + intervals)) * 8 / bandwidth
+        )
         local = solves * (n_e / usable) * per_step + evaluations * ((n_e / usable) * costs["residual"] + exchange
                                                                      + reduce)  # fmt: skip
         for variant, interface in ((VARIANTS["propagator"], root), ("state-time (parallel prefix)", prefix)):

@@ -70,6 +70,13 @@ PREFIX_TAG = 18  # the tag of the parallel prefix's exchanges
 SINGULAR = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
 
 
+def _norm_bound(a: NDArray) -> float:
+    """An upper bound of the 2-norm of ``a`` in O(n^2): min(||a||_F, sqrt(||a||_1 ||a||_inf))."""
+    absolute = np.abs(a)
+    one, inf = absolute.sum(axis=0).max(initial=0.0), absolute.sum(axis=1).max(initial=0.0)
+    return float(min(np.sqrt(np.sum(absolute * absolute)), np.sqrt(one * inf)))
+
+
 def slab_interface(setting: str, ranks: int) -> str:
     """The interface of ``ranks`` time slabs for ``[statetime] slab_interface`` = ``setting``."""
     if setting != "auto":
@@ -147,47 +154,60 @@ class SlabSweep:
                 incoming.append(a_p + phi_p @ incoming[-1])
         return self.comm.scatter(incoming, root=0)
 
-    def _parallel_prefix(self, leaving: NDArray, phi: NDArray, lo: int, hi: int) -> NDArray | None:
-        """Step 2 as an exclusive parallel prefix of the affine maps f_p(z) = Phi_p z + a_p over the
-        ranks (recursive doubling: ceil(log2 P) rounds of one exchange and one composition each):
-        rank p ends with f_(p-1) o ... o f_0, whose value at 0 is z_p. The maps are composed in
-        Newton's column scales (the interface's units, where the unknowns are O(1)); each
-        composition X o Y costs rounding of about eps ||X|| ||Y||, and the largest such product over
-        every rank and round (``amplification``) decides, as for the element scan (one composition and
-        one bound: :mod:`statetime.fem.scan`): above ``scan.MAX_AMPLIFICATION`` this step's
+    def _parallel_prefix(self, leaving: NDArray, phi: NDArray, lo: int, hi: int, failed: str) -> NDArray | None:
+        """Step 2 as a parallel prefix of the affine maps f_p(z) = Phi_p z + a_p over the ranks
+        (recursive doubling: ceil(log2 P) rounds of one exchange and one composition each, an
+        inclusive scan, then one more exchange of a vector): rank p ends with the offset of
+        f_(p-1) o ... o f_0, which is z_p. The maps are composed in Newton's column scales (the
+        interface's units, where the unknowns are O(1)); each composition X o Y costs rounding of
+        about eps ||X|| ||Y||, bounded here by min(||.||_F, sqrt(||.||_1 ||.||_inf)) of each factor
+        (both bound the 2-norm; O(n_z^2), where the 2-norms' SVDs cost more than the composition),
+        and the largest such product over every rank and round (``amplification``) decides, as for
+        the element scan (:mod:`statetime.fem.scan`): above ``scan.MAX_AMPLIFICATION`` this step's
         z comes from the root recurrence instead (None is returned), and the solve goes on with the
-        pipeline (a warning in run.json), never with a wrong step."""
+        pipeline (a warning in run.json), never with a wrong step. ``failed`` (this rank's step 1) and
+        the amplification reach every rank in one allreduce, after the rounds (a failed rank composes
+        zeros): per step one collective, not one per round."""
         from mpi4py import MPI
 
         # nothing enters the first slab (Phi_0 = 0): its input has no scale to take
         s_in = self._interface_scale(lo) if lo > 0 else np.ones(self.n_z)
         s_out = self._interface_scale(hi)
-        total = (s_out[:, None] * phi / s_in[None, :], s_out * leaving)  # f_p in scaled units
-        result = (np.eye(self.n_z), np.zeros(self.n_z))  # the identity: nothing composed yet
-        amplification, growth, distance = 0.0, [], 1
-        while distance < self.size:  # round r: receive the map of the window that ends at rank p - 2^r
+        # f_p in scaled units (zero if step 1 failed), as one buffer [Phi | a] (n_z, n_z + 1)
+        total = np.column_stack((s_out[:, None] * phi / s_in[None, :], s_out * leaving))
+        theirs = np.empty_like(total)
+        growth, distance = [], 1
+        while distance < self.size:  # round r: f_p o ... o f_(p - 2^(r+1) + 1) from the map of p - 2^r
             right = self.rank + distance if self.rank + distance < self.size else MPI.PROC_NULL
             left = self.rank - distance if self.rank >= distance else MPI.PROC_NULL
-            theirs = self.comm.sendrecv(total, dest=right, sendtag=PREFIX_TAG, source=left, recvtag=PREFIX_TAG)
+            self.comm.Sendrecv(total, dest=right, sendtag=PREFIX_TAG, recvbuf=theirs, source=left, recvtag=PREFIX_TAG)
             this_round = 0.0
-            if theirs is not None:
-                # result and total each composed with the window received: one batched composition
-                pair = (np.stack((result[0], total[0])), np.stack((result[1], total[1])))
-                received = (np.stack((theirs[0], theirs[0])), np.stack((theirs[1], theirs[1])))
-                this_round = scan.amplification(pair, received, spectral=True)
-                composed = scan.compose(pair, received)
-                result, total = (composed[0][0], composed[1][0]), (composed[0][1], composed[1][1])
+            if left != MPI.PROC_NULL:
+                this_round = _norm_bound(total[:, :-1]) * _norm_bound(theirs[:, :-1])
+                this_round = this_round if np.isfinite(this_round) else np.inf  # NaN has no order across ranks
+                composed = total[:, :-1] @ theirs  # (Phi_2 Phi_1 | Phi_2 a_1), then + a_2
+                composed[:, -1] += total[:, -1]
+                total = composed
             growth.append(this_round)
-            amplification = max(amplification, this_round)
             distance *= 2
-        amplification = self.comm.allreduce(amplification, op=MPI.MAX)
-        growth = [self.comm.allreduce(g, op=MPI.MAX) for g in growth] if growth else []
+        # z_p = the offset of rank p - 1's inclusive composition (rank 0: nothing enters)
+        right = self.rank + 1 if self.rank + 1 < self.size else MPI.PROC_NULL
+        left = self.rank - 1 if self.rank >= 1 else MPI.PROC_NULL
+        z = np.zeros(self.n_z)
+        self.comm.Sendrecv(np.ascontiguousarray(total[:, -1]), dest=right, sendtag=PREFIX_TAG, recvbuf=z, source=left,
+                           recvtag=PREFIX_TAG)  # fmt: skip
+        status = np.array([1.0 if failed else 0.0, *growth])
+        self.comm.Allreduce(MPI.IN_PLACE, status, op=MPI.MAX)
+        if status[0]:  # step 1's one failure (every rank raises alike)
+            raise SolverError(SINGULAR)
+        growth = status[1:].tolist()
+        amplification = max(growth, default=0.0)
         self.prefix_rounds = len(growth)
         self.prefix_growth = [max(a, b) for a, b in zip(self.prefix_growth, growth, strict=False)] or growth
         self.prefix_amplification = max(self.prefix_amplification, amplification)
         if amplification > scan.MAX_AMPLIFICATION:
             return None
-        return result[1] / s_in  # z_p = (f_(p-1) o ... o f_0)(0), back in the unknowns' units
+        return z / s_in  # back in the unknowns' units
 
     def _propagator(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, hi: int, j0: int,
                     j1: int, failed: str, started: tuple[float, float]) -> NDArray:  # fmt: skip
@@ -220,12 +240,13 @@ class SlabSweep:
         started = self.clock("sweep", started)
         from mpi4py import MPI
 
-        failed = self.comm.allreduce(failed, op=MPI.MAX)  # a message beats "": every rank fails together
-        if failed:
-            raise SolverError(failed)
-        # step 2: the interface, by the root recurrence or the parallel prefix
-        z_in = self._parallel_prefix(leaving, phi, lo, hi) if self.interface == "prefix" else None
+        # step 2: the interface, by the parallel prefix (which tells every rank of a failure) or the
+        # root recurrence
+        z_in = self._parallel_prefix(leaving, phi, lo, hi, failed) if self.interface == "prefix" else None
         if z_in is None:
+            failed = self.comm.allreduce(failed, op=MPI.MAX)  # a message beats "": every rank fails together
+            if failed:
+                raise SolverError(failed)
             if self.interface == "prefix":  # the composed maps would lose the step to rounding
                 self.interface = "pipeline"
                 self.warnings.append(
@@ -383,8 +404,10 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     scaling = problem.formulation.scales(problem)
     sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1], interface)
 
-    def reduce(value: float) -> float:
-        return comm.allreduce(value, op=MPI.MAX)
+    def reduce(values: NDArray) -> NDArray:  # Newton's norms, every rank's largest, in one collective
+        out = np.empty_like(values)
+        comm.Allreduce(np.ascontiguousarray(values, dtype=float), out, op=MPI.MAX)
+        return out
 
     def run_stage(u, scale, record, polish, adapt_after):
         slab = DiscreteSystem(problem, problem.aero(scale), nodal, slice(lo, hi), scaling=scaling, threads=threads)

@@ -109,8 +109,9 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     With ``adapt_after`` the solve is abandoned (``record.abandoned``) once that many
     iterations have not reached ``tol`` and the last step contracted the residual by less
     than ADAPT_RATIO, or at once when it diverges (DIVERGED_RATIO); without, a diverged
-    solve stops unconverged. ``reduce(local max) -> global max`` makes the norms global when
-    ``u`` is one time slab of a distributed solve, so that every rank decides alike.
+    solve stops unconverged. ``reduce(local maxima (n,)) -> global maxima (n,)`` makes the norms global when
+    ``u`` is one time slab of a distributed solve, so that every rank decides alike (the
+    residual's and the step's in one collective per iteration).
     ``spend()``, if given, is called after every iteration (the work budget: it raises to
     stop). ``floor()``: the scaled residual's round-off floor (``DiscreteSystem.roundoff_floor``,
     asked for only once the residual stagnates above ``tol``): a residual within FLOOR_ACCEPT x
@@ -119,14 +120,18 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     round-off.
     """
 
-    def largest(x):
-        local = float(np.max(np.abs(x), initial=0.0))
+    def largest(*arrays) -> list[float]:  # the largest |entry| of each array; global in one reduce
+        local = [float(np.max(np.abs(x), initial=0.0)) for x in arrays]
         if reduce is None:
             return local
-        return reduce(local if np.isfinite(local) else np.inf)  # NaN has no order across ranks
+        ordered = np.array([v if np.isfinite(v) else np.inf for v in local])  # NaN has no order across ranks
+        return [float(v) for v in reduce(ordered)]
 
     def scaled(r):
-        return largest(r * row_scale)
+        return largest(r * row_scale)[0]
+
+    def scaled_and_step(r, du):  # the residual's scaled norm and the step's, in one reduce
+        return largest(r * row_scale, du * col_scale)
 
     start = time.perf_counter()
     residual, step = _timed(residual, record, "residual_s", "residual_evaluations"), _timed(step, record, "step_s")
@@ -164,11 +169,11 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         du = -step(u, r, refactor or (polishing and not reuse))  # a full Newton step polishes quadratically
         record.iterations += 1
         r_new = residual(u + du)
-        res_new = scaled(r_new)
+        res_new, full_step = scaled_and_step(r_new, du)
         if polishing:  # taken whole: at the round-off floor the residual may rise a little
             record.polished = True
             polish_steps += 1
-            record.steps.append(largest(du * col_scale))
+            record.steps.append(full_step)
             if np.isfinite(res_new) and res_new <= tol:
                 u, r, res = u + du, r_new, res_new
             record.residuals.append(res)
@@ -187,7 +192,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
             else:
                 alpha = 1.0  # no decrease found: keep the full step and let the count decide
         refactor = not reuse or not res_new <= REFACTOR_RATIO * res
-        record.steps.append(largest(alpha * du * col_scale))
+        record.steps.append(alpha * full_step)  # alpha a power of two: exactly the largest |alpha du| scaled
         u, r, res = u + alpha * du, r_new, res_new
         record.residuals.append(res)
         if spend is not None:

@@ -1,0 +1,33 @@
+"""The 15 s march (cG(3) 90 and dG(3) 45 per interval) and SciPy DOP853 at rtol 1e-5 and 1e-6 (the
+errors on either side of the marches'), timed alternately so that a shared machine's drift falls on
+both alike: .venv/bin/python scripts/march_vs_scipy.py [ROUNDS]. Read SciPy's time at a march's
+height error between its two points (docs/performance.md)."""
+
+import sys
+import time
+
+import numpy as np
+
+import statetime
+from statetime.reports.runner.bench import warm_up
+
+warm_up()
+runs = {
+    "cG(3) 90": dict(strategy="sweep", order=3, elements_per_interval=90, threads=2),
+    "dG(3) 45": dict(strategy="sweep", formulation="dg", order=3, elements_per_interval=45, threads=2),
+}
+scipy = {"SciPy 1e-5": 1e-5, "SciPy 1e-6": 1e-6}
+for options in runs.values():
+    statetime.solve("scale/type200-15s", **options)
+times = {name: [] for name in [*runs, *scipy]}
+for _ in range(int(sys.argv[1]) if len(sys.argv) > 1 else 3):
+    for name, options in runs.items():
+        started = time.perf_counter()
+        statetime.solve("scale/type200-15s", **options)
+        times[name].append(time.perf_counter() - started)
+    for name, rtol in scipy.items():
+        started = time.perf_counter()
+        statetime.solve("scale/type200-15s", solver="scipy", rtol=rtol)
+        times[name].append(time.perf_counter() - started)
+for name, seconds in times.items():
+    print(f"{name:12s} median {np.median(seconds):.3f} s  all {np.round(seconds, 3).tolist()}")
