@@ -145,10 +145,12 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     baselines["elements"] = int(reference.info["elements"])
     baselines["order"] = scenario.statetime.order
     layout = formulation(scenario.statetime.formulation)
-    # the slab interface z = (U_{e-1}, the last node of U_{e-2}, the sliding increment), SlabSweep's n_z
+    # the slab interface's active part, SlabSweep's n_a: z = (U_{e-1}, the last node of U_{e-2}, the sliding
+    # increment) in cG, the last node of U_{e-1} and the increment in dG
     baselines["node_size"] = layout.node_size
     baselines["stride"] = layout.stride(scenario.statetime.order)
-    baselines["interface_size"] = layout.node_size * (baselines["stride"] + 1) + S_SIZE
+    whole = layout.node_size * (baselines["stride"] + 1) + S_SIZE
+    baselines["interface_size"] = whole if layout.shared_rows else layout.node_size + S_SIZE
     baselines["intervals"] = scenario.pulses.count + 1
     baselines["flop_s"] = _flop_time()
     frame = pd.DataFrame(rows)

@@ -12,6 +12,9 @@ z = (U_{lo-1} (15 k), the last node of U_{lo-2} (15), the sliding increment s_{j
 
     x_p = x_p^0 + G_p z_p,    z_{p+1} = a_p + Phi_p z_p.
 
+(in cG; in dG a slab reads only the last node of U_{lo-1} (18) and s_{j-1}, and z, Phi_p and the
+compositions below are that active part's: n_z = 20 where the whole z has 18 (k + 2) + 2 values.)
+
 1. every rank assembles and factors its slab's blocks (kept for step 3) and sweeps them;
    ranks p > 0 carry 1 + n_z columns (the right-hand side and the response to each unit
    interface value), which yields a_p and the slab propagator Phi_p (n_z x n_z);
@@ -95,6 +98,15 @@ class SlabSweep:
         self.ns = problem.mesh.node_size
         self.m = self.ns * problem.mesh.stride
         self.n_z = self.m + self.ns + S_SIZE
+        # the interface components a slab's sweep reads: all of them in cG (element e - 1's last test rows
+        # join group e); in dG only the last node of U_{lo-1} and the sliding increment (B acts on that node
+        # alone, C is zero), so its maps are (n_s + 2)-square where the full z has 18 (k + 2) + 2 values
+        # (dG(3): 20 of 92, a sixtieth of the flops per composition, a fifth of the propagator columns)
+        if problem.mesh.shared_rows:
+            self.active = np.arange(self.n_z)
+        else:
+            self.active = np.concatenate((np.arange(self.m - self.ns, self.m), self.m + self.ns + np.arange(S_SIZE)))
+        self.n_a = len(self.active)
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
                         "residual": 0.0, "wait": 0.0}  # fmt: skip
         self.cpu_seconds = dict.fromkeys(self.seconds, 0.0)
@@ -149,7 +161,7 @@ class SlabSweep:
         parts = self.comm.gather((leaving, phi), root=0)
         incoming = None
         if self.rank == 0:
-            incoming = [np.zeros(self.n_z)]
+            incoming = [np.zeros(self.n_a)]
             for a_p, phi_p in parts[:-1]:
                 incoming.append(a_p + phi_p @ incoming[-1])
         return self.comm.scatter(incoming, root=0)
@@ -171,9 +183,9 @@ class SlabSweep:
         from mpi4py import MPI
 
         # nothing enters the first slab (Phi_0 = 0): its input has no scale to take
-        s_in = self._interface_scale(lo) if lo > 0 else np.ones(self.n_z)
+        s_in = self._interface_scale(lo) if lo > 0 else np.ones(self.n_a)
         s_out = self._interface_scale(hi)
-        # f_p in scaled units (zero if step 1 failed), as one buffer [Phi | a] (n_z, n_z + 1)
+        # f_p in scaled units (zero if step 1 failed), as one buffer [Phi | a] (n_a, n_a + 1)
         total = np.column_stack((s_out[:, None] * phi / s_in[None, :], s_out * leaving))
         theirs = np.empty_like(total)
         growth, distance = [], 1
@@ -193,7 +205,7 @@ class SlabSweep:
         # z_p = the offset of rank p - 1's inclusive composition (rank 0: nothing enters)
         right = self.rank + 1 if self.rank + 1 < self.size else MPI.PROC_NULL
         left = self.rank - 1 if self.rank >= 1 else MPI.PROC_NULL
-        z = np.zeros(self.n_z)
+        z = np.zeros(self.n_a)
         self.comm.Sendrecv(np.ascontiguousarray(total[:, -1]), dest=right, sendtag=PREFIX_TAG, recvbuf=z, source=left,
                            recvtag=PREFIX_TAG)  # fmt: skip
         status = np.array([1.0 if failed else 0.0, *growth])
@@ -214,24 +226,22 @@ class SlabSweep:
         """Steps 1-3 of the module docstring: every slab at once with the propagator columns, the
         interface recurrence on rank 0, the second sweep."""
         mesh, m = self.problem.mesh, self.m
-        leaving, phi = np.zeros(self.n_z), np.zeros((self.n_z, self.n_z))
+        leaving, phi = np.zeros(self.n_a), np.zeros((self.n_a, self.n_a))
         if not failed:
             try:
                 if self.rank == 0:  # nothing enters the first slab: its sweep is the answer
                     leaving = self._sweep_once(sweep, chunks, groups, out, lo, j1)
                 else:
-                    columns = 1 + self.n_z
-                    state = np.zeros((m, columns))
-                    state[:, 1 : 1 + m] = np.eye(m)
                     ns = self.ns
-                    last_node = np.zeros((ns, columns))
-                    last_node[:, 1 + m : 1 + m + ns] = np.eye(ns)
-                    s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, columns))
-                    s_values[j0 - 1, :, 1 + m + ns :] = np.eye(S_SIZE)
+                    unit = np.zeros((self.n_z, 1 + self.n_a))  # the right-hand side, then a unit per active value
+                    unit[self.active, 1 + np.arange(self.n_a)] = 1.0
+                    state, last_node = unit[:m].copy(), unit[m : m + ns].copy()
+                    s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, 1 + self.n_a))
+                    s_values[j0 - 1] = unit[m + ns :]
                     for chunk in chunks:
                         a = chunk.lo - lo
                         sweep.sweep_columns(chunk, groups[a : a + chunk.n], state, last_node, s_values)
-                    z = np.vstack((state, last_node, s_values[j1]))
+                    z = np.vstack((state, last_node, s_values[j1]))[self.active]
                     leaving, phi = z[:, 0].copy(), z[:, 1:].copy()
                     scaled = self._interface_scale(hi)[:, None] * phi / self._interface_scale(lo)[None, :]
                     self.propagator_norms.append(float(np.linalg.norm(scaled, 2)))
@@ -291,32 +301,33 @@ class SlabSweep:
         self.steps += 1
         return out.ravel()
 
-    def _enter(self, sweep: BlockSweep, z: NDArray, j0: int) -> None:
-        """Start the recurrence from the interface value z (n_z,) that enters the slab (U_{lo-1},
-        the last node of U_{lo-2}, the sliding increment of the interval before, j0 - 1)."""
+    def _enter(self, sweep: BlockSweep, z_active: NDArray, j0: int) -> None:
+        """Start the recurrence from the interface value that enters the slab (U_{lo-1}, the last node
+        of U_{lo-2}, the sliding increment of the interval before, j0 - 1), its active part (n_a,)."""
         m, ns = self.m, self.ns
+        z = np.zeros(self.n_z)  # what the sweep does not read is zero
+        z[self.active] = z_active
         sweep.state[:] = z[:m]
         sweep.last_node[:] = z[m : m + ns]
         sweep.s_values[:] = 0.0
         sweep.s_values[j0 - 1] = z[m + ns :]
 
-    @staticmethod
-    def _sweep_once(sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, j1: int) -> NDArray:
-        """One single-column sweep of the slab's prepared chunks into ``out``; returns the interface
-        value (n_z,) that leaves the slab (the slab's last interval is j1)."""
+    def _sweep_once(self, sweep: BlockSweep, chunks: list, groups: NDArray, out: NDArray, lo: int, j1: int) -> NDArray:
+        """One single-column sweep of the slab's prepared chunks into ``out``; returns the active part
+        (n_a,) of the interface value that leaves the slab (the slab's last interval is j1)."""
         for chunk in chunks:
             a = chunk.lo - lo
             out[a : a + chunk.n] = sweep.sweep(chunk, groups[a : a + chunk.n])
-        return np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))
+        return np.concatenate((sweep.state, sweep.last_node, sweep.s_values[j1]))[self.active]
 
     def _interface_scale(self, boundary: int) -> NDArray:
-        """Newton's column scales of the interface at an element boundary (U_{b-1}, the last
-        node of U_{b-2}; 1 for the sliding increments): Phi in these units is dimensionless."""
+        """Newton's column scales of the interface's active part at an element boundary (U_{b-1}, the
+        last node of U_{b-2}; 1 for the sliding increments): Phi in these units is dimensionless."""
         m, ns = self.m, self.ns
         col = self.col_scale
         return np.concatenate((col[m * (boundary - 1) : m * boundary],
                                col[m * (boundary - 1) - ns : m * (boundary - 1)] if boundary > 1
-                               else np.ones(ns), np.ones(S_SIZE)))  # fmt: skip
+                               else np.ones(ns), np.ones(S_SIZE)))[self.active]  # fmt: skip
 
     def exchange(self, nodal: NDArray) -> None:
         """Send to the next rank what its ghost element reads: the nodes of this slab's last
