@@ -202,6 +202,7 @@ def test_the_parallel_study_measures_and_projects(tmp_path):
     )
     facts = json.loads((tmp_path / "parallel-facts.json").read_text())
     assert facts["link"]["latency_s"] > 0 and facts["costs"]["assembly"] > 0 and facts["costs"]["single"] > 0
+    assert facts["link"]["allreduce_s"] > 0 and facts["link"]["sendrecv_s"] > 0  # what the model's collectives cost
     assert set(facts["model_check"]["p2"]) == {"pipeline", "propagator", "prefix"}
     assert all(v["wall_ratio"] > 0 for v in facts["model_check"]["p2"].values())
     assert (tmp_path / "parallel.html").exists() and (tmp_path / "parallel.png").exists()

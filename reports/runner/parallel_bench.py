@@ -241,21 +241,27 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     (the pipeline: S [ (n_e/P) c_asm + n_e c_single + (P - 1)(alpha + 8 n_z / beta) + 2 T_red(P) ]
     + the same E and T_post terms)
 
-    with S Newton solves and E residual evaluations (measured), T_red = 2 alpha log2 P (an
-    allreduce), T_exch = alpha + 2 (k + 1) n_s 8 B / beta, T_post the sampling and recovery
+    with S Newton solves and E residual evaluations (measured), T_red = t_red log2 P (an allreduce
+    by recursive doubling, t_red the allreduce measured on 2 ranks; 2 alpha where a study did not
+    measure it), T_exch = alpha + 2 (k + 1) n_s 8 B / beta, T_post the sampling and recovery
     (measured serially, spread over the slabs: / P) and the gathering of the nodal solution and
     the sampled rows by every rank ((n_s s n_e + 18 n_rows) 8 B / beta, s the mesh's node stride), and
-    the interface either
-    as built (rank 0 receives P propagators and runs the recurrence: (P - 1)(8 n_z^2 / beta +
-    2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (an inclusive scan: log2 P rounds of one
-    exchange of a (Phi, a) pair and one composition, then one exchange of a vector: log2 P (alpha +
-    8 (n_z^2 + n_z) / beta + 2 n_z^3 flops) + alpha + 8 n_z / beta; its failure flag and growth
-    reach every rank in one of the solve's two reductions). Slabs need at least
+    the interface either as built (rank 0 receives P propagators and runs the recurrence: (P - 1)
+    (8 n_z^2 / beta + 2 n_z^2 flops) + 2 alpha log2 P) or as a parallel prefix (an inclusive scan:
+    log2 P rounds of one exchange of a (Phi, a) pair and one composition, then one exchange of a
+    vector: log2 P (t_x + 8 (n_z^2 + n_z) / beta + 2 n_z^3 flops) + t_x + 8 n_z / beta, t_x the
+    Sendrecv exchange measured on 2 ranks; its failure flag and growth reach every rank in one of
+    the solve's two reductions). Slabs need at least
     2 elements: P is capped at n_e / 2. Parareal: T(P) = (K + 1) T_G + (K + 1) T_F / P with
     the measured coarse and fine times and K, the largest K measured (held beyond). Every
     input is a measurement in ``costs`` and ``baselines``: the projection is reproducible.
     """
     latency, bandwidth = baselines["link"]["latency_s"], baselines["link"]["bandwidth_bytes_per_s"]
+    # an allreduce of a few doubles by recursive doubling: log2 P exchanges, each as long as the one measured
+    # on 2 ranks (studies measured before it was: 2 alpha per level, a reduce and a broadcast); a prefix
+    # round is one Sendrecv exchange
+    per_level = baselines["link"].get("allreduce_s", 2 * latency)
+    exchange_latency = baselines["link"].get("sendrecv_s", latency)
     n_e, k = baselines["elements"], baselines["order"]
     n_z = baselines.get("interface_size", 15 * k + 17)  # studies measured before it was recorded: cG's
     node_size, stride = baselines.get("node_size", 15), baselines.get("stride", k)
@@ -268,10 +274,11 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     for p in ranks:
         usable = min(p, n_e // 2)
         log_p = math.log2(max(usable, 1))
-        reduce = 2 * latency * log_p
+        reduce = per_level * log_p
         exchange = latency + 2 * (k + 1) * node_size * 8 / bandwidth
         root = (usable - 1) * (8 * n_z**2 / bandwidth + 2 * n_z**2 * flop) + 2 * latency * log_p
-        prefix = log_p * (latency + 8 * (n_z**2 + n_z) / bandwidth + 2 * n_z**3 * flop) + latency + 8 * n_z / bandwidth
+        prefix = (log_p * (exchange_latency + 8 * (n_z**2 + n_z) / bandwidth + 2 * n_z**3 * flop) + exchange_latency
+                  + 8 * n_z / bandwidth)  # fmt: skip
         # sampling and recovery are spread over the slabs (fem/solver.py: sample_slabs); every rank
         # gathers the nodal solution and the sampled rows (18 values each)
         post = (

@@ -90,6 +90,31 @@ def ping_pong(comm, sizes=(8, 1 << 10, 1 << 14, 1 << 18, 1 << 22), repeats: int 
     return rows
 
 
+def collective_times(comm, repeats: int = 400) -> dict:
+    """Seconds of one ``Allreduce`` (MAX) of three doubles, the size of Newton's norms and of a
+    prefix step's status, and of one ``Sendrecv`` exchange of 8 bytes each way between ranks 0
+    and 1 (a prefix round's message pattern): medians of ``repeats``, on every rank of ``comm``."""
+    import time
+
+    from mpi4py import MPI
+
+    rank, size = comm.Get_rank(), comm.Get_size()
+    values, out = np.zeros(3), np.zeros(3)
+    mine, theirs = np.zeros(1), np.zeros(1)
+    reduce_times, exchange_times = [], []
+    for _ in range(repeats):
+        comm.Barrier()
+        started = time.perf_counter()
+        comm.Allreduce(values, out, op=MPI.MAX)
+        reduce_times.append(time.perf_counter() - started)
+        comm.Barrier()
+        other = 1 - rank if rank < 2 and size > 1 else MPI.PROC_NULL
+        started = time.perf_counter()
+        comm.Sendrecv(mine, dest=other, recvbuf=theirs, source=other)
+        exchange_times.append(time.perf_counter() - started)
+    return {"allreduce_s": float(np.median(reduce_times)), "sendrecv_s": float(np.median(exchange_times))}
+
+
 def link_model(rows: list[dict]) -> tuple[float, float]:
     """(latency s, bandwidth bytes/s) of t = latency + bytes / bandwidth, least squares over
     the ping-pong rows."""
@@ -106,9 +131,10 @@ if __name__ == "__main__":  # mpiexec -n 2 python -m statetime.running.parallel:
     if comm is None:
         raise SystemExit("run under mpiexec -n 2")
     rows = ping_pong(comm)
+    collectives = collective_times(comm)
     if comm.Get_rank() == 0:
         latency, bandwidth = link_model(rows)
-        print(json.dumps({"rows": rows, "latency_s": latency, "bandwidth_bytes_per_s": bandwidth}))
+        print(json.dumps({"rows": rows, "latency_s": latency, "bandwidth_bytes_per_s": bandwidth, **collectives}))
 
 
 def die_with_parent() -> None:
