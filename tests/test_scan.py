@@ -30,13 +30,12 @@ def test_the_associative_scan_is_the_prefix_of_compositions():
 def test_the_slab_prefix_bounds_each_factor_above_its_2_norm_in_o_n2():
     """The time slabs' prefix judges a composition by cheap bounds of its factors' 2-norms (their SVDs
     would cost more than the composition): never below the 2-norm, and exact where that is easy."""
-    from statetime.fem.distributed import _norm_bound
-
     rng = np.random.default_rng(3)
     for a in (rng.standard_normal((62, 62)), np.outer(rng.standard_normal(92), rng.standard_normal(92)),
               np.diag(rng.standard_normal(20)) @ np.diag(np.logspace(0, 9, 20))):  # fmt: skip
-        assert np.linalg.norm(a, 2) <= _norm_bound(a) <= np.linalg.norm(a, "fro") * (1 + 1e-12)
-    assert _norm_bound(np.eye(62)) == 1.0 and _norm_bound(np.zeros((4, 4))) == 0.0
+        bound = float(scan.norm_bound(a[None])[0])
+        assert np.linalg.norm(a, 2) <= bound <= np.linalg.norm(a, "fro") * (1 + 1e-12)
+    assert scan.norm_bound(np.eye(62)[None])[0] == 1.0 and scan.norm_bound(np.zeros((1, 4, 4)))[0] == 0.0
 
 
 def same(a, b, tol=1e-10) -> float:

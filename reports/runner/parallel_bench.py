@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from statetime.fem.distributed import S_SIZE
+from statetime.fem.distributed import active_interface
 from statetime.fem.formulation import formulation
 from statetime.reference.parareal import COARSE_RTOL
 from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
@@ -145,12 +145,10 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     baselines["elements"] = int(reference.info["elements"])
     baselines["order"] = scenario.statetime.order
     layout = formulation(scenario.statetime.formulation)
-    # the slab interface's active part, SlabSweep's n_a: z = (U_{e-1}, the last node of U_{e-2}, the sliding
-    # increment) in cG, the last node of U_{e-1} and the increment in dG
     baselines["node_size"] = layout.node_size
     baselines["stride"] = layout.stride(scenario.statetime.order)
-    whole = layout.node_size * (baselines["stride"] + 1) + S_SIZE
-    baselines["interface_size"] = whole if layout.shared_rows else layout.node_size + S_SIZE
+    # the part of the slab interface that the slabs exchange and compose (SlabSweep's n_a)
+    baselines["interface_size"] = len(active_interface(layout.node_size, baselines["stride"], layout.shared_rows))
     baselines["intervals"] = scenario.pulses.count + 1
     baselines["flop_s"] = _flop_time()
     frame = pd.DataFrame(rows)

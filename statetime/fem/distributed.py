@@ -73,11 +73,15 @@ PREFIX_TAG = 18  # the tag of the parallel prefix's exchanges
 SINGULAR = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
 
 
-def _norm_bound(a: NDArray) -> float:
-    """An upper bound of the 2-norm of ``a`` in O(n^2): min(||a||_F, sqrt(||a||_1 ||a||_inf))."""
-    absolute = np.abs(a)
-    one, inf = absolute.sum(axis=0).max(initial=0.0), absolute.sum(axis=1).max(initial=0.0)
-    return float(min(np.sqrt(np.sum(absolute * absolute)), np.sqrt(one * inf)))
+def active_interface(node_size: int, stride: int, shared_rows: bool) -> NDArray:
+    """The indices, in the slab interface z = (U_{lo-1} (n_s stride), the last node of U_{lo-2} (n_s),
+    the sliding increment (2)), of what a slab's sweep reads: all of z where element lo - 1's last test
+    rows join group lo (cG); else (dG) only the last node of U_{lo-1} and the increment (B acts on that
+    node alone and C is zero), 20 of dG(3)'s 92 values."""
+    m = node_size * stride
+    if shared_rows:
+        return np.arange(m + node_size + S_SIZE)
+    return np.concatenate((np.arange(m - node_size, m), m + node_size + np.arange(S_SIZE)))
 
 
 def slab_interface(setting: str, ranks: int) -> str:
@@ -98,14 +102,8 @@ class SlabSweep:
         self.ns = problem.mesh.node_size
         self.m = self.ns * problem.mesh.stride
         self.n_z = self.m + self.ns + S_SIZE
-        # the interface components a slab's sweep reads: all of them in cG (element e - 1's last test rows
-        # join group e); in dG only the last node of U_{lo-1} and the sliding increment (B acts on that node
-        # alone, C is zero), so its maps are (n_s + 2)-square where the full z has 18 (k + 2) + 2 values
-        # (dG(3): 20 of 92, a sixtieth of the flops per composition, a fifth of the propagator columns)
-        if problem.mesh.shared_rows:
-            self.active = np.arange(self.n_z)
-        else:
-            self.active = np.concatenate((np.arange(self.m - self.ns, self.m), self.m + self.ns + np.arange(S_SIZE)))
+        # the maps and the propagator columns are of the part of z the sweep reads (dG(3): 20 of 92 values)
+        self.active = active_interface(self.ns, problem.mesh.stride, problem.mesh.shared_rows)
         self.n_a = len(self.active)
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
                         "residual": 0.0, "wait": 0.0}  # fmt: skip
@@ -172,8 +170,8 @@ class SlabSweep:
         inclusive scan, then one more exchange of a vector): rank p ends with the offset of
         f_(p-1) o ... o f_0, which is z_p. The maps are composed in Newton's column scales (the
         interface's units, where the unknowns are O(1)); each composition X o Y costs rounding of
-        about eps ||X|| ||Y||, bounded here by min(||.||_F, sqrt(||.||_1 ||.||_inf)) of each factor
-        (both bound the 2-norm; O(n_z^2), where the 2-norms' SVDs cost more than the composition),
+        about eps ||X|| ||Y||, bounded here by :func:`statetime.fem.scan.norm_bound` of each factor
+        (an upper bound of the 2-norm in O(n_z^2), where the 2-norms' SVDs cost more than the composition),
         and the largest such product over every rank and round (``amplification``) decides, as for
         the element scan (:mod:`statetime.fem.scan`): above ``scan.MAX_AMPLIFICATION`` this step's
         z comes from the root recurrence instead (None is returned), and the solve goes on with the
@@ -195,11 +193,11 @@ class SlabSweep:
             self.comm.Sendrecv(total, dest=right, sendtag=PREFIX_TAG, recvbuf=theirs, source=left, recvtag=PREFIX_TAG)
             this_round = 0.0
             if left != MPI.PROC_NULL:
-                this_round = _norm_bound(total[:, :-1]) * _norm_bound(theirs[:, :-1])
+                later, earlier = (total[None, :, :-1], total[None, :, -1]), (theirs[None, :, :-1], theirs[None, :, -1])
+                this_round = scan.amplification(later, earlier, tight=True)
                 this_round = this_round if np.isfinite(this_round) else np.inf  # NaN has no order across ranks
-                composed = total[:, :-1] @ theirs  # (Phi_2 Phi_1 | Phi_2 a_1), then + a_2
-                composed[:, -1] += total[:, -1]
-                total = composed
+                phi_c, a_c = scan.compose(later, earlier)
+                total = np.column_stack((phi_c[0], a_c[0]))
             growth.append(this_round)
             distance *= 2
         # z_p = the offset of rank p - 1's inclusive composition (rank 0: nothing enters)

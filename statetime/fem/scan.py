@@ -37,12 +37,22 @@ def compose(later: tuple[NDArray, NDArray], earlier: tuple[NDArray, NDArray]) ->
     return a2 @ a1, np.einsum("nij,nj->ni", a2, b1) + b2
 
 
-def amplification(later, earlier, *, spectral: bool = False) -> float:
+def norm_bound(a: NDArray) -> NDArray:
+    """An upper bound of the 2-norm of each matrix of ``a`` (n, d, d) in O(d^2): min(||.||_F,
+    sqrt(||.||_1 ||.||_inf)), exact for diagonal matrices; (n,)."""
+    absolute = np.abs(a)
+    one, inf = absolute.sum(axis=1).max(axis=1, initial=0.0), absolute.sum(axis=2).max(axis=1, initial=0.0)
+    return np.minimum(np.sqrt(np.sum(absolute * absolute, axis=(1, 2))), np.sqrt(one * inf))
+
+
+def amplification(later, earlier, *, tight: bool = False) -> float:
     """The largest ||X|| ||Y|| of the batched compositions ``later o earlier``: Frobenius norms (a
-    bound of the 2-norms, cheap for N maps), or with ``spectral`` the 2-norms (for a few maps)."""
-    norm = 2 if spectral else "fro"
-    return float(np.max(np.linalg.norm(later[0], ord=norm, axis=(1, 2))
-                        * np.linalg.norm(earlier[0], ord=norm, axis=(1, 2)), initial=0.0))  # fmt: skip
+    bound of the 2-norms, cheap for N maps), or with ``tight`` :func:`norm_bound` (about twice the
+    cost, never above Frobenius; the time slabs' prefix, which composes one map per round)."""
+    if tight:
+        return float(np.max(norm_bound(later[0]) * norm_bound(earlier[0]), initial=0.0))
+    return float(np.max(np.linalg.norm(later[0], ord="fro", axis=(1, 2))
+                        * np.linalg.norm(earlier[0], ord="fro", axis=(1, 2)), initial=0.0))  # fmt: skip
 
 
 def associative_scan(maps: NDArray, offsets: NDArray) -> tuple[NDArray, NDArray, dict]:
