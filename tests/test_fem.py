@@ -297,6 +297,25 @@ def test_sweep_gives_the_whole_flight_solution(name):
         assert np.abs(a - b).max() <= 1e-10 * np.abs(a).max() + 1e-12, field  # measured 2e-15 .. 1e-13
 
 
+@pytest.mark.parametrize("name", ["type200-3s", "type200-3s-dg"])
+def test_the_march_predicts_each_window_from_the_last_ones_aerodynamics(name):
+    """A window's guess is its closed form plus the last window's deviation from its own: one Newton
+    step and one polishing sweep per window (measured 75 of 76 windows, cG and dG(3)); from the
+    closed form alone 15 (cG) and 8 (dG) of 76 windows take two, the others three or four."""
+    sweep = solve(scenario(name), strategy="sweep", throw=True).info["sweep"]
+    assert sweep["iterations_histogram"].get(2, 0) >= 0.9 * sweep["windows"], sweep["iterations_histogram"]
+
+
+def test_the_window_predictor_adds_a_deviation_only_where_the_node_times_match():
+    from statetime.fem.march import predictor
+
+    closed, tau, deviation = np.arange(6.0), np.array([0.1, 0.2]), np.full(6, 0.5)
+    assert np.array_equal(predictor(closed, tau, None), closed)
+    assert np.array_equal(predictor(closed, tau, (tau * (1 + 1e-14), deviation)), closed + deviation)
+    assert np.array_equal(predictor(closed, tau, (np.array([0.1, 0.25]), deviation)), closed)
+    assert np.array_equal(predictor(closed, tau, (np.array([0.1, 0.2, 0.3]), np.full(9, 0.5))), closed)
+
+
 @pytest.mark.parametrize(("coarse_order", "fine_order"), [(1, 3), (2, 2), (3, 2), (3, 3)])
 def test_prolongation_reproduces_the_coarse_polynomials(coarse_order, fine_order):
     """The prolonged guess is the coarse interpolant itself: a field of degree <= k on every coarse

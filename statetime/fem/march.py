@@ -11,12 +11,14 @@ A window is one inter-pulse interval (at most ``CHUNK_ELEMENTS`` elements per bl
 sweep): solving element by element would pay Python's per-call overhead 135,360 times at
 the paper's size, while a window's Newton steps are one block sweep each. Each window
 starts from the closed-form motion (gravity and pulses, no aerodynamics) from the state
-where the previous window ended; no continuation is needed from so close. Its Newton is
-modified Newton: one Jacobian, factored once (the window's blocks are kept, a few MB), then
-steps that only sweep again: per window 1 factorisation and 3 sweeps, the last two polishing
-to round-off (corrections about 1e-14, then 1e-15; a single polishing sweep leaves 1e-8 m
-at 15 s). A window is a :class:`statetime.fem.system.DiscreteSystem`, the same object the
-whole-flight Newton and the MPI slabs solve.
+where the previous window ended, plus the previous window's aerodynamic deviation from its
+own closed form when the two windows have the same node times (:func:`predictor`); no
+continuation is needed from so close. Its Newton is modified Newton: one Jacobian, factored
+once (the window's blocks are kept, a few MB), then steps that only sweep again until the
+chord polish reaches round-off (:data:`statetime.fem.newton.CHORD_POLISH_STEPS`). On the 15 s
+flight the deviation cuts a window's first correction from about 7e-7 to 1e-8 (scaled) and its
+sweeps from 3 to 2. A window is a :class:`statetime.fem.system.DiscreteSystem`, the same
+object the whole-flight Newton and the MPI slabs solve.
 """
 
 from __future__ import annotations
@@ -30,6 +32,10 @@ from statetime.fem.newton import StageRecord, newton_solve
 from statetime.fem.system import DiscreteSystem
 from statetime.physics.analytic import free_motion
 from statetime.physics.pulses import rate_jump, velocity_jump
+
+# Two windows' node times (s after each window's start) count as the same to this relative
+# difference: the meshes' node times are sums of element lengths, equal up to rounding.
+TAU_MATCH = 1e-9
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
@@ -47,12 +53,14 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     scaling = problem.formulation.scales(problem)
     linear = BlockSweepSolver(keep=True)
     iterations, worst = [], 0.0
+    previous = None  # the last window's (tau, deviation of its solution from its closed form)
     for j in range(len(starts) - 1):
         lo, hi = starts[j], starts[j + 1]
         window = DiscreteSystem(problem, model, nodal, slice(lo, hi), scaling=scaling, threads=threads)
         tau = mesh.node_times[window.nodes] - mesh.node_times[lo * k]
         x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
-        window.set(problem.formulation.motion_nodes(x, v, q, w, dcm).ravel())
+        closed_form = problem.formulation.motion_nodes(x, v, q, w, dcm).ravel()
+        window.set(predictor(closed_form, tau, previous))
         record = StageRecord(scale=1.0)
         spend = None
         if budget is not None:
@@ -77,6 +85,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
                          reuse=True, polish=True, spend=spend, floor=floor)  # fmt: skip
         linear.release()
         window.set(u)
+        previous = (tau, u - closed_form)
         iterations.append(record.iterations)
         worst = max(worst, record.residuals[-1])
         if not record.converged:
@@ -97,3 +106,18 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
                          "iterations_histogram": {int(i): int(c) for i, c in enumerate(counts) if c},
                          "max_final_residual": worst}  # fmt: skip
     return nodal[1:].ravel()
+
+
+def predictor(closed_form: NDArray, tau: NDArray, previous: tuple[NDArray, NDArray] | None) -> NDArray:
+    """A window's initial guess: its closed-form motion ``closed_form`` (n_s s (hi - lo),) at the
+    node times ``tau`` (s after the window's start), plus the previous window's deviation from its
+    own closed form (``previous`` = (its tau, its deviation)) where the two windows have the same
+    node times. The aerodynamic loads change little over one pulse interval, so the deviation that
+    they caused in the last window is most of this one's; anywhere else (the first window, one of
+    another length) the closed form alone."""
+    if previous is None:
+        return closed_form
+    tau_before, deviation = previous
+    if tau_before.shape != tau.shape or not np.allclose(tau_before, tau, rtol=TAU_MATCH, atol=0.0):
+        return closed_form
+    return closed_form + deviation
