@@ -118,6 +118,7 @@ def predictor(closed_form: NDArray, tau: NDArray, previous: tuple[NDArray, NDArr
     if previous is None:
         return closed_form
     tau_before, deviation = previous
-    if tau_before.shape != tau.shape or not np.allclose(tau_before, tau, rtol=TAU_MATCH, atol=0.0):
+    # tau increases from its first node on: its last entry is its largest
+    if tau_before.shape != tau.shape or np.max(np.abs(tau_before - tau)) > TAU_MATCH * tau[-1]:
         return closed_form
     return closed_form + deviation
