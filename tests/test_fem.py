@@ -346,6 +346,28 @@ def test_mesh_sequencing_finds_the_same_solution_in_one_fine_stage():
         assert np.abs(a - b).max() <= 1e-10 * max(np.abs(a).max(), 1.0), field
 
 
+def test_a_coarser_mesh_that_does_not_converge_is_not_a_failed_run():
+    """Robustness case 195 (seed 1, type200-3s with mesh_sequence [13, 38]: cG(1), 84 per interval):
+    its coarsest mesh (6 per interval) does not converge at aero scale 0 (scaled residual 3e-3 after 25
+    iterations), where the flight without the sequence converges in 3, 2, 3. The next mesh (17) is then
+    solved from the closed form with the continuation, the run says so, and the solution is the plain one
+    (it was a failed run)."""
+    from statetime.reports.runner.robustness import draw_case
+    from statetime.scenario.load import scenario_from_dict
+
+    doc, options = draw_case(scenario("type200-3s").with_statetime(mesh_sequence=[13, 38]), 1, 195)
+    sc = scenario_from_dict(doc, source="robustness case 195")
+    assert (sc.statetime.elements_per_interval, sc.statetime.mesh_sequence) == (84, (6, 17))
+    sequenced = solve(sc, **options, throw=True)
+    plain = solve(sc.with_statetime(mesh_sequence=[]), **options, throw=True)
+    assert any("the coarser mesh of 6 elements per interval did not converge" in w for w in sequenced.info["warnings"])
+    assert [level["elements_per_interval"] for level in sequenced.info["mesh_sequence"]] == [17]
+    assert [s["aero_scale"] for s in sequenced.info["mesh_sequence"][0]["stages"]] == [0.0, 0.5, 1.0]
+    for field in ("x", "v", "omega", "dcm"):
+        a, b = getattr(plain, field), getattr(sequenced, field)
+        assert np.abs(a - b).max() <= 1e-10 * max(np.abs(a).max(), 1.0), field
+
+
 def test_mesh_sequencing_falls_back_to_the_continuation(monkeypatch):
     """A coarse solution that the fine Newton cannot start from is not a failed run: the fine mesh is
     solved again from the closed form with the continuation, and the run says so."""

@@ -409,7 +409,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
     def coarse_solve(coarse, coarse_info):  # the coarser meshes first, each distributed the same way
         return solve_distributed(coarse, comm, threads=threads, info=coarse_info, budget=budget)
 
-    nodal = sequencing.first_guess(scenario, mesh, info, coarse_solve, closed_form_guess)
+    nodal, prolonged = sequencing.first_guess(scenario, mesh, info, coarse_solve, closed_form_guess)
     scaling = problem.formulation.scales(problem)
     sweeper = SlabSweep(comm, problem, slabs, threads, scaling[1], interface)
 
@@ -448,7 +448,8 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         nodal[:] = closed_form_guess()
         return nodal[lo * k + 1 : hi * k + 1].ravel().copy()
 
-    u, records = sequencing.stages(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info, restart)
+    u, records = sequencing.stages(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info, restart,
+                                   prolonged=prolonged)  # fmt: skip
     parts = comm.allgather(u.reshape(-1, mesh.node_size))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],

@@ -53,16 +53,15 @@ def coarser(scenario):
     return scenario.with_statetime(elements_per_interval=st.mesh_sequence[-1], mesh_sequence=st.mesh_sequence[:-1])
 
 
-def stages(settings, u: NDArray, run_stage, info: dict, restart, *,
-           prolonged: bool | None = None) -> tuple[NDArray, list]:  # fmt: skip
-    """The Newton stages from ``u``: from a prolonged guess (a mesh sequence's, or an adapted mesh's
-    previous solution: ``prolonged``, default whether there is a mesh sequence), one stage at full
+def stages(settings, u: NDArray, run_stage, info: dict, restart, *, prolonged: bool) -> tuple[NDArray, list]:
+    """The Newton stages from ``u``: from a prolonged guess (``prolonged``: a mesh sequence's, see
+    :func:`first_guess`, or an adapted mesh's previous solution), one stage at full
     aerodynamics; if that does not converge (outside the basin after all), the full
     continuation from ``restart()`` (the closed-form guess) and a warning; otherwise the
     continuation (:func:`statetime.fem.continuation.continuation`, same arguments). The serial
     and the distributed solve both call this: under MPI every rank decides alike (Newton's norms
     are global)."""
-    if not (bool(settings.mesh_sequence) if prolonged is None else prolonged):
+    if not prolonged:
         return continuation(settings, u, run_stage, info)
     try:
         return continuation(dataclasses.replace(settings, continuation=(1.0,)), u, run_stage, info)
@@ -80,7 +79,10 @@ def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
     serial or the distributed solver, which runs the rest of the sequence itself). Each coarser
     mesh's stages, iterations and own wall time go into ``info["mesh_sequence"]``, coarsest first."""
     started, coarse_info = time.perf_counter(), {}
-    solved = solve(coarser(scenario), coarse_info)
+    try:
+        solved = solve(coarser(scenario), coarse_info)
+    finally:  # a coarser mesh's own warnings (its fallback among them) are the run's
+        info.setdefault("warnings", []).extend(coarse_info.get("warnings", []))
     levels = coarse_info.get("mesh_sequence", [])
     own_s = time.perf_counter() - started - sum(level["wall_s"] for level in levels)
     info["mesh_sequence"] = [*levels, {"elements_per_interval": scenario.statetime.mesh_sequence[-1],
@@ -90,15 +92,28 @@ def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
     return solved.problem.formulation.prolong(solved.problem.mesh, solved.nodal, mesh)
 
 
-def first_guess(scenario, mesh: TemporalMesh, info: dict, coarse_solve, closed_form) -> NDArray:
-    """The first guess of a whole-flight solve on ``mesh``, as its nodal array (N + 1, n_s), the one
-    start of the serial and the distributed drivers: the coarser meshes' prolonged solution when
-    ``[statetime] mesh_sequence`` lists any (each solved by ``coarse_solve(coarse, coarse_info)``,
-    :func:`prolonged_guess`), else ``closed_form()``; its seconds in info["breakdown"]."""
+def first_guess(scenario, mesh: TemporalMesh, info: dict, coarse_solve, closed_form) -> tuple[NDArray, bool]:
+    """The first guess of a whole-flight solve on ``mesh``, the one start of the serial and the
+    distributed drivers: (nodal (N + 1, n_s), prolonged). The coarser meshes' prolonged solution
+    (prolonged True) when ``[statetime] mesh_sequence`` lists any (each solved by
+    ``coarse_solve(coarse, coarse_info)``, :func:`prolonged_guess`), else ``closed_form()``. A
+    coarser mesh that does not converge is not a failed run (it can be too coarse for the
+    continuation where the fine mesh is not): the closed form then, with a warning, and the fine
+    mesh takes the whole continuation (:func:`stages` with ``prolonged`` False), as without a
+    sequence. Its seconds in info["breakdown"]."""
     started = time.perf_counter()
-    if scenario.statetime.mesh_sequence:
-        nodal = prolonged_guess(coarse_solve, scenario, mesh, info)
+    prolonged = bool(scenario.statetime.mesh_sequence)
+    if prolonged:
+        try:
+            nodal = prolonged_guess(coarse_solve, scenario, mesh, info)
+        except ConvergenceError as error:
+            coarse = scenario.statetime.mesh_sequence[-1]
+            info.setdefault("warnings", []).append(
+                f"mesh sequencing: the coarser mesh of {coarse} elements per interval did not converge ({error}); "
+                "the fine mesh was solved from the closed form with the continuation"
+            )
+            nodal, prolonged = closed_form(), False
     else:
         nodal = closed_form()
     info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
-    return nodal
+    return nodal, prolonged

@@ -223,8 +223,10 @@ def solve_problem(scenario, problem: Problem, *, threads: int | None = None, inf
         return assembly.nodal_values(problem, closed_form_guess(scenario, problem, budget, guess_noise))
 
     if previous is None:
-        u = sequencing.first_guess(scenario, problem.mesh, info, coarse_solve, closed_form)[1:].ravel()
+        nodal, prolonged = sequencing.first_guess(scenario, problem.mesh, info, coarse_solve, closed_form)
+        u = nodal[1:].ravel()
     else:
+        prolonged = True
         started = time.perf_counter()
         u = previous.problem.formulation.prolong(previous.problem.mesh, previous.nodal, problem.mesh)[1:].ravel()
         info.setdefault("breakdown", {})["initial_guess_s"] = time.perf_counter() - started
@@ -243,7 +245,7 @@ def solve_problem(scenario, problem: Problem, *, threads: int | None = None, inf
         run_stage,
         info,
         restart=lambda: closed_form_guess(scenario, problem, budget, guess_noise),
-        prolonged=True if previous is not None else None,
+        prolonged=prolonged,
     )
     if any(r.at_floor for r in records):
         info.setdefault("warnings", []).append(
