@@ -174,6 +174,12 @@ class Config:
     options: dict
 
 
+def mesh_sequence_for(elements_per_interval: int) -> list[int]:
+    """The work-precision study's mesh sequence for a mesh of ``elements_per_interval``: 1/15 and
+    1/5 of it (at least one element, coarser than the mesh), [6, 18] for 90 per interval."""
+    return sorted({max(elements_per_interval // 15, 1), max(elements_per_interval // 5, 1)} - {elements_per_interval})
+
+
 def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     """The configurations of the study, around the scenario's own settings."""
     base = scenario.statetime.elements_per_interval
@@ -190,10 +196,9 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
                     )
                 )
     for epi in per_order[3][-2:] if quick else per_order[3]:
-        sequence = sorted({max(epi // 15, 1), max(epi // 5, 1)} - {epi})
         configs.append(Config("statetime", "state-time newton k=3 sequenced",
                               {"order": 3, "elements_per_interval": max(epi, 1), "strategy": "newton",
-                               "mesh_sequence": sequence}))  # fmt: skip
+                               "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
     # the second formulation on the same flights: dG(k) is O(h^(2k+1)) at the nodes, so the same
     # accuracy takes fewer elements than cG(k) (levels: base / 8 .. base for k = 2, 3)
     dg_levels = {2: (base // 8, base // 4, base // 2, base), 3: (base // 16, base // 8, base // 4, base // 2)}
@@ -204,10 +209,9 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
                                       {"formulation": "dg", "order": order, "elements_per_interval": max(epi, 1),
                                        "strategy": strategy}))  # fmt: skip
     for epi in dg_levels[3][-2:] if quick else dg_levels[3]:
-        sequence = sorted({max(epi // 15, 1), max(epi // 5, 1)} - {epi})
         configs.append(Config("statetime", "state-time dG newton k=3 sequenced",
                               {"formulation": "dg", "order": 3, "elements_per_interval": max(epi, 1),
-                               "strategy": "newton", "mesh_sequence": sequence}))  # fmt: skip
+                               "strategy": "newton", "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
     # a tolerance instead of a mesh: the march, adapted from a starting mesh that resolves the rotation
     tolerances = (1e-7, 1e-8) if quick else (1e-6, 1e-7, 1e-8, 1e-9)
     for family, start in (
