@@ -82,7 +82,8 @@ def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
     try:
         solved = solve(coarser(scenario), coarse_info)
     finally:  # a coarser mesh's own warnings (its fallback among them) are the run's
-        info.setdefault("warnings", []).extend(coarse_info.get("warnings", []))
+        if coarse_info.get("warnings"):
+            info.setdefault("warnings", []).extend(coarse_info["warnings"])
     levels = coarse_info.get("mesh_sequence", [])
     own_s = time.perf_counter() - started - sum(level["wall_s"] for level in levels)
     info["mesh_sequence"] = [*levels, {"elements_per_interval": scenario.statetime.mesh_sequence[-1],
