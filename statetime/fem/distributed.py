@@ -248,13 +248,16 @@ class SlabSweep:
         started = self.clock("sweep", started)
         from mpi4py import MPI
 
-        # step 2: the interface, by the parallel prefix (which tells every rank of a failure) or the
-        # root recurrence
-        z_in = self._parallel_prefix(leaving, phi, lo, hi, failed) if self.interface == "prefix" else None
-        if z_in is None:
+        # step 2: the interface, by the parallel prefix (its one collective tells every rank of a
+        # failure in step 1) or the root recurrence
+        if self.interface == "prefix":
+            z_in = self._parallel_prefix(leaving, phi, lo, hi, failed)
+        else:
+            z_in = None
             failed = self.comm.allreduce(failed, op=MPI.MAX)  # a message beats "": every rank fails together
             if failed:
                 raise SolverError(failed)
+        if z_in is None:
             if self.interface == "prefix":  # the composed maps would lose the step to rounding
                 self.interface = "pipeline"
                 self.warnings.append(
