@@ -185,6 +185,35 @@ def test_modified_newton_reuses_factorisations():
     assert max(modified.info["newton_iterations"]) <= sc.statetime.max_newton
 
 
+def test_a_kept_factorisation_that_no_longer_fits_is_rebuilt_not_backtracked():
+    """Modified Newton on r(u) = u^3 - 8 starting on a kept 'Jacobian' of the wrong sign (another
+    solve's, as a march window's may be): its step raises the residual, so it is not taken (no
+    halvings on it) and the next step rebuilds J; the solve converges to u = 2."""
+    from statetime.fem.newton import StageRecord, newton_solve
+
+    kept = {"jacobian": -1.0}
+    calls = {"residuals": 0, "factorizations": 0}
+
+    def residual(u):
+        calls["residuals"] += 1
+        return u**3 - 8.0
+
+    def step(u, r, refactor):
+        if refactor:
+            kept["jacobian"] = 3.0 * u**2
+            calls["factorizations"] += 1
+        return r / kept["jacobian"]
+
+    record = StageRecord(scale=1.0)
+    one = np.ones(1)
+    u = newton_solve(residual, step, np.array([2.5]), row_scale=one, col_scale=one, tol=1e-12, max_iter=20,
+                     record=record, reuse=True, refactor_first=False)  # fmt: skip
+    assert record.converged and abs(u[0] - 2.0) < 1e-12
+    assert record.steps[0] == 0.0 and record.residuals[1] == record.residuals[0]  # the first step not taken
+    assert calls["residuals"] == record.iterations + 1  # one residual per step: no backtracking
+    assert calls["factorizations"] >= 1
+
+
 def test_threaded_assembly_in_small_batches_is_identical(monkeypatch):
     """Chunk and sub-batch boundaries (and threads) must not change a single entry."""
     sc, problem = small_problem("sliding", "galerkin", 2)
@@ -298,12 +327,15 @@ def test_sweep_gives_the_whole_flight_solution(name):
 
 
 @pytest.mark.parametrize("name", ["type200-3s", "type200-3s-dg"])
-def test_the_march_predicts_each_window_from_the_last_ones_aerodynamics(name):
-    """A window's guess is its closed form plus the last window's deviation from its own: one Newton
-    step and one polishing sweep per window (measured 75 of 76 windows, cG and dG(3)); from the
-    closed form alone 15 (cG) and 8 (dG) of 76 windows take two, the others three or four."""
+def test_the_march_keeps_its_jacobian_and_predicts_each_window_from_the_last(name):
+    """A window starts from its closed form plus the last window's deviation, on the factorisation
+    kept from earlier windows: about four sweeps per window and a Jacobian per several windows
+    (measured 296 (cG) and 298 (dG) iterations, 5 and 11 Jacobians, for 76 windows). A fresh
+    Jacobian per window builds 76; never renewing it takes 358 and 388 iterations; without the
+    predictor dG takes 332."""
     sweep = solve(scenario(name), strategy="sweep", throw=True).info["sweep"]
-    assert sweep["iterations_histogram"].get(2, 0) >= 0.9 * sweep["windows"], sweep["iterations_histogram"]
+    assert sweep["jacobians"] <= sweep["windows"] / 5, sweep
+    assert sweep["newton_iterations_total"] <= 4.25 * sweep["windows"], sweep
 
 
 def test_the_window_predictor_adds_a_deviation_only_where_the_node_times_match():

@@ -13,12 +13,19 @@ the paper's size, while a window's Newton steps are one block sweep each. Each w
 starts from the closed-form motion (gravity and pulses, no aerodynamics) from the state
 where the previous window ended, plus the previous window's aerodynamic deviation from its
 own closed form when the two windows have the same node times (:func:`predictor`); no
-continuation is needed from so close. Its Newton is modified Newton: one Jacobian, factored
-once (the window's blocks are kept, a few MB), then steps that only sweep again until the
-chord polish reaches round-off (:data:`statetime.fem.newton.CHORD_POLISH_STEPS`). On the 15 s
-flight the deviation cuts a window's first correction from about 7e-7 to 1e-8 (scaled) and its
-sweeps from 3 to 2. A window is a :class:`statetime.fem.system.DiscreteSystem`, the same
-object the whole-flight Newton and the MPI slabs solve.
+continuation is needed from so close. Its Newton is modified Newton (chord steps on a kept
+factorisation), and the factorisation is kept from window to window: consecutive windows of
+the same node times have nearly the same Jacobian (the loads and the despun attitude change
+little over one pulse interval), so a window's steps only sweep again. A window builds a fresh
+Jacobian when the kept one's steps stop contracting (:data:`statetime.fem.newton.REFACTOR_RATIO`)
+or when the last window cost more on it than the average window since it was built
+(:func:`renew`). The chord steps contract by 1e-3 .. 2e-2, so a window takes about four sweeps
+(two steps, two polishing) instead of two and a Jacobian, which costs about four: on the 15 s
+flight the march builds 23 Jacobians for 376 windows (cG(3) 90), 51 (dG(3) 45). The polish
+reaches the unknowns' rounding (:data:`statetime.fem.newton.CHORD_POLISH_SKIP`), so the march
+and the whole-flight Newton stay round-off apart. A window is a
+:class:`statetime.fem.system.DiscreteSystem`, the same object the whole-flight Newton and the
+MPI slabs solve.
 """
 
 from __future__ import annotations
@@ -36,6 +43,9 @@ from statetime.physics.pulses import rate_jump, velocity_jump
 # Two windows' node times (s after each window's start) count as the same to this relative
 # difference: the meshes' node times are sums of element lengths, equal up to rounding.
 TAU_MATCH = 1e-9
+# A window's Jacobian (element kernel, block split, factorisation), counted in the Newton iterations
+# (sweep and residual) it costs: measured 3.6 for cG(3) 90, 5 for dG(3) 45 on the 15 s flight.
+JACOBIAN_COST = 4.0
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
@@ -53,6 +63,8 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     scaling = problem.formulation.scales(problem)
     linear = BlockSweepSolver(keep=True)
     iterations, worst = [], 0.0
+    aged = True  # the kept Jacobian (none yet) must be rebuilt by the next window
+    cycle = [0, 0]  # windows and their Newton iterations since the kept Jacobian was built
     previous = None  # the last window's (tau, deviation of its solution from its closed form)
     for j in range(len(starts) - 1):
         lo, hi = starts[j], starts[j + 1]
@@ -61,6 +73,8 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
         closed_form = problem.formulation.motion_nodes(x, v, q, w, dcm).ravel()
         window.set(predictor(closed_form, tau, previous))
+        # the kept Jacobian is the last window's: it fits this one only on the same node times
+        keep_jacobian = not aged and same_node_times(tau, previous[0])
         record = StageRecord(scale=1.0)
         spend = None
         if budget is not None:
@@ -80,10 +94,15 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
             window.set(now)
             return estimate
 
+        built = linear.factorizations
         u = newton_solve(window.residual, step, start, row_scale=window.row_scale,
                          col_scale=window.col_scale, tol=tol, max_iter=max_iter, record=record,
-                         reuse=True, polish=True, spend=spend, floor=floor)  # fmt: skip
-        linear.release()
+                         reuse=True, polish=True, spend=spend, floor=floor,
+                         refactor_first=not keep_jacobian)  # fmt: skip
+        if linear.factorizations > built:  # a Jacobian built in this window: a new cycle
+            cycle = [0, 0]
+        cycle = [cycle[0] + 1, cycle[1] + record.iterations]
+        aged = renew(record.iterations, *cycle)
         window.set(u)
         previous = (tau, u - closed_form)
         iterations.append(record.iterations)
@@ -100,11 +119,12 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
             v_e = v_e + velocity_jump(c_e, problem.linear_impulse[j], problem.mass)
             w_e = w_e + rate_jump(problem.angular_impulse[j], problem.inertia)
         state = (x_e, v_e, q_e, w_e, c_e)
+    linear.release()
     if info is not None:
         counts = np.bincount(iterations)
         info["sweep"] = {"windows": len(iterations), "newton_iterations_total": int(sum(iterations)),
                          "iterations_histogram": {int(i): int(c) for i, c in enumerate(counts) if c},
-                         "max_final_residual": worst}  # fmt: skip
+                         "jacobians": linear.factorizations, "max_final_residual": worst}  # fmt: skip
     return nodal[1:].ravel()
 
 
@@ -115,10 +135,23 @@ def predictor(closed_form: NDArray, tau: NDArray, previous: tuple[NDArray, NDArr
     node times. The aerodynamic loads change little over one pulse interval, so the deviation that
     they caused in the last window is most of this one's; anywhere else (the first window, one of
     another length) the closed form alone."""
-    if previous is None:
+    if previous is None or not same_node_times(tau, previous[0]):
         return closed_form
-    tau_before, deviation = previous
+    return closed_form + previous[1]
+
+
+def renew(iterations: int, windows: int, total: int) -> bool:
+    """Whether the next window should build a fresh Jacobian: when the last window's ``iterations``
+    on the kept one cost more than the average window since it was built (``windows`` windows,
+    ``total`` iterations, and the Jacobian's :data:`JACOBIAN_COST`). The kept Jacobian ages (its
+    chord steps contract less and a window takes more of them), so this is the classic replacement
+    rule: renew when the running cost exceeds the cycle's average, which minimises the average cost
+    per window."""
+    return iterations > (JACOBIAN_COST + total) / windows
+
+
+def same_node_times(tau: NDArray, tau_before: NDArray) -> bool:
+    """Whether two windows' node times (s after each window's start, increasing) are the same to
+    :data:`TAU_MATCH` relative."""
     # tau increases from its first node on: its last entry is its largest
-    if tau_before.shape != tau.shape or np.max(np.abs(tau_before - tau)) > TAU_MATCH * tau[-1]:
-        return closed_form
-    return closed_form + deviation
+    return tau_before.shape == tau.shape and np.max(np.abs(tau_before - tau)) <= TAU_MATCH * tau[-1]

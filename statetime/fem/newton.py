@@ -23,12 +23,16 @@ MAX_BACKTRACKS = 6  # step halvings when a full Newton step increases the residu
 # already this small (scaled) is round-off itself, and the extra step is skipped.
 POLISH_SKIP = 1e-14
 # With modified Newton (``reuse``) the polish is up to this many steps on the kept factorisation
-# instead of one full Newton step: each contracts by the chord rate (1e-3 .. 1e-6 on the march's
-# windows), two reach round-off for the price of two sweeps, not a new Jacobian. A further polish
-# step is skipped when the contraction of the last two steps predicts a correction below
-# POLISH_SKIP (the rate test of SciPy's implicit Runge-Kutta Newton): on the march's windows the
-# first polish step is about 1e-12 after a contraction near 1e-6, so the second would be 1e-18.
-CHORD_POLISH_STEPS = 2
+# instead of one full Newton step: each contracts by the chord rate (1e-6 on a window's own
+# Jacobian, 1e-3 .. 2e-2 on one kept from earlier windows), for the price of a sweep each, not a
+# new Jacobian. A further polish step is skipped when the contraction of the last two steps
+# predicts a correction below CHORD_POLISH_SKIP (the rate test of SciPy's implicit Runge-Kutta
+# Newton). That is the unknowns' own rounding (x is about 0.05 in its scale, so 1e-17), not
+# POLISH_SKIP: a chord step leaves its error in the direction its Jacobian gets wrong, the same
+# in every window, so errors of 1e-14 (scaled) added up over a march's windows (type200-3s-cubic:
+# 2e-10 of the height relative, 7e-12 with 1e-16).
+CHORD_POLISH_STEPS = 3
+CHORD_POLISH_SKIP = 1e-16
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this
 ADAPT_RATIO = 0.1  # adaptive continuation: a stage contracting by less than this per step is too far
 # A stage whose residual grows past this multiple of its first one (or turns non-finite) has
@@ -99,13 +103,18 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
 
 def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: NDArray, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False,
-                 adapt_after: int | None = None, spend=None, reduce=None, floor=None) -> NDArray:  # fmt: skip
+                 adapt_after: int | None = None, spend=None, reduce=None, floor=None,
+                 refactor_first: bool = True) -> NDArray:  # fmt: skip
     """Newton-Raphson with backtracking on the scaled residual; returns the last iterate.
 
     ``residual(u) -> r`` and ``step(u, r, refactor) -> x`` with J(u) x = r. ``record``
     receives the scaled residual before each step and the scaled step sizes. With ``reuse``
     (modified Newton) ``refactor`` is False while the residual contracts by REFACTOR_RATIO
-    per step. With ``polish`` one more step follows the residual test (see POLISH_SKIP).
+    per step; ``refactor_first=False``: the first step too may use the factorisation that
+    ``step`` kept from an earlier solve (the march's last window). A step on a kept
+    factorisation that does not decrease the residual is not taken (its scaled size is
+    recorded as 0): the next step rebuilds the Jacobian. With ``polish`` one more step (up to
+    CHORD_POLISH_STEPS on a kept factorisation) follows the residual test (see POLISH_SKIP).
     With ``adapt_after`` the solve is abandoned (``record.abandoned``) once that many
     iterations have not reached ``tol`` and the last step contracted the residual by less
     than ADAPT_RATIO, or at once when it diverges (DIVERGED_RATIO); without, a diverged
@@ -138,7 +147,7 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     r = residual(u)
     res = scaled(r)
     record.residuals.append(res)
-    refactor = True
+    refactor = refactor_first
     polish_steps = 0
 
     def stalled_at_floor() -> bool:
@@ -160,16 +169,25 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         last = record.steps[-1] if record.steps else np.inf
         if polish_steps and len(record.steps) >= 2:
             rate = last / record.steps[-2] if record.steps[-2] > 0 else 0.0
-            if rate < 1.0 and rate * last <= POLISH_SKIP:  # the next correction would be round-off
+            if rate < 1.0 and rate * last <= CHORD_POLISH_SKIP:  # the next correction would be round-off
                 return False
         return polish and polish_steps < (CHORD_POLISH_STEPS if reuse else 1) and last > POLISH_SKIP
 
     while wanted():
         polishing = res <= tol
-        du = -step(u, r, refactor or (polishing and not reuse))  # a full Newton step polishes quadratically
+        fresh = refactor or (polishing and not reuse)  # a full Newton step polishes quadratically
+        du = -step(u, r, fresh)
         record.iterations += 1
         r_new = residual(u + du)
         res_new, full_step = scaled_and_step(r_new, du)
+        if not (polishing or fresh or (np.isfinite(res_new) and res_new < res)):
+            # a kept factorisation that no longer fits: rebuild it rather than backtrack on its step
+            refactor = True
+            record.steps.append(0.0)  # the step is not taken
+            record.residuals.append(res)
+            if spend is not None:
+                spend()
+            continue
         if polishing:  # taken whole: at the round-off floor the residual may rise a little
             record.polished = True
             polish_steps += 1
