@@ -3,6 +3,8 @@ bound, and the report of its shares and histograms."""
 
 from __future__ import annotations
 
+import numpy as np
+import pandas as pd
 from conftest import build, scenario
 
 from statetime.solvers import get_solver
@@ -72,3 +74,19 @@ def test_the_robustness_study_reports_shares_and_histograms(tmp_path):
         .str.len()
         .sum()
     )
+
+
+def test_a_marched_robustness_study_says_it_had_no_continuation_stages():
+    """strategy = "sweep" flights have windows, not stages: the summary must not report "0 with every
+    stage within 5 iterations" as if the stages had failed the paper's bound."""
+    from statetime.reports.compare.bench_report import stage_summary
+    from statetime.reports.runner.robustness import summarise
+
+    rows = [{"case": i, "status": "converged", "reference": "converged", "iterations": "", "max_iterations": np.nan,
+             "scales": "", "stages": 0, "wall_s": 0.1, "height_error": 1e-6} for i in range(3)]  # fmt: skip
+    summary = summarise(pd.DataFrame(rows))
+    assert summary["converged"] == 3 and summary["staged"] == 0
+    assert stage_summary(summary) == "no continuation stages (the flights were marched window by window)"
+    rows[0].update(iterations="2 3", max_iterations=3, scales="0 1", stages=2)
+    summary = summarise(pd.DataFrame(rows))
+    assert stage_summary(summary).startswith("1 of 1 with every stage within 5 Newton iterations")

@@ -89,6 +89,17 @@ def robustness_figure(summary: dict, path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def stage_summary(summary: dict) -> str:
+    """The continuation stages' counts of a robustness ``summary`` in words, or that its flights had
+    none (marched window by window)."""
+    if not summary["staged"]:
+        return "no continuation stages (the flights were marched window by window)"
+    return (
+        f"{summary['within_paper_bound']} of {summary['staged']} with every stage within 5 Newton iterations; "
+        f"{summary['adapted']} needed adapted continuation steps"
+    )
+
+
 def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: Path) -> Path:
     """robustness.html / .md and its figure in ``out``."""
     histogram_rows = [[f"{scale:g}", ", ".join(f"{k}: {v}" for k, v in counts.items())]
@@ -98,8 +109,7 @@ def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: P
                      f"{summary['outside_model']} leave the aerodynamic model's range in the SciPy reference and "
                      f"are not counted. Of the other {summary['counted']}, {summary['converged']} converged and "
                      f"passed the a-posteriori checks ({summary['share_converged']:.1%}; statuses "
-                     f"{summary['statuses']}); {summary['within_paper_bound']} with every stage within 5 Newton "
-                     f"iterations; {summary['adapted']} needed adapted continuation steps; worst height error "
+                     f"{summary['statuses']}); {stage_summary(summary)}; worst height error "
                      f"against SciPy {summary['worst_height_error']:.3g} m."),
         Heading(2, "Ranges (uniform draws)"),
         Table.of(("parameter", "range"), [[k, f"{lo:g} .. {hi:g}"] for k, (lo, hi) in summary["ranges"].items()]),

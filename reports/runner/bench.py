@@ -90,6 +90,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         return 0 if (frame["status"] == "converged").all() else 1
 
     if study == "robustness":
+        from statetime.reports.compare.bench_report import stage_summary
         from statetime.reports.runner.robustness import robustness, summarise
 
         frame = robustness(scenario, count=count, seed=seed, jobs=jobs, executor=executor)
@@ -97,8 +98,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         summary = summarise(frame)
         print(f"{summary['cases']} cases, {summary['outside_model']} outside the model (SciPy); of the "
               f"{summary['counted']} others {summary['converged']} converged ({summary['share_converged']:.1%}), "
-              f"statuses {summary['statuses']}; every stage within 5 iterations: {summary['within_paper_bound']}; "
-              f"continuation adapted: {summary['adapted']}; worst height error against SciPy "
+              f"statuses {summary['statuses']}; {stage_summary(summary)}; worst height error against SciPy "
               f"{summary['worst_height_error']:.3g} m")  # fmt: skip
         for scale, counts in summary["histogram"].items():
             print(f"  stage at aero scale {scale:g}: iterations {counts}")

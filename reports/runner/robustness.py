@@ -178,7 +178,8 @@ def robustness(base, *, count: int = 500, seed: int = 1, jobs: int | None = None
 def summarise(frame: pd.DataFrame) -> dict:
     """Share converged among the cases whose reference flight stays inside the model, iteration
     histograms per continuation stage (by aerodynamic scale), worst cases (failures first, then
-    the most iterations in a stage)."""
+    the most iterations in a stage); ``staged``: the converged cases that had continuation stages
+    (none when the flights were marched)."""
     inside = frame[frame["reference"] == "converged"]
     ok = inside[inside["status"] == "converged"]
     per_stage: dict[float, dict[int, int]] = {}
@@ -195,6 +196,8 @@ def summarise(frame: pd.DataFrame) -> dict:
         "converged": len(ok),
         "share_converged": len(ok) / max(len(inside), 1),
         "statuses": {str(k): int(v) for k, v in inside["status"].value_counts().items()},
+        # a march (strategy = "sweep") has windows, not continuation stages: none of these counts applies
+        "staged": int((ok["stages"] > 0).sum()),
         "within_paper_bound": int((ok["max_iterations"] <= PAPER_MAX_ITERATIONS).sum()),
         "adapted": int((ok["stages"] > ok["scales"].str.split().str.len()).sum()),
         "histogram": {scale: dict(sorted(counts.items())) for scale, counts in sorted(per_stage.items())},
