@@ -3,9 +3,9 @@
 #   1. the parallel study on real cores: the distributed whole-flight Newton (pipeline, root
 #      recurrence, parallel prefix) and Parareal on 1, 2, 4, 8 and 16 ranks (as many as the
 #      machine has cores), type200-3s-dg (the formulation whose slab maps compose safely);
-#   2. the element scan backend against the block sweep on the same flight, with the machine's
-#      NumPy (on a GPU node the same algorithm is what jax.lax.associative_scan runs; JAX is not
-#      needed here and is not installed);
+#   2. the element scan backend against the block sweep on the same flight: scan_engine = "numpy"
+#      (the machine's NumPy) and, where JAX is installed (the extra .[accel]; jax[cuda] for a GPU),
+#      "jax" (jax.lax.associative_scan on JAX's default device, the GPU if it has one);
 #   3. the machine: cores, memory, GPU (nvidia-smi), package versions.
 # Run from a checkout with its .venv (scripts/setup.sh), e.g. OUT=/tmp/out scripts/device_check.sh.
 set -euo pipefail
@@ -43,20 +43,27 @@ rows = []
 flight = statetime.load_scenario("type200-3s-dg")
 solver = get_solver("statetime")
 solver.prepare()
+from statetime.fem.scan import jax_available
+
 runs = {}
-for backend in ("block", "scan", "block", "scan"):  # interleaved: the second of each is kept
+engines = {"block": {}, "scan": {"linear_solver": "scan"}}
+if jax_available():
+    import jax
+
+    print("jax devices:", jax.devices())
+    engines["scan, jax"] = {"linear_solver": "scan", "scan_engine": "jax"}
+for name in [*engines, *engines]:  # interleaved: the second of each is kept
     started = time.perf_counter()
-    runs[backend] = solver.solve(flight, throw=True, linear_solver=backend)
+    runs[name] = solver.solve(flight, throw=True, **engines[name])
     wall = time.perf_counter() - started
-    linear = runs[backend].info["linear"]
-    rows.append({"backend": backend, "wall_s": wall, "newton": str(runs[backend].info["newton_iterations"]),
+    linear = runs[name].info["linear"]
+    rows.append({"backend": name, "wall_s": wall, "newton": str(runs[name].info["newton_iterations"]),
                  "seconds": str(linear["seconds"]), "scan_levels": linear.get("scan_levels"),
                  "scan_amplification": linear.get("scan_amplification")})
-a, b = runs["block"], runs["scan"]
-agreement = max(float(np.max(np.abs(getattr(a, f) - getattr(b, f)))) / float(np.max(np.abs(getattr(a, f))))
-                for f in ("x", "v", "omega", "dcm"))
+a = runs["block"]
 frame = pd.DataFrame(rows)
-frame["agreement"] = agreement
+frame["agreement"] = [max(float(np.max(np.abs(getattr(a, f) - getattr(runs[name], f)))) / float(np.max(np.abs(getattr(a, f))))
+                          for f in ("x", "v", "omega", "dcm")) for name in frame["backend"]]
 frame.to_csv(sys.argv[1], index=False)
 print(frame.to_string())
 PY

@@ -68,3 +68,39 @@ def test_the_scan_takes_either_formulation_and_no_time_slabs():
     scenario("type200-reduced-spin").with_statetime(formulation="dg", linear_solver="scan")  # was 'block' only
     with pytest.raises(ScenarioError, match="formulation = 'dg' is solved only by 'block' or 'scan'"):
         scenario("type200-reduced-spin").with_statetime(formulation="dg", linear_solver="direct")
+
+
+def test_jax_associative_scan_gives_the_numpy_scans_prefixes_and_facts():
+    """scan_engine = "jax" runs jax.lax.associative_scan (float64, XLA) on the same maps: the same
+    prefixes, the same levels, and the amplification of its own bracketing (the NumPy scan's,
+    which mirrors it)."""
+    pytest.importorskip("jax")
+    rng = np.random.default_rng(7)
+    n, d, m = 37, 5, 3
+    maps = np.eye(d) + 0.3 * rng.standard_normal((n, d, d)) / np.sqrt(d)
+    offsets, scales = rng.standard_normal((n, d)), np.exp(rng.standard_normal((n + 1, d)))
+    by_numpy, numpy_facts = scan.scan_solution(maps, offsets, scales, m, engine="numpy")
+    by_jax, jax_facts = scan.scan_solution(maps, offsets, scales, m, engine="jax")
+    assert by_jax.dtype == np.float64
+    np.testing.assert_allclose(by_jax, by_numpy, rtol=1e-12, atol=1e-12)
+    assert jax_facts["levels"] == numpy_facts["levels"] == scan.scan_levels(n)
+    assert jax_facts["amplification"] == pytest.approx(numpy_facts["amplification"], rel=1e-12)
+
+
+@pytest.mark.parametrize("formulation", ["dg", "cg"])
+def test_the_jax_scan_backend_equals_the_block_sweep(formulation):
+    pytest.importorskip("jax")
+    flight = scenario("type200-reduced-spin").with_statetime(formulation=formulation)
+    block = get_solver("statetime").solve(flight, throw=True)
+    scanned = get_solver("statetime").solve(flight, throw=True, linear_solver="scan", scan_engine="jax")
+    assert same(block, scanned) < 1e-10
+    linear = scanned.info["linear"]
+    assert linear["scan_engine"] == "jax" and linear["swept_steps"] == 0
+    assert 0 < linear["scan_amplification"] < scan.MAX_AMPLIFICATION
+
+
+def test_the_jax_engine_without_jax_is_a_scenario_error(monkeypatch):
+    monkeypatch.setattr(scan, "jax_available", lambda: False)
+    flight = scenario("type200-reduced-spin").with_statetime(linear_solver="scan", scan_engine="jax")
+    with pytest.raises(ScenarioError, match=r"statetime\.scan_engine.*needs JAX"):
+        get_solver("statetime").check_resources(flight)

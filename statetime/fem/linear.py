@@ -297,10 +297,15 @@ class ElementScanSolver(BlockSweepSolver):
     bytes_per_unknown = 4000
     ranges = False
 
-    def __init__(self) -> None:
+    def __init__(self, engine: str = "numpy") -> None:
         super().__init__(keep=False)
+        self.engine = engine
         self.seconds = {"assembly": 0.0, "maps": 0.0, "scan": 0.0, "solve": 0.0}
         self.levels, self.amplification, self.swept_steps = 0, 0.0, 0
+
+    @classmethod
+    def from_settings(cls, settings) -> ElementScanSolver:
+        return cls(engine=settings.scan_engine)
 
     def step(self, system, u, rhs, *, refactor: bool = True):
         from statetime.fem.scan import MAX_AMPLIFICATION, interface_scales, scan_solution
@@ -324,7 +329,7 @@ class ElementScanSolver(BlockSweepSolver):
         maps, offsets = np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
         with self._clock("scan"):
             scales = interface_scales(system.col_scale, n, m, mesh.node_size)
-            solution, facts = scan_solution(maps, offsets, scales, m)
+            solution, facts = scan_solution(maps, offsets, scales, m, engine=self.engine)
         self.levels = max(self.levels, facts["levels"])
         self.amplification = max(self.amplification, facts["amplification"])
         if facts["amplification"] > MAX_AMPLIFICATION:  # the scan's answer would have lost the step
@@ -335,8 +340,8 @@ class ElementScanSolver(BlockSweepSolver):
         return solution.ravel()
 
     def stats(self) -> dict:
-        return {**super().stats(), "scan_levels": self.levels, "scan_amplification": self.amplification,
-                "swept_steps": self.swept_steps}  # fmt: skip
+        return {**super().stats(), "scan_engine": self.engine, "scan_levels": self.levels,
+                "scan_amplification": self.amplification, "swept_steps": self.swept_steps}  # fmt: skip
 
 
 # [statetime] linear_solver -> backend. A new backend: one class above and one line here.

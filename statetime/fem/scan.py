@@ -9,7 +9,9 @@ columns solved: no recurrence), the prefix compositions f_e o ... o f_0, applied
 are an associative scan of the maps under composition, (A2, b2) o (A1, b1) = (A2 A1, A2 b1 + b2):
 here the algorithm of ``jax.lax.associative_scan`` (pairwise reduction, a scan of half the
 length, then the even positions: 2 log2 N levels, about 2 N compositions of n_z x n_z
-matrices), each level one batched matrix product in NumPy. On one CPU that is far more work
+matrices), each level one batched matrix product in NumPy (``scan_engine = "numpy"``), or
+``jax.lax.associative_scan`` itself, compiled by XLA in float64 (``"jax"``, the optional extra
+``.[accel]``: the same code on a GPU). On one CPU that is far more work
 than the sweep (the maps carry n_z + 1 columns where the sweep carries one, and each
 composition is an n_z^3 product where the sweep does n_z^2): it is the form that a device
 with thousands of lanes runs in depth log2 N.
@@ -21,6 +23,9 @@ largest such product of a step decides whether the scan's answer can be trusted
 """
 
 from __future__ import annotations
+
+import functools
+import importlib.util
 
 import numpy as np
 from numpy.typing import NDArray
@@ -98,11 +103,55 @@ def interface_scales(col_scale: NDArray, n_elements: int, m: int, ns: int) -> ND
     return scales
 
 
-def scan_solution(maps: NDArray, offsets: NDArray, scales: NDArray, m: int) -> tuple[NDArray, dict]:
+def scan_levels(n: int) -> int:
+    """The sequential levels of :func:`associative_scan` (and of ``jax.lax.associative_scan``,
+    the same algorithm) over n maps: 2 per halving."""
+    return 0 if n < 2 else 2 + scan_levels(n // 2)
+
+
+def jax_available() -> bool:
+    """Whether JAX (the optional extra ``.[accel]``) is installed."""
+    return importlib.util.find_spec("jax") is not None
+
+
+@functools.cache
+def _jax_scan():
+    """``jax.lax.associative_scan`` of affine maps, jitted, in float64: (maps, offsets) ->
+    (prefix offsets, the largest ||X||_F ||Y||_F of its compositions). The amplification rides
+    along as a third element combined by max (of the products this scan's own bracketing forms)."""
+    import jax
+
+    jax.config.update("jax_enable_x64", True)
+    jnp = jax.numpy
+
+    def frobenius(a):
+        return jnp.sqrt(jnp.sum(a * a, axis=(-2, -1)))
+
+    def combine(earlier, later):  # later o earlier
+        (a1, b1, g1), (a2, b2, g2) = earlier, later
+        grown = jnp.maximum(jnp.maximum(g1, g2), frobenius(a2) * frobenius(a1))
+        return a2 @ a1, jnp.einsum("...ij,...j->...i", a2, b1) + b2, grown
+
+    @jax.jit
+    def scan(maps, offsets):
+        _, prefix_b, grown = jax.lax.associative_scan(combine, (maps, offsets, jnp.zeros(maps.shape[0])))
+        return prefix_b, jnp.max(grown)
+
+    return scan
+
+
+def scan_solution(maps: NDArray, offsets: NDArray, scales: NDArray, m: int, *, engine: str = "numpy"
+                  ) -> tuple[NDArray, dict]:  # fmt: skip
     """The elements' solution U_e (n, m) of z_{e+1} = maps[e] z_e + offsets[e] from z_0 = 0, by
-    :func:`associative_scan` in the scaled units ``scales`` (n + 1, n_z); and the scan's facts."""
+    :func:`associative_scan` (``engine`` "numpy") or ``jax.lax.associative_scan`` ("jax") in the
+    scaled units ``scales`` (n + 1, n_z); and the scan's facts."""
     scaled_maps = scales[1:, :, None] * maps / scales[:-1, None, :]
     scaled_offsets = scales[1:] * offsets
-    _, prefix_b, facts = associative_scan(scaled_maps, scaled_offsets)
+    if engine == "jax":
+        prefix_b, grown = _jax_scan()(scaled_maps, scaled_offsets)
+        prefix_b = np.asarray(prefix_b)
+        facts = {"levels": scan_levels(len(offsets)), "amplification": float(grown)}
+    else:
+        _, prefix_b, facts = associative_scan(scaled_maps, scaled_offsets)
     z = prefix_b / scales[1:]  # z_{e+1} = (f_e o ... o f_0)(0)
     return z[:, :m], facts

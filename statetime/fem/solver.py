@@ -52,7 +52,8 @@ class StateTimeSolver(Solver):
         "formulation": "statetime.formulation", "order": "statetime.order", "pulse_offset": "statetime.pulse_offset",
         "elements_per_interval": "statetime.elements_per_interval",
         "kinematics": "statetime.kinematics", "linear_solver": "statetime.linear_solver",
-        "quadrature_points": "statetime.quadrature_points", "newton": "statetime.newton",
+        "scan_engine": "statetime.scan_engine", "quadrature_points": "statetime.quadrature_points",
+        "newton": "statetime.newton",
         "newton_tol": "statetime.newton_tol", "max_newton": "statetime.max_newton",
         "continuation": "statetime.continuation", "strategy": "statetime.strategy",
         "mesh_sequence": "statetime.mesh_sequence", "tolerance": "statetime.tolerance",
@@ -74,6 +75,12 @@ class StateTimeSolver(Solver):
             raise ScenarioError(scenario.source, "statetime.newton",
                                 f"'modified' reuses a factorisation, which linear_solver = {st.linear_solver!r} "
                                 f"does not keep: use one of {keeping}")  # fmt: skip
+        if st.linear_solver == "scan" and st.scan_engine == "jax":
+            from statetime.fem.scan import jax_available
+
+            if not jax_available():
+                raise ScenarioError(scenario.source, "statetime.scan_engine",
+                                    "'jax' needs JAX, which is not installed: pip install -e '.[accel]'")  # fmt: skip
         super().check_resources(scenario)
 
     def warm_up(self) -> None:

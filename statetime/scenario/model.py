@@ -26,6 +26,7 @@ KINEMATICS = ("galerkin", "paper")
 # tests/test_architecture.py checks the two lists agree): their capabilities are on the classes
 LINEAR_SOLVERS = ("block", "direct", "gmres", "splu", "scan")
 NEWTON_VARIANTS = ("full", "modified")
+SCAN_ENGINES = ("numpy", "jax")
 STRATEGIES = ("newton", "sweep")  # whole-flight Newton with continuation, or the same equations marched
 SLAB_INTERFACES = ("auto", "pipeline", "propagator", "prefix")
 # [statetime] formulation -> "module:Class", a statetime.fem.formulation.Formulation: the one registry of
@@ -245,6 +246,11 @@ class StatetimeSettings:
         "linear backend: 'block', 'direct', 'splu', 'gmres' or 'scan' (the element recurrence by an associative scan)",
         choices=LINEAR_SOLVERS,
     )
+    scan_engine: str = key(
+        "numpy", "-", "linear_solver = 'scan': 'numpy' (each level one batched product) or 'jax' "
+        "(jax.lax.associative_scan in float64, XLA on the CPU or a GPU; the optional extra .[accel])",
+        choices=SCAN_ENGINES,
+    )  # fmt: skip
     quadrature_points: int = key(
         0, "-", "Gauss points per element; 0: ceil((3k+1)/2) + 1", minimum=0, maximum=MAX_QUADRATURE_POINTS
     )
