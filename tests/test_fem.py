@@ -376,6 +376,12 @@ def test_mesh_sequencing_finds_the_same_solution_in_one_fine_stage():
     for field in ("x", "v", "omega", "dcm"):
         a, b = getattr(plain, field), getattr(sequenced, field)
         assert np.abs(a - b).max() <= 1e-10 * max(np.abs(a).max(), 1.0), field
+    # the coarser meshes are only guesses: solved to SEQUENCE_TOL and not polished
+    from statetime.fem.sequencing import SEQUENCE_TOL
+
+    for level in levels:
+        assert not any(stage["polished"] for stage in level["stages"])
+        assert SEQUENCE_TOL / 1e3 < level["stages"][-1]["residuals"][-1] <= SEQUENCE_TOL
 
 
 def test_a_coarser_mesh_that_does_not_converge_is_not_a_failed_run():

@@ -17,12 +17,13 @@ MAX_STAGES = 24  # continuation stages in all, halvings included: past it, conti
 STALL_FLOOR_FACTOR = 100.0  # a failed stage within this factor of the round-off floor stalled on round-off
 
 
-def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None) -> tuple[NDArray, list[StageRecord]]:
+def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None, *, polish: bool = True
+                 ) -> tuple[NDArray, list[StageRecord]]:  # fmt: skip
     """The continuation over the aerodynamic scale from ``u`` (see :func:`solve_nodal`):
     ``run_stage(u, scale, record, polish, adapt_after) -> trial`` runs Newton at one scale
     (on the whole flight, or on this rank's time slab) to ``tol`` (default newton_tol; the
-    messages name it). Returns the solution and the stage records; ``info`` receives the
-    stages as they end and ``continuation_used``."""
+    messages name it), the last stage polished unless ``polish`` is False. Returns the solution
+    and the stage records; ``info`` receives the stages as they end and ``continuation_used``."""
     tol = st.newton_tol if tol is None else tol
     records: list[StageRecord] = []
     targets = [float(c) for c in st.continuation]
@@ -39,7 +40,7 @@ def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None
         records.append(record)
         adapt_after = ADAPT_AFTER if done is not None and halvings < MAX_HALVINGS else None
         try:
-            trial = run_stage(u, scale, record, len(targets) == 1, adapt_after)
+            trial = run_stage(u, scale, record, polish and len(targets) == 1, adapt_after)
         finally:  # a stopped run keeps its history too
             info["stages"] = [r.as_dict() for r in records]
         if record.converged:

@@ -377,9 +377,10 @@ def warm_slab_columns(solution: StateTimeSolution) -> None:
     )
 
 
-def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict, budget=None):
+def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict, budget=None, polish: bool = True):
     """The whole-flight Newton with continuation on ``comm``'s ranks; returns the
-    :class:`~statetime.fem.solution.StateTimeSolution` (the full nodal solution, on every rank)."""
+    :class:`~statetime.fem.solution.StateTimeSolution` (the full nodal solution, on every rank).
+    ``polish`` False: the last stage is not polished (a coarser mesh of a sequence)."""
     from mpi4py import MPI
 
     st = scenario.statetime
@@ -410,7 +411,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         return nodal
 
     def coarse_solve(coarse, coarse_info):  # the coarser meshes first, each distributed the same way
-        return solve_distributed(coarse, comm, threads=threads, info=coarse_info, budget=budget)
+        return solve_distributed(coarse, comm, threads=threads, info=coarse_info, budget=budget, polish=False)
 
     nodal, prolonged = sequencing.first_guess(scenario, mesh, info, coarse_solve, closed_form_guess)
     scaling = problem.formulation.scales(problem)
@@ -452,7 +453,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         return nodal[lo * k + 1 : hi * k + 1].ravel().copy()
 
     u, records = sequencing.stages(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info, restart,
-                                   prolonged=prolonged)  # fmt: skip
+                                   prolonged=prolonged, polish=polish)  # fmt: skip
     parts = comm.allgather(u.reshape(-1, mesh.node_size))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],

@@ -7,6 +7,11 @@ solution's interpolant and needs one Newton stage at full aerodynamics. The inte
 degree-k solution on elements of length H is within O(H^(k+1)) of the fine solution, well
 inside Newton's quadratic basin, so that stage takes two or three iterations where the
 closed-form guess takes three stages of 2-6 iterations.
+
+A coarser mesh's solution is only the next mesh's guess, so it is solved to
+:data:`SEQUENCE_TOL`, not to newton_tol, and its last stage is not polished: the next mesh
+starts 1e-4 .. 1e-3 (scaled residual) away from its own solution for the meshes' difference
+alone, and a coarser solution closer than that buys it nothing.
 """
 
 from __future__ import annotations
@@ -21,6 +26,12 @@ from statetime.errors import ConvergenceError
 from statetime.fem.basis import lagrange
 from statetime.fem.continuation import continuation
 from statetime.fem.mesh import TemporalMesh
+
+# A coarser mesh's Newton tolerance (scaled residual; newton_tol where that is looser). The 15 s
+# flight (cG(3) 90, mesh_sequence [6, 18]) starts its fine mesh at 4.1e-4 whatever the coarser
+# meshes' tolerance; at 1e-6 (and no polish) they take 7 and 1 iterations where they took 13 and 3,
+# the fine stage the same 3, and the solution moves by 4e-12 m.
+SEQUENCE_TOL = 1e-6
 
 
 def prolong(coarse: TemporalMesh, nodal: NDArray, fine: TemporalMesh) -> NDArray:
@@ -48,35 +59,38 @@ def prolong(coarse: TemporalMesh, nodal: NDArray, fine: TemporalMesh) -> NDArray
 
 def coarser(scenario):
     """The scenario of the next coarser mesh of ``scenario``'s ``mesh_sequence`` (its last
-    entry), carrying the rest of the sequence."""
+    entry), carrying the rest of the sequence, at Newton tolerance :data:`SEQUENCE_TOL`."""
     st = scenario.statetime
-    return scenario.with_statetime(elements_per_interval=st.mesh_sequence[-1], mesh_sequence=st.mesh_sequence[:-1])
+    return scenario.with_statetime(elements_per_interval=st.mesh_sequence[-1], mesh_sequence=st.mesh_sequence[:-1],
+                                   newton_tol=max(st.newton_tol, SEQUENCE_TOL))  # fmt: skip
 
 
-def stages(settings, u: NDArray, run_stage, info: dict, restart, *, prolonged: bool) -> tuple[NDArray, list]:
+def stages(settings, u: NDArray, run_stage, info: dict, restart, *, prolonged: bool, polish: bool = True
+           ) -> tuple[NDArray, list]:  # fmt: skip
     """The Newton stages from ``u``: from a prolonged guess (``prolonged``: a mesh sequence's, see
     :func:`first_guess`, or an adapted mesh's previous solution), one stage at full
     aerodynamics; if that does not converge (outside the basin after all), the full
     continuation from ``restart()`` (the closed-form guess) and a warning; otherwise the
-    continuation (:func:`statetime.fem.continuation.continuation`, same arguments). The serial
+    continuation (:func:`statetime.fem.continuation.continuation`, same arguments; ``polish``
+    False: a coarser mesh's solve, whose last stage is not polished). The serial
     and the distributed solve both call this: under MPI every rank decides alike (Newton's norms
     are global)."""
     if not prolonged:
-        return continuation(settings, u, run_stage, info)
+        return continuation(settings, u, run_stage, info, polish=polish)
     try:
-        return continuation(dataclasses.replace(settings, continuation=(1.0,)), u, run_stage, info)
+        return continuation(dataclasses.replace(settings, continuation=(1.0,)), u, run_stage, info, polish=polish)
     except ConvergenceError as error:
         info.setdefault("warnings", []).append(
             f"{'mesh sequencing' if settings.mesh_sequence else 'mesh adaptation'}: the fine mesh did not converge "
             f"from the coarser solution ({error}); solved "
             "again from the closed form with the continuation"
         )
-        return continuation(settings, restart(), run_stage, info)
+        return continuation(settings, restart(), run_stage, info, polish=polish)
 
 
 def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:
     """Nodal values (N + 1, n_s) on ``mesh`` from ``solve(coarser scenario, info) -> solution`` (the
-    serial or the distributed solver, which runs the rest of the sequence itself). Each coarser
+    serial or the distributed solver, which runs the rest of the sequence itself, unpolished). Each coarser
     mesh's stages, iterations and own wall time go into ``info["mesh_sequence"]``, coarsest first."""
     started, coarse_info = time.perf_counter(), {}
     try:

@@ -184,7 +184,8 @@ def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
 
 
 def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None,
-                guess_noise: tuple[float, int | None] = (0.0, None)) -> StateTimeSolution:  # fmt: skip
+                guess_noise: tuple[float, int | None] = (0.0, None),
+                polish: bool = True) -> StateTimeSolution:  # fmt: skip
     """Solve a resolved scenario and return the nodal solution.
 
     Continuation runs the stages of ``[statetime] continuation``; a stage that has not
@@ -196,11 +197,12 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
     seed) perturbs the initial guess by amplitude x a standard normal in the units of Newton's
     column scales (the robustness study's "fairly random initial guesses"). With ``[statetime]
     tolerance`` the mesh is adapted until the goal's estimated error is below it
-    (:func:`statetime.fem.adapt.solve_adaptive`). Raises ConvergenceError if a stage fails (or the
+    (:func:`statetime.fem.adapt.solve_adaptive`). ``polish`` False: the last stage is not polished
+    (a coarser mesh of a sequence, whose solution is only a guess). Raises ConvergenceError if a stage fails (or the
     tolerance is not reached), BudgetError if the budget is spent.
     """
     info = info if info is not None else {}
-    options = {"threads": threads, "budget": budget, "guess_noise": guess_noise}
+    options = {"threads": threads, "budget": budget, "guess_noise": guess_noise, "polish": polish}
     if scenario.statetime.tolerance:
         from statetime.fem.adapt import solve_adaptive
 
@@ -212,7 +214,8 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
 
 
 def solve_problem(scenario, problem: Problem, *, threads: int | None = None, info: dict, budget=None,
-                  guess_noise: tuple[float, int | None] = (0.0, None), previous=None) -> StateTimeSolution:  # fmt: skip
+                  guess_noise: tuple[float, int | None] = (0.0, None), previous=None,
+                  polish: bool = True) -> StateTimeSolution:  # fmt: skip
     """:func:`solve_nodal` on the discretisation ``problem`` of ``scenario`` (its mesh the scenario's or
     an adapted one); ``previous``: a solution on another mesh to start from (its polynomials at this
     mesh's nodes, then one Newton stage at full aerodynamics), else the scenario's first guess."""
@@ -224,7 +227,8 @@ def solve_problem(scenario, problem: Problem, *, threads: int | None = None, inf
     linear = make_linear_solver(st)
 
     def coarse_solve(coarse, coarse_info):  # the coarser meshes first (the coarsest from the perturbed closed form)
-        return solve_nodal(coarse, threads=threads, info=coarse_info, budget=budget, guess_noise=guess_noise)
+        return solve_nodal(coarse, threads=threads, info=coarse_info, budget=budget, guess_noise=guess_noise,
+                           polish=False)  # fmt: skip
 
     def closed_form() -> NDArray:
         return assembly.nodal_values(problem, closed_form_guess(scenario, problem, budget, guess_noise))
@@ -253,6 +257,7 @@ def solve_problem(scenario, problem: Problem, *, threads: int | None = None, inf
         info,
         restart=lambda: closed_form_guess(scenario, problem, budget, guess_noise),
         prolonged=prolonged,
+        polish=polish,
     )
     if any(r.at_floor for r in records):
         info.setdefault("warnings", []).append(
