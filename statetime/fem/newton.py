@@ -30,7 +30,7 @@ POLISH_SKIP = 1e-14
 # Newton). That is the unknowns' own rounding (x is about 0.05 in its scale, so 1e-17), not
 # POLISH_SKIP: a chord step leaves its error in the direction its Jacobian gets wrong, the same
 # in every window, so errors of 1e-14 (scaled) added up over a march's windows (type200-3s-cubic:
-# 2e-10 of the height relative, 7e-12 with 1e-16).
+# 2.3e-10 of the height relative, 2.2e-11 with 1e-16).
 CHORD_POLISH_STEPS = 3
 CHORD_POLISH_SKIP = 1e-16
 REFACTOR_RATIO = 0.1  # modified Newton: refactor when a step reduces the residual less than this

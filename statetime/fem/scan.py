@@ -118,7 +118,8 @@ def jax_available() -> bool:
 def _jax_scan():
     """``jax.lax.associative_scan`` of affine maps, jitted, in float64: (maps, offsets) ->
     (prefix offsets, the largest ||X||_F ||Y||_F of its compositions). The amplification rides
-    along as a third element combined by max (of the products this scan's own bracketing forms)."""
+    along as a third element combined by max (of the products this scan's own bracketing forms).
+    Switches JAX to float64 for the process (``jax_enable_x64``): the maps need double precision."""
     import jax
 
     jax.config.update("jax_enable_x64", True)
