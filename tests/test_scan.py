@@ -70,32 +70,41 @@ def test_the_scan_takes_either_formulation_and_no_time_slabs():
         scenario("type200-reduced-spin").with_statetime(formulation="dg", linear_solver="direct")
 
 
-def test_jax_associative_scan_gives_the_numpy_scans_prefixes_and_facts():
-    """scan_engine = "jax" runs jax.lax.associative_scan (float64, XLA) on the same maps: the same
-    prefixes, the same levels, and the amplification of its own bracketing (the NumPy scan's,
-    which mirrors it)."""
-    pytest.importorskip("jax")
+def _jax_checks() -> dict:
+    """The JAX engine's checks, run in a spawned process: JAX starts threads when it loads, and the
+    pytest process forks later (suite and sweep workers), which a multithreaded parent must not do."""
     rng = np.random.default_rng(7)
     n, d, m = 37, 5, 3
     maps = np.eye(d) + 0.3 * rng.standard_normal((n, d, d)) / np.sqrt(d)
     offsets, scales = rng.standard_normal((n, d)), np.exp(rng.standard_normal((n + 1, d)))
     by_numpy, numpy_facts = scan.scan_solution(maps, offsets, scales, m, engine="numpy")
     by_jax, jax_facts = scan.scan_solution(maps, offsets, scales, m, engine="jax")
-    assert by_jax.dtype == np.float64
-    np.testing.assert_allclose(by_jax, by_numpy, rtol=1e-12, atol=1e-12)
-    assert jax_facts["levels"] == numpy_facts["levels"] == scan.scan_levels(n)
-    assert jax_facts["amplification"] == pytest.approx(numpy_facts["amplification"], rel=1e-12)
-
-
-@pytest.mark.parametrize("formulation", ["dg", "cg"])
-def test_the_jax_scan_backend_equals_the_block_sweep(formulation):
-    pytest.importorskip("jax")
-    flight = scenario("type200-reduced-spin").with_statetime(formulation=formulation)
+    flight = scenario("type200-reduced-spin").with_statetime(formulation="dg")
     block = get_solver("statetime").solve(flight, throw=True)
     scanned = get_solver("statetime").solve(flight, throw=True, linear_solver="scan", scan_engine="jax")
-    assert same(block, scanned) < 1e-10
-    linear = scanned.info["linear"]
-    assert linear["scan_engine"] == "jax" and linear["swept_steps"] == 0
+    import sys
+
+    return {"jax_loaded": "jax" in sys.modules, "dtype": str(by_jax.dtype),
+            "prefix_error": float(np.max(np.abs(by_jax - by_numpy))),
+            "levels": (jax_facts["levels"], numpy_facts["levels"], scan.scan_levels(n)),
+            "amplification": (jax_facts["amplification"], numpy_facts["amplification"]),
+            "agreement": same(block, scanned), "linear": scanned.info["linear"]}  # fmt: skip
+
+
+@pytest.mark.skipif(not scan.jax_available(), reason="JAX (the extra .[accel]) is not installed")
+def test_the_jax_engine_gives_the_numpy_scan_and_the_block_sweep():
+    """scan_engine = "jax" runs jax.lax.associative_scan (float64, XLA) on the same maps: the same
+    prefixes, levels and amplification as the NumPy scan (which mirrors its bracketing) on random
+    maps, and the block sweep's solution on a dG flight (the engine does not see the formulation)."""
+    import multiprocessing
+
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        facts = pool.apply(_jax_checks)
+    assert facts["jax_loaded"] and facts["dtype"] == "float64" and facts["prefix_error"] < 1e-12
+    assert facts["levels"][0] == facts["levels"][1] == facts["levels"][2]
+    assert facts["amplification"][0] == pytest.approx(facts["amplification"][1], rel=1e-12)
+    linear = facts["linear"]
+    assert facts["agreement"] < 1e-10 and linear["scan_engine"] == "jax" and linear["swept_steps"] == 0
     assert 0 < linear["scan_amplification"] < scan.MAX_AMPLIFICATION
 
 
