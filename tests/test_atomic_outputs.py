@@ -119,9 +119,15 @@ def test_a_killed_run_leaves_no_result_and_its_lock_is_taken_over(tmp_path):
     cmd = [STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "scipy", "--out", str(out)]
     assert subprocess.run(cmd, capture_output=True, timeout=120).returncode == 0  # an earlier good run
     process = subprocess.Popen(cmd, stderr=subprocess.DEVNULL)
-    time.sleep(1.5)
+    # killed once it has begun (the old result gone), not after a fixed sleep: a loaded machine took
+    # longer than 1.5 s to start the run (CI's failure), a fast one could finish it; the solve after
+    # that moment takes about a second, the polling 10 ms
+    deadline = time.monotonic() + 120
+    while (out / "run.json").exists() and process.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
     process.send_signal(signal.SIGKILL)
     process.wait()
+    assert process.returncode == -signal.SIGKILL  # killed while running, not finished
     assert not (out / "run.json").exists()  # the old result went when the new run began
     assert subprocess.run(cmd, capture_output=True, timeout=120).returncode == 0
     assert Trajectory.read(out).ok
