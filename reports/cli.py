@@ -186,49 +186,6 @@ def _say(message: str) -> None:
         print(message, file=sys.stderr, flush=True)
 
 
-def _end_the_job_on_a_signal(comm) -> None:
-    """Under an MPI launcher: a rank that gets SIGTERM or SIGINT ends the whole job at once.
-
-    The main thread may be blocked inside an MPI call, where no Python signal handler runs, and
-    the other ranks wait for this one in a collective: a rank that merely unwound would leave the
-    job hanging. So the signal is also written to a wakeup pipe (``signal.set_wakeup_fd``, from C,
-    whatever the main thread is doing), a watcher thread reads it, releases the folders this rank
-    owns (its lock and temporary files) and ends the process; the launcher then ends the other
-    ranks, and rank 0's janitor (statetime.running.outputs) cleans up after one that was killed."""
-    import os
-    import threading
-    import time
-
-    from statetime.running.outputs import abandon
-
-    read, write = os.pipe()
-    os.set_blocking(write, False)
-    signal.set_wakeup_fd(write, warn_on_full_buffer=False)
-    # the main thread must not unwind on its own: on its way out it would wait in MPI_Finalize for
-    # ranks that wait for it; the watcher ends the process (a Python handler is still needed, for the
-    # C handler to write the wakeup byte)
-    for number in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(number, lambda *_: None)
-    rank = comm.Get_rank()
-
-    def watch() -> None:
-        number = 0
-        while number not in (signal.SIGTERM, signal.SIGINT):  # every handled signal writes its byte (SIGALRM too)
-            number = os.read(read, 1)[0]
-        if rank != 0:  # when the launcher signalled every rank, rank 0 speaks and the launcher ends the rest
-            time.sleep(1.0)
-        abandon()
-        try:
-            name = signal.Signals(number).name
-        except ValueError:
-            name = f"signal {number}"
-        print(f"statetime: rank {rank} of {comm.Get_size()} stopped ({name}): the MPI job ends; no partial result "
-              "was kept", file=sys.stderr, flush=True)  # fmt: skip
-        os._exit(128 + number)
-
-    threading.Thread(target=watch, daemon=True, name="statetime-mpi-signals").start()
-
-
 def _schema(out: Path | None) -> int:
     """``statetime schema``: the JSON Schema of scenario files, from the keys' declarations."""
     import json
@@ -253,13 +210,13 @@ def main(argv: list[str] | None = None) -> int:
         signal.signal(signal.SIGTERM, _terminate)
     try:
         from statetime.fem.assembly import resolve_threads
-        from statetime.running.parallel import world
+        from statetime.running.parallel import end_the_job_on_a_signal, world
 
         resolve_threads(None)  # a bad STATETIME_THREADS is bad input before any work
         spread = getattr(args, "executor", "processes") == "mpi"
         if world() is not None:
             with contextlib.suppress(ValueError):  # the main thread only
-                _end_the_job_on_a_signal(world())
+                end_the_job_on_a_signal(world())
         if world() is not None and args.command != "run" and not spread:
             raise UsageError(
                 f"statetime {args.command} is not distributed: run it without mpiexec (suite and the "

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import os
 
-from statetime.running.runinfo import use_numba_cache_of_this_code
+from statetime.running.kernels import use_numba_cache_of_this_code
 
 use_numba_cache_of_this_code()  # before any kernel is compiled or loaded
 

@@ -75,19 +75,3 @@ def test_resume_reruns_a_plugin_whose_version_or_code_changed(tmp_path):
     module.write_text(module.read_text() + "\n# a change of code under the same version\n")
     assert "resume: kept 2 saved runs, running 1" in suite("--resume")
     assert "resume: kept 3 saved runs, running 0" in suite("--resume")
-
-
-def test_compiled_kernels_are_kept_per_version_of_the_code(tmp_path):
-    """numba's cache goes to a folder of this code's hash (a kernel made of another module's code is
-    never loaded stale), the oldest beyond NUMBA_CACHE_VERSIONS go, and NUMBA_CACHE_DIR wins."""
-    import os
-
-    base = tmp_path / "statetime" / "numba"
-    for i, name in enumerate(["v1", "v2", "v3", "v4", "v5"]):
-        (base / name).mkdir(parents=True)
-        os.utime(base / name, (i, i))
-    environ = {"XDG_CACHE_HOME": str(tmp_path)}
-    folder = runinfo.use_numba_cache_of_this_code(environ)
-    assert folder == base / runinfo.code_hash() and environ["NUMBA_CACHE_DIR"] == str(folder)
-    assert sorted(p.name for p in base.iterdir()) == sorted(["v3", "v4", "v5", runinfo.code_hash()])
-    assert runinfo.use_numba_cache_of_this_code({"NUMBA_CACHE_DIR": "/elsewhere"}) is None

@@ -20,10 +20,12 @@ import fcntl
 import hashlib
 import json
 import os
+import select
 import signal
 import socket
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import dataclass
 from pathlib import Path
 
 from statetime.errors import RunDataError, UsageError
@@ -195,7 +197,7 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
     _refuse_inside_a_claimed_folder(directory)
     lock, fd = _take_lock(directory)
     janitor = _start_janitor(directory, lock)
-    CLAIMS[directory] = (lock, fd)
+    CLAIMS[directory] = (lock, fd, janitor)
     try:
         for path in stale(directory) if stale else [directory / name for name in RUN_FILES]:
             path.unlink(missing_ok=True)
@@ -208,7 +210,7 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
         _stop_janitor(janitor)
 
 
-CLAIMS: dict[Path, tuple[Path, int]] = {}  # the folders this process owns now: lock path and descriptor
+CLAIMS: dict[Path, tuple[Path, int, Janitor | None]] = {}  # the folders this process owns now: lock, descriptor, janitor
 
 
 def remove_partials(directory: Path) -> None:
@@ -221,11 +223,13 @@ def remove_partials(directory: Path) -> None:
 
 def abandon() -> None:
     """Release every folder this process owns, at once (the process is about to end without
-    unwinding: an MPI job aborting on a lost rank): their temporary files and locks go."""
-    for directory, (lock, fd) in list(CLAIMS.items()):
+    unwinding: an MPI job aborting on a lost rank): their temporary files and locks go, and their
+    janitors, told to exit, are gone when this returns."""
+    for directory, (lock, fd, janitor) in list(CLAIMS.items()):
         remove_partials(directory)
         with contextlib.suppress(OSError):
             _release(lock, fd)
+        _stop_janitor(janitor)
         CLAIMS.pop(directory, None)
 
 
@@ -234,13 +238,27 @@ def abandon() -> None:
 # releases its folder it writes a byte and the janitor exits; when the owner dies in any way
 # (SIGKILL included) the pipe reads end-of-file and the janitor removes what the owner left: its
 # temporary files and its lock, if the lock still names the dead owner and no one holds it.
+# The janitor also holds the write end of a second pipe, its lifeline, so that an owner that
+# releases can wait until its janitor is gone: an owner that exits with its janitor still alive
+# opens a race in MPICH's hydra proxy (it can reap rank 0 before it sees rank 0's PMI socket close,
+# and then never ends the other ranks: a job left running after losing rank 0).
 _JANITOR_FDS: set[int] = set()
 JANITOR_SWEEPS = (0.0, 0.2, 0.5)  # s between the janitor's sweeps of temporary files
 JANITOR_WAIT = 2.0  # s the janitor waits for a dead owner's flock to go
+JANITOR_EXIT = 2.0  # s an owner waits for a released janitor to be gone
+
+
+@dataclass(frozen=True)
+class Janitor:
+    """The owner's ends of its janitor's pipes: ``release`` (write a byte: exit; close: clean up)
+    and ``lifeline`` (reads end-of-file once the janitor has exited)."""
+
+    release: int
+    lifeline: int
 
 
 def _close_janitor_pipes_in_child() -> None:
-    for fd in list(_JANITOR_FDS):  # a forked worker must not keep the owner's end of the pipe open
+    for fd in list(_JANITOR_FDS):  # a forked worker must not keep the owner's ends of the pipes open
         with contextlib.suppress(OSError):
             os.close(fd)
     _JANITOR_FDS.clear()
@@ -249,38 +267,48 @@ def _close_janitor_pipes_in_child() -> None:
 os.register_at_fork(after_in_child=_close_janitor_pipes_in_child)
 
 
-def _start_janitor(directory: Path, lock: Path) -> int | None:
-    """Fork the janitor of ``directory``; returns the owner's end of its pipe (None if it cannot)."""
+def _start_janitor(directory: Path, lock: Path) -> Janitor | None:
+    """Fork the janitor of ``directory``; returns the owner's ends of its pipes (None if it cannot)."""
     owner = os.getpid()
     try:
         read, write = os.pipe()
     except OSError:
         return None
-    _JANITOR_FDS.add(write)
     try:
-        pid = os.fork()
+        lifeline, alive = os.pipe()
     except OSError:
-        _JANITOR_FDS.discard(write)
         os.close(read)
         os.close(write)
         return None
+    _JANITOR_FDS.update((write, lifeline))
+    try:
+        pid = os.fork()
+    except OSError:
+        _JANITOR_FDS.difference_update((write, lifeline))
+        for fd in (read, write, lifeline, alive):
+            os.close(fd)
+        return None
     if pid == 0:  # the child: its own session, then a grandchild that nobody waits for
         try:
-            # nothing of the owner's but the pipe: an inherited lock descriptor would hold its flock
-            os.closerange(3, read)
-            os.closerange(read + 1, os.sysconf("SC_OPEN_MAX") if hasattr(os, "sysconf") else 4096)
+            # nothing of the owner's but the two pipes: an inherited lock descriptor would hold its flock
+            keep = sorted((read, alive))
+            os.closerange(3, keep[0])
+            os.closerange(keep[0] + 1, keep[1])
+            os.closerange(keep[1] + 1, os.sysconf("SC_OPEN_MAX") if hasattr(os, "sysconf") else 4096)
             os.setsid()
             if os.fork() == 0:
                 _janitor(read, directory, lock, owner)
         finally:
             os._exit(0)
     os.close(read)
+    os.close(alive)
     os.waitpid(pid, 0)
-    return write
+    return Janitor(release=write, lifeline=lifeline)
 
 
 def _janitor(read: int, directory: Path, lock: Path, owner: int) -> None:
-    """Wait for the owner; if it died without releasing, clean up after it. Never returns."""
+    """Wait for the owner; if it died without releasing, clean up after it. Never returns (its
+    lifeline closes with the process)."""
     with contextlib.suppress(BaseException):
         for fd in range(3):  # no terminal of the owner's: nothing to print, nothing to block on
             with contextlib.suppress(OSError):
@@ -311,13 +339,23 @@ def _janitor(read: int, directory: Path, lock: Path, owner: int) -> None:
     os._exit(0)
 
 
-def _stop_janitor(write: int | None) -> None:
-    if write is None:
+def _stop_janitor(janitor: Janitor | None) -> None:
+    """Tell the janitor to exit and wait (at most JANITOR_EXIT) until it has: the owner may be
+    about to end, and nothing of its process tree may outlive it."""
+    if janitor is None:
         return
     with contextlib.suppress(OSError):
-        os.write(write, b"x")
-        os.close(write)
-    _JANITOR_FDS.discard(write)
+        os.write(janitor.release, b"x")
+    deadline = time.monotonic() + JANITOR_EXIT
+    with contextlib.suppress(OSError):
+        while (left := deadline - time.monotonic()) > 0:
+            ready, _, _ = select.select([janitor.lifeline], [], [], left)
+            if ready and os.read(janitor.lifeline, 1) == b"":
+                break
+    for fd in (janitor.release, janitor.lifeline):
+        with contextlib.suppress(OSError):
+            os.close(fd)
+        _JANITOR_FDS.discard(fd)
 
 
 def write_atomic(path: Path, write: Callable[[Path], None]) -> None:

@@ -92,43 +92,6 @@ def code_hash() -> str:
     return source_hash(code_packages())
 
 
-NUMBA_CACHE_VERSIONS = 4  # compiled-kernel folders kept (the newest versions of the code)
-
-
-def use_numba_cache_of_this_code(environ: dict | None = None) -> Path | None:
-    """Point numba's cache at a folder of this version of the code (``$XDG_CACHE_HOME`` or
-    ``~/.cache``, ``statetime/numba/<code hash>``), unless ``NUMBA_CACHE_DIR`` is set; returns it
-    (None when none could be made: numba then caches beside the modules, as it does by default).
-
-    numba keeps a kernel beside its module and checks only that module's own time stamp: a kernel
-    made of another module's code (the one Gauss-point integrator of both formulations) would load
-    stale machine code after that module changed, and an index that names a type the new code no
-    longer has fails to load at all. A folder per code version has neither; the oldest beyond
-    NUMBA_CACHE_VERSIONS are removed."""
-    import shutil
-
-    live = environ is None  # this process's environment (else a dict to fill, as a test does)
-    environ = os.environ if live else environ
-    if environ.get("NUMBA_CACHE_DIR"):
-        return None
-    try:
-        base = Path(environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "statetime" / "numba"
-        folder = base / code_hash()
-        folder.mkdir(parents=True, exist_ok=True)
-        os.utime(folder)  # the newest in use
-        older = sorted((p for p in base.iterdir() if p != folder), key=lambda p: p.stat().st_mtime)
-        for stale in older[: max(len(older) - (NUMBA_CACHE_VERSIONS - 1), 0)]:
-            shutil.rmtree(stale, ignore_errors=True)
-    except (OSError, RuntimeError, KeyError):  # no home, a read-only cache: numba's own default
-        return None
-    environ["NUMBA_CACHE_DIR"] = str(folder)
-    import sys
-
-    if live and "numba" in sys.modules:  # imported before statetime: its configuration is read already
-        sys.modules["numba"].config.CACHE_DIR = str(folder)
-    return folder
-
-
 def source_hash(folders: dict[str, list]) -> str:
     """SHA-256 (16 hex digits) of the modules of each package's folders (package -> folders), by
     module name and content."""
