@@ -74,6 +74,31 @@ def test_an_mpi_run_ends_within_seconds_of_losing_a_rank(tmp_path, ranks, target
     assert "Traceback" not in err
 
 
+RANK_LOSS = Path(__file__).parent / "helpers" / "rank_loss.py"
+LAUNCHES = 30  # the launcher's race that a live janitor opened hung about 1 launch in 15 (2 of 30 measured)
+
+
+@needs_mpi
+def test_losing_rank_0_ends_the_job_every_time(tmp_path):
+    """MPICH's proxy may reap a lost rank 0 before it sees its PMI socket close, and then never ends the
+    other ranks, when anything of rank 0's process tree (its folder's janitor) outlives it: the watcher
+    stops the janitors and waits until they are gone. Repeated, to see a race of a few per cent."""
+    for launch_number in range(LAUNCHES):
+        out = tmp_path / f"run{launch_number}"
+        process = launch(3, out, sys.executable, str(RANK_LOSS), str(out))
+        assert process.stdout.readline().strip() == "ready"
+        pids = _ranks(process.tag, 3)
+        os.kill(pids[0], signal.SIGTERM)
+        try:
+            _, err = process.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.communicate()
+            raise AssertionError(f"launch {launch_number + 1} of {LAUNCHES}: the job outlived its rank 0") from None
+        assert process.returncode != 0 and "Traceback" not in err, err
+        wait_for(lambda out=out: not debris(out), 5, lambda out=out: debris(out))
+
+
 def _ranks(tag: str, ranks: int) -> dict[int, int]:
     """PMI rank -> pid of the ranks of the launch tagged ``tag``: the processes the launcher's proxy
     started (a rank's janitor has the rank's environment too, but not that parent)."""
