@@ -54,6 +54,12 @@ class UsageError(StatetimeError):
     """Bad command-line arguments, environment variables or output folders (exit code 2)."""
 
 
+class CallerError(UsageError, TypeError):
+    """A caller's mistake in a call of the Python API (an option the solver does not take, an
+    argument of the wrong type, an event function that raises or returns no number): raised to
+    the caller, never recorded as a solver's failure. A TypeError, as Python's own are."""
+
+
 def did_you_mean(name: str, known) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``known``, or ""."""
     close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)

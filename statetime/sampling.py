@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.errors import UsageError
+from statetime.errors import CallerError, UsageError
 
 # Relative distance (of the duration) under which a spacing-grid time is a pulse time or the
 # final time: k * dt lands within a few ulps of them (60 * 0.005 = 0.30000000000000004).
@@ -72,7 +72,13 @@ def requested_times(scenario, t_eval) -> NDArray:
     rounding of a pulse or of the final time is that time (as the spacing grid's). Raises
     UsageError for times that are not finite, not 1-D, outside [0, duration] or more than
     MAX_ROWS."""
-    t = np.asarray(t_eval, dtype=float)
+    try:
+        given = np.asarray(t_eval)
+    except (TypeError, ValueError):  # ragged
+        given = np.asarray([None])
+    if given.dtype.kind not in "biuf":  # text, objects: solve_ivp refuses them too
+        raise CallerError(f"t_eval must be an array of times (s), got {_shown(t_eval)}")
+    t = given.astype(float)
     duration = scenario.duration
     if t.ndim != 1 or not len(t):
         raise UsageError(f"t_eval must be a non-empty 1-D array of times, got shape {t.shape}")
@@ -83,6 +89,11 @@ def requested_times(scenario, t_eval) -> NDArray:
     marks = np.concatenate((np.asarray(scenario.pulses.times, dtype=float), [duration]))
     nearest = _nearest(marks, t)
     return np.unique(np.where(np.abs(t - nearest) <= SNAP * duration, nearest, t))
+
+
+def _shown(value, width: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= width else text[: width - 3] + "..."
 
 
 def _nearest(marks: NDArray, times: NDArray) -> NDArray:

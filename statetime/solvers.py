@@ -55,7 +55,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 import statetime.running.resources as resources
-from statetime.errors import ConvergenceError, ResultError, SolverError, StatetimeError, UsageError, did_you_mean
+from statetime.errors import (
+    CallerError,
+    ConvergenceError,
+    ResultError,
+    SolverError,
+    StatetimeError,
+    UsageError,
+    did_you_mean,
+)
 from statetime.results.checks import assess, result_problem, states_problem
 from statetime.results.continuous import ContinuousSolution
 from statetime.results.events import as_events, locate, truncated
@@ -169,7 +177,7 @@ class Solver:
         unknown = sorted(set(options) - set(self.options))
         if unknown:
             hints = [f"{name!r}{did_you_mean(name, self.options)}" for name in unknown]
-            raise TypeError(f"{self.name} takes no option {', '.join(hints)}; its options: {', '.join(self.options)}")
+            raise CallerError(f"{self.name} takes no option {', '.join(hints)}; its options: {', '.join(self.options)}")
         overrides = {self.options[k]: v for k, v in options.items() if v is not None and self.options[k]}
         run_options = {k: v for k, v in options.items() if v is not None and not self.options[k]}
         scenario = with_overrides(scenario, overrides)
@@ -219,7 +227,7 @@ class Solver:
         request (SciPy's per-step interpolants); a state-time run always has its element polynomials.
         """
         if not isinstance(scenario, Scenario):
-            raise TypeError(f"{type(self).__name__}.solve takes a Scenario (statetime.load_scenario makes one), "
+            raise CallerError(f"{type(self).__name__}.solve takes a Scenario (statetime.load_scenario makes one), "
                             f"got {type(scenario).__name__}")  # fmt: skip
         events = as_events(events)
         run = self.resolve(scenario, options, progress, t_eval=t_eval, dense=dense_output or bool(events))
@@ -324,6 +332,23 @@ def solver_names() -> tuple[str, ...]:
     return tuple(usable)
 
 
+def requested_solvers(requested, what: str = "--solvers") -> tuple[str, ...]:
+    """The ``requested`` solvers in run order, every one usable: a name that is not registered, or a
+    plugin that cannot be loaded, is a UsageError (``what`` names the option) before any work, never
+    a suite that quietly runs without it."""
+    usable = solver_names()
+    for name in requested:
+        if name in usable:
+            continue
+        try:
+            solver_class(name)
+        except KeyError as exc:
+            raise UsageError(f"{what}: {exc.args[0]}") from None
+        except PluginError as exc:
+            raise UsageError(f"{what}: {exc}") from None
+    return tuple(name for name in usable if name in requested)
+
+
 def solver_class(name: str) -> type[Solver]:
     """The class registered as ``name`` (its module is imported on first use). KeyError for an
     unknown name; PluginError (one line, naming the distribution) for a plugin that cannot be used."""
@@ -413,7 +438,7 @@ def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajec
     try:
         with guard:
             trajectory = solver.solve(scenario, throw=throw, **options)
-    except (StatetimeError, TypeError, MemoryError):  # bad input, or a failure the solver raised as asked
+    except (StatetimeError, MemoryError):  # bad input, a caller's mistake, or a failure raised as asked
         raise
     except Exception as exc:
         if throw:

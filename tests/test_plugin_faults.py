@@ -14,7 +14,7 @@ from conftest import ROOT, SCENARIOS
 
 FAULTY = ROOT / "tests" / "faulty"
 SKIPPED = ["broken_import", "raises_at_import", "not_a_class", "misnamed", "gated", "bad_option", "deep/plug", "scipy"]
-FAILING = ["raises", "returns_none", "short_rows", "nan_solve", "narrow_table"]
+FAILING = ["raises", "raises_type_error", "returns_none", "short_rows", "nan_solve", "narrow_table"]
 
 
 def cli(*args, cwd, env=None):
@@ -62,6 +62,7 @@ def test_commands_that_do_not_use_a_broken_plugin_work(tmp_path):
     ("solver", "said"),
     [
         ("raises", "raises crashed: ZeroDivisionError: a plugin bug"),
+        ("raises_type_error", "raises_type_error crashed: TypeError: a plugin bug of the type kind"),
         ("returns_none", "NoneType instead of States"),
         ("short_rows", "its x has shape"),
         ("nan_solve", "its x holds non-finite values"),
@@ -83,6 +84,14 @@ def test_a_suite_with_a_failing_plugin_exits_as_its_pages_say(tmp_path):
     assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stdout + proc.stderr
     assert "FAILED RUN  torque-free-top / narrow_table" in proc.stdout and "1 failed runs" in proc.stdout
     assert cli("report", "s", cwd=tmp_path).returncode == 1  # the page and both exit codes agree
+
+
+def test_a_suite_that_asks_for_a_plugin_that_cannot_load_is_refused_before_any_work(tmp_path):
+    proc = cli("suite", "torque-free-top", "--solvers", "statetime", "scipy", "broken_import", "--out", "s",
+               cwd=tmp_path)  # fmt: skip
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stdout + proc.stderr
+    assert "--solvers: plugin 'broken_import' (statetime-faulty 0.3" in proc.stderr
+    assert not (tmp_path / "s").exists()  # refused before any run
 
 
 def test_a_plugin_replaces_a_built_in_only_when_asked(tmp_path):

@@ -36,7 +36,7 @@ from statetime.errors import UsageError
 from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, error_statistics
 from statetime.running.outputs import prepare_folder
 from statetime.scenario.load import load_scenario
-from statetime.solvers import get_solver, solver_class, solver_names
+from statetime.solvers import get_solver, requested_solvers, solver_class, solver_names
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
 
@@ -61,6 +61,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
               jobs: int | None = None, ranks=(1, 2, 4, 8), settings: dict | None = None,
               executor: str = "processes", families: list[str] | None = None) -> int:  # fmt: skip
     scenario = load_scenario(path, settings)
+    solvers = requested_solvers(solvers)
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     if study != "table" or out:  # a bad --out is bad input before any solving

@@ -22,7 +22,7 @@ from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, e
 from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.workers import WorkerLost, imap_unordered
 from statetime.scenario.load import Scenario, load_scenario, scenario_from_dict, with_settings
-from statetime.solvers import gate_pair, run_solver, solver_names
+from statetime.solvers import gate_pair, requested_solvers, run_solver
 
 # the columns of every row after the swept keys, in order
 COLUMNS = ("solver", "status", "success", "message", "wall_time_s", "final_time", "final_height",
@@ -61,17 +61,23 @@ def sweep(scenario: Scenario | str | os.PathLike, grid: dict[str, Sequence], *, 
     if not isinstance(grid, dict) or not grid:
         raise UsageError("sweep: grid must be a non-empty dict of scenario key -> values")
     solvers = tuple(solvers) if solvers is not None else gate_pair()
-    unknown = [s for s in solvers if s not in solver_names()]
-    if unknown:
-        raise UsageError(
-            f"sweep: no solver named {', '.join(map(repr, unknown))}; solvers: {', '.join(solver_names())}"
-        )
-    values = {}
+    requested_solvers(solvers, "sweep: solvers")
+    values, count = {}, 1
     for key, items in grid.items():
-        items = [items] if isinstance(items, (str, bytes)) or np.ndim(items) == 0 else list(items)
-        if not items:
+        items = [items] if _one_value(items) else items
+        try:
+            size = len(items)
+        except TypeError:  # an iterator: at most one more than the cap is read
+            items = list(itertools.islice(items, MAX_POINTS + 1))
+            size = len(items)
+        if not size:
             raise UsageError(f"sweep: {key} has no values")
-        values[key] = items
+        count *= size
+        if count > MAX_POINTS:
+            raise UsageError(f"sweep: the grid has {_points(grid)} points; at most {MAX_POINTS:,} are solved "
+                             "in one sweep (split it, or sample the values)")  # fmt: skip
+        # NumPy's scalars (np.arange, np.linspace) read as the Python numbers they hold
+        values[key] = [item.item() if isinstance(item, np.generic) else item for item in items]
     points = [dict(zip(values, combination, strict=True)) for combination in itertools.product(*values.values())]
     for point in points:  # every point is a valid scenario before anything runs
         with_settings(scenario, point, origin="a sweep's value")
@@ -87,6 +93,28 @@ def sweep(scenario: Scenario | str | os.PathLike, grid: dict[str, Sequence], *, 
     frame.attrs["units"] = {"wall_time_s": "s", "final_time": "s", "final_height": "m",
                             **{f"{q}_error": QUANTITIES[q].unit for q in HEADLINE_QUANTITIES}}  # fmt: skip
     return frame
+
+
+MAX_POINTS = 10_000  # points of one sweep (each is validated before the first solve, then solved)
+
+
+def _one_value(items) -> bool:
+    """Whether a grid entry is one value rather than a collection (read without converting it: a
+    range of 10^12 values must not become an array)."""
+    if isinstance(items, np.ndarray):
+        return items.ndim == 0
+    return isinstance(items, (str, bytes, dict)) or not hasattr(items, "__iter__")
+
+
+def _points(grid: dict) -> str:
+    """The grid's point count as text, without building it (an iterator's values counted as read)."""
+    count = 1
+    for items in grid.values():
+        try:
+            count *= 1 if _one_value(items) else len(items)
+        except TypeError:
+            return f"more than {MAX_POINTS:,}"
+    return f"{count:,}"
 
 
 def _run(tasks: list, jobs: int, executor: str) -> list:

@@ -17,12 +17,13 @@ flight at the event (a whole-flight method solves the whole flight first).
 
 from __future__ import annotations
 
+import numbers
 from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.errors import UsageError
+from statetime.errors import CallerError, UsageError
 from statetime.sampling import with_pulse_sides
 from statetime.state import Y_V, Y_X, C
 
@@ -93,10 +94,24 @@ def name_of(event: Callable) -> str:
     return getattr(event, "__name__", type(event).__name__)
 
 
+def value_of(event: Callable, t: float, y: NDArray) -> float:
+    """g(t, y) of a caller's event function as a float; CallerError (the caller's mistake, raised to
+    the caller) when it raises or returns no real number."""
+    try:
+        value = event(t, y)
+    except Exception as exc:
+        raise CallerError(f"event {name_of(event)} raised {type(exc).__name__} at t = {t:g} s: {exc}") from exc
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.reshape(()).item()
+    if not isinstance(value, (numbers.Real, np.bool_)):
+        raise CallerError(f"event {name_of(event)} must return a real number g(t, y), got {type(value).__name__}")
+    return float(value)
+
+
 def _terminal_count(event: Callable) -> int:
     """How many occurrences end the flight (0: never), from ``terminal`` as solve_ivp reads it."""
     terminal = getattr(event, "terminal", False)
-    if isinstance(terminal, bool) or terminal is None:
+    if isinstance(terminal, (bool, np.bool_)) or terminal is None:
         return int(bool(terminal))
     if not isinstance(terminal, (int, np.integer)) or terminal < 0:
         raise UsageError(f"event {name_of(event)}: terminal must be a bool or a count >= 0, got {terminal!r}")
@@ -121,7 +136,7 @@ def locate(trajectory, events: Sequence[Callable]) -> tuple[list[dict], dict | N
     y = grid.y
     found = []
     for event in events:
-        g = np.array([float(event(t, row)) for t, row in zip(grid.t, y, strict=True)])
+        g = np.array([value_of(event, t, row) for t, row in zip(grid.t, y, strict=True)])
         if not np.all(np.isfinite(g)):
             raise UsageError(f"event {name_of(event)} is not finite at t = {grid.t[~np.isfinite(g)][0]:g} s")
         direction = float(getattr(event, "direction", 0) or 0)
@@ -157,7 +172,7 @@ def _root(event: Callable, trajectory, t: NDArray, side: NDArray, g: NDArray, i:
     def at(tau: float) -> float:
         if tau == a or tau == b:  # the grid's own values: no second evaluation
             return float(g[i] if tau == a else g[i + 1])
-        return float(event(tau, trajectory.at(tau, 0).y[0]))
+        return value_of(event, tau, trajectory.at(tau, 0).y[0])
 
     from scipy.optimize import brentq  # here: scipy.optimize is half of `import statetime`'s time
 

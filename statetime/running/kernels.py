@@ -63,7 +63,9 @@ def choose_folder(environ, code_hash: str) -> Path | None:
         with contextlib.suppress(OSError):
             os.utime(folder)  # the newest in use
             if folder.parent == base:
-                older = sorted((p for p in base.iterdir() if p != folder and p.is_dir()), key=lambda p: p.stat().st_mtime)
+                older = sorted(
+                    (p for p in base.iterdir() if p != folder and p.is_dir()), key=lambda p: p.stat().st_mtime
+                )
                 for stale in older[: max(len(older) - (NUMBA_CACHE_VERSIONS - 1), 0)]:
                     shutil.rmtree(stale, ignore_errors=True)
         return folder

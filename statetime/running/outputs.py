@@ -210,7 +210,9 @@ def claim(directory: str | Path, *, stale: Callable[[Path], list[Path]] | None =
         _stop_janitor(janitor)
 
 
-CLAIMS: dict[Path, tuple[Path, int, Janitor | None]] = {}  # the folders this process owns now: lock, descriptor, janitor
+CLAIMS: dict[
+    Path, tuple[Path, int, Janitor | None]
+] = {}  # the folders this process owns now: lock, descriptor, janitor
 
 
 def remove_partials(directory: Path) -> None:

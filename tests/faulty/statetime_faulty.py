@@ -43,6 +43,13 @@ class Raises(Solver):
         raise ZeroDivisionError("a plugin bug")
 
 
+class RaisesTypeError(Raises):
+    name = "raises_type_error"
+
+    def _solve(self, run, info):
+        raise TypeError("a plugin bug of the type kind")
+
+
 class ReturnsNone(Raises):
     name = "returns_none"
 
