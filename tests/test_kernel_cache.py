@@ -46,10 +46,8 @@ def test_every_kernel_of_the_package_goes_through_the_versioned_cache():
     import statetime.fem.gauss  # noqa: F401
     import statetime.physics.analytic  # noqa: F401
 
-    found = [
-        value for module in list(sys.modules.values()) if (getattr(module, "__name__", "") or "").startswith("statetime")
-        for value in vars(module).values() if isinstance(value, numba.core.registry.CPUDispatcher)
-    ]  # fmt: skip
+    ours = [m for m in list(sys.modules.values()) if (getattr(m, "__name__", "") or "").startswith("statetime")]
+    found = [v for m in ours for v in vars(m).values() if isinstance(v, numba.core.registry.CPUDispatcher)]
     assert len(found) > 20
     for dispatcher in found:
         assert type(dispatcher._cache).__name__ in ("VersionedCache", "NullCache"), dispatcher
