@@ -29,6 +29,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, error_series, on_common_rows
+from statetime.running.outputs import write_atomic
 from statetime.solvers import comparison_pairs, solver_class
 
 DPI = 110  # PNG resolution of every report figure
@@ -235,7 +236,8 @@ def save_figure(fig, path: Path) -> Path:
     """Lay out and write ``fig`` (PNG at DPI, or any format matplotlib knows from ``path``'s suffix),
     and close it, if pyplot manages it; returns ``path``."""
     fig.tight_layout()
-    fig.savefig(path, dpi=DPI)
+    path = Path(path)
+    write_atomic(path, lambda p: fig.savefig(p, dpi=DPI, format=path.suffix.lstrip(".") or "png"))
     if fig.canvas.manager is not None:  # made by pyplot, which is then already imported
         import matplotlib.pyplot as plt
 
@@ -254,7 +256,7 @@ def write_figure(key: str, trajectories, directory: Path) -> Path:
     fig = np.ravel(axes)[0].figure
     fig.tight_layout()
     for fmt in FORMATS:
-        fig.savefig(directory / f"{key}.{fmt}", dpi=DPI)
+        write_atomic(directory / f"{key}.{fmt}", lambda p, fmt=fmt: fig.savefig(p, dpi=DPI, format=fmt))
     return directory / f"{key}.{FORMATS[0]}"
 
 

@@ -11,6 +11,7 @@ from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, g
 from statetime.reports.compare.page import Figure, Heading, Link, Page, Paragraph, Table, Verdict
 from statetime.reports.compare.records import ScenarioSummary
 from statetime.reports.compare.render import write_page
+from statetime.running.outputs import write_csv_atomic
 from statetime.solvers import gate_pair, solver_class
 
 INDEX_COLUMNS = ("scenario", "state-time method", "solvers", "gates",
@@ -21,10 +22,10 @@ def build_index(out: Path, summaries: list[ScenarioSummary], wall_time: float | 
     """Write the index page (HTML and Markdown), summary.csv and gates.csv into ``out``."""
     frames = [s.metrics.assign(scenario=s.scenario.name) for s in summaries if len(s.metrics)]
     if frames:
-        pd.concat(frames, ignore_index=True).to_csv(out / "summary.csv", index=False)
+        write_csv_atomic(out / "summary.csv", pd.concat(frames, ignore_index=True))
     gate_frames = [s.gates.assign(scenario=s.scenario.name) for s in summaries if len(s.gates)]
     if gate_frames:
-        pd.concat(gate_frames, ignore_index=True).to_csv(out / "gates.csv", index=False)
+        write_csv_atomic(out / "gates.csv", pd.concat(gate_frames, ignore_index=True))
     rows, classes, verdicts = [], [], []
     for s in summaries:
         n_pass, n_fail, n_not_run = gate_counts(s.gates)

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import base64
 import html
+import re
 from pathlib import Path
 
 from statetime.reports.compare.page import Code, Figure, Heading, Link, Page, Paragraph, Table, Verdict, fmt
+from statetime.running.outputs import write_text_atomic
 
 CSS = """
 body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
@@ -40,14 +42,34 @@ def _html_inline(part) -> str:
     return html.escape(fmt(part))
 
 
+def md_text(text: str) -> str:
+    """Plain text for a Markdown page: as inert there as html.escape makes it in HTML (a scenario's
+    description may hold ``<script>`` or ``[x](javascript:...)``): the HTML characters as entities,
+    every Markdown metacharacter backslash-escaped, line breaks as spaces."""
+    text = str(text).replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    text = " ".join(text.splitlines())
+    return _MD_SPECIAL.sub(lambda m: "\\" + m.group(), text)
+
+
+_MD_SPECIAL = re.compile(r"[\\`*_{}\[\]()#+!|~]")
+
+
+def _md_code(text: str) -> str:
+    """An inline code span that its text cannot end: more backticks around it than it holds in a row."""
+    text = " ".join(str(text).splitlines())
+    fence = "`" * (max((len(run) for run in re.findall("`+", text)), default=0) + 1)
+    pad = " " if text.startswith("`") or text.endswith("`") else ""
+    return f"{fence}{pad}{text}{pad}{fence}"
+
+
 def _md_inline(part) -> str:
     if isinstance(part, Code):
-        return f"`{part.text}`"
+        return _md_code(part.text)
     if isinstance(part, Link):
-        return f"[{part.text}]({part.href})"
+        return f"[{md_text(part.text)}](<{part.href.replace('>', '%3E').replace('<', '%3C')}>)"
     if isinstance(part, Verdict):
         return f"**{part.word}**"
-    return fmt(part).replace("|", "\\|")
+    return md_text(fmt(part))
 
 
 def render_html(page: Page, *, embed: bool = True) -> str:
@@ -76,14 +98,14 @@ def render_html(page: Page, *, embed: bool = True) -> str:
 
 
 def render_markdown(page: Page, base: Path) -> str:
-    lines = [f"# {page.title}", ""]
+    lines = [f"# {md_text(page.title)}", ""]
     for block in page.blocks:
         if isinstance(block, Heading):
-            lines += ["#" * block.level + " " + block.text, ""]
+            lines += ["#" * block.level + " " + md_text(block.text), ""]
         elif isinstance(block, Paragraph):
             lines += ["".join(_md_inline(p) for p in block.parts), ""]
         elif isinstance(block, Table):
-            lines.append("| " + " | ".join(block.header) + " |")
+            lines.append("| " + " | ".join(md_text(h) for h in block.header) + " |")
             lines.append("|" + "---|" * len(block.header))
             lines += ["| " + " | ".join(_md_inline(c) for c in row) + " |" for row in block.rows]
             lines.append("")
@@ -91,7 +113,7 @@ def render_markdown(page: Page, base: Path) -> str:
             rel = Path(block.path).resolve().relative_to(base.resolve())
             vector = Path(block.path).with_suffix(".svg")
             link = f" ([SVG]({rel.with_suffix('.svg').as_posix()}))" if vector.is_file() else ""
-            lines += [f"![{block.caption}]({rel.as_posix()}){link}", ""]
+            lines += [f"![{md_text(block.caption)}]({rel.as_posix()}){link}", ""]
     return "\n".join(lines)
 
 
@@ -99,8 +121,8 @@ def write_page(directory: Path, stem: str, page: Page) -> tuple[Path, Path]:
     """Write ``stem``.html and ``stem``.md into ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)
     html_path, md_path = directory / f"{stem}.html", directory / f"{stem}.md"
-    html_path.write_text(render_html(page))
-    md_path.write_text(render_markdown(page, directory))
+    write_text_atomic(html_path, render_html(page))
+    write_text_atomic(md_path, render_markdown(page, directory))
     return html_path, md_path
 
 

@@ -12,6 +12,7 @@ from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, 
 from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
 from statetime.reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
 from statetime.reports.compare.render import write_page
+from statetime.running.outputs import write_csv_atomic
 from statetime.solvers import gate_pair, solver_class
 
 COST_COLUMNS = ("solver", "status", "wall time [s]", "peak RSS [MiB]", "unknowns", "Newton iterations per stage",
@@ -25,8 +26,8 @@ def build_scenario_report(directory: Path, solvers: list[str]) -> ScenarioSummar
     runs = load_runs(directory, scenario, solvers)
     metrics = scenario_metrics(runs)
     gates = evaluate_gates(scenario, metrics, runs)
-    metrics.to_csv(directory / "metrics.csv", index=False)
-    gates.to_csv(directory / "gates.csv", index=False)
+    write_csv_atomic(directory / "metrics.csv", metrics)
+    write_csv_atomic(directory / "gates.csv", gates)
     figures = scenario_figures(runs, directory / "figures")
     summary = ScenarioSummary(scenario=scenario, runs=runs, metrics=metrics, gates=gates, figures=figures,
                               directory=directory)  # fmt: skip

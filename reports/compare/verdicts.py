@@ -12,6 +12,7 @@ message), a gate whose solver was not run is ``skipped``. The verdicts are the p
 from __future__ import annotations
 
 import math
+import re
 import xml.etree.ElementTree as ET
 
 from statetime.reports.compare.metrics import suite_verdict, verdict
@@ -88,8 +89,23 @@ def junit_xml(record: dict) -> str:
         root.set(key, str(value))
     if record.get("wall_s") is not None:
         root.set("time", f"{record['wall_s']:.3f}")
+    for element in root.iter():  # a run's message may hold characters that XML 1.0 cannot carry
+        element.text, element.tail = _xml_text(element.text), _xml_text(element.tail)
+        for key, value in element.attrib.items():
+            element.set(key, _xml_text(value))
     ET.indent(root)
     return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+
+
+# the characters XML 1.0 cannot carry at all (control characters but tab, newline and carriage
+# return; lone surrogates; U+FFFE, U+FFFF): written as \xNN / \uNNNN instead
+_NOT_XML = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ud800-\udfff\ufffe\uffff]")
+
+
+def _xml_text(text: str | None) -> str | None:
+    if text is None:
+        return None
+    return _NOT_XML.sub(lambda m: f"\\x{ord(m[0]):02x}" if ord(m[0]) < 256 else f"\\u{ord(m[0]):04x}", text)
 
 
 def _one_line(text: str) -> str:

@@ -11,10 +11,11 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from statetime.fem.formulation import formulation  # noqa: E402
-from statetime.reports.compare.figures import DPI  # noqa: E402
+from statetime.reports.compare.figures import save_figure  # noqa: E402
 from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
 from statetime.reports.compare.render import write_page  # noqa: E402
+from statetime.running.outputs import write_csv_atomic  # noqa: E402
 
 
 def expected_order(sweep, quantity: str) -> float | None:
@@ -42,7 +43,7 @@ def write_verification_report(sweeps, out) -> Path:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     table = order_table(sweeps)
-    table.to_csv(out / "orders.csv", index=False)
+    write_csv_atomic(out / "orders.csv", table)
     fig, axes = plt.subplots(2, 2, figsize=(10, 8))
     for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
         for s in sweeps:
@@ -55,10 +56,7 @@ def write_verification_report(sweeps, out) -> Path:
         ax.set(title=f"{q} error", xlabel="element length h [s]", ylabel="max error")
         ax.grid(alpha=0.3, which="both")
     axes[0, 0].legend(fontsize=7)
-    fig.tight_layout()
-    figure = out / "orders.png"
-    fig.savefig(figure, dpi=DPI)
-    plt.close(fig)
+    figure = save_figure(fig, out / "orders.png")
     pivot = table.pivot_table(index=["formulation", "where", "kinematics", "aero", "reference", "order_k"],
                               columns="quantity",
                               values="observed_fit", aggfunc="first").reset_index()  # fmt: skip

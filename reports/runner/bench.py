@@ -34,7 +34,7 @@ import pandas as pd
 
 from statetime.errors import UsageError
 from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, error_statistics
-from statetime.running.outputs import prepare_folder
+from statetime.running.outputs import prepare_folder, write_csv_atomic, write_text_atomic
 from statetime.scenario.load import load_scenario
 from statetime.solvers import get_solver, requested_solvers, solver_class, solver_names
 
@@ -79,10 +79,10 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         from statetime.reports.runner.parallel_bench import parallel_study
 
         frame, model, facts = parallel_study(Path(path), sorted(set(ranks) | {2}))
-        frame.drop(columns=["per_rank"]).to_csv(out / "parallel-measured.csv", index=False)
-        frame.to_csv(out / "parallel-measured-per-rank.csv", index=False)
-        model.to_csv(out / "parallel-model.csv", index=False)
-        (out / "parallel-facts.json").write_text(json.dumps(facts, indent=2, default=float) + "\n")
+        write_csv_atomic(out / "parallel-measured.csv", frame.drop(columns=["per_rank"]))
+        write_csv_atomic(out / "parallel-measured-per-rank.csv", frame)
+        write_csv_atomic(out / "parallel-model.csv", model)
+        write_text_atomic(out / "parallel-facts.json", json.dumps(facts, indent=2, default=float) + "\n")
         print(frame.drop(columns=["per_rank"]).to_string(index=False))
         print(model.to_string(index=False))
         print(json.dumps({k: v for k, v in facts.items() if k != "link"}, indent=1, default=float))
@@ -95,7 +95,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         from statetime.reports.runner.robustness import robustness, summarise
 
         frame = robustness(scenario, count=count, seed=seed, jobs=jobs, executor=executor)
-        frame.to_csv(out / "robustness.csv", index=False)
+        write_csv_atomic(out / "robustness.csv", frame)
         summary = summarise(frame)
         print(f"{summary['cases']} cases, {summary['outside_model']} outside the model (SciPy); of the "
               f"{summary['counted']} others {summary['converged']} converged ({summary['share_converged']:.1%}), "
@@ -114,7 +114,7 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         frame = scaling(scenario, levels=elements, quick=quick)
     else:
         frame = breakdown(scenario, threads=(threads or [None])[0])
-    frame.to_csv(out / f"{study}.csv", index=False)
+    write_csv_atomic(out / f"{study}.csv", frame)
     print(frame.to_string(index=False))
     write_bench_report(frame, study, scenario, out)
     print(f"wrote {out / (study + '.csv')} and {out / (study + '.html')}")
@@ -161,7 +161,7 @@ def _table(scenario, elements, solvers, threads, out: Path | None = None) -> int
                          "x1_final_m": float(traj.x[-1, 0]) if traj.ok else None})  # fmt: skip
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
-        pd.DataFrame(rows).to_csv(out / "table.csv", index=False)
+        write_csv_atomic(out / "table.csv", pd.DataFrame(rows))
         print(f"wrote {out / 'table.csv'}")
     return status
 

@@ -36,7 +36,7 @@ from statetime.reports.compare.records import (
 from statetime.reports.compare.scenario_report import build_scenario_report
 from statetime.reports.compare.verdicts import VERDICTS_FILE, junit_xml, suite_record
 from statetime.results.trajectory import Trajectory, jsonable
-from statetime.running.outputs import RUN_FILES, claim, write_text_atomic
+from statetime.running.outputs import RUN_FILES, check_output_file, claim, write_text_atomic
 from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.runinfo import provenance
 from statetime.running.workers import WorkerLost, imap_unordered
@@ -113,6 +113,8 @@ def run_suite(
     key paths and values applied to every scenario (``--set``), validated like the files. The
     verdicts go to ``out``/verdicts.json, and as JUnit XML to ``junit`` if given."""
     require_executor(executor)
+    if junit is not None:  # a JUnit file that cannot be written is bad input before any solving
+        check_output_file(junit, "--junit", beside=out, suffix=".xml")
     scenarios = discover(paths, settings)
     if tag:
         scenarios = [s for s in scenarios if tag in s.tags]
@@ -292,6 +294,8 @@ def rebuild_reports(directory, *, allow_incomplete: bool = False, junit: Path | 
     directory = Path(directory)
     if not directory.is_dir():
         raise RunDataError(f"{directory}: no such suite output folder")
+    if junit is not None:
+        check_output_file(junit, "--junit", beside=directory, suffix=".xml")
     with claim(directory, stale=lambda folder: []):  # not while a suite (or another report) writes there
         try:
             return _rebuild(directory, allow_incomplete, junit)

@@ -23,6 +23,7 @@ import os
 import select
 import signal
 import socket
+import stat
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -360,21 +361,68 @@ def _stop_janitor(janitor: Janitor | None) -> None:
         _JANITOR_FDS.discard(fd)
 
 
+def refuse_to_replace(path: Path, what: str = "") -> None:
+    """UsageError unless ``path`` is absent or a regular file that an output may replace: a device
+    (``/dev/null``), a FIFO, a socket, a folder or a symbolic link is never replaced by one.
+    ``what`` names the option or key that chose the path."""
+    try:
+        mode = os.lstat(path).st_mode
+    except FileNotFoundError:
+        return
+    except OSError as exc:
+        raise UsageError(f"{what + ': ' if what else ''}{path}: cannot be an output file ({exc.strerror})") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "a symbolic link" if stat.S_ISLNK(mode) else "not a regular file"
+        raise UsageError(f"{what + ': ' if what else ''}{path}: is {kind}; an output never replaces it, "
+                         "choose another file")  # fmt: skip
+
+
+def check_output_file(path: Path, what: str, *, beside: Path | None = None, suffix: str = "") -> Path:
+    """Refuse, before any work, an output file (``what`` names its option) that cannot be written:
+    its folder missing or not writable, the path a device, FIFO, folder or link
+    (:func:`refuse_to_replace`), or inside the command's own output folder ``beside``, whose files
+    are the command's (a file directly in it is allowed when its name ends with ``suffix``, which
+    the command never writes). Returns the path."""
+    path = Path(path)
+    refuse_to_replace(path, what)
+    folder = path.parent
+    if not folder.is_dir():
+        raise UsageError(f"{what}: {path}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise UsageError(f"{what}: {path}: the folder {folder} is not writable")
+    if beside is not None:
+        inside, own = path.resolve(), Path(beside).resolve()
+        if own in inside.parents and not (inside.parent == own and suffix and inside.name.endswith(suffix)):
+            raise UsageError(f"{what}: {path}: is inside the output folder {beside}, whose files are the "
+                             f"command's own; choose a file outside it" + (f" or NAME{suffix} at its top" if suffix
+                                                                             else ""))  # fmt: skip
+    return path
+
+
 def write_atomic(path: Path, write: Callable[[Path], None]) -> None:
     """Call ``write(temporary_path)``, then rename the temporary file to ``path``; on any
     failure (including KeyboardInterrupt) the temporary file is removed and ``path`` is
-    untouched."""
+    untouched. A ``path`` that is not a regular file is refused (:func:`refuse_to_replace`),
+    and a failure to write (a full disk) is an OSError that names ``path``."""
     path = Path(path)
+    refuse_to_replace(path)
     partial = path.with_name(f".{path.name}{PARTIAL}")
     try:
         write(partial)
         os.replace(partial, path)
+    except OSError as exc:
+        raise OSError(exc.errno, f"cannot write it ({exc.strerror or exc})", str(path)) from None
     finally:
         partial.unlink(missing_ok=True)
 
 
 def write_text_atomic(path: Path, text: str) -> None:
     write_atomic(path, lambda p: p.write_text(text, encoding="utf-8"))
+
+
+def write_csv_atomic(path: Path, frame) -> None:
+    """A pandas DataFrame as CSV (no index), written atomically."""
+    write_atomic(path, lambda p: frame.to_csv(p, index=False))
 
 
 def file_digest(path: Path) -> str:
