@@ -85,7 +85,9 @@ def _segment(rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, meth
         assert Y_V == slice(3, 6)
         _check_range(model, t0, y0)
     solver = METHODS[method](rhs, t0, y0, t1, rtol=rtol, atol=rtol * ATOL_PER_RTOL)
-    if not np.all(np.isfinite(solver.f)):  # an integrator's step would shrink for ever on a NaN
+    # the explicit methods keep the first derivative (f); BDF and LSODA keep none that is public
+    first = solver.f if isinstance(getattr(solver, "f", None), np.ndarray) else rhs(t0, y0)
+    if not np.all(np.isfinite(first)):  # an integrator's step would shrink for ever on a NaN
         raise SolverError(f"the equations give non-finite derivatives at t = {t0:.9g} s (the aerodynamic law, or "
                           "a plugin's, returns NaN or inf there)")  # fmt: skip
     out = np.empty((len(t_eval), Y_SIZE))

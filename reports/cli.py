@@ -356,9 +356,13 @@ def _check(args) -> int:
 
     scenario = preflight(args.scenario, args.solver, _settings(args.set))
     print(to_toml(scenario.to_document()))
-    for line in estimate(scenario):
+    problems: list[str] = []
+    for line in estimate(scenario, problems):
         print(f"# {line}")
     problem = predicted_unresolved(scenario) if args.solver in (None, "statetime") else None
+    if problems and args.solver in (None, "statetime"):  # valid, but the run would fail: say so now
+        print(f"# {scenario.source}: valid, but a state-time run would fail: {problems[0]}")
+        return EXIT_FAILED
     if problem:  # valid, but the state-time run would be reported unresolved: say so now, not after it
         print(f"# {scenario.source}: valid, but a state-time run would be unresolved: {problem}")
         return EXIT_FAILED

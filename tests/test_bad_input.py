@@ -40,6 +40,12 @@ BAD_FILES = [
     ("name with a slash", ('name = "minimal"', 'name = "../x"'), "name: must be 1-64 letters"),
     ("1000 quadrature points", ("[pulses]", "[statetime]\nquadrature_points = 1000\n[pulses]"),
      "statetime.quadrature_points: must be <= 64"),
+    ("1,000 nested arrays", ("mass = 0.05", "mass = " + "[" * 1000 + "]" * 1000),
+     "nested more deeply than Python can read"),
+    ("20 nested arrays", ("mass = 0.05", "mass = " + "[" * 20 + "]" * 20), "craft.mass[0]"),
+    ("a table path with a NUL",
+     ("start = 0.1\nrate = 10.0\nlinear_impulse = [0.02, 0.0, 0.0]", 'table = "a\\u0000b.csv"'),
+     "a\\x00b.csv': a path cannot hold a NUL character"),
 ]  # fmt: skip
 
 
@@ -56,6 +62,13 @@ def test_bad_scenario_files_exit_2_with_one_line(tmp_path, capsys, case, change,
     err = one_line_exit_2(capsys, ["run", str(path), "--solver", "scipy", "--out", str(tmp_path / "out")])
     assert str(path) in err and words in err
     assert not (tmp_path / "out").exists()  # rejected before the output folder was touched
+
+
+@pytest.mark.parametrize(("value", "words"), [("[" * 1000 + "]" * 1000, "nested more deeply than Python can read"),
+                                             ("[" * 20 + "]" * 20, "nested more than 16 levels deep")])  # fmt: skip
+def test_a_set_value_nested_too_deeply_exits_2_with_one_line(tmp_path, capsys, value, words):
+    err = one_line_exit_2(capsys, ["run", "torque-free-top", "--set", f"craft.mass={value}", "--out", str(tmp_path)])
+    assert err.startswith("statetime: error: --set: craft.mass") and words in err
 
 
 def test_a_byte_order_mark_and_crlf_are_accepted(tmp_path):

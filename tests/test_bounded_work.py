@@ -165,3 +165,26 @@ def test_too_many_ranks_is_the_same_answer_for_parareal_and_the_state_time_solve
                                str(tmp_path / solver)], capture_output=True, text=True, timeout=120)  # fmt: skip
         assert done.returncode == 2, (solver, done.stderr)
         assert done.stderr.count("3 ranks for 2 pulse intervals") == 1 and "Traceback" not in done.stderr
+
+
+def test_a_tolerance_out_of_reach_fails_before_a_cycle_outgrows_the_memory(monkeypatch):
+    """Each cycle's next mesh is checked against the memory before it is built: an unreachable
+    tolerance is a failed run saying so, never a MemoryError (or the machine's memory) minutes later."""
+    import statetime
+    from statetime.running import resources
+
+    monkeypatch.setattr(resources, "available_memory", lambda *a, **k: 420 * 2**20)
+    done = statetime.solve("type200-reduced-spin", tolerance=1e-300)
+    assert done.status == "failed" and "statetime.tolerance: after" in done.message, done.message
+    assert "would need about" in done.message and "loosen the tolerance" in done.message
+    cycles = done.info["adaptivity"]["cycles"]
+    assert 1 <= len(cycles) < 8 and not done.info["adaptivity"]["reached"]
+
+
+def test_check_refuses_a_tolerance_it_predicts_unreachable(capsys):
+    from statetime.reports.cli import main
+
+    assert main(["check", "type200-reduced-spin", "--set", "statetime.tolerance=1e-300"]) == 1
+    out = capsys.readouterr().out
+    assert "valid, but a state-time run would fail: statetime.tolerance: 1e-300 m is predicted to need" in out
+    assert "more than max_adapt_cycles = 8" in out

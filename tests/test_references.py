@@ -105,3 +105,16 @@ def test_exudyn_other_integrators(integrator, step, bound):
     b = solved("type200-reduced-spin", "scipy")
     assert a.info["settings"]["integrator"] == integrator
     assert np.abs(a.x - b.x).max() < bound  # measured 5.8e-13 (DOPRI5, rtol 1e-10), 2.1e-9 (implicit, h = 1e-5 s)
+
+
+@pytest.mark.parametrize("method", ["BDF", "LSODA", "Radau", "RK45"])
+def test_every_documented_scipy_method_converges_against_dop853(method):
+    """The five methods the scenario key offers all run (BDF and LSODA keep no public first
+    derivative, which the non-finite check read) and agree with DOP853 within their tolerance."""
+    import statetime
+
+    rtol = 1e-8
+    reference = statetime.solve("type200-reduced-spin", "scipy", rtol=1e-12)
+    flown = statetime.solve("type200-reduced-spin", "scipy", method=method, rtol=rtol)
+    assert flown.ok, flown.message
+    assert np.max(np.abs(flown.x[:, 0] - reference.x[:, 0])) <= 100 * rtol * max(1.0, np.max(np.abs(reference.x)))

@@ -23,6 +23,7 @@ from numpy.typing import NDArray
 from statetime.errors import ConvergenceError, StatetimeError
 from statetime.fem.estimate import GoalEstimate, goal_error
 from statetime.fem.problem import Problem
+from statetime.running import resources
 from statetime.sampling import breakpoints, element_boundaries
 
 # The refined mesh aims at SAFETY x tolerance: its estimate is known only after it is solved.
@@ -74,14 +75,21 @@ def mesh_power(mesh) -> int:
     return formulation(mesh.formulation).error_power(mesh.order)
 
 
-def solve_adaptive(scenario, solve_mesh, info: dict):
+def mesh_memory(scenario, n_elements: float, bytes_per_element: float) -> float:
+    """Bytes a solve on ``n_elements`` elements holds, as the check before a run counts them."""
+    return resources.BASE_BYTES + resources.sample_demand(scenario).nbytes + bytes_per_element * n_elements
+
+
+def solve_adaptive(scenario, solve_mesh, info: dict, bytes_per_element: float = 0.0):
     """The solution whose estimated goal error is below the scenario's tolerance, and its estimate.
 
     ``solve_mesh(problem, previous, cycle_info) -> StateTimeSolution`` solves the flight on ``problem``
     (``previous``: the last cycle's solution, to start from, or None). ``info`` receives
     ``adaptivity`` (tolerance, goal, reached, every cycle's elements, unknowns, estimate and seconds)
     and the final cycle's solve record. Raises ConvergenceError when ``max_adapt_cycles`` cycles end
-    above the tolerance (the run fails: an estimate above the tolerance is no result of it)."""
+    above the tolerance (the run fails: an estimate above the tolerance is no result of it), and before
+    a cycle whose mesh would not fit the memory (``bytes_per_element``: the solver's linear algebra per
+    element; the previous cycle's solution is held while the next is solved)."""
     st = scenario.statetime
     boundaries = element_boundaries(scenario)
     starting_lengths = np.diff(breakpoints(scenario)) / st.elements_per_interval  # per inter-pulse interval
@@ -109,6 +117,16 @@ def solve_adaptive(scenario, solve_mesh, info: dict):
             info["error_estimate"] = estimate_record(estimate, mesh)
             return solution, estimate
         boundaries = adapted(mesh, estimate.shares, estimate.estimate, st.tolerance, starting_lengths)
+        need = mesh_memory(scenario, len(boundaries) - 1 + mesh.n_elements, bytes_per_element)
+        if bytes_per_element and need > (have := resources.available_memory()):
+            record["reached"] = False
+            info["error_estimate"] = estimate_record(estimate, mesh)
+            raise ConvergenceError(
+                f"statetime.tolerance: after {cycle + 1} cycles the estimate is {estimate.estimate:.3g} m, above "
+                f"tolerance = {st.tolerance:g} m, and the next mesh ({len(boundaries) - 1} elements) would need "
+                f"about {resources.gib(need)}; this machine has {resources.gib(have)} available: loosen the "
+                "tolerance or raise the order"
+            )
         previous = solution
     record["reached"] = False
     info["error_estimate"] = estimate_record(estimate, mesh)
@@ -147,13 +165,16 @@ ESTIMATE_SECONDS_PER_ELEMENT = 7.5e-5
 PROBE_FRACTION = 4  # the probe solve of ``statetime check``: elements_per_interval / this
 
 
-def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_per_element: int) -> list[str]:
+def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_per_element: int,
+                   bytes_per_element: float = 0.0, problems: list | None = None) -> list[str]:  # fmt: skip
     """What a tolerance is predicted to cost, in words (``statetime check``): the goal's error of a probe
     solve (``solve_nodal(scenario)``, the solver's: this module sits below it) on a quarter of the starting
     mesh's elements per interval, scaled by h^p to the starting mesh and to the mesh that meets the
     tolerance (refinement is near uniform where the errors are spread evenly, as on the bundled flights),
     and the time of the cycles at ``seconds_per_element`` (s) for a solve plus the estimate's
-    (``unknowns_per_element`` scales the latter). A probe that fails says so instead."""
+    (``unknowns_per_element`` scales the latter). A probe that fails says so instead. A tolerance
+    predicted out of reach (more cycles than ``max_adapt_cycles``, or a final mesh that would not fit
+    the memory at ``bytes_per_element``) is said in ``problems``, naming the key."""
 
     st = scenario.statetime
     probe_m = max(1, st.elements_per_interval // PROBE_FRACTION)
@@ -169,7 +190,7 @@ def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_p
     n_probe = solution.problem.mesh.n_elements
     n_start = n_probe * st.elements_per_interval // probe_m
     at_start = estimate.estimate * (probe_m / st.elements_per_interval) ** power
-    n_final = max(n_start, int(np.ceil(n_probe * (estimate.estimate / (SAFETY * st.tolerance)) ** (1.0 / power))))
+    n_final = max(float(n_start), np.ceil(n_probe * (estimate.estimate / (SAFETY * st.tolerance)) ** (1.0 / power)))
     cycles = 1 if at_start <= st.tolerance else 1 + int(np.ceil(np.log(n_final / n_start) / np.log(MAX_SPLIT)))
     estimate_s = ESTIMATE_SECONDS_PER_ELEMENT * (unknowns_per_element / 30) ** 1.5
     # a later cycle's Newton starts from the previous polynomials: one stage of the continuation (the
@@ -177,9 +198,18 @@ def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_p
     later_s = seconds_per_element / len(st.continuation) if st.strategy == "newton" else seconds_per_element
     seconds = (seconds_per_element + estimate_s) * n_start + (later_s + estimate_s) * n_final * (cycles - 1)
     goal = st.tolerance_goal.replace("_", " ")
+    need = mesh_memory(scenario, 2 * n_final, bytes_per_element)  # the last two cycles' meshes at once
+    if problems is not None and cycles > st.max_adapt_cycles:
+        problems.append(f"statetime.tolerance: {st.tolerance:g} m is predicted to need {cycles} cycles (about "
+                        f"{n_final:.3g} elements), more than max_adapt_cycles = {st.max_adapt_cycles}; loosen the "
+                        "tolerance, raise the order or max_adapt_cycles")  # fmt: skip
+    elif problems is not None and bytes_per_element and need > resources.available_memory():
+        problems.append(f"statetime.tolerance: {st.tolerance:g} m is predicted to need about {n_final:.3g} elements "
+                        f"({resources.gib(need)}); this machine has {resources.gib(resources.available_memory())} "
+                        "available: loosen the tolerance or raise the order")  # fmt: skip
     return [
         f"tolerance {st.tolerance:g} m on the {goal}: the probe ({probe_m} elements per interval, {probe_s:.2g} s) "
         f"estimates {estimate.estimate:.3g} m, so the starting mesh about {at_start:.3g} m",
-        f"predicted: about {n_final} elements ({n_final * unknowns_per_element} unknowns) after {cycles} "
+        f"predicted: about {n_final:.3g} elements ({n_final * unknowns_per_element:.3g} unknowns) after {cycles} "
         f"cycle{'s' if cycles > 1 else ''}, about {seconds:.3g} s on 2 cores (a guide, not a promise)",
     ]

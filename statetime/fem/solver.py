@@ -101,8 +101,7 @@ class StateTimeSolver(Solver):
         the check before a run and ``statetime check`` (:func:`estimate`) both read."""
         st = scenario.statetime
         unknowns = unknowns_per_element(st) * resources.element_count(scenario)
-        backend = BACKENDS[st.linear_solver] if st.strategy == "newton" else BlockSweepSolver  # the march sweeps
-        memory = backend.bytes_per_unknown * unknowns
+        memory = memory_per_element(st) * resources.element_count(scenario)
         return [
             *super().demands(scenario),
             resources.Demand("statetime.elements_per_interval", f"{unknowns:.3g} unknowns", nbytes=memory),
@@ -209,7 +208,7 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         def solve_mesh(problem, previous, cycle_info):
             return solve_problem(scenario, problem, info=cycle_info, previous=previous, **options)
 
-        return solve_adaptive(scenario, solve_mesh, info)[0]
+        return solve_adaptive(scenario, solve_mesh, info, memory_per_element(scenario.statetime))[0]
     return solve_problem(scenario, Problem.from_scenario(scenario), info=info, **options)
 
 
@@ -367,13 +366,20 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
 SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
 
 
+def memory_per_element(settings) -> float:
+    """Bytes of linear algebra per element of ``[statetime]`` ``settings`` (the march sweeps blocks)."""
+    backend = BACKENDS[settings.linear_solver] if settings.strategy == "newton" else BlockSweepSolver
+    return backend.bytes_per_unknown * unknowns_per_element(settings)
+
+
 def unknowns_per_element(settings) -> int:
     """Unknowns per element of ``[statetime]`` ``settings``: 15 k (cG), 18 (k + 1) (dG)."""
     return formulation(settings.formulation).unknowns_per_element(settings.order)
 
 
-def estimate(scenario) -> list[str]:
-    """What a state-time run of ``scenario`` needs, in words: mesh, unknowns, memory, time."""
+def estimate(scenario, problems: list | None = None) -> list[str]:
+    """What a state-time run of ``scenario`` needs, in words: mesh, unknowns, memory, time; what would
+    make the run fail although the scenario is valid (a tolerance out of reach) goes into ``problems``."""
     st = scenario.statetime
     elements = resources.element_count(scenario)
     unknowns = unknowns_per_element(st) * elements
@@ -389,7 +395,9 @@ def estimate(scenario) -> list[str]:
         f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
         f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",
         *(
-            adapt.predicted_cost(scenario, seconds / elements, solve_nodal, unknowns_per_element(st))
+            adapt.predicted_cost(
+                scenario, seconds / elements, solve_nodal, unknowns_per_element(st), memory_per_element(st), problems
+            )
             if st.tolerance
             else []
         ),

@@ -134,6 +134,10 @@ def load_scenario(path: str | Path, settings: dict[str, object] | None = None, *
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
     except ValueError as exc:  # e.g. an integer literal of more than 4300 digits
         raise ScenarioError(source, "", f"not valid TOML ({exc})") from None
+    except RecursionError:
+        raise ScenarioError(source, "", f"arrays or tables nested more deeply than Python can read; a scenario "
+                            f"nests at most {MAX_NESTING}") from None  # fmt: skip
+    check_nesting(data, source)
     data = perturbed_document(data, path.name)
     if not settings:
         return scenario_from_dict(data, source=source, base_dir=path.parent)
@@ -379,6 +383,31 @@ def _revalidate(scenario: Scenario) -> Scenario:
 scenario_model.VALIDATORS[:] = [_revalidate]  # Scenario.replace / with_statetime validate their copies
 
 
+MAX_NESTING = 16  # levels of arrays and tables in a scenario (the deepest bundled one has 3)
+
+
+def check_nesting(value, source: str, key: str = "") -> None:
+    """ScenarioError naming the first key path nested deeper than MAX_NESTING (walked without
+    recursion: a document of 1,000 nested arrays must not exhaust the stack here either)."""
+    stack = [(value, key, 0)]
+    while stack:
+        item, path, depth = stack.pop()
+        if not isinstance(item, (dict, list)):
+            continue
+        if depth >= MAX_NESTING:
+            raise ScenarioError(source, path, f"nested more than {MAX_NESTING} levels deep")
+        children = item.items() if isinstance(item, dict) else enumerate(item)
+        for name, child in children:
+            child_path = (
+                f"{path}.{name}"
+                if isinstance(item, dict) and path
+                else str(name)
+                if isinstance(item, dict)
+                else f"{path}[{name}]"
+            )
+            stack.append((child, child_path, depth + 1))
+
+
 def parse_assignment(text: str) -> tuple[str, object]:
     """``KEY=VALUE`` of a ``--set`` argument: KEY a key path (``statetime.order``, ``duration``),
     VALUE a TOML value (``3``, ``1e-9``, ``[0.0, 1.0]``, ``"sweep"``; a bare word is a string)."""
@@ -392,8 +421,11 @@ def parse_assignment(text: str) -> tuple[str, object]:
         parsed = tomllib.loads(f"value = {value.strip()}")
     except tomllib.TOMLDecodeError:
         return key, value.strip()
+    except RecursionError:
+        raise ScenarioError("--set", key, f"nested more deeply than Python can read; at most {MAX_NESTING}") from None
     if set(parsed) != {"value"}:
         raise ScenarioError("--set", key, f"must be one TOML value, got {value.strip()!r}")
+    check_nesting(parsed["value"], "--set", key)
     return key, parsed["value"]
 
 

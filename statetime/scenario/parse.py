@@ -207,7 +207,10 @@ MAX_SCENARIO_BYTES = 64 * 2**20  # a scenario file larger than this is not one (
 
 def check_regular_file(path: Path, source: str, key: str, limit: int) -> None:
     """Refuse what would block or never end before it is read: a FIFO, a device (/dev/zero), a
-    socket, or a file larger than ``limit`` bytes. A missing file is left to the reader's message."""
+    socket, or a file larger than ``limit`` bytes, or a path no file can have (a NUL in it). A
+    missing file is left to the reader's message."""
+    if "\0" in str(path):
+        raise ScenarioError(source, key, f"{str(path)!r}: a path cannot hold a NUL character")
     try:
         info = path.stat()
     except OSError:
