@@ -31,13 +31,14 @@ from __future__ import annotations
 import numpy as np
 
 from statetime.errors import ConvergenceError, UsageError
-from statetime.reference.scipy_ref import (
+from statetime.reference.marching import (
     ATOL_PER_RTOL,
     IntervalIntegrator,
-    ScipySolver,
+    ScipyStepper,
     initial_state,
     states_from_rows,
 )
+from statetime.reference.scipy_ref import ScipySolver
 from statetime.running.parallel import world
 from statetime.solvers import Run, Solver, States
 from statetime.state import Y_SIZE
@@ -103,8 +104,8 @@ def parareal(run: Run, info: dict) -> tuple[np.ndarray, np.ndarray]:
             f"most as many ranks as intervals"
         )  # the state-time solver's answer to the same input
     coarse_rtol = run.options.get("coarse_rtol", COARSE_RTOL)
-    fine = IntervalIntegrator(scenario, ref.scipy_method, ref.scipy_rtol, run.budget)
-    coarse = IntervalIntegrator(scenario, "DOP853", coarse_rtol, run.budget)
+    fine = IntervalIntegrator(scenario, ScipyStepper(ref.scipy_method), ref.scipy_rtol, run.budget)
+    coarse = IntervalIntegrator(scenario, ScipyStepper("DOP853"), coarse_rtol, run.budget)
     n = len(slabs)
     mine = [p for p in range(n) if comm is None or p == rank]
     # iteration 0: the coarse propagator alone
@@ -136,7 +137,7 @@ def parareal(run: Run, info: dict) -> tuple[np.ndarray, np.ndarray]:
     # the result: the fine propagator from the converged slab states, sampled
     out = np.zeros((len(run.t), Y_SIZE))
     expansions = np.zeros((intervals, 4))
-    sampler = IntervalIntegrator(scenario, ref.scipy_method, ref.scipy_rtol, run.budget, run.t, run.side)
+    sampler = IntervalIntegrator(scenario, ScipyStepper(ref.scipy_method), ref.scipy_rtol, run.budget, run.t, run.side)
     for p in mine:
         sampler.run(u[p], *slabs[p], out, expansions)
     if comm is not None:  # each row and interval was filled by exactly one rank

@@ -84,6 +84,8 @@ BUILTIN: dict[str, str] = {
     "scipy": "statetime.reference.scipy_ref:ScipySolver",
     "exudyn": "statetime.reference.exudyn_ref:ExudynSolver",
     "parareal": "statetime.reference.parareal:PararealSolver",
+    "dop853": "statetime.reference.compiled:CompiledDOP853Solver",
+    "dopri5": "statetime.reference.compiled:CompiledRK45Solver",
 }
 PLUGIN_GROUP = "statetime.solvers"
 

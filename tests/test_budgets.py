@@ -65,9 +65,10 @@ def test_compilation_is_not_counted_against_the_budget():
 
 
 def test_a_nan_law_fails_the_reference_at_once(monkeypatch):
+    from statetime.physics.dynamics import DespunRHS
     from statetime.reference import scipy_ref
 
-    monkeypatch.setattr(scipy_ref.DespunRHS, "__call__", lambda self, t, y: np.full(18, np.nan))
+    monkeypatch.setattr(DespunRHS, "__call__", lambda self, t, y: np.full(18, np.nan))
     started = time.perf_counter()
     traj = scipy_ref.ScipySolver().solve(limited("type200-reduced-spin", wall_time=30.0))
     assert traj.status == "failed" and "non-finite derivatives" in traj.message

@@ -30,8 +30,8 @@ import pandas as pd
 
 from statetime.fem.distributed import active_interface
 from statetime.fem.formulation import formulation
+from statetime.reference.marching import IntervalIntegrator, ScipyStepper, initial_state
 from statetime.reference.parareal import COARSE_RTOL
-from statetime.reference.scipy_ref import IntervalIntegrator, initial_state
 from statetime.results.trajectory import Trajectory
 from statetime.running.budget import unlimited
 from statetime.scenario.load import load_scenario
@@ -103,7 +103,7 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
         started = time.perf_counter()
         traj = get_solver(solver).solve(scenario, throw=True, **options)
         baselines[label] = {"wall_s": time.perf_counter() - started, "trajectory": traj}
-    coarse = IntervalIntegrator(scenario, "DOP853", COARSE_RTOL, unlimited("coarse", scenario.duration))
+    coarse = IntervalIntegrator(scenario, ScipyStepper("DOP853"), COARSE_RTOL, unlimited("coarse", scenario.duration))
     started = time.perf_counter()
     coarse.run(initial_state(scenario), 0, scenario.pulses.count + 1)
     baselines["coarse"] = {"wall_s": time.perf_counter() - started}

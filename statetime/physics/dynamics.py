@@ -164,6 +164,12 @@ class DespunRHS:
         """The sliding expansion point (v_h (3) in N, C11) of the current interval."""
         self.aero.set_expansion(v_h, c_h)
 
+    def kernel_args(self) -> tuple:
+        """What :func:`despun_derivative` takes after the state, for a compiled marcher: (craft, law,
+        expansion point, K, active, sliding, loads, work); read again after :meth:`set_expansion`."""
+        a = self.aero
+        return (self.craft, a.law, a.point, a.k, bool(a.active), bool(a.sliding), self.loads, self.work)
+
     def __call__(self, t: float, y: NDArray) -> NDArray:
         out = np.empty(Y_SIZE)
         a = self.aero
