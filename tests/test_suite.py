@@ -54,7 +54,8 @@ def test_suite_writes_reports(suite_dir):
             assert (d / solver / "trajectory.csv").exists()
         metrics = pd.read_csv(d / "metrics.csv")
         assert set(metrics["pair"]) == {"statetime-scipy", "statetime-exudyn", "exudyn-scipy", "statetime-parareal",
-                                        "parareal-scipy"}  # fmt: skip
+                                        "parareal-scipy", "statetime-dop853", "dop853-scipy", "statetime-dopri5",
+                                        "dopri5-scipy"}  # fmt: skip
         assert {"height", "vertical_velocity", "velocity", "drag", "angular_rate", "transverse_rate", "attitude",
                 "orth_defect"} <= set(metrics["quantity"])  # fmt: skip
         assert {"max_abs", "rms", "final", "relative", "t_worst"} <= set(metrics.columns)
