@@ -90,7 +90,8 @@ def test_work_precision_runs_the_families_asked_for_beside_scipys_curve(tmp_path
     code = main(["bench", str(SCENARIOS / "torque-free-top.toml"), "--study", "work-precision", "--quick",
                  "--repeats", "1", "--family", "dG sweep", "--out", str(tmp_path)])  # fmt: skip
     frame = pd.read_csv(tmp_path / "work-precision.csv")
-    assert code == 0 and set(frame["family"]) == {"state-time dG sweep k=2", "state-time dG sweep k=3", "SciPy DOP853"}
+    assert code == 0 and set(frame["family"]) == {"state-time dG sweep k=2", "state-time dG sweep k=3", "SciPy DOP853",
+                                                  "compiled DOP853", "compiled Dormand-Prince 5(4)"}  # fmt: skip
     assert (frame["status"] == "converged").all()
     assert_priced_or_explained(frame)
 
@@ -126,6 +127,26 @@ def test_matched_cost_interpolates_scipys_curve_and_never_extrapolates():
     assert priced["price_note"].iloc[4].startswith("outside SciPy DOP853's curve")
     assert priced["price_note"].iloc[5].startswith("no error measured")
     assert (priced["price_note"].iloc[:4] == "").all()
+
+
+def test_every_row_is_priced_against_the_fastest_marcher_at_its_error():
+    import pandas as pd
+
+    from statetime.reports.runner.bench import matched_cost
+
+    frame = pd.DataFrame({
+        "family": ["SciPy DOP853"] * 3 + ["compiled DOP853"] * 3 + ["compiled Dormand-Prince 5(4)"] * 2
+                  + ["state-time sweep k=3"] * 2,
+        "wall_s": [1.0, 2.0, 4.0, 0.02, 0.04, 0.08, 0.01, 0.2, 0.5, 0.5],
+        "final_height_err": [1e-4, 1e-6, 1e-8, 1e-4, 1e-6, 1e-8, 1e-4, 1e-8, 1e-7, 1e-3],
+    })  # fmt: skip
+    priced = matched_cost(frame)
+    # at 1e-7 m: compiled DOP853 sqrt(0.04 x 0.08), Dormand-Prince 5(4) 0.2^(3/4) x 0.01^(1/4): the cheaper wins
+    assert priced["fastest_s"].iloc[8] == pytest.approx(np.sqrt(0.04 * 0.08))
+    assert priced["fastest"].iloc[8] == "compiled DOP853"
+    assert priced["vs_fastest"].iloc[8] == pytest.approx(0.5 / np.sqrt(0.04 * 0.08))
+    assert priced["vs_matched"].iloc[8] == pytest.approx(0.5 / np.sqrt(8.0))
+    assert np.isnan(priced["vs_fastest"].iloc[9]) and priced["fastest"].iloc[9] == ""  # outside every curve
 
 
 def test_matched_cost_leaves_errors_at_round_off_unpriced_with_the_reason():

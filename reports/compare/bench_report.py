@@ -36,6 +36,8 @@ def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
         part = part.sort_values("wall_s")
         if family.startswith("state-time dG"):  # the second formulation: its own markers
             style = "-D" if "newton" in family else "--v"
+        elif family.startswith("compiled"):  # the fastest marchers: what every finding is priced against too
+            style = "-.P"
         else:
             style = "-o" if family.startswith("state-time newton") else ("--s" if "sweep" in family else ":^")
         for ax, (column, _) in zip(axes, ERRORS, strict=True):

@@ -227,6 +227,10 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     configs += [Config("exudyn", "Exudyn DOPRI5", {"integrator": "DOPRI5", "step": 1e-3, "rtol": r}) for r in tols]
     scipy_tols = (1e-7, 1e-9) if quick else (1e-4, 1e-5, 1e-6, 1e-7, 1e-9, 1e-11)  # a curve: two points at least
     configs += [Config("scipy", "SciPy DOP853", {"rtol": r}) for r in scipy_tols]
+    # the same algorithm compiled, and a lower-order pair compiled: the fastest marchers a user could write
+    configs += [Config("dop853", COMPILED_DOP853, {"rtol": r}) for r in scipy_tols]
+    dp5_tols = (1e-7, 1e-9) if quick else (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
+    configs += [Config("dopri5", COMPILED_DOPRI5, {"rtol": r}) for r in dp5_tols]
     return configs
 
 
@@ -238,6 +242,10 @@ def _errors(traj, reference) -> dict:
 
 
 MATCHED_FAMILY = "SciPy DOP853"  # the work-precision curve every other configuration is priced against
+COMPILED_DOP853, COMPILED_DOPRI5 = "compiled DOP853", "compiled Dormand-Prince 5(4)"
+# the time-marching families: each row is also priced against the fastest of them at its error (vs_fastest)
+MARCHER_FAMILIES = (MATCHED_FAMILY, COMPILED_DOP853, COMPILED_DOPRI5, "Exudyn RK44", "Exudyn DOPRI5")
+KEPT_FAMILIES = (MATCHED_FAMILY, COMPILED_DOP853, COMPILED_DOPRI5)  # in every study, whatever --family selects
 
 
 def roundoff_floor(reference) -> float:
@@ -248,11 +256,14 @@ def roundoff_floor(reference) -> float:
     return REFERENCE_RTOL * float(np.max(np.abs(reference.x[:, 0])))
 
 
-def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY) -> pd.DataFrame:
+def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY,
+                 marchers: tuple[str, ...] = MARCHER_FAMILIES) -> pd.DataFrame:  # fmt: skip
     """``frame`` with ``matched_s``: the wall time of ``family`` at each row's final height error
     (log-log interpolation on its work-precision curve; never extrapolated), ``vs_matched`` =
     wall_s / matched_s (below 1, that row is cheaper than ``family`` at the same accuracy), and
-    ``price_note``: why a row has no price, empty where it has one.
+    ``price_note``: why a row has no price, empty where it has one; and ``fastest_s``, ``fastest``,
+    ``vs_fastest``: the same against the cheapest of the time-marching ``marchers`` measured in this
+    run at that error (each read off its own curve, where the error lies inside it).
 
     A row is left unpriced, with its reason, when its run failed, when its error is at or below
     its ``final_height_floor`` (round-off: :func:`roundoff_floor`; rows without that column have
@@ -273,18 +284,34 @@ def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY) -> pd.DataFr
     note[at_roundoff] = [f"at round-off: final height error {e:.2g} m <= floor {f:.2g} m"
                          for e, f in zip(error[at_roundoff], floor[at_roundoff], strict=True)]  # fmt: skip
     if len(curve) >= 2:
-        errors, walls = np.log(curve["final_height_err"].to_numpy()), np.log(curve["wall_s"].to_numpy())
-        target = np.log(error.where(measured))
-        inside = target.between(errors[0], errors[-1])
-        frame.loc[inside, "matched_s"] = np.exp(np.interp(target[inside], errors, walls))
-        outside = measured & ~inside
+        frame["matched_s"] = _curve_price(frame, family, measured)
+        outside = measured & frame["matched_s"].isna()
         note[outside] = (f"outside {family}'s curve ({curve['final_height_err'].iloc[0]:.2g} .. "
                          f"{curve['final_height_err'].iloc[-1]:.2g} m): not extrapolated")  # fmt: skip
     else:
         note[measured] = f"{family} has {len(curve)} point(s) above round-off: no curve to price against"
     frame["vs_matched"] = frame["wall_s"] / frame["matched_s"]
     frame["price_note"] = note
+    prices = pd.DataFrame({name: _curve_price(frame, name, measured) for name in marchers}, index=frame.index)
+    priced = prices.notna().any(axis=1)
+    frame["fastest_s"] = prices.min(axis=1, skipna=True).where(priced)
+    frame["fastest"] = prices.where(priced, np.inf).fillna(np.inf).idxmin(axis=1).where(priced, "")
+    frame["vs_fastest"] = frame["wall_s"] / frame["fastest_s"]
     return frame
+
+
+def _curve_price(frame: pd.DataFrame, family: str, measured: pd.Series) -> pd.Series:
+    """The wall time of ``family`` at each measured row's final height error (log-log interpolation on
+    its curve, NaN outside it or where it has fewer than two points above round-off)."""
+    curve = frame[(frame["family"] == family) & measured].sort_values("final_height_err")
+    price = pd.Series(np.nan, index=frame.index)
+    if len(curve) < 2:
+        return price
+    errors, walls = np.log(curve["final_height_err"].to_numpy()), np.log(curve["wall_s"].to_numpy())
+    target = np.log(frame["final_height_err"].where(measured))
+    inside = target.between(errors[0], errors[-1])
+    price[inside] = np.exp(np.interp(target[inside], errors, walls))
+    return price
 
 
 def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
@@ -297,7 +324,7 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
     rows = []
     configs = work_precision_configs(scenario, quick)
     if families:
-        configs = [c for c in configs if c.family == MATCHED_FAMILY or any(f in c.family for f in families)]
+        configs = [c for c in configs if c.family in KEPT_FAMILIES or any(f in c.family for f in families)]
     for config in configs:
         cls = solver_class(config.solver)
         mesh = {k: v for k, v in config.options.items() if k in ("elements_per_interval",)}
