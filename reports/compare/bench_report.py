@@ -156,7 +156,8 @@ def write_parallel_report(frame: pd.DataFrame, model: pd.DataFrame, facts: dict,
     blocks = [
         Paragraph.of(f"Scenario {scenario.name}: {facts['elements']:,} elements. Serial baselines in one process: "
                      f"whole-flight Newton {facts['newton']['wall_s']:.2f} s, march {facts['sweep']['wall_s']:.2f} s, "
-                     f"SciPy DOP853 rtol 1e-7 {facts['scipy']['wall_s']:.2f} s (the fine propagator, rtol "
+                     f"SciPy DOP853 rtol 1e-7 {facts['scipy']['wall_s']:.2f} s, the same compiled (the fastest "
+                     f"serial marcher) {facts['fastest']['wall_s']:.3f} s (the fine propagator, rtol "
                      f"{scenario.reference.scipy_rtol:g}: {facts['fine']['wall_s']:.2f} s; the coarse one "
                      f"{facts['coarse']['wall_s']:.2f} s). Link: latency {link['latency_s'] * 1e6:.2f} us, bandwidth "
                      f"{link['bandwidth_bytes_per_s'] / 1e9:.2f} GB/s (mpi4py ping-pong)."),
@@ -177,7 +178,8 @@ def write_parallel_report(frame: pd.DataFrame, model: pd.DataFrame, facts: dict,
         Heading(2, "Projected (critical-path model)"),
         Table.of(tuple(model.columns), model.values.tolist()),
         Paragraph.of(f"Break-even P against the march: {facts['break_even_vs_sweep']}; against SciPy: "
-                     f"{facts['break_even_vs_scipy']}."),
+                     f"{facts['break_even_vs_scipy']}; against the compiled DOP853: "
+                     f"{facts['break_even_vs_fastest']}."),
         Figure(parallel_figure(model, facts, out / "parallel.png", frame), "projected speedup against ranks"),
     ]  # fmt: skip
     write_page(out, "parallel", Page(f"statetime bench: parallel in time ({scenario.name})", tuple(blocks)))

@@ -99,6 +99,7 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     baselines = {}
     for label, solver, options in (("newton", "statetime", {}), ("sweep", "statetime", {"strategy": "sweep"}),
                                    ("scipy", "scipy", {"rtol": SCIPY_MATCHED_RTOL}),
+                                   ("fastest", "dop853", {"rtol": SCIPY_MATCHED_RTOL}),
                                    ("fine", "scipy", {})):  # fmt: skip
         started = time.perf_counter()
         traj = get_solver(solver).solve(scenario, throw=True, **options)
@@ -302,6 +303,8 @@ def project(costs: dict, baselines: dict, ranks=PROJECTED) -> pd.DataFrame:
     out = pd.DataFrame(rows)
     out["speedup_vs_sweep"] = baselines["sweep"]["wall_s"] / out["wall_s"]
     out["speedup_vs_scipy"] = baselines["scipy"]["wall_s"] / out["wall_s"]
+    # the fastest serial marcher: SciPy's DOP853 compiled, at the same tolerance
+    out["speedup_vs_fastest"] = baselines["fastest"]["wall_s"] / out["wall_s"]
     return out
 
 
@@ -324,4 +327,5 @@ def parallel_study(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, pd.DataF
     baselines["model_check"] = model_checks(frame, costs, baselines)
     baselines["break_even_vs_sweep"] = break_even(costs, baselines, "speedup_vs_sweep")
     baselines["break_even_vs_scipy"] = break_even(costs, baselines, "speedup_vs_scipy")
+    baselines["break_even_vs_fastest"] = break_even(costs, baselines, "speedup_vs_fastest")
     return frame, model, baselines
