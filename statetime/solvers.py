@@ -86,6 +86,7 @@ BUILTIN: dict[str, str] = {
     "parareal": "statetime.reference.parareal:PararealSolver",
     "dop853": "statetime.reference.compiled:CompiledDOP853Solver",
     "dopri5": "statetime.reference.compiled:CompiledRK45Solver",
+    "diffrax": "statetime.reference.diffrax_ref:DiffraxSolver",
 }
 PLUGIN_GROUP = "statetime.solvers"
 
@@ -153,6 +154,7 @@ class Solver:
     run_options: ClassVar[dict[str, tuple[str, Any, str, str]]] = {}
     traces_memory: ClassVar[bool] = False
     distributed: ClassVar[bool] = False  # runs on every rank of an MPI launch (mpiexec -n P)
+    in_suite: ClassVar[bool] = True  # run by a suite that names no solvers (False: only when asked for)
 
     # -- to implement
     def _solve(self, run: Run, info: dict) -> States:

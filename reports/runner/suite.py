@@ -41,7 +41,7 @@ from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.runinfo import provenance
 from statetime.running.workers import WorkerLost, imap_unordered
 from statetime.scenario.load import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
-from statetime.solvers import get_solver, requested_solvers, run_solver, solver_code, solver_names
+from statetime.solvers import get_solver, requested_solvers, run_solver, solver_class, solver_code, solver_names
 
 DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
 
@@ -121,7 +121,7 @@ def run_suite(
     if not scenarios:
         print(f"statetime: error: no scenarios selected (tag {tag!r})", file=sys.stderr)
         return 2
-    solvers = list(requested_solvers(solvers) if solvers else solver_names())
+    solvers = list(requested_solvers(solvers) if solvers else (s for s in solver_names() if solver_class(s).in_suite))
     for sc in scenarios:  # every run must fit before the first one starts
         for solver in solvers:
             get_solver(solver).check_resources(sc)

@@ -1,0 +1,154 @@
+"""A peer from the ecosystem: diffrax (JAX) on the despun equations, interval by interval.
+
+diffrax's ``Dopri8`` (or ``Tsit5``) with its PID step-size controller at the scenario's tolerance
+(``[reference] scipy_rtol``, atol = rtol x 1e-3 as the other marchers), jitted, float64, over the JAX
+statement of the law (:mod:`statetime.reference.jax_law`), in the marching references' one loop
+(:mod:`statetime.reference.marching`): each inter-pulse segment is one jitted ``diffeqsolve`` from the
+state after the pulse to the next pulse, saving the segment's sample rows (padded to a fixed count, so
+that one compilation serves every segment). A solve spends its budget by segments (diffrax's loop runs
+inside XLA), and the model's range is checked on every saved state: a flight that leaves it between
+two saved states is caught at the next one, not at the step.
+
+:func:`batched_final_states` flies many flights of one pulse train at once (``jax.vmap`` over their
+initial states), for sweeps and the robustness study's baseline.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+
+from statetime.errors import ResultError, SolverError
+from statetime.physics.pulses import rate_jump, velocity_jump
+from statetime.reference.jax_law import derivative, jax_modules, law_parameters
+from statetime.reference.marching import ATOL_PER_RTOL, MarchingSolver, check_range
+from statetime.results.checks import OUT_OF_MODEL
+from statetime.solvers import Run
+from statetime.state import Y_C, Y_SIZE, Y_V, Y_W
+
+SAMPLES_PER_CALL = 64  # rows a segment call saves (a segment with more is split into several calls)
+MAX_STEPS = 100_000  # diffrax steps of one segment call
+
+
+@functools.cache
+def segment_function(method: str, sliding: bool):
+    """The jitted ``(y0, t0, t1, ts (SAMPLES_PER_CALL,), params, rtol, atol) -> (ys at ts, y(t1), steps,
+    result code)`` of ``method`` ("Dopri8" or "Tsit5"); ``ts`` inside [t0, t1] (padded with t1)."""
+    jax, jnp = jax_modules()
+    import diffrax
+
+    solver = {"Dopri8": diffrax.Dopri8, "Tsit5": diffrax.Tsit5}[method]()
+
+    def field(t, y, params):
+        return derivative(y, {**params, "sliding": sliding})
+
+    term = diffrax.ODETerm(field)
+
+    @jax.jit
+    def segment(y0, t0, t1, ts, params, rtol, atol):
+        solution = diffrax.diffeqsolve(
+            term, solver, t0, t1, None, y0, args=params,
+            stepsize_controller=diffrax.PIDController(rtol=rtol, atol=atol),
+            saveat=diffrax.SaveAt(ts=ts, t1=True), max_steps=MAX_STEPS, throw=False,
+        )  # fmt: skip
+        return solution.ys, solution.stats["num_steps"], solution.stats["num_accepted_steps"], solution.result._value
+
+    return segment
+
+
+class DiffraxStepper:
+    """One segment by a jitted diffrax solve (the marching base's stepper)."""
+
+    def __init__(self, method: str) -> None:
+        self.method = method
+
+    def segment(self, rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
+                budget, model, dense: bool):  # fmt: skip
+        _, jnp = jax_modules()
+        params = law_parameters(rhs)
+        sliding = params.pop("sliding")
+        run = segment_function(self.method, sliding)
+        if model.enabled:
+            check_range(model, t0, y0)
+        rows = np.empty((len(t_eval), Y_SIZE))
+        y, start, steps = np.asarray(y0, dtype=float), t0, 0
+        chunks = [t_eval[i : i + SAMPLES_PER_CALL] for i in range(0, len(t_eval), SAMPLES_PER_CALL)] or [t_eval]
+        done = 0
+        for index, chunk in enumerate(chunks):
+            last = index == len(chunks) - 1
+            stop = t1 if last else float(chunk[-1])
+            ts = np.full(SAMPLES_PER_CALL, stop)
+            ts[: len(chunk)] = chunk
+            ys, taken, accepted, code = run(jnp.asarray(y), start, stop, jnp.asarray(ts), params, rtol, atol)
+            ys = np.asarray(ys)
+            if int(code) != 0:
+                raise SolverError(f"diffrax {self.method} failed on [{start:.9g}, {stop:.9g}] s (result code "
+                                  f"{int(code)}: more than {MAX_STEPS} steps, or a non-finite state)")  # fmt: skip
+            rows[done : done + len(chunk)] = ys[: len(chunk)]
+            done += len(chunk)
+            y, start, steps = ys[-1], stop, steps + int(taken)
+            budget.spend(steps=int(taken), t=stop)
+            if model.enabled:
+                for t, state in zip(chunk, ys[: len(chunk)], strict=True):
+                    check_range(model, float(t), state)
+                check_range(model, stop, y)
+        if not np.all(np.isfinite(y)):
+            raise ResultError(OUT_OF_MODEL, f"diffrax {self.method}: a non-finite state at t = {t1:.9g} s")
+        # diffrax's counts: its steps (each of Dopri8's is 12 evaluations with the FSAL stage, Tsit5's 6)
+        per_step = 12 if self.method == "Dopri8" else 6
+        return rows, y, (steps * per_step, 0, 0), None
+
+
+class DiffraxSolver(MarchingSolver):
+    """diffrax Dopri8 (JAX, jitted, float64) of the despun equations, interval by interval."""
+
+    name = "diffrax"
+    label = "diffrax Dopri8 (JAX)"
+    style = {"color": "C6", "lw": 1.0, "ls": (0, (1, 1))}
+    options = {"rtol": "reference.scipy_rtol", "method": None}
+    run_options = {"method": ("str", "Dopri8", "-", "diffrax's solver: Dopri8 or Tsit5")}
+    in_suite = False  # an optional extra (JAX) with its own compilation: run when asked for
+    method = "Dopri8"
+
+    def stepper(self, run: Run) -> DiffraxStepper:
+        return DiffraxStepper(run.options.get("method", self.method))
+
+    def settings(self, run: Run) -> dict:
+        rtol = run.scenario.reference.scipy_rtol
+        return {"method": f"diffrax {run.options.get('method', self.method)}", "rtol": rtol,
+                "atol": rtol * ATOL_PER_RTOL}  # fmt: skip
+
+
+def batched_final_states(scenario, initial_states: np.ndarray, rtol: float, method: str = "Dopri8") -> np.ndarray:
+    """The states at the final time of flights of ``scenario``'s pulse train from each of
+    ``initial_states`` (B, 18), flown at once (``jax.vmap`` of the segment solve over the batch, the
+    pulses applied between segments; no sampling, no range check): (B, 18)."""
+    jax, jnp = jax_modules()
+    from statetime.physics.aero import model_for
+    from statetime.physics.dynamics import DespunRHS
+    from statetime.sampling import breakpoints
+
+    model = model_for(scenario)
+    rhs = DespunRHS(scenario, model)
+    params = law_parameters(rhs)
+    sliding = params.pop("sliding")
+    if sliding:
+        raise SolverError("batched flights: the sliding model's expansion point differs per flight; not batched")
+    run = jax.vmap(segment_function(method, False), in_axes=(0, None, None, None, None, None, None))
+    bounds = breakpoints(scenario)
+    _, linear, angular = scenario.pulses.arrays()
+    mass, inertia = scenario.craft.mass, np.asarray(scenario.craft.inertia, dtype=float)
+    y = jnp.asarray(initial_states, dtype=float)
+    atol = rtol * ATOL_PER_RTOL
+    for s in range(len(bounds) - 1):
+        if s > 0:  # the pulse's jumps (statetime.physics.pulses), each flight in its own body frame
+            state = np.array(y)
+            dcm = state[:, Y_C].reshape(-1, 3, 3)
+            state[:, Y_V] += velocity_jump(dcm, np.broadcast_to(linear[s - 1], (len(state), 3)), mass)
+            state[:, Y_W] += rate_jump(angular[s - 1], inertia)
+            y = jnp.asarray(state)
+        ts = jnp.full(SAMPLES_PER_CALL, bounds[s + 1])
+        ys, _, _, _ = run(y, bounds[s], bounds[s + 1], ts, params, rtol, atol)
+        y = ys[:, -1]
+    return np.asarray(y)
