@@ -24,6 +24,7 @@ from statetime.physics.pulses import rate_jump, velocity_jump
 from statetime.reference.jax_law import derivative, jax_modules, law_parameters
 from statetime.reference.marching import ATOL_PER_RTOL, MarchingSolver, check_range
 from statetime.results.checks import OUT_OF_MODEL
+from statetime.running.budget import compiling
 from statetime.solvers import Run
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W
 
@@ -57,6 +58,27 @@ def segment_function(method: str, sliding: bool):
     return segment
 
 
+_WARM: set = set()
+
+
+def compiled_segment(method: str, sliding: bool, params: dict, rtol: float, atol: float):
+    """:func:`segment_function`, its compilation for these parameters' shapes done first (once per
+    process and shape, by a call on a short flight) and counted as compile time, not the run's
+    (statetime.running.budget: a run's ``compile_s``)."""
+    _, jnp = jax_modules()
+    run = segment_function(method, sliding)
+    key = (method, sliding, tuple((k, np.shape(v)) for k, v in sorted(params.items())))
+    if key not in _WARM:
+        start = np.zeros(Y_SIZE)
+        start[6], start[10], start[14] = 1.0, 1.0, 1.0  # C = identity, at rest
+        with compiling():
+            run(jnp.asarray(start), 0.0, 1e-3, jnp.full(SAMPLES_PER_CALL, 1e-3), params, rtol, atol)[
+                0
+            ].block_until_ready()
+        _WARM.add(key)
+    return run
+
+
 class DiffraxStepper:
     """One segment by a jitted diffrax solve (the marching base's stepper)."""
 
@@ -68,7 +90,7 @@ class DiffraxStepper:
         _, jnp = jax_modules()
         params = law_parameters(rhs)
         sliding = params.pop("sliding")
-        run = segment_function(self.method, sliding)
+        run = compiled_segment(self.method, sliding, params, rtol, atol)
         if model.enabled:
             check_range(model, t0, y0)
         rows = np.empty((len(t_eval), Y_SIZE))
@@ -80,7 +102,9 @@ class DiffraxStepper:
             stop = t1 if last else float(chunk[-1])
             ts = np.full(SAMPLES_PER_CALL, stop)
             ts[: len(chunk)] = chunk
-            ys, taken, accepted, code = run(jnp.asarray(y), start, stop, jnp.asarray(ts), params, rtol, atol)
+            # Python floats throughout: a NumPy scalar is another type to jit, and another compilation
+            ys, taken, accepted, code = run(jnp.asarray(y), float(start), float(stop), jnp.asarray(ts), params,
+                                            float(rtol), float(atol))  # fmt: skip
             ys = np.asarray(ys)
             if int(code) != 0:
                 raise SolverError(f"diffrax {self.method} failed on [{start:.9g}, {stop:.9g}] s (result code "

@@ -67,6 +67,17 @@ COMPILING = _CompileClock()
 event.register("numba:compile", COMPILING)
 
 
+@contextlib.contextmanager
+def compiling():
+    """A span of compilation outside numba's events (a JAX solver's jit), counted with them: not part
+    of a run's budget or ``wall_time_s``, but its ``compile_s``."""
+    COMPILING.on_start(None)
+    try:
+        yield
+    finally:
+        COMPILING.on_end(None)
+
+
 def compile_seconds() -> float:
     """Seconds this process has spent compiling (or loading) numba kernels so far."""
     return COMPILING.seconds()
