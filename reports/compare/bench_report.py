@@ -108,7 +108,8 @@ def write_robustness_report(frame: pd.DataFrame, summary: dict, scenario, out: P
                       for scale, counts in summary["histogram"].items()]  # fmt: skip
     blocks = [
         Paragraph.of(f"{summary['cases']} random flights around the craft of {scenario.name}; "
-                     f"{summary['outside_model']} leave the aerodynamic model's range in the SciPy reference and "
+                     f"{summary['outside_model']} leave the aerodynamic model's range in the reference (SciPy's "
+                     "DOP853 compiled) and "
                      f"are not counted. Of the other {summary['counted']}, {summary['converged']} converged and "
                      f"passed the a-posteriori checks ({summary['share_converged']:.1%}; statuses "
                      f"{summary['statuses']}); {stage_summary(summary)}; worst height error "

@@ -97,9 +97,10 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         frame = robustness(scenario, count=count, seed=seed, jobs=jobs, executor=executor)
         write_csv_atomic(out / "robustness.csv", frame)
         summary = summarise(frame)
-        print(f"{summary['cases']} cases, {summary['outside_model']} outside the model (SciPy); of the "
-              f"{summary['counted']} others {summary['converged']} converged ({summary['share_converged']:.1%}), "
-              f"statuses {summary['statuses']}; {stage_summary(summary)}; worst height error against SciPy "
+        print(f"{summary['cases']} cases, {summary['outside_model']} outside the model (the reference: DOP853 "
+              f"compiled); of the {summary['counted']} others {summary['converged']} converged "
+              f"({summary['share_converged']:.1%}), statuses {summary['statuses']}; {stage_summary(summary)}; worst "
+              "height error against the reference "
               f"{summary['worst_height_error']:.3g} m")  # fmt: skip
         for scale, counts in summary["histogram"].items():
             print(f"  stage at aero scale {scale:g}: iterations {counts}")

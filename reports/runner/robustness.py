@@ -61,10 +61,11 @@ TARGET_PHASE_ERROR = MAX_PHASE_ERROR / 3
 MIN_PER_INTERVAL = 4
 MAX_ELEMENTS = 12_000
 PAPER_MAX_ITERATIONS = 5
-# Each case is also solved by SciPy (DOP853): a flight that the reference finds outside the
+# Each case is also solved by the reference, SciPy's DOP853 compiled (the fastest marcher: the same
+# steps and states as SciPy's to round-off, 20x faster): a flight that the reference finds outside the
 # aerodynamic model's range is outside the study (reported, not counted); the others give the
 # state-time height error.
-REFERENCE_RTOL = 1e-9
+REFERENCE, REFERENCE_RTOL = "dop853", 1e-9
 
 
 def elements_needed(order: int, angle: float) -> int:
@@ -124,7 +125,7 @@ def _solve_case(args) -> dict:
     base = scenario_from_dict(base_document, source=source)
     doc, options = draw_case(base, seed, index, ranges)
     scenario = scenario_from_dict(doc, source=f"{source} (robustness case {index})")
-    reference = get_solver("scipy").solve(scenario, rtol=REFERENCE_RTOL)
+    reference = get_solver(REFERENCE).solve(scenario, rtol=REFERENCE_RTOL)
     started = time.perf_counter()
     if reference.ok:
         traj = get_solver("statetime").solve(scenario, **options)
