@@ -144,6 +144,9 @@ def parallel_figure(model: pd.DataFrame, facts: dict, path: Path, measured: pd.D
     claim = 1.0 / (1.0 / p + np.log2(np.maximum(p, 2)) / n)  # work / P + a depth of log2 P, in element steps
     ax.loglog(p, claim, "k:", lw=1, label="the paper's claim: turnaround O(log2 N) at P = N")
     ax.axhline(1.0, color="0.5", lw=0.8)
+    if "fastest" in facts:  # what a compiled serial marcher gives over the march, on one core
+        ax.axhline(facts["sweep"]["wall_s"] / facts["fastest"]["wall_s"], color="C4", ls="-.", lw=1,
+                   label="compiled DOP853, serial (the fastest marcher)")  # fmt: skip
     ax.set(xlabel="ranks P", ylabel="speedup over the serial march", title=f"{n:,} elements")
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7)
