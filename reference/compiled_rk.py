@@ -26,7 +26,7 @@ from statetime.state import Y_C, Y_SIZE, Y_V
 
 CHUNK_STEPS = 2000  # accepted steps between returns to Python (about 10 ms of DOP853 on the lightcraft)
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk's
-RUNNING, FINISHED, TOO_SMALL, OUT_OF_RANGE, NOT_FINITE = 0, 1, 2, 3, 4
+RUNNING, FINISHED, TOO_SMALL, OUT_OF_RANGE, NOT_FINITE, NOT_FINITE_START = 0, 1, 2, 3, 4, 5
 DOP853_KIND, RK45_KIND = 0, 1
 
 
@@ -69,7 +69,7 @@ class Tableau:
 TABLEAUX = {"DOP853": Tableau(SCIPY_DOP853), "RK45": Tableau(SCIPY_RK45)}
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _rms_scaled(x, scale):  # pragma: no cover
     """SciPy's ``norm(x / scale)``: the RMS of x / scale."""
     acc = 0.0
@@ -79,7 +79,7 @@ def _rms_scaled(x, scale):  # pragma: no cover
     return np.sqrt(acc / x.shape[0])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _f(t, y, out, rhs):  # pragma: no cover
     craft, law, point, k, active, sliding, loads, work = rhs
     despun_derivative(y, craft, law, point, k, active, sliding, loads, work, out)
@@ -112,15 +112,32 @@ def first_step(t0, y0, f0, t_bound, rtol, atol, order, rhs, scratch_y, scratch_f
     return min(100.0 * h0, h1, length)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def _stage_state(K, a, s, h, y, out):  # pragma: no cover
-    """y + h sum_{j < s} a_j K_j into ``out``."""
+    """y + h sum_{j < s} a_j K_j into ``out`` (rows of K in turn, contiguous; the tableaux' zeros skipped)."""
     n = y.shape[0]
     for i in range(n):
-        acc = 0.0
-        for j in range(s):
-            acc += K[j, i] * a[j]
-        out[i] = y[i] + acc * h
+        out[i] = 0.0
+    for j in range(s):
+        c = a[j]
+        if c != 0.0:
+            for i in range(n):
+                out[i] += K[j, i] * c
+    for i in range(n):
+        out[i] = y[i] + out[i] * h
+
+
+@numba.njit(cache=True, inline="always")
+def _combine(K, c, s, out):  # pragma: no cover
+    """sum_{j < s} c_j K_j into ``out`` (the zeros of c skipped)."""
+    n = out.shape[0]
+    for i in range(n):
+        out[i] = 0.0
+    for j in range(s):
+        w = c[j]
+        if w != 0.0:
+            for i in range(n):
+                out[i] += K[j, i] * w
 
 
 @numba.njit(cache=True)
@@ -131,11 +148,7 @@ def _interpolant(tab, K, t_old, h, y_old, y, f_new, rhs, coef, scratch):  # prag
     n = y.shape[0]
     if kind == RK45_KIND:
         for p in range(D.shape[1]):
-            for i in range(n):
-                acc = 0.0
-                for j in range(s + 1):
-                    acc += K[j, i] * D[j, p]
-                coef[p, i] = acc
+            _combine(K, D[:, p], s + 1, coef[p])
         return 0
     for e in range(C_extra.shape[0]):
         stage = s + 1 + e
@@ -147,11 +160,9 @@ def _interpolant(tab, K, t_old, h, y_old, y, f_new, rhs, coef, scratch):  # prag
         coef[1, i] = h * K[0, i] - delta
         coef[2, i] = 2.0 * delta - h * (f_new[i] + K[0, i])
     for r in range(D.shape[0]):
+        _combine(K, D[r], D.shape[1], coef[3 + r])
         for i in range(n):
-            acc = 0.0
-            for j in range(D.shape[1]):
-                acc += D[r, j] * K[j, i]
-            coef[3 + r, i] = h * acc
+            coef[3 + r, i] *= h
     return C_extra.shape[0]
 
 
@@ -190,9 +201,15 @@ def advance(tab, state, t_bound, rtol, atol, max_steps, t_eval, rows, model, rhs
     taken), FINISHED, TOO_SMALL, OUT_OF_RANGE or NOT_FINITE."""
     kind, s, A, B, C, E, E3, A_extra, C_extra, D, order = tab
     meta, y, f = state
-    t, h_abs = meta[0], meta[1]
     n = y.shape[0]
-    y_new, f_new, scale, scratch = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    if meta[1] < 0.0:  # a segment's start: its first derivative and SciPy's first step, here in one call
+        _f(meta[0], y, f, rhs)
+        for i in range(n):
+            if not np.isfinite(f[i]):
+                return NOT_FINITE_START
+        meta[1] = first_step(meta[0], y, f, t_bound, rtol, atol, order, rhs, np.empty(n), np.empty(n))
+    t, h_abs = meta[0], meta[1]
+    y_new, f_new, scale, scratch, y_err3 = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     coef = np.empty((kept[3].shape[1], n))
     exponent = -1.0 / (order + 1.0)
     watched, c_lo, c_hi, v_max = model
@@ -221,11 +238,7 @@ def advance(tab, state, t_bound, rtol, atol, max_steps, t_eval, rows, model, rhs
             for st in range(1, s):
                 _stage_state(K, A[st], st, h, y, scratch)
                 _f(t + C[st] * h, scratch, K[st], rhs)
-            for i in range(n):
-                acc = 0.0
-                for j in range(s):
-                    acc += K[j, i] * B[j]
-                y_new[i] = y[i] + h * acc
+            _stage_state(K, B, s, h, y, y_new)
             _f(t + h, y_new, f_new, rhs)
             for i in range(n):
                 K[s, i] = f_new[i]
@@ -234,13 +247,10 @@ def advance(tab, state, t_bound, rtol, atol, max_steps, t_eval, rows, model, rhs
                 scale[i] = atol + max(abs(y[i]), abs(y_new[i])) * rtol
             if kind == DOP853_KIND:
                 e5, e3 = 0.0, 0.0
+                _combine(K, E, s + 1, scratch)
+                _combine(K, E3, s + 1, y_err3)
                 for i in range(n):
-                    a5, a3 = 0.0, 0.0
-                    for j in range(s + 1):
-                        a5 += K[j, i] * E[j]
-                        a3 += K[j, i] * E3[j]
-                    a5 /= scale[i]
-                    a3 /= scale[i]
+                    a5, a3 = scratch[i] / scale[i], y_err3[i] / scale[i]
                     e5 += a5 * a5
                     e3 += a3 * a3
                 if e5 == 0.0 and e3 == 0.0:
@@ -248,11 +258,9 @@ def advance(tab, state, t_bound, rtol, atol, max_steps, t_eval, rows, model, rhs
                 else:
                     error = h_abs * e5 / np.sqrt((e5 + 0.01 * e3) * n)
             else:
+                _combine(K, E, s + 1, scratch)
                 for i in range(n):
-                    acc = 0.0
-                    for j in range(s + 1):
-                        acc += K[j, i] * E[j]
-                    scratch[i] = acc * h
+                    scratch[i] *= h
                 error = _rms_scaled(scratch, scale)
             if not np.isfinite(error):
                 meta[0], meta[1] = t, h_abs
@@ -336,13 +344,7 @@ class CompiledStepper:
         tab = self.tableau.arrays()
         args = rhs.kernel_args()
         y, f = np.array(y0, dtype=float), np.empty(Y_SIZE)
-        _f(t0, y, f, args)
-        if not np.all(np.isfinite(f)):
-            raise SolverError(f"the equations give non-finite derivatives at t = {t0:.9g} s (the aerodynamic law, "
-                              "or a plugin's, returns NaN or inf there)")  # fmt: skip
-        h_abs = first_step(t0, y, f, t1, rtol, atol, self.tableau.error_order, args, np.empty(Y_SIZE),
-                           np.empty(Y_SIZE))  # fmt: skip
-        meta = np.array([t0, h_abs, 2.0, 0.0, 0.0, 0.0])
+        meta = np.array([t0, -1.0, 2.0, 0.0, 0.0, 0.0])  # h_abs < 0: the first call starts the segment
         rows = np.empty((len(t_eval), Y_SIZE))
         window = (bool(model.enabled), *map(float, model.law.valid), float(MAX_SPEED)) if model.enabled else (
             False, 0.0, 0.0, 0.0)  # fmt: skip
@@ -366,6 +368,9 @@ class CompiledStepper:
             if status == TOO_SMALL:
                 raise SolverError(f"compiled {self.method} failed on [{t0}, {t1}] s at t = {meta[0]:.9g} s: "
                                   "the required step size is less than spacing between numbers")  # fmt: skip
+            if status == NOT_FINITE_START:
+                raise SolverError(f"the equations give non-finite derivatives at t = {t0:.9g} s (the aerodynamic "
+                                  "law, or a plugin's, returns NaN or inf there)")  # fmt: skip
             if status == NOT_FINITE:
                 raise SolverError(f"compiled {self.method}: the error estimate is not finite at t = {meta[0]:.9g} s")
         piece = None

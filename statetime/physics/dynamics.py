@@ -108,7 +108,7 @@ def point_law_derivatives(
                 dfc[i] += cq[3 * i + j] * df_dc[j]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, inline="always")
 def despun_derivative(y, craft, law, point, k, active, sliding, loads, work, out):  # pragma: no cover
     """d/dt of y = (x, v, C row-major, w) (the marching state, :mod:`statetime.state`) into ``out``
     (18,), from :func:`point_law`: v' = f / m, w' = -gyro / I, C' = -poisson. ``craft``: mass (kg),
