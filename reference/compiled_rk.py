@@ -113,23 +113,8 @@ def first_step(t0, y0, f0, t_bound, rtol, atol, order, rhs, scratch_y, scratch_f
 
 
 @numba.njit(cache=True, inline="always")
-def _stage_state(K, a, s, h, y, out):  # pragma: no cover
-    """y + h sum_{j < s} a_j K_j into ``out`` (rows of K in turn, contiguous; the tableaux' zeros skipped)."""
-    n = y.shape[0]
-    for i in range(n):
-        out[i] = 0.0
-    for j in range(s):
-        c = a[j]
-        if c != 0.0:
-            for i in range(n):
-                out[i] += K[j, i] * c
-    for i in range(n):
-        out[i] = y[i] + out[i] * h
-
-
-@numba.njit(cache=True, inline="always")
 def _combine(K, c, s, out):  # pragma: no cover
-    """sum_{j < s} c_j K_j into ``out`` (the zeros of c skipped)."""
+    """sum_{j < s} c_j K_j into ``out``: rows of K in turn (contiguous), the tableaux' zeros skipped."""
     n = out.shape[0]
     for i in range(n):
         out[i] = 0.0
@@ -138,6 +123,14 @@ def _combine(K, c, s, out):  # pragma: no cover
         if w != 0.0:
             for i in range(n):
                 out[i] += K[j, i] * w
+
+
+@numba.njit(cache=True, inline="always")
+def _stage_state(K, a, s, h, y, out):  # pragma: no cover
+    """y + h sum_{j < s} a_j K_j into ``out``."""
+    _combine(K, a, s, out)
+    for i in range(y.shape[0]):
+        out[i] = y[i] + out[i] * h
 
 
 @numba.njit(cache=True)

@@ -119,22 +119,24 @@ def solve_adaptive(scenario, solve_mesh, info: dict, bytes_per_element: float = 
         boundaries = adapted(mesh, estimate.shares, estimate.estimate, st.tolerance, starting_lengths)
         need = mesh_memory(scenario, len(boundaries) - 1 + mesh.n_elements, bytes_per_element)
         if bytes_per_element and need > (have := resources.available_memory()):
-            record["reached"] = False
-            info["error_estimate"] = estimate_record(estimate, mesh)
-            raise ConvergenceError(
-                f"statetime.tolerance: after {cycle + 1} cycles the estimate is {estimate.estimate:.3g} m, above "
-                f"tolerance = {st.tolerance:g} m, and the next mesh ({len(boundaries) - 1} elements) would need "
-                f"about {resources.gib(need)}; this machine has {resources.gib(have)} available: loosen the "
-                "tolerance or raise the order"
-            )
+            unreached(record, info, estimate, mesh,
+                      f"statetime.tolerance: after {cycle + 1} cycles the estimate is {estimate.estimate:.3g} m, above "
+                      f"tolerance = {st.tolerance:g} m, and the next mesh ({len(boundaries) - 1} elements) would "
+                      f"need about {resources.gib(need)}; this machine has {resources.gib(have)} available: loosen "
+                      "the tolerance or raise the order")  # fmt: skip
         previous = solution
+    unreached(record, info, estimate, mesh,
+              f"statetime.tolerance: the estimated error of the {st.tolerance_goal.replace('_', ' ')} is "
+              f"{estimate.estimate:.3g} m after {st.max_adapt_cycles} cycles ({mesh.n_elements} elements), above "
+              f"tolerance = {st.tolerance:g} m; raise max_adapt_cycles, loosen the tolerance or raise the "
+              "order")  # fmt: skip
+
+
+def unreached(record: dict, info: dict, estimate: GoalEstimate, mesh, message: str) -> None:
+    """Record the adaptation as not reached, with its last estimate, and raise ConvergenceError(message)."""
     record["reached"] = False
     info["error_estimate"] = estimate_record(estimate, mesh)
-    raise ConvergenceError(
-        f"statetime.tolerance: the estimated error of the {st.tolerance_goal.replace('_', ' ')} is "
-        f"{estimate.estimate:.3g} m after {st.max_adapt_cycles} cycles ({mesh.n_elements} elements), above "
-        f"tolerance = {st.tolerance:g} m; raise max_adapt_cycles, loosen the tolerance or raise the order"
-    )
+    raise ConvergenceError(message)
 
 
 def estimate_record(estimate: GoalEstimate, mesh) -> dict:
