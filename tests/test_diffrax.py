@@ -4,11 +4,23 @@ and sliding, derivatives and loads included; diffrax's flights agree with SciPy'
 
 from __future__ import annotations
 
+import importlib.util
+import multiprocessing
+
 import numpy as np
 import pytest
 from conftest import scenario
 
-pytest.importorskip("diffrax")  # the accel extra, which `make setup` installs
+# JAX runs only in a spawned worker: a pytest process that has loaded it (multithreaded) must not fork
+# later tests' workers (as tests/test_scan.py does it). diffrax is the accel extra, which `make setup` installs.
+pytestmark = pytest.mark.skipif(importlib.util.find_spec("diffrax") is None, reason="the accel extra is not installed")
+
+
+@pytest.fixture(scope="module")
+def jax_worker():
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        yield pool
+
 
 from statetime.physics.aero import LOADS_SIZE, model_for, point_loads  # noqa: E402
 from statetime.physics.dynamics import DespunRHS, despun_derivative, despun_linearization  # noqa: E402
@@ -48,9 +60,15 @@ def random_states(rng, n: int) -> np.ndarray:
 
 
 @pytest.mark.parametrize("case", list(MODELS))
-def test_the_jax_law_is_the_compiled_law(case):
+def test_the_jax_law_is_the_compiled_law(jax_worker, case):
     """1,000 random states (each with its own expansion point when the law slides): the right-hand side,
     its Jacobian (jax.jacfwd against the compiled linearisation) and the loads, to 1e-13 of their size."""
+    errors, loaded, active = jax_worker.apply(_law_errors, (case,))
+    assert max(errors.values()) <= 1e-13, errors
+    assert loaded or not active  # the loads are there to compare
+
+
+def _law_errors(case: str):
     jax, jnp = jax_modules()
     sc = case_of(MODELS[case])
     model = model_for(sc)
@@ -81,18 +99,18 @@ def test_the_jax_law_is_the_compiled_law(case):
     despun_linearization(ys, rhs.craft, a.law, points, np.arange(STATES), a.k, a.active, a.sliding, ours, a_out)
     pairs = zip(ys, points, strict=True)
     our_loads = np.array([point_loads(y[3], y[4], y[5], y[6], a.law, p, a.k, a.sliding) for y, p in pairs])
-    single = np.empty(18)  # the marching right-hand side itself, on a few of them
+    single, direct = np.empty(18), 0.0  # the marching right-hand side itself, on a few of them
     for y, p, row in zip(ys[:50], points[:50], theirs[:50], strict=True):
         despun_derivative(y, rhs.craft, a.law, p, a.k, a.active, a.sliding, np.zeros(LOADS_SIZE), rhs.work, single)
-        assert np.max(np.abs(row - single)) <= 1e-13 * np.max(np.abs(single))
+        direct = max(direct, float(np.max(np.abs(row - single)) / np.max(np.abs(single))))
 
     def worst(mine, compiled):
         size = np.max(np.abs(compiled.reshape(STATES, -1)), axis=1)
         return float(np.max(np.max(np.abs((mine - compiled).reshape(STATES, -1)), axis=1) / np.maximum(size, 1e-300)))
 
-    errors = {"f": worst(theirs, ours), "jacobian": worst(jacobians, a_out), "loads": worst(their_loads, our_loads)}
-    assert max(errors.values()) <= 1e-13, errors
-    assert np.max(np.abs(our_loads)) > 1e-3 or not model.active  # the loads are there to compare
+    errors = {"f": worst(theirs, ours), "jacobian": worst(jacobians, a_out), "loads": worst(their_loads, our_loads),
+              "despun_derivative": direct}  # fmt: skip
+    return errors, bool(np.max(np.abs(our_loads)) > 1e-3), bool(model.active)
 
 
 def final_state(run) -> np.ndarray:
@@ -101,27 +119,43 @@ def final_state(run) -> np.ndarray:
 
 @pytest.mark.parametrize("method", ["Dopri8", "Tsit5"])
 @pytest.mark.parametrize("name", ["type200-reduced-spin", "type200-3s-sliding", "tumbling-brick"])
-def test_diffrax_flights_agree_with_scipy_within_their_tolerance(name, method):
+def test_diffrax_flights_agree_with_scipy_within_their_tolerance(jax_worker, name, method):
     rtol = 1e-8
-    sc = scenario(name)
-    theirs = run_solver("scipy", sc, rtol=1e-12)
-    ours = run_solver("diffrax", sc, rtol=rtol, method=method)
-    assert ours.ok, ours.message
+    theirs = run_solver("scipy", scenario(name), rtol=1e-12)
+    ok, message, x, compile_s = jax_worker.apply(_diffrax_flight, (name, method, rtol))
+    assert ok, message
     scale = np.max(np.abs(theirs.x))
-    assert np.max(np.abs(ours.x - theirs.x)) <= 1e3 * rtol * max(scale, 1.0)
+    assert np.max(np.abs(x - theirs.x)) <= 1e3 * rtol * max(scale, 1.0)
 
 
-def test_batched_flights_are_the_single_flights():
-    from statetime.reference.diffrax_ref import batched_final_states
+def _diffrax_flight(name: str, method: str, rtol: float):
+    ours = run_solver("diffrax", scenario(name), rtol=rtol, method=method)
+    return ours.ok, ours.message, ours.x, ours.info.get("compile_s")
+
+
+def test_batched_flights_are_the_single_flights(jax_worker):
     from statetime.reference.marching import initial_state
 
     sc = scenario("type200-reduced-spin")
     y0 = initial_state(sc)
     batch = np.repeat(y0[None], 4, axis=0)
     batch[:, 15:18] += np.linspace(0.0, 0.3, 4)[:, None]  # four initial transverse rates
-    finals = batched_final_states(sc, batch, 1e-9)
+    finals = jax_worker.apply(_batched, (batch,))
     for row, start in zip(finals, batch, strict=True):
         one = with_settings(sc, {"initial.angular_velocity": start[15:18].tolist()})
         single = run_solver("scipy", one, rtol=1e-12)
         y = np.concatenate([single.x[-1], single.v[-1], single.dcm[-1].ravel(), single.omega[-1]])  # y's layout
         assert np.max(np.abs(row - y)) <= 1e-5 * np.max(np.abs(y))
+
+
+def _batched(batch):
+    from statetime.reference.diffrax_ref import batched_final_states
+
+    return batched_final_states(scenario("type200-reduced-spin"), batch, 1e-9)
+
+
+def test_this_process_never_loaded_jax():
+    """Run after the tests above (pytest keeps a module's order): JAX stayed in the spawned worker."""
+    import sys
+
+    assert "jax" not in sys.modules

@@ -49,10 +49,11 @@ def bench_cases(solver: str, elements, threads) -> list[dict]:
     return [{"elements_per_interval": e, "threads": c} for e in levels for c in counts]
 
 
-def warm_up() -> None:
-    """Prepare every solver's compiled parts (:meth:`Solver.prepare`), so that no timed run pays
-    for compiling or loading them."""
-    for name in solver_names():
+def warm_up(names=None) -> None:
+    """Prepare the compiled parts (:meth:`Solver.prepare`) of the solvers ``names`` (default: those a
+    suite runs), so that no timed run pays for compiling or loading them. A solver outside the suite
+    (diffrax: JAX, multithreaded once loaded) is prepared only when it is asked for."""
+    for name in names or [n for n in solver_names() if solver_class(n).in_suite]:
         get_solver(name).prepare()
 
 
@@ -66,7 +67,8 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     if study != "table" or out:  # a bad --out is bad input before any solving
         out = prepare_folder(Path(out or Path("out") / "bench" / scenario.name))
-    warm_up()
+    warm_up(sorted({*solvers, *(c.solver for c in work_precision_configs(scenario, quick))}) if study in (
+        "table", "work-precision") else None)  # fmt: skip
     if study == "table":
         return _table(scenario, elements, solvers, threads, out)
     from statetime.reports.compare.bench_report import (
