@@ -19,11 +19,10 @@ import functools
 
 import numpy as np
 
-from statetime.errors import ResultError, SolverError
+from statetime.errors import SolverError
 from statetime.physics.pulses import rate_jump, velocity_jump
 from statetime.reference.jax_law import derivative, jax_modules, law_parameters
 from statetime.reference.marching import ATOL_PER_RTOL, MarchingSolver, check_range
-from statetime.results.checks import OUT_OF_MODEL
 from statetime.running.budget import compiling
 from statetime.solvers import Run
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W
@@ -103,7 +102,7 @@ class DiffraxStepper:
             ts = np.full(SAMPLES_PER_CALL, stop)
             ts[: len(chunk)] = chunk
             # Python floats throughout: a NumPy scalar is another type to jit, and another compilation
-            ys, taken, accepted, code = run(jnp.asarray(y), float(start), float(stop), jnp.asarray(ts), params,
+            ys, taken, _, code = run(jnp.asarray(y), float(start), float(stop), jnp.asarray(ts), params,
                                             float(rtol), float(atol))  # fmt: skip
             ys = np.asarray(ys)
             if int(code) != 0:
@@ -117,8 +116,8 @@ class DiffraxStepper:
                 for t, state in zip(chunk, ys[: len(chunk)], strict=True):
                     check_range(model, float(t), state)
                 check_range(model, stop, y)
-        if not np.all(np.isfinite(y)):
-            raise ResultError(OUT_OF_MODEL, f"diffrax {self.method}: a non-finite state at t = {t1:.9g} s")
+        if not np.all(np.isfinite(y)):  # a failed integration, not a flight outside the model
+            raise SolverError(f"diffrax {self.method}: a non-finite state at t = {t1:.9g} s")
         # diffrax's counts: its steps (each of Dopri8's is 12 evaluations with the FSAL stage, Tsit5's 6)
         per_step = 12 if self.method == "Dopri8" else 6
         return rows, y, (steps * per_step, 0, 0), None
