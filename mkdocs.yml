@@ -16,6 +16,7 @@ theme:
 nav:
   - Home: index.md
   - Getting started: getting-started.md
+  - User guide: guide.md
   - Scenario files: scenarios.md
   - Reference:
       - Scenario keys: reference/scenario-keys.md
@@ -27,6 +28,8 @@ nav:
   - Performance: performance.md
   - Findings: findings.md
   - Changelog: changelog.md
+extra_css:
+  - assets/stylesheets/extra.css
 extra:
   # the offline plugin's Worker shim, served with the site instead of from unpkg.com (its header says why)
   polyfills:

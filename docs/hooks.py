@@ -1,5 +1,5 @@
 """MkDocs hooks: the reference pages are generated from the code at build time, so that they
-cannot drift from it, and the findings and the changelog come from README.md and CHANGELOG.md.
+cannot drift from it, and the changelog comes from CHANGELOG.md.
 
 A page marks where generated text goes with ``<!-- generated: NAME -->``.
 """
@@ -33,13 +33,20 @@ def _cell(value) -> str:
     return text.replace("|", "\\|").replace("\n", " ")
 
 
+def toml_value(value) -> str:
+    """A default as a scenario file writes it (a TOML inline value: ``[0.0, 0.0]``, ``"cg"``, ``true``)."""
+    import json
+
+    return json.dumps(value)
+
+
 def scenario_keys() -> str:
     from statetime.scenario.schema import key_reference
 
     rows = ["| key | type | default | unit | rules | meaning |", "|---|---|---|---|---|---|"]
     for row in key_reference():
         default = row["default"]
-        shown = "required" if default == "required" else ("-" if default is None else f"`{default!r}`")
+        shown = "required" if default == "required" else ("-" if default is None else f"`{toml_value(default)}`")
         rows.append(f"| `{row['key']}` | {_cell(row['type'])} | {shown} | {_cell(row['unit'])} | "
                     f"{_cell(row['rules'])} | {_cell(row['meaning'])} |")  # fmt: skip
     return "\n".join(rows)
@@ -75,28 +82,32 @@ def solver_options() -> str:
     return "\n".join(out)
 
 
-def site_links(markdown: str) -> str:
-    """README-relative links rewritten for the site: ``docs/X`` is the site's own ``X``; a link to
-    another file of the repository has no page on the site, and is left for the strict build to
-    refuse (a warning fails ``make docs``)."""
-    return re.sub(r"\]\(docs/", "](", markdown)
-
-
-def findings() -> str:
-    readme = (ROOT / "README.md").read_text()
-    section = readme.split("## Findings so far", 1)[1].split("\n## ", 1)[0]
-    return site_links(section).strip()
-
-
 def changelog() -> str:
     return (ROOT / "CHANGELOG.md").read_text().split("\n", 1)[1].strip()
 
 
 GENERATORS = {
     "scenario-keys": scenario_keys, "scenario-toml": scenario_toml, "command-line": command_line,
-    "solver-options": solver_options, "findings": findings, "changelog": changelog,
+    "solver-options": solver_options, "changelog": changelog,
 }  # fmt: skip
 
 
+# The generated blocks that are also committed, so that the page reads whole in the repository too
+# (between its two markers; ``scripts/generate_docs.py`` rewrites them, tests/test_docs.py checks them):
+# the ones that depend on the code alone, not on the terminal's width or the plugins installed.
+COMMITTED = {"scenario-toml": "scenarios.md", "scenario-keys": "reference/scenario-keys.md"}
+BLOCK = re.compile(r"<!-- generated: ([a-z-]+) -->(?:\n.*?\n<!-- end generated: \1 -->)?", re.S)
+
+
+def block(name: str) -> str:
+    """Generator ``name``'s text between its markers, as a page holds it."""
+    return f"<!-- generated: {name} -->\n\n{GENERATORS[name]().strip()}\n\n<!-- end generated: {name} -->"
+
+
+def refreshed(markdown: str) -> str:
+    """``markdown`` with every generated block (a bare marker, or a marked block) generated anew."""
+    return BLOCK.sub(lambda m: block(m.group(1)), markdown)
+
+
 def on_page_markdown(markdown, page, config, files):
-    return re.sub(r"<!-- generated: ([a-z-]+) -->", lambda m: GENERATORS[m.group(1)](), markdown)
+    return refreshed(markdown)

@@ -350,7 +350,7 @@ def _check(args) -> int:
     same function), then the resolved scenario (every key, defaults included) as TOML and what a
     state-time run of it needs."""
     from statetime.fem.solver import estimate
-    from statetime.results.checks import predicted_unresolved
+    from statetime.results.checks import predicted_out_of_model, predicted_unresolved
     from statetime.scenario.load import to_toml
     from statetime.solvers import preflight
 
@@ -359,6 +359,10 @@ def _check(args) -> int:
     problems: list[str] = []
     for line in estimate(scenario, problems):
         print(f"# {line}")
+    outside = predicted_out_of_model(scenario)
+    if outside:  # valid, but every solver's check would refuse the flight at its first sample
+        print(f"# {scenario.source}: valid, but every solver would report it out_of_model: {outside}")
+        return EXIT_FAILED
     problem = predicted_unresolved(scenario) if args.solver in (None, "statetime") else None
     if problems and args.solver in (None, "statetime"):  # valid, but the run would fail: say so now
         print(f"# {scenario.source}: valid, but a state-time run would fail: {problems[0]}")

@@ -34,7 +34,9 @@ def solve(scenario: Scenario | str | os.PathLike, solver: str = "statetime", *, 
     throw : raise ConvergenceError / SolverError instead of returning a failed Trajectory.
     **options : the solver's options (``statetime.solvers.solver_class(name).options``), each
         validated like the scenario key it overrides; and every solver's ``t_eval`` (report these
-        times, s), ``events`` (functions g(t, y) or names: :mod:`statetime.results.events`) and
+        times, s, increasing: one row each, as solve_ivp's; at a pulse time the state after the pulse,
+        both limits where the time is given twice), ``events`` (functions g(t, y) or names:
+        :mod:`statetime.results.events`) and
         ``dense_output`` (keep a time-marching solver's own interpolants for :meth:`Trajectory.at`),
         as :meth:`statetime.solvers.Solver.solve` takes them.
 

@@ -60,6 +60,13 @@ class CallerError(UsageError, TypeError):
     the caller, never recorded as a solver's failure. A TypeError, as Python's own are."""
 
 
+class UnknownSolverError(UsageError, KeyError):
+    """No solver is registered under the name asked for. A KeyError, as a lookup's is, but its message
+    reads as the sentence it is (a KeyError's prints its key quoted) and names the known solvers."""
+
+    __str__ = Exception.__str__
+
+
 def did_you_mean(name: str, known) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``known``, or ""."""
     close = difflib.get_close_matches(str(name), [str(k) for k in known], n=1)

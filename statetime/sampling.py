@@ -68,10 +68,10 @@ def sample_grid(scenario) -> tuple[NDArray, NDArray]:
 
 
 def requested_times(scenario, t_eval) -> NDArray:
-    """``t_eval`` (solve_ivp's: the times to report, s) as sorted unique times; a time within
+    """``t_eval`` (solve_ivp's: the times to report, s, in increasing order) as given; a time within
     rounding of a pulse or of the final time is that time (as the spacing grid's). Raises
-    UsageError for times that are not finite, not 1-D, outside [0, duration] or more than
-    MAX_ROWS."""
+    UsageError for times that are not finite, not 1-D, not sorted, outside [0, duration] or more
+    than MAX_ROWS."""
     try:
         given = np.asarray(t_eval)
     except (TypeError, ValueError):  # ragged
@@ -86,9 +86,30 @@ def requested_times(scenario, t_eval) -> NDArray:
         raise UsageError(f"t_eval has {len(t)} times; at most {MAX_ROWS:.0e} sample rows are reported")
     if not np.all(np.isfinite(t)) or t.min() < 0 or t.max() > duration * (1 + SNAP):
         raise UsageError(f"t_eval must be finite times inside the flight, [0, {duration:g}] s")
+    if np.any(np.diff(t) < 0):  # solve_ivp refuses them too: a sorted copy would answer another question
+        first = int(np.argmax(np.diff(t) < 0))
+        raise UsageError(f"t_eval must be in increasing order: t_eval[{first + 1}] = {t[first + 1]:g} s comes after "
+                         f"{t[first]:g} s")  # fmt: skip
     marks = np.concatenate((np.asarray(scenario.pulses.times, dtype=float), [duration]))
     nearest = _nearest(marks, t)
-    return np.unique(np.where(np.abs(t - nearest) <= SNAP * duration, nearest, t))
+    return np.where(np.abs(t - nearest) <= SNAP * duration, nearest, t)
+
+
+def requested_rows(t: NDArray, wanted: NDArray, pulse_times: NDArray) -> NDArray:
+    """The index, in the sorted sample rows ``t`` (:func:`with_pulse_sides`'s, which hold every time of
+    ``wanted``), of each time of ``wanted`` (:func:`requested_times`): one row per time, as solve_ivp's.
+    At a pulse time the post-pulse limit (the state the next interval starts from); a pulse time given
+    twice, both limits (before, then after). UsageError for a pulse time given more than twice."""
+    times, first, counts = np.unique(wanted, return_index=True, return_counts=True)
+    at_pulse = np.isin(times, pulse_times)
+    if np.any(at_pulse & (counts > 2)):
+        raise UsageError(f"t_eval names the pulse time {times[at_pulse & (counts > 2)][0]:g} s more than twice: "
+                         "once gives the state after the pulse, twice both limits (before, after)")  # fmt: skip
+    row = np.searchsorted(t, wanted, side="left")  # a pulse time's first row is its pre-pulse limit
+    repeat = np.arange(len(wanted)) - np.repeat(first, counts)  # 0 for a time's first mention, 1 for its second
+    once = np.repeat(at_pulse & (counts == 1), counts)
+    second = np.repeat(at_pulse & (counts == 2), counts) & (repeat == 1)
+    return row + (once | second)
 
 
 def _shown(value, width: int = 60) -> str:

@@ -47,6 +47,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import threading
 import time
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
@@ -61,6 +62,7 @@ from statetime.errors import (
     ResultError,
     SolverError,
     StatetimeError,
+    UnknownSolverError,
     UsageError,
     did_you_mean,
 )
@@ -72,7 +74,7 @@ from statetime.results.trajectory import Trajectory
 from statetime.running.budget import Budget, watchdog
 from statetime.running.plugins import Plugin, PluginError, load, plugins, warn
 from statetime.running.runinfo import measured
-from statetime.sampling import requested_times, sample_grid, with_pulse_sides
+from statetime.sampling import requested_rows, requested_times, sample_grid, with_pulse_sides
 from statetime.scenario.load import load_scenario, with_settings
 from statetime.scenario.model import Scenario
 
@@ -118,8 +120,8 @@ class Run:
     side: NDArray
     options: dict = field(default_factory=dict)
     budget: Budget | None = None
-    # the rows the caller asked for (t_eval), or None: all of them. The solver samples the scenario's
-    # own grid as well, so that the checks see the whole flight
+    # the indices of the rows the caller asked for (t_eval), or None: all of them. The solver samples the
+    # scenario's own grid as well, so that the checks see the whole flight
     keep: NDArray | None = None
     dense: bool = False  # the caller wants the solver's dense output (dense_output=True, or events)
 
@@ -189,9 +191,9 @@ class Solver:
         t, side = sample_grid(scenario)
         keep = None
         if t_eval is not None:
-            wanted = requested_times(scenario, t_eval)
-            t, side = with_pulse_sides(np.union1d(t, wanted), np.asarray(scenario.pulses.times, dtype=float))
-            keep = np.isin(t, wanted)
+            wanted, pulse_times = requested_times(scenario, t_eval), np.asarray(scenario.pulses.times, dtype=float)
+            t, side = with_pulse_sides(np.union1d(t, wanted), pulse_times)
+            keep = requested_rows(t, wanted, pulse_times)
         budget = Budget(scenario.limits, self.name, scenario.duration, progress)
         return Run(scenario=scenario, t=t, side=side, options=run_options, budget=budget, keep=keep, dense=dense)
 
@@ -206,12 +208,11 @@ class Solver:
         cls = type(self)
         if cls in WARMED:
             return 0.0
-        if progress is not None and cls.warm_up is not Solver.warm_up:
-            print(f"statetime: preparing the {self.label} kernels (compiled on the first run after install, then "
-                  "cached; not part of the solve's time)", file=progress, flush=True)  # fmt: skip
         started = time.perf_counter()
         WARMED.add(cls)  # before: a warm-up may solve with this solver itself
-        self.warm_up()
+        with _said_if_slow(progress, f"statetime: compiling the {self.label} kernels (once after an install, then "
+                           "cached; not part of the solve's time)", cls.warm_up is not Solver.warm_up):  # fmt: skip
+            self.warm_up()
         return time.perf_counter() - started
 
     def solve(self, scenario, *, throw: bool = False, progress=None, trace_memory: bool = False, t_eval=None,
@@ -223,8 +224,9 @@ class Solver:
         ``progress``: a text stream for a periodic progress line (long runs).
         ``trace_memory``: also record the traced heap peak (``peak_memory_mb``) where the
         solver ``traces_memory``; its ``wall_time_s`` then includes the tracing's cost.
-        ``t_eval``: report these times (s) instead of the sample grid (a pulse time twice, both
-        limits); the checks still read the whole grid.
+        ``t_eval``: report these times (s, increasing) instead of the sample grid, one row each, as
+        solve_ivp's; at a pulse time the state after the pulse, both limits (before, after) where the
+        time is given twice; the checks still read the whole grid.
         ``events``: event functions g(t, y) or their names (:mod:`statetime.results.events`); their
         occurrences go into ``t_events`` / ``y_events`` and run.json; a terminal one ends the flight.
         ``dense_output``: keep the solver's own continuous solution where it has one only on
@@ -266,6 +268,26 @@ class Solver:
         return Trajectory.failed(self.name, verdict.message, info, status=verdict.status)
 
 
+# A warm-up served by numba's cache takes well under a second; one that compiles, tens of seconds.
+SLOW_WARM_UP_S = 1.0
+
+
+@contextlib.contextmanager
+def _said_if_slow(progress, line: str, may_be_slow: bool):
+    """Print ``line`` to ``progress`` if the block is still running after SLOW_WARM_UP_S: a user waits
+    on a compilation with the reason in view, and a run the cache serves says nothing."""
+    if progress is None or not may_be_slow:
+        yield
+        return
+    timer = threading.Timer(SLOW_WARM_UP_S, lambda: print(line, file=progress, flush=True))
+    timer.daemon = True
+    timer.start()
+    try:
+        yield
+    finally:
+        timer.cancel()
+
+
 def finished(run: Run, trajectory: Trajectory, states: States, events: list) -> Trajectory:
     """A converged run as the caller asked for it: with its continuous solution (``sol``), its
     events located on it (a terminal one ends the flight there), and only the ``t_eval`` rows."""
@@ -283,7 +305,7 @@ def finished(run: Run, trajectory: Trajectory, states: States, events: list) -> 
             message = f"terminal event {stop['event']} at t = {stop['t']:.9g} s"
             trajectory = dataclasses.replace(trajectory, message=message)
     if run.keep is not None:
-        keep = run.keep if stop is None else run.keep & (run.t <= stop["t"])
+        keep = run.keep if stop is None else run.keep[run.t[run.keep] <= stop["t"]]
         fields = ("t", "side", "x", "v", "omega", "dcm", "aero")
         return dataclasses.replace(trajectory, **{f: getattr(trajectory, f)[keep] for f in fields})
     return trajectory if stop is None else truncated(trajectory, stop)
@@ -359,7 +381,7 @@ def solver_class(name: str) -> type[Solver]:
     known = registry()
     if name not in known:
         hint = did_you_mean(name, known)
-        raise KeyError(f"no solver named {name!r}{hint}; known: {', '.join(known)}") from None
+        raise UnknownSolverError(f"no solver named {name!r}{hint}; known: {', '.join(known)}") from None
     return _load_class(name)
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
@@ -13,9 +14,9 @@ from conftest import MINIMAL, SCENARIOS
 from statetime.reports.cli import main
 
 
-def run_cli(*args, cwd=None):
+def run_cli(*args, cwd=None, env=None):
     return subprocess.run([sys.executable, "-m", "statetime.reports.cli", *map(str, args)], capture_output=True,
-                          text=True, cwd=cwd)  # fmt: skip
+                          text=True, cwd=cwd, env=None if env is None else {**os.environ, **env})  # fmt: skip
 
 
 @pytest.mark.parametrize("solver", ("scipy", "exudyn", "statetime"))
@@ -208,9 +209,16 @@ def test_run_json_records_provenance_and_compile_time_apart(tmp_path):
     out = tmp_path / "run"
     proc = run_cli("run", "torque-free-top", "--out", out)
     assert proc.returncode == 0, proc.stderr
-    assert "preparing the state-time kernels" in proc.stderr  # said while it happens, in a fresh process
     record = json.loads((out / "run.json").read_text())
     assert record["compile_s"] > record["wall_time_s"]  # loading the kernels (at least) costs more than this solve
     assert {"statetime", "numpy", "scipy", "numba", "exudyn", "python"} <= set(record["versions"])
     assert record["commit"] and len(record["commit"].split("+")[0]) == 40  # run from the checkout
     assert record["machine"]["cores"] >= 1 and "cpu" in record["machine"]
+
+
+def test_compiling_is_said_while_it_happens_and_only_then(tmp_path):
+    cache = {"NUMBA_CACHE_DIR": str(tmp_path / "cache")}  # an empty cache: this process compiles
+    first = run_cli("run", "torque-free-top", "--solver", "scipy", "--out", tmp_path / "a", env=cache)
+    assert first.returncode == 0 and "compiling the SciPy kernels" in first.stderr, first.stderr
+    again = run_cli("run", "torque-free-top", "--solver", "scipy", "--out", tmp_path / "b", env=cache)
+    assert again.returncode == 0 and "compiling" not in again.stderr, again.stderr

@@ -56,12 +56,23 @@ def test_a_state_time_run_is_its_element_polynomials(flight, statetime_run):
 def test_t_eval_reports_those_times_for_every_solver(flight, name):
     pulse = flight.pulses.times[0]
     wanted = np.unique([0.0, 0.5 * pulse, pulse, 0.123456, flight.duration])
-    run = get_solver(name).solve(flight, throw=True, t_eval=wanted[::-1])
-    np.testing.assert_array_equal(run.t, np.repeat(wanted, np.where(wanted == pulse, 2, 1)))  # a pulse twice
-    assert list(run.side[run.t == pulse]) == [-1, 1] and not run.side[run.t != pulse].any()
+    run = get_solver(name).solve(flight, throw=True, t_eval=wanted)
+    np.testing.assert_array_equal(run.t, wanted)  # one row per time, as solve_ivp's
+    assert list(run.side[run.t == pulse]) == [1] and not run.side[run.t != pulse].any()  # after the pulse
+    both = get_solver(name).solve(flight, throw=True, t_eval=np.sort([*wanted, pulse]))  # a pulse time twice
+    assert list(both.side[both.t == pulse]) == [-1, 1] and len(both.t) == len(wanted) + 1
+    np.testing.assert_array_equal(both.x[both.side == 1], run.x[run.side == 1])
     full = get_solver(name).solve(flight, throw=True)
     final = full.x[-1, 0]
     assert abs(run.x[-1, 0] - final) <= 1e-9 * abs(final)  # the same flight, reported at other times
+
+
+def test_t_eval_as_solve_ivp_refuses_it(flight):
+    pulse = flight.pulses.times[0]
+    with pytest.raises(UsageError, match=r"t_eval must be in increasing order: t_eval\[1\]"):
+        get_solver("scipy").solve(flight, t_eval=[0.2, 0.1])
+    with pytest.raises(UsageError, match="more than twice"):
+        get_solver("scipy").solve(flight, t_eval=[pulse] * 3)
 
 
 def test_a_refined_mesh_compares_with_a_default_scipy_run(flight, statetime_run):

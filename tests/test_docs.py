@@ -43,14 +43,35 @@ def test_a_warning_fails_the_docs_gate_and_the_site_as_it_is_passes(tmp_path, pa
     assert broken.returncode == 1 and said in broken.stderr and "docs: the strict build" in broken.stderr
 
 
-def test_the_findings_page_links_the_sites_own_pages():
+def load_hooks():
     import importlib.util
 
     spec = importlib.util.spec_from_file_location("hooks", ROOT / "docs" / "hooks.py")
     hooks = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(hooks)
-    findings = hooks.findings()
-    assert "](docs/" not in findings and "](formulation.md" in findings
+    return hooks
+
+
+def test_the_committed_generated_blocks_are_what_the_code_generates():
+    hooks = load_hooks()
+    for name, page in hooks.COMMITTED.items():
+        text = (ROOT / "docs" / page).read_text()
+        assert hooks.block(name) in text, f"docs/{page}: run scripts/generate_docs.py"
+    keys = (ROOT / "docs" / "reference" / "scenario-keys.md").read_text()
+    assert "| `initial.position` | array of 3 float | `[0.0, 0.0, 0.0]` |" in keys  # TOML, not a Python tuple
+    assert "(0.0, 0.0, 0.0)" not in keys
+    assert "[statetime]" in (ROOT / "docs" / "scenarios.md").read_text()  # the keys, not only a marker
+
+
+def test_the_front_page_is_a_front_page():
+    readme = (ROOT / "README.md").read_text()
+    assert len(readme.splitlines()) <= 150  # 502 lines before: the manual moved into docs/
+    assert "## Installation" in readme and "make suite" in readme and "make test" in readme
+    for page in re.findall(r"\]\((docs/[^)#]+)\)", readme):
+        assert (ROOT / page).is_file(), page
+    assert "REGISTRY" not in readme
+    findings = (ROOT / "docs" / "findings.md").read_text()
+    assert "commands above" not in findings and "](docs/" not in findings and "](formulation.md" in findings
 
 
 def chromium():
@@ -114,3 +135,37 @@ def test_the_api_pages_render_the_house_docstrings(built_site):
     assert ":func:" not in api and ":class:" not in api and "``" not in api  # printed literally before
     assert 'id="statetime.reports.compare.metrics.error_statistics"' in api  # the getting-started page's names
     assert 'id="statetime.solvers.States"' in (built_site / "reference" / "plugins.html").read_text()
+
+
+# Measures the key table where the reader sees it: injected into a copy of the built page, it writes
+# what it found into the body's attributes, which --dump-dom prints.
+MEASURE = """<script>addEventListener("load", () => {
+  const table = document.querySelector(".md-typeset table");
+  const box = table.closest(".md-typeset__scrollwrap") || table.parentElement;
+  const keys = [...table.querySelectorAll("tbody td:first-child code")];
+  const broken = keys.filter((code) => code.getClientRects().length > 1).map((code) => code.textContent);
+  document.body.dataset.tableWidth = table.scrollWidth;
+  document.body.dataset.boxWidth = box.clientWidth;
+  document.body.dataset.brokenKeys = broken.join(" ") || "none";
+});</script>"""
+
+
+@pytest.mark.browser
+@pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
+def test_the_key_table_reads_whole_at_1280_px(built_site, tmp_path):
+    browser = chromium()
+    assert browser, "CI must run the browser test: scripts/setup.sh --browser installs Debian's chromium"
+    page = built_site / "reference" / "scenario-keys.html"
+    probe = page.with_name("scenario-keys-measured.html")
+    probe.write_text(page.read_text().replace("</body>", MEASURE + "</body>"))
+    proc = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
+         "--window-size=1280,900", "--virtual-time-budget=15000", "--dump-dom", probe.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    body = re.search(r"<body[^>]*>", proc.stdout)
+    assert body, proc.stderr[-2000:]
+    found = dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body.group(0)))
+    assert found.get("broken-keys") == "none", found  # a key broken mid-word
+    assert int(found["table-width"]) <= int(found["box-width"]), found  # the meaning column cut off

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import tomllib
 
 import numpy as np
 import pytest
 from conftest import MINIMAL, SCENARIOS
 
-from statetime import ScenarioError, load_scenario
+from statetime import ScenarioError, load_scenario, scenario_from_dict
 
 
 def replace_line(text: str, old: str, new: str) -> str:
@@ -122,7 +123,11 @@ def test_bad_input_names_file_and_key(write_toml, old, new, key, words):
 
 def test_missing_required_and_unreadable(write_toml, tmp_path):
     with pytest.raises(ScenarioError, match="craft: is required"):
+        scenario_from_dict({k: v for k, v in tomllib.loads(MINIMAL).items() if k != "craft"}, source="case.toml")
+    with pytest.raises(ScenarioError, match=r"vehicle: unknown section \[vehicle\]; the sections: craft"):
         load_scenario(write_toml(MINIMAL.replace("[craft]", "[vehicle]")))
+    with pytest.raises(ScenarioError, match=r"crafts: unknown section \[crafts\] \(did you mean 'craft'\?\)"):
+        load_scenario(write_toml(MINIMAL.replace("[craft]", "[crafts]")))
     with pytest.raises(ScenarioError, match="cannot read"):
         load_scenario(tmp_path / "absent.toml")
     with pytest.raises(ScenarioError, match="not valid TOML"):

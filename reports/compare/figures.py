@@ -1,23 +1,24 @@
-"""Report figures (the paper's Fig. 6-8 and errors against time): functions that draw into
-given matplotlib axes and return them, for notebooks and scripts, and the PNG and SVG writers of
-the report pages built on them.
+"""Report figures (height, velocity and drag, rates, errors and the adapted mesh against time):
+functions that draw into given matplotlib axes and return them, for notebooks and scripts, and the
+PNG and SVG writers of the report pages built on them.
 
-Nothing here selects a matplotlib backend or touches pyplot: the writers draw on a bare
-:class:`matplotlib.figure.Figure` (rendered by Agg when saved), so importing this module keeps
-a notebook's inline plotting.
+Every helper takes ``ax=``: one Axes, or a sequence of as many as it has panels (``axes=`` is
+the same argument under its other name). Without one it makes its figure through pyplot, so
+``plt.show()`` shows it; the report writers draw on a bare :class:`matplotlib.figure.Figure`
+instead (rendered by Agg when saved), and importing this module selects no backend.
 
     fig, ax = plt.subplots()
     plot_height({"k = 2": run2, "k = 3": run3, "SciPy": ref}, ax=ax)   # labels of one's own
-    plot_height([run2, run3, ref], ax=ax)                              # labelled from their solvers
+    plot_rates([run2, run3, ref], ax=ax)                               # labelled from their solvers
 
 Runs are given as one Trajectory, a list (labelled by their solver, and, for several runs of one
 solver, by the settings in which they differ) or a dict of label -> Trajectory. Any number of runs
-of one solver are drawn, each in its own colour. Where several panels are drawn, one Axes is
-accepted too: the panels share it (a second y axis for drag; the three rates or the error
-quantities with their names in the legend). A series that oscillates faster than a panel can show
-(the despun transverse rates over seconds) is drawn as its envelope: the least and greatest
-value per bin (at most ENVELOPE_BINS, each spanning two oscillations or more), instead of a
-solid block of lines.
+of one solver are drawn, each in its own colour. Where several panels share one Axes, each run
+keeps its one colour and the panels' quantities are told apart by line style (the three rates,
+the error quantities; drag on a second y axis), all of them in one legend. A series that
+oscillates faster than a panel can show (the despun transverse rates over seconds) is drawn as its
+envelope: the least and greatest value per bin (at most ENVELOPE_BINS, each spanning two
+oscillations or more), instead of a solid block of lines.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from matplotlib.figure import Figure
 
 from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, error_series, on_common_rows
 from statetime.running.outputs import write_atomic
-from statetime.solvers import comparison_pairs, solver_class
+from statetime.solvers import comparison_pairs, gate_pair, solver_class
 
 DPI = 110  # PNG resolution of every report figure
 FORMATS = ("png", "svg")  # every report figure is written in each
@@ -48,12 +49,21 @@ def label(name: str) -> str:
 
 
 FIGURES = {
-    "height": "Height x1 against time (paper Fig. 6)",
-    "velocity_drag": "Vertical velocity and drag against time (paper Fig. 7)",
-    "rates": "Despun angular rates against time (paper Fig. 8)",
-    "errors": "Errors between solvers against time (log scale)",
+    "height": "Height x1 against time",
+    "velocity_drag": "Vertical velocity and drag against time",
+    "rates": "Despun angular rates against time",
+    "errors": "Errors against the reference over time, each solver's own (log scale)",
     "mesh": "Element lengths of the adapted state-time mesh against time, and the pulse train",
 }
+PAPER_FIGURES = {"height": 6, "velocity_drag": 7, "rates": 8}  # the seed paper's figure of each, for its flights
+PAPER_TAG = "paper"  # the tag of the bundled scenarios that are the seed paper's cases
+
+
+def caption(key: str, scenario) -> str:
+    """Figure ``key``'s caption on ``scenario``'s page: about that flight, with the seed paper's figure
+    number only where the scenario is one of the paper's cases (tagged PAPER_TAG)."""
+    paper = f" (paper Fig. {PAPER_FIGURES[key]})" if PAPER_TAG in scenario.tags and key in PAPER_FIGURES else ""
+    return f"{FIGURES[key]}: {scenario.name}{paper}"
 
 
 @dataclass(frozen=True)
@@ -103,18 +113,37 @@ def _labels(runs: list) -> list[str]:
     return labels
 
 
-def _axes(axes, rows: int, figsize):
-    """The given axes (one Axes, or a sequence of ``rows``), or new ones on a bare Figure. One Axes
-    for several panels comes back as that Axes ``rows`` times (the panels share it)."""
-    if axes is None:
-        made = Figure(figsize=figsize).subplots(rows, 1, sharex=True)
+def _axes(ax, axes, rows: int, figsize):
+    """The given axes (``ax`` or, its other name, ``axes``: one Axes, or a sequence of ``rows``), or
+    new ones on a pyplot figure. One Axes for several panels comes back as that Axes ``rows`` times
+    (the panels share it)."""
+    if ax is not None and axes is not None:
+        raise TypeError("give ax= or axes= (the same argument), not both")
+    given = ax if ax is not None else axes
+    if given is None:
+        import matplotlib.pyplot as plt
+
+        made = plt.subplots(rows, 1, sharex=True, figsize=figsize)[1]
         return [made] if rows == 1 else list(made)
-    if hasattr(axes, "plot"):
-        return [axes] * rows
-    axes = list(np.ravel(axes))
-    if len(axes) != rows:
-        raise ValueError(f"needs one Axes or {rows}, got {len(axes)}")
-    return axes
+    if hasattr(given, "plot"):
+        return [given] * rows
+    given = list(np.ravel(given))
+    if len(given) != rows:
+        raise ValueError(f"needs one Axes or {rows}, got {len(given)}")
+    return given
+
+
+LINE_STYLES = ("-", "--", ":", "-.")  # the quantities of panels that share one Axes, in their order
+
+
+def _legend(ax, *others) -> None:
+    """One legend on ``ax`` with the lines of ``others`` too (a second y axis)."""
+    handles, labels = ax.get_legend_handles_labels()
+    for other in others:
+        more = other.get_legend_handles_labels()
+        handles, labels = handles + more[0], labels + more[1]
+    if handles:
+        ax.legend(handles, labels, fontsize=8)
 
 
 def _draw(ax, t, y, curve: Curve, text: str | None = None):
@@ -133,9 +162,12 @@ def _draw(ax, t, y, curve: Curve, text: str | None = None):
     return edges
 
 
-def plot_height(trajectories, ax=None):
+SIZES = {"height": (7, 3.6), "velocity_drag": (7, 5), "rates": (7, 6), "errors": (7, 6.5), "mesh": (7, 3.2)}
+
+
+def plot_height(trajectories, ax=None, *, axes=None):
     """Height x1 (m) against time for each run, into ``ax`` (new when None); returns it."""
-    (ax,) = _axes(ax, 1, (7, 3.6))
+    (ax,) = _axes(ax, axes, 1, SIZES["height"])
     for c in curves(trajectories):
         _draw(ax, c.run.t, c.run.x[:, 0], c, f"{c.label}: x1(T) = {c.run.x[-1, 0]:.6f} m")
     ax.set(xlabel="t [s]", ylabel="height x1 [m]")
@@ -144,38 +176,45 @@ def plot_height(trajectories, ax=None):
     return ax
 
 
-def plot_velocity_drag(trajectories, axes=None):
-    """Vertical velocity (m/s) and drag (N) against time, into two axes (one: drag on a second y
-    axis); returns them."""
-    ax1, ax2 = _axes(axes, 2, (7, 5))
+def plot_velocity_drag(trajectories, ax=None, *, axes=None):
+    """Vertical velocity (m/s) and drag (N) against time, into two axes (one Axes: drag on a second
+    y axis, dashed, in one legend with the velocities); returns them."""
+    ax1, ax2 = _axes(ax, axes, 2, SIZES["velocity_drag"])
     twin = ax2 is ax1
     if twin:
         ax2 = ax1.twinx()
     for c in curves(trajectories):
-        _draw(ax1, c.run.t, c.run.v[:, 0], c)
-        _draw(ax2, c.run.t, c.run.drag, c, f"{c.label}: drag" if twin else None)
+        velocity = c if not twin else Curve(c.label, {**c.style, "ls": LINE_STYLES[0]}, c.run)
+        drag = c if not twin else Curve(c.label, {**c.style, "ls": LINE_STYLES[1]}, c.run)
+        _draw(ax1, c.run.t, c.run.v[:, 0], velocity, f"{c.label}: v1" if twin else None)
+        _draw(ax2, c.run.t, c.run.drag, drag, f"{c.label}: drag" if twin else None)
     ax1.set(ylabel="vertical velocity v1 [m/s]")
     ax2.set(xlabel="t [s]", ylabel="drag D [N]")
-    for ax in {ax1, ax2}:
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
+    ax1.grid(alpha=0.3)
+    if twin:
+        _legend(ax1, ax2)
+    else:
+        ax2.grid(alpha=0.3)
+        ax1.legend(fontsize=8)
+        ax2.legend(fontsize=8)
     return ax1, ax2
 
 
-def plot_rates(trajectories, axes=None):
-    """The despun angular rates omega1..3 (rad/s) against time, into three axes (one: all three);
-    returns them."""
-    axes = _axes(axes, 3, (7, 6))
+def plot_rates(trajectories, ax=None, *, axes=None):
+    """The despun angular rates omega1..3 (rad/s) against time, into three axes (one Axes: all
+    three, a run in one colour, omega1..3 in LINE_STYLES); returns them (or the one Axes)."""
+    axes = _axes(ax, axes, 3, SIZES["rates"])
     shared = axes[0] is axes[1]
     for c in curves(trajectories):
-        for i, ax in enumerate(axes):
-            _draw(ax, c.run.t, c.run.omega[:, i], c, f"{c.label}: omega{i + 1}" if shared else None)
-    for i, ax in enumerate(axes):
-        ax.set(ylabel="omega [rad/s]" if shared else f"omega{i + 1} [rad/s]")
-        ax.grid(alpha=0.3)
-        low, high = ax.get_ylim()
+        for i, panel in enumerate(axes):
+            curve = Curve(c.label, {**c.style, "ls": LINE_STYLES[i]}, c.run) if shared else c
+            _draw(panel, c.run.t, c.run.omega[:, i], curve, f"{c.label}: omega{i + 1}" if shared else None)
+    for i, panel in enumerate(axes[:1] if shared else axes):
+        panel.set(ylabel="despun rates omega [rad/s]" if shared else f"omega{i + 1} [rad/s]")
+        panel.grid(alpha=0.3)
+        low, high = panel.get_ylim()
         if high - low < 1e-9:  # a rate that stays zero: show it as zero, not as round-off
-            ax.set_ylim(-1.0, 1.0)
+            panel.set_ylim(-1.0, 1.0)
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
     return axes[0] if shared else axes
@@ -184,24 +223,38 @@ def plot_rates(trajectories, axes=None):
 ERROR_PANELS = tuple((q, QUANTITIES[q].axis_label()) for q in HEADLINE_QUANTITIES)
 
 
-def plot_errors(trajectories, axes=None):
+def drawn_pairs(solvers: set[str]) -> list[tuple[str, str]]:
+    """The pairs the errors figure draws: every run against the gate reference (each curve one
+    solver's own error, and the other references' disagreement with it, their floor), where the gate
+    reference was run; else every compared pair. A state-time run against each further reference
+    would draw its own error again, curve on curve: those pairs are in the tables, not the figure."""
+    pairs = [(a, b) for a, b in comparison_pairs() if a in solvers and b in solvers]
+    _, gate_ref = gate_pair()
+    against_gate = [(a, b) for a, b in pairs if b == gate_ref]
+    return against_gate or pairs
+
+
+def plot_errors(trajectories, ax=None, *, axes=None):
     """Errors between the compared runs against time, log scale, one axis per quantity of
-    ERROR_PANELS (one Axes: all of them); returns the axes. Each run is compared with each run of
-    the solver it is compared against (statetime.solvers.comparison_pairs), on common rows."""
+    ERROR_PANELS (one Axes: all of them, a pair in one colour, the quantities in LINE_STYLES);
+    returns the axes. Each run is compared with each run of the solver it is compared against
+    (:func:`drawn_pairs`), on common rows; a pair's curve is drawn in its run's colour."""
     drawn = curves(trajectories)
-    axes = _axes(axes, len(ERROR_PANELS), (7, 6.5))
+    axes = _axes(ax, axes, len(ERROR_PANELS), SIZES["errors"])
     shared = axes[0] is axes[1]
-    for a, b in comparison_pairs():
+    for a, b in drawn_pairs({c.run.solver for c in drawn}):
         for ca in (c for c in drawn if c.run.solver == a):
             for cb in (c for c in drawn if c.run.solver == b):
                 target, reference = on_common_rows(ca.run, cb.run)
                 series = error_series(target, reference, tuple(q for q, _ in ERROR_PANELS))
-                for ax, (q, _) in zip(axes, ERROR_PANELS, strict=True):
+                for i, (panel, (q, _)) in enumerate(zip(axes, ERROR_PANELS, strict=True)):
                     text = f"{ca.label} vs {cb.label}" + (f": {QUANTITIES[q].axis_label()}" if shared else "")
-                    ax.semilogy(target.t, np.maximum(np.abs(series[q][0]), 1e-17), lw=0.9, label=text)
-    for ax, (_, ylabel) in zip(axes, ERROR_PANELS, strict=True):
-        ax.set(ylabel="error" if shared else ylabel)
-        ax.grid(alpha=0.3, which="both")
+                    panel.semilogy(target.t, np.maximum(np.abs(series[q][0]), 1e-17), lw=0.9, label=text,
+                                   color=ca.style.get("color"), ls=LINE_STYLES[i % len(LINE_STYLES)] if shared
+                                   else ca.style.get("ls", "-"))  # fmt: skip
+    for panel, (_, ylabel) in zip(axes[:1] if shared else axes, ERROR_PANELS, strict=False):
+        panel.set(ylabel="error" if shared else ylabel)
+        panel.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=8)
     axes[-1].set(xlabel="t [s]")
     return axes[0] if shared else axes
@@ -212,10 +265,10 @@ def adapted(run) -> bool:
     return bool((run.info or {}).get("adaptivity", {}).get("element_lengths"))
 
 
-def plot_mesh(trajectories, ax=None):
+def plot_mesh(trajectories, ax=None, *, axes=None):
     """Element length (s) against time of every adapted run (``[statetime] tolerance``), with the pulse
     times (each run's pre-pulse rows) marked along the bottom; returns the Axes."""
-    (ax,) = _axes(ax, 1, (7, 3.2))
+    (ax,) = _axes(ax, axes, 1, SIZES["mesh"])
     for c in curves(trajectories):
         if not adapted(c.run):
             continue
@@ -228,7 +281,7 @@ def plot_mesh(trajectories, ax=None):
         ax.plot(pulses, np.full(len(pulses), lengths.min() / 1.6), "|", color="0.4", ms=6)
     ax.set(xlabel="t [s]", ylabel="element length h [s]", yscale="log")
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+    _legend(ax)  # none: no run was adapted
     return ax
 
 
@@ -247,13 +300,14 @@ def save_figure(fig, path: Path) -> Path:
 
 PLOTS = {"height": plot_height, "velocity_drag": plot_velocity_drag, "rates": plot_rates, "errors": plot_errors,
          "mesh": plot_mesh}  # fmt: skip
+PANELS = {"height": 1, "velocity_drag": 2, "rates": 3, "errors": len(ERROR_PANELS), "mesh": 1}
 
 
 def write_figure(key: str, trajectories, directory: Path) -> Path:
     """Draw figure ``key`` of FIGURES on a new Figure and write it in every format of FORMATS;
     returns the PNG's path (the SVG beside it)."""
-    axes = PLOTS[key](trajectories)
-    fig = np.ravel(axes)[0].figure
+    fig = Figure(figsize=SIZES[key])
+    PLOTS[key](trajectories, ax=fig.subplots(PANELS[key], 1, sharex=True))
     fig.tight_layout()
     for fmt in FORMATS:
         write_atomic(directory / f"{key}.{fmt}", lambda p, fmt=fmt: fig.savefig(p, dpi=DPI, format=fmt))

@@ -16,7 +16,7 @@ body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0
 table{border-collapse:collapse;margin:0.6em 0 1.4em;font-size:0.88em}
 th,td{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#f2f2f2}
 td:first-child,th:first-child{text-align:left}
-tr.fail td{background:#fbe3e3}tr.pass td{background:#e6f4e6}
+tr.fail td{background:#fbe3e3}tr.pass td{background:#e6f4e6}tr.warn td{background:#fff4d6}
 .verdict-fail{color:#b00;font-weight:bold}.verdict-pass{color:#070;font-weight:bold}.verdict-incomplete{color:#b60;font-weight:bold}.verdict-no-gates{color:#555;font-weight:bold}
 figure{margin:1em 0}figure img{max-width:100%;border:1px solid #ddd}
 figcaption{font-size:0.85em;color:#555}code{background:#f5f5f5;padding:0 3px}

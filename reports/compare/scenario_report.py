@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from statetime.fem.formulation import formulation
-from statetime.reports.compare.figures import FIGURES, scenario_figures
+from statetime.reports.compare.figures import PAPER_TAG, caption, scenario_figures
 from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
 from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
 from statetime.reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
@@ -87,7 +87,16 @@ def _costs(s: ScenarioSummary) -> list:
                      info.get("unknowns", "-"), info.get("newton_iterations", "-"),
                      info.get("final_residual", np.nan), settings])  # fmt: skip
     classes = ["pass" if r.ok else "fail" for r in s.runs.values()]
-    return [Heading(2, "Runs and costs"), Table.of(COST_COLUMNS, rows, classes)]
+    return [Heading(2, "Runs and costs"), Table.of(COST_COLUMNS, rows, classes), *_warnings(s)]
+
+
+def _warnings(s: ScenarioSummary) -> list:
+    """Each run's warnings (run.json's ``warnings``: a coarse-looking mesh, a restarted continuation),
+    shown with the runs: a converged run that warns is read with its warning."""
+    rows = [[solver, warning] for solver, r in s.runs.items() for warning in (r.info or {}).get("warnings", [])]
+    if not rows:
+        return []
+    return [Heading(3, "Warnings"), Table.of(("solver", "warning"), rows, ["warn"] * len(rows))]
 
 
 def _adaptivity(s: ScenarioSummary) -> list:
@@ -111,7 +120,8 @@ def _adaptivity(s: ScenarioSummary) -> list:
 
 def _final_state(s: ScenarioSummary) -> list:
     rows = [[k, r.x[-1, 0], r.v[-1, 0], r.speed[-1], r.drag[-1]] for k, r in s.runs.items() if r.ok]
-    return [Heading(2, "Height at the final time (paper Fig. 6)"),
+    paper = " (paper Fig. 6)" if PAPER_TAG in s.scenario.tags else ""
+    return [Heading(2, f"Height at the final time{paper}"),
             Table.of(("solver", "x1(T) [m]", "v1(T) [m/s]", "|v|(T) [m/s]", "drag(T) [N]"), rows)]  # fmt: skip
 
 
@@ -137,4 +147,4 @@ def _metrics(s: ScenarioSummary) -> list:
 
 
 def _figures(s: ScenarioSummary) -> list:
-    return [Heading(2, "Figures"), *(Figure(path, FIGURES[key]) for key, path in s.figures.items())]
+    return [Heading(2, "Figures"), *(Figure(path, caption(key, s.scenario)) for key, path in s.figures.items())]

@@ -17,13 +17,15 @@ MAX_STAGES = 24  # continuation stages in all, halvings included: past it, conti
 STALL_FLOOR_FACTOR = 100.0  # a failed stage within this factor of the round-off floor stalled on round-off
 
 
-def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None, *, polish: bool = True
-                 ) -> tuple[NDArray, list[StageRecord]]:  # fmt: skip
+def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None, *, polish: bool = True,
+                 aerodynamic: bool = True) -> tuple[NDArray, list[StageRecord]]:  # fmt: skip
     """The continuation over the aerodynamic scale from ``u`` (see :func:`solve_nodal`):
     ``run_stage(u, scale, record, polish, adapt_after) -> trial`` runs Newton at one scale
     (on the whole flight, or on this rank's time slab) to ``tol`` (default newton_tol; the
     messages name it), the last stage polished unless ``polish`` is False. Returns the solution
-    and the stage records; ``info`` receives the stages as they end and ``continuation_used``."""
+    and the stage records; ``info`` receives the stages as they end and ``continuation_used``.
+    ``aerodynamic``: whether the flight has aerodynamics for the stages to scale (the advice of a
+    failed stage offers more stages only then)."""
     tol = st.newton_tol if tol is None else tol
     records: list[StageRecord] = []
     targets = [float(c) for c in st.continuation]
@@ -56,7 +58,8 @@ def continuation(st, u: NDArray, run_stage, info: dict, tol: float | None = None
             advice = (f"The residual stalled near its round-off floor ({floor:.2g} for this mesh): fewer, longer "
                       "elements or a larger newton_tol; more elements would raise the floor.")  # fmt: skip
         else:
-            advice = "Try more continuation stages, more elements per interval, or a larger max_newton."
+            stages = "more continuation stages, " if aerodynamic else ""
+            advice = f"Try {stages}more elements per interval, or a larger max_newton."
         raise ConvergenceError(
             f"Newton did not converge at continuation stage {len(records)} (aero scale {scale:g}): scaled "
             f"residual {record.residuals[-1]:.3g} > tolerance {tol:g} after {record.iterations} iterations. " + advice

@@ -453,7 +453,8 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         return nodal[lo * k + 1 : hi * k + 1].ravel().copy()
 
     u, records = sequencing.stages(st, nodal[lo * k + 1 : hi * k + 1].ravel().copy(), run_stage, info, restart,
-                                   prolonged=prolonged, polish=polish)  # fmt: skip
+                                   prolonged=prolonged, polish=polish,
+                                   aerodynamic=problem.aero(1.0).enabled)  # fmt: skip
     parts = comm.allgather(u.reshape(-1, mesh.node_size))
     full = np.vstack([problem.prescribed_node()[None, :], *parts])
     ranks = comm.gather({"slab": [int(lo), int(hi)], "seconds": sweeper.stats()["seconds"],

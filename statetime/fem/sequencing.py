@@ -65,8 +65,8 @@ def coarser(scenario):
                                    newton_tol=max(st.newton_tol, SEQUENCE_TOL))  # fmt: skip
 
 
-def stages(settings, u: NDArray, run_stage, info: dict, restart, *, prolonged: bool, polish: bool = True
-           ) -> tuple[NDArray, list]:  # fmt: skip
+def stages(settings, u: NDArray, run_stage, info: dict, restart, *, prolonged: bool, polish: bool = True,
+           aerodynamic: bool = True) -> tuple[NDArray, list]:  # fmt: skip
     """The Newton stages from ``u``: from a prolonged guess (``prolonged``: a mesh sequence's, see
     :func:`first_guess`, or an adapted mesh's previous solution), one stage at full
     aerodynamics; if that does not converge (outside the basin after all), the full
@@ -76,16 +76,23 @@ def stages(settings, u: NDArray, run_stage, info: dict, restart, *, prolonged: b
     and the distributed solve both call this: under MPI every rank decides alike (Newton's norms
     are global)."""
     if not prolonged:
-        return continuation(settings, u, run_stage, info, polish=polish)
+        return continuation(settings, u, run_stage, info, polish=polish, aerodynamic=aerodynamic)
     try:
-        return continuation(dataclasses.replace(settings, continuation=(1.0,)), u, run_stage, info, polish=polish)
+        return continuation(
+            dataclasses.replace(settings, continuation=(1.0,)),
+            u,
+            run_stage,
+            info,
+            polish=polish,
+            aerodynamic=aerodynamic,
+        )
     except ConvergenceError as error:
         info.setdefault("warnings", []).append(
             f"{'mesh sequencing' if settings.mesh_sequence else 'mesh adaptation'}: the fine mesh did not converge "
             f"from the coarser solution ({error}); solved "
             "again from the closed form with the continuation"
         )
-        return continuation(settings, restart(), run_stage, info, polish=polish)
+        return continuation(settings, restart(), run_stage, info, polish=polish, aerodynamic=aerodynamic)
 
 
 def prolonged_guess(solve, scenario, mesh: TemporalMesh, info: dict) -> NDArray:

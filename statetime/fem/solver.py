@@ -257,6 +257,7 @@ def solve_problem(scenario, problem: Problem, *, threads: int | None = None, inf
         restart=lambda: closed_form_guess(scenario, problem, budget, guess_noise),
         prolonged=prolonged,
         polish=polish,
+        aerodynamic=problem.aero(1.0).enabled,
     )
     if any(r.at_floor for r in records):
         info.setdefault("warnings", []).append(

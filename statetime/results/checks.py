@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.physics.aero import model_for
+from statetime.physics.aero import MAX_SPEED, model_for
 from statetime.physics.analytic import transverse_rate
 from statetime.results.trajectory import Trajectory
 from statetime.scenario.model import formulation
@@ -109,6 +109,20 @@ def predicted_unresolved(scenario) -> str | None:
     mesh = {"order": st.order, "formulation": st.formulation, "elements": len(boundaries) - 1,
             "element_length": float(np.max(np.diff(boundaries)))}  # fmt: skip
     return rotation_unresolved(scenario, omega, mesh)
+
+
+def predicted_out_of_model(scenario) -> str | None:
+    """What every solver's check would say at t = 0, before any solve (``statetime check``): the
+    initial state outside the aerodynamic model's range, or None."""
+    initial = scenario.initial
+    speed, c11 = float(np.linalg.norm(initial.velocity)), float(initial.dcm[0][0])
+    model = model_for(scenario)
+    if model.out_of_range(speed, c11):
+        lo, hi = model.law.valid
+        return (f"the initial state is outside the aerodynamic model's range (C11 = {c11:.4g}, speed = {speed:.4g} "
+                f"m/s; the law holds for C11 in [{lo:g}, {hi:g}] and speeds up to {MAX_SPEED:g} m/s): change "
+                "initial.tilt_deg or initial.dcm, or initial.velocity")  # fmt: skip
+    return None
 
 
 def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:

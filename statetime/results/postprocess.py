@@ -30,4 +30,5 @@ def trajectory_from_states(scenario, solver, t, side, x, v, omega, dcm, *, expan
     return Trajectory(
         t=np.asarray(t, dtype=float), side=np.asarray(side, dtype=int), x=np.asarray(x), v=np.asarray(v),
         omega=np.asarray(omega), dcm=np.asarray(dcm), aero=aero, solver=solver, info=dict(info or {}),
+        spin_rate=float(scenario.craft.spin_rate),
     )  # fmt: skip

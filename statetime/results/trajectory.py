@@ -27,11 +27,18 @@ from statetime.results.interpolate import evaluation_rows, sampled_table
 from statetime.running.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
 from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
+# The marching state's order (x, v, C, w: :attr:`Trajectory.y`, ``statetime.state``), then what is
+# derived from it: one component order everywhere a run's states are laid out
 COLUMNS = (
-    "t", "side", "x1", "x2", "x3", "v1", "v2", "v3", "w1", "w2", "w3",
-    "C11", "C12", "C13", "C21", "C22", "C23", "C31", "C32", "C33",
+    "t", "side", "x1", "x2", "x3", "v1", "v2", "v3",
+    "C11", "C12", "C13", "C21", "C22", "C23", "C31", "C32", "C33", "w1", "w2", "w3",
     "speed", "lift", "drag", "moment", "orth_defect",
 )  # fmt: skip
+_AT = {name: i for i, name in enumerate(COLUMNS)}
+_X, _V = slice(_AT["x1"], _AT["x3"] + 1), slice(_AT["v1"], _AT["v3"] + 1)
+_C, _W = slice(_AT["C11"], _AT["C33"] + 1), slice(_AT["w1"], _AT["w3"] + 1)
+_AERO = slice(_AT["lift"], _AT["moment"] + 1)
+assert (_X.start, _V.start, _C.start, _W.stop) == (2 + Y_X.start, 2 + Y_V.start, 2 + Y_C.start, 2 + Y_W.stop)
 CONVERGED, FAILED = "converged", "failed"  # other statuses: "unresolved", "out_of_model" (statetime.results.checks)
 
 
@@ -44,13 +51,16 @@ class Trajectory:
     t : ndarray, shape (n,) - s; a pulse time appears twice (pre-, then post-pulse).
     side : ndarray of int, shape (n,) - -1, +1 at pulse limits, 0 otherwise.
     x, v : ndarray, shape (n, 3) - position (m) and velocity (m/s) in N.
-    omega : ndarray, shape (n, 3) - angular velocity of D in N, D components, rad/s.
+    omega : ndarray, shape (n, 3) - angular velocity of the despun frame D in N, D components, rad/s
+        (w1 stays near 0 while the body spins about d1: the body's own rate is :attr:`body_rate`).
     dcm : ndarray, shape (n, 3, 3) - C = ^N C^D.
     aero : ndarray, shape (n, 3) - lift (N), drag (N), moment (N m).
     status : "converged" or "failed"; message : what happened, for the user.
     solver : solver name; info : run facts for run.json (settings, costs, iterations, events).
     sol : the run's continuous solution (:class:`statetime.results.continuous.ContinuousSolution`),
         or None (a run read from disk, a solver without one): :meth:`at` then interpolates the samples.
+    spin_rate : float or None - the body's spin about d1 relative to D (rad/s, ``craft.spin_rate``);
+        None for a failed run.
     """
 
     t: NDArray
@@ -65,6 +75,7 @@ class Trajectory:
     message: str = ""
     info: dict = field(default_factory=dict)
     sol: Any = field(default=None, repr=False, compare=False)
+    spin_rate: float | None = None
 
     def __getstate__(self) -> dict:
         # the continuous solution holds the solver's live objects (compiled functions, closures):
@@ -73,6 +84,9 @@ class Trajectory:
 
     @property
     def ok(self) -> bool:
+        """Whether this is a result: the solve converged and passed its a-posteriori checks
+        (``status == "converged"``); otherwise ``status`` and ``message`` say why, and there are no
+        samples."""
         return self.status == CONVERGED
 
     @property
@@ -113,14 +127,15 @@ class Trajectory:
         if not self.ok or len(self.t) < 2:
             raise UsageError(f"{self.solver}: a run without samples has no states to evaluate")
         t, side = evaluation_rows(t, side, pulse_times, float(self.t[-1]))
-        return Trajectory.from_table(sampled_table(self.t, self.side, self.table(), t, side), self.solver)
+        return Trajectory.from_table(sampled_table(self.t, self.side, self.table(), t, side), self.solver,
+                                     spin_rate=self.spin_rate)  # fmt: skip
 
     @classmethod
     def from_table(cls, data: NDArray, solver: str, **fields) -> Trajectory:
         """The Trajectory of rows of trajectory.csv's table (n, 25), in COLUMNS order (:meth:`table`'s
         inverse; speed and orth_defect are derived, not read)."""
-        return cls(t=data[:, 0], side=data[:, 1].astype(int), x=data[:, 2:5], v=data[:, 5:8], omega=data[:, 8:11],
-                   dcm=data[:, 11:20].reshape(-1, 3, 3), aero=data[:, 21:24], solver=solver, **fields)  # fmt: skip
+        return cls(t=data[:, 0], side=data[:, 1].astype(int), x=data[:, _X], v=data[:, _V], omega=data[:, _W],
+                   dcm=data[:, _C].reshape(-1, 3, 3), aero=data[:, _AERO], solver=solver, **fields)  # fmt: skip
 
     @property
     def counts(self) -> dict:
@@ -132,20 +147,36 @@ class Trajectory:
 
     @property
     def nfev(self) -> int | None:
+        """Right-hand side (a marcher) or residual (state-time) evaluations, as ``OdeResult.nfev``;
+        None where the solver does not count them."""
         return self.counts.get("nfev")
 
     @property
     def njev(self) -> int | None:
+        """Jacobian evaluations, as ``OdeResult.njev``; None where the solver does not count them."""
         return self.counts.get("njev")
 
     @property
     def nlu(self) -> int | None:
+        """LU factorisations (a state-time solve's: one per Jacobian of the whole system it factors), as
+        ``OdeResult.nlu``; None where the solver does not count them."""
         return self.counts.get("nlu")
 
     @property
     def sol_kind(self) -> str:
         """What :meth:`at` evaluates: "element polynomials", "dense output" or "interpolated samples"."""
         return self.sol.kind if self.sol is not None else "interpolated samples"
+
+    @property
+    def body_rate(self) -> NDArray:
+        """The body's angular velocity in N, D components (n, 3), rad/s: Omega = omega + spin_rate d1
+        (formulation.md, section 1), what a rate gyro on the body's axes would read after despinning."""
+        if self.spin_rate is None:
+            raise UsageError(f"{self.solver}: a run without samples (or read from a run.json that does not record "
+                             "spin_rate) has no body rate")  # fmt: skip
+        rate = np.array(self.omega, dtype=float, copy=True)
+        rate[:, 0] += self.spin_rate
+        return rate
 
     @property
     def y(self) -> NDArray:
@@ -167,22 +198,27 @@ class Trajectory:
 
     @property
     def speed(self) -> NDArray:
+        """The speed |v| (n,), m/s."""
         return np.linalg.norm(self.v, axis=-1)
 
     @property
     def orth_defect(self) -> NDArray:
+        """How far C is from a rotation (n,): the Frobenius norm of C^T C - I."""
         return orthogonality_defect(self.dcm)
 
     @property
     def lift(self) -> NDArray:
+        """Lift (n,), N."""
         return self.aero[:, 0]
 
     @property
     def drag(self) -> NDArray:
+        """Drag (n,), N."""
         return self.aero[:, 1]
 
     @property
     def moment(self) -> NDArray:
+        """Pitching moment (n,), N m."""
         return self.aero[:, 2]
 
     @classmethod
@@ -201,7 +237,7 @@ class Trajectory:
         n = len(self.t)
         return np.column_stack(
             (
-                self.t, self.side, self.x, self.v, self.omega, self.dcm.reshape(n, 9),
+                self.t, self.side, self.x, self.v, self.dcm.reshape(n, 9), self.omega,
                 self.speed, self.aero, self.orth_defect,
             )
         )  # fmt: skip
@@ -245,6 +281,7 @@ class Trajectory:
             "v": (axis, gridded(self.v), {"units": "m/s", "long_name": "velocity in N"}),
             "omega": (axis, gridded(self.omega), {"units": "rad/s", "long_name": "angular velocity, D components"}),
             "dcm": (("t", "side", "row", "col"), gridded(self.dcm), {"units": "1", "long_name": "C = ^N C^D"}),
+            **self._body_rate_variable(axis, gridded),
             "speed": (("t", "side"), gridded(self.speed), {"units": "m/s"}),
             "lift": (("t", "side"), gridded(self.lift), {"units": "N"}),
             "drag": (("t", "side"), gridded(self.drag), {"units": "N"}),
@@ -254,6 +291,12 @@ class Trajectory:
                   "col": [1, 2, 3]}  # fmt: skip
         return xr.Dataset(variables, coords=coords,
                           attrs={"solver": self.solver, "status": self.status, "message": self.message})  # fmt: skip
+
+    def _body_rate_variable(self, axis, gridded) -> dict:
+        if self.spin_rate is None:
+            return {}
+        meaning = {"units": "rad/s", "long_name": "the body's angular velocity, D components"}
+        return {"body_rate": (axis, gridded(self.body_rate), meaning)}
 
     def write(self, directory: str | Path, scenario=None) -> Path:
         """Write run.json and, for a converged solve, trajectory.csv into ``directory``
@@ -286,6 +329,8 @@ class Trajectory:
         else:
             csv_path.unlink(missing_ok=True)
         record.update(self.info)
+        if self.spin_rate is not None:
+            record["spin_rate"] = float(self.spin_rate)
         write_text_atomic(run_json, json.dumps(jsonable(record), indent=2) + "\n")
         return directory
 
@@ -314,12 +359,16 @@ class Trajectory:
             data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
         except (OSError, ValueError) as exc:
             raise RunDataError(f"{path}: cannot read ({exc})") from None
-        if tuple(header) != COLUMNS or data.shape[1] != len(COLUMNS):
+        if sorted(header) != sorted(COLUMNS) or data.shape[1] != len(COLUMNS):
             raise RunDataError(f"{path}: header must be {','.join(COLUMNS)}")
+        # by name: a run written before the columns took the state's order (w before C) reads alike
+        data = data[:, [header.index(name) for name in COLUMNS]]
         if len(data) != expected["rows"] or data[-1, 0] != expected["t_end"]:
             raise RunDataError(f"{path}: {len(data)} rows ending at t = {data[-1, 0]:g} s; run.json says "
                                f"{expected['rows']} rows ending at {expected['t_end']:g} s")  # fmt: skip
-        return cls.from_table(data, solver, status=status, message=message, info=record)
+        spin_rate = record.pop("spin_rate", None)
+        spin_rate = float(spin_rate) if isinstance(spin_rate, int | float) else None
+        return cls.from_table(data, solver, status=status, message=message, info=record, spin_rate=spin_rate)
 
 
 def read_record(path: Path) -> dict:

@@ -156,6 +156,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
         raise ScenarioError(source, "name", f"must be 1-64 letters, digits, '.', '_' or '-', starting with a letter "
                                             f"or digit (it names output folders), got {name!r}")  # fmt: skip
 
+    _unknown_sections(top)
     craft = _craft(top.table("craft", required=True))
     environment = _declared(top.table("environment"), Environment)
     aero = _aero(top.table("aero"), base_dir or Path("."))
@@ -193,6 +194,16 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     )
     _check_magnitudes(scenario)
     return scenario
+
+
+def _unknown_sections(top: Table) -> None:
+    """A table at the top level that is no section (``[crafts]``) is refused as what it is, before a
+    section it was meant to be is reported missing."""
+    sections = [k.name for k in declared(Scenario) if k.kind == "table"]
+    for name in top.unread():
+        if isinstance(top.data[name], dict) and name not in sections:
+            top.fail(name, f"unknown section [{name}]{did_you_mean(name, sections)}; the sections: "
+                           f"{', '.join(sections)}")  # fmt: skip
 
 
 def _misplaced_keys(top: Table) -> None:
@@ -288,7 +299,11 @@ def _initial(t: Table) -> Initial:
         if defect > ORTHONORMAL_TOL or abs(det - 1) > ORTHONORMAL_TOL:
             t.fail("dcm", f"must be orthonormal with det +1 (|C^T C - I| = {defect:.3g}, det = {det:.6g})")
     else:
-        dcm = dcm_from_tilt(t.number("tilt_deg", default=FILE_KEYS["initial.tilt_deg"].default)).tolist()
+        tilt = t.number("tilt_deg", default=FILE_KEYS["initial.tilt_deg"].default)
+        bounds = FILE_KEYS["initial.tilt_deg"].schema
+        if not bounds["minimum"] <= tilt <= bounds["maximum"]:
+            t.fail("tilt_deg", f"must be within [{bounds['minimum']}, {bounds['maximum']}] degrees, got {tilt:g}")
+        dcm = dcm_from_tilt(tilt).tolist()
     t.finish()
     return Initial(**keys, dcm=tuple(tuple(float(v) for v in row) for row in dcm))
 
@@ -381,6 +396,13 @@ def _revalidate(scenario: Scenario) -> Scenario:
 
 
 scenario_model.VALIDATORS[:] = [_revalidate]  # Scenario.replace / with_statetime validate their copies
+
+
+def _set_from_python(scenario: Scenario, settings: dict) -> Scenario:
+    return with_settings(scenario, settings, origin="Scenario.replace")
+
+
+scenario_model.SETTERS[:] = [_set_from_python]
 
 
 MAX_NESTING = 16  # levels of arrays and tables in a scenario (the deepest bundled one has 3)

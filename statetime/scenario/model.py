@@ -399,10 +399,24 @@ class Scenario:
         text = json.dumps(content, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
-    def replace(self, **sections) -> Scenario:
-        """Copy with whole sections or top-level keys replaced (``statetime=...``), validated
-        as a file is: a bad value raises ScenarioError naming the key."""
-        return validated(_replaced(self, "", sections))
+    def replace(self, settings: dict | None = None, /, **sections) -> Scenario:
+        """Copy with some keys changed, validated as a file is: a bad value raises ScenarioError
+        naming the key.
+
+        ``settings``: key paths as ``load_scenario`` and ``sweep`` take them
+        (``{"craft.mass": 0.06}``); keyword arguments: a top-level key (``duration=2.0``), a section's
+        keys as a dict (``craft={"mass": 0.06}``: the others keep their values) or a whole section
+        (``statetime=StatetimeSettings(...)``).
+        """
+        paths = dict(settings or {})
+        whole = {}
+        for name, value in sections.items():
+            if isinstance(value, dict):
+                paths.update({f"{name}.{key}": v for key, v in value.items()})
+            else:
+                whole[name] = value
+        changed = validated(_replaced(self, "", whole)) if whole else self
+        return SETTERS[0](changed, paths) if paths else changed
 
     def with_statetime(self, **settings) -> Scenario:
         """Copy with some ``[statetime]`` settings changed (for refinement studies), validated."""
@@ -422,6 +436,7 @@ def _replaced(record, prefix: str, changes: dict, source: str | None = None):
 # The parser that validates every changed copy of a scenario (statetime.scenario.load registers
 # scenario_from_dict here when it is imported: the model does not import its parser).
 VALIDATORS: list = []
+SETTERS: list = []  # statetime.scenario.load.with_settings: key paths into a validated copy
 
 
 def validated(scenario: Scenario) -> Scenario:

@@ -40,8 +40,8 @@ class FileKey:
 
 
 FILE_KEYS = {
-    "initial.tilt_deg": FileKey({"type": "number"}, 0.0, "deg",
-                                "d1 tilted from n1 towards n2 (a rotation about n3); instead of dcm"),
+    "initial.tilt_deg": FileKey({"type": "number", "minimum": -180, "maximum": 180}, 0.0, "deg",
+                                "d1 tilted from n1 towards n2 (a rotation about n3), -180 .. 180; instead of dcm"),
     "pulses.start": FileKey({"type": "number"}, None, "s", "a regular train: the first pulse (with rate)"),
     "pulses.rate": FileKey({"type": "number", "exclusiveMinimum": 0}, None, "Hz",
                            "a regular train: pulses per second"),
