@@ -6,6 +6,12 @@ to tolerances 1e-4 .. 1e-10 m, against SciPy DOP853 at rtol 1e-13 (its own final
 true error and estimate are both round-off and the index is written "round-off", not a ratio of noise.
 
     .venv/bin/python scripts/effectivity_study.py [--out docs/bench/effectivity.csv] [--quick]
+
+With ``--goals`` the same for the final angular rates and attitude (issue 42: rad/s and rad, the error of
+what a run reports: cG's recovered rates), on type200-3s and type200-reduced-spin, fixed meshes and runs
+adapted to a tolerance on each goal:
+
+    .venv/bin/python scripts/effectivity_study.py --goals [--out docs/bench/effectivity-goals.csv]
 """
 
 from __future__ import annotations
@@ -99,11 +105,77 @@ def effectivity(estimate, true):
     return f"{estimate / true:.4f}"
 
 
+GOAL_CASES = {  # scenario -> meshes of the rate and attitude goals
+    "type200-reduced-spin": [("cg", 2, 4), ("cg", 2, 16), ("cg", 3, 8), ("dg", 2, 4), ("dg", 2, 16), ("dg", 3, 8)],
+    "type200-3s": [("cg", 2, 192), ("cg", 3, 96), ("dg", 2, 96), ("dg", 3, 48)],
+}
+GOAL_TOLERANCES = {"final_rates": [1e-3, 1e-5, 1e-7], "final_attitude": [1e-6, 1e-8, 1e-10]}
+
+
+def reported_error(goal, run, reference) -> float:
+    """The goal's true error in what ``run`` reports: rates (rad/s) or the attitude's angle (rad)."""
+    import numpy as np
+
+    if goal == "final_rates":
+        return float(np.linalg.norm(reference.omega[-1] - run.omega[-1]))
+    return float(np.linalg.norm(reference.dcm[-1] - run.dcm[-1]) / np.sqrt(2.0))
+
+
+def goal_rows() -> list[dict]:
+    """The rate and attitude goals' effectivities (``--goals``), one row per mesh or tolerance and goal."""
+    rows = []
+    for name, meshes in GOAL_CASES.items():
+        sc = statetime.load_scenario(name)
+        ref = statetime.solve(sc, "scipy", rtol=1e-13, throw=True)
+        looser = statetime.solve(sc, "scipy", rtol=1e-12, throw=True)
+        for goal in GOAL_TOLERANCES:
+            floor = reported_error(goal, looser, ref)
+            cases = [(f, k, m, None) for f, k, m in meshes]
+            if name == "type200-reduced-spin":
+                cases += [(f, 2, 4, tol) for f in ("cg", "dg") for tol in GOAL_TOLERANCES[goal]]
+            for form, order, m, tolerance in cases:
+                case = sc.with_statetime(formulation=form, order=order, elements_per_interval=m)
+                started = time.perf_counter()
+                if tolerance is None:
+                    run = statetime.solve(case, throw=True)
+                    solution = solve_nodal(case)
+                    estimate = goal_error(solution.problem, solution.nodal, goal).estimate
+                    label, elements = name, m
+                else:
+                    run = statetime.solve(case, tolerance=tolerance, tolerance_goal=goal, max_adapt_cycles=12,
+                                          throw=True)  # fmt: skip
+                    estimate = run.info["error_estimate"]["estimate"]
+                    label = f"{name} adapted to {tolerance:g}"
+                    elements = f"{len(run.info['adaptivity']['cycles'])} cycles"
+                true = reported_error(goal, run, ref)
+                row = {"scenario": label, "goal": goal, "formulation": form, "order": order,
+                       "elements_per_interval": elements, "unknowns": run.info["unknowns"],
+                       "true_error": f"{true:.4e}", "estimate": f"{estimate:.4e}",
+                       "effectivity": effectivity(estimate, true), "reference_error": f"{floor:.1e}",
+                       "seconds": f"{time.perf_counter() - started:.2f}"}  # fmt: skip
+                rows.append(row)
+                print(",".join(str(v) for v in row.values()), flush=True)
+    return rows
+
+
+def write(rows: list[dict], path) -> None:
+    with open(path, "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default=None)
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--goals", action="store_true", help="the final rates and attitude instead of the height")
     args = parser.parse_args(argv)
+    if args.goals:
+        rows = goal_rows()
+        if args.out:
+            write(rows, args.out)
+        return 0
     rows = []
     for name, meshes in (QUICK if args.quick else CASES).items():
         sc = globals()[VARIANTS[name]]() if name in VARIANTS else statetime.load_scenario(name)
@@ -145,10 +217,7 @@ def main(argv=None) -> int:
             rows.append(row)
             print(",".join(str(v) for v in row.values()), flush=True)
     if args.out:
-        with open(args.out, "w", newline="") as handle:
-            writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
+        write(rows, args.out)
     return 0
 
 

@@ -135,6 +135,11 @@ def test_the_api_pages_render_the_house_docstrings(built_site):
     assert ":func:" not in api and ":class:" not in api and "``" not in api  # printed literally before
     assert 'id="statetime.reports.compare.metrics.error_statistics"' in api  # the getting-started page's names
     assert 'id="statetime.solvers.States"' in (built_site / "reference" / "plugins.html").read_text()
+    for member in ("ok", "nfev", "njev", "nlu", "body_rate"):  # ok was empty, the counts missing
+        anchor = f'id="statetime.results.trajectory.Trajectory.{member}"'
+        assert anchor in api, member
+        after = api.split(anchor, 1)[1][:3000]
+        assert "<p>" in after.split('class="doc doc-object doc-attribute"')[0], member  # with its docstring
 
 
 # Measures the key table where the reader sees it: injected into a copy of the built page, it writes
@@ -147,6 +152,12 @@ MEASURE = """<script>addEventListener("load", () => {
   document.body.dataset.tableWidth = table.scrollWidth;
   document.body.dataset.boxWidth = box.clientWidth;
   document.body.dataset.brokenKeys = broken.join(" ") || "none";
+});</script>"""
+IMAGE_WIDTHS = """<script>addEventListener("load", () => {
+  const images = [...document.querySelectorAll(".md-content img")];
+  const scales = images.map((img) => img.getBoundingClientRect().width / img.naturalWidth);
+  document.body.dataset.images = images.length;
+  document.body.dataset.smallest = Math.min(...scales);
 });</script>"""
 
 
@@ -169,3 +180,16 @@ def test_the_key_table_reads_whole_at_1280_px(built_site, tmp_path):
     found = dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body.group(0)))
     assert found.get("broken-keys") == "none", found  # a key broken mid-word
     assert int(found["table-width"]) <= int(found["box-width"]), found  # the meaning column cut off
+    page = built_site / "findings.html"
+    probe = page.with_name("findings-measured.html")
+    probe.write_text(page.read_text().replace("</body>", IMAGE_WIDTHS + "</body>"))
+    proc = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
+         "--window-size=1280,900", "--virtual-time-budget=15000", "--dump-dom", probe.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    found = dict(re.findall(r'data-([a-z-]+)="([^"]*)"', re.search(r"<body[^>]*>", proc.stdout).group(0)))
+    # drawn at most 1.4x smaller than their pixels (110 dpi, 8-9 pt labels): readable; two-panel work-precision
+    # figures 1540 px wide in a 700 px column were drawn at 0.45
+    assert int(found["images"]) >= 5 and float(found["smallest"]) >= 0.7, found

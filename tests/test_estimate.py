@@ -215,3 +215,31 @@ def test_check_predicts_the_cost_of_a_tolerance(capsys):
     out = capsys.readouterr().out
     assert "# tolerance 1e-08 m on the final height: the probe (9 elements per interval" in out
     assert "# predicted: about " in out and " cycles, about " in out
+
+
+def reported_error(goal: str, run, reference) -> float:
+    """The true error of ``goal`` in what the run reports (cG's rates: recovered, not the polynomial's)."""
+    if goal == "final_rates":
+        return float(np.linalg.norm(reference.omega[-1] - run.omega[-1]))
+    return float(np.linalg.norm(reference.dcm[-1] - run.dcm[-1]) / np.sqrt(2.0))  # final_attitude, rad
+
+
+@pytest.mark.parametrize("goal", ["final_rates", "final_attitude"])
+@pytest.mark.parametrize(("form", "order", "m"), [("cg", 2, 16), ("cg", 3, 8), ("dg", 2, 16), ("dg", 3, 8)])
+def test_the_rates_and_attitude_goals_estimate_the_reported_error(flight, reference, goal, form, order, m):
+    """Measured 1.000 for each (and on type200-3s, scripts/effectivity_study.py --goals); cG's rate goal
+    without the flux recovery's term estimated its polynomial's q'(T) instead: 9.8x (cG(2)) and 359x
+    (cG(3)) the reported error. True errors 5e-8 .. 4e-3, far above the reference's."""
+    case = flight.with_statetime(formulation=form, order=order, elements_per_interval=m)
+    solution = solve_nodal(case)
+    estimate = goal_error(solution.problem, solution.nodal, goal)
+    true = reported_error(goal, statetime.solve(case, throw=True), reference)
+    assert true > 1e-8
+    assert EFFECTIVITY[0] < estimate.estimate / true < EFFECTIVITY[1], (estimate.estimate, true)
+
+
+@pytest.mark.parametrize(("goal", "tolerance"), [("final_rates", 1e-6), ("final_attitude", 1e-8)])
+def test_a_tolerance_on_the_rates_or_the_attitude_is_met(flight, reference, goal, tolerance):
+    run = statetime.solve(flight, elements_per_interval=4, tolerance=tolerance, tolerance_goal=goal, throw=True)
+    assert run.info["adaptivity"]["reached"] and run.info["error_estimate"]["goal"] == goal
+    assert reported_error(goal, run, reference) < 2 * tolerance  # measured 0.74 and 0.48 of it

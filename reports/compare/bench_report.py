@@ -30,7 +30,16 @@ ABOUT = {
 
 
 def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
-    fig, axes = plt.subplots(1, len(ERRORS), figsize=(14, 4.4))
+    # one panel under the other, at a text column's width (side by side they were drawn at 0.45 of their
+    # size), and the legend in a row of its own below them: over a panel it hid the curves
+    families = frame.loc[frame["status"] == "converged", "family"].nunique()
+    legend_rows = (families + 1) // 2
+    fig = plt.figure(figsize=(7, 3.0 * len(ERRORS) + 0.2 * legend_rows + 0.3))
+    grid = fig.add_gridspec(len(ERRORS) + 1, 1, height_ratios=[3.0] * len(ERRORS) + [0.2 * legend_rows + 0.3])
+    axes = [fig.add_subplot(grid[0])]
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, len(ERRORS))]
+    key = fig.add_subplot(grid[len(ERRORS)])
+    key.axis("off")
     ok = frame[frame["status"] == "converged"]
     for family, part in ok.groupby("family", sort=False):
         part = part.sort_values("wall_s")
@@ -43,20 +52,23 @@ def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
         for ax, (column, _) in zip(axes, ERRORS, strict=True):
             ax.loglog(part["wall_s"], np.maximum(part[column], 1e-16), style, ms=4, label=family)
     for ax, (_, label) in zip(axes, ERRORS, strict=True):
-        ax.set(xlabel="wall time [s]", ylabel=label)
+        ax.set(ylabel=label)
         ax.grid(alpha=0.3, which="both")
         ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels on a short log axis overlap
-    axes[0].legend(fontsize=7)
+    axes[-1].set(xlabel="wall time [s]")
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
+    key.legend(*axes[0].get_legend_handles_labels(), loc="center", ncol=2, fontsize=7, frameon=False)
     return save_figure(fig, path)
 
 
 def scaling_figure(frame: pd.DataFrame, path: Path) -> Path:
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.6), sharex=True)
     for strategy, part in frame[frame["status"] == "converged"].groupby("strategy"):
         label = f"{strategy} (exponent {part['exponent'].iloc[0]:.2f})"
         ax1.loglog(part["elements"], part["wall_s"], "-o", label=label)
         ax2.loglog(part["elements"], part["peak_traced_mib"], "-o", label=strategy)
-    ax1.set(xlabel="elements", ylabel="wall time [s]")
+    ax1.set(ylabel="wall time [s]")
     ax2.set(xlabel="elements", ylabel="traced peak memory [MiB]")
     for ax in (ax1, ax2):
         ax.grid(alpha=0.3, which="both")

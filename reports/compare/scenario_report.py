@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from statetime.fem.estimate import GOALS
 from statetime.fem.formulation import formulation
 from statetime.reports.compare.figures import PAPER_TAG, caption, scenario_figures
 from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
@@ -108,13 +109,15 @@ def _adaptivity(s: ScenarioSummary) -> list:
             continue
         goal = record["goal"].replace("_", " ")
         reached = "reached" if record.get("reached") else "not reached"
+        unit = GOALS.get(record["goal"], ("", "m"))[1]
         blocks += [Heading(2, f"Adapted mesh ({solver})"),
-                   Paragraph.of(f"Tolerance {record['tolerance']:g} m on the {goal}: {reached} in "
+                   Paragraph.of(f"Tolerance {record['tolerance']:g} {unit} on the {goal}: {reached} in "
                                 f"{len(record['cycles'])} cycles. The estimate is the dual-weighted residual of the "
                                 "element polynomials (docs/formulation.md, section 4).")]  # fmt: skip
         rows = [[c["cycle"], c["elements"], c["unknowns"], c["estimate"], c["solve_s"], c["estimate_s"]]
                 for c in record["cycles"]]  # fmt: skip
-        blocks.append(Table.of(("cycle", "elements", "unknowns", "estimate [m]", "solve [s]", "estimate [s]"), rows))
+        blocks.append(Table.of(("cycle", "elements", "unknowns", f"estimate [{unit}]", "solve [s]", "estimate [s]"),
+                               rows))  # fmt: skip
     return blocks
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import ConvergenceError, StatetimeError
-from statetime.fem.estimate import GoalEstimate, goal_error
+from statetime.fem.estimate import GOALS, GoalEstimate, goal_error
 from statetime.fem.problem import Problem
 from statetime.running import resources
 from statetime.sampling import breakpoints, element_boundaries
@@ -94,6 +94,7 @@ def solve_adaptive(scenario, solve_mesh, info: dict, bytes_per_element: float = 
     boundaries = element_boundaries(scenario)
     starting_lengths = np.diff(breakpoints(scenario)) / st.elements_per_interval  # per inter-pulse interval
     record = info.setdefault("adaptivity", {"tolerance": st.tolerance, "goal": st.tolerance_goal, "cycles": []})
+    unit = GOALS[st.tolerance_goal][1]
     previous = None
     for cycle in range(st.max_adapt_cycles):
         started = time.perf_counter()
@@ -120,15 +121,15 @@ def solve_adaptive(scenario, solve_mesh, info: dict, bytes_per_element: float = 
         need = mesh_memory(scenario, len(boundaries) - 1 + mesh.n_elements, bytes_per_element)
         if bytes_per_element and need > (have := resources.available_memory()):
             unreached(record, info, estimate, mesh,
-                      f"statetime.tolerance: after {cycle + 1} cycles the estimate is {estimate.estimate:.3g} m, above "
-                      f"tolerance = {st.tolerance:g} m, and the next mesh ({len(boundaries) - 1} elements) would "
-                      f"need about {resources.gib(need)}; this machine has {resources.gib(have)} available: loosen "
-                      "the tolerance or raise the order")  # fmt: skip
+                      f"statetime.tolerance: after {cycle + 1} cycles the estimate is {estimate.estimate:.3g} {unit}, "
+                      f"above tolerance = {st.tolerance:g} {unit}, and the next mesh ({len(boundaries) - 1} elements) "
+                      f"would need about {resources.gib(need)}; this machine has {resources.gib(have)} available: "
+                      "loosen the tolerance or raise the order")  # fmt: skip
         previous = solution
     unreached(record, info, estimate, mesh,
               f"statetime.tolerance: the estimated error of the {st.tolerance_goal.replace('_', ' ')} is "
-              f"{estimate.estimate:.3g} m after {st.max_adapt_cycles} cycles ({mesh.n_elements} elements), above "
-              f"tolerance = {st.tolerance:g} m; raise max_adapt_cycles, loosen the tolerance or raise the "
+              f"{estimate.estimate:.3g} {unit} after {st.max_adapt_cycles} cycles ({mesh.n_elements} elements), "
+              f"above tolerance = {st.tolerance:g} {unit}; raise max_adapt_cycles, loosen the tolerance or raise the "
               "order")  # fmt: skip
 
 
@@ -199,19 +200,20 @@ def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_p
     # march marches again)
     later_s = seconds_per_element / len(st.continuation) if st.strategy == "newton" else seconds_per_element
     seconds = (seconds_per_element + estimate_s) * n_start + (later_s + estimate_s) * n_final * (cycles - 1)
-    goal = st.tolerance_goal.replace("_", " ")
+    goal, unit = st.tolerance_goal.replace("_", " "), GOALS[st.tolerance_goal][1]
     need = mesh_memory(scenario, 2 * n_final, bytes_per_element)  # the last two cycles' meshes at once
     if problems is not None and cycles > st.max_adapt_cycles:
-        problems.append(f"statetime.tolerance: {st.tolerance:g} m is predicted to need {cycles} cycles (about "
+        problems.append(f"statetime.tolerance: {st.tolerance:g} {unit} is predicted to need {cycles} cycles (about "
                         f"{n_final:.3g} elements), more than max_adapt_cycles = {st.max_adapt_cycles}; loosen the "
                         "tolerance, raise the order or max_adapt_cycles")  # fmt: skip
     elif problems is not None and bytes_per_element and need > resources.available_memory():
-        problems.append(f"statetime.tolerance: {st.tolerance:g} m is predicted to need about {n_final:.3g} elements "
-                        f"({resources.gib(need)}); this machine has {resources.gib(resources.available_memory())} "
-                        "available: loosen the tolerance or raise the order")  # fmt: skip
+        problems.append(f"statetime.tolerance: {st.tolerance:g} {unit} is predicted to need about {n_final:.3g} "
+                        f"elements ({resources.gib(need)}); this machine has "
+                        f"{resources.gib(resources.available_memory())} available: loosen the tolerance or raise the "
+                        "order")  # fmt: skip
     return [
-        f"tolerance {st.tolerance:g} m on the {goal}: the probe ({probe_m} elements per interval, {probe_s:.2g} s) "
-        f"estimates {estimate.estimate:.3g} m, so the starting mesh about {at_start:.3g} m",
+        f"tolerance {st.tolerance:g} {unit} on the {goal}: the probe ({probe_m} elements per interval, {probe_s:.2g} "
+        f"s) estimates {estimate.estimate:.3g} {unit}, so the starting mesh about {at_start:.3g} {unit}",
         f"predicted: about {n_final:.3g} elements ({n_final * unknowns_per_element:.3g} unknowns) after {cycles} "
         f"cycle{'s' if cycles > 1 else ''}, about {seconds:.3g} s on 2 cores (a guide, not a promise)",
     ]

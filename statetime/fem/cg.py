@@ -274,6 +274,11 @@ class ContinuousGalerkin(Formulation):
             ..., 3:]  # fmt: skip
         return y, dy
 
+    def end_rate_test(self, order: int, xi: NDArray) -> NDArray:
+        """The end node's shape function psi_b at ``xi`` (s,): the flux recovery's test function (module
+        docstring; its weak form is m v(t_b-) = m x'(t_b) + INT_e m r_v psi_b, and I w alike)."""
+        return nodal_basis(np.linspace(0.0, 1.0, order + 1), np.asarray(xi, dtype=float), 0)[..., -1]
+
 
 def boundary_rates(problem, nodal: NDArray, scale: float = 1.0,
                    elements: slice | None = None) -> tuple[NDArray, NDArray, NDArray, NDArray]:  # fmt: skip

@@ -48,7 +48,11 @@ GOALS = {
     "final_height": ("the height at the final time", "m"),
     "final_position": ("the position at the final time (the norm of its error)", "m"),
     "apogee": ("the greatest height of the flight", "m"),
-}
+    "final_rates": ("the angular rates at the final time (the norm of their error; the body's and the despun "
+                    "frame's differ by the constant spin)", "rad/s"),
+    "final_attitude": ("the attitude at the final time (the angle of its error, |dC|_F / sqrt(2) to first "
+                       "order)", "rad"),
+}  # fmt: skip
 CHUNK_ELEMENTS = 1024  # elements per batched collocation (about 30 MB of (15 s)^2 systems at s = 4), per thread
 # Gauss points per element beyond the degree k: k + 1 points would integrate lambda . r exactly where
 # the Galerkin residual is orthogonal to it (the estimate vanishes: measured 1e-4 of the error for cG(3)
@@ -68,12 +72,12 @@ class GoalEstimate:
 
     Attributes
     ----------
-    goal : str - a key of :data:`GOALS`.
-    value : float - the goal of the discrete solution, J(Y) (m).
-    estimate : float - the estimated error |J(y) - J(Y)| (m); for a scalar goal also signed in ``signed``.
-    signed : ndarray, shape (q,) - the estimated J(y) - J(Y) per goal component (m).
-    indicators : ndarray, shape (n_e,) - |eta_e|, each element's share (m): what refinement reads.
-    shares : ndarray, shape (n_e,) - eta_e with its sign (the first component's for a vector goal), m.
+    goal : str - a key of :data:`GOALS`; every quantity below is in the goal's unit (m, rad/s or rad).
+    value : float - the goal of the discrete solution, J(Y) (a vector goal: its norm; the attitude: the tilt).
+    estimate : float - the estimated error |J(y) - J(Y)|; for a scalar goal also signed in ``signed``.
+    signed : ndarray, shape (q,) - the estimated J(y) - J(Y) per goal component.
+    indicators : ndarray, shape (n_e,) - |eta_e|, each element's share: what refinement reads.
+    shares : ndarray, shape (n_e,) - eta_e with its sign (the first component's for a vector goal).
     time : float - where the goal is taken (s): the final time or the apogee.
     points : int - Gauss points per element of the residual and the adjoint.
     seconds : float - wall time of the estimate.
@@ -129,6 +133,10 @@ def goal_error(problem, nodal: NDArray, goal: str = "final_height", *, model=Non
     jumps, pulse_g = _boundary_defects(problem, nodal)
     lam_end, lam_start = _backward(maps, pulse_g, weights, last, problem.mass)
     eta = np.einsum("ei,eiq->eq", weighted, lam_end) - np.einsum("ei,eiq->eq", jumps, lam_start)
+    test = form.end_rate_test(mesh.order, c) if goal == "final_rates" else None
+    if test is not None:  # the reported rates are recovered: the polynomial's plus INT psi_b r (its error less that)
+        r = _residual(problem, nodal, last, c, craft, loads, expansion, point_of[last])
+        eta[last] -= mesh.lengths[last] * np.einsum("s,s,si->i", b, test, r[:, Y_W])
     signed = eta.sum(axis=0)
     value = _goal_value(problem, nodal, goal, last, extent)
     indicators = np.abs(eta[:, 0]) if eta.shape[1] == 1 else np.linalg.norm(eta, axis=1)
@@ -145,6 +153,12 @@ def _goal(problem, nodal: NDArray, goal: str) -> tuple[NDArray, float, int, NDAr
     if goal == "final_position":
         weights = np.zeros((Y_SIZE, 3))
         weights[Y_X, :] = np.eye(3)
+    elif goal == "final_rates":
+        weights = np.zeros((Y_SIZE, 3))
+        weights[Y_W, :] = np.eye(3)
+    elif goal == "final_attitude":  # a small rotation error d of C: dC = C [d x], |dC|_F = sqrt(2) |d|
+        weights = np.zeros((Y_SIZE, 9))
+        weights[Y_C, :] = np.eye(9) / np.sqrt(2.0)
     elif goal in ("final_height", "apogee"):
         weights = np.zeros((Y_SIZE, 1))
         weights[Y_X.start, 0] = 1.0
@@ -178,6 +192,10 @@ def _goal_value(problem, nodal, goal, last, extent) -> float:
     y, _ = problem.formulation.motion(problem, nodal, slice(last, last + 1), extent[last : last + 1, None])
     if goal == "final_position":
         return float(np.linalg.norm(y[0, 0, Y_X]))
+    if goal == "final_rates":  # the despun rates' norm (the body's adds the spin to the first)
+        return float(np.linalg.norm(y[0, 0, Y_W]))
+    if goal == "final_attitude":  # the tilt of d1 from n1, rad
+        return float(np.arccos(np.clip(y[0, 0, Y_C.start], -1.0, 1.0)))
     return float(y[0, 0, Y_X.start])
 
 
@@ -222,6 +240,16 @@ def _element_adjoint(problem, nodal, elements: slice, extent, c, b, a, craft, lo
     weighted = h[:, None] * np.matmul(br[:, :, None, _R], stages)[:, :, 0, :].sum(axis=1)
     weighted[:, :3] += h[:, None] * br[:, :, :3].sum(axis=1)
     return maps, weighted
+
+
+def _residual(problem, nodal, element: int, c, craft, loads, expansion, point) -> NDArray:
+    """The strong residual r = f(Y) - Y' (s, 18) of one element at its local positions ``c``."""
+    y, dy = problem.formulation.motion(problem, nodal, slice(element, element + 1), c[None, :])
+    s = len(c)
+    f, jac = np.empty((s, Y_SIZE)), np.empty((s, Y_SIZE, Y_SIZE))
+    despun_linearization(np.ascontiguousarray(y[0]), craft, loads.law, expansion, np.full(s, point, dtype=np.int64),
+                         loads.k, loads.active, loads.sliding, f, jac)  # fmt: skip
+    return f - dy[0]
 
 
 def _boundary_defects(problem, nodal) -> tuple[NDArray, NDArray]:

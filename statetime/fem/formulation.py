@@ -189,6 +189,13 @@ class Formulation(abc.ABC):
         """The marching state y of the element polynomials and dy/dt at local positions ``xi`` (n, s) of
         the n elements ``elements``: (n, s, 18) each (the a-posteriori estimate's residual f(y) - y')."""
 
+    def end_rate_test(self, order: int, xi: NDArray) -> NDArray | None:
+        """The test function (its values at local positions ``xi``, (s,)) whose weak form gives the
+        reported velocity and rates at an element's end, where they are recovered rather than read
+        from :meth:`motion`'s polynomials; None where they are the polynomials' own. Reported = the
+        polynomial's + INT_e psi r dt (r = f(y) - y'), which the estimate of a rate goal adds."""
+        return None
+
 
 def registered() -> tuple[str, ...]:
     """The registered formulations' names."""

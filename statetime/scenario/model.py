@@ -87,7 +87,7 @@ MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are deg
 MAX_STEPS = 10**12
 MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
 MAX_ADAPT_CYCLES = 30  # [statetime] max_adapt_cycles
-TOLERANCE_GOALS = ("final_height", "final_position", "apogee")  # statetime.fem.estimate.GOALS
+TOLERANCE_GOALS = ("final_height", "final_position", "apogee", "final_rates", "final_attitude")  # estimate.GOALS
 MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own floor)
 SCIPY_METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
 
@@ -278,8 +278,9 @@ class StatetimeSettings:
     )
     tolerance: float = key(
         0.0,
-        "m",
-        "adapt the mesh until the estimated error of tolerance_goal is below this (elements_per_interval is the "
+        "goal's unit",
+        "m for the height and position goals, rad/s for final_rates, rad for final_attitude: adapt the mesh until "
+        "the estimated error of tolerance_goal is below this (elements_per_interval is the "
         "starting mesh, refined where the dual-weighted residual's element shares are large); 0: the mesh of "
         "elements_per_interval",
         minimum=0,
@@ -287,8 +288,9 @@ class StatetimeSettings:
     tolerance_goal: str = key(
         "final_height",
         "-",
-        "what tolerance bounds: 'final_height', 'final_position' (the norm of its error) or 'apogee' (the greatest "
-        "height)",
+        "what tolerance bounds: 'final_height', 'final_position' (the norm of its error), 'apogee' (the greatest "
+        "height), 'final_rates' (the norm of the angular rates' error, rad/s) or 'final_attitude' (the angle of the "
+        "attitude's error, rad)",
         choices=TOLERANCE_GOALS,
     )
     max_adapt_cycles: int = key(
