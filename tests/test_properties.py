@@ -79,7 +79,7 @@ def _check(doc: dict, source: str, base_dir: Path) -> str | None:
     except ScenarioError as exc:
         assert str(exc).startswith(source + ": ")
         root = exc.key.split(".")[0].split("[")[0]
-        assert exc.key and (root in SECTIONS or exc.detail.startswith("unknown key")), str(exc)
+        assert exc.key and (root in SECTIONS or exc.detail.startswith(("unknown key", "unknown section"))), str(exc)
         return str(exc)
     assert scenario_from_dict(sc.to_document(), source=source, base_dir=base_dir) == sc  # a normal form
     return None
