@@ -1,0 +1,155 @@
+"""The march's cost per element against its arithmetic (issue 41, item 1), and the march against the
+compiled DOP853 at matched final-height error, one thread, timed alternately in one process.
+
+For cG(3) 90 and dG(3) 45 per interval on the 15 s flight (and the 3 s flight with ``--short``):
+
+- the march's wall time and its final-height error against SciPy DOP853 at rtol 1e-13, and the compiled
+  DOP853's time at the same error (log-log between the two rtols that bracket it): the ratio the issue
+  asks for;
+- per element and window: the compiled block sweep and residual kernels (cProfile's own time of
+  ``blocks._sweep`` and ``gauss ... integrate``: the kernels as the march calls them), the rest (Python:
+  the Newton loop, the window's set-up, the predictor, natural terms, the Jacobians), and the floating-
+  point operations each kernel does per element, counted from its loops (``SWEEP_FLOPS``,
+  ``RESIDUAL_FLOPS``), with the rate they reach (GFlop/s).
+
+    STATETIME_THREADS=1 taskset -c 0 .venv/bin/python scripts/march_floor.py [--short] [--rounds 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import cProfile
+import pstats
+import sys
+import time
+
+import numpy as np
+
+import statetime
+from statetime.fem.problem import Problem
+from statetime.reports.runner.bench import warm_up
+
+CASES = {"cG(3) 90": dict(order=3, elements_per_interval=90), "dG(3) 45": dict(formulation="dg", order=3,
+                                                                              elements_per_interval=45)}  # fmt: skip
+RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)  # the compiled DOP853's curve
+
+
+def sweep_flops(m: int, ns: int, b_first: int) -> int:
+    """Flops of ``blocks._sweep`` per element (not opening an interval): B's product (rows of the first
+    node from ``b_first`` on, the others on the last node only), C's (cG: b_first = 0) and the LU solve
+    of the m x m block (forward and back substitution, m^2 multiply-adds), 2 flops per multiply-add."""
+    b_product = ns * (m - b_first) + (m - ns) * ns
+    c_product = ns * ns if b_first == 0 else 0
+    return 2 * (b_product + c_product + m * m)
+
+
+def residual_flops(formulation: str, points: int, k1: int, ns: int) -> int:
+    """Flops of the residual kernel per element, counted from its loops (the residual-only variant), 2 per
+    multiply-add. Per Gauss point: the interpolation (cG: v, w from the derivatives, C and C', 3 x 2 + 9 x 2
+    fields; dG: v, w, C from the values, 3 x 2 + 9 fields; k1 multiply-adds each), the point law (loads_at and
+    point_law: about 170 flops counted from their statements) and the tests at each of the k1 nodes (cG: 15
+    rows, about 49 flops; dG: 18 rows, about 40). dG adds its linear terms: the element matrix on ns fields,
+    k1 (k1 + 1) multiply-adds each, and their scaling."""
+    if formulation == "cg":
+        return points * (2 * 24 * k1 + 170 + 15 + 49 * k1)
+    return points * (2 * 15 * k1 + 170 + 40 * k1) + 2 * ns * k1 * (k1 + 1) + ns * k1
+
+
+KERNELS = {"cg": ("integrate", "fem/gauss.py"), "dg": ("_kernel", "fem/dg.py")}  # each one's residual kernel
+
+
+def kernel_seconds(stats: pstats.Stats, name: str, where: str) -> tuple[float, int]:
+    """cProfile's own time (s) and call count of the functions ``name`` in files ending with ``where``."""
+    total, calls = 0.0, 0
+    for (filename, _, function), (cc, _, tottime, _, _) in stats.stats.items():
+        if function == name and filename.endswith(where):
+            total, calls = total + tottime, calls + cc
+    return total, calls
+
+
+def final_height_error(run, reference) -> float:
+    return abs(run.x[-1, 0] - reference.x[-1, 0])
+
+
+def matched_time(errors: list[float], seconds: list[float], target: float) -> float:
+    """The compiled DOP853's time at ``target`` error, log-log between the two points that bracket it."""
+    order = np.argsort(errors)
+    e, s = np.log(np.asarray(errors)[order]), np.log(np.asarray(seconds)[order])
+    return float(np.exp(np.interp(np.log(target), e, s)))
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--short", action="store_true", help="type200-3s instead of scale/type200-15s")
+    parser.add_argument("--rounds", type=int, default=3)
+    args = parser.parse_args(argv)
+    name = "type200-3s" if args.short else "scale/type200-15s"
+    scenario = statetime.load_scenario(name)
+    warm_up(("statetime", "dop853", "scipy"))
+    reference = statetime.solve(scenario, "scipy", rtol=1e-13, throw=True)
+    cases = {label: {**options, "strategy": "sweep", "threads": 1} for label, options in CASES.items()}
+    times = {label: [] for label in [*cases, *(f"dop853 {r:g}" for r in RTOLS)]}
+    errors = {}
+    for label, options in cases.items():  # once each before timing: the kernels' first calls
+        errors[label] = final_height_error(statetime.solve(scenario, **options, throw=True), reference)
+    for rtol in RTOLS:
+        errors[f"dop853 {rtol:g}"] = final_height_error(statetime.solve(scenario, "dop853", rtol=rtol, throw=True),
+                                                        reference)  # fmt: skip
+    for _ in range(args.rounds):  # alternately: a shared machine's drift falls on every entry alike
+        for label, options in cases.items():
+            started = time.perf_counter()
+            statetime.solve(scenario, **options, throw=True)
+            times[label].append(time.perf_counter() - started)
+        for rtol in RTOLS:
+            started = time.perf_counter()
+            statetime.solve(scenario, "dop853", rtol=rtol, throw=True)
+            times[f"dop853 {rtol:g}"].append(time.perf_counter() - started)
+    median = {label: float(np.median(seconds)) for label, seconds in times.items()}
+    dop = [f"dop853 {r:g}" for r in RTOLS]
+    print(f"{name}, one thread, median of {args.rounds} rounds (alternately)")
+    for label in dop:
+        print(f"  {label:14s} {median[label]:.4f} s   final-height error {errors[label]:.2e} m")
+    for label in cases:
+        matched = matched_time([errors[d] for d in dop], [median[d] for d in dop], errors[label])
+        print(f"  march {label:8s} {median[label]:.3f} s   error {errors[label]:.2e} m   compiled DOP853 at that "
+              f"error {matched:.4f} s   ratio {median[label] / matched:.1f}x")  # fmt: skip
+    print("per element (one profiled march each):")
+    for label, options in cases.items():
+        case = scenario.with_statetime(**{k: v for k, v in options.items() if k != "threads"})
+        problem = Problem.from_scenario(case)
+        mesh = problem.mesh
+        profile = cProfile.Profile()
+        profile.enable()
+        run = statetime.solve(case, threads=1, throw=True)
+        profile.disable()
+        stats = pstats.Stats(profile)
+        wall = run.info["wall_time_s"]
+        sweep_s, sweeps = kernel_seconds(stats, "_sweep", "fem/blocks.py")
+        residual_s, residuals = kernel_seconds(stats, *KERNELS[mesh.formulation])
+        windows = run.info["sweep"]["windows"]
+        n_e = mesh.n_elements
+        m, ns = mesh.stride * mesh.node_size, mesh.node_size
+        b_first = 0 if mesh.formulation == "cg" else m - ns
+        k1 = mesh.order + 1
+        points = run.info["quadrature_points"]
+        s_flops, r_flops = sweep_flops(m, ns, b_first), residual_flops(mesh.formulation, points, k1, ns)
+        per_sweep = sweep_s / sweeps / (n_e / windows)  # s per element per sweep
+        per_residual = residual_s / residuals / (n_e / windows)
+        rest = wall - sweep_s - residual_s
+        print(f"  {label}: {n_e} elements, {windows} windows, {sweeps / windows:.2f} sweeps and "
+              f"{residuals / windows:.2f} residuals per window, {run.info['sweep']['jacobians']} Jacobians, wall "
+              f"{wall:.3f} s (profiled)")  # fmt: skip
+        print(f"    sweep    {per_sweep * 1e6:6.2f} us per element per call, {s_flops} flops: "
+              f"{s_flops / per_sweep / 1e9:.2f} GFlop/s; {sweep_s:.3f} s in all")  # fmt: skip
+        print(f"    residual {per_residual * 1e6:6.2f} us per element per call, {r_flops} flops ({points} Gauss "
+              f"points): {r_flops / per_residual / 1e9:.2f} GFlop/s; {residual_s:.3f} s in all")  # fmt: skip
+        print(f"    the rest {rest:.3f} s ({rest / n_e * 1e6:.2f} us per element): Python around the kernels, "
+              "the Jacobians, sampling")  # fmt: skip
+        flops = (sweeps * s_flops + residuals * r_flops) * n_e / windows
+        print(f"    kernels' arithmetic {flops / 1e9:.2f} GFlop in all; at the kernels' own rates "
+              f"{sweep_s + residual_s:.3f} s, with nothing else")  # fmt: skip
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
