@@ -22,7 +22,7 @@ import sys
 import time
 
 import statetime
-from statetime.fem.estimate import goal_error
+from statetime.fem.estimate import goal_error, reported_error
 from statetime.fem.solver import solve_nodal
 
 OWN = (None, None, None)  # the scenario's own [statetime] settings
@@ -110,15 +110,6 @@ GOAL_CASES = {  # scenario -> meshes of the rate and attitude goals
     "type200-3s": [("cg", 2, 192), ("cg", 3, 96), ("dg", 2, 96), ("dg", 3, 48)],
 }
 GOAL_TOLERANCES = {"final_rates": [1e-3, 1e-5, 1e-7], "final_attitude": [1e-6, 1e-8, 1e-10]}
-
-
-def reported_error(goal, run, reference) -> float:
-    """The goal's true error in what ``run`` reports: rates (rad/s) or the attitude's angle (rad)."""
-    import numpy as np
-
-    if goal == "final_rates":
-        return float(np.linalg.norm(reference.omega[-1] - run.omega[-1]))
-    return float(np.linalg.norm(reference.dcm[-1] - run.dcm[-1]) / np.sqrt(2.0))
 
 
 def goal_rows() -> list[dict]:

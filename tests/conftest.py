@@ -4,6 +4,8 @@ is cached per session so that the slow references run once)."""
 from __future__ import annotations
 
 import functools
+import shutil
+import subprocess
 import sys
 from pathlib import Path
 
@@ -96,3 +98,22 @@ def small_suite(tmp_path):
     out = tmp_path / "suite"
     assert run_suite([SCENARIOS / "ballistic-pulses.toml"], out=out, solvers=["statetime", "scipy"]) == 0
     return out
+
+
+def chromium():
+    """The headless browser of the browser tests (scripts/setup.sh --browser installs Debian's), or None."""
+    return next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
+
+
+def dump_dom(browser, url: str, profile, *, budget_ms: int = 15000, window: str | None = None) -> str:
+    """The page at ``url`` as headless Chromium leaves it after ``budget_ms`` of virtual time (its scripts
+    run), in a window of ``window`` ("1280,900") if given."""
+    size = [f"--window-size={window}"] if window else []
+    proc = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}", *size,
+         f"--virtual-time-budget={budget_ms}", "--dump-dom", url],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    assert "<body" in proc.stdout, proc.stderr[-2000:]
+    return proc.stdout

@@ -8,7 +8,7 @@ import shutil
 import subprocess
 
 import pytest
-from conftest import ROOT
+from conftest import ROOT, chromium, dump_dom
 
 
 def site_copy(tmp_path):
@@ -72,21 +72,6 @@ def test_the_front_page_is_a_front_page():
     assert "REGISTRY" not in readme
     findings = (ROOT / "docs" / "findings.md").read_text()
     assert "commands above" not in findings and "](docs/" not in findings and "](formulation.md" in findings
-
-
-def chromium():
-    return next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
-
-
-def dump_dom(browser, url: str, profile) -> str:
-    proc = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
-         "--virtual-time-budget=15000", "--dump-dom", url],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    assert "<body" in proc.stdout, proc.stderr[-2000:]
-    return proc.stdout
 
 
 @pytest.fixture(scope="module")
@@ -161,35 +146,23 @@ IMAGE_WIDTHS = """<script>addEventListener("load", () => {
 });</script>"""
 
 
+def measured(browser, page, script: str, profile) -> dict:
+    """What ``script`` found on a copy of the built ``page`` at 1280 x 900: its body's data attributes."""
+    probe = page.with_name(page.stem + "-measured.html")
+    probe.write_text(page.read_text().replace("</body>", script + "</body>"))
+    body = re.search(r"<body[^>]*>", dump_dom(browser, probe.as_uri(), profile, window="1280,900")).group(0)
+    return dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body))
+
+
 @pytest.mark.browser
 @pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
 def test_the_key_table_reads_whole_at_1280_px(built_site, tmp_path):
     browser = chromium()
     assert browser, "CI must run the browser test: scripts/setup.sh --browser installs Debian's chromium"
-    page = built_site / "reference" / "scenario-keys.html"
-    probe = page.with_name("scenario-keys-measured.html")
-    probe.write_text(page.read_text().replace("</body>", MEASURE + "</body>"))
-    proc = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
-         "--window-size=1280,900", "--virtual-time-budget=15000", "--dump-dom", probe.as_uri()],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    body = re.search(r"<body[^>]*>", proc.stdout)
-    assert body, proc.stderr[-2000:]
-    found = dict(re.findall(r'data-([a-z-]+)="([^"]*)"', body.group(0)))
+    found = measured(browser, built_site / "reference" / "scenario-keys.html", MEASURE, tmp_path / "p")
     assert found.get("broken-keys") == "none", found  # a key broken mid-word
     assert int(found["table-width"]) <= int(found["box-width"]), found  # the meaning column cut off
-    page = built_site / "findings.html"
-    probe = page.with_name("findings-measured.html")
-    probe.write_text(page.read_text().replace("</body>", IMAGE_WIDTHS + "</body>"))
-    proc = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
-         "--window-size=1280,900", "--virtual-time-budget=15000", "--dump-dom", probe.as_uri()],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    found = dict(re.findall(r'data-([a-z-]+)="([^"]*)"', re.search(r"<body[^>]*>", proc.stdout).group(0)))
+    found = measured(browser, built_site / "findings.html", IMAGE_WIDTHS, tmp_path / "p")
     # drawn at most 1.4x smaller than their pixels (110 dpi, 8-9 pt labels): readable; two-panel work-precision
     # figures 1540 px wide in a 700 px column were drawn at 0.45
     assert int(found["images"]) >= 5 and float(found["smallest"]) >= 0.7, found

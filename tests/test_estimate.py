@@ -15,7 +15,7 @@ from conftest import build, document, scenario
 import statetime
 from statetime.fem.adapt import adapted
 from statetime.fem.basis import lagrange, nodal_basis
-from statetime.fem.estimate import GOALS, goal_error
+from statetime.fem.estimate import GOALS, goal_error, reported_error
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import solve_nodal
@@ -215,13 +215,6 @@ def test_check_predicts_the_cost_of_a_tolerance(capsys):
     out = capsys.readouterr().out
     assert "# tolerance 1e-08 m on the final height: the probe (9 elements per interval" in out
     assert "# predicted: about " in out and " cycles, about " in out
-
-
-def reported_error(goal: str, run, reference) -> float:
-    """The true error of ``goal`` in what the run reports (cG's rates: recovered, not the polynomial's)."""
-    if goal == "final_rates":
-        return float(np.linalg.norm(reference.omega[-1] - run.omega[-1]))
-    return float(np.linalg.norm(reference.dcm[-1] - run.dcm[-1]) / np.sqrt(2.0))  # final_attitude, rad
 
 
 @pytest.mark.parametrize("goal", ["final_rates", "final_attitude"])

@@ -6,13 +6,12 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, chromium, dump_dom
 
 import statetime
 from statetime.errors import ConvergenceError, ScenarioError, UsageError
@@ -146,10 +145,6 @@ def test_captions_cite_the_paper_only_on_the_papers_cases():
     assert "paper" not in figures.caption("height", own) and "ballistic-pulses" in figures.caption("height", own)
 
 
-def chromium():
-    return next((shutil.which(n) for n in ("chromium", "chromium-browser", "google-chrome") if shutil.which(n)), None)
-
-
 @pytest.mark.browser
 @pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
 def test_a_page_speaks_of_its_scenario_and_shows_the_runs_warnings(tmp_path):
@@ -166,14 +161,7 @@ def test_a_page_speaks_of_its_scenario_and_shows_the_runs_warnings(tmp_path):
     assert rebuild_reports(out) == 0
     markdown = (out / "ballistic-pulses" / "report.md").read_text()
     assert "paper Fig." not in markdown and "Height at the final time\n" in markdown
-    proc = subprocess.run(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
-         "--virtual-time-budget=10000", "--dump-dom", (out / "ballistic-pulses" / "report.html").as_uri()],
-        capture_output=True, text=True, timeout=120,
-    )  # fmt: skip
-    dom = proc.stdout
-    assert "<body" in dom, proc.stderr[-2000:]
+    dom = dump_dom(browser, (out / "ballistic-pulses" / "report.html").as_uri(), tmp_path / "p", budget_ms=10000)
     assert "paper Fig." not in dom and "Height x1 against time: ballistic-pulses" in dom
     assert "a warning the page must show" in dom and re.search(r"<h3[^>]*>Warnings", dom)
 

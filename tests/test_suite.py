@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, chromium, dump_dom
 
 from statetime.reports.compare.metrics import pair_metrics
 from statetime.reports.runner.suite import rebuild_reports, run_suite
@@ -176,27 +176,14 @@ def test_cli_suite_parallel_tag_and_bad_input(tmp_path):
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
 
 
-def chromium():
-    for name in ("chromium", "chromium-browser", "google-chrome"):
-        if shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
 @pytest.mark.browser
 @pytest.mark.skipif(chromium() is None and not os.environ.get("CI"), reason="no browser installed")
 def test_report_figures_load_in_headless_chromium(suite_dir, tmp_path):
     browser = chromium()
     assert browser, "CI must run the browser test: scripts/setup.sh --browser installs Debian's chromium"
     for page in (suite_dir / "index.html", suite_dir / "torque-free-top" / "report.html"):
-        proc = subprocess.run(
-            [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-             "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={tmp_path / 'p'}",
-             "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
-            capture_output=True, text=True, timeout=120,
-        )  # fmt: skip
-        body = re.search(r"<body[^>]*>", proc.stdout)
-        assert body, proc.stderr[-2000:]
+        body = re.search(r"<body[^>]*>", dump_dom(browser, page.as_uri(), tmp_path / "p", budget_ms=10000))
+        assert body
         total = re.search(r'data-images-total="(\d+)"', body.group(0))
         loaded = re.search(r'data-images-loaded="(\d+)"', body.group(0))
         assert total and loaded, body.group(0)

@@ -136,6 +136,12 @@ def _axes(ax, axes, rows: int, figsize):
 LINE_STYLES = ("-", "--", ":", "-.")  # the quantities of panels that share one Axes, in their order
 
 
+def _restyled(curve: Curve, index: int) -> Curve:
+    """``curve`` in its colour with the line style of the ``index``-th quantity on a shared Axes."""
+    style = {k: v for k, v in curve.style.items() if k not in ("ls", "linestyle")}
+    return Curve(curve.label, {**style, "ls": LINE_STYLES[index % len(LINE_STYLES)]}, curve.run)
+
+
 def _legend(ax, *others) -> None:
     """One legend on ``ax`` with the lines of ``others`` too (a second y axis)."""
     handles, labels = ax.get_legend_handles_labels()
@@ -184,10 +190,8 @@ def plot_velocity_drag(trajectories, ax=None, *, axes=None):
     if twin:
         ax2 = ax1.twinx()
     for c in curves(trajectories):
-        velocity = c if not twin else Curve(c.label, {**c.style, "ls": LINE_STYLES[0]}, c.run)
-        drag = c if not twin else Curve(c.label, {**c.style, "ls": LINE_STYLES[1]}, c.run)
-        _draw(ax1, c.run.t, c.run.v[:, 0], velocity, f"{c.label}: v1" if twin else None)
-        _draw(ax2, c.run.t, c.run.drag, drag, f"{c.label}: drag" if twin else None)
+        _draw(ax1, c.run.t, c.run.v[:, 0], _restyled(c, 0) if twin else c, f"{c.label}: v1" if twin else None)
+        _draw(ax2, c.run.t, c.run.drag, _restyled(c, 1) if twin else c, f"{c.label}: drag" if twin else None)
     ax1.set(ylabel="vertical velocity v1 [m/s]")
     ax2.set(xlabel="t [s]", ylabel="drag D [N]")
     ax1.grid(alpha=0.3)
@@ -207,7 +211,7 @@ def plot_rates(trajectories, ax=None, *, axes=None):
     shared = axes[0] is axes[1]
     for c in curves(trajectories):
         for i, panel in enumerate(axes):
-            curve = Curve(c.label, {**c.style, "ls": LINE_STYLES[i]}, c.run) if shared else c
+            curve = _restyled(c, i) if shared else c
             _draw(panel, c.run.t, c.run.omega[:, i], curve, f"{c.label}: omega{i + 1}" if shared else None)
     for i, panel in enumerate(axes[:1] if shared else axes):
         panel.set(ylabel="despun rates omega [rad/s]" if shared else f"omega{i + 1} [rad/s]")
@@ -249,9 +253,9 @@ def plot_errors(trajectories, ax=None, *, axes=None):
                 series = error_series(target, reference, tuple(q for q, _ in ERROR_PANELS))
                 for i, (panel, (q, _)) in enumerate(zip(axes, ERROR_PANELS, strict=True)):
                     text = f"{ca.label} vs {cb.label}" + (f": {QUANTITIES[q].axis_label()}" if shared else "")
-                    panel.semilogy(target.t, np.maximum(np.abs(series[q][0]), 1e-17), lw=0.9, label=text,
-                                   color=ca.style.get("color"), ls=LINE_STYLES[i % len(LINE_STYLES)] if shared
-                                   else ca.style.get("ls", "-"))  # fmt: skip
+                    style = (_restyled(ca, i) if shared else ca).style
+                    panel.semilogy(target.t, np.maximum(np.abs(series[q][0]), 1e-17), label=text,
+                                   **{**style, "lw": 0.9})  # fmt: skip
     for panel, (_, ylabel) in zip(axes[:1] if shared else axes, ERROR_PANELS, strict=False):
         panel.set(ylabel="error" if shared else ylabel)
         panel.grid(alpha=0.3, which="both")

@@ -94,6 +94,21 @@ class GoalEstimate:
     seconds: float
 
 
+def reported_error(goal: str, run, reference) -> float:
+    """The true error of a final-time ``goal`` in what ``run`` reports (its last row: cG's recovered
+    rates, not its polynomial's) against ``reference`` (a Trajectory each), in the goal's unit: what
+    :func:`goal_error` estimates, measured."""
+    if goal == "final_height":
+        return float(abs(reference.x[-1, 0] - run.x[-1, 0]))
+    if goal == "final_position":
+        return float(np.linalg.norm(reference.x[-1] - run.x[-1]))
+    if goal == "final_rates":
+        return float(np.linalg.norm(reference.omega[-1] - run.omega[-1]))
+    if goal == "final_attitude":  # the goal's weights: |dC|_F / sqrt(2)
+        return float(np.linalg.norm(reference.dcm[-1] - run.dcm[-1]) / np.sqrt(2.0))
+    raise ValueError(f"{goal!r} is not a goal at the final time")
+
+
 def collocation_tables(points: int) -> tuple[NDArray, NDArray, NDArray]:
     """Gauss collocation on [0, 1]: nodes c (s,), weights b (s,) and a (s, s), a_ij = INT_0^c_i l_j."""
     c, b = gauss_legendre(points)
@@ -135,8 +150,9 @@ def goal_error(problem, nodal: NDArray, goal: str = "final_height", *, model=Non
     eta = np.einsum("ei,eiq->eq", weighted, lam_end) - np.einsum("ei,eiq->eq", jumps, lam_start)
     test = form.end_rate_test(mesh.order, c) if goal == "final_rates" else None
     if test is not None:  # the reported rates are recovered: the polynomial's plus INT psi_b r (its error less that)
-        r = _residual(problem, nodal, last, c, craft, loads, expansion, point_of[last])
-        eta[last] -= mesh.lengths[last] * np.einsum("s,s,si->i", b, test, r[:, Y_W])
+        r, _ = _along(problem, nodal, slice(last, last + 1), c[None, :], craft, loads, expansion,
+                      point_of[last : last + 1])  # fmt: skip
+        eta[last] -= mesh.lengths[last] * np.einsum("s,s,si->i", b, test, r[0, :, Y_W])
     signed = eta.sum(axis=0)
     value = _goal_value(problem, nodal, goal, last, extent)
     indicators = np.abs(eta[:, 0]) if eta.shape[1] == 1 else np.linalg.norm(eta, axis=1)
@@ -210,13 +226,8 @@ def _element_adjoint(problem, nodal, elements: slice, extent, c, b, a, craft, lo
     residual rho_e (n, 18), from Gauss collocation of lambda' = -A^T lambda at the nodes c."""
     s, n = len(c), elements.stop - elements.start
     h = problem.mesh.lengths[elements] * extent  # the part of each element before the goal's time
-    y, dy = problem.formulation.motion(problem, nodal, elements, extent[:, None] * c[None, :])
-    f, jac = np.empty((n * s, Y_SIZE)), np.empty((n * s, Y_SIZE, Y_SIZE))
-    despun_linearization(np.ascontiguousarray(y.reshape(n * s, Y_SIZE)), craft, loads.law, expansion,
-                         np.repeat(point_of, s).astype(np.int64), loads.k, loads.active, loads.sliding, f,
-                         jac)  # fmt: skip
-    r = f.reshape(n, s, Y_SIZE) - dy
-    rr = jac.reshape(n, s, Y_SIZE, Y_SIZE)[:, :, Y_V.start :, Y_V.start :]
+    r, jac = _along(problem, nodal, elements, extent[:, None] * c[None, :], craft, loads, expansion, point_of)
+    rr = jac[:, :, Y_V.start :, Y_V.start :]
     bt = np.swapaxes(rr, 2, 3)  # A_rr^T per node (n, s, 15, 15)
     # stages: K_i = lambda_r,end + h sum_j (b_j - a_ij) (A_rr,j^T K_j + E lambda_x), E lambda_x = lambda_x in v's
     # rows; sum_j (b_j - a_ij) = 1 - c_i. The system's rows (i, p), columns (j, q): A_rr^T laid out
@@ -242,14 +253,16 @@ def _element_adjoint(problem, nodal, elements: slice, extent, c, b, a, craft, lo
     return maps, weighted
 
 
-def _residual(problem, nodal, element: int, c, craft, loads, expansion, point) -> NDArray:
-    """The strong residual r = f(Y) - Y' (s, 18) of one element at its local positions ``c``."""
-    y, dy = problem.formulation.motion(problem, nodal, slice(element, element + 1), c[None, :])
-    s = len(c)
-    f, jac = np.empty((s, Y_SIZE)), np.empty((s, Y_SIZE, Y_SIZE))
-    despun_linearization(np.ascontiguousarray(y[0]), craft, loads.law, expansion, np.full(s, point, dtype=np.int64),
-                         loads.k, loads.active, loads.sliding, f, jac)  # fmt: skip
-    return f - dy[0]
+def _along(problem, nodal, elements: slice, xi, craft, loads, expansion, point_of) -> tuple[NDArray, NDArray]:
+    """The strong residual r = f(Y) - Y' (n, s, 18) and A = df/dy (n, s, 18, 18) of the n elements
+    ``elements`` at their local positions ``xi`` (n, s)."""
+    n, s = xi.shape
+    y, dy = problem.formulation.motion(problem, nodal, elements, xi)
+    f, jac = np.empty((n * s, Y_SIZE)), np.empty((n * s, Y_SIZE, Y_SIZE))
+    despun_linearization(np.ascontiguousarray(y.reshape(n * s, Y_SIZE)), craft, loads.law, expansion,
+                         np.repeat(point_of, s).astype(np.int64), loads.k, loads.active, loads.sliding, f,
+                         jac)  # fmt: skip
+    return f.reshape(n, s, Y_SIZE) - dy, jac.reshape(n, s, Y_SIZE, Y_SIZE)
 
 
 def _boundary_defects(problem, nodal) -> tuple[NDArray, NDArray]:
@@ -307,4 +320,4 @@ def _backward(maps, pulse_g, weights, last, mass) -> tuple[NDArray, NDArray]:
     return lam_end, lam_start
 
 
-__all__ = ["GOALS", "GoalEstimate", "apogee", "collocation_tables", "goal_error"]
+__all__ = ["GOALS", "GoalEstimate", "apogee", "collocation_tables", "goal_error", "reported_error"]
