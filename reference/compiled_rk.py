@@ -5,7 +5,7 @@ read from SciPy's classes (one definition), and their error norms, step-size con
 factors 0.2 .. 10, no growth after a rejection), first-step selection and dense output are those
 of ``scipy/integrate/_ivp``. What differs is where the loop runs: SciPy takes each step in Python
 around 12 compiled right-hand-side calls; here the whole loop over steps is compiled over
-:func:`statetime.physics.dynamics.despun_derivative` and returns to Python every
+:func:`statetime.models.rigid_body.dynamics.despun_derivative` and returns to Python every
 :data:`CHUNK_STEPS` accepted steps (the budget, the wall time) or when a segment ends. The only
 differences to SciPy's numbers are the order of summation in the stage sums (SciPy's ``np.dot``
 calls BLAS): round-off, which the tests bound.
@@ -19,10 +19,11 @@ from scipy.integrate import DOP853 as SCIPY_DOP853
 from scipy.integrate import RK45 as SCIPY_RK45
 
 from statetime.errors import ResultError, SolverError
-from statetime.physics.aero import MAX_SPEED
-from statetime.physics.dynamics import despun_derivative
-from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
-from statetime.state import Y_C, Y_SIZE, Y_V
+from statetime.models.rigid_body.aero import MAX_SPEED
+from statetime.models.rigid_body.dynamics import despun_derivative
+from statetime.models.rigid_body.model import out_of_model_message
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V
+from statetime.results.checks import OUT_OF_MODEL
 
 CHUNK_STEPS = 2000  # accepted steps between returns to Python (about 10 ms of DOP853 on the lightcraft)
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0  # scipy.integrate._ivp.rk's
@@ -332,13 +333,14 @@ class CompiledStepper:
         self.method = method
 
     def segment(self, rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-                budget, model, dense: bool):  # fmt: skip
+                budget, body, dense: bool):  # fmt: skip
         """(rows at ``t_eval`` (inside (t0, t1)), y(t1), (nfev, njev, nlu), the interval's CompiledPiece or None)."""
         tab = self.tableau.arrays()
         args = rhs.kernel_args()
         y, f = np.array(y0, dtype=float), np.empty(Y_SIZE)
         meta = np.array([t0, -1.0, 2.0, 0.0, 0.0, 0.0])  # h_abs < 0: the first call starts the segment
         rows = np.empty((len(t_eval), Y_SIZE))
+        model = body.aero  # the rigid body's range, checked in the compiled loop
         window = (bool(model.enabled), *map(float, model.law.valid), float(MAX_SPEED)) if model.enabled else (
             False, 0.0, 0.0, 0.0)  # fmt: skip
         K = np.empty((self.tableau.total_stages, Y_SIZE))

@@ -20,12 +20,11 @@ import functools
 import numpy as np
 
 from statetime.errors import SolverError
-from statetime.physics.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.state import Y_SIZE
 from statetime.reference.jax_law import derivative, jax_modules, law_parameters
 from statetime.reference.marching import ATOL_PER_RTOL, MarchingSolver, check_range
 from statetime.running.budget import compiling
 from statetime.solvers import Run
-from statetime.state import Y_C, Y_SIZE, Y_V, Y_W
 
 SAMPLES_PER_CALL = 64  # rows a segment call saves (a segment with more is split into several calls)
 MAX_STEPS = 100_000  # diffrax steps of one segment call
@@ -85,13 +84,14 @@ class DiffraxStepper:
         self.method = method
 
     def segment(self, rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-                budget, model, dense: bool):  # fmt: skip
+                budget, body, dense: bool):  # fmt: skip
         _, jnp = jax_modules()
         params = law_parameters(rhs)
         sliding = params.pop("sliding")
         run = compiled_segment(self.method, sliding, params, rtol, atol)
-        if model.enabled:
-            check_range(model, t0, y0)
+        watched = body.aero.enabled
+        if watched:
+            check_range(body, t0, y0)
         rows = np.empty((len(t_eval), Y_SIZE))
         y, start, steps = np.asarray(y0, dtype=float), t0, 0
         chunks = [t_eval[i : i + SAMPLES_PER_CALL] for i in range(0, len(t_eval), SAMPLES_PER_CALL)] or [t_eval]
@@ -112,10 +112,10 @@ class DiffraxStepper:
             done += len(chunk)
             y, start, steps = ys[-1], stop, steps + int(taken)
             budget.spend(steps=int(taken), t=stop)
-            if model.enabled:
+            if watched:
                 for t, state in zip(chunk, ys[: len(chunk)], strict=True):
-                    check_range(model, float(t), state)
-                check_range(model, stop, y)
+                    check_range(body, float(t), state)
+                check_range(body, stop, y)
         if not np.all(np.isfinite(y)):  # a failed integration, not a flight outside the model
             raise SolverError(f"diffrax {self.method}: a non-finite state at t = {t1:.9g} s")
         # diffrax's counts: its steps (each of Dopri8's is 12 evaluations with the FSAL stage, Tsit5's 6)
@@ -148,29 +148,22 @@ def batched_final_states(scenario, initial_states: np.ndarray, rtol: float, meth
     ``initial_states`` (B, 18), flown at once (``jax.vmap`` of the segment solve over the batch, the
     pulses applied between segments; no sampling, no range check): (B, 18)."""
     jax, jnp = jax_modules()
-    from statetime.physics.aero import model_for
-    from statetime.physics.dynamics import DespunRHS
+    from statetime.models import model_of
     from statetime.sampling import breakpoints
 
-    model = model_for(scenario)
-    rhs = DespunRHS(scenario, model)
+    body = model_of(scenario)
+    rhs = body.rhs()
     params = law_parameters(rhs)
     sliding = params.pop("sliding")
     if sliding:
         raise SolverError("batched flights: the sliding model's expansion point differs per flight; not batched")
     run = jax.vmap(segment_function(method, False), in_axes=(0, None, None, None, None, None, None))
     bounds = breakpoints(scenario)
-    _, linear, angular = scenario.pulses.arrays()
-    mass, inertia = scenario.craft.mass, np.asarray(scenario.craft.inertia, dtype=float)
     y = jnp.asarray(initial_states, dtype=float)
     atol = rtol * ATOL_PER_RTOL
     for s in range(len(bounds) - 1):
-        if s > 0:  # the pulse's jumps (statetime.physics.pulses), each flight in its own body frame
-            state = np.array(y)
-            dcm = state[:, Y_C].reshape(-1, 3, 3)
-            state[:, Y_V] += velocity_jump(dcm, np.broadcast_to(linear[s - 1], (len(state), 3)), mass)
-            state[:, Y_W] += rate_jump(angular[s - 1], inertia)
-            y = jnp.asarray(state)
+        if s > 0:  # the pulse's map, each flight from its own state
+            y = jnp.asarray(body.jump(np.asarray(y), np.full(len(y), s - 1)))
         ts = jnp.full(SAMPLES_PER_CALL, bounds[s + 1])
         ys, _, _, _ = run(y, bounds[s], bounds[s + 1], ts, params, rtol, atol)
         y = ys[:, -1]

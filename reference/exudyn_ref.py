@@ -22,17 +22,21 @@ import numpy as np
 
 import statetime.running.resources as resources
 from statetime.errors import BudgetError, ResultError, SolverError
-from statetime.physics.aero import expansion_point, model_for
-from statetime.physics.frames import rotation_about_axis1
-from statetime.physics.pulses import rate_jump, velocity_jump
-from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.models import Field, StateLayout
+from statetime.models.rigid_body.aero import expansion_point, model_for
+from statetime.models.rigid_body.frames import rotation_about_axis1
+from statetime.models.rigid_body.model import out_of_model_message
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.results.checks import OUT_OF_MODEL
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
 
 ADAPTIVE = ("DOPRI5", "ODE23")
 ATOL_PER_RTOL = 1e-2  # atol = rtol * 1e-2 for the adaptive integrators (never atol == rtol)
-# ODE2 velocity coordinates of NodeRigidBodyRotVecLG: translation (N) and angular velocity (B)
-NODE_TRANSLATION, NODE_ROTATION = slice(0, 3), slice(3, 6)
+# ODE2 velocity coordinates of Exudyn's NodeRigidBodyRotVecLG: translation (N) and angular velocity (B)
+NODE_VELOCITY = StateLayout((Field("v", 3, "m/s", "velocity", "mass-centre velocity in N"),
+                             Field("omega", 3, "rad/s", "rate", "body angular velocity, B components")))  # fmt: skip
+NODE_TRANSLATION, NODE_ROTATION = NODE_VELOCITY["v"], NODE_VELOCITY["omega"]
 MIN_ADAPTIVE_STEP = 1e-12  # s: an adaptive step below this is a failure, not progress
 # a segment of n steps in floating point is n steps, not n + 1: (t1 - t0) / h is rounded down by this
 STEP_COUNT_ROUNDING = 1e-12

@@ -1,11 +1,11 @@
 """The despun equations in JAX: a second statement of the law, for the diffrax peer.
 
-The same equations as :func:`statetime.physics.dynamics.despun_derivative` (docs/formulation.md,
-section 2) and the same loads as :func:`statetime.physics.aero.loads_at`, exact or sliding, read from
+The same equations as :func:`statetime.models.rigid_body.dynamics.despun_derivative` (docs/formulation.md,
+section 2) and the same loads as :func:`statetime.models.rigid_body.aero.loads_at`, exact or sliding, read from
 the same packed coefficient law and expansion point, written in ``jax.numpy`` so that diffrax can
 integrate (and ``jax.vmap`` batch) them. Being a second statement, it is tested against the compiled
 one on random states of every law (tests/test_diffrax.py), derivatives (``jax.jacfwd`` against
-:func:`statetime.physics.dynamics.despun_linearization`) and loads included. Requires the optional
+:func:`statetime.models.rigid_body.dynamics.despun_linearization`) and loads included. Requires the optional
 extra ``accel`` (JAX), imported only when a JAX solve is asked for.
 """
 
@@ -13,8 +13,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from statetime.physics.aero import FORCE_MAP, LAW_POWERS, MOMENT_MAP, POINT_C, POINT_Q, POINT_QC, POINT_QV, POINT_V
-from statetime.physics.dynamics import DespunRHS
+from statetime.models.rigid_body.aero import (
+    FORCE_MAP,
+    LAW_POWERS,
+    MOMENT_MAP,
+    POINT_C,
+    POINT_Q,
+    POINT_QC,
+    POINT_QV,
+    POINT_V,
+)
+from statetime.models.rigid_body.dynamics import DespunRHS
 
 
 def jax_modules():
@@ -48,7 +57,7 @@ def law_parameters(rhs: DespunRHS) -> dict:
 
 def aero_q(v, c, p):
     """Q = (L, D, M) at velocity ``v`` (3,) and C11 ``c``, exact (K V^2 f(c)) or sliding (its Taylor
-    expansion about ``p["point"]``), as :func:`statetime.physics.aero.loads_at` computes it."""
+    expansion about ``p["point"]``), as :func:`statetime.models.rigid_body.aero.loads_at` computes it."""
     _, jnp = jax_modules()
     speed2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2]
     if p["sliding"]:

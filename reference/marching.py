@@ -7,7 +7,8 @@ hands the segment to the stepper with its sample rows, keeps each interval's den
 counts the evaluations; the stepper spends the budget and stops a flight that leaves the
 aerodynamic model's range (where the step size would otherwise shrink without end).
 
-A stepper has ``segment(rhs, t0, t1, y0, t_eval, rtol, atol, budget, model, dense)`` returning
+A stepper has ``segment(rhs, t0, t1, y0, t_eval, rtol, atol, budget, body, dense)`` (``body``: the
+scenario's :class:`statetime.models.Model`, whose range of validity it watches) returning
 (the states at ``t_eval`` inside (t0, t1) (n, 18), y(t1), (nfev, njev, nlu), the segment's dense
 output or None): :class:`ScipyStepper` (SciPy's ``OdeSolver`` classes, stepped as ``solve_ivp``
 steps them) and ``statetime.reference.compiled_rk.CompiledStepper``.
@@ -16,31 +17,23 @@ steps them) and ``statetime.reference.compiled_rk.CompiledStepper``.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 
 from statetime.errors import ResultError, SolverError
-from statetime.physics.aero import expansion_point, model_for
-from statetime.physics.dynamics import DespunRHS
-from statetime.physics.pulses import rate_jump, velocity_jump
-from statetime.results.checks import OUT_OF_MODEL, out_of_model_message
+from statetime.models import model_of
+from statetime.models.rigid_body.aero import model_for
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
+from statetime.results.checks import OUT_OF_MODEL
 from statetime.results.continuous import DENSE_OUTPUT
 from statetime.running.budget import Budget
 from statetime.sampling import breakpoints, interval_index
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
-from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 ATOL_PER_RTOL = 1e-3  # atol = rtol * 1e-3: states are O(1) or larger in SI, never atol == rtol
 METHODS = {"DOP853": DOP853, "RK45": RK45, "Radau": Radau, "LSODA": LSODA, "BDF": BDF}
-
-
-def initial_state(scenario) -> np.ndarray:
-    """y0 = (x0, v0, C0 row-major, w0), shape (18,)."""
-    init = scenario.initial
-    return np.concatenate((init.position, init.velocity, np.ravel(init.dcm), init.angular_velocity)).astype(float)
 
 
 def states_from_rows(scenario, y: np.ndarray, expansions: np.ndarray) -> States:
@@ -51,11 +44,11 @@ def states_from_rows(scenario, y: np.ndarray, expansions: np.ndarray) -> States:
                   expansions=expansions if sliding else None)  # fmt: skip
 
 
-def check_range(model, t: float, y: np.ndarray) -> None:
-    """The model's range on one state, in floats (it runs once per step)."""
-    speed, c11 = math.hypot(y[3], y[4], y[5]), y[Y_C.start]
-    if not model.in_range(speed, c11):
-        raise ResultError(OUT_OF_MODEL, out_of_model_message(t, c11, speed))
+def check_range(body, t: float, y: np.ndarray) -> None:
+    """The model's range of validity on one state (it runs once per step): out_of_model outside it."""
+    reason = body.outside(t, y)
+    if reason is not None:
+        raise ResultError(OUT_OF_MODEL, reason)
 
 
 class ScipyStepper:
@@ -66,18 +59,15 @@ class ScipyStepper:
         self.method = method
 
     def segment(self, rhs, t0: float, t1: float, y0: np.ndarray, t_eval: np.ndarray, rtol: float, atol: float,
-                budget, model, dense: bool):  # fmt: skip
-        watched = model.enabled
-        if watched:
-            assert Y_V == slice(3, 6)
-            check_range(model, t0, y0)
+                budget, body, dense: bool):  # fmt: skip
+        check_range(body, t0, y0)
         solver = METHODS[self.method](rhs, t0, y0, t1, rtol=rtol, atol=atol)
         # the explicit methods keep the first derivative (f); BDF and LSODA keep none that is public
         first = solver.f if isinstance(getattr(solver, "f", None), np.ndarray) else rhs(t0, y0)
         if not np.all(np.isfinite(first)):  # an integrator's step would shrink for ever on a NaN
             raise SolverError(f"the equations give non-finite derivatives at t = {t0:.9g} s (the aerodynamic law, "
                               "or a plugin's, returns NaN or inf there)")  # fmt: skip
-        out = np.empty((len(t_eval), Y_SIZE))
+        out = np.empty((len(t_eval), len(y0)))
         steps: list | None = [] if dense else None
         done = 0
         while solver.status == "running":
@@ -85,8 +75,7 @@ class ScipyStepper:
             if solver.status == "failed":
                 raise SolverError(f"SciPy {self.method} failed on [{t0}, {t1}] s at t = {solver.t:.9g} s: {message}")
             budget.spend(t=solver.t)
-            if watched:
-                check_range(model, solver.t, solver.y)
+            check_range(body, solver.t, solver.y)
             if steps is not None:
                 steps.append(solver.dense_output())
             upto = np.searchsorted(t_eval, solver.t, side="right")
@@ -113,10 +102,9 @@ class IntervalIntegrator:
 
     def __init__(self, scenario, stepper, rtol: float, budget, t=None, side=None, dense: bool = False) -> None:
         self.scenario, self.stepper, self.rtol, self.budget = scenario, stepper, rtol, budget
-        self.model = model_for(scenario)
-        self.rhs = DespunRHS(scenario, self.model)
-        self.pulse_times, self.linear, self.angular = scenario.pulses.arrays()
-        self.inertia = np.asarray(scenario.craft.inertia)
+        self.body = model_of(scenario)
+        self.rhs = self.body.rhs()
+        self.pulse_times = self.body.pulse_times()
         self.bounds = breakpoints(scenario)
         self.t, self.side = t, side
         self.segment = interval_index(t, side, self.pulse_times) if t is not None else None
@@ -140,22 +128,17 @@ class IntervalIntegrator:
         ``first`` before its pulse (pulse first - 1 is applied first); return the state at the
         end of interval stop - 1 (pre-pulse). Sample rows of those intervals go into ``out``
         (n, 18), expansion points into ``expansions`` (P + 1, 4)."""
-        bounds, craft, t = self.bounds, self.scenario.craft, self.t
+        bounds, t, body = self.bounds, self.t, self.body
         rtol, atol, dense = self.rtol, self.rtol * ATOL_PER_RTOL, self.steps is not None
         for s in range(first, stop):
             if s > 0:  # pulse s-1 at bounds[s]
-                dcm = y[Y_C].reshape(3, 3)
-                y = y.copy()
-                y[Y_V] += velocity_jump(dcm, self.linear[s - 1], craft.mass)
-                y[Y_W] += rate_jump(self.angular[s - 1], self.inertia)
-            point = expansion_point(y[Y_V], y[Y_C].reshape(3, 3))
+                y = body.jump(y[None, :], np.array([s - 1]))[0]
+            record = body.begin_interval(self.rhs, y)
             if expansions is not None:
-                expansions[s] = point
-            if self.model.sliding_active:
-                self.rhs.set_expansion(point[:3], point[3])
+                expansions[s] = record
             if out is None:
                 _, y_end, evaluations, piece = self.stepper.segment(
-                    self.rhs, bounds[s], bounds[s + 1], y, np.zeros(0), rtol, atol, self.budget, self.model, dense
+                    self.rhs, bounds[s], bounds[s + 1], y, np.zeros(0), rtol, atol, self.budget, body, dense
                 )
             else:
                 lo, hi = self.rows[s], self.rows[s + 1]
@@ -163,7 +146,7 @@ class IntervalIntegrator:
                 inner = (times > bounds[s]) & (times < bounds[s + 1])
                 rows = out[lo:hi]
                 rows[inner], y_end, evaluations, piece = self.stepper.segment(
-                    self.rhs, bounds[s], bounds[s + 1], y, times[inner], rtol, atol, self.budget, self.model, dense
+                    self.rhs, bounds[s], bounds[s + 1], y, times[inner], rtol, atol, self.budget, body, dense
                 )
                 rows[times == bounds[s]] = y
                 rows[times == bounds[s + 1]] = y_end
@@ -183,7 +166,7 @@ def integrate(run, stepper, rtol: float):
     fine = IntervalIntegrator(scenario, stepper, rtol, run.budget, run.t, run.side, run.dense)
     out = np.empty((len(run.t), Y_SIZE))
     expansions = np.empty((len(fine.bounds) - 1, 4))
-    fine.run(initial_state(scenario), 0, len(fine.bounds) - 1, out, expansions)
+    fine.run(fine.body.initial_state(), 0, len(fine.bounds) - 1, out, expansions)
     return out, expansions, fine
 
 

@@ -31,17 +31,16 @@ from __future__ import annotations
 import numpy as np
 
 from statetime.errors import ConvergenceError, UsageError
+from statetime.models.rigid_body.state import Y_SIZE
 from statetime.reference.marching import (
     ATOL_PER_RTOL,
     IntervalIntegrator,
     ScipyStepper,
-    initial_state,
     states_from_rows,
 )
 from statetime.reference.scipy_ref import ScipySolver
 from statetime.running.parallel import world
 from statetime.solvers import Run, Solver, States
-from statetime.state import Y_SIZE
 
 COARSE_RTOL = 1e-6
 DEFAULT_SLABS = 8  # serial runs: the slab count a user would run on 8 ranks
@@ -109,7 +108,7 @@ def parareal(run: Run, info: dict) -> tuple[np.ndarray, np.ndarray]:
     n = len(slabs)
     mine = [p for p in range(n) if comm is None or p == rank]
     # iteration 0: the coarse propagator alone
-    u = [initial_state(scenario)]
+    u = [fine.body.initial_state()]
     g_old = []
     for first, stop in slabs:
         g_old.append(coarse.run(u[-1], first, stop))

@@ -13,8 +13,8 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
+from statetime.models import model_of
 from statetime.reference.diffrax_ref import batched_final_states
-from statetime.reference.marching import initial_state
 from statetime.scenario.load import load_scenario, with_settings
 from statetime.solvers import run_solver
 
@@ -35,7 +35,7 @@ def main() -> None:
     sc = load_scenario(args.scenario)
     rng = np.random.default_rng(3)
     rates = rng.normal(0.0, 0.2, (args.flights, 3))
-    batch = np.repeat(initial_state(sc)[None], args.flights, axis=0)
+    batch = np.repeat(model_of(sc).initial_state()[None], args.flights, axis=0)
     batch[:, 15:18] = rates
     started = time.perf_counter()
     batched_final_states(sc, batch[:2], args.rtol)  # compiles the vmapped segment

@@ -13,10 +13,11 @@ import numpy as np
 from sksundae.cvode import CVODE
 
 from statetime import load_scenario
-from statetime.physics.aero import model_for
-from statetime.physics.dynamics import DespunRHS
-from statetime.physics.pulses import rate_jump, velocity_jump
-from statetime.reference.marching import ATOL_PER_RTOL, initial_state
+from statetime.models import model_of
+from statetime.models.rigid_body.aero import model_for
+from statetime.models.rigid_body.dynamics import DespunRHS
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.reference.marching import ATOL_PER_RTOL
 from statetime.sampling import breakpoints
 
 
@@ -29,7 +30,7 @@ def fly(sc, method: str, rtol: float) -> tuple[np.ndarray, float]:
     bounds = breakpoints(sc)
     _, linear, angular = sc.pulses.arrays()
     inertia = np.asarray(sc.craft.inertia)
-    y = initial_state(sc)
+    y = model_of(sc).initial_state()
     started = time.perf_counter()
     for s in range(len(bounds) - 1):
         if s:

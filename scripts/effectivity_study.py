@@ -73,7 +73,7 @@ def tabulated():
     non-polynomial bump, a spline law of its own (as tests/test_aero.py builds it)."""
     import numpy as np
 
-    from statetime.physics.aero import paper_law
+    from statetime.models.rigid_body.aero import paper_law
 
     base = statetime.load_scenario("type200-3s")
     c11 = np.linspace(0.5, 1.0, 11)

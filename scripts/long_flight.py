@@ -12,7 +12,7 @@ import sys
 import numpy as np
 
 from statetime import load_scenario
-from statetime.physics.aero import MAX_SPEED, model_for
+from statetime.models.rigid_body.aero import MAX_SPEED, model_for
 from statetime.reports.runner.bench import warm_up
 from statetime.solvers import get_solver
 

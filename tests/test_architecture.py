@@ -54,9 +54,9 @@ GRAPH = project_imports()
 
 
 def test_the_graph_sees_the_project_by_its_installed_names():
-    assert {"statetime.physics.aero", "statetime.fem.element", "statetime.reference.exudyn_ref",
+    assert {"statetime.models.rigid_body.aero", "statetime.fem.element", "statetime.reference.exudyn_ref",
             "statetime.reports.cli", "statetime.reports.compare.metrics"} <= set(GRAPH)  # fmt: skip
-    assert "statetime.physics.aero" in GRAPH["statetime.fem.element"]
+    assert "statetime.models.rigid_body.aero" in GRAPH["statetime.fem.element"]
     into = {p: sum(t.startswith(p + ".") for targets in GRAPH.values() for t in targets)
             for p in ("statetime.reports", "statetime.reference")}  # fmt: skip
     assert into["statetime.reports"] > 20 and into["statetime.reference"] > 0, into  # 32 and 3 today
@@ -86,7 +86,11 @@ def test_the_core_contract_names_every_module_at_the_root():
         ("reports/compare/metrics.py", "import statetime.reports.runner.suite", "layers"),  # comparing runs
         ("reference/scipy_ref.py", "from statetime.fem import solver", "layers"),  # a reference sees the FEM
         ("statetime/fem/mesh.py", "import statetime.reference.scipy_ref", "layers"),  # and the other way
-        ("statetime/physics/aero.py", "from statetime.reports.compare import metrics", "the core"),  # physics reports
+        (
+            "statetime/models/rigid_body/aero.py",
+            "from statetime.reports.compare import metrics",
+            "the core",
+        ),  # physics reports
         ("statetime/scenario/load.py", "import statetime.fem.mesh", "the core"),  # the model knows the discretisation
         ("reports/compare/figures.py", "from statetime.fem.blocks import BlockSweep", "no module outside"),
     ],
@@ -160,7 +164,7 @@ def test_bad_override_is_a_scenario_error_naming_the_key():
 
 
 def test_every_aero_model_name_has_a_model():
-    from statetime.physics.aero import MODELS
+    from statetime.models.rigid_body.aero import MODELS
     from statetime.scenario.model import AERO_MODELS
 
     assert set(MODELS) == set(AERO_MODELS)
@@ -275,3 +279,46 @@ def test_the_code_hash_covers_every_package():
 
     packages = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
     assert {p for p in packages if not p.startswith("statetime.scenarios")} <= set(code_packages())
+
+
+def layout_constants(modules: dict[str, object]) -> list[str]:
+    """Module-level constants outside ``statetime.models`` that lay out a state by hand: a slice of
+    literal bounds (``X = slice(0, 3)``), a literal size (``NODE_SIZE = 15``) or a literal offset named
+    after a model's field or component (``C11 = 6``). A layout is declared once, as a model's fields
+    (statetime.models.base.StateLayout), and everything else derives its slots from it."""
+    from statetime.models import MODELS, model_class
+
+    names = {n.upper() for m in MODELS for f in model_class(m).state.fields for n in (f.name, *f.components)}
+    found = []
+    for name, path in modules.items():
+        if name.startswith("statetime.models"):
+            continue
+        for node in ast.parse(path.read_text()).body:
+            if not isinstance(node, ast.Assign | ast.AnnAssign) or node.value is None:
+                continue
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            bound = [t.id for target in targets for t in ast.walk(target) if isinstance(t, ast.Name)]
+            values = node.value.elts if isinstance(node.value, ast.Tuple) else [node.value]
+            literal = [isinstance(v, ast.Constant) and type(v.value) is int for v in values]
+            calls = [n for n in ast.walk(node.value) if isinstance(n, ast.Call)]
+            slices = any(getattr(n.func, "id", None) == "slice" and all(isinstance(a, ast.Constant) for a in n.args)
+                         for n in calls)  # fmt: skip
+            sizes = any(b.endswith("_SIZE") for b in bound) and any(literal)
+            offsets = any(b.upper().rstrip("0") in names and lit for b, lit in zip(bound, literal, strict=False))
+            if slices or sizes or offsets:
+                found.append(f"{name}:{node.lineno}: {ast.unparse(node)[:80]}")
+    return found
+
+
+def test_no_state_layout_is_written_outside_the_models():
+    assert layout_constants(MODULES) == []
+
+
+@pytest.mark.parametrize(
+    "line",
+    ["Y_W = slice(15, 18)", "NODE_SIZE = 15", "C11 = 6", "X0, V0 = 0, 3", "SLOTS = {'w': slice(15, 18)}"],
+)
+def test_an_injected_layout_constant_is_found(tmp_path, line):
+    path = tmp_path / "gauss.py"
+    path.write_text((ROOT / "statetime/fem/gauss.py").read_text() + f"\n{line}\n")
+    assert len(layout_constants({"statetime.fem.gauss": path})) == 1

@@ -65,7 +65,7 @@ def test_compilation_is_not_counted_against_the_budget():
 
 
 def test_a_nan_law_fails_the_reference_at_once(monkeypatch):
-    from statetime.physics.dynamics import DespunRHS
+    from statetime.models.rigid_body.dynamics import DespunRHS
     from statetime.reference import scipy_ref
 
     monkeypatch.setattr(DespunRHS, "__call__", lambda self, t, y: np.full(18, np.nan))

@@ -15,12 +15,12 @@ from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.fem.system import DiscreteSystem
-from statetime.physics.analytic import closed_form
+from statetime.models.rigid_body.analytic import closed_form
+from statetime.models.rigid_body.state import DG_NODE_SIZE
 from statetime.reports.runner.verify import refinement_sweep
 from statetime.results.checks import UNRESOLVED
 from statetime.scenario.studies import order_study
 from statetime.solvers import get_solver
-from statetime.state import DG_NODE_SIZE
 
 
 def dg_problem(linearization="exact", order=2, elements=2, pulse_offset=0.0):
@@ -198,7 +198,7 @@ def test_dgs_damping_of_the_precession_is_the_pade_estimate(order, elements):
     n_e C_k (lambda h)^(2k+2) of it, the amount the resolution check estimates (measured: 2.43e-2
     against 2.48e-2 predicted at k = 1, 7.34e-4 against 7.51e-4 at k = 2)."""
     from statetime.fem.dg import DG_PADE_ERROR
-    from statetime.physics.analytic import transverse_rate
+    from statetime.models.rigid_body.analytic import transverse_rate
 
     sc = scenario("torque-free-top").with_statetime(formulation="dg", order=order, elements_per_interval=elements)
     w = get_solver("statetime").solve(sc, throw=True).omega

@@ -22,8 +22,8 @@ def jax_worker():
         yield pool
 
 
-from statetime.physics.aero import LOADS_SIZE, model_for, point_loads  # noqa: E402
-from statetime.physics.dynamics import DespunRHS, despun_derivative, despun_linearization  # noqa: E402
+from statetime.models.rigid_body.aero import LOADS_SIZE, model_for, point_loads  # noqa: E402
+from statetime.models.rigid_body.dynamics import DespunRHS, despun_derivative, despun_linearization  # noqa: E402
 from statetime.reference.jax_law import derivative, jax_modules, law_parameters, loads  # noqa: E402
 from statetime.scenario.load import with_settings  # noqa: E402
 from statetime.solvers import run_solver  # noqa: E402
@@ -134,10 +134,10 @@ def _diffrax_flight(name: str, method: str, rtol: float):
 
 
 def test_batched_flights_are_the_single_flights(jax_worker):
-    from statetime.reference.marching import initial_state
+    from statetime.models import model_of
 
     sc = scenario("type200-reduced-spin")
-    y0 = initial_state(sc)
+    y0 = model_of(sc).initial_state()
     batch = np.repeat(y0[None], 4, axis=0)
     batch[:, 15:18] += np.linspace(0.0, 0.3, 4)[:, None]  # four initial transverse rates
     finals = jax_worker.apply(_batched, (batch,))

@@ -19,8 +19,8 @@ from statetime.fem.estimate import GOALS, goal_error, reported_error
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import solve_nodal
-from statetime.physics.aero import model_for
-from statetime.physics.dynamics import DespunRHS, despun_linearization
+from statetime.models.rigid_body.aero import model_for
+from statetime.models.rigid_body.dynamics import DespunRHS, despun_linearization
 from statetime.scenario.model import TOLERANCE_GOALS
 
 EFFECTIVITY = (0.3, 3.0)  # the band

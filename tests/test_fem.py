@@ -14,7 +14,7 @@ from statetime.fem.basis import lagrange, legendre_tests
 from statetime.fem.mesh import TemporalMesh
 from statetime.fem.problem import Problem
 from statetime.fem.solver import initial_guess
-from statetime.physics.analytic import closed_form
+from statetime.models.rigid_body.analytic import closed_form
 from statetime.quadrature import default_points, gauss_legendre
 from statetime.reports.runner.verify import refinement_sweep
 from statetime.scenario.studies import order_study

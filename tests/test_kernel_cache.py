@@ -18,7 +18,7 @@ from statetime.running import kernels, runinfo
 PROGRAM = """
 import numpy as np
 import statetime
-from statetime.physics.aero import expansion_at, law_at
+from statetime.models.rigid_body.aero import expansion_at, law_at
 law = np.array([1.0, 0.0] + [1.0, 2.0, 3.0, 0.0] * 3)
 coef, point = np.zeros(9), np.zeros(32)
 law_at(0.5, law, coef)
@@ -44,7 +44,7 @@ def test_every_kernel_of_the_package_goes_through_the_versioned_cache():
     import statetime.fem.dg  # noqa: F401
     import statetime.fem.estimate  # noqa: F401
     import statetime.fem.gauss  # noqa: F401
-    import statetime.physics.analytic  # noqa: F401
+    import statetime.models.rigid_body.analytic  # noqa: F401
 
     ours = [m for m in list(sys.modules.values()) if (getattr(m, "__name__", "") or "").startswith("statetime")]
     found = [v for m in ours for v in vars(m).values() if isinstance(v, numba.core.registry.CPUDispatcher)]

@@ -6,9 +6,9 @@ import numpy as np
 from conftest import scenario
 from scipy.integrate import solve_ivp
 
-from statetime.physics.analytic import closed_form
-from statetime.physics.frames import dcm_from_tilt, orthogonality_defect, rotation_exp
-from statetime.physics.torque_free import elliptic_rates
+from statetime.models.rigid_body.analytic import closed_form
+from statetime.models.rigid_body.frames import dcm_from_tilt, orthogonality_defect, rotation_exp
+from statetime.models.rigid_body.torque_free import elliptic_rates
 
 
 def test_frames():
@@ -50,7 +50,7 @@ def test_elliptic_rates_for_random_triaxial_bodies():
 def test_compiled_rotation_and_closed_form_are_the_numpy_ones():
     """The closed form's compiled loop (one row at a time) against frames.rotation_exp and the
     vectorised statement of the same formula, across the small-angle series' threshold."""
-    from statetime.physics.analytic import _product, _rodrigues, free_motion, transverse_rate
+    from statetime.models.rigid_body.analytic import _product, _rodrigues, free_motion, transverse_rate
 
     rng = np.random.default_rng(3)
     for scale in (1e-9, 1e-7, 1e-6, 1e-3, 1.0, 30.0):

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from conftest import NESC, scenario, solved
 
-from statetime.physics.analytic import closed_form
+from statetime.models.rigid_body.analytic import closed_form
 
 REFERENCES = ("scipy", "exudyn")
 # Exudyn's RK44 at the bundled steps against SciPy DOP853 (rtol 1e-11). Measured on type200-3s

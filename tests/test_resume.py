@@ -18,10 +18,10 @@ PATHS = [SCENARIOS / "ballistic-pulses.toml"]
 def test_the_source_hash_follows_every_byte_of_the_code(tmp_path):
     copy = tmp_path / "statetime"
     shutil.copytree(ROOT / "statetime", copy, ignore=shutil.ignore_patterns("__pycache__", "fem"))
-    folders = {"statetime": [copy], "statetime.physics": [copy / "physics"]}
+    folders = {"statetime": [copy], "statetime.models.rigid_body": [copy / "models" / "rigid_body"]}
     before = runinfo.source_hash(folders)
     assert runinfo.source_hash(folders) == before
-    module = copy / "physics" / "pulses.py"
+    module = copy / "models" / "rigid_body" / "pulses.py"
     module.write_text(module.read_text().replace("mass", "mass ", 1))  # a change the commit string would not see
     assert runinfo.source_hash(folders) != before
     assert len(runinfo.code_hash()) == 16 and runinfo.provenance()["code_hash"] == runinfo.code_hash()

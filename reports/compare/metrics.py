@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from statetime.errors import RunDataError
-from statetime.physics.frames import symmetry_axis_angle
+from statetime.models.rigid_body.frames import symmetry_axis_angle
 from statetime.solvers import comparison_pairs, gate_pair
 
 SAME_TIMES = 1e-9  # s: two trajectories are on the same sample rows if their times agree to this

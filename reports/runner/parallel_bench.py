@@ -30,7 +30,7 @@ import pandas as pd
 
 from statetime.fem.distributed import active_interface
 from statetime.fem.formulation import formulation
-from statetime.reference.marching import IntervalIntegrator, ScipyStepper, initial_state
+from statetime.reference.marching import IntervalIntegrator, ScipyStepper
 from statetime.reference.parareal import COARSE_RTOL
 from statetime.results.trajectory import Trajectory
 from statetime.running.budget import unlimited
@@ -106,7 +106,7 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
         baselines[label] = {"wall_s": time.perf_counter() - started, "trajectory": traj}
     coarse = IntervalIntegrator(scenario, ScipyStepper("DOP853"), COARSE_RTOL, unlimited("coarse", scenario.duration))
     started = time.perf_counter()
-    coarse.run(initial_state(scenario), 0, scenario.pulses.count + 1)
+    coarse.run(coarse.body.initial_state(), 0, scenario.pulses.count + 1)
     baselines["coarse"] = {"wall_s": time.perf_counter() - started}
     reference = baselines["newton"]["trajectory"]
     rows = []

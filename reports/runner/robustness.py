@@ -24,8 +24,8 @@ import numpy as np
 import pandas as pd
 
 from statetime.fem.formulation import formulation
-from statetime.physics.analytic import transverse_rate
-from statetime.physics.frames import dcm_from_tilt
+from statetime.models.rigid_body.analytic import transverse_rate
+from statetime.models.rigid_body.frames import dcm_from_tilt
 from statetime.reports.compare.metrics import error_statistics
 from statetime.results.checks import MAX_PHASE_ERROR
 from statetime.results.trajectory import Trajectory

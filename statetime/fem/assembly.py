@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 
 from statetime.errors import UsageError
 from statetime.fem.band import BandSink, Jacobian
-from statetime.state import NODE_SIZE
+from statetime.models.rigid_body.state import NODE_SIZE
 
 # elements per batch of element Jacobians: bounds temporary memory, and a batch's blocks
 # (16 KB per element at k = 2) stay in the core's cache between the kernel and the

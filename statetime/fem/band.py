@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from statetime.state import NODE_SIZE
+from statetime.models.rigid_body.state import NODE_SIZE
 
 SCATTER_ELEMENTS = 256  # elements per band-scatter sub-batch (its slab buffer stays in cache)
 

@@ -35,7 +35,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.state import NODE_SIZE, C
+from statetime.models.rigid_body.state import NODE_SIZE, C
 
 # The sweep is a sequential recurrence over every element (135,360 at the paper's size): a
 # Python loop of NumPy calls costs ~5 us per element in call overhead alone. So the recurrence

@@ -24,8 +24,8 @@ from statetime.fem import assembly, element, sequencing
 from statetime.fem.basis import element_tables, lagrange, nodal_basis
 from statetime.fem.formulation import Formulation
 from statetime.fem.system import reference_rates
-from statetime.physics.aero import TINY_SPEED
-from statetime.state import C11, NODE_SIZE, Y_C, Y_SIZE, Y_V, Y_W, Y_X, C, Q, X
+from statetime.models.rigid_body.aero import TINY_SPEED
+from statetime.models.rigid_body.state import C11, NODE_SIZE, Y_C, Y_SIZE, Y_V, Y_W, Y_X, C, Q, X
 
 # cG(k) in time is Gauss collocation: per element it advances a rotation by the diagonal Pade
 # approximant R_kk of exp, with error (k!)^2 / ((2k)! (2k+1)!) z^(2k+1) (z = i Omega h). Summed over
@@ -163,7 +163,7 @@ class ContinuousGalerkin(Formulation):
 
     def expansion_points(self, problem, model, nodal: NDArray) -> tuple[NDArray, NDArray, NDArray]:
         """Sliding expansion point (v_h (3), c_h) of every interval, and its expansion values
-        (P + 1, POINT_SIZE) (:meth:`statetime.physics.aero.AeroModel.expansion_values`).
+        (P + 1, POINT_SIZE) (:meth:`statetime.models.rigid_body.aero.AeroModel.expansion_values`).
 
         Interval 0 expands about the initial state; interval j >= 1 about the state just after
         pulse j - 1: c_h = C11 at the pulse node and v_h = x' of the interpolant at the start of

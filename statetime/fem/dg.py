@@ -3,7 +3,7 @@ exact element Jacobians, one compiled loop over elements, and the formulation's 
 of its nodal solution (docs/formulation.md, section 6).
 
 The state is the first-order system y = (x, v, C, w) (the marching state,
-:mod:`statetime.state`), a polynomial of degree k on each element, discontinuous at element
+:mod:`statetime.models.rigid_body.state`), a polynomial of degree k on each element, discontinuous at element
 boundaries. With phi_a (a = 0..k) the Lagrange basis on the element's own nodes, y+ its start
 value and y^ the upwind value (the previous element's end value, plus the pulse's jump where a
 pulse sits on the boundary), element e's equations are
@@ -40,10 +40,10 @@ from statetime.fem.gauss import (
     point_inputs,
 )
 from statetime.fem.system import reference_rates
-from statetime.physics.aero import TINY_SPEED, AeroModel
-from statetime.physics.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.aero import TINY_SPEED, AeroModel
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.state import C11, DG_NODE_SIZE, C, V, W, X
 from statetime.quadrature import gauss_legendre
-from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 
 # dG(k) in time advances y' = z y by the subdiagonal Pade approximant R_k,k+1 (at the element ends
 # it is Radau IIA), error k! (k+1)! / ((2k+1)! (2k+2)!) z^(2k+2): for a rotation a real factor, so the
@@ -52,7 +52,7 @@ from statetime.state import C11, DG_NODE_SIZE, C, V, W, X
 # against the same statetime.results.checks.MAX_PHASE_ERROR).
 DG_PADE_ERROR = {0: 1.0 / 2.0, 1: 1.0 / 72.0, 2: 1.0 / 7200.0, 3: 1.0 / 1411200.0}
 X0, V0, C0, W0 = X.start, V.start, C.start, W.start  # first slot of each field, for the compiled loop
-JUMP_SIZE = 6  # per element: G_h / m (3, D frame) and H_h / I (3) of the pulse on its start boundary
+JUMP_SIZE = (V.stop - V.start) + (W.stop - W.start)  # per element: G_h / m (D frame) and H_h / I of its pulse
 
 
 def node_positions(order: int) -> NDArray:

@@ -56,10 +56,11 @@ from statetime.fem.newton import newton_solve
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
 from statetime.fem.system import DiscreteSystem
+from statetime.models.rigid_body.aero import SLIDING_SIZE
 from statetime.running.parallel import time_slabs
 from statetime.running.runinfo import peak_rss_mb
 
-S_SIZE = 2  # the sliding increment (dV_h, dc_h) of an interval
+S_SIZE = SLIDING_SIZE  # the sliding increment (dV_h, dc_h) of an interval
 # Rank 0 has no incoming interface: per element and Newton step it assembles and sweeps one
 # column, the others also carry 15 k + 17 columns and sweep twice, so rank 0 takes more elements.
 # The ratio of the per-element costs measured on balanced slabs (type200-3s, 2 ranks, one thread

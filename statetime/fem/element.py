@@ -10,13 +10,13 @@ Newton and Euler and the Poisson tests tau_a (Legendre or psi, see ``basis``):
 The Jacobian is analytic: pointwise derivatives of the integrands with respect to
 (x', q', C, C') at the Gauss points, chained to the nodal unknowns by the shape functions.
 Arrays are element-first: ``Re[e, a, 15]``, ``Je[e, a, 15, b, 15]``; the 15 slots are the
-named fields of :mod:`statetime.state` (rows: Newton at X, Euler at Q, Poisson at C).
+named fields of :mod:`statetime.models.rigid_body.state` (rows: Newton at X, Euler at Q, Poisson at C).
 The kernels do not know how their blocks are stored: that is the assembly's business.
 
 The kernel (numba, ``nogil``) integrates residual and Jacobian element by element, so that no
 (n, G, ...) temporaries are built and nothing is scattered into the blocks' sparse structure: the
 Gauss-point terms are the one point law's (:mod:`statetime.fem.gauss`, specialised for this layout:
-the fields interpolated at each Gauss point, the loads of :func:`statetime.physics.aero.loads_at`,
+the fields interpolated at each Gauss point, the loads of :func:`statetime.models.rigid_body.aero.loads_at`,
 the law and its derivatives), the linear stiffness and C' terms are added here from the element
 tables. Per element (k = 2, one thread) about 3.5 us for residual and Jacobian, 0.9 us for the
 residual alone.
@@ -34,10 +34,14 @@ from statetime.fem.gauss import (
     gauss_point_integrator,
     point_inputs,
 )
-from statetime.physics.aero import AeroModel
-from statetime.state import NODE_SIZE, C, Q, X
+from statetime.models.rigid_body.aero import AeroModel
+from statetime.models.rigid_body.state import NODE_SIZE, C, Q, X
 
-X0, Q0, C0 = X.start, Q.start, C.start  # the first slot of each field (statetime.state), for the compiled loops
+X0, Q0, C0 = (
+    X.start,
+    Q.start,
+    C.start,
+)  # the first slot of each field (statetime.models.rigid_body.state), for the compiled loops
 
 # cG's layout: Newton at X, Euler at Q, Poisson at C; v = x', w = q' (and C') at the points; own nodes 0..k
 LAYOUT = Layout(newton=X0, euler=Q0, poisson=C0, kinematics=-1, velocity=X0, rate=Q0, own=0,

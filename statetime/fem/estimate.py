@@ -3,7 +3,7 @@
 Let Y(t) be the solution's element polynomials read as a marching state (x, v, C, w)
 (:meth:`statetime.fem.formulation.Formulation.motion`: cG's v = x' and w = q', dG's own polynomials)
 and y the exact flight. On each element the error e = y - Y obeys e' = A(t) e + r to first order,
-with A = df/dy along Y (:func:`statetime.physics.dynamics.despun_linearization`) and the strong residual
+with A = df/dy along Y (:func:`statetime.models.rigid_body.dynamics.despun_linearization`) and the strong residual
 r = f(Y) - Y'; at each element boundary e jumps by -j, the defect j = Y(t+) - Y(t-) - Delta(Y(t-)) of
 the polynomials against the pulse's jump Delta (zero on an ordinary boundary; at t = 0 against the
 initial state). With the adjoint lambda' = -A^T lambda, lambda = g at the goal's time and
@@ -38,10 +38,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.fem.assembly import resolve_threads
-from statetime.physics.dynamics import KernelCraft, despun_linearization
-from statetime.physics.pulses import velocity_jump
+from statetime.models.rigid_body.dynamics import KernelCraft, despun_linearization
+from statetime.models.rigid_body.pulses import velocity_jump
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 from statetime.quadrature import gauss_legendre
-from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 # goal -> (what it measures, its unit)
 GOALS = {

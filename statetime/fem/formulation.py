@@ -28,7 +28,7 @@ from typing import ClassVar
 
 from numpy.typing import NDArray
 
-from statetime.physics.analytic import closed_form
+from statetime.models.rigid_body.analytic import closed_form
 from statetime.scenario.model import FORMULATIONS, formulation
 
 __all__ = ["FORMULATIONS", "Formulation", "closed_form_nodes", "formulation", "registered"]

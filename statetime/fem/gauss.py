@@ -2,7 +2,7 @@
 
 At each Gauss point of an element both formulations evaluate the same law (docs/formulation.md,
 section 2): from the velocity v, the despun rates w and the attitude C at the point, the loads
-(:func:`statetime.physics.aero.loads_at`), the Newton force f = m g_N + C F_D, the Euler term
+(:func:`statetime.models.rigid_body.aero.loads_at`), the Newton force f = m g_N + C F_D, the Euler term
 w x (I w + I1 s d1) - M_D and the Poisson term -C [w x] (:func:`point_law`), and their derivatives
 (:func:`point_law_derivatives`). They differ in where the fields live and how they are tested:
 
@@ -16,7 +16,7 @@ w x (I w + I1 s d1) - M_D and the Poisson term -C [w x] (:func:`point_law`), and
 function that adds every Gauss point's residual and Jacobian of one element: the offsets are
 constants to numba, so each formulation's kernel gets its own specialised loop from the one source
 (a shared loop with the offsets as arguments measured 2x slower in the cG kernel). The time-marching
-references integrate the same :func:`point_law` (:func:`statetime.physics.dynamics.despun_derivative`).
+references integrate the same :func:`point_law` (:func:`statetime.models.rigid_body.dynamics.despun_derivative`).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from collections import namedtuple
 import numba
 import numpy as np
 
-from statetime.physics.aero import (
+from statetime.models.rigid_body.aero import (
     DQ_ROWS,
     LAW_SIZE,
     LOAD_DF_DC,
@@ -42,9 +42,9 @@ from statetime.physics.aero import (
     POINT_SIZE,
     loads_at,
 )  # fmt: skip
-from statetime.physics.dynamics import KernelCraft, point_law, point_law_derivatives  # noqa: F401 (KernelCraft: the kernels')
-from statetime.physics.frames import cross_matrix
-from statetime.state import C11, C
+from statetime.models.rigid_body.dynamics import KernelCraft, point_law, point_law_derivatives  # noqa: F401 (KernelCraft: the kernels')
+from statetime.models.rigid_body.frames import cross_matrix
+from statetime.models.rigid_body.state import C11, C
 
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)
 MOMENT_ROWS_ARRAY = np.array(MOMENT_ROWS, dtype=np.int64)  # the components of M_D that can be non-zero
@@ -59,7 +59,7 @@ KernelTables = namedtuple("KernelTables", "weights value deriv poisson_tests sti
 # the expansion points (n, POINT_SIZE) (one row of zeros when not sliding).
 KernelAero = namedtuple("KernelAero", "active sliding moment_rows law k point")
 
-# Where a formulation keeps its fields and equations (slots of a node, statetime.state), and how it
+# Where a formulation keeps its fields and equations (slots of a node, statetime.models.rigid_body.state), and how it
 # reads and tests them:
 #   newton, euler, poisson - the rows of the three laws; kinematics - the rows of x' - v (-1: none);
 #   velocity, rate - the columns of v and w (cG: x and q, whose derivatives they are);

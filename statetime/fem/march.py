@@ -37,8 +37,8 @@ from statetime.errors import ConvergenceError
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
 from statetime.fem.system import DiscreteSystem
-from statetime.physics.analytic import free_motion
-from statetime.physics.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.analytic import free_motion
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 
 # Two windows' node times (s after each window's start) count as the same to this relative
 # difference: the meshes' node times are sums of element lengths, equal up to rounding.

@@ -10,8 +10,8 @@ from numpy.typing import NDArray
 
 from statetime.fem.basis import ElementTables
 from statetime.fem.mesh import TemporalMesh
-from statetime.physics.aero import AeroModel, model_for
-from statetime.physics.dynamics import gravity_vector
+from statetime.models.rigid_body.aero import AeroModel, model_for
+from statetime.models.rigid_body.dynamics import gravity_vector
 from statetime.quadrature import default_points
 from statetime.scenario.model import formulation
 

@@ -1,7 +1,7 @@
 """The state-time solver: one sparse nonlinear system over the whole flight.
 
 The initial guess is the analytic solution of the unforced problem (no gravity, no
-aerodynamics, pulses included; ``statetime.physics.analytic``); then the paper's continuation over
+aerodynamics, pulses included; ``statetime.models.rigid_body.analytic``); then the paper's continuation over
 the aerodynamic scale c0 = 0 .. cn = 1. Every stage runs Newton on all 15 k n_e unknowns
 with the exact Jacobian.
 """
@@ -26,7 +26,7 @@ from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
-from statetime.physics.frames import orthogonality_defect
+from statetime.models.rigid_body.frames import orthogonality_defect
 from statetime.results.continuous import ELEMENT_POLYNOMIALS
 from statetime.running.parallel import world
 from statetime.sampling import sample_grid

@@ -23,8 +23,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.physics.aero import MAX_SPEED, model_for
-from statetime.physics.analytic import transverse_rate
+from statetime.models import model_of
+from statetime.models.rigid_body.aero import model_for
+from statetime.models.rigid_body.analytic import transverse_rate
+from statetime.models.rigid_body.model import out_of_model_message
+from statetime.models.rigid_body.state import Y_C, Y_V
 from statetime.results.trajectory import Trajectory
 from statetime.scenario.model import formulation
 
@@ -97,9 +100,9 @@ def rotation_unresolved(scenario, omega: np.ndarray, mesh: dict) -> str | None:
 
 def predicted_unresolved(scenario) -> str | None:
     """:func:`rotation_unresolved` before any solve (``statetime check``): the rates of the unforced
-    closed form (pulses, no aerodynamics; ``statetime.physics.analytic``) on the scenario's own mesh,
+    closed form (pulses, no aerodynamics; ``statetime.models.rigid_body.analytic``) on the scenario's own mesh,
     which is what the state-time run's check will judge to within its aerodynamic torques."""
-    from statetime.physics.analytic import closed_form
+    from statetime.models.rigid_body.analytic import closed_form
     from statetime.sampling import element_boundaries, with_pulse_sides
 
     boundaries = element_boundaries(scenario)
@@ -113,16 +116,14 @@ def predicted_unresolved(scenario) -> str | None:
 
 def predicted_out_of_model(scenario) -> str | None:
     """What every solver's check would say at t = 0, before any solve (``statetime check``): the
-    initial state outside the aerodynamic model's range, or None."""
-    initial = scenario.initial
-    speed, c11 = float(np.linalg.norm(initial.velocity)), float(initial.dcm[0][0])
-    model = model_for(scenario)
-    if model.out_of_range(speed, c11):
-        lo, hi = model.law.valid
-        return (f"the initial state is outside the aerodynamic model's range (C11 = {c11:.4g}, speed = {speed:.4g} "
-                f"m/s; the law holds for C11 in [{lo:g}, {hi:g}] and speeds up to {MAX_SPEED:g} m/s): change "
-                "initial.tilt_deg or initial.dcm, or initial.velocity")  # fmt: skip
-    return None
+    initial state outside the model's range of validity, or None."""
+    body = model_of(scenario)
+    y0 = body.initial_state()
+    if body.outside(0.0, y0) is None:
+        return None
+    speed, c11 = float(np.linalg.norm(y0[Y_V])), float(y0[Y_C.start])
+    return (f"the initial state is outside the aerodynamic model's range (C11 = {c11:.4g}, speed = {speed:.4g} "
+            f"m/s; {body.range_words()}): change initial.tilt_deg or initial.dcm, or initial.velocity")  # fmt: skip
 
 
 def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
@@ -165,13 +166,6 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
         return Assessment(OUT_OF_MODEL, out_of_model_message(trajectory.t[i], trajectory.dcm[i, 0, 0],
                                                              trajectory.speed[i]))  # fmt: skip
     return Assessment(warnings=tuple(warnings))
-
-
-def out_of_model_message(t: float, c11: float, speed: float) -> str:
-    """What to tell the user when the flight leaves the model's range at time ``t`` (s)."""
-    where = f"t = {t:.6g} s (C11 = {c11:.4g}, speed = {speed:.4g} m/s"
-    return (f"the flight leaves the aerodynamic model's range at {where}; the model holds for near-axial "
-            "ascent): shorten the flight or re-centre it with its side and pitching impulses")  # fmt: skip
 
 
 def _array_problem(name: str, value, shape: tuple[int, ...]) -> str | None:

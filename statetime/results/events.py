@@ -1,7 +1,7 @@
 """Events as SciPy's ``solve_ivp`` has them, located on a run's continuous solution.
 
 An event is a function ``g(t, y) -> float`` of the time (s) and the marching state y (18,): x, v,
-C row-major, omega (:attr:`Trajectory.y`'s layout, ``statetime.state``'s ``Y_`` slots), with
+C row-major, omega (:attr:`Trajectory.y`'s layout, ``statetime.models.rigid_body.state``'s ``Y_`` slots), with
 optional attributes ``terminal`` (bool, or the number of occurrences after which the flight
 ends) and ``direction`` (> 0: only g rising through zero, < 0: only falling, 0: both). An
 occurrence is a root of g along the flight between pulses: g is evaluated at the continuous
@@ -24,8 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import CallerError, UsageError
+from statetime.models.rigid_body.state import Y_V, Y_X, C
 from statetime.sampling import with_pulse_sides
-from statetime.state import Y_V, Y_X, C
 
 EPS = np.finfo(float).eps
 

@@ -7,9 +7,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import UsageError
+from statetime.models.rigid_body.state import Y_V, Y_X
 
-# columns of trajectory.csv's table (statetime.results.trajectory.COLUMNS) read here
-T, X, V = 0, slice(2, 5), slice(5, 8)
+# columns of trajectory.csv's table (statetime.results.trajectory.COLUMNS: t, side, then the state) read here
+T, X, V = 0, slice(2 + Y_X.start, 2 + Y_X.stop), slice(2 + Y_V.start, 2 + Y_V.stop)
 
 
 def evaluation_rows(t, side, pulse_times: NDArray, duration: float) -> tuple[NDArray, NDArray]:

@@ -22,18 +22,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import RunDataError, UsageError
-from statetime.physics.frames import orthogonality_defect
+from statetime.models.rigid_body.frames import orthogonality_defect
+from statetime.models.rigid_body.model import RigidBody
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 from statetime.results.interpolate import evaluation_rows, sampled_table
 from statetime.running.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
-from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
-# The marching state's order (x, v, C, w: :attr:`Trajectory.y`, ``statetime.state``), then what is
-# derived from it: one component order everywhere a run's states are laid out
-COLUMNS = (
-    "t", "side", "x1", "x2", "x3", "v1", "v2", "v3",
-    "C11", "C12", "C13", "C21", "C22", "C23", "C31", "C32", "C33", "w1", "w2", "w3",
-    "speed", "lift", "drag", "moment", "orth_defect",
-)  # fmt: skip
+# The rows' time and side, the model's state in its order (x, v, C, w: :attr:`Trajectory.y`), then what
+# the model derives from it: one component order everywhere a run's states are laid out
+COLUMNS = ("t", "side", *RigidBody.state.columns, *RigidBody.derived_columns)
 _AT = {name: i for i, name in enumerate(COLUMNS)}
 _X, _V = slice(_AT["x1"], _AT["x3"] + 1), slice(_AT["v1"], _AT["v3"] + 1)
 _C, _W = slice(_AT["C11"], _AT["C33"] + 1), slice(_AT["w1"], _AT["w3"] + 1)
@@ -180,7 +177,7 @@ class Trajectory:
 
     @property
     def y(self) -> NDArray:
-        """The rows as marching states (n, 18): x, v, C row-major, omega (statetime.state's Y_ slots),
+        """The rows as marching states (n, 18): x, v, C row-major, omega (statetime.models.rigid_body.state's Y_ slots),
         the state an event function is given."""
         y = np.empty((len(self.t), Y_SIZE))
         y[:, Y_X], y[:, Y_V], y[:, Y_C], y[:, Y_W] = self.x, self.v, self.dcm.reshape(len(self.t), 9), self.omega

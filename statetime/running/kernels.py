@@ -2,7 +2,7 @@
 
 numba keeps a kernel beside its module by default and checks only that module's own time stamp:
 a kernel made of another module's code (the one Gauss-point integrator of both formulations is
-made of ``statetime.physics.dynamics``) would load stale machine code after that module changed,
+made of ``statetime.models.rigid_body.dynamics``) would load stale machine code after that module changed,
 and report an old flight as converged. So every statetime kernel is cached through
 :class:`VersionedCache`:
 

@@ -19,8 +19,8 @@ import numpy as np
 
 import statetime.scenario.model as scenario_model
 from statetime.errors import ScenarioError, did_you_mean
-from statetime.physics.aero import MIN_TABLE_ROWS
-from statetime.physics.frames import dcm_from_tilt
+from statetime.models.rigid_body.aero import MIN_TABLE_ROWS
+from statetime.models.rigid_body.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
 from statetime.sampling import MAX_ROWS as MAX_SAMPLE_ROWS  # the 30 s flight at 1e-5 s is 3e6
 from statetime.scenario.model import (  # noqa: F401  (re-exported: the public names of the model)

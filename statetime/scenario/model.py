@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from statetime.errors import ScenarioError, did_you_mean
-from statetime.physics.aero import MODELS, models
+from statetime.models.rigid_body.aero import MODELS, models
 
 AERO_MODELS = tuple(MODELS)  # the built-in coefficient laws: "none", "paper", "table"
 LINEARIZATIONS = ("exact", "sliding")

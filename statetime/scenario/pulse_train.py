@@ -1,5 +1,5 @@
 """Reading the ``[pulses]`` table of a scenario: a regular train, an explicit list or a
-CSV table (contract.md). The jumps a pulse causes are in :mod:`statetime.physics.pulses`."""
+CSV table (contract.md). The jumps a pulse causes are in :mod:`statetime.models.rigid_body.pulses`."""
 
 from __future__ import annotations
 

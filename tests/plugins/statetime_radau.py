@@ -5,7 +5,7 @@ model is the paper's quadratic law with 10 % more drag."""
 
 from __future__ import annotations
 
-from statetime.physics.aero import CoefficientLaw
+from statetime.models.rigid_body.aero import CoefficientLaw
 from statetime.reference.scipy_ref import ScipySolver
 from statetime.solvers import Run
 

@@ -18,7 +18,7 @@ A model is two things, each written once, in compiled point form:
 Every other form is derived from these two: the vectorised ones (:meth:`CoefficientLaw.__call__`,
 :meth:`AeroModel.loads`, :meth:`AeroModel.quantities`, :meth:`AeroModel.expansion_values`) are
 compiled loops over them, the state-time kernels (:mod:`statetime.fem.element`) and the
-despun right-hand side of the marching references (:mod:`statetime.physics.dynamics`) call them point
+despun right-hand side of the marching references (:mod:`statetime.models.rigid_body.dynamics`) call them point
 by point, and Exudyn's load functions call :meth:`AeroModel.point_loads`. A new law is one
 builder returning a :class:`CoefficientLaw` and one line in :data:`MODELS`; no solver changes.
 """
@@ -75,6 +75,7 @@ LOAD_DF_DEXT, LOAD_DM_DEXT, LOAD_Q, LOADS_SIZE = 30, 36, 42, 45
 # The rows of loads_at's workspace dq (7, 3): Q, dQ/dv (3 rows, one per Q component), dQ/dc,
 # dQ/dV_h, dQ/dc_h.
 DQ_Q, DQ_DV, DQ_DC, DQ_DVH, DQ_DCH, DQ_ROWS = 0, 1, 4, 5, 6, 7
+SLIDING_SIZE = 2  # the sliding unknowns of an interval: the expansion point's increments (dV_h, dc_h)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -1,7 +1,7 @@
 """Closed-form motion of a rigid body without aerodynamics, pulses included.
 
 For a triaxial body without spin the rates are Jacobi elliptic functions and the attitude
-is built from them (see :mod:`statetime.physics.torque_free`); the rest of this page is about the
+is built from them (see :mod:`statetime.models.rigid_body.torque_free`); the rest of this page is about the
 axisymmetric body.
 
 Between pulses the despun rates of a torque-free axisymmetric body keep omega1 and turn
@@ -24,9 +24,9 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.physics.dynamics import gravity_vector
-from statetime.physics.pulses import rate_jump, velocity_jump
-from statetime.physics.torque_free import attitude_from_rates, elliptic_rates
+from statetime.models.rigid_body.dynamics import gravity_vector
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.torque_free import attitude_from_rates, elliptic_rates
 from statetime.quadrature import gauss_legendre
 from statetime.sampling import breakpoints, interval_index
 
@@ -148,7 +148,7 @@ def _axisymmetric(tau, x_s, v_s, q_s, w_s, c_s, g, lam, series):  # pragma: no c
 
 @numba.njit(cache=True, nogil=True)
 def _rodrigues(p0, p1, p2, out):  # pragma: no cover
-    """out <- exp([phi x]) for phi = (p0, p1, p2): :func:`statetime.physics.frames.rotation_exp` for one
+    """out <- exp([phi x]) for phi = (p0, p1, p2): :func:`statetime.models.rigid_body.frames.rotation_exp` for one
     vector (the tests hold them equal), with the same small-angle series."""
     angle = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
     if angle < 1e-6:

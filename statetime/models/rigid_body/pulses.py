@@ -24,10 +24,8 @@ def velocity_jump(dcm: NDArray, linear_impulse: NDArray, mass: float) -> NDArray
     linear_impulse : ndarray, shape (3,) or (n, 3) - G in D components, N s.
     mass : float - kg.
     """
-    dcm = np.asarray(dcm)
-    if dcm.ndim == 2:
-        return dcm @ np.asarray(linear_impulse) / mass
-    return np.einsum("hij,hj->hi", dcm, linear_impulse) / mass
+    # one product for a pulse and a batch: a stacked matmul gives each row the single product's bits
+    return (np.asarray(dcm) @ np.asarray(linear_impulse)[..., None])[..., 0] / mass
 
 
 def rate_jump(angular_impulse: NDArray, inertia: NDArray) -> NDArray:

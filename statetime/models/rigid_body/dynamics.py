@@ -9,7 +9,7 @@
 (:mod:`statetime.fem.gauss`) and :func:`despun_derivative`, the time-marching references' right-hand
 side, at every step (integrators call it hundreds of thousands of times with a single 18-vector, and
 NumPy's per-call overhead on 3-vectors would cost far more than the arithmetic). The loads come from
-:func:`statetime.physics.aero.loads_at`, the same point form for every solver.
+:func:`statetime.models.rigid_body.aero.loads_at`, the same point form for every solver.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.physics.aero import (
+from statetime.models.rigid_body.aero import (
     DQ_ROWS,
     LAW_SIZE,
     LOAD_DF_DC,
@@ -33,7 +33,7 @@ from statetime.physics.aero import (
     AeroModel,
     loads_at,
 )
-from statetime.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 
 
 def gravity_vector(gravity: float) -> NDArray:
@@ -110,10 +110,10 @@ def point_law_derivatives(
 
 @numba.njit(cache=True, inline="always")
 def despun_derivative(y, craft, law, point, k, active, sliding, loads, work, out):  # pragma: no cover
-    """d/dt of y = (x, v, C row-major, w) (the marching state, :mod:`statetime.state`) into ``out``
+    """d/dt of y = (x, v, C row-major, w) (the marching state, :mod:`statetime.models.rigid_body.state`) into ``out``
     (18,), from :func:`point_law`: v' = f / m, w' = -gyro / I, C' = -poisson. ``craft``: mass (kg),
     inertia (3,), spin rate (rad/s), g_N (3,) (:data:`KernelCraft`); ``law``, ``point``, ``k``, ``sliding``
-    as :func:`statetime.physics.aero.loads_at` takes them (``active`` False: no loads); ``loads``
+    as :func:`statetime.models.rigid_body.aero.loads_at` takes them (``active`` False: no loads); ``loads``
     (LOADS_SIZE) and ``work`` (:func:`marching_workspace`) scratch."""
     mass, inertia, spin, gravity = craft
     om, cq, wx, hv, gyro, f, poisson, scratch, coef = work

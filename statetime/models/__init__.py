@@ -1,0 +1,7 @@
+"""The systems the solvers fly, each a unit behind one interface (:class:`statetime.models.base.Model`):
+its state's fields, its marching equations and pulse map, its range of validity, its output columns
+and compared quantities. The lightcraft's rigid body (:mod:`statetime.models.rigid_body`) is the first."""
+
+from statetime.models.base import DEFAULT, MODELS, ROLES, Field, Model, StateLayout, model_class, model_of
+
+__all__ = ["DEFAULT", "MODELS", "ROLES", "Field", "Model", "StateLayout", "model_class", "model_of"]

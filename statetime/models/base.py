@@ -1,0 +1,158 @@
+"""The interface of a model: the system a scenario describes, as every solver reads it.
+
+A model is a unit (docs/architecture.md, "Models"): a subclass of :class:`Model` in a folder of its
+own, ``statetime/models/<name>/``, and one line in :data:`MODELS` (name -> ``"module:Class"``). It
+meets this contract:
+
+1. Its state is declared once, as fields (:class:`Field`: name, size, unit, role, column names) in a
+   :class:`StateLayout`; the slices every solver indexes with, the output columns and their units are
+   derived from it, never written again.
+2. Bound to a scenario (``Model(scenario)``, as pySDC's ``Problem`` is built from its parameters) it
+   gives the marching form of its equations: the initial state, the right-hand side f(t, y), the pulse
+   times and each pulse's map y- -> y+, what it sets at the start of each inter-pulse interval, and its
+   range of validity on a state (a flight outside it is reported ``out_of_model``, never as a result).
+3. It names what its results add to the state (:attr:`Model.derived_columns`, :meth:`Model.derived`)
+   and the error quantities its reports and gates compare (:attr:`Model.quantities`, keys of
+   ``statetime.reports.compare.metrics.QUANTITIES``).
+
+What a state-time formulation needs of a model beyond this (its compiled point law and derivatives,
+closed over by the Gauss-point integrator) is the model's own module too; the rigid body's is
+:mod:`statetime.models.rigid_body.dynamics`.
+"""
+
+from __future__ import annotations
+
+import abc
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+from numpy.typing import NDArray
+
+from statetime.errors import UsageError
+
+ROLES = ("position", "velocity", "attitude", "rate", "angle", "other")  # what a field is to the reports
+
+
+@dataclass(frozen=True)
+class Field:
+    """One field of a model's state.
+
+    name : its symbol ("x"); size : its number of values; unit : SI unit of each value ("m", "1");
+    role : one of :data:`ROLES`; meaning : in words; components : the column names of its values
+    (default ``name1 .. nameN``, or ``name`` for one value).
+    """
+
+    name: str
+    size: int
+    unit: str
+    role: str
+    meaning: str
+    components: tuple[str, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.role not in ROLES:
+            raise ValueError(f"field {self.name!r}: role {self.role!r} is not one of {ROLES}")
+        if not self.components:
+            names = (self.name,) if self.size == 1 else tuple(f"{self.name}{i + 1}" for i in range(self.size))
+            object.__setattr__(self, "components", names)
+        if len(self.components) != self.size:
+            raise ValueError(f"field {self.name!r}: {len(self.components)} component names for {self.size} values")
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """A state vector as consecutive fields: the one place its slots are defined.
+
+    ``layout["v"]`` is field v's slice of the state; :attr:`size` the state's length;
+    :attr:`columns` the component names in state order; :attr:`units` the unit of each column.
+    """
+
+    fields: tuple[Field, ...]
+    size: int = field(init=False)
+    columns: tuple[str, ...] = field(init=False)
+    units: tuple[str, ...] = field(init=False)
+    _slices: dict = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        slices, start = {}, 0
+        for f in self.fields:
+            if f.name in slices:
+                raise ValueError(f"field {f.name!r} is declared twice")
+            slices[f.name], start = slice(start, start + f.size), start + f.size
+        object.__setattr__(self, "_slices", slices)
+        object.__setattr__(self, "size", start)
+        object.__setattr__(self, "columns", tuple(c for f in self.fields for c in f.components))
+        object.__setattr__(self, "units", tuple(f.unit for f in self.fields for _ in range(f.size)))
+
+    def __getitem__(self, name: str) -> slice:
+        return self._slices[name]
+
+    def of_role(self, role: str) -> tuple[Field, ...]:
+        """The fields of ``role``, in state order."""
+        return tuple(f for f in self.fields if f.role == role)
+
+
+class Model(abc.ABC):
+    """The interface of a model (the module docstring's contract), bound to one scenario."""
+
+    name: ClassVar[str]  # its registry key
+    title: ClassVar[str]  # in words, for pages and messages
+    state: ClassVar[StateLayout]  # the marching state y
+    derived_columns: ClassVar[tuple[str, ...]]  # what a result adds to y, per row
+    quantities: ClassVar[tuple[str, ...]]  # the error quantities its reports and gates compare
+
+    def __init__(self, scenario) -> None:
+        self.scenario = scenario
+
+    @abc.abstractmethod
+    def initial_state(self) -> NDArray:
+        """y(0-), before a pulse at t = 0, shape (n_y,)."""
+
+    @abc.abstractmethod
+    def rhs(self) -> Callable[[float, NDArray], NDArray]:
+        """The right-hand side f(t, y) -> y' (n_y,) between pulses (a new object per call: it may hold
+        what :meth:`begin_interval` sets)."""
+
+    @abc.abstractmethod
+    def pulse_times(self) -> NDArray:
+        """The pulse times t_h (H,), s, sorted."""
+
+    @abc.abstractmethod
+    def jump(self, y: NDArray, pulses: NDArray) -> NDArray:
+        """The states just after pulses ``pulses`` (n,) (indices into :meth:`pulse_times`) from the
+        states just before, ``y`` (n, n_y): a new array."""
+
+    def begin_interval(self, rhs, y: NDArray) -> NDArray | None:
+        """Set what ``rhs`` holds fixed over the inter-pulse interval that starts at state ``y`` (n_y,)
+        and return it as a record (or None: nothing)."""
+        return None
+
+    @abc.abstractmethod
+    def outside(self, t: float, y: NDArray) -> str | None:
+        """Why the state ``y`` (n_y,) at ``t`` (s) lies outside the model's range of validity, or None."""
+
+    @abc.abstractmethod
+    def derived(self, t: NDArray, side: NDArray, y: NDArray, records: NDArray | None = None) -> NDArray:
+        """The :attr:`derived_columns` at sample rows (t, side) (n,) of states ``y`` (n, n_y): (n, d);
+        ``records`` (P + 1, ...): what :meth:`begin_interval` returned for each interval, or None."""
+
+
+# name -> "module:Class"; a model is imported when asked for, so naming one costs nothing
+MODELS: dict[str, str] = {"rigid_body": "statetime.models.rigid_body.model:RigidBody"}
+DEFAULT = "rigid_body"  # every bundled scenario's model
+
+
+def model_class(name: str = DEFAULT) -> type[Model]:
+    """The registered model class ``name``."""
+    if name not in MODELS:
+        raise UsageError(f"no model named {name!r}; known: {', '.join(sorted(MODELS))}")
+    module, _, cls = MODELS[name].partition(":")
+    return getattr(importlib.import_module(module), cls)
+
+
+def model_of(scenario) -> Model:
+    """The model of ``scenario``, bound to it. A scenario's sections are the rigid body's keys today
+    (``[craft]``, ``[aero]``, ``[initial]``), so its model is the rigid body's."""
+    return model_class(DEFAULT)(scenario)
