@@ -58,6 +58,7 @@ class PararealSolver(Solver):
     """Parareal with the SciPy reference as the fine propagator (see the module docstring)."""
 
     name = "parareal"
+    models = None  # its propagators are SciPy's, on the scenario's model
     label = "Parareal"
     style = {"color": "C2", "lw": 1.0, "ls": "-."}
     role = "reference"

@@ -20,6 +20,7 @@ class ScipySolver(MarchingSolver):
     """SciPy ``solve_ivp`` (DOP853 at rtol 1e-11 by default) of the despun equations."""
 
     name = "scipy"
+    models = None  # its right-hand side, pulses and range are the scenario's model's
     label = "SciPy"
     style = {"color": "k", "lw": 1.0, "ls": "--"}
     gate_reference = True

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Set up everything a fresh machine needs: system libraries, the virtual environment at .venv
 # and the package with its development tools. Safe to run again; it installs only what is missing.
-#   scripts/setup.sh            libraries for Exudyn, .venv, pip install -e .[dev,mpi,accel] (MPI: the mpich wheel; JAX for the element scan)
+#   scripts/setup.sh            libraries for Exudyn, .venv, pip install -e .[dev,mpi,accel,symbolic] (MPI: the mpich wheel;
+#                               JAX for the element scan; sympy for the symbolic models)
 #   scripts/setup.sh --browser  also Debian's chromium (for the report's browser test)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -35,6 +36,6 @@ stamp=.venv/.installed
 if [[ ! -f $stamp || pyproject.toml -nt $stamp ]]; then
   echo "setup: installing statetime and its dependencies into .venv"
   .venv/bin/python -m pip install -q --upgrade pip
-  .venv/bin/python -m pip install -q -e '.[dev,mpi,accel]'
+  .venv/bin/python -m pip install -q -e '.[dev,mpi,accel,symbolic]'
   touch "$stamp"
 fi

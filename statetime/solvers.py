@@ -60,6 +60,7 @@ from statetime.errors import (
     CallerError,
     ConvergenceError,
     ResultError,
+    ScenarioError,
     SolverError,
     StatetimeError,
     UnknownSolverError,
@@ -157,6 +158,8 @@ class Solver:
     traces_memory: ClassVar[bool] = False
     distributed: ClassVar[bool] = False  # runs on every rank of an MPI launch (mpiexec -n P)
     in_suite: ClassVar[bool] = True  # run by a suite that names no solvers (False: only when asked for)
+    # the models (statetime.models.MODELS) it can fly; None: any, through the Model interface alone
+    models: ClassVar[tuple[str, ...] | None] = ("rigid_body",)
 
     # -- to implement
     def _solve(self, run: Run, info: dict) -> States:
@@ -198,7 +201,13 @@ class Solver:
         return Run(scenario=scenario, t=t, side=side, options=run_options, budget=budget, keep=keep, dense=dense)
 
     def check_resources(self, scenario) -> None:
-        """Raise ScenarioError if a run of ``scenario`` cannot fit (statetime.running.resources)."""
+        """Raise ScenarioError if this solver cannot fly ``scenario``'s model or a run of it cannot fit
+        (statetime.running.resources)."""
+        if not flies(type(self), scenario.model):
+            flown = ", ".join(n for n in solver_names() if flies(solver_class(n), scenario.model))
+            theirs = ", ".join(map(repr, self.models))
+            raise ScenarioError(scenario.source, "model", f"solver {self.name!r} flies {theirs}, not "
+                                f"{scenario.model!r}; the solvers that fly it: {flown}")  # fmt: skip
         resources.check(scenario, self.name, self.demands(scenario))
 
     def prepare(self, progress=None) -> float:
@@ -444,6 +453,11 @@ def preflight(path, solver: str, settings: dict | None = None):
     scenario = load_scenario(path, settings)
     get_solver(solver).resolve(scenario, {})
     return scenario
+
+
+def flies(cls: type[Solver], model: str) -> bool:
+    """Whether the solver class ``cls`` can fly the model named ``model``."""
+    return cls.models is None or model in cls.models
 
 
 def get_solver(name: str) -> Solver:

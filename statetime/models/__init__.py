@@ -2,6 +2,16 @@
 its state's fields, its marching equations and pulse map, its range of validity, its output columns
 and compared quantities. The lightcraft's rigid body (:mod:`statetime.models.rigid_body`) is the first."""
 
-from statetime.models.base import DEFAULT, MODELS, ROLES, Field, Model, StateLayout, model_class, model_of
+from statetime.models.base import (
+    DEFAULT,
+    MODELS,
+    ROLES,
+    Field,
+    Model,
+    StateLayout,
+    model_class,
+    model_of,
+    registered,
+)
 
-__all__ = ["DEFAULT", "MODELS", "ROLES", "Field", "Model", "StateLayout", "model_class", "model_of"]
+__all__ = ["DEFAULT", "MODELS", "ROLES", "Field", "Model", "StateLayout", "model_class", "model_of", "registered"]

@@ -10,7 +10,8 @@ meets this contract:
 2. Bound to a scenario (``Model(scenario)``, as pySDC's ``Problem`` is built from its parameters) it
    gives the marching form of its equations: the initial state, the right-hand side f(t, y), the pulse
    times and each pulse's map y- -> y+, what it sets at the start of each inter-pulse interval, and its
-   range of validity on a state (a flight outside it is reported ``out_of_model``, never as a result).
+   range of validity on a state (a flight outside it is reported ``out_of_model``, never as a result);
+   a scenario it cannot state is refused when it is loaded (:meth:`Model.validate`).
 3. It names what its results add to the state (:attr:`Model.derived_columns`, :meth:`Model.derived`)
    and the error quantities its reports and gates compare (:attr:`Model.quantities`, keys of
    ``statetime.reports.compare.metrics.QUANTITIES``).
@@ -106,6 +107,12 @@ class Model(abc.ABC):
     def __init__(self, scenario) -> None:
         self.scenario = scenario
 
+    @classmethod
+    def validate(cls, scenario) -> None:
+        """Refuse a scenario this model cannot state (a ScenarioError naming the key); called when the
+        scenario is loaded. The default: every scenario whose sections validate."""
+        return None
+
     @abc.abstractmethod
     def initial_state(self) -> NDArray:
         """y(0-), before a pulse at t = 0, shape (n_y,)."""
@@ -140,8 +147,12 @@ class Model(abc.ABC):
 
 
 # name -> "module:Class"; a model is imported when asked for, so naming one costs nothing
-MODELS: dict[str, str] = {"rigid_body": "statetime.models.rigid_body.model:RigidBody"}
-DEFAULT = "rigid_body"  # every bundled scenario's model
+MODELS: dict[str, str] = {
+    "rigid_body": "statetime.models.rigid_body.model:RigidBody",
+    # the same body, its equations derived by Kane's method (sympy; the extra statetime[symbolic])
+    "rigid_body_sympy": "statetime.models.rigid_body.symbolic:SymbolicRigidBody",
+}
+DEFAULT = "rigid_body"  # a scenario's model unless it names one (``model = ...``)
 
 
 def model_class(name: str = DEFAULT) -> type[Model]:
@@ -153,6 +164,10 @@ def model_class(name: str = DEFAULT) -> type[Model]:
 
 
 def model_of(scenario) -> Model:
-    """The model of ``scenario``, bound to it. A scenario's sections are the rigid body's keys today
-    (``[craft]``, ``[aero]``, ``[initial]``), so its model is the rigid body's."""
-    return model_class(DEFAULT)(scenario)
+    """The model of ``scenario`` (its key ``model``), bound to it."""
+    return model_class(scenario.model)(scenario)
+
+
+def registered() -> tuple[str, ...]:
+    """The registered models' names (the choices of the scenario key ``model``)."""
+    return tuple(MODELS)

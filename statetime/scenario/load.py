@@ -19,6 +19,7 @@ import numpy as np
 
 import statetime.scenario.model as scenario_model
 from statetime.errors import ScenarioError, did_you_mean
+from statetime.models import model_class
 from statetime.models.rigid_body.aero import MIN_TABLE_ROWS
 from statetime.models.rigid_body.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
@@ -182,6 +183,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
         initial=initial,
         description=description,
         tags=tags,
+        model=keys["model"],
         environment=environment,
         aero=aero,
         pulses=pulses,
@@ -193,6 +195,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
         source=source,
     )
     _check_magnitudes(scenario)
+    model_class(scenario.model).validate(scenario)  # what only the model knows it cannot state
     return scenario
 
 

@@ -16,6 +16,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from statetime.errors import ScenarioError, did_you_mean
+from statetime.models import DEFAULT as DEFAULT_MODEL
+from statetime.models import registered as model_names
 from statetime.models.rigid_body.aero import MODELS, models
 
 AERO_MODELS = tuple(MODELS)  # the built-in coefficient laws: "none", "paper", "table"
@@ -362,6 +364,13 @@ class Scenario:
     initial: Initial = key(meaning="the state at t = 0")
     description: str = key("", "-", "where the scenario's numbers come from")
     tags: tuple[str, ...] = key((), "-", "suite selection, e.g. --tag ci")
+    model: str = key(
+        DEFAULT_MODEL,
+        "-",
+        "the system the sections describe (statetime.models): 'rigid_body', or "
+        "'rigid_body_sympy' (the same body, its equations by Kane's method in sympy)",
+        choices=model_names,
+    )
     environment: Environment = field(default_factory=Environment)
     aero: Aero = field(default_factory=Aero)
     pulses: Pulses = field(default_factory=Pulses)
@@ -376,6 +385,8 @@ class Scenario:
         """Normalised content (no source path): what the content hash covers."""
         content = dataclasses.asdict(self)
         content.pop("source")
+        if content["model"] == DEFAULT_MODEL:  # the hashes of scenarios that name no model stay as before the key
+            del content["model"]
         if not content["aero"]["table"]:  # only the table model has one (and hashes stay as before it existed)
             del content["aero"]["table"]
         return content
