@@ -76,3 +76,32 @@ def test_the_command_line_runs_a_solver_that_flies_the_model_and_refuses_one_tha
     err = one_line_exit_2(capsys, [*args, str(tmp_path / "statetime")])
     assert "model: solver 'statetime' flies 'rigid_body', not 'rigid_body_sympy'" in err
     assert not (tmp_path / "statetime").exists()
+
+
+def test_lagranges_method_gives_the_law_and_jacobian_of_a_pendulum():
+    import sympy
+    import sympy.physics.mechanics as me
+
+    from statetime.models.symbolic import first_order_law
+
+    theta = me.dynamicsymbols("theta")
+    g, length, mass = sympy.symbols("g l m")
+    frame_n = me.ReferenceFrame("N")
+    pivot, bob = me.Point("O"), me.Point("P")
+    pivot.set_vel(frame_n, 0)
+    bob.set_pos(pivot, length * (sympy.cos(theta) * frame_n.x + sympy.sin(theta) * frame_n.y))
+    bob.set_vel(frame_n, bob.pos_from(pivot).dt(frame_n))
+    particle = me.Particle("P", bob, mass)
+    particle.potential_energy = -mass * g * length * sympy.cos(theta)
+    lagrange = me.LagrangesMethod(me.Lagrangian(frame_n, particle), [theta])
+    lagrange.form_lagranges_equations()
+    rate = theta.diff()
+    law = first_order_law(lagrange, [rate, theta], [g, length, mass])  # the state in an order of the user's
+    p = np.array([9.81, 0.7, 0.3])
+    for y in np.random.default_rng(2).uniform(-3.0, 3.0, (50, 2)):
+        w, th = y
+        assert np.allclose(law.f(0.0, y, p), [-p[0] / p[1] * np.sin(th), w], rtol=1e-14, atol=1e-14)
+        assert np.allclose(law.jacobian(0.0, y, p), [[0.0, -p[0] / p[1] * np.cos(th)], [1.0, 0.0]], rtol=1e-14,
+                           atol=1e-14)  # fmt: skip
+    with pytest.raises(ValueError, match="must name each of"):
+        first_order_law(lagrange, [theta], [g, length, mass])
