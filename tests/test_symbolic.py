@@ -15,7 +15,6 @@ from statetime.models.rigid_body.dynamics import despun_linearization
 from statetime.models.rigid_body.symbolic import rigid_body_law
 from statetime.solvers import get_solver, run_solver
 
-pytest.importorskip("sympy")
 STATES = 1000
 
 
