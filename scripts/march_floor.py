@@ -29,8 +29,11 @@ import statetime
 from statetime.fem.problem import Problem
 from statetime.reports.runner.bench import warm_up
 
+# cG(3) 90 and dG(3) 45: the issue's meshes; cG(4) 42 and dG(4) 27: the degree-4 meshes at about their errors
 CASES = {"cG(3) 90": dict(order=3, elements_per_interval=90), "dG(3) 45": dict(formulation="dg", order=3,
-                                                                              elements_per_interval=45)}  # fmt: skip
+                                                                              elements_per_interval=45),
+         "cG(4) 42": dict(order=4, elements_per_interval=42), "dG(4) 27": dict(formulation="dg", order=4,
+                                                                              elements_per_interval=27)}  # fmt: skip
 RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)  # the compiled DOP853's curve
 
 

@@ -202,9 +202,9 @@ def test_a_third_formulation_is_one_module_and_one_registry_line(monkeypatch):
         dg = get_solver("statetime").solve(sc.with_statetime(formulation="dg"), throw=True)
         assert third.info["mesh"]["formulation"] == "upwind" and np.array_equal(third.omega, dg.omega)
         with pytest.raises(
-            ScenarioError, match=r"statetime\.order: must be 0, 1, 2 or 3, got 4 \(formulation 'upwind'"
+            ScenarioError, match=r"statetime\.order: must be 0, 1, 2, 3 or 4, got 5 \(formulation 'upwind'"
         ):
-            sc.with_statetime(formulation="upwind", order=4)
+            sc.with_statetime(formulation="upwind", order=5)
     finally:
         model.formulation.cache_clear()  # the entry goes with the monkeypatch; no instance of it stays
 

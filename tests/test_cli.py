@@ -192,7 +192,7 @@ def test_version_check_set_and_solvers(tmp_path):
     proc = run_cli("check", "torque-free-top", "--set", "statetime.order=7")
     assert (
         proc.returncode == 2
-        and "statetime.order: must be 1, 2 or 3, got 7 (formulation 'cg'; 'dg' takes 0-3) (--set)" in proc.stderr
+        and "statetime.order: must be 1, 2, 3 or 4, got 7 (formulation 'cg'; 'dg' takes 0-4) (--set)" in proc.stderr
     )
     proc = run_cli("check", "torque-free-top", "--set", "statetime.elemnts_per_interval=4")
     assert proc.returncode == 2 and "did you mean 'elements_per_interval'" in proc.stderr

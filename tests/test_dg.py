@@ -28,7 +28,7 @@ def dg_problem(linearization="exact", order=2, elements=2, pulse_offset=0.0):
     return sc, Problem.from_scenario(sc)
 
 
-@pytest.mark.parametrize("order", [0, 1, 2, 3])
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 4])
 def test_mesh_layout(order):
     sc = scenario("type200-reduced-spin").with_statetime(formulation="dg", order=order, elements_per_interval=3)
     mesh = TemporalMesh.from_scenario(sc)
@@ -43,7 +43,7 @@ def test_mesh_layout(order):
 
 
 @pytest.mark.parametrize(("linearization", "pulse_offset"), [("exact", 0.0), ("sliding", 0.0), ("exact", 0.4)])
-@pytest.mark.parametrize("order", [0, 1, 2, 3])
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 4])
 def test_element_jacobian_against_finite_differences(linearization, pulse_offset, order):
     """d re / d (every nodal value an element reads), the pulse jump's dependence on the upwind C
     (on a boundary) or on the element's own C (inside, ``pulse_offset``) included, and the sliding
@@ -107,10 +107,10 @@ def test_block_sweep_solves_the_newton_system(linearization):
     assert np.abs((jx - r) * system.row_scale).max() < 1e-6 * np.abs(r * system.row_scale).max()
 
 
-@pytest.mark.parametrize("order", [0, 1, 2, 3])
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 4])
 def test_observed_orders_at_the_nodes(order):
     """dG(k) superconverges at the element ends: 2k + 1 for every quantity, the attitude too
-    (measured 1.00, 2.99-3.00, 4.98-5.00, 6.94-6.98 on the full levels)."""
+    (measured 1.00, 2.99-3.00, 4.98-5.00, 6.94-6.98 on the full levels; 8.90-8.98 for k = 4 on 1, 2, 3)."""
     sweep = refinement_sweep(order, formulation("dg").verify_quick_levels[order], formulation="dg")
     for quantity, observed in sweep.observed_orders().items():
         assert abs(observed - (2 * order + 1)) < 0.3, (quantity, observed, sweep.errors[quantity])
@@ -177,7 +177,7 @@ def test_a_coarse_mesh_is_flagged_not_reported():
     assert traj.status == UNRESOLVED and "amplitude error (dG damping)" in traj.message
 
 
-@pytest.mark.parametrize("order", [0, 1, 2, 3])
+@pytest.mark.parametrize("order", [0, 1, 2, 3, 4])
 def test_the_resolution_check_uses_dgs_own_pade_error(order):
     """dG(k) advances y' = z y by the (k, k + 1) Pade approximant (Radau IIA): the check's constant is
     its error constant, and the power 2k + 2 (cG's: 2k + 1)."""

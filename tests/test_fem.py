@@ -56,7 +56,7 @@ def small_problem(linearization="exact", kinematics="galerkin", order=2):
 
 @pytest.mark.parametrize("linearization", ["exact", "sliding"])
 @pytest.mark.parametrize("kinematics", ["galerkin", "paper"])
-@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
 def test_jacobian_against_finite_differences(linearization, kinematics, order):
     sc, problem = small_problem(linearization, kinematics, order)
     rng = np.random.default_rng(11)
@@ -82,7 +82,7 @@ def test_unknown_counts():
     mesh = TemporalMesh.from_scenario(sc)
     assert mesh.n_elements == 13 * 38 == 494
     assert mesh.n_unknowns == 15 * 2 * mesh.n_elements == 14820  # "15,000 equations" in the paper
-    for k in (1, 2, 3):
+    for k in (1, 2, 3, 4):
         m = TemporalMesh.from_scenario(sc.with_statetime(order=k, elements_per_interval=5))
         assert m.n_unknowns == 15 * k * m.n_elements
         assert set(m.boundaries[m.pulse_nodes // k]) == set(sc.pulses.times)  # pulses on boundaries
@@ -113,11 +113,11 @@ def test_tumbling_brick_against_scipy():
     assert a.info["newton_iterations"][0] <= 2  # the elliptic closed form is an excellent guess
 
 
-EXPECTED = {("galerkin", 1): 2, ("galerkin", 2): 4, ("galerkin", 3): 6}
-LEVELS = {1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4]}
+EXPECTED = {("galerkin", 1): 2, ("galerkin", 2): 4, ("galerkin", 3): 6, ("galerkin", 4): 8}
+LEVELS = {1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4], 4: [1, 2, 3]}
 
 
-@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
 def test_observed_orders_galerkin(order):
     sweep = refinement_sweep(order, LEVELS[order], kinematics="galerkin")
     for quantity, observed in sweep.observed_orders().items():  # nodal errors, least-squares slope
@@ -230,7 +230,7 @@ def test_threaded_assembly_in_small_batches_is_identical(monkeypatch):
 
 @pytest.mark.parametrize("linearization", ["exact", "sliding"])
 @pytest.mark.parametrize("kinematics", ["galerkin", "paper"])
-@pytest.mark.parametrize("order", [1, 2, 3])
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
 def test_block_sweep_step_matches_banded_lu(monkeypatch, linearization, kinematics, order):
     """The streamed block forward substitution solves the same Newton system as the banded
     LU (with its low-rank sliding correction), chunk boundaries and threads included."""

@@ -79,9 +79,9 @@ BAD_CASES = [
     ("tilt_deg = 1.0", "tilt_deg = 1.0\ndcm = [[1,0,0],[0,1,0],[0,0,1]]", "initial.dcm", "not both"),
     ("[initial]", '[aero]\nmodel = "magic"\n[initial]', "aero.model", "must be one of"),
     ("[initial]", '[aero]\nlinearization = "cubic"\n[initial]', "aero.linearization", "must be one of"),
-    ("[initial]", "[statetime]\norder = 4\n[initial]", "statetime.order", "1, 2 or 3"),
-    ("[initial]", "[statetime]\norder = 0\n[initial]", "statetime.order", "'dg' takes 0-3"),
-    ("[initial]", '[statetime]\nformulation = "dg"\norder = 4\n[initial]', "statetime.order", "0, 1, 2 or 3"),
+    ("[initial]", "[statetime]\norder = 5\n[initial]", "statetime.order", "1, 2, 3 or 4"),
+    ("[initial]", "[statetime]\norder = 0\n[initial]", "statetime.order", "'dg' takes 0-4"),
+    ("[initial]", '[statetime]\nformulation = "dg"\norder = 5\n[initial]', "statetime.order", "0, 1, 2, 3 or 4"),
     ("[initial]", '[statetime]\nformulation = "hp"\n[initial]', "statetime.formulation", "must be one of"),
     (
         "[initial]",

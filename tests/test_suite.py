@@ -194,16 +194,18 @@ def test_verify_writes_order_table(tmp_path, monkeypatch):
     import statetime.reports.runner.verify as verify
     from statetime.fem.formulation import formulation
 
-    monkeypatch.setattr(type(formulation("cg")), "verify_quick_levels", {1: [8, 16], 2: [2, 4], 3: [1, 2]})
-    monkeypatch.setattr(type(formulation("dg")), "verify_quick_levels", {0: [64, 128], 1: [4, 8], 2: [2, 4], 3: [1, 2]})
+    monkeypatch.setattr(type(formulation("cg")), "verify_quick_levels", {1: [8, 16], 2: [2, 4], 3: [1, 2], 4: [1, 2]})
+    monkeypatch.setattr(
+        type(formulation("dg")), "verify_quick_levels", {0: [64, 128], 1: [4, 8], 2: [2, 4], 3: [1, 2], 4: [1, 2]}
+    )
     assert verify.run_verification(tmp_path, quick=True) == 0
     table = pd.read_csv(tmp_path / "orders.csv")
     cg, dg = table[table["formulation"] == "cg"], table[table["formulation"] == "dg"]
-    assert set(cg["kinematics"]) == {"galerkin", "paper"} and set(cg["order_k"]) == {1, 2, 3}
+    assert set(cg["kinematics"]) == {"galerkin", "paper"} and set(cg["order_k"]) == {1, 2, 3, 4}
     assert set(table["aero"]) == {"exact", "sliding"}
     galerkin = cg[(cg["kinematics"] == "galerkin") & (cg["aero"] == "exact")]
     assert np.allclose(galerkin["observed_fit"], 2 * galerkin["order_k"], atol=0.35)
     at_nodes = dg[dg["where"] == "nodes"]
-    assert set(at_nodes["order_k"]) == {0, 1, 2, 3} and set(dg["where"]) == {"nodes", "interior"}
+    assert set(at_nodes["order_k"]) == {0, 1, 2, 3, 4} and set(dg["where"]) == {"nodes", "interior"}
     assert np.allclose(at_nodes["observed_fit"], at_nodes["expected"], atol=0.35)  # 2k + 1
     assert (tmp_path / "verification.html").exists() and (tmp_path / "orders.png").exists()

@@ -17,6 +17,8 @@ positions; x' of the interpolant is a whole order k worse.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -33,16 +35,17 @@ from statetime.models.rigid_body.state import C11, NODE_SIZE, Y_C, Y_SIZE, Y_V, 
 # its mesh (rates measured within 4 %), 1.35 rad at 96 elements per interval (60 % off), 22 rad at
 # 48 (100 %); above statetime.results.checks.MAX_PHASE_ERROR the rates, and with them the attitude,
 # are not resolved.
-PADE_ERROR = {1: 1.0 / 12.0, 2: 1.0 / 720.0, 3: 1.0 / 100800.0}
+ORDERS = (1, 2, 3, 4)
+PADE_ERROR = {k: math.factorial(k) ** 2 / (math.factorial(2 * k) * math.factorial(2 * k + 1)) for k in ORDERS}
 
 
 class ContinuousGalerkin(Formulation):
-    """cG(k), k = 1-3: nodal orders 2k (docs/formulation.md, sections 2-4)."""
+    """cG(k), k = 1-4: nodal orders 2k (docs/formulation.md, sections 2-4)."""
 
     name = "cg"
     label = "cG"
     title = "continuous Galerkin"
-    orders = (1, 2, 3)
+    orders = ORDERS
     node_size = NODE_SIZE
     unknowns_formula = "15 k"
     shared_rows = True
@@ -54,8 +57,8 @@ class ContinuousGalerkin(Formulation):
     error_kind = "phase error"
     indicator = "recovered and interpolated nodal "
     # levels chosen so that the finest errors stay well above the reference's error floor
-    verify_levels = {1: [8, 16, 32, 64], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
-    verify_quick_levels = {1: [16, 32, 64], 2: [4, 8, 16], 3: [2, 4, 8]}
+    verify_levels = {1: [8, 16, 32, 64], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8], 4: [1, 2, 4]}
+    verify_quick_levels = {1: [16, 32, 64], 2: [4, 8, 16], 3: [2, 4, 8], 4: [1, 2, 3]}
     verify_where = ("nodes",)  # between the nodes the interpolant has no order of its own to test
     style = {"galerkin": "-o", "paper": "--s"}  # per kinematics
 

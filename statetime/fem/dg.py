@@ -24,6 +24,7 @@ slot k + 1 is zero (no equation is shared with the next element, unlike cG's end
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numba
@@ -50,7 +51,9 @@ from statetime.quadrature import gauss_legendre
 # leading error is a loss of amplitude (dG damps an unresolved precession) and the phase follows at
 # the next order. The same sum over the elements as cG's phase error estimates it (relative amplitude,
 # against the same statetime.results.checks.MAX_PHASE_ERROR).
-DG_PADE_ERROR = {0: 1.0 / 2.0, 1: 1.0 / 72.0, 2: 1.0 / 7200.0, 3: 1.0 / 1411200.0}
+DG_ORDERS = (0, 1, 2, 3, 4)
+DG_PADE_ERROR = {k: math.factorial(k) * math.factorial(k + 1) / (math.factorial(2 * k + 1) * math.factorial(2 * k + 2))
+                 for k in DG_ORDERS}  # fmt: skip
 X0, V0, C0, W0 = X.start, V.start, C.start, W.start  # first slot of each field, for the compiled loop
 JUMP_SIZE = (V.stop - V.start) + (W.stop - W.start)  # per element: G_h / m (D frame) and H_h / I of its pulse
 
@@ -346,13 +349,13 @@ def prolong(coarse, nodal: NDArray, fine) -> NDArray:
 
 
 class DiscontinuousGalerkin(Formulation):
-    """dG(k), k = 0-3, on the first-order system y = (x, v, C, w), upwind: orders 2k + 1 at the
+    """dG(k), k = 0-4, on the first-order system y = (x, v, C, w), upwind: orders 2k + 1 at the
     element ends, k + 1 between them (docs/formulation.md, section 6)."""
 
     name = "dg"
     label = "dG"
     title = "discontinuous Galerkin"
-    orders = (0, 1, 2, 3)
+    orders = DG_ORDERS
     node_size = DG_NODE_SIZE
     unknowns_formula = "18 (k + 1)"
     shared_rows = False
@@ -363,8 +366,8 @@ class DiscontinuousGalerkin(Formulation):
     error_constants = DG_PADE_ERROR
     error_kind = "amplitude error (dG damping)"
     indicator = "the element polynomials' start and upwind "
-    verify_levels = {0: [64, 128, 256, 512], 1: [4, 8, 16, 32], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8]}
-    verify_quick_levels = {0: [128, 256, 512], 1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4]}
+    verify_levels = {0: [64, 128, 256, 512], 1: [4, 8, 16, 32], 2: [2, 4, 8, 16], 3: [1, 2, 4, 8], 4: [1, 2, 3]}
+    verify_quick_levels = {0: [128, 256, 512], 1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4], 4: [1, 2, 3]}
     verify_where = ("nodes", "interior")
     style = {"nodes": ":^", "interior": ":^"}  # per kinematics, or per where when it has none
 

@@ -214,12 +214,12 @@ class StatetimeSettings:
     formulation: str = key(
         "cg",
         "-",
-        "'cg': continuous Galerkin in time, the paper's (second-order form, k = 1-3); "
-        "'dg': discontinuous Galerkin in time (first-order form, upwind, k = 0-3)",
+        "'cg': continuous Galerkin in time, the paper's (second-order form, k = 1-4); "
+        "'dg': discontinuous Galerkin in time (first-order form, upwind, k = 0-4)",
         choices=formulations,
     )
     # the orders are the formulation's (Formulation.orders): its check names them
-    order: int = key(2, "-", "polynomial degree k of the elements: 1-3 (cg), 0-3 (dg)",
+    order: int = key(2, "-", "polynomial degree k of the elements: 1-4 (cg), 0-4 (dg)",
                      schema={"type": "integer", "minimum": 0, "maximum": 3})  # fmt: skip
     pulse_offset: float = key(
         0.0,
