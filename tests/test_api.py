@@ -40,9 +40,9 @@ def test_every_way_of_changing_a_scenario_is_validated():
     sc = statetime.load_scenario("torque-free-top")
     with pytest.raises(ScenarioError, match=r"duration: must be > 0, got -1.0"):
         sc.replace(duration=-1.0)
-    with pytest.raises(ScenarioError, match=r"statetime\.order: must be 1, 2 or 3, got 7"):
+    with pytest.raises(ScenarioError, match=r"statetime\.order: must be 1, 2, 3 or 4, got 7"):
         sc.with_statetime(order=7)
-    with pytest.raises(ScenarioError, match=r"statetime\.order: must be 1, 2 or 3, got 7"):
+    with pytest.raises(ScenarioError, match=r"statetime\.order: must be 1, 2, 3 or 4, got 7"):
         statetime.solve(sc, order=7)
     assert sc.with_statetime(order=3).statetime.order == 3
 
