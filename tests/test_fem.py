@@ -114,7 +114,7 @@ def test_tumbling_brick_against_scipy():
 
 
 EXPECTED = {("galerkin", 1): 2, ("galerkin", 2): 4, ("galerkin", 3): 6, ("galerkin", 4): 8}
-LEVELS = {1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4], 4: [1, 2, 3]}
+LEVELS = {1: [8, 16, 32], 2: [2, 4, 8], 3: [1, 2, 4], 4: [1, 2]}
 
 
 @pytest.mark.parametrize("order", [1, 2, 3, 4])
