@@ -67,6 +67,8 @@ class RigidBody(Model):
         return point
 
     def outside(self, t: float, y: NDArray) -> str | None:
+        if not self.aero.enabled:  # every step of a marcher asks: no law, no range, nothing to compute
+            return None
         speed, c11 = math.hypot(y[3], y[4], y[5]), float(y[Y_C.start])
         if self.aero.in_range(speed, c11):
             return None
