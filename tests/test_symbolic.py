@@ -52,7 +52,7 @@ def test_the_kane_rigid_body_flies_the_hand_written_flight():
 def test_a_solver_that_cannot_fly_the_model_says_so_and_names_those_that_can():
     sc = scenario("type200-reduced-spin").replace(model="rigid_body_sympy")
     with pytest.raises(ScenarioError, match=r"model: solver 'dop853' flies 'rigid_body', not 'rigid_body_sympy'; "
-                                            r"the solvers that fly it: scipy, parareal"):  # fmt: skip
+                                            r"the solvers that fly it: statetime, scipy, parareal"):  # fmt: skip
         get_solver("dop853").check_resources(sc)
 
 
@@ -72,9 +72,11 @@ def test_the_command_line_runs_a_solver_that_flies_the_model_and_refuses_one_tha
 
     args = ["run", "type200-reduced-spin", "--set", "model=rigid_body_sympy", "--out"]
     assert main([*args, str(tmp_path / "scipy"), "--solver", "scipy"]) == 0
-    err = one_line_exit_2(capsys, [*args, str(tmp_path / "statetime")])
-    assert "model: solver 'statetime' flies 'rigid_body', not 'rigid_body_sympy'" in err
-    assert not (tmp_path / "statetime").exists()
+    assert main([*args, str(tmp_path / "statetime"), "--solver", "statetime"]) == 0  # the generic kernels
+    capsys.readouterr()  # the runs' own lines (a compilation's among them)
+    err = one_line_exit_2(capsys, [*args, str(tmp_path / "dop853"), "--solver", "dop853"])
+    assert "model: solver 'dop853' flies 'rigid_body', not 'rigid_body_sympy'" in err
+    assert not (tmp_path / "dop853").exists()
 
 
 def test_lagranges_method_gives_the_law_and_jacobian_of_a_pendulum():

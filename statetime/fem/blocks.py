@@ -93,12 +93,13 @@ def _lu_apply(a, lo, hi, piv, x, swaps):  # pragma: no cover
 
 
 @functools.cache
-def block_layout(order: int, node_size: int = NODE_SIZE) -> tuple[NDArray, NDArray, NDArray]:
+def block_layout(order: int, node_size: int = NODE_SIZE, poisson: bool = True) -> tuple[NDArray, NDArray, NDArray]:
     """The diagonal blocks' layout for groups of ``order`` nodes of ``node_size`` values, computed
     once (every march window asks): (the :func:`elimination_order` (m,), its inverse ``position``
     (natural index -> ordered index) (m,), and ``gather`` (m, m): where ordered entry (i, j) of A_e
     lies in element e's flattened Jacobian je (slots k + 1, fields n_s, slots, fields)), read-only."""
-    ordering = elimination_order(order, node_size)
+    # without the rigid body's Poisson structure (a generic model's block): the natural order, one dense LU
+    ordering = elimination_order(order, node_size) if poisson else np.arange(node_size * order, dtype=np.int64)
     position = np.argsort(ordering)
     row_size = (order + 1) * node_size
     # ordered (i, j): test row order[i] (slot < k), trial column order[j] of the slots 1 .. k
@@ -554,18 +555,21 @@ class BlockSweep:
     s_rows : tuple (s_own (P+1, 2, m), s_last (P+1, 2, n_s)) or None - the sliding model's
         S_j split into its action on U_{e0} and on the last node of U_{e0-1}.
     node_size : int - values per node n_s (15 cG, 18 dG).
+    poisson : bool - the blocks have the rigid body's Poisson structure (:func:`elimination_order`);
+        False: a generic model's, factored whole.
     shared_rows : bool - element e - 1's last test row belongs to group e (cG); False when each
         element's equations are its own (dG): B then acts on the last node of U_{e-1} only, C is zero.
     """
 
     def __init__(self, order: int, n_elements: int, element_interval: NDArray, interval_first_element: NDArray,
-                 s_rows=None, node_size: int = NODE_SIZE, shared_rows: bool = True) -> None:  # fmt: skip
+                 s_rows=None, node_size: int = NODE_SIZE, shared_rows: bool = True,
+                 poisson: bool = True) -> None:  # fmt: skip
         self.k, self.n_elements, self.node_size = order, n_elements, node_size
         self.m = node_size * order
         self.b_first = 0 if shared_rows else self.m - node_size
-        self.poisson = 3 * order  # the order of each Poisson block D_i
+        self.poisson = 3 * order if poisson else 0  # the order of each Poisson block D_i (none: one LU)
         # ordered index -> natural index, its inverse, and where A_e's entries lie in je
-        self.order, self.position, self.gather = block_layout(order, node_size)
+        self.order, self.position, self.gather = block_layout(order, node_size, poisson)
         self.interval = np.ascontiguousarray(element_interval, dtype=np.int64)
         is_first = np.zeros(n_elements, dtype=np.bool_)
         is_first[interval_first_element[1:]] = True
@@ -583,7 +587,7 @@ class BlockSweep:
     def for_mesh(cls, mesh, s_rows=None) -> BlockSweep:
         """The sweep of a :class:`statetime.fem.mesh.TemporalMesh` (its stride and node size)."""
         return cls(mesh.stride, mesh.n_elements, mesh.element_interval, mesh.interval_first_element, s_rows=s_rows,
-                   node_size=mesh.node_size, shared_rows=mesh.shared_rows)  # fmt: skip
+                   node_size=mesh.node_size, shared_rows=mesh.shared_rows, poisson=mesh.poisson_blocks)  # fmt: skip
 
     def restart(self) -> None:
         """Zero the recurrence state, to sweep the same (joined) chunks again for another

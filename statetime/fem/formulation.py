@@ -26,9 +26,11 @@ from __future__ import annotations
 import abc
 from typing import ClassVar
 
+import numpy as np
 from numpy.typing import NDArray
 
-from statetime.models.rigid_body.analytic import closed_form
+from statetime.models.rigid_body.analytic import closed_form, free_motion
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 from statetime.scenario.model import FORMULATIONS, formulation
 
 __all__ = ["FORMULATIONS", "Formulation", "closed_form_nodes", "formulation", "registered"]
@@ -55,6 +57,7 @@ class Formulation(abc.ABC):
     verify_levels: ClassVar[dict[int, list[int]]]  # elements per interval of statetime verify, per order
     verify_quick_levels: ClassVar[dict[int, list[int]]]
     verify_where: ClassVar[tuple[str, ...]]  # where verify measures: "nodes", "interior" (element midpoints)
+    poisson_blocks: ClassVar[bool] = True  # its diagonal blocks have the rigid body's Poisson structure
     style: ClassVar[dict[str, str]]  # matplotlib format of its refinement curves, per kinematics (or where)
 
     # -- capabilities derived from the attributes
@@ -157,6 +160,40 @@ class Formulation(abc.ABC):
     @abc.abstractmethod
     def end_state(self, window) -> tuple[NDArray, ...]:
         """x, v-, q, omega-, C at a window's last node."""
+
+    # -- hooks of the march (statetime.fem.march): the rigid body's here, a generic model's in its module
+
+    @property
+    def problem_type(self):
+        """The discretisation record it solves (:class:`statetime.fem.problem.Problem`, the rigid body's)."""
+        from statetime.fem.problem import Problem
+
+        return Problem
+
+    def first_guess(self, scenario, problem, budget=None) -> NDArray:
+        """The whole flight's first guess at the unknowns (n_s N,): the unforced closed form
+        (:func:`closed_form_nodes`); ``budget`` is spent while it is built."""
+        return closed_form_nodes(scenario, problem, slice(1, problem.mesh.n_nodes), budget).ravel()
+
+    def march_start(self, problem):
+        """The state the march's first window starts from (what :meth:`window_guess` reads)."""
+        return (problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
+
+    def window_guess(self, problem, state, tau: NDArray) -> NDArray:
+        """A window's first guess at its unknown nodes, (n, n_s), from ``state`` at its start and the node
+        times ``tau`` (s after its start): the closed-form motion (gravity and pulses, no aerodynamics)."""
+        x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
+        return self.motion_nodes(x, v, q, w, dcm)
+
+    def window_end(self, window, pulse: int | None):
+        """The state the next window starts from: ``window``'s end state, and the jump of pulse ``pulse``
+        (None: the window ends the flight) where it ends."""
+        problem = window.problem
+        x_e, v_e, q_e, w_e, c_e = window.end_state()
+        if pulse is not None:
+            v_e = v_e + velocity_jump(c_e, problem.linear_impulse[pulse], problem.mass)
+            w_e = w_e + rate_jump(problem.angular_impulse[pulse], problem.inertia)
+        return (x_e, v_e, q_e, w_e, c_e)
 
     # -- hooks of the nodal solution's reading
 

@@ -37,8 +37,6 @@ from statetime.errors import ConvergenceError
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
 from statetime.fem.system import DiscreteSystem
-from statetime.models.rigid_body.analytic import free_motion
-from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 
 # Two windows' node times (s after each window's start) count as the same to this relative
 # difference: the meshes' node times are sums of element lengths, equal up to rounding.
@@ -59,8 +57,9 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     nodal = np.zeros((mesh.n_nodes, mesh.node_size))
     nodal[0] = problem.prescribed_node()
     starts = [*mesh.interval_first_element.tolist(), mesh.n_elements]
-    state = (problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
-    scaling = problem.formulation.scales(problem)
+    form = problem.formulation
+    state = form.march_start(problem)
+    scaling = form.scales(problem)
     linear = BlockSweepSolver(keep=True)
     iterations, worst = [], 0.0
     aged = True  # the kept Jacobian (none yet) must be rebuilt by the next window
@@ -70,8 +69,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         lo, hi = starts[j], starts[j + 1]
         window = DiscreteSystem(problem, model, nodal, slice(lo, hi), scaling=scaling, threads=threads)
         tau = mesh.node_times[window.nodes] - mesh.node_times[lo * k]
-        x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
-        closed_form = problem.formulation.motion_nodes(x, v, q, w, dcm).ravel()
+        closed_form = form.window_guess(problem, state, tau).ravel()
         window.set(predictor(closed_form, tau, previous))
         # the kept Jacobian is the last window's: it fits this one only on the same node times
         keep_jacobian = not aged and same_node_times(tau, previous[0])
@@ -114,11 +112,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
                 f"{record.residuals[-1]:.3g} > newton_tol {tol:g} after {record.iterations} iterations. "
                 "Try more elements per interval or a larger max_newton."
             )
-        x_e, v_e, q_e, w_e, c_e = window.end_state()
-        if j < len(problem.linear_impulse):  # the window ends at pulse j: apply its jump
-            v_e = v_e + velocity_jump(c_e, problem.linear_impulse[j], problem.mass)
-            w_e = w_e + rate_jump(problem.angular_impulse[j], problem.inertia)
-        state = (x_e, v_e, q_e, w_e, c_e)
+        state = form.window_end(window, j if j < len(starts) - 2 else None)
     linear.release()
     if info is not None:
         counts = np.bincount(iterations)

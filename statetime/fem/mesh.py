@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.models import DEFAULT as DEFAULT_MODEL
 from statetime.sampling import breakpoints, element_boundaries
 from statetime.scenario.model import formulation
 
@@ -46,6 +47,7 @@ class TemporalMesh:
         opens, as a fraction of that element (0: on its start boundary; dg ``pulse_offset``).
     element_interval : ndarray of int, shape (n_e,) - inter-pulse interval of each element.
     interval_first_element : ndarray of int, shape (P + 1,).
+    model : str - the scenario's model, whose discretisation of ``formulation`` this mesh carries.
     """
 
     order: int
@@ -60,6 +62,7 @@ class TemporalMesh:
     pulse_xi: NDArray
     element_interval: NDArray
     interval_first_element: NDArray
+    model: str = DEFAULT_MODEL
 
     @property
     def n_elements(self) -> int:
@@ -77,7 +80,12 @@ class TemporalMesh:
     def shared_rows(self) -> bool:
         """Whether element e - 1's last test row is also an equation of element e's group (cg: the
         node between them is shared) or every element's equations are its own (dg)."""
-        return formulation(self.formulation).shared_rows
+        return formulation(self.formulation, self.model).shared_rows
+
+    @property
+    def poisson_blocks(self) -> bool:
+        """Whether its diagonal blocks have the rigid body's Poisson structure (the block sweep's elimination)."""
+        return formulation(self.formulation, self.model).poisson_blocks
 
     @property
     def end_nodes(self) -> NDArray:
@@ -91,7 +99,7 @@ class TemporalMesh:
         ``boundaries`` (n_e + 1,) (s), the mesh of those element boundaries (an adapted mesh: every
         breakpoint among them, any number of elements per interval; pulses on boundaries)."""
         st = scenario.statetime
-        k, m, form = st.order, st.elements_per_interval, formulation(st.formulation)
+        k, m, form = st.order, st.elements_per_interval, formulation(st.formulation, scenario.model)
         p = scenario.pulses.count
         if boundaries is None:
             bounds = element_boundaries(scenario)
@@ -123,4 +131,5 @@ class TemporalMesh:
             pulse_xi=pulse_xi,
             element_interval=np.repeat(np.arange(p + 1), np.diff(np.append(first, n_e))),
             interval_first_element=first,
+            model=scenario.model,
         )

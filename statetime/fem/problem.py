@@ -45,6 +45,9 @@ class Problem:
         """The discretisation that ``scenario``'s ``[statetime]`` settings describe (on the element
         ``boundaries`` of an adapted mesh, if given: :meth:`TemporalMesh.from_scenario`)."""
         st = scenario.statetime
+        form = formulation(st.formulation, scenario.model)
+        if form.problem_type is not cls:  # a model's point law, discretised by the generic kernels
+            return form.problem_type.from_scenario(scenario, boundaries)
         mesh = TemporalMesh.from_scenario(scenario, boundaries)
         points = st.quadrature_points or default_points(mesh.order)
         init, craft = scenario.initial, scenario.craft
@@ -79,7 +82,7 @@ class Problem:
     @property
     def formulation(self):
         """The formulation (:class:`statetime.fem.formulation.Formulation`) of the mesh."""
-        return formulation(self.mesh.formulation)
+        return formulation(self.mesh.formulation, self.mesh.model)
 
     def prescribed_node(self) -> NDArray:
         """Node 0's values: the initial state in the formulation's layout, (n_s,)."""

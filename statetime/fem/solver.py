@@ -20,7 +20,7 @@ from statetime.errors import ScenarioError, UsageError
 from statetime.fem import adapt, assembly, sequencing
 from statetime.fem.band import bandwidths
 from statetime.fem.distributed import solve_distributed, warm_slab_columns
-from statetime.fem.formulation import closed_form_nodes, formulation
+from statetime.fem.formulation import formulation
 from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
@@ -48,6 +48,9 @@ class StateTimeSolver(Solver):
     gated = True
     traces_memory = True
     distributed = True
+    # its own kernels solve the rigid body; the generic first-order kernels a model with a point law whose
+    # states are a run's (x, v, C, w: statetime.fem.solver.solve_generic)
+    models = ("rigid_body", "rigid_body_sympy")
     options = {
         "formulation": "statetime.formulation", "order": "statetime.order", "pulse_offset": "statetime.pulse_offset",
         "elements_per_interval": "statetime.elements_per_interval",
@@ -122,6 +125,12 @@ class StateTimeSolver(Solver):
         started = time.perf_counter()
         noise = (run.options.get("guess_noise", 0.0), run.options.get("guess_seed"))
         comm = world()
+        generic = formulation(run.scenario.statetime.formulation, run.scenario.model).problem_type is not Problem
+        if comm is not None and generic:
+            raise UsageError(f"model {run.scenario.model!r}: the generic first-order kernels are solved serially; "
+                             "run it without mpiexec")  # fmt: skip
+        if generic:
+            return solve_generic(run, info, threads, noise)
         if comm is not None:  # mpiexec -n P: time slabs over the ranks
             if run.scenario.statetime.strategy != "newton":
                 raise UsageError("statetime.strategy: the march ('sweep') is serial; run it without mpiexec")
@@ -168,6 +177,43 @@ class StateTimeSolver(Solver):
                                                   ELEMENT_POLYNOMIALS))  # fmt: skip
 
 
+def solve_generic(run: Run, info: dict, threads, noise) -> States:
+    """:meth:`StateTimeSolver._solve` for a model solved by the generic first-order kernels
+    (:mod:`statetime.fem.first_order`): its states sampled from the nodal solution, read as the fields
+    x, v, C, w (the states a solver returns: a model with other fields is solved by
+    :func:`statetime.fem.first_order.sample` through the API, not yet by a run)."""
+    from statetime.fem import first_order
+
+    started = time.perf_counter()
+    solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
+    solved = time.perf_counter()
+    problem, mesh = solution.problem, solution.problem.mesh
+    layout = problem.body.state
+    missing = [name for name in ("x", "v", "C", "w") if name not in {f.name for f in layout.fields}]
+    if missing:
+        raise UsageError(f"model {problem.body.name!r}: a run's states are x, v, C and w, and its state has no "
+                         f"{', '.join(missing)}; solve it with statetime.fem.first_order through the API")  # fmt: skip
+    y = first_order.sample(problem, solution.nodal, run.t, run.side, BOUNDARY_MATCH * mesh.boundaries[-1])
+    iterations = sum(r.iterations for r in solution.stages) if solution.stages else info["sweep"][
+        "newton_iterations_total"]  # fmt: skip
+    factorizations = solution.linear_stats.get("factorizations")
+    info.update(threads=assembly.resolve_threads(threads), unknowns=mesh.n_unknowns, elements=mesh.n_elements,
+                nodes=mesh.n_nodes, quadrature_points=len(problem.tables.weights), formulation=mesh.formulation,
+                discretisation="generic first-order", bandwidths=None,
+                newton_iterations=[r.iterations for r in solution.stages if r.converged],
+                final_residual=(solution.stages[-1].residuals[-1] if solution.stages
+                                else info["sweep"]["max_final_residual"]),
+                linear=solution.linear_stats,
+                counts={"nfev": sum(r.residual_evaluations for r in solution.stages) if solution.stages else None,
+                        "njev": factorizations, "nlu": factorizations, "newton_iterations": iterations})  # fmt: skip
+    dcm = y[:, layout["C"]].reshape(-1, 3, 3)
+    info["max_orth_defect"] = float(np.max(orthogonality_defect(dcm)))
+    info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
+                    "element_length": float(np.max(mesh.lengths))}  # fmt: skip
+    info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
+    return States(x=y[:, layout["x"]], v=y[:, layout["v"]], omega=y[:, layout["w"]], dcm=dcm)
+
+
 def phase_length(mesh) -> float:
     """The one element length (s) whose n_e copies make the rotation error of ``mesh``'s elements: the
     mean of h_e^p to the power 1/p, p the formulation's error power (the largest length on a uniform
@@ -177,9 +223,9 @@ def phase_length(mesh) -> float:
 
 
 def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
-    """Unknowns (n_s N,) of the unforced closed form (no gravity, no aerodynamics, pulses);
-    ``budget`` is spent while it is built (a flight of many pulses)."""
-    return closed_form_nodes(scenario, problem, slice(1, problem.mesh.n_nodes), budget).ravel()
+    """Unknowns (n_s N,) of the formulation's first guess (the rigid body's: the unforced closed form, no
+    gravity, no aerodynamics, pulses); ``budget`` is spent while it is built (a flight of many pulses)."""
+    return problem.formulation.first_guess(scenario, problem, budget)
 
 
 def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = None, budget=None,

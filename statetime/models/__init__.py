@@ -4,14 +4,28 @@ and compared quantities. The lightcraft's rigid body (:mod:`statetime.models.rig
 
 from statetime.models.base import (
     DEFAULT,
+    GENERIC_FORMULATIONS,
     MODELS,
     ROLES,
     Field,
     Model,
+    PointLaw,
     StateLayout,
     model_class,
     model_of,
     registered,
 )
 
-__all__ = ["DEFAULT", "MODELS", "ROLES", "Field", "Model", "StateLayout", "model_class", "model_of", "registered"]
+__all__ = [
+    "DEFAULT",
+    "GENERIC_FORMULATIONS",
+    "MODELS",
+    "ROLES",
+    "Field",
+    "Model",
+    "PointLaw",
+    "StateLayout",
+    "model_class",
+    "model_of",
+    "registered",
+]

@@ -16,9 +16,13 @@ meets this contract:
    and the error quantities its reports and gates compare (:attr:`Model.quantities`, keys of
    ``statetime.reports.compare.metrics.QUANTITIES``).
 
-What a state-time formulation needs of a model beyond this (its compiled point law and derivatives,
-closed over by the Gauss-point integrator) is the model's own module too; the rigid body's is
-:mod:`statetime.models.rigid_body.dynamics`.
+4. For the state-time solver it gives its compiled point law (:meth:`Model.point_law`, a
+   :class:`PointLaw`: f(t, y; p), df/dy, the pulse map's increment and its derivative, numba-compiled),
+   which the generic first-order cG and dG kernels (:mod:`statetime.fem.first_order`) close over;
+   :attr:`Model.formulations` names the discretisation of each formulation (the generic ones; None for
+   the rigid body, whose kernels are the registry's formulations, closed over
+   :mod:`statetime.models.rigid_body.dynamics`).
+   A model that gives a point law needs no ``rhs`` or ``jump`` of its own: both are derived from it.
 """
 
 from __future__ import annotations
@@ -29,10 +33,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import ClassVar
 
+import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import UsageError
 
+# the first-order discretisations of the state-time formulations, generic over a model's point law
+GENERIC_FORMULATIONS = {"cg": "statetime.fem.first_order:FirstOrderCG", "dg": "statetime.fem.first_order:FirstOrderDG"}
 ROLES = ("position", "velocity", "attitude", "rate", "angle", "other")  # what a field is to the reports
 
 
@@ -95,14 +102,43 @@ class StateLayout:
         return tuple(f for f in self.fields if f.role == role)
 
 
+@dataclass(frozen=True)
+class PointLaw:
+    """A model's equations as the state-time kernels call them, compiled (numba ``njit`` functions of
+    float arrays, no Python objects), one definition each.
+
+    f(t, y, p) -> y' (n_y,); jacobian(t, y, p) -> df/dy (n_y, n_y); jump(y, g, p) -> y+ - y- (n_y,), the
+    increment of the pulse whose row of ``impulses`` is g, from the state just before it;
+    jump_jacobian(y, g, p) -> d(y+ - y-)/dy- (n_y, n_y). parameters p (m,); impulses (H, q): one row per
+    pulse of :meth:`Model.pulse_times`. ``continued``: the indices of p that continuation scales from 0
+    to 1 (the rigid body's aerodynamic coefficients; empty: the law has no continuation parameter).
+    """
+
+    f: object
+    jacobian: object
+    jump: object
+    jump_jacobian: object
+    parameters: NDArray
+    impulses: NDArray
+    continued: tuple[int, ...] = ()
+
+    def at_scale(self, scale: float) -> NDArray:
+        """The parameters with the continued ones scaled by ``scale``, (m,)."""
+        p = np.array(self.parameters, dtype=float)
+        p[list(self.continued)] *= scale
+        return p
+
+
 class Model(abc.ABC):
     """The interface of a model (the module docstring's contract), bound to one scenario."""
 
     name: ClassVar[str]  # its registry key
     title: ClassVar[str]  # in words, for pages and messages
     state: ClassVar[StateLayout]  # the marching state y
-    derived_columns: ClassVar[tuple[str, ...]]  # what a result adds to y, per row
+    derived_columns: ClassVar[tuple[str, ...]] = ()  # what a result adds to y, per row
     quantities: ClassVar[tuple[str, ...]]  # the error quantities its reports and gates compare
+    # formulation name -> its discretisation for this model; None: the registry's own (the rigid body's)
+    formulations: ClassVar[dict[str, str] | None] = GENERIC_FORMULATIONS
 
     def __init__(self, scenario) -> None:
         self.scenario = scenario
@@ -117,33 +153,54 @@ class Model(abc.ABC):
     def initial_state(self) -> NDArray:
         """y(0-), before a pulse at t = 0, shape (n_y,)."""
 
-    @abc.abstractmethod
+    def point_law(self) -> PointLaw:
+        """The compiled point law (the module docstring, item 4); a model without one is flown by the
+        marchers only (through :meth:`rhs` and :meth:`jump`)."""
+        raise UsageError(f"model {self.name!r} gives no compiled point law: the state-time solver cannot solve it")
+
     def rhs(self) -> Callable[[float, NDArray], NDArray]:
         """The right-hand side f(t, y) -> y' (n_y,) between pulses (a new object per call: it may hold
-        what :meth:`begin_interval` sets)."""
+        what :meth:`begin_interval` sets). The default: the point law's f."""
+        law = self.point_law()
+        f, p = law.f, law.at_scale(1.0)
+
+        def rhs(t, y):
+            return f(float(t), np.asarray(y, dtype=float), p)
+
+        return rhs
 
     @abc.abstractmethod
     def pulse_times(self) -> NDArray:
         """The pulse times t_h (H,), s, sorted."""
 
-    @abc.abstractmethod
     def jump(self, y: NDArray, pulses: NDArray) -> NDArray:
         """The states just after pulses ``pulses`` (n,) (indices into :meth:`pulse_times`) from the
-        states just before, ``y`` (n, n_y): a new array."""
+        states just before, ``y`` (n, n_y): a new array. The default: the point law's increments."""
+        law = self.point_law()
+        p, y = law.at_scale(1.0), np.asarray(y, dtype=float)
+        return np.array([row + law.jump(row, law.impulses[h], p) for row, h in zip(y, np.asarray(pulses), strict=True)])
+
+    def first_guess(self, t: NDArray, y_start: NDArray) -> NDArray | None:
+        """The motion from state ``y_start`` (n_y,) at t[0] to the times ``t`` (n,) of one inter-pulse
+        interval, (n, n_y), in closed form where the model has one; None: the state-time solver marches
+        the point law itself for a first guess."""
+        return None
 
     def begin_interval(self, rhs, y: NDArray) -> NDArray | None:
         """Set what ``rhs`` holds fixed over the inter-pulse interval that starts at state ``y`` (n_y,)
         and return it as a record (or None: nothing)."""
         return None
 
-    @abc.abstractmethod
     def outside(self, t: float, y: NDArray) -> str | None:
-        """Why the state ``y`` (n_y,) at ``t`` (s) lies outside the model's range of validity, or None."""
+        """Why the state ``y`` (n_y,) at ``t`` (s) lies outside the model's range of validity, or None
+        (the default: a model valid everywhere)."""
+        return None
 
-    @abc.abstractmethod
     def derived(self, t: NDArray, side: NDArray, y: NDArray, records: NDArray | None = None) -> NDArray:
         """The :attr:`derived_columns` at sample rows (t, side) (n,) of states ``y`` (n, n_y): (n, d);
-        ``records`` (P + 1, ...): what :meth:`begin_interval` returned for each interval, or None."""
+        ``records`` (P + 1, ...): what :meth:`begin_interval` returned for each interval, or None. The
+        default: none."""
+        return np.empty((len(y), 0))
 
 
 # name -> "module:Class"; a model is imported when asked for, so naming one costs nothing

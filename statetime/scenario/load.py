@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import statetime.scenario.model as scenario_model
-from statetime.errors import ScenarioError, did_you_mean
+from statetime.errors import ScenarioError, UsageError, did_you_mean
 from statetime.models import model_class
 from statetime.models.rigid_body.aero import MIN_TABLE_ROWS
 from statetime.models.rigid_body.frames import dcm_from_tilt
@@ -196,6 +196,16 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
     )
     _check_magnitudes(scenario)
     model_class(scenario.model).validate(scenario)  # what only the model knows it cannot state
+
+    def fail(key: str, message: str):
+        raise ScenarioError(source, f"statetime.{key}", message)
+
+    # what the model's own discretisation of the formulation can carry (a generic one: fewer backends)
+    try:
+        discretisation = registered_formulation(scenario.statetime.formulation, scenario.model)
+    except UsageError as error:
+        raise ScenarioError(source, "statetime.formulation", str(error)) from None
+    discretisation.check_settings(scenario.statetime, fail)
     return scenario
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.errors import ScenarioError, did_you_mean
+from statetime.errors import ScenarioError, UsageError, did_you_mean
 from statetime.models import DEFAULT as DEFAULT_MODEL
 from statetime.models import registered as model_names
 from statetime.models.rigid_body.aero import MODELS, models
@@ -74,11 +74,27 @@ IMPULSE_SCHEMA = {"anyOf": [{"type": "array", "items": {"type": "number"}, "minI
 
 
 @functools.cache
-def formulation(name: str):
+def formulation(name: str, model: str | None = None):
     """The formulation registered as ``name`` (:data:`FORMULATIONS`): the one instance of its class,
-    whose attributes are its capabilities and whose methods its hooks (statetime.fem.formulation)."""
-    module, _, cls = FORMULATIONS[name].partition(":")
-    return getattr(importlib.import_module(module), cls)()
+    whose attributes are its capabilities and whose methods its hooks (statetime.fem.formulation).
+    With ``model`` (a registered model's name): the discretisation that model's
+    :attr:`statetime.models.base.Model.formulations` names for it (the generic first-order ones bound
+    to the model's state, or a model's own), with the same capabilities."""
+    if model is None:
+        module, _, cls = FORMULATIONS[name].partition(":")
+        return getattr(importlib.import_module(module), cls)()
+    from statetime.models import model_class
+
+    owner = model_class(model)
+    if owner.formulations is None:  # the model's own kernels are the registry's
+        return formulation(name)
+    if name not in owner.formulations:
+        raise UsageError(f"model {model!r} has no discretisation of formulation {name!r}; it has "
+                         f"{', '.join(map(repr, owner.formulations))}")  # fmt: skip
+    module, _, cls = owner.formulations[name].partition(":")
+    found = getattr(importlib.import_module(module), cls)
+    bind = getattr(found, "bound", None)  # a generic discretisation takes its node size from the model's state
+    return (bind(owner) if bind is not None else found)()
 
 
 # Upper bounds on counts: far beyond any flight this machine can solve (the resource estimate

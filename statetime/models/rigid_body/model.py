@@ -35,6 +35,9 @@ class RigidBody(Model):
     state = MARCHING
     derived_columns = ("speed", "lift", "drag", "moment", "orth_defect")
     quantities = ("height", "velocity", "drag", "rates")
+    # its own kernels are the registry's formulations (statetime.scenario.model.FORMULATIONS: the despun
+    # frame, cG's second-order kinematics, the sliding loads)
+    formulations = None
 
     def __init__(self, scenario) -> None:
         super().__init__(scenario)

@@ -15,13 +15,42 @@ from __future__ import annotations
 
 import functools
 
+import numba
 import numpy as np
 
 from statetime.errors import ScenarioError
+from statetime.models.base import GENERIC_FORMULATIONS, PointLaw
 from statetime.models.rigid_body.model import RigidBody
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W
 from statetime.models.symbolic import SymbolicLaw, first_order_law, sympy_modules
 
 PARAMETERS = ("m", "I1", "I2", "I3", "s", "g", "KL", "KD", "KM", *(f"{law}{i}" for law in "LDM" for i in range(3)))
+CONTINUED = (6, 7, 8)  # K_L, K_D, K_M: continuation scales the aerodynamic loads
+V0, C0, W0 = Y_V.start, Y_C.start, Y_W.start
+
+
+@numba.njit(cache=True)
+def pulse_increment(y, g, p):  # pragma: no cover - compiled
+    """y+ - y- of a pulse with impulses g = (G (3), H (3)) in D components: C G / m in v, I^-1 H in w
+    (:func:`statetime.models.rigid_body.pulses.velocity_jump` and ``rate_jump``, the definitions)."""
+    out = np.zeros(Y_SIZE)
+    for i in range(3):
+        acc = 0.0
+        for j in range(3):
+            acc += y[C0 + 3 * i + j] * g[j]
+        out[V0 + i] = acc / p[0]
+        out[W0 + i] = g[3 + i] / p[1 + i]
+    return out
+
+
+@numba.njit(cache=True)
+def pulse_increment_jacobian(y, g, p):  # pragma: no cover - compiled
+    """d(y+ - y-)/dy- of :func:`pulse_increment`: G / m on v's rows and C's columns."""
+    out = np.zeros((Y_SIZE, Y_SIZE))
+    for i in range(3):
+        for j in range(3):
+            out[V0 + i, C0 + 3 * i + j] = g[j] / p[0]
+    return out
 
 
 @functools.cache
@@ -69,6 +98,7 @@ class SymbolicRigidBody(RigidBody):
 
     name = "rigid_body_sympy"
     title = "spinning rigid body, its equations by Kane's method (sympy)"
+    formulations = GENERIC_FORMULATIONS  # the state-time solver closes the generic kernels over its law
 
     @classmethod
     def validate(cls, scenario) -> None:
@@ -86,6 +116,13 @@ class SymbolicRigidBody(RigidBody):
         k = np.asarray(self.aero.k, dtype=float) if self.aero.active else np.zeros(3)
         laws = np.array([aero.lift, aero.drag, aero.moment], dtype=float).ravel()
         self.parameters = np.array([craft.mass, *craft.inertia, craft.spin_rate, env.gravity, *k, *laws], dtype=float)
+
+    def point_law(self) -> PointLaw:
+        law = rigid_body_law()
+        _, linear, angular = self.scenario.pulses.arrays()
+        return PointLaw(f=law.f, jacobian=law.jacobian, jump=pulse_increment, jump_jacobian=pulse_increment_jacobian,
+                        parameters=self.parameters, impulses=np.column_stack((linear, angular)).reshape(-1, 6),
+                        continued=CONTINUED)  # fmt: skip
 
     def rhs(self):
         law, p = rigid_body_law(), self.parameters

@@ -1,0 +1,189 @@
+"""The discretisation generic over a model (statetime.fem.first_order): cG and dG kernels closed over a
+model's compiled point law, solved by the whole-flight Newton and the march, at their nodal orders on a
+model that is not the lightcraft, and equal to the rigid body's own dG kernel on Kane's equations."""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+import pytest
+from conftest import scenario
+from scipy.integrate import solve_ivp
+
+from statetime.errors import ScenarioError
+from statetime.fem import first_order
+from statetime.fem.problem import Problem
+from statetime.fem.solver import sample, solve_nodal
+from statetime.models import MODELS, Field, Model, PointLaw, StateLayout
+from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W
+from statetime.models.rigid_body.symbolic import pulse_increment, pulse_increment_jacobian
+from statetime.sampling import sample_grid
+from statetime.scenario.model import formulation
+
+
+@numba.njit
+def pendulum_f(t, y, p):  # pragma: no cover - compiled
+    out = np.empty(2)
+    out[0] = y[1]
+    out[1] = -p[0] * np.sin(y[0]) - p[1] * y[1] + p[2] * np.cos(p[3] * t)
+    return out
+
+
+@numba.njit
+def pendulum_jacobian(t, y, p):  # pragma: no cover - compiled
+    out = np.zeros((2, 2))
+    out[0, 1] = 1.0
+    out[1, 0] = -p[0] * np.cos(y[0])
+    out[1, 1] = -p[1]
+    return out
+
+
+@numba.njit
+def kick(y, g, p):  # pragma: no cover - compiled
+    out = np.zeros(2)
+    out[1] = g[0] * (1.0 + 0.5 * np.cos(y[0]))  # a kick whose size depends on the angle: dg/dy is not zero
+    return out
+
+
+@numba.njit
+def kick_jacobian(y, g, p):  # pragma: no cover - compiled
+    out = np.zeros((2, 2))
+    out[1, 0] = -0.5 * g[0] * np.sin(y[0])
+    return out
+
+
+class KickedPendulum(Model):
+    """A damped, driven pendulum kicked at the scenario's pulse times: a model of two fields, written
+    outside the package, with nothing of the rigid body in it."""
+
+    name = "kicked_pendulum"
+    title = "damped driven pendulum with kicks"
+    state = StateLayout((Field("theta", 1, "rad", "angle", "angle from the vertical"),
+                         Field("omega", 1, "rad/s", "rate", "angular rate")))  # fmt: skip
+    quantities = ()
+
+    def initial_state(self):
+        return np.array([0.3, 0.0])
+
+    def pulse_times(self):
+        return np.asarray(self.scenario.pulses.times, dtype=float)
+
+    def point_law(self):
+        kicks = 2.0 * (-1.0) ** np.arange(self.scenario.pulses.count)[:, None]  # rad/s, alternating
+        return PointLaw(f=pendulum_f, jacobian=pendulum_jacobian, jump=kick, jump_jacobian=kick_jacobian,
+                        parameters=np.array([400.0, 0.3, 5.0, 9.0]), impulses=kicks)  # fmt: skip
+
+
+@pytest.fixture
+def pendulum(monkeypatch):
+    monkeypatch.setitem(MODELS, KickedPendulum.name, f"{__name__}:KickedPendulum")
+    return scenario("type200-reduced-spin").replace({"model": KickedPendulum.name})
+
+
+def marched_reference(sc) -> np.ndarray:
+    """The pendulum marched by SciPy's DOP853 at rtol 1e-13 from pulse to pulse: y at T."""
+    body = KickedPendulum(sc)
+    law = body.point_law()
+    p = law.parameters
+    y = body.initial_state()
+    bounds = [0.0, *body.pulse_times(), sc.duration]
+    for j in range(len(bounds) - 1):
+        y = solve_ivp(lambda t, y: pendulum_f(t, y, p), (bounds[j], bounds[j + 1]), y, method="DOP853", rtol=1e-13,
+                      atol=1e-15).y[:, -1]  # fmt: skip
+        if j < len(bounds) - 2:
+            y = y + kick(y, law.impulses[j], p)
+    return y
+
+
+@pytest.mark.parametrize("form", ["cg", "dg"])
+@pytest.mark.parametrize("order", [1, 2, 3, 4])
+def test_the_generic_jacobian_is_the_residuals_derivative(pendulum, form, order):
+    sc = pendulum.with_statetime(formulation=form, order=order, elements_per_interval=2)
+    problem = Problem.from_scenario(sc)
+    assert isinstance(problem, first_order.FirstOrderProblem) and problem.mesh.node_size == 2
+    rng = np.random.default_rng(order)
+    nodal = first_order.guess(problem).reshape(-1, 2)
+    nodal = np.vstack((problem.y0[None], nodal + 0.05 * rng.standard_normal(nodal.shape)))
+    elements = slice(1, 5)  # element 2 opens interval 1: its kick's chain rule is in it
+    law = problem.aero(1.0)
+    _, je, _ = first_order.element_terms(problem, law, nodal, elements, jacobian=True)
+    nodes = problem.mesh.element_nodes[elements]
+    step = 1e-6
+    for e in range(len(nodes)):  # one element's node at a time: a node is shared with the element before
+        for slot in range(nodes.shape[1]):
+            for value in range(2):
+                plus, minus = nodal.copy(), nodal.copy()
+                plus[nodes[e, slot], value] += step
+                minus[nodes[e, slot], value] -= step
+                rp = first_order.element_terms(problem, law, plus, elements, jacobian=False)[0][e]
+                rm = first_order.element_terms(problem, law, minus, elements, jacobian=False)[0][e]
+                assert np.allclose(je[e, :, :, slot, value], (rp - rm) / (2 * step), rtol=1e-6, atol=1e-8)
+
+
+@pytest.mark.parametrize(("form", "order", "levels"), [
+    ("cg", 1, [2, 4, 8]), ("cg", 2, [1, 2, 4]), ("cg", 3, [1, 2, 3]),
+    ("dg", 1, [4, 8, 16]), ("dg", 2, [2, 4, 8]), ("dg", 3, [2, 3, 4]),
+])  # fmt: skip
+def test_the_generic_formulations_reach_their_nodal_orders_on_a_pendulum(pendulum, form, order, levels):
+    exact = marched_reference(pendulum)
+    errors = []
+    for m in levels:
+        sc = pendulum.with_statetime(formulation=form, order=order, elements_per_interval=m)
+        solution = solve_nodal(sc, threads=1)
+        errors.append(np.max(np.abs(solution.nodal[-1] - exact)))
+    assert min(errors) > 1e-12  # far above the reference's and the round-off's floors
+    rates = np.log(np.array(errors[:-1]) / errors[1:]) / np.log(np.array(levels[1:]) / levels[:-1])
+    expected = formulation(form, KickedPendulum.name).expected_order(
+        type("Sweep", (), {"order": order, "where": "nodes"}), "state"
+    )
+    assert expected == (2 * order if form == "cg" else 2 * order + 1)
+    assert np.all(np.abs(rates - expected) < 0.35), (errors, rates)
+
+
+@pytest.mark.parametrize("form", ["cg", "dg"])
+def test_the_march_solves_the_whole_flights_equations(pendulum, form):
+    sc = pendulum.with_statetime(formulation=form, order=2, elements_per_interval=3)
+    whole = solve_nodal(sc, threads=1).nodal
+    marched = solve_nodal(sc.with_statetime(strategy="sweep"), threads=1).nodal
+    assert np.max(np.abs(marched - whole)) <= 1e-10 * np.max(np.abs(whole))
+
+
+@pytest.mark.parametrize("order", [2, 3])
+def test_kanes_rigid_body_by_the_generic_dg_is_the_rigid_bodys_own_dg(order):
+    """The same discrete equations (dG on the first-order system, divided by m and I row by row), one
+    kernel closed over the sympy law, the other written by hand for the despun body."""
+    sc = scenario("type200-reduced-spin").with_statetime(formulation="dg", order=order, elements_per_interval=12)
+    t, side = sample_grid(sc)
+    own = sample(solve_nodal(sc, threads=1), t, side)
+    kane = sc.replace({"model": "rigid_body_sympy"})
+    solution = solve_nodal(kane, threads=1)
+    assert isinstance(solution.problem, first_order.FirstOrderProblem)
+    y = first_order.sample(solution.problem, solution.nodal, t, side, 1e-12 * t[-1])
+    layout = solution.problem.body.state
+    for name, states in (("x", own.x), ("v", own.v), ("w", own.omega)):
+        assert np.max(np.abs(y[:, layout[name]] - states)) <= 1e-12 * np.max(np.abs(states)), name
+    assert np.max(np.abs(y[:, layout["C"]] - own.dcm.reshape(-1, 9))) <= 1e-12
+
+
+def test_the_compiled_pulse_map_is_the_rigid_bodys_jumps():
+    rng = np.random.default_rng(5)
+    p = np.array([0.05, 1.3e-4, 8.5e-5, 8.1e-5])
+    for _ in range(20):
+        y, g = rng.standard_normal(Y_SIZE), rng.standard_normal(6)
+        dy = pulse_increment(y, g, p)
+        assert np.allclose(dy[Y_V], velocity_jump(y[Y_C].reshape(3, 3), g[:3], p[0]), rtol=1e-14, atol=0)
+        assert np.allclose(dy[Y_W], rate_jump(g[3:], p[1:4]), rtol=1e-14, atol=0)
+        step = 1e-7 * np.eye(Y_SIZE)
+        numeric = np.array([(pulse_increment(y + s, g, p) - pulse_increment(y - s, g, p)) / 2e-7 for s in step]).T
+        assert np.allclose(pulse_increment_jacobian(y, g, p), numeric, rtol=1e-7, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    ("settings", "key"),
+    [({"linear_solver": "direct"}, "statetime.linear_solver"), ({"mesh_sequence": [4]}, "statetime.mesh_sequence"),
+     ({"tolerance": 1e-6}, "statetime.tolerance")],
+)  # fmt: skip
+def test_what_the_generic_kernels_cannot_carry_is_refused_naming_the_key(pendulum, settings, key):
+    with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
+        pendulum.with_statetime(**settings)
