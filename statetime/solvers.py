@@ -67,6 +67,7 @@ from statetime.errors import (
     UsageError,
     did_you_mean,
 )
+from statetime.models import model_class
 from statetime.results.checks import assess, result_problem, states_problem
 from statetime.results.continuous import ContinuousSolution
 from statetime.results.events import as_events, locate, truncated
@@ -105,6 +106,8 @@ def registry() -> dict[str, str]:
     return {**BUILTIN, **{name: plugin.target for name, plugin in plugin_solvers().items()}}
 
 
+# the fields a run's States and Trajectory are read from (the rigid body's marching state)
+RUN_FIELDS = ("x", "v", "C", "w")
 WARMED: set[type] = set()  # the solver classes whose compiled parts this process has prepared
 
 
@@ -162,6 +165,16 @@ class Solver:
     models: ClassVar[tuple[str, ...] | None] = ("rigid_body",)
 
     # -- to implement
+    @classmethod
+    def flown(cls) -> str:
+        """The models it flies, in words (its refusal of another says them)."""
+        return ", ".join(map(repr, cls.models)) if cls.models is not None else "any model"
+
+    @classmethod
+    def flies_model(cls, model) -> bool:
+        """Whether it can fly the model class ``model`` (default: :attr:`models` names it, or is None)."""
+        return cls.models is None or model.name in cls.models
+
     def _solve(self, run: Run, info: dict) -> States:
         raise NotImplementedError
 
@@ -203,9 +216,16 @@ class Solver:
     def check_resources(self, scenario) -> None:
         """Raise ScenarioError if this solver cannot fly ``scenario``'s model or a run of it cannot fit
         (statetime.running.resources)."""
+        body = model_class(scenario.model)
+        missing = [name for name in RUN_FIELDS if name not in {f.name for f in body.state.fields}]
+        if missing:
+            fields = ", ".join(f.name for f in body.state.fields)
+            raise ScenarioError(scenario.source, "model", f"model {scenario.model!r} has the state ({fields}); a run's "
+                                f"results are so far the fields {', '.join(RUN_FIELDS)}: solve it through the API "
+                                "(statetime.fem.solver.solve_nodal, statetime.fem.first_order.sample)")  # fmt: skip
         if not flies(type(self), scenario.model):
             flown = ", ".join(n for n in solver_names() if flies(solver_class(n), scenario.model))
-            theirs = ", ".join(map(repr, self.models))
+            theirs = self.flown()
             raise ScenarioError(scenario.source, "model", f"solver {self.name!r} flies {theirs}, not "
                                 f"{scenario.model!r}; the solvers that fly it: {flown}")  # fmt: skip
         resources.check(scenario, self.name, self.demands(scenario))
@@ -457,7 +477,7 @@ def preflight(path, solver: str, settings: dict | None = None):
 
 def flies(cls: type[Solver], model: str) -> bool:
     """Whether the solver class ``cls`` can fly the model named ``model``."""
-    return cls.models is None or model in cls.models
+    return cls.flies_model(model_class(model))
 
 
 def get_solver(name: str) -> Solver:

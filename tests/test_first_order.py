@@ -4,95 +4,46 @@ model that is not the lightcraft, and equal to the rigid body's own dG kernel on
 
 from __future__ import annotations
 
-import numba
+import sys
+
 import numpy as np
 import pytest
-from conftest import scenario
+from conftest import ROOT, scenario
 from scipy.integrate import solve_ivp
 
 from statetime.errors import ScenarioError
 from statetime.fem import first_order
 from statetime.fem.problem import Problem
 from statetime.fem.solver import sample, solve_nodal
-from statetime.models import MODELS, Field, Model, PointLaw, StateLayout
+from statetime.models import MODELS
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W
 from statetime.models.rigid_body.symbolic import pulse_increment, pulse_increment_jacobian
 from statetime.sampling import sample_grid
 from statetime.scenario.model import formulation
 
-
-@numba.njit
-def pendulum_f(t, y, p):  # pragma: no cover - compiled
-    out = np.empty(2)
-    out[0] = y[1]
-    out[1] = -p[0] * np.sin(y[0]) - p[1] * y[1] + p[2] * np.cos(p[3] * t)
-    return out
-
-
-@numba.njit
-def pendulum_jacobian(t, y, p):  # pragma: no cover - compiled
-    out = np.zeros((2, 2))
-    out[0, 1] = 1.0
-    out[1, 0] = -p[0] * np.cos(y[0])
-    out[1, 1] = -p[1]
-    return out
-
-
-@numba.njit
-def kick(y, g, p):  # pragma: no cover - compiled
-    out = np.zeros(2)
-    out[1] = g[0] * (1.0 + 0.5 * np.cos(y[0]))  # a kick whose size depends on the angle: dg/dy is not zero
-    return out
-
-
-@numba.njit
-def kick_jacobian(y, g, p):  # pragma: no cover - compiled
-    out = np.zeros((2, 2))
-    out[1, 0] = -0.5 * g[0] * np.sin(y[0])
-    return out
-
-
-class KickedPendulum(Model):
-    """A damped, driven pendulum kicked at the scenario's pulse times: a model of two fields, written
-    outside the package, with nothing of the rigid body in it."""
-
-    name = "kicked_pendulum"
-    title = "damped driven pendulum with kicks"
-    state = StateLayout((Field("theta", 1, "rad", "angle", "angle from the vertical"),
-                         Field("omega", 1, "rad/s", "rate", "angular rate")))  # fmt: skip
-    quantities = ()
-
-    def initial_state(self):
-        return np.array([0.3, 0.0])
-
-    def pulse_times(self):
-        return np.asarray(self.scenario.pulses.times, dtype=float)
-
-    def point_law(self):
-        kicks = 2.0 * (-1.0) ** np.arange(self.scenario.pulses.count)[:, None]  # rad/s, alternating
-        return PointLaw(f=pendulum_f, jacobian=pendulum_jacobian, jump=kick, jump_jacobian=kick_jacobian,
-                        parameters=np.array([400.0, 0.3, 5.0, 9.0]), impulses=kicks)  # fmt: skip
+sys.path.insert(0, str(ROOT / "docs" / "examples"))  # the docs' example model, "Writing a model"
+import kicked_pendulum as example  # noqa: E402
 
 
 @pytest.fixture
 def pendulum(monkeypatch):
-    monkeypatch.setitem(MODELS, KickedPendulum.name, f"{__name__}:KickedPendulum")
-    return scenario("type200-reduced-spin").replace({"model": KickedPendulum.name})
+    monkeypatch.setitem(MODELS, example.KickedPendulum.name, "kicked_pendulum:KickedPendulum")
+    return scenario("type200-reduced-spin").replace({"model": example.KickedPendulum.name})
 
 
 def marched_reference(sc) -> np.ndarray:
     """The pendulum marched by SciPy's DOP853 at rtol 1e-13 from pulse to pulse: y at T."""
-    body = KickedPendulum(sc)
+    body = example.KickedPendulum(sc)
     law = body.point_law()
     p = law.parameters
     y = body.initial_state()
     bounds = [0.0, *body.pulse_times(), sc.duration]
     for j in range(len(bounds) - 1):
-        y = solve_ivp(lambda t, y: pendulum_f(t, y, p), (bounds[j], bounds[j + 1]), y, method="DOP853", rtol=1e-13,
+        y = solve_ivp(lambda t, y: example.law(t, y, p), (bounds[j], bounds[j + 1]), y, method="DOP853", rtol=1e-13,
                       atol=1e-15).y[:, -1]  # fmt: skip
         if j < len(bounds) - 2:
-            y = y + kick(y, law.impulses[j], p)
+            y = y + example.kick(y, law.impulses[j], p)
     return y
 
 
@@ -134,7 +85,7 @@ def test_the_generic_formulations_reach_their_nodal_orders_on_a_pendulum(pendulu
         errors.append(np.max(np.abs(solution.nodal[-1] - exact)))
     assert min(errors) > 1e-12  # far above the reference's and the round-off's floors
     rates = np.log(np.array(errors[:-1]) / errors[1:]) / np.log(np.array(levels[1:]) / levels[:-1])
-    expected = formulation(form, KickedPendulum.name).expected_order(
+    expected = formulation(form, example.KickedPendulum.name).expected_order(
         type("Sweep", (), {"order": order, "where": "nodes"}), "state"
     )
     assert expected == (2 * order if form == "cg" else 2 * order + 1)
@@ -187,3 +138,51 @@ def test_the_compiled_pulse_map_is_the_rigid_bodys_jumps():
 def test_what_the_generic_kernels_cannot_carry_is_refused_naming_the_key(pendulum, settings, key):
     with pytest.raises(ScenarioError, match=key.replace(".", r"\.")):
         pendulum.with_statetime(**settings)
+
+
+OUTSIDE = """
+import json, sys
+import numpy as np
+from statetime import load_scenario
+from statetime.fem import first_order
+from statetime.fem.solver import solve_nodal
+from statetime.models import model_class, registered
+
+sc = load_scenario("type200-reduced-spin").replace({"model": "kicked_pendulum"})
+out = {"registered": list(registered()), "module": model_class("kicked_pendulum").__module__}
+for form, order, m in (("cg", 3, 3), ("dg", 3, 3)):
+    whole = solve_nodal(sc.with_statetime(formulation=form, order=order, elements_per_interval=m))
+    marched = solve_nodal(sc.with_statetime(formulation=form, order=order, elements_per_interval=m, strategy="sweep"))
+    out[form] = {"end": whole.nodal[-1].tolist(), "march": float(np.max(np.abs(marched.nodal - whole.nodal)))}
+print(json.dumps(out))
+"""
+
+
+def test_the_docs_model_from_outside_the_checkout_is_found_by_its_entry_point_and_solved(tmp_path):
+    """docs/examples/kicked_pendulum.py as a user's own distribution (the module and its entry point in
+    ``statetime.models``, on the path as an installed one is): a scenario names it, cG and dG solve it."""
+    import json
+    import os
+    import shutil
+    import subprocess
+
+    shutil.copy(ROOT / "docs" / "examples" / "kicked_pendulum.py", tmp_path / "kicked_pendulum.py")
+    info = tmp_path / "kicked_pendulum-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: kicked-pendulum\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[statetime.models]\nkicked_pendulum = kicked_pendulum:KickedPendulum\n")
+    env = {**os.environ, "PYTHONPATH": str(tmp_path), "STATETIME_THREADS": "1"}
+    run = subprocess.run([sys.executable, "-c", OUTSIDE], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert run.returncode == 0, run.stderr
+    out = json.loads(run.stdout.splitlines()[-1])
+    assert "kicked_pendulum" in out["registered"] and out["module"] == "kicked_pendulum"
+    exact = marched_reference(scenario("type200-reduced-spin"))
+    for form, bound in (("cg", 1e-6), ("dg", 1e-8)):  # measured 1.7e-7 (cG(3)), 9.2e-10 (dG(3), 3 per interval)
+        assert np.max(np.abs(np.array(out[form]["end"]) - exact)) < bound, form
+        assert out[form]["march"] <= 1e-10
+    cli = subprocess.run([sys.executable, "-m", "statetime.reports.cli", "run", "type200-reduced-spin", "--set",
+                          "model=kicked_pendulum", "--solver", "scipy", "--out", str(tmp_path / "run")],
+                         capture_output=True, text=True, cwd=tmp_path, env=env)  # fmt: skip
+    err = cli.stderr.strip()
+    assert cli.returncode == 2 and "\n" not in err and "Traceback" not in err, err
+    assert "model: model 'kicked_pendulum' has the state (theta, omega); a run's results are so far" in err

@@ -94,3 +94,17 @@ def test_the_marchers_fly_the_scenarios_model(monkeypatch, solver):
     assert np.max(np.abs(flown.omega - expected.omega)) <= 1e-9 * scale
     monkeypatch.setitem(MODELS, "rigid_body", "statetime.models.rigid_body.model:RigidBody")
     assert np.max(np.abs(run_solver(solver, sc).omega - expected.omega)) > 1e-3 * scale
+
+
+def test_a_plugin_model_is_checked_against_the_contract():
+    from statetime.models.base import contract_problem
+
+    class Unnamed(RigidBody):
+        name = "other"
+
+    assert "not a subclass of statetime.models.Model" in contract_problem(dict, "mine")
+    assert "is named 'other', not its entry point's 'mine'" in contract_problem(Unnamed, "mine")
+    assert contract_problem(RigidBody, "rigid_body") is None
+    assert "leaves initial_state, pulse_times abstract" in contract_problem(
+        type("Bare", (Model,), {"name": "bare", "state": RigidBody.state}), "bare"
+    )

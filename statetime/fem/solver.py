@@ -26,6 +26,7 @@ from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
 from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
+from statetime.models import Model
 from statetime.models.rigid_body.frames import orthogonality_defect
 from statetime.results.continuous import ELEMENT_POLYNOMIALS
 from statetime.running.parallel import world
@@ -48,9 +49,7 @@ class StateTimeSolver(Solver):
     gated = True
     traces_memory = True
     distributed = True
-    # its own kernels solve the rigid body; the generic first-order kernels a model with a point law whose
-    # states are a run's (x, v, C, w: statetime.fem.solver.solve_generic)
-    models = ("rigid_body", "rigid_body_sympy")
+    models = ("rigid_body",)  # and every model with a compiled point law (flies_model)
     options = {
         "formulation": "statetime.formulation", "order": "statetime.order", "pulse_offset": "statetime.pulse_offset",
         "elements_per_interval": "statetime.elements_per_interval",
@@ -68,6 +67,16 @@ class StateTimeSolver(Solver):
         "guess_noise": ("float", 0.0, "-", "perturb the initial guess by this x N(0, 1) in Newton's column scales"),
         "guess_seed": ("int", None, "-", "seed of guess_noise"),
     }
+
+    @classmethod
+    def flies_model(cls, model) -> bool:
+        """The rigid body by its own kernels; any other model that gives a compiled point law by the generic
+        first-order kernels (statetime.fem.first_order)."""
+        return super().flies_model(model) or model.point_law is not Model.point_law
+
+    @classmethod
+    def flown(cls) -> str:
+        return f"{super().flown()} and any model with a compiled point law (Model.point_law)"
 
     def check_resources(self, scenario) -> None:
         """Also the backend's capabilities: modified Newton needs one that keeps its factorisation."""
@@ -180,19 +189,15 @@ class StateTimeSolver(Solver):
 def solve_generic(run: Run, info: dict, threads, noise) -> States:
     """:meth:`StateTimeSolver._solve` for a model solved by the generic first-order kernels
     (:mod:`statetime.fem.first_order`): its states sampled from the nodal solution, read as the fields
-    x, v, C, w (the states a solver returns: a model with other fields is solved by
-    :func:`statetime.fem.first_order.sample` through the API, not yet by a run)."""
+    x, v, C, w (:data:`statetime.solvers.RUN_FIELDS`: a model of other fields is solved through the API,
+    :func:`solve_nodal` and :func:`statetime.fem.first_order.sample`, not yet by a run)."""
     from statetime.fem import first_order
 
     started = time.perf_counter()
     solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
     solved = time.perf_counter()
     problem, mesh = solution.problem, solution.problem.mesh
-    layout = problem.body.state
-    missing = [name for name in ("x", "v", "C", "w") if name not in {f.name for f in layout.fields}]
-    if missing:
-        raise UsageError(f"model {problem.body.name!r}: a run's states are x, v, C and w, and its state has no "
-                         f"{', '.join(missing)}; solve it with statetime.fem.first_order through the API")  # fmt: skip
+    layout = problem.body.state  # it has a run's fields (Solver.check_resources)
     y = first_order.sample(problem, solution.nodal, run.t, run.side, BOUNDARY_MATCH * mesh.boundaries[-1])
     iterations = sum(r.iterations for r in solution.stages) if solution.stages else info["sweep"][
         "newton_iterations_total"]  # fmt: skip

@@ -37,6 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import UsageError
+from statetime.running.plugins import PluginError, plugins
 
 # the first-order discretisations of the state-time formulations, generic over a model's point law
 GENERIC_FORMULATIONS = {"cg": "statetime.fem.first_order:FirstOrderCG", "dg": "statetime.fem.first_order:FirstOrderDG"}
@@ -203,7 +204,10 @@ class Model(abc.ABC):
         return np.empty((len(y), 0))
 
 
-# name -> "module:Class"; a model is imported when asked for, so naming one costs nothing
+# name -> "module:Class"; a model is imported when asked for, so naming one costs nothing. A distribution
+# of one's own adds a model by an entry point in the group "statetime.models"
+# (``pendulum = mypackage.pendulum:KickedPendulum``), which scenarios can then name.
+PLUGIN_GROUP = "statetime.models"
 MODELS: dict[str, str] = {
     "rigid_body": "statetime.models.rigid_body.model:RigidBody",
     # the same body, its equations derived by Kane's method (sympy; the extra statetime[symbolic])
@@ -213,11 +217,39 @@ DEFAULT = "rigid_body"  # a scenario's model unless it names one (``model = ...`
 
 
 def model_class(name: str = DEFAULT) -> type[Model]:
-    """The registered model class ``name``."""
-    if name not in MODELS:
-        raise UsageError(f"no model named {name!r}; known: {', '.join(sorted(MODELS))}")
-    module, _, cls = MODELS[name].partition(":")
-    return getattr(importlib.import_module(module), cls)
+    """The registered model class ``name``: a built-in, or an installed distribution's entry point in
+    :data:`PLUGIN_GROUP` (checked when first loaded: a subclass of :class:`Model` of that name whose state
+    is a :class:`StateLayout`; PluginError naming the distribution if not)."""
+    if name in MODELS:
+        module, _, cls = MODELS[name].partition(":")
+        return getattr(importlib.import_module(module), cls)
+    plugin = plugin_models().get(name)
+    if plugin is None:
+        raise UsageError(f"no model named {name!r}; known: {', '.join(sorted(registered()))}")
+    found = plugin.load()
+    problem = contract_problem(found, name)
+    if problem:
+        raise PluginError(f"{plugin.describe()}: {problem}")
+    return found
+
+
+def plugin_models() -> dict:
+    """The installed model plugins whose names may be used (:mod:`statetime.running.plugins`), not yet
+    imported: name -> Plugin."""
+    return plugins(PLUGIN_GROUP, tuple(MODELS))
+
+
+def contract_problem(cls, name: str) -> str | None:
+    """Why ``cls`` cannot be the model registered as ``name``, or None."""
+    if not (isinstance(cls, type) and issubclass(cls, Model)):
+        return f"names {cls!r}, which is not a subclass of statetime.models.Model"
+    if getattr(cls, "name", None) != name:
+        return f"its class {cls.__name__} is named {getattr(cls, 'name', None)!r}, not its entry point's {name!r}"
+    if not isinstance(getattr(cls, "state", None), StateLayout):
+        return f"its class {cls.__name__} declares no state (a StateLayout of Fields)"
+    if getattr(cls, "__abstractmethods__", None):
+        return f"its class {cls.__name__} leaves {', '.join(sorted(cls.__abstractmethods__))} abstract"
+    return None
 
 
 def model_of(scenario) -> Model:
@@ -226,5 +258,6 @@ def model_of(scenario) -> Model:
 
 
 def registered() -> tuple[str, ...]:
-    """The registered models' names (the choices of the scenario key ``model``)."""
-    return tuple(MODELS)
+    """The registered models' names (the choices of the scenario key ``model``): the built-ins, then
+    the plugins'."""
+    return (*MODELS, *plugin_models())
