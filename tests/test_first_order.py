@@ -186,3 +186,13 @@ def test_the_docs_model_from_outside_the_checkout_is_found_by_its_entry_point_an
     err = cli.stderr.strip()
     assert cli.returncode == 2 and "\n" not in err and "Traceback" not in err, err
     assert "model: model 'kicked_pendulum' has the state (theta, omega); a run's results are so far" in err
+
+
+def test_the_estimate_counts_the_generic_discretisations_unknowns():
+    from statetime.fem.solver import estimate
+
+    sc = scenario("type200-reduced-spin").with_statetime(formulation="cg", order=2)
+    elements = 13 * sc.statetime.elements_per_interval
+    assert f"state-time unknowns: {15 * 2 * elements} (15 k per element)" in estimate(sc)[1]
+    kane = sc.replace({"model": "rigid_body_sympy"})  # the generic cG: the 18 values of y at each node
+    assert f"state-time unknowns: {18 * 2 * elements} (18 k per element)" in estimate(kane)[1]

@@ -112,8 +112,8 @@ class StateTimeSolver(Solver):
         """The sample rows and the state-time unknowns' linear algebra: the one memory estimate, which
         the check before a run and ``statetime check`` (:func:`estimate`) both read."""
         st = scenario.statetime
-        unknowns = unknowns_per_element(st) * resources.element_count(scenario)
-        memory = memory_per_element(st) * resources.element_count(scenario)
+        unknowns = unknowns_per_element(st, scenario.model) * resources.element_count(scenario)
+        memory = memory_per_element(st, scenario.model) * resources.element_count(scenario)
         return [
             *super().demands(scenario),
             resources.Demand("statetime.elements_per_interval", f"{unknowns:.3g} unknowns", nbytes=memory),
@@ -259,7 +259,7 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
         def solve_mesh(problem, previous, cycle_info):
             return solve_problem(scenario, problem, info=cycle_info, previous=previous, **options)
 
-        return solve_adaptive(scenario, solve_mesh, info, memory_per_element(scenario.statetime))[0]
+        return solve_adaptive(scenario, solve_mesh, info, memory_per_element(scenario.statetime, scenario.model))[0]
     return solve_problem(scenario, Problem.from_scenario(scenario), info=info, **options)
 
 
@@ -418,15 +418,16 @@ def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
 SECONDS_PER_ELEMENT = {"newton": 1.35e-4, "sweep": 3.8e-5}
 
 
-def memory_per_element(settings) -> float:
+def memory_per_element(settings, model: str | None = None) -> float:
     """Bytes of linear algebra per element of ``[statetime]`` ``settings`` (the march sweeps blocks)."""
     backend = BACKENDS[settings.linear_solver] if settings.strategy == "newton" else BlockSweepSolver
-    return backend.bytes_per_unknown * unknowns_per_element(settings)
+    return backend.bytes_per_unknown * unknowns_per_element(settings, model)
 
 
-def unknowns_per_element(settings) -> int:
-    """Unknowns per element of ``[statetime]`` ``settings``: 15 k (cG), 18 (k + 1) (dG)."""
-    return formulation(settings.formulation).unknowns_per_element(settings.order)
+def unknowns_per_element(settings, model: str | None = None) -> int:
+    """Unknowns per element of ``[statetime]`` ``settings`` for ``model`` (None: the rigid body): 15 k (cG), 18 (k + 1)
+    (dG); a generic formulation n_y k and n_y (k + 1)."""
+    return formulation(settings.formulation, model).unknowns_per_element(settings.order)
 
 
 def estimate(scenario, problems: list | None = None) -> list[str]:
@@ -434,21 +435,22 @@ def estimate(scenario, problems: list | None = None) -> list[str]:
     make the run fail although the scenario is valid (a tolerance out of reach) goes into ``problems``."""
     st = scenario.statetime
     elements = resources.element_count(scenario)
-    unknowns = unknowns_per_element(st) * elements
+    per_element = unknowns_per_element(st, scenario.model)
+    unknowns = per_element * elements
     memory = resources.BASE_BYTES + sum(d.nbytes for d in StateTimeSolver().demands(scenario))  # as the run checks
     # per element the cost grows as its unknowns^1.5 (30 for the measured cG(2)): measured per element on
     # type200-3s, cG(3) / cG(2) 1.6 and dG(2) / cG(2) 2.3 (whole flight)
-    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (unknowns_per_element(st) / 30) ** 1.5
+    seconds = SECONDS_PER_ELEMENT[st.strategy] * elements * (per_element / 30) ** 1.5
     return [
         f"mesh: {scenario.pulses.count + 1} intervals x {st.elements_per_interval} elements of order {st.order} = "
         f"{elements} elements",
-        f"state-time unknowns: {unknowns} ({formulation(st.formulation).unknowns_formula} per element)",
+        f"state-time unknowns: {unknowns} ({formulation(st.formulation, scenario.model).unknowns_formula} per element)",
         f"memory: about {resources.gib(memory)} ({st.linear_solver if st.strategy == 'newton' else 'block'} backend, "
         f"strategy {st.strategy}); this machine has {resources.gib(resources.available_memory())} available",
         f"time: about {seconds:.3g} s on 2 cores (from the measured 15 s flight; a guide, not a promise)",
         *(
             adapt.predicted_cost(
-                scenario, seconds / elements, solve_nodal, unknowns_per_element(st), memory_per_element(st), problems
+                scenario, seconds / elements, solve_nodal, per_element, memory_per_element(st, scenario.model), problems
             )
             if st.tolerance
             else []
