@@ -347,13 +347,14 @@ def guess(problem: FirstOrderProblem) -> NDArray:
     mesh = problem.mesh
     out = np.empty((mesh.n_nodes, mesh.node_size))
     starts = [*mesh.interval_first_element.tolist(), mesh.n_elements]
+    law, p = problem.law, problem.law.at_scale(1.0)
     y = problem.y0
-    for j in range(len(starts) - 1):
+    for j in range(len(starts) - 1):  # one window per inter-pulse interval
         nodes = slice(starts[j] * mesh.stride, starts[j + 1] * mesh.stride + 1)
         out[nodes] = window_nodes(problem, y, mesh.node_times[nodes])
         y = out[nodes.stop - 1]
         if j < len(starts) - 2:
-            y = y + problem.law.jump(y, problem.law.impulses[j], problem.law.at_scale(1.0))
+            y = y + law.jump(y, law.impulses[j], p)
     return out[1:].ravel()
 
 

@@ -138,8 +138,6 @@ class StateTimeSolver(Solver):
         if comm is not None and generic:
             raise UsageError(f"model {run.scenario.model!r}: the generic first-order kernels are solved serially; "
                              "run it without mpiexec")  # fmt: skip
-        if generic:
-            return solve_generic(run, info, threads, noise)
         if comm is not None:  # mpiexec -n P: time slabs over the ranks
             if run.scenario.statetime.strategy != "newton":
                 raise UsageError("statetime.strategy: the march ('sweep') is serial; run it without mpiexec")
@@ -152,8 +150,8 @@ class StateTimeSolver(Solver):
         problem, mesh = solution.problem, solution.problem.mesh
         if comm is not None:
             states, jumps = sample_slabs(solution, run.t, run.side, comm, info["distributed"]["per_rank"])
-        else:
-            states, jumps = sample(solution, run.t, run.side), recovery_jumps(solution)
+        else:  # the generic kernels have no coarse-mesh indicators yet
+            states, jumps = sample(solution, run.t, run.side), None if generic else recovery_jumps(solution)
         info.update(
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
@@ -177,46 +175,14 @@ class StateTimeSolver(Solver):
             )
         info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
         info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
-                        "element_length": float(np.max(mesh.lengths)), "velocity_jump": jumps[0],
-                        "rate_jump": jumps[1]}  # fmt: skip
+                        "element_length": float(np.max(mesh.lengths))}  # fmt: skip
+        if jumps is not None:
+            info["mesh"].update(velocity_jump=jumps[0], rate_jump=jumps[1])
         if run.scenario.statetime.tolerance:  # an adapted mesh: its rotation is judged on its own lengths
             info["mesh"]["phase_length"] = phase_length(mesh)
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
         return dataclasses.replace(states, dense=(functools.partial(states_at, solution), mesh.boundaries,
                                                   ELEMENT_POLYNOMIALS))  # fmt: skip
-
-
-def solve_generic(run: Run, info: dict, threads, noise) -> States:
-    """:meth:`StateTimeSolver._solve` for a model solved by the generic first-order kernels
-    (:mod:`statetime.fem.first_order`): its states sampled from the nodal solution, read as the fields
-    x, v, C, w (:data:`statetime.solvers.RUN_FIELDS`: a model of other fields is solved through the API,
-    :func:`solve_nodal` and :func:`statetime.fem.first_order.sample`, not yet by a run)."""
-    from statetime.fem import first_order
-
-    started = time.perf_counter()
-    solution = solve_nodal(run.scenario, threads=threads, info=info, budget=run.budget, guess_noise=noise)
-    solved = time.perf_counter()
-    problem, mesh = solution.problem, solution.problem.mesh
-    layout = problem.body.state  # it has a run's fields (Solver.check_resources)
-    y = first_order.sample(problem, solution.nodal, run.t, run.side, BOUNDARY_MATCH * mesh.boundaries[-1])
-    iterations = sum(r.iterations for r in solution.stages) if solution.stages else info["sweep"][
-        "newton_iterations_total"]  # fmt: skip
-    factorizations = solution.linear_stats.get("factorizations")
-    info.update(threads=assembly.resolve_threads(threads), unknowns=mesh.n_unknowns, elements=mesh.n_elements,
-                nodes=mesh.n_nodes, quadrature_points=len(problem.tables.weights), formulation=mesh.formulation,
-                discretisation="generic first-order", bandwidths=None,
-                newton_iterations=[r.iterations for r in solution.stages if r.converged],
-                final_residual=(solution.stages[-1].residuals[-1] if solution.stages
-                                else info["sweep"]["max_final_residual"]),
-                linear=solution.linear_stats,
-                counts={"nfev": sum(r.residual_evaluations for r in solution.stages) if solution.stages else None,
-                        "njev": factorizations, "nlu": factorizations, "newton_iterations": iterations})  # fmt: skip
-    dcm = y[:, layout["C"]].reshape(-1, 3, 3)
-    info["max_orth_defect"] = float(np.max(orthogonality_defect(dcm)))
-    info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
-                    "element_length": float(np.max(mesh.lengths))}  # fmt: skip
-    info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
-    return States(x=y[:, layout["x"]], v=y[:, layout["v"]], omega=y[:, layout["w"]], dcm=dcm)
 
 
 def phase_length(mesh) -> float:
@@ -384,8 +350,16 @@ def states_at(solution: StateTimeSolution, t: NDArray, side: NDArray) -> tuple[N
 
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
     """States at sample rows (t, side): boundary rows from the nodes and the recovered
-    one-sided rates, rows inside elements from the interpolant."""
+    one-sided rates, rows inside elements from the interpolant (a model solved by the generic kernels:
+    :func:`statetime.fem.first_order.sample`, read as a run's fields x, v, C, w)."""
     problem, mesh = solution.problem, solution.problem.mesh
+    if not isinstance(problem, Problem):
+        from statetime.fem import first_order
+
+        y = first_order.sample(problem, solution.nodal, t, side, BOUNDARY_MATCH * mesh.boundaries[-1])
+        layout = problem.body.state  # it has a run's fields (Solver.check_resources)
+        return States(x=y[:, layout["x"]], v=y[:, layout["v"]], omega=y[:, layout["w"]],
+                      dcm=y[:, layout["C"]].reshape(-1, 3, 3))  # fmt: skip
     x_b, c_b, (v_pre, v_post), (w_pre, w_post) = solution.boundary_states()
     boundary = np.searchsorted(mesh.boundaries, t)
     at_boundary = (boundary < len(mesh.boundaries)) & np.isclose(
