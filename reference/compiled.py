@@ -6,19 +6,30 @@ performance finding is priced against as well as against SciPy."""
 
 from __future__ import annotations
 
+from statetime.models import Model
 from statetime.reference.compiled_rk import CompiledStepper
 from statetime.reference.marching import ATOL_PER_RTOL, MarchingSolver
 from statetime.solvers import Run
 
 
 class CompiledDOP853Solver(MarchingSolver):
-    """DOP853 compiled (SciPy's algorithm, tableau and step control; numba) of the despun equations."""
+    """DOP853 compiled (SciPy's algorithm, tableau and step control; numba) of the despun equations, or of
+    any model's compiled point law."""
 
     name = "dop853"
     label = "DOP853 (compiled)"
     style = {"color": "C4", "lw": 1.0, "ls": "-."}
     method = "DOP853"
     options = {"rtol": "reference.scipy_rtol"}
+    models = None  # the rigid body's own right-hand side, or a model's point law
+
+    @classmethod
+    def flown(cls) -> str:
+        return "'rigid_body' and any model with a compiled point law"
+
+    @classmethod
+    def flies_model(cls, model) -> bool:
+        return model.name == "rigid_body" or model.point_law is not Model.point_law
 
     def stepper(self, run: Run) -> CompiledStepper:
         return CompiledStepper(self.method)

@@ -4,14 +4,18 @@ The same algorithms as ``scipy.integrate.DOP853`` and ``RK45``, step for step: t
 read from SciPy's classes (one definition), and their error norms, step-size control (SAFETY 0.9,
 factors 0.2 .. 10, no growth after a rejection), first-step selection and dense output are those
 of ``scipy/integrate/_ivp``. What differs is where the loop runs: SciPy takes each step in Python
-around 12 compiled right-hand-side calls; here the whole loop over steps is compiled over
-:func:`statetime.models.rigid_body.dynamics.despun_derivative` and returns to Python every
+around 12 compiled right-hand-side calls; here the whole loop over steps is compiled over the
+right-hand side (the rigid body's :func:`statetime.models.rigid_body.dynamics.despun_derivative`,
+compiled once and cached; or a model's compiled point law: :func:`law_advance`) and returns to Python every
 :data:`CHUNK_STEPS` accepted steps (the budget, the wall time) or when a segment ends. The only
 differences to SciPy's numbers are the order of summation in the stage sums (SciPy's ``np.dot``
 calls BLAS): round-off, which the tests bound.
 """
 
 from __future__ import annotations
+
+import functools
+import types
 
 import numba
 import numpy as np
@@ -20,9 +24,9 @@ from scipy.integrate import RK45 as SCIPY_RK45
 
 from statetime.errors import ResultError, SolverError
 from statetime.models.rigid_body.aero import MAX_SPEED
-from statetime.models.rigid_body.dynamics import despun_derivative
+from statetime.models.rigid_body.dynamics import DespunRHS, despun_derivative
 from statetime.models.rigid_body.model import out_of_model_message
-from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V
+from statetime.models.rigid_body.state import Y_C, Y_V
 from statetime.results.checks import OUT_OF_MODEL
 
 CHUNK_STEPS = 2000  # accepted steps between returns to Python (about 10 ms of DOP853 on the lightcraft)
@@ -84,6 +88,26 @@ def _rms_scaled(x, scale):  # pragma: no cover
 def _f(t, y, out, rhs):  # pragma: no cover
     craft, law, point, k, active, sliding, loads, work = rhs
     despun_derivative(y, craft, law, point, k, active, sliding, loads, work, out)
+
+
+@functools.cache
+def law_advance(f):
+    """:func:`advance` over a model's compiled point law f(t, y, p) (:class:`statetime.models.PointLaw`;
+    ``rhs`` its parameters p): the same loop, compiled again with the law in place of the rigid body's
+    right-hand side (its functions rebuilt from their code with that one global replaced), one per law."""
+
+    @numba.njit(inline="always")
+    def call(t, y, out, p):  # pragma: no cover
+        value = f(t, y, p)
+        for i in range(out.shape[0]):
+            out[i] = value[i]
+
+    names = {"_f": call}
+    for function in (first_step, _interpolant, advance):  # in the order they call each other
+        py = function.py_func
+        scope = {**py.__globals__, **names}
+        names[py.__name__] = numba.njit(types.FunctionType(py.__code__, scope, py.__name__, py.__defaults__))
+    return names["advance"]
 
 
 @numba.njit(cache=True)
@@ -336,21 +360,26 @@ class CompiledStepper:
                 budget, body, dense: bool):  # fmt: skip
         """(rows at ``t_eval`` (inside (t0, t1)), y(t1), (nfev, njev, nlu), the interval's CompiledPiece or None)."""
         tab = self.tableau.arrays()
-        args = rhs.kernel_args()
-        y, f = np.array(y0, dtype=float), np.empty(Y_SIZE)
+        n = len(y0)
+        y, f = np.array(y0, dtype=float), np.empty(n)
         meta = np.array([t0, -1.0, 2.0, 0.0, 0.0, 0.0])  # h_abs < 0: the first call starts the segment
-        rows = np.empty((len(t_eval), Y_SIZE))
-        model = body.aero  # the rigid body's range, checked in the compiled loop
-        window = (bool(model.enabled), *map(float, model.law.valid), float(MAX_SPEED)) if model.enabled else (
-            False, 0.0, 0.0, 0.0)  # fmt: skip
-        K = np.empty((self.tableau.total_stages, Y_SIZE))
-        kept = self._kept(CHUNK_STEPS if dense else 0)
+        rows = np.empty((len(t_eval), n))
+        if isinstance(rhs, DespunRHS):  # the rigid body's range, checked in the compiled loop
+            model = body.aero
+            window = (bool(model.enabled), *map(float, model.law.valid), float(MAX_SPEED)) if model.enabled else (
+                False, 0.0, 0.0, 0.0)  # fmt: skip
+            step, args = advance, rhs.kernel_args()
+        else:  # a model's point law; its range of validity is judged on the sampled rows (statetime.results.checks)
+            law = self._law(body)
+            window, step, args = (False, 0.0, 0.0, 0.0), law_advance(law.f), law.at_scale(1.0)
+        K = np.empty((self.tableau.total_stages, n))
+        kept = self._kept(CHUNK_STEPS if dense else 0, n)
         pieces = []
         t_eval = np.asarray(t_eval, dtype=float)
         while True:
             taken = meta[5]
-            status = advance(tab, (meta, y, f), t1, rtol, atol, CHUNK_STEPS, t_eval, rows, window, args, K, dense,
-                             kept)  # fmt: skip
+            status = step(tab, (meta, y, f), t1, rtol, atol, CHUNK_STEPS, t_eval, rows, window, args, K, dense,
+                          kept)  # fmt: skip
             if dense:
                 pieces.append(tuple(a[: int(meta[4])].copy() for a in kept))
                 meta[4] = 0.0
@@ -374,6 +403,12 @@ class CompiledStepper:
             piece = CompiledPiece(self.tableau.kind, t_old, h, y_old, coef)
         return rows, y, (int(meta[2]), 0, 0), piece
 
-    def _kept(self, m: int) -> tuple:
+    def _kept(self, m: int, n: int) -> tuple:
         k = self.tableau.n_coefficients
-        return (np.empty(m), np.empty(m), np.empty((m, Y_SIZE)), np.empty((max(m, 1), k, Y_SIZE)))
+        return (np.empty(m), np.empty(m), np.empty((m, n)), np.empty((max(m, 1), k, n)))
+
+    def _law(self, body):
+        """The model's point law, built once per model object (a marcher's segments share it)."""
+        if getattr(self, "_law_of", (None, None))[0] is not body:
+            self._law_of = (body, body.point_law())
+        return self._law_of[1]

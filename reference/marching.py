@@ -9,7 +9,7 @@ aerodynamic model's range (where the step size would otherwise shrink without en
 
 A stepper has ``segment(rhs, t0, t1, y0, t_eval, rtol, atol, budget, body, dense)`` (``body``: the
 scenario's :class:`statetime.models.Model`, whose range of validity it watches) returning
-(the states at ``t_eval`` inside (t0, t1) (n, 18), y(t1), (nfev, njev, nlu), the segment's dense
+(the states at ``t_eval`` inside (t0, t1) (n, n_y), y(t1), (nfev, njev, nlu), the segment's dense
 output or None): :class:`ScipyStepper` (SciPy's ``OdeSolver`` classes, stepped as ``solve_ivp``
 steps them) and ``statetime.reference.compiled_rk.CompiledStepper``.
 """
@@ -24,7 +24,6 @@ from scipy.integrate import BDF, DOP853, LSODA, RK45, OdeSolution, Radau
 from statetime.errors import ResultError, SolverError
 from statetime.models import model_of
 from statetime.models.rigid_body.aero import model_for
-from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 from statetime.results.checks import OUT_OF_MODEL
 from statetime.results.continuous import DENSE_OUTPUT
 from statetime.running.budget import Budget
@@ -36,12 +35,11 @@ ATOL_PER_RTOL = 1e-3  # atol = rtol * 1e-3: states are O(1) or larger in SI, nev
 METHODS = {"DOP853": DOP853, "RK45": RK45, "Radau": Radau, "LSODA": LSODA, "BDF": BDF}
 
 
-def states_from_rows(scenario, y: np.ndarray, expansions: np.ndarray) -> States:
-    """Sampled marching states y (n, 18) as :class:`States` (expansion points only when the
-    model slides)."""
-    sliding = model_for(scenario).sliding_active
-    return States(x=y[:, Y_X], v=y[:, Y_V], omega=y[:, Y_W], dcm=y[:, Y_C].reshape(-1, 3, 3),
-                  expansions=expansions if sliding else None)  # fmt: skip
+def states_from_rows(scenario, y: np.ndarray, expansions: np.ndarray | None) -> States:
+    """Sampled marching states y (n, n_y) as :class:`States` (the interval records, a rigid body's
+    expansion points, only when its aerodynamic model slides)."""
+    sliding = expansions is not None and model_for(scenario).sliding_active
+    return States(y=y, expansions=expansions if sliding else None)
 
 
 def check_range(body, t: float, y: np.ndarray) -> None:
@@ -114,27 +112,27 @@ class IntervalIntegrator:
         self.pieces: dict = {}  # interval -> its steps' dense output
         self.steps: list[np.ndarray] | None = [] if dense else None  # the step ends of each interval
 
-    def evaluate(self, t: np.ndarray, side: np.ndarray) -> tuple[np.ndarray, ...]:
-        """x, v, omega, dcm at rows (t, side) from the kept interpolants (``dense=True``)."""
-        y = np.empty((len(t), Y_SIZE))
+    def evaluate(self, t: np.ndarray, side: np.ndarray) -> np.ndarray:
+        """The states (n, n_y) at rows (t, side) from the kept interpolants (``dense=True``)."""
+        y = np.empty((len(t), self.body.state.size))
         piece = interval_index(t, side, self.pulse_times)
         for s in np.unique(piece):  # one interpolant per inter-pulse interval: a loop over pulses
             y[piece == s] = self.pieces[int(s)](t[piece == s]).T
-        return y[:, Y_X], y[:, Y_V], y[:, Y_W], y[:, Y_C].reshape(-1, 3, 3)
+        return y
 
     def run(self, y: np.ndarray, first: int, stop: int, out: np.ndarray | None = None,
             expansions: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Integrate intervals first .. stop - 1 from ``y``, the state at the start of interval
         ``first`` before its pulse (pulse first - 1 is applied first); return the state at the
         end of interval stop - 1 (pre-pulse). Sample rows of those intervals go into ``out``
-        (n, 18), expansion points into ``expansions`` (P + 1, 4)."""
+        (n, n_y), the interval records into ``expansions`` (P + 1, record size)."""
         bounds, t, body = self.bounds, self.t, self.body
         rtol, atol, dense = self.rtol, self.rtol * ATOL_PER_RTOL, self.steps is not None
         for s in range(first, stop):
             if s > 0:  # pulse s-1 at bounds[s]
                 y = body.jump(y[None, :], np.array([s - 1]))[0]
             record = body.begin_interval(self.rhs, y)
-            if expansions is not None:
+            if expansions is not None and record is not None:
                 expansions[s] = record
             if out is None:
                 _, y_end, evaluations, piece = self.stepper.segment(
@@ -161,11 +159,13 @@ class IntervalIntegrator:
 
 def integrate(run, stepper, rtol: float):
     """The marching solve of ``run`` (:class:`statetime.solvers.Run`) by ``stepper``: the sampled states
-    (n, 18), the expansion points (P + 1, 4) and the integrator (its counts and dense output)."""
+    (n, n_y), the interval records (a rigid body's expansion points, (P + 1, 4); None for a model
+    without them) and the integrator (its counts and dense output)."""
     scenario = run.scenario
     fine = IntervalIntegrator(scenario, stepper, rtol, run.budget, run.t, run.side, run.dense)
-    out = np.empty((len(run.t), Y_SIZE))
-    expansions = np.empty((len(fine.bounds) - 1, 4))
+    out = np.empty((len(run.t), fine.body.state.size))
+    records = fine.body.record_size
+    expansions = np.empty((len(fine.bounds) - 1, records)) if records else None
     fine.run(fine.body.initial_state(), 0, len(fine.bounds) - 1, out, expansions)
     return out, expansions, fine
 

@@ -31,7 +31,6 @@ from __future__ import annotations
 import numpy as np
 
 from statetime.errors import ConvergenceError, UsageError
-from statetime.models.rigid_body.state import Y_SIZE
 from statetime.reference.marching import (
     ATOL_PER_RTOL,
     IntervalIntegrator,
@@ -135,8 +134,8 @@ def parareal(run: Run, info: dict) -> tuple[np.ndarray, np.ndarray]:
     else:
         raise ConvergenceError(f"Parareal did not converge in {MAX_ITERATIONS} iterations")
     # the result: the fine propagator from the converged slab states, sampled
-    out = np.zeros((len(run.t), Y_SIZE))
-    expansions = np.zeros((intervals, 4))
+    out = np.zeros((len(run.t), fine.body.state.size))
+    expansions = np.zeros((intervals, max(fine.body.record_size, 1)))
     sampler = IntervalIntegrator(scenario, ScipyStepper(ref.scipy_method), ref.scipy_rtol, run.budget, run.t, run.side)
     for p in mine:
         sampler.run(u[p], *slabs[p], out, expansions)

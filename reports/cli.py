@@ -333,7 +333,7 @@ def _run(args) -> int:
         print(f"statetime: warning: {warning}", file=sys.stderr)
     wall = trajectory.info.get("wall_time_s", float("nan"))
     ranks = f" on {comm.Get_size()} ranks" if comm is not None else ""
-    print(f"{scenario.name}: {args.solver} converged{ranks} in {wall:.2f} s; x1(T) = {trajectory.x[-1, 0]:.6f} m; "
+    print(f"{scenario.name}: {args.solver} converged{ranks} in {wall:.2f} s; {trajectory.final_words()}; "
           f"wrote {out}")  # fmt: skip
     return EXIT_OK
 

@@ -72,7 +72,7 @@ from statetime.results.checks import assess, result_problem, states_problem
 from statetime.results.continuous import ContinuousSolution
 from statetime.results.events import as_events, locate, truncated
 from statetime.results.postprocess import trajectory_from_states
-from statetime.results.trajectory import Trajectory
+from statetime.results.trajectory import RIGID_FIELDS, Trajectory
 from statetime.running.budget import Budget, watchdog
 from statetime.running.plugins import Plugin, PluginError, load, plugins, warn
 from statetime.running.runinfo import measured
@@ -106,8 +106,6 @@ def registry() -> dict[str, str]:
     return {**BUILTIN, **{name: plugin.target for name, plugin in plugin_solvers().items()}}
 
 
-# the fields a run's States and Trajectory are read from (the rigid body's marching state)
-RUN_FIELDS = ("x", "v", "C", "w")
 WARMED: set[type] = set()  # the solver classes whose compiled parts this process has prepared
 
 
@@ -132,18 +130,30 @@ class Run:
 
 @dataclass(frozen=True)
 class States:
-    """Sampled states that :meth:`Solver._solve` returns, time-first: x, v (n, 3) in N;
-    omega (n, 3) in D; dcm (n, 3, 3). ``expansions`` (P + 1, 4): the sliding expansion
-    point (v_h, c_h) of every interval, or None when the model does not slide."""
+    """Sampled states that :meth:`Solver._solve` returns, time-first: the model's states ``y``
+    (n, n_y) in its fields' order; or, for the rigid body (the fields x, v, C, w), its fields by name:
+    x, v (n, 3) in N; omega (n, 3) in D; dcm (n, 3, 3). ``expansions`` (P + 1, 4): the sliding
+    expansion point (v_h, c_h) of every interval, or None when the model does not slide."""
 
-    x: NDArray
-    v: NDArray
-    omega: NDArray
-    dcm: NDArray
+    x: NDArray | None = None
+    v: NDArray | None = None
+    omega: NDArray | None = None
+    dcm: NDArray | None = None
     expansions: NDArray | None = None
     # the solver's continuous solution, if it has one: (evaluate, breaks, kind) of
     # statetime.results.continuous.ContinuousSolution
     dense: tuple | None = None
+    y: NDArray | None = None
+
+    def rows(self, layout) -> NDArray:
+        """The states as rows of the model's state ``layout`` (n, n_y)."""
+        if self.y is not None:
+            return np.asarray(self.y, dtype=float)
+        n = len(np.asarray(self.x))
+        y = np.empty((n, layout.size))
+        for name, value in zip(RIGID_FIELDS, (self.x, self.v, self.dcm, self.omega), strict=True):
+            y[:, layout[name]] = np.asarray(value, dtype=float).reshape(n, -1)
+        return y
 
 
 class Solver:
@@ -216,13 +226,6 @@ class Solver:
     def check_resources(self, scenario) -> None:
         """Raise ScenarioError if this solver cannot fly ``scenario``'s model or a run of it cannot fit
         (statetime.running.resources)."""
-        body = model_class(scenario.model)
-        missing = [name for name in RUN_FIELDS if name not in {f.name for f in body.state.fields}]
-        if missing:
-            fields = ", ".join(f.name for f in body.state.fields)
-            raise ScenarioError(scenario.source, "model", f"model {scenario.model!r} has the state ({fields}); a run's "
-                                f"results are so far the fields {', '.join(RUN_FIELDS)}: solve it through the API "
-                                "(statetime.fem.solver.solve_nodal, statetime.fem.first_order.sample)")  # fmt: skip
         if not flies(type(self), scenario.model):
             flown = ", ".join(n for n in solver_names() if flies(solver_class(n), scenario.model))
             theirs = self.flown()
@@ -272,20 +275,19 @@ class Solver:
         try:
             with measured(info, trace_memory=trace_memory and self.traces_memory), watchdog(run.budget):
                 states = self._solve(run, info)
-            problem = states_problem(states, len(run.t))
+            layout = model_class(run.scenario.model).state
+            problem = states_problem(states, len(run.t), layout)
             if problem:
                 raise SolverError(f"{self.name} returned no valid result: {problem}")
         except (ConvergenceError, SolverError) as exc:
             if throw:
                 raise
             status = exc.status if isinstance(exc, ResultError) else "failed"
-            return Trajectory.failed(self.name, str(exc), info, status=status)
+            return Trajectory.failed(self.name, str(exc), info, status=status, model=run.scenario.model)
         info["steps"] = run.budget.steps
         info["counts"] = {"nfev": None, "njev": None, "nlu": None, **info.get("counts", {}), "steps": run.budget.steps}
-        trajectory = trajectory_from_states(
-            run.scenario, self.name, run.t, run.side, states.x, states.v, states.omega, states.dcm,
-            expansions=states.expansions, info=info,
-        )  # fmt: skip
+        trajectory = trajectory_from_states(run.scenario, self.name, run.t, run.side, states.rows(layout),
+                                            expansions=states.expansions, info=info)  # fmt: skip
         verdict = assess(run.scenario, trajectory, mesh=info.get("mesh"))
         if verdict.warnings:
             # the trajectory holds its own copy of info; the solver's own warnings stay
@@ -294,7 +296,7 @@ class Solver:
             return finished(run, trajectory, states, events)
         if throw:
             raise ResultError(verdict.status, verdict.message)
-        return Trajectory.failed(self.name, verdict.message, info, status=verdict.status)
+        return Trajectory.failed(self.name, verdict.message, info, status=verdict.status, model=run.scenario.model)
 
 
 # A warm-up served by numba's cache takes well under a second; one that compiles, tens of seconds.
@@ -335,7 +337,7 @@ def finished(run: Run, trajectory: Trajectory, states: States, events: list) -> 
             trajectory = dataclasses.replace(trajectory, message=message)
     if run.keep is not None:
         keep = run.keep if stop is None else run.keep[run.t[run.keep] <= stop["t"]]
-        fields = ("t", "side", "x", "v", "omega", "dcm", "aero")
+        fields = ("t", "side", "y", "derived")
         return dataclasses.replace(trajectory, **{f: getattr(trajectory, f)[keep] for f in fields})
     return trajectory if stop is None else truncated(trajectory, stop)
 
@@ -503,14 +505,14 @@ def run_solver(name: str, scenario, *, throw: bool = False, **options) -> Trajec
     except Exception as exc:
         if throw:
             raise
-        return Trajectory.failed(name, f"{name} crashed: {type(exc).__name__}: {exc}")
-    problem = result_problem(trajectory, scenario.duration) if own else None
+        return Trajectory.failed(name, f"{name} crashed: {type(exc).__name__}: {exc}", model=scenario.model)
+    problem = result_problem(trajectory, scenario.duration, scenario.model) if own else None
     if problem:
         message = f"{name} returned no valid result: {problem}"
         if throw:
             raise SolverError(message)
         info = trajectory.info if isinstance(trajectory, Trajectory) else {}
-        return Trajectory.failed(name, message, info)
+        return Trajectory.failed(name, message, info, model=scenario.model)
     return trajectory
 
 

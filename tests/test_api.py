@@ -103,8 +103,9 @@ def test_a_rate_that_oscillates_faster_than_the_panel_is_drawn_as_its_envelope()
     t = np.linspace(0.0, 3.0, 30001)
     omega = np.column_stack((np.zeros_like(t), 0.5 * np.sin(2 * np.pi * 90 * t), 0.5 * np.cos(2 * np.pi * 90 * t)))
     zeros = np.zeros((len(t), 3))
-    run = Trajectory(t=t, side=np.zeros(len(t), int), x=zeros, v=zeros, omega=omega,
-                     dcm=np.broadcast_to(np.eye(3), (len(t), 3, 3)), aero=zeros, solver="scipy")  # fmt: skip
+    eye = np.broadcast_to(np.eye(3), (len(t), 3, 3))
+    run = Trajectory.of_rigid_body(t=t, side=np.zeros(len(t), int), x=zeros, v=zeros, omega=omega, dcm=eye, aero=zeros,
+                                   solver="scipy")  # fmt: skip
     axes = figures.plot_rates(run, axes=Figure().subplots(3, 1))
     assert axes[0].lines[0].get_xdata().size == len(t)  # omega1: a line of every row
     edges = axes[1].lines

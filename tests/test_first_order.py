@@ -11,6 +11,7 @@ import pytest
 from conftest import ROOT, scenario
 from scipy.integrate import solve_ivp
 
+from statetime import load_scenario
 from statetime.errors import ScenarioError
 from statetime.fem import first_order
 from statetime.fem.problem import Problem
@@ -23,13 +24,14 @@ from statetime.sampling import sample_grid
 from statetime.scenario.model import formulation
 
 sys.path.insert(0, str(ROOT / "docs" / "examples"))  # the docs' example model, "Writing a model"
+PENDULUM = ROOT / "docs" / "examples" / "kicked-pendulum.toml"  # its scenario
 import kicked_pendulum as example  # noqa: E402
 
 
 @pytest.fixture
 def pendulum(monkeypatch):
     monkeypatch.setitem(MODELS, example.KickedPendulum.name, "kicked_pendulum:KickedPendulum")
-    return scenario("type200-reduced-spin").replace({"model": example.KickedPendulum.name})
+    return load_scenario(PENDULUM)
 
 
 def marched_reference(sc) -> np.ndarray:
@@ -148,7 +150,7 @@ from statetime.fem import first_order
 from statetime.fem.solver import solve_nodal
 from statetime.models import model_class, registered
 
-sc = load_scenario("type200-reduced-spin").replace({"model": "kicked_pendulum"})
+sc = load_scenario(sys.argv[1])
 out = {"registered": list(registered()), "module": model_class("kicked_pendulum").__module__}
 for form, order, m in (("cg", 3, 3), ("dg", 3, 3)):
     whole = solve_nodal(sc.with_statetime(formulation=form, order=order, elements_per_interval=m))
@@ -158,34 +160,56 @@ print(json.dumps(out))
 """
 
 
-def test_the_docs_model_from_outside_the_checkout_is_found_by_its_entry_point_and_solved(tmp_path):
+def test_the_docs_model_from_outside_the_checkout_is_found_by_its_entry_point_and_solved(tmp_path, pendulum):
     """docs/examples/kicked_pendulum.py as a user's own distribution (the module and its entry point in
-    ``statetime.models``, on the path as an installed one is): a scenario names it, cG and dG solve it."""
+    ``statetime.models``, on the path as an installed one is) and its scenario file: cG and dG solve it
+    through the API; ``statetime suite`` runs every solver that flies it, compares and gates them,
+    ``statetime report`` rebuilds the pages, ``statetime verify`` measures dG's nodal orders 2k + 1."""
+    import csv
     import json
     import os
     import shutil
     import subprocess
 
     shutil.copy(ROOT / "docs" / "examples" / "kicked_pendulum.py", tmp_path / "kicked_pendulum.py")
+    shutil.copy(PENDULUM, tmp_path / PENDULUM.name)
     info = tmp_path / "kicked_pendulum-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: kicked-pendulum\nVersion: 0.1\n")
     (info / "entry_points.txt").write_text("[statetime.models]\nkicked_pendulum = kicked_pendulum:KickedPendulum\n")
     env = {**os.environ, "PYTHONPATH": str(tmp_path), "STATETIME_THREADS": "1"}
-    run = subprocess.run([sys.executable, "-c", OUTSIDE], capture_output=True, text=True, cwd=tmp_path, env=env)
+
+    def command(*args):
+        return subprocess.run([sys.executable, *args], capture_output=True, text=True, cwd=tmp_path, env=env)
+
+    run = command("-c", OUTSIDE, PENDULUM.name)
     assert run.returncode == 0, run.stderr
     out = json.loads(run.stdout.splitlines()[-1])
     assert "kicked_pendulum" in out["registered"] and out["module"] == "kicked_pendulum"
-    exact = marched_reference(scenario("type200-reduced-spin"))
+    exact = marched_reference(pendulum)
     for form, bound in (("cg", 1e-6), ("dg", 1e-8)):  # measured 1.7e-7 (cG(3)), 9.2e-10 (dG(3), 3 per interval)
         assert np.max(np.abs(np.array(out[form]["end"]) - exact)) < bound, form
         assert out[form]["march"] <= 1e-10
-    cli = subprocess.run([sys.executable, "-m", "statetime.reports.cli", "run", "type200-reduced-spin", "--set",
-                          "model=kicked_pendulum", "--solver", "scipy", "--out", str(tmp_path / "run")],
-                         capture_output=True, text=True, cwd=tmp_path, env=env)  # fmt: skip
-    err = cli.stderr.strip()
-    assert cli.returncode == 2 and "\n" not in err and "Traceback" not in err, err
-    assert "model: model 'kicked_pendulum' has the state (theta, omega); a run's results are so far" in err
+    cli = ("-m", "statetime.reports.cli")
+    suite = command(*cli, "suite", PENDULUM.name, "--out", "suite")
+    assert suite.returncode == 0, suite.stdout + suite.stderr
+    ran = sorted(p.parent.name for p in (tmp_path / "suite" / "kicked-pendulum").glob("*/run.json"))
+    assert ran == ["dop853", "dopri5", "parareal", "scipy", "statetime"]  # every solver that flies it
+    with (tmp_path / "suite" / "kicked-pendulum" / "gates.csv").open() as handle:
+        gates = {row["gate"]: row["status"] for row in csv.DictReader(handle)}
+    assert gates == {"theta": "pass", "omega": "pass"}
+    page = (tmp_path / "suite" / "kicked-pendulum" / "report.md").read_text().replace("\\", "")  # unescaped
+    assert "theta(T) [rad]" in page and "x1" not in page and "drag" not in page  # its own quantities
+    report = command(*cli, "report", "suite")
+    assert report.returncode == 0, report.stdout + report.stderr
+    verify = command(*cli, "verify", PENDULUM.name, "--orders", "1", "2", "3", "--elements", "2", "4", "8",
+                     "--out", "verify")  # fmt: skip
+    assert verify.returncode == 0, verify.stdout + verify.stderr
+    with (tmp_path / "verify" / "orders.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert {row["quantity"] for row in rows} == {"theta", "omega"}
+    for row in rows:  # measured 2.97, 4.98, 6.99-7.01
+        assert abs(float(row["observed_fit"]) - (2 * int(row["order_k"]) + 1)) < 0.3, row
 
 
 def test_the_estimate_counts_the_generic_discretisations_unknowns():

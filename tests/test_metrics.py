@@ -14,8 +14,8 @@ from statetime.results.trajectory import Trajectory
 
 def trajectory(name, x, v, omega, dcm):
     n = len(x)
-    return Trajectory(t=np.linspace(0.0, 1.0, n), side=np.zeros(n, dtype=int), x=x, v=v, omega=omega, dcm=dcm,
-                      aero=np.zeros((n, 3)), solver=name, info={})  # fmt: skip
+    return Trajectory.of_rigid_body(t=np.linspace(0.0, 1.0, n), side=np.zeros(n, dtype=int), x=x, v=v, omega=omega,
+                                    dcm=dcm, aero=np.zeros((n, 3)), solver=name, info={})  # fmt: skip
 
 
 @pytest.fixture

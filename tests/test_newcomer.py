@@ -103,7 +103,7 @@ def test_a_helper_without_axes_draws_through_pyplot():
     env = {**os.environ, "MPLBACKEND": "Agg"}
     out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, env=env, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.split()[-1] == "5"  # plt.show() showed nothing when they were drawn outside pyplot
+    assert out.stdout.split()[-1] == "6"  # plt.show() showed nothing when they were drawn outside pyplot
 
 
 def test_panels_on_one_axes_keep_a_colour_per_run_and_a_line_style_per_quantity(runs):

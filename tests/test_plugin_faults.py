@@ -65,8 +65,8 @@ def test_commands_that_do_not_use_a_broken_plugin_work(tmp_path):
         ("raises_type_error", "raises_type_error crashed: TypeError: a plugin bug of the type kind"),
         ("returns_none", "NoneType instead of States"),
         ("short_rows", "its x has shape"),
-        ("nan_solve", "its x holds non-finite values"),
-        ("narrow_table", "its aero has shape"),
+        ("nan_solve", "its y holds non-finite values"),
+        ("narrow_table", "its derived has shape"),
     ],
 )
 def test_a_plugin_that_fails_its_run_is_a_failed_run_in_one_line(tmp_path, solver, said):

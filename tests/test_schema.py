@@ -13,7 +13,7 @@ from conftest import ROOT
 
 from statetime import ScenarioError, scenario_from_dict
 from statetime.scenario.model import Scenario
-from statetime.scenario.schema import declared, json_schema, key_reference, toml_reference
+from statetime.scenario.schema import OPEN, declared, json_schema, key_reference, toml_reference
 
 BUNDLED = sorted((ROOT / "scenarios").rglob("*.toml"))
 BASE = tomllib.loads((ROOT / "scenarios" / "type200-3s.toml").read_text())
@@ -84,7 +84,8 @@ def test_every_declared_rule_is_enforced_by_the_parser():
 
 def test_the_key_reference_and_the_example_file_are_the_declarations():
     rows = {row["key"]: row for row in key_reference()}
-    declared_keys = {f"{p}.{k.name}" if p else k.name for p, s in sections() for k in declared(s) if k.kind != "table"}
+    declared_keys = {(f"{p}." if p else "") + (OPEN if k.meta.get("open") else k.name) for p, s in sections()
+                     for k in declared(s) if k.kind != "table"}  # fmt: skip
     assert declared_keys <= set(rows)
     assert rows["statetime.elements_per_interval"]["rules"] == ">= 1; <= 10000000"
     assert "one of 'newton', 'sweep'" in rows["statetime.strategy"]["rules"]

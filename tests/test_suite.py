@@ -73,7 +73,9 @@ def test_metrics_measure_known_offsets():
     from conftest import solved
 
     ref = solved("torque-free-top", "scipy")
-    shifted = replace(ref, x=ref.x + np.array([1e-3, 0.0, 0.0]), solver="statetime")
+    y = ref.y.copy()
+    y[:, ref.layout["x"].start] += 1e-3  # the height
+    shifted = replace(ref, y=y, solver="statetime")
     m = pair_metrics(shifted, ref).set_index("quantity")
     assert np.isclose(m.loc["height", "max_abs"], 1e-3) and np.isclose(m.loc["height", "rms"], 1e-3)
     assert m.loc["velocity", "max_abs"] == 0.0 and m.loc["attitude", "max_abs"] == 0.0

@@ -29,8 +29,8 @@ def test_the_kane_law_and_its_jacobian_are_the_hand_written_ones(name):
     despun_linearization(ys, craft, law, point[None, :], np.zeros(STATES, dtype=np.int64), k, active, sliding, ours,
                          jacobians)  # fmt: skip
     symbolic = rigid_body_law()
-    theirs = np.array([symbolic.f(0.0, y, kane.parameters) for y in ys])
-    their_jacobians = np.array([symbolic.jacobian(0.0, y, kane.parameters) for y in ys])
+    theirs = np.array([symbolic.f(0.0, y, kane.law_parameters) for y in ys])
+    their_jacobians = np.array([symbolic.jacobian(0.0, y, kane.law_parameters) for y in ys])
     for field in hand.state.fields:  # each field's derivative to 1e-13 of its largest (w1' is round-off: I2 = I3)
         part = hand.state[field.name]
         assert np.max(np.abs(theirs[:, part] - ours[:, part])) <= 1e-13 * np.max(np.abs(ours[:, part])), field.name
@@ -51,9 +51,9 @@ def test_the_kane_rigid_body_flies_the_hand_written_flight():
 
 def test_a_solver_that_cannot_fly_the_model_says_so_and_names_those_that_can():
     sc = scenario("type200-reduced-spin").replace(model="rigid_body_sympy")
-    with pytest.raises(ScenarioError, match=r"model: solver 'dop853' flies 'rigid_body', not 'rigid_body_sympy'; "
-                                            r"the solvers that fly it: statetime, scipy, parareal"):  # fmt: skip
-        get_solver("dop853").check_resources(sc)
+    refusal = r"model: solver 'exudyn' flies 'rigid_body', not 'rigid_body_sympy'; "
+    with pytest.raises(ScenarioError, match=refusal + r"the solvers that fly it: statetime, scipy, parareal, dop853"):
+        get_solver("exudyn").check_resources(sc)
 
 
 @pytest.mark.parametrize(
@@ -74,9 +74,9 @@ def test_the_command_line_runs_a_solver_that_flies_the_model_and_refuses_one_tha
     assert main([*args, str(tmp_path / "scipy"), "--solver", "scipy"]) == 0
     assert main([*args, str(tmp_path / "statetime"), "--solver", "statetime"]) == 0  # the generic kernels
     capsys.readouterr()  # the runs' own lines (a compilation's among them)
-    err = one_line_exit_2(capsys, [*args, str(tmp_path / "dop853"), "--solver", "dop853"])
-    assert "model: solver 'dop853' flies 'rigid_body', not 'rigid_body_sympy'" in err
-    assert not (tmp_path / "dop853").exists()
+    err = one_line_exit_2(capsys, [*args, str(tmp_path / "exudyn"), "--solver", "exudyn"])
+    assert "model: solver 'exudyn' flies 'rigid_body', not 'rigid_body_sympy'" in err
+    assert not (tmp_path / "exudyn").exists()
 
 
 def test_lagranges_method_gives_the_law_and_jacobian_of_a_pendulum():

@@ -7,13 +7,14 @@ A model declares its state once, as fields, and gives its equations as compiled 
 arrays (numba ``njit``): f(t, y, p) and df/dy, the pulse's increment g(y, impulse, p) and dg/dy. The
 state-time solver closes its kernels over them; the marching form (``rhs``, ``jump``) is derived from
 them. Registered by an entry point of one's own distribution (``[statetime.models]``), a scenario names
-it: ``model = "kicked_pendulum"``.
+it, ``model = "kicked_pendulum"``, and gives its parameters in ``[parameters]``.
 """
 
 import numba
 import numpy as np
 
-from statetime.models import Field, Model, PointLaw, StateLayout
+from statetime.errors import ScenarioError
+from statetime.models import Field, Model, Parameter, PointLaw, StateLayout
 
 
 @numba.njit
@@ -54,15 +55,29 @@ class KickedPendulum(Model):
     title = "damped driven pendulum with kicks"
     state = StateLayout((Field("theta", 1, "rad", "angle", "angle from the vertical"),
                          Field("omega", 1, "rad/s", "rate", "angular rate")))  # fmt: skip
-    quantities = ()
+    # the scenario's [parameters]: these defaults where a file does not give them
+    parameters = {
+        "stiffness": Parameter(400.0, "1/s^2", "g / L"),
+        "damping": Parameter(0.3, "1/s", "c"),
+        "drive": Parameter((5.0, 9.0), "rad/s^2, rad/s", "amplitude a and frequency w of the drive a cos(w t)"),
+        "kick": Parameter(2.0, "rad/s", "k: the kicks alternate +k, -k, ..., scaled by (1 + cos(theta) / 2)"),
+        "initial": Parameter((0.3, 0.0), "rad, rad/s", "theta and theta' at t = 0"),
+    }
+
+    @classmethod
+    def validate(cls, scenario):
+        if any(any(g) for g in scenario.pulses.linear_impulse + scenario.pulses.angular_impulse):
+            raise ScenarioError(scenario.source, "pulses", "the pendulum's kicks are its parameter 'kick': give "
+                                "the pulses' times only")  # fmt: skip
 
     def initial_state(self):
-        return np.array([0.3, 0.0])
+        return np.array(self.parameter("initial"), dtype=float)
 
     def pulse_times(self):
         return np.asarray(self.scenario.pulses.times, dtype=float)
 
     def point_law(self):
-        kicks = 2.0 * (-1.0) ** np.arange(self.scenario.pulses.count)[:, None]  # rad/s, alternating
-        return PointLaw(f=law, jacobian=law_jacobian, jump=kick, jump_jacobian=kick_jacobian,
-                        parameters=np.array([400.0, 0.3, 5.0, 9.0]), impulses=kicks)  # fmt: skip
+        signs = (-1.0) ** np.arange(self.scenario.pulses.count)[:, None]  # +k, -k, ...
+        p = np.array([self.parameter("stiffness"), self.parameter("damping"), *self.parameter("drive")])
+        return PointLaw(f=law, jacobian=law_jacobian, jump=kick, jump_jacobian=kick_jacobian, parameters=p,
+                        impulses=self.parameter("kick") * signs)  # fmt: skip

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, QUANTITIES, error_series, on_common_rows
+from statetime.reports.compare.metrics import error_series, measures, on_common_rows
 from statetime.running.outputs import write_atomic
 from statetime.solvers import comparison_pairs, gate_pair, solver_class
 
@@ -49,6 +49,7 @@ def label(name: str) -> str:
 
 
 FIGURES = {
+    "states": "The state against time, field by field",
     "height": "Height x1 against time",
     "velocity_drag": "Vertical velocity and drag against time",
     "rates": "Despun angular rates against time",
@@ -168,7 +169,39 @@ def _draw(ax, t, y, curve: Curve, text: str | None = None):
     return edges
 
 
-SIZES = {"height": (7, 3.6), "velocity_drag": (7, 5), "rates": (7, 6), "errors": (7, 6.5), "mesh": (7, 3.2)}
+SIZES = {
+    "states": (7, 6),
+    "height": (7, 3.6),
+    "velocity_drag": (7, 5),
+    "rates": (7, 6),
+    "errors": (7, 6.5),
+    "mesh": (7, 3.2),
+}
+
+
+def plot_states(trajectories, ax=None, *, axes=None):
+    """Each field of the runs' state against time (a model of one's own draws its state this way), one
+    axis per field, its components in LINE_STYLES (one Axes: every component of every field, in
+    LINE_STYLES in state order); returns the axes (or the one Axes). The runs are of one model."""
+    drawn = curves(trajectories)
+    fields = drawn[0].run.layout.fields if drawn else ()
+    axes = _axes(ax, axes, max(len(fields), 1), (7, 1.0 + 2.2 * max(len(fields), 1)))
+    shared = len(axes) > 1 and axes[0] is axes[1]
+    for c in drawn:
+        styled = 0  # the components drawn so far: a shared Axes tells them apart by line style
+        for panel, f in zip(axes, fields, strict=False):
+            values = c.run.field(f.name)
+            several = f.size > 1 or shared
+            for j, component in enumerate(f.components):
+                curve = _restyled(c, styled if shared else j) if several else c
+                _draw(panel, c.run.t, values[:, j], curve, f"{c.label}: {component}" if several else None)
+                styled += 1
+    for panel, f in zip(axes[:1] if shared else axes, fields, strict=False):
+        panel.set(ylabel="state" if shared else f"{f.name} [{f.unit}]")
+        panel.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[-1].set(xlabel="t [s]")
+    return axes[0] if shared else axes
 
 
 def plot_height(trajectories, ax=None, *, axes=None):
@@ -224,7 +257,13 @@ def plot_rates(trajectories, ax=None, *, axes=None):
     return axes[0] if shared else axes
 
 
-ERROR_PANELS = tuple((q, QUANTITIES[q].axis_label()) for q in HEADLINE_QUANTITIES)
+def error_panels(model: str = "rigid_body") -> tuple[tuple[str, str], ...]:
+    """The errors figure's panels of a model's runs: (quantity, axis label) of its headline quantities."""
+    known = measures(model)
+    return tuple((q, known.quantities[q].axis_label()) for q in known.headline)
+
+
+ERROR_PANELS = error_panels()  # the rigid body's
 
 
 def drawn_pairs(solvers: set[str]) -> list[tuple[str, str]]:
@@ -244,19 +283,20 @@ def plot_errors(trajectories, ax=None, *, axes=None):
     returns the axes. Each run is compared with each run of the solver it is compared against
     (:func:`drawn_pairs`), on common rows; a pair's curve is drawn in its run's colour."""
     drawn = curves(trajectories)
-    axes = _axes(ax, axes, len(ERROR_PANELS), SIZES["errors"])
-    shared = axes[0] is axes[1]
+    panels = error_panels(drawn[0].run.model) if drawn else ERROR_PANELS
+    axes = _axes(ax, axes, len(panels), SIZES["errors"])
+    shared = len(axes) > 1 and axes[0] is axes[1]
     for a, b in drawn_pairs({c.run.solver for c in drawn}):
         for ca in (c for c in drawn if c.run.solver == a):
             for cb in (c for c in drawn if c.run.solver == b):
                 target, reference = on_common_rows(ca.run, cb.run)
-                series = error_series(target, reference, tuple(q for q, _ in ERROR_PANELS))
-                for i, (panel, (q, _)) in enumerate(zip(axes, ERROR_PANELS, strict=True)):
-                    text = f"{ca.label} vs {cb.label}" + (f": {QUANTITIES[q].axis_label()}" if shared else "")
+                series = error_series(target, reference, tuple(q for q, _ in panels))
+                for i, (panel, (q, label_q)) in enumerate(zip(axes, panels, strict=True)):
+                    text = f"{ca.label} vs {cb.label}" + (f": {label_q}" if shared else "")
                     style = (_restyled(ca, i) if shared else ca).style
                     panel.semilogy(target.t, np.maximum(np.abs(series[q][0]), 1e-17), label=text,
                                    **{**style, "lw": 0.9})  # fmt: skip
-    for panel, (_, ylabel) in zip(axes[:1] if shared else axes, ERROR_PANELS, strict=False):
+    for panel, (_, ylabel) in zip(axes[:1] if shared else axes, panels, strict=False):
         panel.set(ylabel="error" if shared else ylabel)
         panel.grid(alpha=0.3, which="both")
     axes[0].legend(fontsize=8)
@@ -302,16 +342,29 @@ def save_figure(fig, path: Path) -> Path:
     return path
 
 
-PLOTS = {"height": plot_height, "velocity_drag": plot_velocity_drag, "rates": plot_rates, "errors": plot_errors,
-         "mesh": plot_mesh}  # fmt: skip
+PLOTS = {"states": plot_states, "height": plot_height, "velocity_drag": plot_velocity_drag, "rates": plot_rates,
+         "errors": plot_errors, "mesh": plot_mesh}  # fmt: skip
 PANELS = {"height": 1, "velocity_drag": 2, "rates": 3, "errors": len(ERROR_PANELS), "mesh": 1}
+RIGID_FIGURES = ("height", "velocity_drag", "rates")  # the rigid body's state figures; another model's: "states"
+
+
+def _panels(key: str, runs: list) -> int:
+    """The panels of figure ``key`` for ``runs`` (of one model): a model's fields, its headline errors."""
+    model = runs[0].model if runs else "rigid_body"
+    if key == "states":
+        return max(len(runs[0].layout.fields), 1) if runs else 1
+    if key == "errors":
+        return len(error_panels(model))
+    return PANELS[key]
 
 
 def write_figure(key: str, trajectories, directory: Path) -> Path:
     """Draw figure ``key`` of FIGURES on a new Figure and write it in every format of FORMATS;
     returns the PNG's path (the SVG beside it)."""
-    fig = Figure(figsize=SIZES[key])
-    PLOTS[key](trajectories, ax=fig.subplots(PANELS[key], 1, sharex=True))
+    runs = [c.run for c in curves(trajectories)]
+    panels = _panels(key, runs)
+    fig = Figure(figsize=SIZES[key] if key != "states" else (7, 1.0 + 2.2 * panels))
+    PLOTS[key](trajectories, ax=fig.subplots(panels, 1, sharex=True))
     fig.tight_layout()
     for fmt in FORMATS:
         write_atomic(directory / f"{key}.{fmt}", lambda p, fmt=fmt: fig.savefig(p, dpi=DPI, format=fmt))
@@ -324,6 +377,8 @@ def scenario_figures(trajectories: dict, directory: Path) -> dict[str, Path]:
     if not runs:
         return {}
     directory.mkdir(parents=True, exist_ok=True)
-    shown = {"errors": len(runs) > 1, "mesh": any(adapted(run) for run in runs.values())}
+    rigid = all(run.rigid for run in runs.values())
+    shown = {"errors": len(runs) > 1, "mesh": any(adapted(run) for run in runs.values()), "states": not rigid,
+             **dict.fromkeys(RIGID_FIGURES, rigid)}  # fmt: skip
     keys = [key for key in FIGURES if shown.get(key, True)]
     return {key: write_figure(key, runs, directory) for key in keys}

@@ -8,6 +8,7 @@ at one run's rows through the other's continuous solution (:func:`on_common_rows
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -15,7 +16,9 @@ import numpy as np
 import pandas as pd
 
 from statetime.errors import RunDataError
+from statetime.models import model_class
 from statetime.models.rigid_body.frames import symmetry_axis_angle
+from statetime.results.trajectory import RIGID_FIELDS
 from statetime.solvers import comparison_pairs, gate_pair
 
 SAME_TIMES = 1e-9  # s: two trajectories are on the same sample rows if their times agree to this
@@ -93,6 +96,46 @@ GATES = {
 }
 
 
+@dataclass(frozen=True)
+class Measures:
+    """The error metrics of one model's runs: its quantities (name -> :class:`Quantity`), the headline
+    ones (figures' error panels, index columns, benchmark rows), the nodal ones (``statetime verify``),
+    the pages' ones, and its gates (gate name -> (quantity, statistic))."""
+
+    quantities: dict[str, Quantity]
+    headline: tuple[str, ...]
+    nodal: tuple[str, ...]
+    page: tuple[str, ...]
+    gates: dict[str, tuple[str, str]]
+
+
+RIGID_MEASURES = Measures(QUANTITIES, HEADLINE_QUANTITIES, NODAL_QUANTITIES, PAGE_QUANTITIES, GATES)
+
+
+def _field_error(name: str, size: int):
+    def error(target, reference):
+        a, b = target.field(name), reference.field(name)
+        if size == 1:  # one value: its signed error
+            return a[:, 0] - b[:, 0], b[:, 0]
+        return np.linalg.norm(a - b, axis=1), np.linalg.norm(b, axis=1)
+
+    return error
+
+
+@functools.cache
+def measures(model: str) -> Measures:
+    """The metrics of the model named ``model``: the rigid body's (a state of fields x, v, C, w: the
+    quantities above), or one per field of its state, |y_f - y_f_ref| in the field's unit (signed for a
+    field of one value), every one of them headline, nodal, on the pages and a gate by the field's name."""
+    layout = model_class(model).state
+    if all(name in {f.name for f in layout.fields} for name in RIGID_FIELDS):
+        return RIGID_MEASURES
+    per_field = {f.name: Quantity(f.unit, f"{f.name} - {f.name}_ref" if f.size == 1 else f"|{f.name} - {f.name}_ref|",
+                                  _field_error(f.name, f.size), f.name) for f in layout.fields}  # fmt: skip
+    names = tuple(per_field)
+    return Measures(per_field, names, names, names, {name: (name, "max_abs") for name in names})
+
+
 def same_rows(a, b) -> bool:
     """Whether two trajectories are sampled on the same rows (times within SAME_TIMES, same sides)."""
     return (len(a.t) == len(b.t) and np.allclose(a.t, b.t, rtol=0, atol=SAME_TIMES)
@@ -117,14 +160,19 @@ def on_common_rows(target, reference):
                        "t_eval=<the other's times> or dense_output=True")  # fmt: skip
 
 
-def error_series(target, reference, quantities=PAGE_QUANTITIES) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Per quantity: (signed or absolute error per row, reference value per row), on the rows of
-    :func:`on_common_rows`."""
+def error_series(target, reference, quantities=None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Per quantity (default: the model's page quantities, :func:`measures`): (signed or absolute error
+    per row, reference value per row), on the rows of :func:`on_common_rows`. Runs of two models do not
+    compare (RunDataError)."""
+    if target.model != reference.model:
+        raise RunDataError(f"{target.solver} is a run of the model {target.model!r}, {reference.solver} of "
+                           f"{reference.model!r}: runs of different models do not compare")  # fmt: skip
+    known = measures(target.model)
     target, reference = on_common_rows(target, reference)
-    return {name: QUANTITIES[name].error(target, reference) for name in quantities}
+    return {name: known.quantities[name].error(target, reference) for name in quantities or known.page}
 
 
-def error_statistics(target, reference, quantities=PAGE_QUANTITIES) -> dict[str, dict[str, float]]:
+def error_statistics(target, reference, quantities=None) -> dict[str, dict[str, float]]:
     """Per quantity: max_abs, rms, final (at the final time), relative (max_abs / max |reference|,
     NaN where the reference is identically zero) and t_worst (s)."""
     out = {}
@@ -140,10 +188,13 @@ def error_statistics(target, reference, quantities=PAGE_QUANTITIES) -> dict[str,
 
 
 def pair_metrics(target, reference) -> pd.DataFrame:
-    """One row per page quantity (:func:`error_statistics`), and the target's orthogonality defect."""
+    """One row per page quantity (:func:`error_statistics`), and a rigid body's orthogonality defect."""
     pair = f"{target.solver}-{reference.solver}"
-    rows = [{"pair": pair, "quantity": name, "unit": QUANTITIES[name].unit, **stats}
+    known = measures(target.model).quantities
+    rows = [{"pair": pair, "quantity": name, "unit": known[name].unit, **stats}
             for name, stats in error_statistics(target, reference).items()]  # fmt: skip
+    if not target.rigid:
+        return pd.DataFrame(rows)
     rows.append({
         "pair": pair, "quantity": "orth_defect", "unit": "-",
         "max_abs": float(np.max(target.orth_defect)), "rms": float(np.sqrt(np.mean(target.orth_defect**2))),
@@ -172,8 +223,9 @@ def evaluate_gates(scenario, metrics: pd.DataFrame, trajectories: dict) -> pd.Da
     rows = []
     needed = gate_pair()
     pair = "-".join(needed)
+    gates = measures(scenario.model).gates
     for gate, limit in scenario.gates.items():
-        quantity, statistic = GATES[gate]
+        quantity, statistic = gates[gate]
         sel = metrics[(metrics["pair"] == pair) & (metrics["quantity"] == quantity)]
         value = float(sel[statistic].iloc[0]) if len(sel) else np.nan
         absent = [s for s in needed if s not in trajectories]

@@ -7,13 +7,14 @@ from pathlib import Path
 import numpy as np
 
 from statetime.fem.estimate import GOALS
-from statetime.fem.formulation import formulation
+from statetime.models import model_class
 from statetime.reports.compare.figures import PAPER_TAG, caption, scenario_figures
 from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
 from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragraph, Table, Verdict, fmt
 from statetime.reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
 from statetime.reports.compare.render import write_page
 from statetime.running.outputs import write_csv_atomic
+from statetime.scenario.model import formulation
 from statetime.solvers import gate_pair, solver_class
 
 COST_COLUMNS = ("solver", "status", "wall time [s]", "peak RSS [MiB]", "unknowns", "Newton iterations per stage",
@@ -59,23 +60,35 @@ def _header(s: ScenarioSummary) -> list:
     ]
 
 
-def _formulation(st) -> str:
-    """The state-time formulation in words: which Galerkin method, its degree and test spaces."""
-    return formulation(st.formulation).describe(st)
+def _formulation(sc) -> str:
+    """The state-time formulation in words: which Galerkin method, its degree and test spaces (as the
+    scenario's model has it)."""
+    return formulation(sc.statetime.formulation, sc.model).describe(sc.statetime)
 
 
 def _parameters(sc) -> list:
     pulses = sc.pulses
     rate = f"{1.0 / np.diff(pulses.times).mean():.4g} Hz" if pulses.count > 1 else "-"
     st, ref = sc.statetime, sc.reference
+    body = model_class(sc.model)
+    if sc.craft is not None:  # the rigid body's numbers
+        physics = [["mass [kg]", sc.craft.mass], ["inertia [kg m^2]", list(sc.craft.inertia)],
+                   ["spin rate [rad/s]", sc.craft.spin_rate]]  # fmt: skip
+    else:  # a model of its own: its state and its parameters
+        fields = ", ".join(f"{f.name} [{f.unit}]" for f in body.state.fields)
+        physics = [["state", fields],
+                   *([f"{name} [{body.parameters[name].unit}]", list(value) if isinstance(value, tuple) else value]
+                     for name, value in sc.parameters)]  # fmt: skip
     return [
-        ["duration [s]", sc.duration], ["mass [kg]", sc.craft.mass], ["inertia [kg m^2]", list(sc.craft.inertia)],
-        ["spin rate [rad/s]", sc.craft.spin_rate], ["pulses", f"{pulses.count} ({rate})"],
-        ["aerodynamics", f"{sc.aero.model} ({sc.aero.linearization})"],
-        ["state-time", f"{_formulation(st)}, {st.elements_per_interval} elements per interval, "
-                       f"continuation {list(st.continuation)}, {st.linear_solver} solver"],
-        ["references", f"SciPy {ref.scipy_method} rtol {ref.scipy_rtol:g}; Exudyn {ref.exudyn_integrator} "
-                       f"h = {ref.exudyn_step:g} s"],
+        ["model", f"{sc.model} ({body.title})"], ["duration [s]", sc.duration], *physics,
+        ["pulses", f"{pulses.count} ({rate})"],
+        *([["aerodynamics", f"{sc.aero.model} ({sc.aero.linearization})"]] if "aero" in body.sections else []),
+        ["state-time", f"{_formulation(sc)}, {st.elements_per_interval} elements per interval"
+                       + (f", continuation {list(st.continuation)}" if "aero" in body.sections else "")
+                       + f", {st.linear_solver} solver"],
+        ["references", f"SciPy {ref.scipy_method} rtol {ref.scipy_rtol:g}"
+                       + (f"; Exudyn {ref.exudyn_integrator} h = {ref.exudyn_step:g} s" if sc.craft is not None
+                          else "")],
     ]  # fmt: skip
 
 
@@ -122,7 +135,13 @@ def _adaptivity(s: ScenarioSummary) -> list:
 
 
 def _final_state(s: ScenarioSummary) -> list:
-    rows = [[k, r.x[-1, 0], r.v[-1, 0], r.speed[-1], r.drag[-1]] for k, r in s.runs.items() if r.ok]
+    runs = {k: r for k, r in s.runs.items() if r.ok}
+    if s.scenario.craft is None:  # a model of its own: its state at the final time
+        layout = model_class(s.scenario.model).state
+        rows = [[k, *r.y[-1]] for k, r in runs.items()]
+        columns = ("solver", *(f"{c}(T) [{u}]" for c, u in zip(layout.columns, layout.units, strict=True)))
+        return [Heading(2, "State at the final time"), Table.of(columns, rows)]
+    rows = [[k, r.x[-1, 0], r.v[-1, 0], r.speed[-1], r.drag[-1]] for k, r in runs.items()]
     paper = " (paper Fig. 6)" if PAPER_TAG in s.scenario.tags else ""
     return [Heading(2, f"Height at the final time{paper}"),
             Table.of(("solver", "x1(T) [m]", "v1(T) [m/s]", "|v|(T) [m/s]", "drag(T) [N]"), rows)]  # fmt: skip

@@ -10,12 +10,17 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from statetime.fem.formulation import formulation  # noqa: E402
 from statetime.reports.compare.figures import save_figure  # noqa: E402
-from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
 from statetime.reports.compare.render import write_page  # noqa: E402
 from statetime.running.outputs import write_csv_atomic  # noqa: E402
+from statetime.scenario.model import formulation as model_formulation  # noqa: E402
+
+
+def formulation(sweep):
+    """The discretisation a sweep solved: its formulation as its model has it (the generic ones for a
+    model of one's own)."""
+    return model_formulation(sweep.formulation, sweep.model)
 
 
 def expected_order(sweep, quantity: str) -> float | None:
@@ -23,14 +28,14 @@ def expected_order(sweep, quantity: str) -> float | None:
     the nodes; dG(k) 2k + 1 at the nodes (the element ends) and k + 1 between them."""
     if sweep.linearization != sweep.reference:
         return None  # converges to the linearisation error, not to zero
-    return formulation(sweep.formulation).expected_order(sweep, quantity)
+    return formulation(sweep).expected_order(sweep, quantity)
 
 
 def order_table(sweeps) -> pd.DataFrame:
     rows = []
     for s in sweeps:
         fit, last = s.observed_orders(), s.last_orders()
-        for q in QUANTITIES:
+        for q in s.quantities:
             rows.append({"formulation": s.formulation, "where": s.where, "kinematics": s.kinematics,
                          "aero": s.linearization, "reference": s.reference, "order_k": s.order, "quantity": q,
                          "elements_per_interval": s.elements,
@@ -44,10 +49,14 @@ def write_verification_report(sweeps, out) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     table = order_table(sweeps)
     write_csv_atomic(out / "orders.csv", table)
-    fig, axes = plt.subplots(2, 2, figsize=(10, 8))
-    for ax, q in zip(axes.ravel(), QUANTITIES, strict=True):
-        for s in sweeps:
-            form = formulation(s.formulation)
+    quantities = list(dict.fromkeys(q for s in sweeps for q in s.quantities))
+    rows = (len(quantities) + 1) // 2
+    fig, axes = plt.subplots(rows, 2, figsize=(10, 4 * rows), squeeze=False)
+    for ax in axes.ravel()[len(quantities) :]:
+        ax.set_visible(False)
+    for ax, q in zip(axes.ravel(), quantities, strict=False):
+        for s in (s for s in sweeps if q in s.errors):
+            form = formulation(s)
             style = form.style.get(s.kinematics) or form.style[s.where]
             label = form.verify_label(s) + ("" if s.linearization == "exact" else f" {s.linearization}")
             if s.reference != s.linearization:
@@ -60,10 +69,12 @@ def write_verification_report(sweeps, out) -> Path:
     pivot = table.pivot_table(index=["formulation", "where", "kinematics", "aero", "reference", "order_k"],
                               columns="quantity",
                               values="observed_fit", aggfunc="first").reset_index()  # fmt: skip
+    own = {s.model for s in sweeps} != {"rigid_body"}
+    problem = ("the scenario given" if own else "the study problem (a reduced-spin lightcraft with aerodynamics, "
+               "three pulses, coning; 0.2 s)")  # fmt: skip
     blocks = (
-        Paragraph.of("Refinement sweeps on the study problem (a reduced-spin lightcraft with aerodynamics, three "
-                     "pulses, coning; 0.2 s). Errors are nodal (element boundaries) against SciPy DOP853 at rtol "
-                     "1e-13; cG velocities and rates are the flux-recovered values, dG's its own unknowns. dG "
+        Paragraph.of(f"Refinement sweeps on {problem}. Errors are nodal (element boundaries) against SciPy DOP853 "
+                     "at rtol 1e-13; cG velocities and rates are the flux-recovered values, dG's its own unknowns. dG "
                      "sweeps are measured at the nodes and at the element midpoints ('interior'). Orders are "
                      "least-squares slopes."),
         Heading(2, "Observed orders"),

@@ -41,7 +41,15 @@ from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.runinfo import provenance
 from statetime.running.workers import WorkerLost, imap_unordered
 from statetime.scenario.load import bundled_scenarios, load_scenario, scenario_from_dict, scenario_path
-from statetime.solvers import get_solver, requested_solvers, run_solver, solver_class, solver_code, solver_names
+from statetime.solvers import (
+    flies,
+    get_solver,
+    requested_solvers,
+    run_solver,
+    solver_class,
+    solver_code,
+    solver_names,
+)
 
 DEFAULT_PATHS = (bundled_scenarios(),)  # the installed package's scenarios/ (its scale/ is not in it)
 
@@ -121,23 +129,27 @@ def run_suite(
     if not scenarios:
         print(f"statetime: error: no scenarios selected (tag {tag!r})", file=sys.stderr)
         return 2
+    named = bool(solvers)
     solvers = list(requested_solvers(solvers) if solvers else (s for s in solver_names() if solver_class(s).in_suite))
+    # a suite that names no solvers runs, on each scenario, those that fly its model; one that names them,
+    # every one it names (a solver that cannot fly a scenario's model is then refused, before any work)
+    plan = {sc.name: solvers if named else flown(sc, solvers) for sc in scenarios}
     for sc in scenarios:  # every run must fit before the first one starts
-        for solver in solvers:
+        for solver in plan[sc.name]:
             get_solver(solver).check_resources(sc)
     out = Path(out)
     for folder in [
         out,
         *(out / sc.name for sc in scenarios),
-        *(out / sc.name / s for sc in scenarios for s in solvers),
+        *(out / sc.name / s for sc in scenarios for s in plan[sc.name]),
     ]:
         if folder.exists() and not folder.is_dir():  # before any work: a file where a run folder goes
             raise UsageError(f"{folder}: a file is in the way of this suite's folder; move it")
-    kept = {(sc.name, solver) for sc in scenarios for solver in solvers
+    kept = {(sc.name, solver) for sc in scenarios for solver in plan[sc.name]
             if resume and reusable(out / sc.name / solver, sc, solver)}  # fmt: skip
 
     def stale(folder: Path) -> list[Path]:  # the run files this suite replaces: never a solver it does not run
-        return [folder / sc.name / solver / name for sc in scenarios for solver in solvers
+        return [folder / sc.name / solver / name for sc in scenarios for solver in plan[sc.name]
                 if (sc.name, solver) not in kept for name in RUN_FILES]  # fmt: skip
 
     with claim(out, stale=stale):
@@ -145,17 +157,22 @@ def run_suite(
         tasks = []
         for sc in scenarios:
             save_scenario(sc, out / sc.name)
-            tasks += [SolveTask(sc.to_document(), sc.source, solver, str(out / sc.name)) for solver in solvers
+            tasks += [SolveTask(sc.to_document(), sc.source, solver, str(out / sc.name)) for solver in plan[sc.name]
                       if (sc.name, solver) not in kept]  # fmt: skip
         if kept:
             print(f"resume: kept {len(kept)} saved runs, running {len(tasks)}", file=sys.stderr)
         start = time.perf_counter()
         results = _run_tasks(tasks, jobs, executor)
         wall = time.perf_counter() - start
-        summaries = [build_scenario_report(out / sc.name, solvers) for sc in scenarios]
+        summaries = [build_scenario_report(out / sc.name, plan[sc.name]) for sc in scenarios]
         build_index(out, summaries, wall)
         results += [o for s in summaries for o in s.outcomes() if (o.scenario, o.solver) in kept]
         return _report_outcome(summaries, results, out, wall, allow_incomplete, junit)
+
+
+def flown(scenario, solvers) -> list[str]:
+    """The solvers among ``solvers`` that fly ``scenario``'s model (a suite's runs of it, and its page's)."""
+    return [name for name in solvers if flies(solver_class(name), scenario.model)]
 
 
 def reusable(folder: Path, scenario, solver: str) -> bool:
@@ -315,7 +332,7 @@ def _rebuild(directory: Path, allow_incomplete: bool, junit: Path | None = None)
         if scenario.name != name or scenario.content_hash != content_hash:
             raise RunDataError(f"{folder / 'scenario.json'}: is not the scenario {name!r} (content hash "
                                f"{content_hash}) that suite.json lists: damaged")  # fmt: skip
-        summaries.append(build_scenario_report(folder, solvers))
+        summaries.append(build_scenario_report(folder, flown(scenario, solvers)))
     results = [outcome for s in summaries for outcome in s.outcomes()]
     build_index(directory, summaries)
     return _report_outcome(summaries, results, directory, None, allow_incomplete, junit)

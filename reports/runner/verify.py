@@ -11,8 +11,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from statetime.fem.formulation import formulation, registered
-from statetime.reports.compare.metrics import NODAL_QUANTITIES as QUANTITIES
-from statetime.reports.compare.metrics import error_series, error_statistics
+from statetime.models import DEFAULT, model_class
+from statetime.reports.compare.metrics import error_series, error_statistics, measures
 from statetime.sampling import element_boundaries
 from statetime.scenario.load import with_settings
 from statetime.scenario.studies import STUDY_NEWTON_TOL, STUDY_RTOL, order_study
@@ -22,17 +22,20 @@ PAPER = "cg"  # the seed paper's formulation, whose sliding linearisation the st
 
 
 def nodal_errors(trajectory, reference) -> dict[str, float]:
-    """Max errors over the sampled rows (the element boundaries): position (m), velocity (m/s;
-    cG: recovered), rotation (rad) and angular rate (rad/s; cG: recovered)."""
-    return {name: stats["max_abs"] for name, stats in error_statistics(trajectory, reference, QUANTITIES).items()}
+    """Max errors over the sampled rows (the element boundaries) of the model's nodal quantities: the
+    rigid body's position (m), velocity (m/s; cG: recovered), rotation (rad) and angular rate (rad/s;
+    cG: recovered); another model's fields."""
+    quantities = measures(trajectory.model).nodal
+    return {name: stats["max_abs"] for name, stats in error_statistics(trajectory, reference, quantities).items()}
 
 
 def interior_errors(trajectory, reference, boundaries) -> dict[str, float]:
     """Max errors over the sampled rows that are not element boundaries (the element midpoints of
     a grid of spacing h / 2): the element polynomials themselves, between the nodes."""
     inside = np.min(np.abs(trajectory.t[:, None] - boundaries[None, :]), axis=1) > 1e-9 * boundaries[-1]
+    quantities = measures(trajectory.model).nodal
     return {name: float(np.max(np.abs(err[inside])))
-            for name, (err, _) in error_series(trajectory, reference, QUANTITIES).items()}  # fmt: skip
+            for name, (err, _) in error_series(trajectory, reference, quantities).items()}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -46,16 +49,21 @@ class Sweep:
     errors: dict[str, list[float]]
     formulation: str = "cg"
     where: str = "nodes"  # "nodes": element boundaries; "interior": element midpoints
+    model: str = DEFAULT  # the model solved (its quantities are the keys of errors)
+
+    @property
+    def quantities(self) -> tuple[str, ...]:
+        return tuple(self.errors)
 
     def observed_orders(self) -> dict[str, float]:
         """Least-squares slope of log error against log h over the sweep."""
         logh = np.log(self.h)
-        return {q: float(np.polyfit(logh, np.log(self.errors[q]), 1)[0]) for q in QUANTITIES}
+        return {q: float(np.polyfit(logh, np.log(self.errors[q]), 1)[0]) for q in self.errors}
 
     def last_orders(self) -> dict[str, float]:
         """Order from the two finest levels."""
         r = self.h[-2] / self.h[-1]
-        return {q: float(np.log(self.errors[q][-2] / self.errors[q][-1]) / np.log(r)) for q in QUANTITIES}
+        return {q: float(np.log(self.errors[q][-2] / self.errors[q][-1]) / np.log(r)) for q in self.errors}
 
 
 def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "galerkin", linearization: str = "exact",
@@ -66,7 +74,8 @@ def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "gale
     with aerodynamics ``reference`` (default: the same linearisation as the state-time solve) at
     the study's tight tolerances: at the element boundaries (``where = "nodes"``) or at the element
     midpoints (``"interior"``)."""
-    errors = {q: [] for q in QUANTITIES}
+    model = scenario.model if scenario is not None else DEFAULT
+    errors = {q: [] for q in measures(model).nodal}
     h = []
     if scenario is not None:
         kinematics, linearization = scenario.statetime.kinematics, scenario.aero.linearization
@@ -76,8 +85,10 @@ def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "gale
         if scenario is None:
             sc = order_study(lin, kinematics, order, epi, formulation)
         else:
-            tight = with_settings(scenario, {"aero.linearization": lin, "reference.scipy_rtol": STUDY_RTOL,
-                                             "statetime.newton_tol": STUDY_NEWTON_TOL}, origin="verify")  # fmt: skip
+            tight = {"reference.scipy_rtol": STUDY_RTOL, "statetime.newton_tol": STUDY_NEWTON_TOL}
+            if "aero" in model_class(scenario.model).sections:  # a rigid body's aerodynamic linearisation
+                tight["aero.linearization"] = lin
+            tight = with_settings(scenario, tight, origin="verify")
             sc = tight.with_statetime(order=order, elements_per_interval=epi)
         if where == "interior":
             half = float(np.min(np.diff(element_boundaries(sc)))) / 2
@@ -94,7 +105,7 @@ def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "gale
             errors[q].append(value)
         h.append(float(np.max(np.diff(bounds))))
     return Sweep(order, kinematics, linearization, reference or linearization, list(elements), h, errors,
-                 formulation, where)  # fmt: skip
+                 formulation, where, model)  # fmt: skip
 
 
 QUICK_LEVELS, LEVELS = 3, 4  # refinement levels of a user's scenario (--quick, or not), as the study's

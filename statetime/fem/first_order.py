@@ -341,6 +341,34 @@ def sample(problem: FirstOrderProblem, nodal: NDArray, t: NDArray, side: NDArray
     return y
 
 
+@numba.njit(nogil=True)
+def _law_values(f, p, t, y, out):  # pragma: no cover - compiled
+    """f(t[i], y[i], p) into ``out`` (n, n_y): the law at many points."""
+    for i in range(t.shape[0]):
+        out[i] = f(t[i], y[i], p)
+
+
+def field_jumps(problem: FirstOrderProblem, nodal: NDArray) -> NDArray:
+    """The coarse-mesh indicator of each state component (n_y,), in the state's units: dG the largest
+    jump between an element's start value (its polynomial at its start) and its upwind value (the end
+    before, after a pulse with the pulse's increment), O(h^(k+1)) where the end values are O(h^(2k+1));
+    cG, whose polynomials are continuous, the largest h |P'(t_end) - f(t_end, P(t_end))| at the element
+    ends, the collocation's residual there times the element's length, O(h^(k+1)) likewise. Either is
+    the size of the element polynomials' own error, not of the nodal values'."""
+    mesh, form = problem.mesh, problem.formulation
+    elements = slice(0, mesh.n_elements)
+    if form.polynomial_slots.start == 0:  # cG: the law's residual at each element's end
+        values, rates = form.motion(problem, nodal, elements, np.ones((mesh.n_elements, 1)))
+        values, rates = values[:, 0], rates[:, 0]
+        law = np.empty_like(values)
+        _law_values(problem.law.f, problem.law.at_scale(1.0), np.ascontiguousarray(mesh.boundaries[1:]),
+                    np.ascontiguousarray(values), law)  # fmt: skip
+        return np.max(np.abs(rates - law) * mesh.lengths[:, None], axis=0)
+    start = form.motion(problem, nodal, elements, np.zeros((mesh.n_elements, 1)))[0][:, 0]
+    _, upwind = end_values(problem, nodal)
+    return np.max(np.abs(start - upwind[:-1]), axis=0)
+
+
 def guess(problem: FirstOrderProblem) -> NDArray:
     """The whole flight's first guess (n_s N,): the model's closed form interval by interval where it has
     one, else its law marched through the node times (:func:`march_nodes`)."""

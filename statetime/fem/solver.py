@@ -28,6 +28,7 @@ from statetime.fem.problem import Problem
 from statetime.fem.solution import StateTimeSolution
 from statetime.models import Model
 from statetime.models.rigid_body.frames import orthogonality_defect
+from statetime.models.rigid_body.state import MARCHING
 from statetime.results.continuous import ELEMENT_POLYNOMIALS
 from statetime.running.parallel import world
 from statetime.sampling import sample_grid
@@ -150,7 +151,7 @@ class StateTimeSolver(Solver):
         problem, mesh = solution.problem, solution.problem.mesh
         if comm is not None:
             states, jumps = sample_slabs(solution, run.t, run.side, comm, info["distributed"]["per_rank"])
-        else:  # the generic kernels have no coarse-mesh indicators yet
+        else:
             states, jumps = sample(solution, run.t, run.side), None if generic else recovery_jumps(solution)
         info.update(
             threads=assembly.resolve_threads(threads),
@@ -173,11 +174,17 @@ class StateTimeSolver(Solver):
                 f"linear_solver 'scan': {swept} Newton steps swept instead (their element maps amplify rounding by "
                 f"{solution.linear_stats['scan_amplification']:.3g} when composed)"
             )
-        info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
+        if not generic:
+            info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
         info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
                         "element_length": float(np.max(mesh.lengths))}  # fmt: skip
         if jumps is not None:
             info["mesh"].update(velocity_jump=jumps[0], rate_jump=jumps[1])
+        if generic:  # the generic kernels' indicator: the largest of each field's components
+            from statetime.fem.first_order import field_jumps
+
+            found, layout = field_jumps(problem, solution.nodal), problem.body.state
+            info["mesh"]["field_jumps"] = {f.name: float(np.max(found[layout[f.name]])) for f in layout.fields}
         if run.scenario.statetime.tolerance:  # an adapted mesh: its rotation is judged on its own lengths
             info["mesh"]["phase_length"] = phase_length(mesh)
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
@@ -342,24 +349,21 @@ def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
     return states, (comm.allreduce(jumps[0], op=MPI.MAX), comm.allreduce(jumps[1], op=MPI.MAX))
 
 
-def states_at(solution: StateTimeSolution, t: NDArray, side: NDArray) -> tuple[NDArray, ...]:
-    """x, v, omega, dcm at rows (t, side): the continuous solution of a state-time run."""
-    states = sample(solution, t, side)
-    return states.x, states.v, states.omega, states.dcm
+def states_at(solution: StateTimeSolution, t: NDArray, side: NDArray) -> NDArray:
+    """The model's states (n, n_y) at rows (t, side): the continuous solution of a state-time run."""
+    problem = solution.problem
+    return sample(solution, t, side).rows(problem.body.state if not isinstance(problem, Problem) else MARCHING)
 
 
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
     """States at sample rows (t, side): boundary rows from the nodes and the recovered
     one-sided rates, rows inside elements from the interpolant (a model solved by the generic kernels:
-    :func:`statetime.fem.first_order.sample`, read as a run's fields x, v, C, w)."""
+    :func:`statetime.fem.first_order.sample`, its states y)."""
     problem, mesh = solution.problem, solution.problem.mesh
     if not isinstance(problem, Problem):
         from statetime.fem import first_order
 
-        y = first_order.sample(problem, solution.nodal, t, side, BOUNDARY_MATCH * mesh.boundaries[-1])
-        layout = problem.body.state  # it has a run's fields (Solver.check_resources)
-        return States(x=y[:, layout["x"]], v=y[:, layout["v"]], omega=y[:, layout["w"]],
-                      dcm=y[:, layout["C"]].reshape(-1, 3, 3))  # fmt: skip
+        return States(y=first_order.sample(problem, solution.nodal, t, side, BOUNDARY_MATCH * mesh.boundaries[-1]))
     x_b, c_b, (v_pre, v_post), (w_pre, w_post) = solution.boundary_states()
     boundary = np.searchsorted(mesh.boundaries, t)
     at_boundary = (boundary < len(mesh.boundaries)) & np.isclose(

@@ -104,6 +104,19 @@ class StateLayout:
 
 
 @dataclass(frozen=True)
+class Parameter:
+    """One parameter of a model, read from the scenario's ``[parameters]`` table.
+
+    default : a number, or a tuple of numbers (then the file gives a list of as many); unit : SI unit;
+    meaning : in words.
+    """
+
+    default: float | tuple[float, ...]
+    unit: str
+    meaning: str
+
+
+@dataclass(frozen=True)
 class PointLaw:
     """A model's equations as the state-time kernels call them, compiled (numba ``njit`` functions of
     float arrays, no Python objects), one definition each.
@@ -137,12 +150,25 @@ class Model(abc.ABC):
     title: ClassVar[str]  # in words, for pages and messages
     state: ClassVar[StateLayout]  # the marching state y
     derived_columns: ClassVar[tuple[str, ...]] = ()  # what a result adds to y, per row
-    quantities: ClassVar[tuple[str, ...]]  # the error quantities its reports and gates compare
+    record_size: ClassVar[int] = 0  # the length of what :meth:`begin_interval` returns (0: it returns None)
+    # the scenario sections it reads besides the flight's (duration, pulses, solvers, output, gates,
+    # limits); a file that gives another is refused, one that lacks a required one too
+    sections: ClassVar[tuple[str, ...]] = ()
+    # name -> its declaration: the scenario's [parameters] (Model.parameter reads one, the default where
+    # the file does not give it)
+    parameters: ClassVar[dict[str, Parameter]] = {}
+    # the error quantities (statetime.reports.compare.metrics.QUANTITIES) its reports and gates compare; none:
+    # one per field of its state, |y_f - y_f_ref|
+    quantities: ClassVar[tuple[str, ...]] = ()
     # formulation name -> its discretisation for this model; None: the registry's own (the rigid body's)
     formulations: ClassVar[dict[str, str] | None] = GENERIC_FORMULATIONS
 
     def __init__(self, scenario) -> None:
         self.scenario = scenario
+
+    def parameter(self, name: str):
+        """The scenario's value of the parameter ``name`` (:attr:`parameters`): a float, or a tuple."""
+        return dict(self.scenario.parameters)[name]
 
     @classmethod
     def validate(cls, scenario) -> None:
@@ -195,6 +221,11 @@ class Model(abc.ABC):
     def outside(self, t: float, y: NDArray) -> str | None:
         """Why the state ``y`` (n_y,) at ``t`` (s) lies outside the model's range of validity, or None
         (the default: a model valid everywhere)."""
+        return None
+
+    def spin_rate(self) -> float | None:
+        """A spinning body's spin relative to the frame its state is written in (rad/s), which a run
+        records for its body rates; None (the default): none."""
         return None
 
     def derived(self, t: NDArray, side: NDArray, y: NDArray, records: NDArray | None = None) -> NDArray:

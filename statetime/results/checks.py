@@ -14,7 +14,8 @@ that says what to change, never as a result.
 
 Warnings (not failures): an error indicator above WARN_JUMP of the largest speed (rate): cG the
 jump between the recovered and the interpolated nodal velocities and rates, dG the jump between an
-element's start value and its upwind value.
+element's start value and its upwind value; for a model solved by the generic kernels the same per
+field of its state (:func:`coarse_fields`).
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from statetime.models import model_of
+from statetime.models import Model, model_of
 from statetime.models.rigid_body.aero import model_for
 from statetime.models.rigid_body.analytic import transverse_rate
 from statetime.models.rigid_body.model import out_of_model_message
@@ -105,6 +106,8 @@ def predicted_unresolved(scenario) -> str | None:
     from statetime.models.rigid_body.analytic import closed_form
     from statetime.sampling import element_boundaries, with_pulse_sides
 
+    if scenario.craft is None:  # a model of its own has no rotation to predict
+        return None
     boundaries = element_boundaries(scenario)
     t, side = with_pulse_sides(boundaries, np.asarray(scenario.pulses.times, dtype=float))
     omega = closed_form(scenario, t, side).omega
@@ -119,8 +122,11 @@ def predicted_out_of_model(scenario) -> str | None:
     initial state outside the model's range of validity, or None."""
     body = model_of(scenario)
     y0 = body.initial_state()
-    if body.outside(0.0, y0) is None:
+    reason = body.outside(0.0, y0)
+    if reason is None:
         return None
+    if scenario.craft is None:  # a model of its own says why itself
+        return f"the initial state is outside the model's range of validity: {reason}"
     speed, c11 = float(np.linalg.norm(y0[Y_V])), float(y0[Y_C.start])
     return (f"the initial state is outside the aerodynamic model's range (C11 = {c11:.4g}, speed = {speed:.4g} "
             f"m/s; {body.range_words()}): change initial.tilt_deg or initial.dcm, or initial.velocity")  # fmt: skip
@@ -131,15 +137,19 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
 
     ``mesh`` (state-time solvers) is ``{"order": k, "formulation": its name, "elements": n_e,
     "element_length": max h (s), "velocity_jump": (m/s), "rate_jump": (rad/s)}`` (the error
-    indicators); marching references pass None.
+    indicators); marching references pass None. Every model's states must be finite and inside its
+    range of validity (:meth:`statetime.models.Model.outside`); a rigid body's mesh must carry its rotation.
     """
-    arrays = (trajectory.x, trajectory.v, trajectory.omega, trajectory.dcm, trajectory.aero)
-    bad = ~np.all(np.isfinite(np.column_stack([a.reshape(len(trajectory.t), -1) for a in arrays])), axis=1)
+    table = trajectory.table()[:, 2:]
+    bad = ~np.all(np.isfinite(table), axis=1)
     if bad.any():
         first = int(np.argmax(bad))
         return Assessment(FAILED, f"non-finite states in {int(bad.sum())} of {len(bad)} rows, first at "
                                   f"t = {trajectory.t[first]:.6g} s: the flight diverged")  # fmt: skip
-    warnings = []
+    warnings = list(coarse_fields(trajectory, mesh))
+    if not trajectory.rigid:
+        verdict = _outside(scenario, trajectory)
+        return verdict if verdict.status else Assessment(warnings=tuple(warnings))
     if mesh is not None:
         form = formulation(mesh["formulation"])
         problem = rotation_unresolved(scenario, trajectory.omega, mesh)
@@ -168,6 +178,35 @@ def assess(scenario, trajectory, *, mesh: dict | None = None) -> Assessment:
     return Assessment(warnings=tuple(warnings))
 
 
+def coarse_fields(trajectory, mesh: dict | None) -> list[str]:
+    """The warnings of the generic kernels' indicator (``mesh["field_jumps"]``, field -> its largest
+    jump, :func:`statetime.fem.first_order.field_jumps`): a field whose indicator is above WARN_JUMP of
+    its largest value (where that is more than round-off)."""
+    out = []
+    for name, jump in ((mesh or {}).get("field_jumps") or {}).items():
+        values = np.abs(trajectory.field(name))
+        scale = float(np.max(values, initial=0.0))
+        unit = next(f.unit for f in trajectory.layout.fields if f.name == name)
+        if scale > NEGLIGIBLE_RATE and jump > WARN_JUMP * scale:
+            words = "polynomials' residuals (h |P' - f|) at element ends" if mesh["formulation"] == "cg" else (
+                "jumps between an element's start value and its upwind value")  # fmt: skip
+            out.append(f"the mesh looks coarse: the element {words} reach {jump:.3g} {unit} in {name} "
+                       f"({jump / scale:.1%} of its largest value); use more elements per interval")  # fmt: skip
+    return out
+
+
+def _outside(scenario, trajectory) -> Assessment:
+    """A model's range of validity on every row, where the model has one (:meth:`Model.outside`)."""
+    body = model_of(scenario)
+    if type(body).outside is Model.outside:  # valid everywhere: nothing to ask row by row
+        return Assessment()
+    for t, y in zip(trajectory.t, trajectory.y, strict=True):  # a model's own check of one state at a time
+        reason = body.outside(float(t), y)
+        if reason is not None:
+            return Assessment(OUT_OF_MODEL, reason)
+    return Assessment()
+
+
 def _array_problem(name: str, value, shape: tuple[int, ...]) -> str | None:
     try:
         array = np.asarray(value, dtype=float)
@@ -187,32 +226,40 @@ def _arrays_problem(owner, rows: int, names: tuple[str, ...]) -> str | None:
                 None)  # fmt: skip
 
 
-ARRAY_SHAPES = {"t": (), "side": (), "x": (3,), "v": (3,), "omega": (3,), "dcm": (3, 3), "aero": (3,)}  # per row
+ARRAY_SHAPES = {"t": (), "side": (), "x": (3,), "v": (3,), "omega": (3,), "dcm": (3, 3)}  # per row, a rigid body's
 
 
-def states_problem(states, rows: int) -> str | None:
-    """Why what a solver's ``_solve`` returned is no set of states for ``rows`` sample rows
-    (not :class:`statetime.solvers.States`, an array of the wrong shape, a non-finite value), or
-    None. Checked before anything is computed from them."""
+def states_problem(states, rows: int, layout=None) -> str | None:
+    """Why what a solver's ``_solve`` returned is no set of states for ``rows`` sample rows of the
+    model's state ``layout`` (not :class:`statetime.solvers.States`, an array of the wrong shape, a
+    non-finite value), or None. Checked before anything is computed from them."""
     names = ("x", "v", "omega", "dcm")
-    if not all(hasattr(states, name) for name in names):
-        return f"{type(states).__name__} instead of States (x, v, omega, dcm)"
+    if getattr(states, "y", None) is not None and layout is not None:
+        return _array_problem("y", states.y, (rows, layout.size))
+    if not all(getattr(states, name, None) is not None for name in names):
+        return f"{type(states).__name__} instead of States (y, or a rigid body's x, v, omega, dcm)"
+    if layout is not None and not all(name in {f.name for f in layout.fields} for name in ("x", "v", "C", "w")):
+        return "a rigid body's states (x, v, omega, dcm) for a model of other fields: return States(y=...)"
     return _arrays_problem(states, rows, names)
 
 
-def result_problem(trajectory, duration: float | None = None) -> str | None:
+def result_problem(trajectory, duration: float | None = None, model: str | None = None) -> str | None:
     """Why what a solver's ``solve`` returned cannot be a result, or None: not a Trajectory; or,
     converged, an array whose shape disagrees with its rows (so trajectory.csv would not have its
-    25 columns), a non-finite value, sample times out of order or outside [0, duration]. A failed
+    columns), a non-finite value, sample times out of order or outside [0, duration]. A failed
     Trajectory is a result (a failure)."""
     if not isinstance(trajectory, Trajectory):
         return f"{type(trajectory).__name__} instead of a Trajectory"
     if not trajectory.ok:
         return None
+    if model is not None and trajectory.model != model:
+        return f"a run of the model {trajectory.model!r}, not of the scenario's {model!r}"
     rows = int(np.size(trajectory.t))
     if rows == 0:
         return "no sample rows"
-    problem = _arrays_problem(trajectory, rows, tuple(ARRAY_SHAPES))
+    size, derived = trajectory.layout.size, len(trajectory.columns) - 2 - trajectory.layout.size
+    problem = (_arrays_problem(trajectory, rows, ("t", "side")) or _array_problem("y", trajectory.y, (rows, size))
+               or _array_problem("derived", trajectory.derived, (rows, derived)))  # fmt: skip
     if problem:
         return problem
     t = np.asarray(trajectory.t, dtype=float)

@@ -42,8 +42,8 @@ class ContinuousSolution:
     ----------
     scenario : the run's resolved scenario (its pulses, duration and aerodynamic model).
     solver : the solver's name.
-    evaluate : ``(t (n,), side (n,)) -> (x (n, 3), v (n, 3), omega (n, 3), dcm (n, 3, 3))``, the rows
-        already normalised by :func:`evaluation_rows`.
+    evaluate : ``(t (n,), side (n,)) -> y (n, n_y)``, the model's states at the rows (already
+        normalised by :func:`evaluation_rows`).
     breaks : ndarray (m,), s - the times between which the solution is one polynomial (element
         boundaries, steps); events are bracketed on them.
     kind : one of the module docstring's kinds.
@@ -61,6 +61,5 @@ class ContinuousSolution:
         """The states at ``t`` (s, a number or an array) as a Trajectory of those rows."""
         t, side = evaluation_rows(t, side, np.asarray(self.scenario.pulses.times, dtype=float),
                                   self.scenario.duration)  # fmt: skip
-        x, v, omega, dcm = (np.asarray(a, dtype=float) for a in self.evaluate(t, side))
-        return trajectory_from_states(self.scenario, self.solver, t, side, x, v, omega, dcm,
+        return trajectory_from_states(self.scenario, self.solver, t, side, self.evaluate(t, side),
                                       expansions=self.expansions)  # fmt: skip

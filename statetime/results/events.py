@@ -1,7 +1,7 @@
 """Events as SciPy's ``solve_ivp`` has them, located on a run's continuous solution.
 
-An event is a function ``g(t, y) -> float`` of the time (s) and the marching state y (18,): x, v,
-C row-major, omega (:attr:`Trajectory.y`'s layout, ``statetime.models.rigid_body.state``'s ``Y_`` slots), with
+An event is a function ``g(t, y) -> float`` of the time (s) and the model's state y (n_y,), in its
+fields' order (:attr:`Trajectory.y`; the rigid body's: x, v, C row-major, omega, 18 values), with
 optional attributes ``terminal`` (bool, or the number of occurrences after which the flight
 ends) and ``direction`` (> 0: only g rising through zero, < 0: only falling, 0: both). An
 occurrence is a root of g along the flight between pulses: g is evaluated at the continuous
@@ -124,7 +124,7 @@ def locate(trajectory, events: Sequence[Callable]) -> tuple[list[dict], dict | N
 
     Returns
     -------
-    records : per event, {"name", "direction", "terminal", "t" (k,), "side" (k,), "y" (k, 18)}.
+    records : per event, {"name", "direction", "terminal", "t" (k,), "side" (k,), "y" (k, n_y)}.
     stop : None, or the terminal occurrence that ends the flight {"event", "t", "side"}.
     """
     t_rows, side_rows = trajectory.t, trajectory.side
@@ -154,7 +154,8 @@ def locate(trajectory, events: Sequence[Callable]) -> tuple[list[dict], dict | N
     records = []
     for event, roots in found:
         kept = [r for r in roots if stop is None or r[0] <= stop["t"]]
-        states = trajectory.at([r[0] for r in kept], [r[1] for r in kept]).y if kept else np.zeros((0, 18))
+        states = (trajectory.at([r[0] for r in kept], [r[1] for r in kept]).y if kept
+                  else np.zeros((0, trajectory.layout.size)))  # fmt: skip
         records.append({"name": name_of(event), "direction": float(getattr(event, "direction", 0) or 0),
                         "terminal": _terminal_count(event), "t": [r[0] for r in kept],
                         "side": [r[1] for r in kept], "y": states})  # fmt: skip
@@ -186,6 +187,6 @@ def truncated(trajectory, stop: dict):
 
     keep = trajectory.t < stop["t"]
     last = trajectory.at(stop["t"], stop["side"])
-    fields = ("t", "side", "x", "v", "omega", "dcm", "aero")
+    fields = ("t", "side", "y", "derived")
     return dataclasses.replace(trajectory, **{f: np.concatenate((getattr(trajectory, f)[keep], getattr(last, f)))
                                               for f in fields})  # fmt: skip

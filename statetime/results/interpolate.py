@@ -7,10 +7,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import UsageError
-from statetime.models.rigid_body.state import Y_V, Y_X
 
-# columns of trajectory.csv's table (statetime.results.trajectory.COLUMNS: t, side, then the state) read here
-T, X, V = 0, slice(2 + Y_X.start, 2 + Y_X.stop), slice(2 + Y_V.start, 2 + Y_V.stop)
+T = 0  # the time column of trajectory.csv's table (t, side, the model's state, its derived columns)
 
 
 def evaluation_rows(t, side, pulse_times: NDArray, duration: float) -> tuple[NDArray, NDArray]:
@@ -31,11 +29,13 @@ def evaluation_rows(t, side, pulse_times: NDArray, duration: float) -> tuple[NDA
     return t, side
 
 
-def sampled_table(t_rows: NDArray, side_rows: NDArray, table: NDArray, t: NDArray, side: NDArray) -> NDArray:
-    """The table's columns (n, 25) at rows (t, side), from the sampled rows (t_rows, side_rows,
-    table) by cubic interpolation between pulses (a pulse: the times of rows of side +-1): x a
-    Hermite cubic with v its derivative, the other columns not-a-knot cubic splines; every
-    interval needs two samples. ``t``, ``side`` come from :func:`evaluation_rows`."""
+def sampled_table(t_rows: NDArray, side_rows: NDArray, table: NDArray, t: NDArray, side: NDArray,
+                  hermite: tuple[tuple[slice, slice], ...] = ()) -> NDArray:  # fmt: skip
+    """The table's columns (n, m) at rows (t, side), from the sampled rows (t_rows, side_rows,
+    table) by cubic interpolation between pulses (a pulse: the times of rows of side +-1): each
+    ``hermite`` pair (the columns of a value, the columns of its derivative: the rigid body's x and v)
+    a Hermite cubic, the other columns not-a-knot cubic splines; every interval needs two samples.
+    ``t``, ``side`` come from :func:`evaluation_rows`."""
     from scipy.interpolate import CubicHermiteSpline, make_interp_spline
 
     pulse_times = np.unique(t_rows[side_rows != 0])
@@ -50,6 +50,7 @@ def sampled_table(t_rows: NDArray, side_rows: NDArray, table: NDArray, t: NDArra
             raise UsageError(f"the interval [{bounds[piece]:g}, {bounds[piece + 1]:g}] s has fewer than two samples "
                              "to interpolate between")  # fmt: skip
         out[wanted] = make_interp_spline(times, values, k=min(3, len(times) - 1))(t[wanted])
-        out[wanted, X] = CubicHermiteSpline(times, values[:, X], values[:, V])(t[wanted])
+        for value, derivative in hermite:
+            out[wanted, value] = CubicHermiteSpline(times, values[:, value], values[:, derivative])(t[wanted])
     out[:, T], out[:, 1] = t, side
     return out

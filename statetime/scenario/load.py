@@ -14,6 +14,7 @@ import os
 import re
 import tomllib
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -158,15 +159,19 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
                                             f"or digit (it names output folders), got {name!r}")  # fmt: skip
 
     _unknown_sections(top)
-    craft = _craft(top.table("craft", required=True))
+    body = model_class(keys["model"])
+    _unread_sections(top, body)
+    rigid = "craft" in body.sections  # the rigid body's sections: required by it, refused by a model of other fields
+    craft = _craft(top.table("craft", required=True)) if rigid else None
     environment = _declared(top.table("environment"), Environment)
     aero = _aero(top.table("aero"), base_dir or Path("."))
-    initial = _initial(top.table("initial", required=True))
+    initial = _initial(top.table("initial", required=True)) if rigid else None
+    parameters = _parameters(top.table("parameters"), body)
     pulses = parse_pulses(top.table("pulses"), duration, base_dir or Path("."))
     statetime = _statetime(top.table("statetime"))
     reference = _declared(top.table("reference"), ReferenceSettings)
     output = _output(top.table("output"))
-    gates = _declared(top.table("gates"), Gates)
+    gates = _declared(top.table("gates"), Gates) if rigid else _field_gates(top.table("gates"), body)
     limits = _declared(top.table("limits"), Limits)
     _misplaced_keys(top)
     top.finish()
@@ -184,6 +189,7 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
         description=description,
         tags=tags,
         model=keys["model"],
+        parameters=parameters,
         environment=environment,
         aero=aero,
         pulses=pulses,
@@ -212,11 +218,56 @@ def scenario_from_dict(data: dict, *, source: str = "<dict>", base_dir: Path | N
 def _unknown_sections(top: Table) -> None:
     """A table at the top level that is no section (``[crafts]``) is refused as what it is, before a
     section it was meant to be is reported missing."""
-    sections = [k.name for k in declared(Scenario) if k.kind == "table"]
+    sections = [*(k.name for k in declared(Scenario) if k.kind == "table"), "parameters"]
     for name in top.unread():
         if isinstance(top.data[name], dict) and name not in sections:
             top.fail(name, f"unknown section [{name}]{did_you_mean(name, sections)}; the sections: "
                            f"{', '.join(sections)}")  # fmt: skip
+
+
+def _unread_sections(top: Table, body) -> None:
+    """A section of the rigid body's (``[craft]``, ``[aero]``) in the file of a model that reads none
+    is refused naming it: its numbers would describe nothing."""
+    for name in ("craft", "initial", "environment", "aero"):
+        if top.has(name) and name not in body.sections:
+            top.fail(name, f"model {body.name!r} reads no [{name}] (a rigid body's section; a model's own numbers "
+                           "go in [parameters]): remove it")  # fmt: skip
+
+
+def _parameters(t: Table, body) -> tuple[tuple[str, Any], ...]:
+    """``[parameters]``: the model's declared parameters (:attr:`statetime.models.Model.parameters`), each
+    a number or a list of as many numbers as its default has, the default where not given."""
+    declared_here = dict(body.parameters)
+    if t.data and not declared_here:
+        t.fail(next(iter(t.data)), f"model {body.name!r} declares no parameters: remove [parameters]")
+    out = []
+    for name, parameter in declared_here.items():
+        if isinstance(parameter.default, tuple):
+            value = tuple(t.vector(name, len(parameter.default), list(parameter.default)))
+        else:
+            value = t.number(name, parameter.default)
+        out.append((name, value))
+    for name in t.unread():
+        t.fail(name, f"unknown parameter of model {body.name!r}{did_you_mean(name, declared_here)}; its parameters: "
+                     f"{', '.join(declared_here)}")  # fmt: skip
+    return tuple(out)
+
+
+def _field_gates(t: Table, body) -> Gates:
+    """``[gates]`` of a model of fields other than the rigid body's: one gate per field, by its name
+    (max |y_f - y_f_ref| in the field's unit), each > 0."""
+    names = [f.name for f in body.state.fields]
+    gates = []
+    for name in list(t.data):
+        if name not in names:
+            t.fail(name, f"model {body.name!r} has no field {name!r}{did_you_mean(name, names)}; its gates are its "
+                         f"fields: {', '.join(names)}")  # fmt: skip
+        value = t.number(name)
+        if not value > 0:
+            t.fail(name, f"must be > 0, got {value}")
+        gates.append((name, value))
+    t.finish()
+    return Gates(fields=tuple(gates))
 
 
 def _misplaced_keys(top: Table) -> None:
@@ -373,6 +424,8 @@ def _check_magnitudes(sc: Scenario) -> None:
     """Reject numbers that are finite but whose motion overflows: the weight, speeds, rates,
     distance and aerodynamic load they imply must stay below MAX_MAGNITUDE."""
     craft, env, init = sc.craft, sc.environment, sc.initial
+    if craft is None:  # a model of its own: its numbers are its to judge (Model.validate)
+        return
     _, linear, angular = sc.pulses.arrays()
     gained = _abs_sum(linear) / craft.mass  # m/s, an upper bound on what the pulses add
     speed = math.hypot(*init.velocity) + gained + env.gravity * sc.duration

@@ -12,11 +12,13 @@ import hashlib
 import importlib
 import json
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from statetime.errors import ScenarioError, UsageError, did_you_mean
 from statetime.models import DEFAULT as DEFAULT_MODEL
+from statetime.models import model_class
 from statetime.models import registered as model_names
 from statetime.models.rigid_body.aero import MODELS, models
 
@@ -110,16 +112,17 @@ MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own fl
 SCIPY_METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
 
 
-def key(default=dataclasses.MISSING, unit: str = "-", meaning: str = "", *, minimum=None, maximum=None,
-        above=None, below=None, choices=None, why: str = "", schema: dict | None = None):  # fmt: skip
+def key(default=dataclasses.MISSING, unit: str = "-", meaning: str = "", *, minimum=None, maximum=None, above=None,
+        below=None, choices=None, why: str = "", schema: dict | None = None, open: bool = False):  # fmt: skip
     """A scenario key's one declaration: its default (none: required), unit ("-" for none), meaning,
     and what a value must be: ``minimum`` / ``maximum`` (inclusive), ``above`` / ``below`` (exclusive),
     ``choices`` (a tuple, or a function that returns the registered names), ``why`` (said with a bound
     that is broken). The parser validates every key from this (:func:`statetime.scenario.schema.read_keys`),
     the JSON Schema and the docs' key reference are derived from it (:mod:`statetime.scenario.schema`);
-    ``schema`` gives the JSON Schema of a key with more than one form (a file name or rows)."""
+    ``schema`` gives the JSON Schema of a key with more than one form (a file name or rows); ``open``: the
+    key's entries are the section's other keys (named by the model: a gate per field)."""
     rules = {"minimum": minimum, "maximum": maximum, "above": above, "below": below, "choices": choices, "why": why,
-             "schema": schema}  # fmt: skip
+             "schema": schema, "open": open or None}  # fmt: skip
     return field(default=default, metadata={"unit": unit, "meaning": meaning,
                                             **{k: v for k, v in rules.items() if v not in (None, "")}})  # fmt: skip
 
@@ -365,8 +368,17 @@ class Gates:
     angular_rate: float | None = key(None, "rad/s", "max |omega - omega_ref|", above=0)
     attitude: float | None = key(None, "rad", "max angle between the symmetry axes d1", above=0)
 
+    fields: tuple[tuple[str, float], ...] = key(
+        (),
+        "-",
+        "a model of one's own: a gate per field of its state, by the field's name, max |y_f - y_f_ref| in "
+        "the field's unit (theta = 1e-10)",
+        schema={"type": "number", "exclusiveMinimum": 0},
+        open=True,  # the table's other keys are its entries: the docs name them <field>, the schema takes any
+    )  # fmt: skip
+
     def items(self) -> list[tuple[str, float]]:
-        return [(k, getattr(self, k)) for k in GATE_KEYS if getattr(self, k) is not None]
+        return [(k, getattr(self, k)) for k in GATE_KEYS if getattr(self, k) is not None] + list(self.fields)
 
 
 @dataclass(frozen=True)
@@ -376,8 +388,8 @@ class Scenario:
     name: str = key(unit="-", meaning="1-64 of A-Z a-z 0-9 . _ -, starting with a letter or digit (output folders)",
                     schema={"type": "string", "pattern": f"^{NAME_PATTERN}$"})  # fmt: skip
     duration: float = key(unit="s", meaning="the flight is simulated over [0, duration]", above=0)
-    craft: Craft = key(meaning="the rigid body")
-    initial: Initial = key(meaning="the state at t = 0")
+    craft: Craft | None = key(None, meaning="the rigid body (a rigid-body model's: required by it, read by no other)")
+    initial: Initial | None = key(None, meaning="the rigid body's state at t = 0 (a rigid-body model's)")
     description: str = key("", "-", "where the scenario's numbers come from")
     tags: tuple[str, ...] = key((), "-", "suite selection, e.g. --tag ci")
     model: str = key(
@@ -387,6 +399,14 @@ class Scenario:
         "'rigid_body_sympy' (the same body, its equations by Kane's method in sympy)",
         choices=model_names,
     )
+    parameters: tuple[tuple[str, Any], ...] = key(
+        (),
+        "-",
+        "a model of one's own: its parameters (statetime.models.Model.parameters), each a number or a list of "
+        "numbers; the model's defaults where not given",
+        schema={"type": "object", "additionalProperties": {"anyOf": [{"type": "number"},
+                                                                     {"type": "array", "items": {"type": "number"}}]}},
+    )  # fmt: skip
     environment: Environment = field(default_factory=Environment)
     aero: Aero = field(default_factory=Aero)
     pulses: Pulses = field(default_factory=Pulses)
@@ -403,6 +423,15 @@ class Scenario:
         content.pop("source")
         if content["model"] == DEFAULT_MODEL:  # the hashes of scenarios that name no model stay as before the key
             del content["model"]
+        # the keys of a model of one's own: absent from a rigid body's, whose hashes stay as before them
+        for section in ("craft", "initial"):
+            if content[section] is None:
+                del content[section]
+        if content["parameters"]:
+            content["parameters"] = {name: value for name, value in content["parameters"]}
+        else:
+            del content["parameters"]
+        content["gates"].update({name: value for name, value in content["gates"].pop("fields")})
         if not content["aero"]["table"]:  # only the table model has one (and hashes stay as before it existed)
             del content["aero"]["table"]
         return content
@@ -417,6 +446,9 @@ class Scenario:
                 del content["aero"][key]
         if not content["pulses"]["times"]:
             del content["pulses"]
+        for section in ("environment", "aero"):  # a section the model does not read is no part of its file
+            if section not in model_class(self.model).sections:
+                del content[section]
         return content
 
     @functools.cached_property

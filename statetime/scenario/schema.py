@@ -74,8 +74,19 @@ class Declared:
         return choices() if callable(choices) else choices
 
 
-def _kind(hint) -> tuple[str, int | None]:
+def _section(hint):
+    """The section's dataclass of a hint that is one, or one or None (a model's optional section); else None."""
     if dataclasses.is_dataclass(hint):
+        return hint
+    args = typing.get_args(hint)
+    if typing.get_origin(hint) in (typing.Union, types.UnionType) and len(args) == 2 and type(None) in args:
+        inner = next(a for a in args if a is not type(None))
+        return inner if dataclasses.is_dataclass(inner) else None
+    return None
+
+
+def _kind(hint) -> tuple[str, int | None]:
+    if _section(hint) is not None:
         return "table", None
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if hint is float:
@@ -104,7 +115,7 @@ def declared(section: type) -> tuple[Declared, ...]:
         kind, size = _kind(hints[f.name])
         has_factory = f.default_factory is not dataclasses.MISSING  # a section with a default
         default = None if has_factory else f.default
-        out.append(Declared(f.name, kind, size, default, dict(f.metadata), hints[f.name] if kind == "table" else None))
+        out.append(Declared(f.name, kind, size, default, dict(f.metadata), _section(hints[f.name])))
     return tuple(out)
 
 
@@ -191,15 +202,21 @@ def _key_schema(key: Declared) -> dict:
     return out
 
 
+OPEN = "<field>"  # the key name the docs give a section's open key (``open``: the table's other keys are its entries)
+
+
 def _table_schema(section: type, path: str) -> dict:
     keys = declared(section)
+    opened = [k for k in keys if k.meta.get("open")]
+    keys = tuple(k for k in keys if not k.meta.get("open"))
     properties = {k.name: _key_schema(k) for k in keys}
     for dotted, extra in FILE_KEYS.items():
         head, _, name = dotted.rpartition(".")
         if head == path:
             properties[name] = {**extra.schema, "description": extra.meaning + (f" [{extra.unit}]" if extra.unit != "-"
                                                                                else "")}  # fmt: skip
-    out = {"type": "object", "properties": properties, "additionalProperties": False}
+    out = {"type": "object", "properties": properties,
+           "additionalProperties": _key_schema(opened[0]) if opened else False}  # fmt: skip
     required = [k.name for k in keys if k.required]
     if required:
         out["required"] = required
@@ -229,8 +246,10 @@ def _rows(section: type, prefix: str) -> list[dict]:
                     for k, e in FILE_KEYS.items() if k.startswith(f"{key.name}.")]  # fmt: skip
             continue
         schema = _key_schema(key)
-        out.append({"key": prefix + key.name, "type": _json_type(schema),
-                    "default": "required" if key.required else key.default, "unit": key.meta.get("unit", "-"),
+        opened = bool(key.meta.get("open"))  # its entries are the table's keys, named by the model
+        out.append({"key": prefix + (OPEN if opened else key.name), "type": _json_type(schema),
+                    "default": None if opened else "required" if key.required else key.default,
+                    "unit": key.meta.get("unit", "-"),
                     "meaning": key.meta.get("meaning", ""), "rules": _rules(schema),
                     "forms": "anyOf" in schema})  # fmt: skip
     return out
@@ -284,6 +303,8 @@ def toml_reference() -> str:
             text = f"{name} = ..."
         elif default is None:
             text = f"# {name} ="
+        elif row["type"] == "table":  # a table of a model's own keys, as TOML's inline table
+            text = f"# {name} = {{}}"
         else:
             text = ("# " if alternative else "") + f"{name} = {json.dumps(json.loads(json.dumps(default)))}"
         unit = f"{row['unit']}, " if row["unit"] != "-" else ""

@@ -76,7 +76,7 @@ class NanSolve(ScipySolver):
 
     def solve(self, scenario, **options):
         good = super().solve(scenario, **options)
-        return dataclasses.replace(good, x=np.full_like(good.x, np.nan))
+        return dataclasses.replace(good, y=np.full_like(good.y, np.nan))
 
 
 class NarrowTable(ScipySolver):
@@ -88,7 +88,7 @@ class NarrowTable(ScipySolver):
 
     def solve(self, scenario, **options):
         good = super().solve(scenario, **options)
-        return dataclasses.replace(good, aero=good.aero[:, :2])
+        return dataclasses.replace(good, derived=good.derived[:, :2])
 
 
 def failing_law(aero):

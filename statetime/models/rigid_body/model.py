@@ -34,6 +34,8 @@ class RigidBody(Model):
     title = "spinning rigid body (the lightcraft)"
     state = MARCHING
     derived_columns = ("speed", "lift", "drag", "moment", "orth_defect")
+    record_size = 4  # the expansion point (v, C11)
+    sections = ("craft", "initial", "environment", "aero")
     quantities = ("height", "velocity", "drag", "rates")
     # its own kernels are the registry's formulations (statetime.scenario.model.FORMULATIONS: the despun
     # frame, cG's second-order kinematics, the sliding loads)
@@ -62,6 +64,9 @@ class RigidBody(Model):
         y[:, Y_V] += velocity_jump(y[:, Y_C].reshape(-1, 3, 3), self.linear_impulse[pulses], self.mass)
         y[:, Y_W] += rate_jump(self.angular_impulse[pulses], self.inertia)
         return y
+
+    def spin_rate(self) -> float:
+        return float(self.scenario.craft.spin_rate)
 
     def begin_interval(self, rhs, y: NDArray) -> NDArray:
         point = expansion_point(y[Y_V], y[Y_C].reshape(3, 3))

@@ -115,17 +115,19 @@ class SymbolicRigidBody(RigidBody):
         craft, env = scenario.craft, scenario.environment
         k = np.asarray(self.aero.k, dtype=float) if self.aero.active else np.zeros(3)
         laws = np.array([aero.lift, aero.drag, aero.moment], dtype=float).ravel()
-        self.parameters = np.array([craft.mass, *craft.inertia, craft.spin_rate, env.gravity, *k, *laws], dtype=float)
+        self.law_parameters = np.array(
+            [craft.mass, *craft.inertia, craft.spin_rate, env.gravity, *k, *laws], dtype=float
+        )
 
     def point_law(self) -> PointLaw:
         law = rigid_body_law()
         _, linear, angular = self.scenario.pulses.arrays()
         return PointLaw(f=law.f, jacobian=law.jacobian, jump=pulse_increment, jump_jacobian=pulse_increment_jacobian,
-                        parameters=self.parameters, impulses=np.column_stack((linear, angular)).reshape(-1, 6),
+                        parameters=self.law_parameters, impulses=np.column_stack((linear, angular)).reshape(-1, 6),
                         continued=CONTINUED)  # fmt: skip
 
     def rhs(self):
-        law, p = rigid_body_law(), self.parameters
+        law, p = rigid_body_law(), self.law_parameters
 
         def f(t, y):
             return law.f(float(t), np.asarray(y, dtype=float), p)
