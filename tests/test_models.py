@@ -41,7 +41,7 @@ def test_a_layout_refuses_what_cannot_be_a_state(fields, says):
 
 def test_a_model_is_found_by_name_and_an_unknown_one_is_refused():
     assert model_class("rigid_body") is RigidBody and isinstance(model_of(scenario("type200-3s")), Model)
-    with pytest.raises(UsageError, match="no model named 'gyro'; known: rigid_body"):
+    with pytest.raises(UsageError, match="no model named 'gyro'; known: gyrostat, rigid_body"):
         model_class("gyro")
 
 

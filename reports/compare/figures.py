@@ -181,8 +181,9 @@ SIZES = {
 
 def plot_states(trajectories, ax=None, *, axes=None):
     """Each field of the runs' state against time (a model of one's own draws its state this way), one
-    axis per field, its components in LINE_STYLES (one Axes: every component of every field, in
-    LINE_STYLES in state order); returns the axes (or the one Axes). The runs are of one model."""
+    axis per field, its components in LINE_STYLES in their order (one Axes: every component of every
+    field, in LINE_STYLES in state order); the legend names the runs, one entry each (a state of many
+    components would list them all); returns the axes (or the one Axes). The runs are of one model."""
     drawn = curves(trajectories)
     fields = drawn[0].run.layout.fields if drawn else ()
     axes = _axes(ax, axes, max(len(fields), 1), (7, 1.0 + 2.2 * max(len(fields), 1)))
@@ -194,7 +195,7 @@ def plot_states(trajectories, ax=None, *, axes=None):
             several = f.size > 1 or shared
             for j, component in enumerate(f.components):
                 curve = _restyled(c, styled if shared else j) if several else c
-                _draw(panel, c.run.t, values[:, j], curve, f"{c.label}: {component}" if several else None)
+                _draw(panel, c.run.t, values[:, j], curve, c.label if styled == 0 else f"_{component}")
                 styled += 1
     for panel, f in zip(axes[:1] if shared else axes, fields, strict=False):
         panel.set(ylabel="state" if shared else f"{f.name} [{f.unit}]")
@@ -363,7 +364,10 @@ def write_figure(key: str, trajectories, directory: Path) -> Path:
     returns the PNG's path (the SVG beside it)."""
     runs = [c.run for c in curves(trajectories)]
     panels = _panels(key, runs)
-    fig = Figure(figsize=SIZES[key] if key != "states" else (7, 1.0 + 2.2 * panels))
+    size = SIZES[key]
+    if key in ("states", "errors") and panels != PANELS.get(key):  # a model's own panels: as many as it has
+        size = (size[0], 1.0 + 2.2 * panels)
+    fig = Figure(figsize=size)
     PLOTS[key](trajectories, ax=fig.subplots(panels, 1, sharex=True))
     fig.tight_layout()
     for fmt in FORMATS:

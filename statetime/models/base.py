@@ -243,6 +243,8 @@ MODELS: dict[str, str] = {
     "rigid_body": "statetime.models.rigid_body.model:RigidBody",
     # the same body, its equations derived by Kane's method (sympy; the extra statetime[symbolic])
     "rigid_body_sympy": "statetime.models.rigid_body.symbolic:SymbolicRigidBody",
+    # a dual-spin spacecraft: a platform and a rotor, thruster impulses (issue "A second body")
+    "gyrostat": "statetime.models.gyrostat.model:Gyrostat",
 }
 DEFAULT = "rigid_body"  # a scenario's model unless it names one (``model = ...``)
 
