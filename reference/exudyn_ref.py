@@ -13,10 +13,7 @@ return a flag; they cannot raise).
 
 from __future__ import annotations
 
-import contextlib
 import math
-import signal
-import threading
 
 import numpy as np
 
@@ -27,19 +24,15 @@ from statetime.models.rigid_body.aero import expansion_point, model_for
 from statetime.models.rigid_body.frames import rotation_about_axis1
 from statetime.models.rigid_body.model import out_of_model_message
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.reference.exudyn_common import ADAPTIVE, STEP_COUNT_ROUNDING, deferred_signals, simulation_settings
 from statetime.results.checks import OUT_OF_MODEL
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
 
-ADAPTIVE = ("DOPRI5", "ODE23")
-ATOL_PER_RTOL = 1e-2  # atol = rtol * 1e-2 for the adaptive integrators (never atol == rtol)
 # ODE2 velocity coordinates of Exudyn's NodeRigidBodyRotVecLG: translation (N) and angular velocity (B)
 NODE_VELOCITY = StateLayout((Field("v", 3, "m/s", "velocity", "mass-centre velocity in N"),
                              Field("omega", 3, "rad/s", "rate", "body angular velocity, B components")))  # fmt: skip
 NODE_TRANSLATION, NODE_ROTATION = NODE_VELOCITY["v"], NODE_VELOCITY["omega"]
-MIN_ADAPTIVE_STEP = 1e-12  # s: an adaptive step below this is a failure, not progress
-# a segment of n steps in floating point is n steps, not n + 1: (t1 - t0) / h is rounded down by this
-STEP_COUNT_ROUNDING = 1e-12
 
 
 class ExudynSolver(Solver):
@@ -51,6 +44,9 @@ class ExudynSolver(Solver):
     role = "reference"
     options = {"integrator": "reference.exudyn_integrator", "step": "reference.exudyn_step",
                "rtol": "reference.exudyn_rtol"}  # fmt: skip
+    # the rigid body as one free body; the gyrostat as two bodies and a revolute joint
+    # (statetime.reference.exudyn_gyrostat)
+    models = ("rigid_body", "gyrostat")
 
     def warm_up(self) -> None:
         """The compiled point loads of the load functions, once, on the study problem."""
@@ -74,6 +70,10 @@ class ExudynSolver(Solver):
         return out
 
     def _solve(self, run: Run, info: dict) -> States:
+        if run.scenario.model == "gyrostat":
+            from statetime.reference.exudyn_gyrostat import simulate  # Exudyn's two bodies
+
+            return States(y=simulate(run))
         x, v, omega, dcm, expansions = _simulate(run)
         sliding = model_for(run.scenario).sliding_active
         return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions if sliding else None)
@@ -130,7 +130,7 @@ class _Model:
                                          loadVectorUserFunction=self._torque))  # fmt: skip
         mbs.SetPreStepUserFunction(self._prestep)
         mbs.Assemble()
-        self.settings = _simulation_settings(exu, integrator, rtol)
+        self.settings = simulation_settings(exu, integrator, rtol)
         self.solver_type = self.settings.timeIntegration.solverType
 
     # -- loads: D-frame aerodynamics turned into body components, B = D turned by spin t.
@@ -204,48 +204,6 @@ class _Model:
         qt[NODE_TRANSLATION] += velocity_jump(c_nd, linear_impulse, craft.mass)
         qt[NODE_ROTATION] += rotation_about_axis1(self.spin * t).T @ rate_jump(angular_impulse, craft.inertia)
         self.mbs.systemData.SetODE2Coordinates_t(qt, configuration=cfg)
-
-
-def _simulation_settings(exu, integrator: str, rtol: float):
-    """Quiet, file-less settings for ``integrator`` (step control for the adaptive ones)."""
-    ss = exu.SimulationSettings()
-    ss.timeIntegration.verboseMode = 0
-    ss.solution.file.write = False
-    ss.show.computationTime = False
-    ss.show.statistics = False
-    ss.timeIntegration.solverType = getattr(exu.DynamicSolverType, integrator)
-    if integrator in ADAPTIVE:
-        ss.timeIntegration.automaticStepSize = True
-        ss.timeIntegration.relativeTolerance = rtol
-        ss.timeIntegration.absoluteTolerance = rtol * ATOL_PER_RTOL
-        ss.timeIntegration.minimumStepSize = MIN_ADAPTIVE_STEP
-    return ss
-
-
-@contextlib.contextmanager
-def deferred_signals(model: _Model):
-    """While Exudyn integrates, SIGINT and SIGTERM only note themselves on ``model`` (its pre-step
-    function then stops SolveDynamic and its load functions return zeros); on the way out the
-    signal is handled as it would have been: KeyboardInterrupt for Ctrl-C, the CLI's exception
-    for SIGTERM."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def note(signum, frame):
-        model.interrupt = model.interrupt or signum
-
-    previous = {sig: signal.signal(sig, note) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-    if model.interrupt is not None:
-        handler = previous[model.interrupt]
-        if callable(handler):
-            handler(model.interrupt, None)
-        raise KeyboardInterrupt
 
 
 def _simulate(run: Run):

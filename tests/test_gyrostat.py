@@ -136,3 +136,15 @@ def test_a_rigid_body_scenario_needs_its_craft_and_takes_no_parameters():
         scenario_from_dict({**document, "parameters": {"mass": 1.0}}, source="r.toml")
     with pytest.raises(ScenarioError, match="craft"):
         scenario_from_dict({k: v for k, v in document.items() if k != "craft"}, source="r.toml")
+
+
+def test_exudyns_two_bodies_and_revolute_joint_agree_with_the_gyrostats_equations(nutation):
+    """Exudyn's multibody model (the platform and the rotor joined by its revolute joint, the firings as
+    jumps by its own mass matrix) against SciPy on the gyrostat's equations at rtol 1e-13: the platform
+    rates within 1e-8 of their size (measured 3.9e-11)."""
+    exudyn = run_solver("exudyn", nutation)
+    assert exudyn.ok, exudyn.message
+    tight = run_solver("scipy", nutation.replace({"reference.scipy_rtol": 1e-13}))
+    w = tight.field("w")
+    assert np.max(np.abs(exudyn.field("w") - w)) <= 1e-8 * np.max(np.abs(w))
+    assert np.max(np.abs(exudyn.field("C") - tight.field("C"))) <= 1e-8

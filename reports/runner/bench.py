@@ -63,6 +63,9 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
               executor: str = "processes", families: list[str] | None = None) -> int:  # fmt: skip
     scenario = load_scenario(path, settings)
     solvers = requested_solvers(solvers)
+    if study != "table" and scenario.craft is None:
+        raise UsageError(f"--study {study}: its errors and goals are the rigid body's (the final height); model "
+                         f"{scenario.model!r} is timed by the table study (--study table) so far")  # fmt: skip
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     if study != "table" or out:  # a bad --out is bad input before any solving
@@ -143,13 +146,13 @@ def _table(scenario, elements, solvers, threads, out: Path | None = None) -> int
         "the untraced run's); process MiB: peak resident size"
     )
     print(f"{'solver':10s} {'elements/interval':>18s} {'threads':>8s} {'unknowns':>10s} {'wall [s]':>9s} "
-          f"{'traced MiB':>11s} {'process MiB':>12s} {'Newton':>10s} {'x1(T) [m]':>14s}")  # fmt: skip
+          f"{'traced MiB':>11s} {'process MiB':>12s} {'Newton':>10s} {'final state':>14s}")  # fmt: skip
     status = 0
     for solver in solvers:
         for case in bench_cases(solver, elements, threads):
             traj = timed_and_traced(solver, scenario, **{k: v for k, v in case.items() if v is not None})
             info = traj.info
-            x1 = f"{traj.x[-1, 0]:.9f}" if traj.ok else "failed"
+            x1 = (f"{traj.x[-1, 0]:.9f}" if traj.rigid else traj.final_words()) if traj.ok else "failed"
             status |= 0 if traj.ok else 1
             epi = info.get("settings", {}).get("elements_per_interval", "-")
             print(f"{solver:10s} {epi:>18} {info.get('threads', '-'):>8} {info.get('unknowns', '-'):>10} "
@@ -161,7 +164,7 @@ def _table(scenario, elements, solvers, threads, out: Path | None = None) -> int
                          "wall_s": info.get("wall_time_s"), "traced_mib": info.get("peak_memory_mb"),
                          "process_mib": info.get("peak_rss_mb"),
                          "newton_iterations": str(info.get("newton_iterations", "-")),
-                         "x1_final_m": float(traj.x[-1, 0]) if traj.ok else None})  # fmt: skip
+                         "x1_final_m": float(traj.x[-1, 0]) if traj.ok and traj.rigid else None})  # fmt: skip
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         write_csv_atomic(out / "table.csv", pd.DataFrame(rows))
