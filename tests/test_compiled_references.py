@@ -16,7 +16,7 @@ PAIRS = [("dop853", "DOP853"), ("dopri5", "RK45")]
 
 
 def final_state(run) -> np.ndarray:
-    return np.concatenate([run.x[-1], run.v[-1], run.omega[-1], run.dcm[-1].ravel()])
+    return run.y[-1]  # the model's whole state (the rigid body's x, v, C, w)
 
 
 @pytest.mark.parametrize("name", BUNDLED)
@@ -33,7 +33,8 @@ def test_the_compiled_pair_is_scipys_step_for_step(name, compiled, method, rtol)
     assert abs(ours.info["counts"]["nfev"] - theirs.info["counts"]["nfev"]) <= 0.02 * theirs.info["counts"]["nfev"] + 16
     a, b = final_state(ours), final_state(theirs)
     assert np.max(np.abs(a - b)) <= 1e-9 * np.max(np.abs(b))
-    assert np.max(np.abs(ours.x - theirs.x)) <= 1e-9 * np.max(np.abs(theirs.x))  # every sample row, from dense output
+    first = ours.layout.fields[0].name  # x for the rigid body: every sample row, from dense output
+    assert np.max(np.abs(ours.field(first) - theirs.field(first))) <= 1e-9 * np.max(np.abs(theirs.field(first)))
 
 
 @pytest.mark.parametrize(("compiled", "method"), PAIRS)

@@ -34,12 +34,20 @@ def test_the_notebook_runs_top_to_bottom(tmp_path):
 def test_the_scenario_reference_names_every_key_the_bundled_files_use():
     import tomllib
 
-    from statetime.scenario.schema import key_reference
+    from statetime.models import model_class
+    from statetime.scenario.schema import OPEN, key_reference
 
     documented = {row["key"] for row in key_reference()}
     used = set()
     for path in (ROOT / "scenarios").rglob("*.toml"):
-        for name, value in tomllib.loads(path.read_text()).items():
-            used |= {f"{name}.{k}" for k in value} if isinstance(value, dict) else {name}
+        document = tomllib.loads(path.read_text())
+        body = model_class(document.get("model", "rigid_body"))
+        for name, value in document.items():
+            if name == "parameters":  # a model's own keys: its declared parameters, the reference's one table
+                assert set(value) <= set(body.parameters), (path, set(value) - set(body.parameters))
+                used.add(name)
+                continue
+            fields = {f.name for f in body.state.fields} if name == "gates" and "craft" not in body.sections else ()
+            used |= {f"{name}.{OPEN if k in fields else k}" for k in value} if isinstance(value, dict) else {name}
     assert used <= documented, used - documented
     assert {"statetime.order", "aero.table", "pulses.start", "initial.tilt_deg", "limits.wall_time"} <= documented

@@ -23,8 +23,8 @@ from statetime.solvers import get_solver, solver_names
 
 FILES = sorted(SCENARIOS.glob("*.toml")) + sorted((SCENARIOS / "scale").glob("*.toml"))
 DOCUMENTS = {path: tomllib.loads(path.read_text()) for path in FILES}
-SECTIONS = ("name", "duration", "description", "tags", "craft", "environment", "aero", "initial", "pulses",
-            "statetime", "reference", "output", "gates", "limits")  # fmt: skip
+SECTIONS = ("name", "duration", "description", "tags", "model", "parameters", "craft", "environment", "aero", "initial",
+            "pulses", "statetime", "reference", "output", "gates", "limits")  # fmt: skip
 
 NUMBERS = st.one_of(
     st.integers(min_value=-(10**30), max_value=10**30),

@@ -51,9 +51,9 @@ def test_the_kane_rigid_body_flies_the_hand_written_flight():
 
 def test_a_solver_that_cannot_fly_the_model_says_so_and_names_those_that_can():
     sc = scenario("type200-reduced-spin").replace(model="rigid_body_sympy")
-    refusal = r"model: solver 'exudyn' flies 'rigid_body', not 'rigid_body_sympy'; "
+    refusal = r"model: solver 'diffrax' flies 'rigid_body', not 'rigid_body_sympy'; "
     with pytest.raises(ScenarioError, match=refusal + r"the solvers that fly it: statetime, scipy, parareal, dop853"):
-        get_solver("exudyn").check_resources(sc)
+        get_solver("diffrax").check_resources(sc)
 
 
 @pytest.mark.parametrize(
@@ -74,9 +74,9 @@ def test_the_command_line_runs_a_solver_that_flies_the_model_and_refuses_one_tha
     assert main([*args, str(tmp_path / "scipy"), "--solver", "scipy"]) == 0
     assert main([*args, str(tmp_path / "statetime"), "--solver", "statetime"]) == 0  # the generic kernels
     capsys.readouterr()  # the runs' own lines (a compilation's among them)
-    err = one_line_exit_2(capsys, [*args, str(tmp_path / "exudyn"), "--solver", "exudyn"])
-    assert "model: solver 'exudyn' flies 'rigid_body', not 'rigid_body_sympy'" in err
-    assert not (tmp_path / "exudyn").exists()
+    err = one_line_exit_2(capsys, [*args, str(tmp_path / "diffrax"), "--solver", "diffrax"])
+    assert "model: solver 'diffrax' flies 'rigid_body', not 'rigid_body_sympy'" in err
+    assert not (tmp_path / "diffrax").exists()
 
 
 def test_lagranges_method_gives_the_law_and_jacobian_of_a_pendulum():

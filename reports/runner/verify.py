@@ -56,14 +56,17 @@ class Sweep:
         return tuple(self.errors)
 
     def observed_orders(self) -> dict[str, float]:
-        """Least-squares slope of log error against log h over the sweep."""
+        """Least-squares slope of log error against log h over the sweep (NaN for a quantity with a zero
+        error on a level: a field both solutions carry exactly has no order to observe)."""
         logh = np.log(self.h)
-        return {q: float(np.polyfit(logh, np.log(self.errors[q]), 1)[0]) for q in self.errors}
+        return {q: float(np.polyfit(logh, np.log(e), 1)[0]) if min(e) > 0 else float("nan")
+                for q, e in self.errors.items()}  # fmt: skip
 
     def last_orders(self) -> dict[str, float]:
-        """Order from the two finest levels."""
+        """Order from the two finest levels (NaN where either error is zero)."""
         r = self.h[-2] / self.h[-1]
-        return {q: float(np.log(self.errors[q][-2] / self.errors[q][-1]) / np.log(r)) for q in self.errors}
+        return {q: float(np.log(e[-2] / e[-1]) / np.log(r)) if min(e[-2:]) > 0 else float("nan")
+                for q, e in self.errors.items()}  # fmt: skip
 
 
 def refinement_sweep(order: int, elements: list[int], *, kinematics: str = "galerkin", linearization: str = "exact",
