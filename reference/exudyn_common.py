@@ -5,8 +5,11 @@ segment, and the signals deferred while Exudyn integrates (:mod:`.exudyn_ref`, t
 from __future__ import annotations
 
 import contextlib
+import math
 import signal
 import threading
+
+from statetime.errors import BudgetError
 
 ADAPTIVE = ("DOPRI5", "ODE23")
 ATOL_PER_RTOL = 1e-2  # atol = rtol * 1e-2 for the adaptive integrators (never atol == rtol)
@@ -29,6 +32,25 @@ def simulation_settings(exu, integrator: str, rtol: float):
         ss.timeIntegration.absoluteTolerance = rtol * ATOL_PER_RTOL
         ss.timeIntegration.minimumStepSize = MIN_ADAPTIVE_STEP
     return ss
+
+
+def solve_segment(system, t0: float, t1: float) -> bool | None:
+    """Integrate ``system`` (an Exudyn reference's: its ``exu``, ``mbs``, ``settings``, ``solver_type``,
+    ``step``, and the ``interrupt`` and ``stopped`` its pre-step function sets) over [t0, t1] from its
+    initial configuration, which it updates. Returns None when a signal stopped it (deferred_signals
+    raises it on the way out), else SolveDynamic's success; BudgetError when the budget was spent."""
+    ti = system.settings.timeIntegration
+    ti.startTime, ti.endTime = t0, t1
+    ti.numberOfSteps = max(1, math.ceil((t1 - t0) / system.step * (1 - STEP_COUNT_ROUNDING)))
+    if ti.automaticStepSize:
+        ti.initialStepSize = min(system.step, t1 - t0)
+    ok = system.exu.SolveDynamic(system.mbs, system.settings, solverType=system.solver_type,
+                                 updateInitialValues=True)  # fmt: skip
+    if system.interrupt is not None:
+        return None
+    if system.stopped:
+        raise BudgetError(system.stopped)
+    return bool(ok)
 
 
 @contextlib.contextmanager

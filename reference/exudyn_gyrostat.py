@@ -20,9 +20,9 @@ import math
 
 import numpy as np
 
-from statetime.errors import BudgetError, SolverError
+from statetime.errors import SolverError
 from statetime.models.gyrostat.model import C_, PHI, SIZE, W_, Gyrostat, S
-from statetime.reference.exudyn_common import STEP_COUNT_ROUNDING, deferred_signals, simulation_settings
+from statetime.reference.exudyn_common import deferred_signals, simulation_settings, solve_segment
 
 MAX_TILT = math.radians(60.0)  # the joint angle q1 or q2 beyond which the Euler angles are refused
 
@@ -126,16 +126,9 @@ class GyrostatTree:
         return y
 
     def advance(self, t0: float, t1: float) -> None:
-        ti = self.settings.timeIntegration
-        ti.startTime, ti.endTime = t0, t1
-        ti.numberOfSteps = max(1, math.ceil((t1 - t0) / self.step * (1 - STEP_COUNT_ROUNDING)))
-        if ti.automaticStepSize:
-            ti.initialStepSize = min(self.step, t1 - t0)
-        ok = self.exu.SolveDynamic(self.mbs, self.settings, solverType=self.solver_type, updateInitialValues=True)
-        if self.interrupt is not None:
-            return
-        if self.stopped:
-            raise BudgetError(self.stopped)
+        ok = solve_segment(self, t0, t1)
+        if ok is None:
+            return  # deferred_signals raises the interrupt on the way out
         if not ok:
             raise SolverError(f"Exudyn SolveDynamic failed on [{t0}, {t1}] s")
 

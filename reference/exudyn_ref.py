@@ -18,13 +18,13 @@ import math
 import numpy as np
 
 import statetime.running.resources as resources
-from statetime.errors import BudgetError, ResultError, SolverError
+from statetime.errors import ResultError, SolverError
 from statetime.models import Field, StateLayout
 from statetime.models.rigid_body.aero import expansion_point, model_for
 from statetime.models.rigid_body.frames import rotation_about_axis1
 from statetime.models.rigid_body.model import out_of_model_message
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
-from statetime.reference.exudyn_common import ADAPTIVE, STEP_COUNT_ROUNDING, deferred_signals, simulation_settings
+from statetime.reference.exudyn_common import ADAPTIVE, deferred_signals, simulation_settings, solve_segment
 from statetime.results.checks import OUT_OF_MODEL
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
@@ -167,16 +167,9 @@ class _Model:
 
     # -- time integration
     def advance(self, t0: float, t1: float) -> None:
-        ti = self.settings.timeIntegration
-        ti.startTime, ti.endTime = t0, t1
-        ti.numberOfSteps = max(1, math.ceil((t1 - t0) / self.step * (1 - STEP_COUNT_ROUNDING)))
-        if ti.automaticStepSize:
-            ti.initialStepSize = min(self.step, t1 - t0)
-        ok = self.exu.SolveDynamic(self.mbs, self.settings, solverType=self.solver_type, updateInitialValues=True)
-        if self.interrupt is not None:
+        ok = solve_segment(self, t0, t1)
+        if ok is None:
             return  # deferred_signals raises the interrupt on the way out
-        if self.stopped:
-            raise BudgetError(self.stopped)
         if self.left_model:
             raise ResultError(OUT_OF_MODEL, self.left_model)
         if not ok:
