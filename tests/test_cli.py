@@ -12,6 +12,7 @@ import pytest
 from conftest import MINIMAL, SCENARIOS
 
 from statetime.reports.cli import main
+from statetime.scenario.load import load_scenario
 
 
 def run_cli(*args, cwd=None, env=None):
@@ -95,6 +96,33 @@ def test_work_precision_runs_the_families_asked_for_beside_scipys_curve(tmp_path
                                                   "compiled DOP853", "compiled Dormand-Prince 5(4)"}  # fmt: skip
     assert (frame["status"] == "converged").all()
     assert_priced_or_explained(frame)
+
+
+def test_the_work_precision_study_of_a_second_model_reads_its_fields(tmp_path):
+    """The gyrostat: an error column per field, runs matched on the platform rates w (rad/s), and only
+    the families its discretisation and references take (no mesh sequence or tolerance for the generic
+    kernels, no fixed-step Exudyn RK44 sized for the lightcraft's spin)."""
+    import pandas as pd
+
+    from statetime.reports.runner.bench import work_precision_configs
+
+    scenario = load_scenario(SCENARIOS / "gyrostat-nutation.toml")
+    families = {c.family for c in work_precision_configs(scenario)}
+    assert {"state-time sweep k=3", "state-time dG newton k=3", "Exudyn DOPRI5", "compiled DOP853"} <= families
+    assert not {f for f in families if "sequenced" in f or "adaptive" in f or "RK44" in f}
+    code = main(["bench", str(SCENARIOS / "gyrostat-nutation.toml"), "--study", "work-precision", "--quick",
+                 "--repeats", "1", "--family", "dG sweep k=3", "--set", "statetime.elements_per_interval=32",
+                 "--out", str(tmp_path)])  # fmt: skip
+    frame = pd.read_csv(tmp_path / "work-precision.csv")
+    assert code == 0 and (frame["status"] == "converged").all() and (tmp_path / "work-precision.html").exists()
+    assert {"C_err", "w_err", "phi_err", "s_err", "final_w_err", "final_w_floor"} <= set(frame.columns)
+    assert "height_err" not in frame
+    frame = frame.assign(price_note=frame["price_note"].fillna(""))
+    assert (frame["matched_s"].notna() ^ (frame["price_note"] != "")).all()
+    dg = frame[frame["family"] == "state-time dG sweep k=3"]
+    assert len(dg) == 2 and dg["final_w_err"].min() < 1e-7  # 16 per interval: inside SciPy's curve
+    priced = dg[dg["matched_s"].notna()]
+    assert len(priced) and priced["fastest"].fillna("").ne("").all()  # priced against a marcher too
 
 
 def assert_priced_or_explained(frame):

@@ -13,6 +13,7 @@ import pandas as pd  # noqa: E402
 from matplotlib.ticker import NullFormatter  # noqa: E402
 
 from statetime.reports.compare.figures import save_figure  # noqa: E402
+from statetime.reports.compare.metrics import RIGID_MEASURES, error_columns, measures  # noqa: E402
 from statetime.reports.compare.page import Figure, Heading, Page, Paragraph, Table  # noqa: E402
 from statetime.reports.compare.render import write_page  # noqa: E402
 
@@ -29,16 +30,26 @@ ABOUT = {
 }
 
 
-def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
+def work_precision_panels(model: str = "rigid_body") -> tuple[tuple[str, str], ...]:
+    """The work-precision figure's panels for runs of ``model``: (error column, axis label) each."""
+    known = measures(model)
+    if known is RIGID_MEASURES:
+        return ERRORS
+    return tuple((column, f"max {known.quantities[q].description} [{known.quantities[q].unit}]")
+                 for q, column in error_columns(model).items())  # fmt: skip
+
+
+def work_precision_figure(frame: pd.DataFrame, path: Path, model: str = "rigid_body") -> Path:
     # one panel under the other, at a text column's width (side by side they were drawn at 0.45 of their
     # size), and the legend in a row of its own below them: over a panel it hid the curves
+    panels = work_precision_panels(model)
     families = frame.loc[frame["status"] == "converged", "family"].nunique()
     legend_rows = (families + 1) // 2
-    fig = plt.figure(figsize=(7, 3.0 * len(ERRORS) + 0.2 * legend_rows + 0.3))
-    grid = fig.add_gridspec(len(ERRORS) + 1, 1, height_ratios=[3.0] * len(ERRORS) + [0.2 * legend_rows + 0.3])
+    fig = plt.figure(figsize=(7, 3.0 * len(panels) + 0.2 * legend_rows + 0.3))
+    grid = fig.add_gridspec(len(panels) + 1, 1, height_ratios=[3.0] * len(panels) + [0.2 * legend_rows + 0.3])
     axes = [fig.add_subplot(grid[0])]
-    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, len(ERRORS))]
-    key = fig.add_subplot(grid[len(ERRORS)])
+    axes += [fig.add_subplot(grid[i], sharex=axes[0]) for i in range(1, len(panels))]
+    key = fig.add_subplot(grid[len(panels)])
     key.axis("off")
     ok = frame[frame["status"] == "converged"]
     for family, part in ok.groupby("family", sort=False):
@@ -49,9 +60,9 @@ def work_precision_figure(frame: pd.DataFrame, path: Path) -> Path:
             style = "-.P"
         else:
             style = "-o" if family.startswith("state-time newton") else ("--s" if "sweep" in family else ":^")
-        for ax, (column, _) in zip(axes, ERRORS, strict=True):
+        for ax, (column, _) in zip(axes, panels, strict=True):
             ax.loglog(part["wall_s"], np.maximum(part[column], 1e-16), style, ms=4, label=family)
-    for ax, (_, label) in zip(axes, ERRORS, strict=True):
+    for ax, (_, label) in zip(axes, panels, strict=True):
         ax.set(ylabel=label)
         ax.grid(alpha=0.3, which="both")
         ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels on a short log axis overlap
@@ -80,9 +91,11 @@ def write_bench_report(frame: pd.DataFrame, study: str, scenario, out: Path) -> 
     """``study``.html / .md (and its figure) in ``out``."""
     blocks: list = [Paragraph.of(f"Scenario {scenario.name}. ", ABOUT[study]), Heading(2, "Measurements"),
                     Table.of(tuple(frame.columns), frame.values.tolist())]  # fmt: skip
-    makers = {"work-precision": work_precision_figure, "scaling": scaling_figure}
-    if study in makers:
-        blocks.append(Figure(makers[study](frame, out / f"{study}.png"), f"{study}: {scenario.name}"))
+    if study == "work-precision":
+        blocks.append(Figure(work_precision_figure(frame, out / f"{study}.png", scenario.model),
+                             f"{study}: {scenario.name}"))  # fmt: skip
+    elif study == "scaling":
+        blocks.append(Figure(scaling_figure(frame, out / f"{study}.png"), f"{study}: {scenario.name}"))
     write_page(out, study, Page(f"statetime bench: {study} ({scenario.name})", tuple(blocks)))
     return out / f"{study}.html"
 

@@ -100,16 +100,18 @@ GATES = {
 class Measures:
     """The error metrics of one model's runs: its quantities (name -> :class:`Quantity`), the headline
     ones (figures' error panels, index columns, benchmark rows), the nodal ones (``statetime verify``),
-    the pages' ones, and its gates (gate name -> (quantity, statistic))."""
+    the pages' ones, its gates (gate name -> (quantity, statistic)), and the one whose final error matches
+    runs of different solvers in the work-precision study (``statetime bench``)."""
 
     quantities: dict[str, Quantity]
     headline: tuple[str, ...]
     nodal: tuple[str, ...]
     page: tuple[str, ...]
     gates: dict[str, tuple[str, str]]
+    matched: str
 
 
-RIGID_MEASURES = Measures(QUANTITIES, HEADLINE_QUANTITIES, NODAL_QUANTITIES, PAGE_QUANTITIES, GATES)
+RIGID_MEASURES = Measures(QUANTITIES, HEADLINE_QUANTITIES, NODAL_QUANTITIES, PAGE_QUANTITIES, GATES, "height")
 
 
 def _field_error(name: str, size: int):
@@ -126,14 +128,29 @@ def _field_error(name: str, size: int):
 def measures(model: str) -> Measures:
     """The metrics of the model named ``model``: the rigid body's (a state of fields x, v, C, w: the
     quantities above), or one per field of its state, |y_f - y_f_ref| in the field's unit (signed for a
-    field of one value), every one of them headline, nodal, on the pages and a gate by the field's name."""
-    layout = model_class(model).state
+    field of one value), every one of them headline, nodal, on the pages and a gate by the field's name; runs
+    are matched on the model's ``matched_field`` (default: its first field)."""
+    cls = model_class(model)
+    layout = cls.state
     if all(name in {f.name for f in layout.fields} for name in RIGID_FIELDS):
         return RIGID_MEASURES
     per_field = {f.name: Quantity(f.unit, f"{f.name} - {f.name}_ref" if f.size == 1 else f"|{f.name} - {f.name}_ref|",
                                   _field_error(f.name, f.size), f.name) for f in layout.fields}  # fmt: skip
     names = tuple(per_field)
-    return Measures(per_field, names, names, names, {name: (name, "max_abs") for name in names})
+    matched = cls.matched_field or names[0]
+    if matched not in per_field:
+        raise ValueError(f"model {model!r}: matched_field {matched!r} is not a field of its state {names}")
+    return Measures(per_field, names, names, names, {name: (name, "max_abs") for name in names}, matched)
+
+
+# the rigid body's max-error columns of the work-precision study (the CSVs in docs/bench): quantity -> column
+RIGID_ERROR_COLUMNS = {"height": "height_err", "velocity": "velocity_err", "angular_rate": "rate_err"}
+
+
+def error_columns(model: str) -> dict[str, str]:
+    """The work-precision study's max-error columns: headline quantity (:func:`measures`) -> column."""
+    known = measures(model)
+    return RIGID_ERROR_COLUMNS if known is RIGID_MEASURES else {q: f"{q}_err" for q in known.headline}
 
 
 def same_rows(a, b) -> bool:

@@ -32,11 +32,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from statetime.errors import UsageError
-from statetime.reports.compare.metrics import HEADLINE_QUANTITIES, error_statistics
+from statetime.errors import ScenarioError, UsageError
+from statetime.reports.compare.metrics import error_columns, error_statistics, measures
 from statetime.running.outputs import prepare_folder, write_csv_atomic, write_text_atomic
 from statetime.scenario.load import load_scenario
-from statetime.solvers import get_solver, requested_solvers, solver_class, solver_names
+from statetime.scenario.model import validated
+from statetime.solvers import flies, get_solver, requested_solvers, solver_class, solver_names
 
 REFERENCE_RTOL = 1e-13  # the tight SciPy run that every work-precision point is measured against
 
@@ -63,9 +64,9 @@ def run_bench(path, *, elements=None, solvers=("statetime",), threads=None, stud
               executor: str = "processes", families: list[str] | None = None) -> int:  # fmt: skip
     scenario = load_scenario(path, settings)
     solvers = requested_solvers(solvers)
-    if study != "table" and scenario.craft is None:
+    if study not in ("table", "work-precision") and scenario.craft is None:
         raise UsageError(f"--study {study}: its errors and goals are the rigid body's (the final height); model "
-                         f"{scenario.model!r} is timed by the table study (--study table) so far")  # fmt: skip
+                         f"{scenario.model!r} is timed by the table and work-precision studies so far")  # fmt: skip
     if settings and study == "parallel":
         raise UsageError("--set: the parallel study launches the scenario file under mpiexec; edit the file instead")
     if study != "table" or out:  # a bad --out is bad input before any solving
@@ -202,7 +203,7 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
                         {"order": order, "elements_per_interval": max(epi, 1), "strategy": strategy},
                     )
                 )
-    for epi in per_order[3][-2:] if quick else per_order[3]:
+    for epi in [e for e in (per_order[3][-2:] if quick else per_order[3]) if mesh_sequence_for(max(e, 1))]:
         configs.append(Config("statetime", "state-time newton k=3 sequenced",
                               {"order": 3, "elements_per_interval": max(epi, 1), "strategy": "newton",
                                "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
@@ -215,7 +216,7 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
                 configs.append(Config("statetime", f"state-time dG {strategy} k={order}",
                                       {"formulation": "dg", "order": order, "elements_per_interval": max(epi, 1),
                                        "strategy": strategy}))  # fmt: skip
-    for epi in dg_levels[3][-2:] if quick else dg_levels[3]:
+    for epi in [e for e in (dg_levels[3][-2:] if quick else dg_levels[3]) if mesh_sequence_for(max(e, 1))]:
         configs.append(Config("statetime", "state-time dG newton k=3 sequenced",
                               {"formulation": "dg", "order": 3, "elements_per_interval": max(epi, 1),
                                "strategy": "newton", "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
@@ -227,8 +228,9 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     ):
         configs += [Config("statetime", family, {**start, "order": 3, "strategy": "sweep", "tolerance": tol})
                     for tol in tolerances]  # fmt: skip
-    steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
-    configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
+    if scenario.craft is not None:  # fixed steps that resolve the lightcraft's spin (1047 rad/s), 0.2 .. 0.026 rad
+        steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
+        configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
     tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)
     configs += [Config("exudyn", "Exudyn DOPRI5", {"integrator": "DOPRI5", "step": 1e-3, "rtol": r}) for r in tols]
     scipy_tols = (1e-7, 1e-9) if quick else (1e-4, 1e-5, 1e-6, 1e-7, 1e-9, 1e-11)  # a curve: two points at least
@@ -237,14 +239,28 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     configs += [Config("dop853", COMPILED_DOP853, {"rtol": r}) for r in scipy_tols]
     dp5_tols = (1e-7, 1e-9) if quick else (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10)
     configs += [Config("dopri5", COMPILED_DOPRI5, {"rtol": r}) for r in dp5_tols]
-    return configs
+    flown = {name for name in {c.solver for c in configs} if flies(solver_class(name), scenario.model)}
+    return [c for c in configs if c.solver in flown and (c.solver != "statetime" or _takes(scenario, c.options))]
+
+
+def _takes(scenario, options: dict) -> bool:
+    """Whether the state-time solver takes ``options`` on ``scenario``'s model: its discretisation refuses
+    what it cannot carry (the generic first-order kernels: a mesh sequence, a tolerance)."""
+    settings = {k: v for k, v in options.items() if k != "strategy"}
+    try:
+        validated(scenario.with_statetime(**settings))
+    except ScenarioError:
+        return False
+    return True
 
 
 def _errors(traj, reference) -> dict:
-    """Max errors (statetime.reports.compare.metrics): height (m), velocity (m/s), angular rate (rad/s)."""
-    stats = error_statistics(traj, reference, HEADLINE_QUANTITIES)
-    return {"height_err": stats["height"]["max_abs"], "final_height_err": stats["height"]["final"],
-            "velocity_err": stats["velocity"]["max_abs"], "rate_err": stats["angular_rate"]["max_abs"]}  # fmt: skip
+    """Max errors (statetime.reports.compare.metrics) of the model's headline quantities (the rigid body:
+    height in m, velocity in m/s, angular rate in rad/s), and the final error of the matched one."""
+    known = measures(traj.model)
+    stats = error_statistics(traj, reference, known.headline)
+    first, *rest = ((column, stats[q]["max_abs"]) for q, column in error_columns(traj.model).items())
+    return dict([first, (f"final_{known.matched}_err", stats[known.matched]["final"]), *rest])
 
 
 MATCHED_FAMILY = "SciPy DOP853"  # the work-precision curve every other configuration is priced against
@@ -255,50 +271,55 @@ KEPT_FAMILIES = (MATCHED_FAMILY, COMPILED_DOP853, COMPILED_DOPRI5)  # in every s
 
 
 def roundoff_floor(reference) -> float:
-    """The smallest final height error (m) the study can tell from the reference's own error:
-    ``REFERENCE_RTOL`` times the largest height of the reference flight. Below it an error is
-    round-off of one solver or the other, and its last bits differ from machine to machine (a
-    parabolic flight is exact for every solver, and its errors are 0 or a few ulp)."""
-    return REFERENCE_RTOL * float(np.max(np.abs(reference.x[:, 0])))
+    """The smallest final error of the matched quantity (the rigid body: the height, m) the study can
+    tell from the reference's own error: ``REFERENCE_RTOL`` times its largest value over the reference
+    flight. Below it an error is round-off of one solver or the other, and its last bits differ from
+    machine to machine (a parabolic flight is exact for every solver, and its errors are 0 or a few ulp)."""
+    known = measures(reference.model)
+    _, value = known.quantities[known.matched].error(reference, reference)
+    return REFERENCE_RTOL * float(np.max(np.abs(value)))
 
 
-def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY,
-                 marchers: tuple[str, ...] = MARCHER_FAMILIES) -> pd.DataFrame:  # fmt: skip
-    """``frame`` with ``matched_s``: the wall time of ``family`` at each row's final height error
-    (log-log interpolation on its work-precision curve; never extrapolated), ``vs_matched`` =
-    wall_s / matched_s (below 1, that row is cheaper than ``family`` at the same accuracy), and
-    ``price_note``: why a row has no price, empty where it has one; and ``fastest_s``, ``fastest``,
-    ``vs_fastest``: the same against the cheapest of the time-marching ``marchers`` measured in this
-    run at that error (each read off its own curve, where the error lies inside it).
+def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY, marchers: tuple[str, ...] = MARCHER_FAMILIES,
+                 matched: str = "height", unit: str = "m") -> pd.DataFrame:  # fmt: skip
+    """``frame`` with ``matched_s``: the wall time of ``family`` at each row's final error of the quantity
+    ``matched`` (column ``final_<matched>_err``, in ``unit``; log-log interpolation on its work-precision
+    curve; never extrapolated), ``vs_matched`` = wall_s / matched_s (below 1, that row is cheaper than
+    ``family`` at the same accuracy), and ``price_note``: why a row has no price, empty where it has one;
+    and ``fastest_s``, ``fastest``, ``vs_fastest``: the same against the cheapest of the time-marching
+    ``marchers`` measured in this run at that error (each read off its own curve, where the error lies
+    inside it).
 
     A row is left unpriced, with its reason, when its run failed, when its error is at or below
-    its ``final_height_floor`` (round-off: :func:`roundoff_floor`; rows without that column have
+    its ``final_<matched>_floor`` (round-off: :func:`roundoff_floor`; rows without that column have
     a floor of 0), when it lies outside the range of ``family``'s curve, or when fewer than two
     of ``family``'s points lie above round-off (no curve to read)."""
     frame = frame.copy()
-    if "final_height_err" not in frame:  # nothing converged
-        frame["final_height_err"] = np.nan
-    if "final_height_floor" not in frame:
-        frame["final_height_floor"] = 0.0
-    error, floor = frame["final_height_err"], frame["final_height_floor"].fillna(0.0)
+    column, floor_column, words = f"final_{matched}_err", f"final_{matched}_floor", matched.replace("_", " ")
+    if column not in frame:  # nothing converged
+        frame[column] = np.nan
+    if floor_column not in frame:
+        frame[floor_column] = 0.0
+    error, floor = frame[column], frame[floor_column].fillna(0.0)
     measured = error.gt(floor) & error.gt(0)
-    curve = frame[(frame["family"] == family) & measured].sort_values("final_height_err")
+    curve = frame[(frame["family"] == family) & measured].sort_values(column)
     frame["matched_s"] = np.nan
     note = pd.Series("", index=frame.index, dtype=object)
     note[error.isna()] = "no error measured (the run failed)"
     at_roundoff = error.notna() & ~measured
-    note[at_roundoff] = [f"at round-off: final height error {e:.2g} m <= floor {f:.2g} m"
+    note[at_roundoff] = [f"at round-off: final {words} error {e:.2g} {unit} <= floor {f:.2g} {unit}"
                          for e, f in zip(error[at_roundoff], floor[at_roundoff], strict=True)]  # fmt: skip
     if len(curve) >= 2:
-        frame["matched_s"] = _curve_price(frame, family, measured)
+        frame["matched_s"] = _curve_price(frame, family, measured, column)
         outside = measured & frame["matched_s"].isna()
-        note[outside] = (f"outside {family}'s curve ({curve['final_height_err'].iloc[0]:.2g} .. "
-                         f"{curve['final_height_err'].iloc[-1]:.2g} m): not extrapolated")  # fmt: skip
+        note[outside] = (f"outside {family}'s curve ({curve[column].iloc[0]:.2g} .. "
+                         f"{curve[column].iloc[-1]:.2g} {unit}): not extrapolated")  # fmt: skip
     else:
         note[measured] = f"{family} has {len(curve)} point(s) above round-off: no curve to price against"
     frame["vs_matched"] = frame["wall_s"] / frame["matched_s"]
     frame["price_note"] = note
-    prices = pd.DataFrame({name: _curve_price(frame, name, measured) for name in marchers}, index=frame.index)
+    prices = pd.DataFrame({name: _curve_price(frame, name, measured, column) for name in marchers},
+                          index=frame.index)  # fmt: skip
     priced = prices.notna().any(axis=1)
     frame["fastest_s"] = prices.min(axis=1, skipna=True).where(priced)
     frame["fastest"] = prices.where(priced, np.inf).fillna(np.inf).idxmin(axis=1).where(priced, "")
@@ -306,15 +327,15 @@ def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY,
     return frame
 
 
-def _curve_price(frame: pd.DataFrame, family: str, measured: pd.Series) -> pd.Series:
-    """The wall time of ``family`` at each measured row's final height error (log-log interpolation on
+def _curve_price(frame: pd.DataFrame, family: str, measured: pd.Series, column: str) -> pd.Series:
+    """The wall time of ``family`` at each measured row's error in ``column`` (log-log interpolation on
     its curve, NaN outside it or where it has fewer than two points above round-off)."""
-    curve = frame[(frame["family"] == family) & measured].sort_values("final_height_err")
+    curve = frame[(frame["family"] == family) & measured].sort_values(column)
     price = pd.Series(np.nan, index=frame.index)
     if len(curve) < 2:
         return price
-    errors, walls = np.log(curve["final_height_err"].to_numpy()), np.log(curve["wall_s"].to_numpy())
-    target = np.log(frame["final_height_err"].where(measured))
+    errors, walls = np.log(curve[column].to_numpy()), np.log(curve["wall_s"].to_numpy())
+    target = np.log(frame[column].where(measured))
     inside = target.between(errors[0], errors[-1])
     price[inside] = np.exp(np.interp(target[inside], errors, walls))
     return price
@@ -328,6 +349,8 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
     reference is solved once per mesh)."""
     references: dict = {}
     rows = []
+    known = measures(scenario.model)
+    unit = known.quantities[known.matched].unit
     configs = work_precision_configs(scenario, quick)
     if families:
         configs = [c for c in configs if c.family in KEPT_FAMILIES or any(f in c.family for f in families)]
@@ -349,11 +372,11 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
                "repeats": len(walls), "unknowns": traj.info.get("unknowns", np.nan),
                "newton_iterations": str(traj.info.get("newton_iterations", "-"))}  # fmt: skip
         row.update(_errors(traj, references[key]) if traj.ok else {})
-        row["final_height_floor"] = roundoff_floor(references[key])
+        row[f"final_{known.matched}_floor"] = roundoff_floor(references[key])
         rows.append(row)
-        print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  "
-              f"height {row.get('height_err', np.nan):.2e} m", flush=True)  # fmt: skip
-    return matched_cost(pd.DataFrame(rows))
+        print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  final {known.matched} error "
+              f"{row.get(f'final_{known.matched}_err', np.nan):.2e} {unit}", flush=True)  # fmt: skip
+    return matched_cost(pd.DataFrame(rows), matched=known.matched, unit=unit)
 
 
 def scaling(scenario, *, levels=None, quick: bool = False) -> pd.DataFrame:

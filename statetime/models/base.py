@@ -160,6 +160,9 @@ class Model(abc.ABC):
     # the error quantities (statetime.reports.compare.metrics.QUANTITIES) its reports and gates compare; none:
     # one per field of its state, |y_f - y_f_ref|
     quantities: ClassVar[tuple[str, ...]] = ()
+    # the field whose final error matches runs of different solvers in the work-precision study (what a
+    # run's cost is read off the marchers' curves at); None: the first field of the state
+    matched_field: ClassVar[str | None] = None
     # formulation name -> its discretisation for this model; None: the registry's own (the rigid body's)
     formulations: ClassVar[dict[str, str] | None] = GENERIC_FORMULATIONS
 

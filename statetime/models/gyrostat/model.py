@@ -141,6 +141,7 @@ class Gyrostat(Model):
     title = "dual-spin spacecraft (a gyrostat: platform and rotor)"
     state = STATE
     derived_columns = ("H1", "H2", "H3", "momentum", "energy", "nutation")
+    matched_field = "w"  # the platform rates: what a manoeuvre controls and the nutation shows
     parameters = {
         "inertia": Parameter((100.0, 80.0, 60.0), "kg m^2", "principal moments of the whole (platform and rotor) "
                              "about its mass centre, in B"),
