@@ -107,7 +107,11 @@ def test_the_work_precision_study_of_a_second_model_reads_its_fields(tmp_path):
     from statetime.reports.runner.bench import work_precision_configs
 
     scenario = load_scenario(SCENARIOS / "gyrostat-nutation.toml")
-    families = {c.family for c in work_precision_configs(scenario)}
+    configs = work_precision_configs(scenario)
+    families = {c.family for c in configs}
+    # the scenario is a dG one: the cG families say so, or they would run dG under cG's name
+    assert {c.options["formulation"] for c in configs if c.family.startswith("state-time dG")} == {"dg"}
+    assert {c.options["formulation"] for c in configs if c.family.startswith("state-time ")} == {"cg", "dg"}
     assert {"state-time sweep k=3", "state-time dG newton k=3", "Exudyn DOPRI5", "compiled DOP853"} <= families
     assert not {f for f in families if "sequenced" in f or "adaptive" in f or "RK44" in f}
     code = main(["bench", str(SCENARIOS / "gyrostat-nutation.toml"), "--study", "work-precision", "--quick",

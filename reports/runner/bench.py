@@ -189,24 +189,21 @@ def mesh_sequence_for(elements_per_interval: int) -> list[int]:
 
 
 def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
-    """The configurations of the study, around the scenario's own settings."""
+    """The configurations of the study, around the scenario's own settings. Every state-time row names its
+    formulation: a scenario's own (a dG one's) would otherwise run under a cG family's name."""
     base = scenario.statetime.elements_per_interval
     per_order = {1: (base // 2, base, 2 * base), 2: (base // 4, base // 2, base), 3: (base // 8, base // 4, base // 2)}
     configs = []
     for strategy in ("newton", "sweep"):
         for order, levels in per_order.items():
             for epi in levels[-2:] if quick else levels:
-                configs.append(
-                    Config(
-                        "statetime",
-                        f"state-time {strategy} k={order}",
-                        {"order": order, "elements_per_interval": max(epi, 1), "strategy": strategy},
-                    )
-                )
+                configs.append(Config("statetime", f"state-time {strategy} k={order}",
+                                      {"formulation": "cg", "order": order, "elements_per_interval": max(epi, 1),
+                                       "strategy": strategy}))  # fmt: skip
     for epi in [e for e in (per_order[3][-2:] if quick else per_order[3]) if mesh_sequence_for(max(e, 1))]:
         configs.append(Config("statetime", "state-time newton k=3 sequenced",
-                              {"order": 3, "elements_per_interval": max(epi, 1), "strategy": "newton",
-                               "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
+                              {"formulation": "cg", "order": 3, "elements_per_interval": max(epi, 1),
+                               "strategy": "newton", "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
     # the second formulation on the same flights: dG(k) is O(h^(2k+1)) at the nodes, so the same
     # accuracy takes fewer elements than cG(k) (levels: base / 8 .. base for k = 2, 3)
     dg_levels = {2: (base // 8, base // 4, base // 2, base), 3: (base // 16, base // 8, base // 4, base // 2)}
@@ -223,7 +220,7 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     # a tolerance instead of a mesh: the march, adapted from a starting mesh that resolves the rotation
     tolerances = (1e-7, 1e-8) if quick else (1e-6, 1e-7, 1e-8, 1e-9)
     for family, start in (
-        ("state-time adaptive sweep k=3", {"elements_per_interval": max(per_order[3][1], 1)}),
+        ("state-time adaptive sweep k=3", {"formulation": "cg", "elements_per_interval": max(per_order[3][1], 1)}),
         ("state-time dG adaptive sweep k=3", {"formulation": "dg", "elements_per_interval": max(dg_levels[3][1], 1)}),
     ):
         configs += [Config("statetime", family, {**start, "order": 3, "strategy": "sweep", "tolerance": tol})
