@@ -7,6 +7,7 @@ with the bench's own figure functions: a change of layout reaches the docs witho
 from __future__ import annotations
 
 import sys
+from functools import partial
 from pathlib import Path
 
 import pandas as pd
@@ -21,6 +22,10 @@ FIGURES = {  # figure in docs/figures -> (its CSV in docs/bench, the function th
     "type200-15s-work-precision-dg.png": ("type200-15s-work-precision-dg.csv", work_precision_figure),
     "type200-reduced-spin-work-precision.png": ("type200-reduced-spin-work-precision.csv", work_precision_figure),
     "type200-30s-scaling.png": ("type200-30s-scaling.csv", scaling_figure),
+    "gyrostat-600s-work-precision.png": (
+        "gyrostat-600s-work-precision.csv",
+        partial(work_precision_figure, model="gyrostat"),  # its panels: the gyrostat's fields
+    ),
 }
 
 

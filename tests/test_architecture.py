@@ -80,6 +80,21 @@ def test_the_core_contract_names_every_module_at_the_root():
     assert len(modules) <= 12, sorted(modules)  # the rooms are the sub-packages
 
 
+def test_the_generic_discretisation_contract_lists_every_module_that_imports_no_model():
+    """A module of statetime.fem that imports no model itself is in the contract (so the contract cannot
+    lag behind the code), and every model's package is forbidden to it; the others are the rigid body's own
+    discretisation, still under statetime.fem (issue: a model is a unit)."""
+    contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
+    generic = next(c for c in contracts if c["name"].startswith("the generic discretisation"))
+    models = tuple(generic["forbidden_modules"])
+    packages = {m for m in MODULES if m.startswith("statetime.models.") and MODULES[m].name == "__init__.py"}
+    assert packages == set(models)  # the rigid body and the gyrostat today
+    fem = {m for m in MODULES if m.startswith("statetime.fem.")}
+    generic_now = {m for m in fem if not any(t.startswith(models) for t in GRAPH[m])}
+    assert set(generic["source_modules"]) == generic_now
+    assert {"statetime.fem.first_order", "statetime.fem.march", "statetime.fem.newton"} <= generic_now
+
+
 @pytest.mark.parametrize(
     ("module", "breach", "contract"),
     [
@@ -93,6 +108,8 @@ def test_the_core_contract_names_every_module_at_the_root():
         ),  # physics reports
         ("statetime/scenario/load.py", "import statetime.fem.mesh", "the core"),  # the model knows the discretisation
         ("reports/compare/figures.py", "from statetime.fem.blocks import BlockSweep", "no module outside"),
+        ("statetime/fem/newton.py", "from statetime.models.rigid_body import state", "the generic"),
+        ("statetime/fem/basis.py", "import statetime.models.gyrostat.model", "the generic"),
     ],
 )
 def test_an_injected_forbidden_import_breaks_its_contract(tmp_path, module, breach, contract):

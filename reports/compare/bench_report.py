@@ -35,8 +35,12 @@ def work_precision_panels(model: str = "rigid_body") -> tuple[tuple[str, str], .
     known = measures(model)
     if known is RIGID_MEASURES:
         return ERRORS
-    return tuple((column, f"max {known.quantities[q].description} [{known.quantities[q].unit}]")
-                 for q, column in error_columns(model).items())  # fmt: skip
+    panels = []
+    for q, column in error_columns(model).items():
+        quantity = known.quantities[q]
+        size = quantity.description if quantity.description.startswith("|") else f"|{quantity.description}|"
+        panels.append((column, f"max {size} [{quantity.unit}]"))  # a signed error's panel: its size
+    return tuple(panels)
 
 
 def work_precision_figure(frame: pd.DataFrame, path: Path, model: str = "rigid_body") -> Path:

@@ -229,7 +229,12 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
         steps = (1e-4, 5e-5) if quick else (2e-4, 1e-4, 5e-5, 2.5e-5)
         configs += [Config("exudyn", "Exudyn RK44", {"integrator": "RK44", "step": h}) for h in steps]
     tols = (1e-8,) if quick else (1e-6, 1e-8, 1e-10)
-    configs += [Config("exudyn", "Exudyn DOPRI5", {"integrator": "DOPRI5", "step": 1e-3, "rtol": r}) for r in tols]
+    # Exudyn's step is DOPRI5's first and largest: 1 ms on the lightcraft (1 rad of its spin); on another
+    # model a twentieth of the shortest stretch between pulses, so that the tolerance, not the cap, sets
+    # the steps (the gyrostat at 1 ms: the same 601,000 steps and error at every rtol)
+    edges = np.diff([0.0, *scenario.pulses.times, scenario.duration])
+    cap = 1e-3 if scenario.craft is not None else float(edges.min()) / 20
+    configs += [Config("exudyn", "Exudyn DOPRI5", {"integrator": "DOPRI5", "step": cap, "rtol": r}) for r in tols]
     scipy_tols = (1e-7, 1e-9) if quick else (1e-4, 1e-5, 1e-6, 1e-7, 1e-9, 1e-11)  # a curve: two points at least
     configs += [Config("scipy", "SciPy DOP853", {"rtol": r}) for r in scipy_tols]
     # the same algorithm compiled, and a lower-order pair compiled: the fastest marchers a user could write

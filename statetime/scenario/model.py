@@ -326,7 +326,7 @@ class ReferenceSettings:
     exudyn_integrator: str = key(
         "RK44", "-", "Exudyn integrator (explicit or implicit DynamicSolverType)", choices=EXUDYN_INTEGRATORS
     )
-    exudyn_step: float = key(1.0e-5, "s", "Exudyn's step (the first step of DOPRI5, ODE23)", above=0)
+    exudyn_step: float = key(1.0e-5, "s", "Exudyn's step (DOPRI5, ODE23: the first and the largest step)", above=0)
     scipy_method: str = key("DOP853", "-", "SciPy integrator: DOP853, RK45, Radau, LSODA or BDF", choices=SCIPY_METHODS)
     scipy_rtol: float = key(1.0e-11, "-", "SciPy's relative tolerance (atol = rtol x 1e-3)", minimum=MIN_RTOL,
                             why="100 ulp: no integrator resolves less")  # fmt: skip
