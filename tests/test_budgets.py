@@ -25,22 +25,27 @@ class Forever(Solver):
             time.sleep(0.01)
 
 
+def fresh_kernel():
+    """A new compiled function each call: numba compiles it on its first call, wherever that is."""
+    import numba
+
+    @numba.njit(cache=False)
+    def fresh(x):
+        total = 0.0
+        for i in range(x.size):
+            total += np.sin(x[i]) * np.cos(x[i])
+        return total
+
+    return fresh
+
+
 class CompilesFirst(Solver):
     """A solver whose first solve compiles a kernel (as a first dG or distributed run does)."""
 
     name, label, style = "compiles", "compiles", {}
 
     def _solve(self, run, info):
-        import numba
-
-        @numba.njit(cache=False)
-        def fresh(x):  # a new function: compiled now, inside the solve
-            total = 0.0
-            for i in range(x.size):
-                total += np.sin(x[i]) * np.cos(x[i])
-            return total
-
-        fresh(np.ones(3))
+        fresh_kernel()(np.ones(3))  # compiled now, inside the solve
         run.budget.spend()  # the solver's own check, right after the compilation
         n = len(run.t)
         return States(x=np.zeros((n, 3)), v=np.zeros((n, 3)), omega=np.zeros((n, 3)), dcm=np.tile(np.eye(3), (n, 1, 1)))
@@ -59,18 +64,26 @@ def test_a_solver_that_never_returns_is_stopped_at_its_wall_time():
 
 
 def test_compilation_is_not_counted_against_the_budget():
-    traj = CompilesFirst().solve(limited(wall_time=0.05))  # compiling takes longer than this
+    # a budget half of what compiling the same kernel takes on this machine, numba's own start-up done
+    # (43 ms on one, where a fixed 0.05 s failed): the solve's own compilation outlasts it, loaded or not
+    fresh_kernel()(np.ones(3))
+    started = time.perf_counter()
+    fresh_kernel()(np.ones(3))
+    budget = (time.perf_counter() - started) / 2
+    traj = CompilesFirst().solve(limited(wall_time=budget))
     assert traj.ok, traj.message
-    assert traj.info["compile_s"] > 0.05 and traj.info["wall_time_s"] < traj.info["compile_s"]
+    assert traj.info["compile_s"] > budget and traj.info["wall_time_s"] < traj.info["compile_s"]
 
 
 def test_a_nan_law_fails_the_reference_at_once(monkeypatch):
     from statetime.models.rigid_body.dynamics import DespunRHS
     from statetime.reference import scipy_ref
 
+    solver = scipy_ref.ScipySolver()
+    solver.prepare()  # its warm-up solves on the true law: run alone, this test had failed in it
     monkeypatch.setattr(DespunRHS, "__call__", lambda self, t, y: np.full(18, np.nan))
     started = time.perf_counter()
-    traj = scipy_ref.ScipySolver().solve(limited("type200-reduced-spin", wall_time=30.0))
+    traj = solver.solve(limited("type200-reduced-spin", wall_time=30.0))
     assert traj.status == "failed" and "non-finite derivatives" in traj.message
     assert time.perf_counter() - started < 5.0
 
