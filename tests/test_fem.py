@@ -254,17 +254,19 @@ def test_a_single_entry_where_the_sweep_does_not_read_is_refused():
     zero by structure): an added entry elsewhere in such a row would be silently dropped, so it is
     refused; one in the first node's rows is taken."""
     from statetime.fem.blocks import BlockSweep
+    from statetime.models.rigid_body.state import NODE_SIZE, C
 
     n_e, k = 4, 2
+    rigid = {"node_size": NODE_SIZE, "poisson": C.start}  # the rigid body's cG blocks
     m = 15 * k
     je = np.zeros((2, k + 1, 15, k + 1, 15))
     for slot in range(k):  # A_e = I: test slot a on trial slot a + 1
         je[:, slot, :, slot + 1, :] = np.eye(15)
     for row, col in ((3 * m + 2, 2 * m + 1), (3 * m + 20, 2 * m + m - 1)):  # first-node row; a row on the last node
-        sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]))
+        sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]), **rigid)
         sweep.add_entries(np.array([row]), np.array([col]), np.array([1.5]))
         assert sweep.prepare(2, je, None).blocks.b[1, row % m, col % m] == 1.5
-    sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]))
+    sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]), **rigid)
     sweep.add_entries(np.array([3 * m + 20]), np.array([2 * m + 1]), np.array([1.5]))
     with pytest.raises(ValueError, match="the sweep reads neither"):
         sweep.prepare(2, je, None)

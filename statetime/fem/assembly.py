@@ -18,7 +18,6 @@ from numpy.typing import NDArray
 
 from statetime.errors import UsageError
 from statetime.fem.band import BandSink, Jacobian
-from statetime.models.rigid_body.state import NODE_SIZE
 
 # elements per batch of element Jacobians: bounds temporary memory, and a batch's blocks
 # (16 KB per element at k = 2) stay in the core's cache between the kernel and the
@@ -78,7 +77,7 @@ def evaluate_model(problem, model, nodal: NDArray, *, jacobian: bool = True, wor
                    threads: int | None = None) -> tuple[NDArray, Jacobian | None]:  # fmt: skip
     """:func:`evaluate` with the model (at its scale) and the nodal array (N + 1, 15) given."""
     mesh = problem.mesh
-    sink = BandSink(mesh.order, mesh.n_elements, mesh.n_unknowns, workspace) if jacobian else None
+    sink = BandSink(mesh.order, mesh.n_elements, mesh.n_unknowns, mesh.node_size, workspace) if jacobian else None
     _, rows, ext_blocks = _element_rows(problem, model, nodal, slice(0, mesh.n_elements), sink, threads)
     problem.formulation.natural_terms(problem, nodal, rows, slice(0, mesh.n_elements))
     if sink is not None:
@@ -188,13 +187,14 @@ def element_jacobians(problem, model, nodal, *, elements: slice | None = None, c
 def _low_rank(problem, model, nodal, ext_blocks, n):
     """E (n x 2P) and S (2P x n) of the expansion-point coupling (intervals j >= 1)."""
     mesh, k = problem.mesh, problem.mesh.order
+    ns = mesh.node_size
     e_rows, e_cols, e_vals = [], [], []
     for elements, je_ext in ext_blocks:
         interval = mesh.element_interval[elements]
         keep = interval >= 1
         els, blk, interval = elements[keep], je_ext[keep], interval[keep]
-        rows = NODE_SIZE * (k * els[:, None, None, None] + np.arange(k + 1)[None, :, None, None])
-        rows = rows + np.arange(NODE_SIZE)[None, None, :, None]
+        rows = ns * (k * els[:, None, None, None] + np.arange(k + 1)[None, :, None, None])
+        rows = rows + np.arange(ns)[None, None, :, None]
         cols = 2 * (interval[:, None, None, None] - 1) + np.arange(2)[None, None, None, :]
         rows, cols = np.broadcast_arrays(rows, cols)
         ok = (rows < n) & (blk != 0.0)
@@ -206,9 +206,9 @@ def _low_rank(problem, model, nodal, ext_blocks, n):
     # S from the same per-interval rows that the block sweep takes: on U_{e0} and on the start node of e0
     s_own, s_last = problem.formulation.sliding_rows(problem, model, nodal)
     first = mesh.interval_first_element[1:]
-    m = NODE_SIZE * k
+    m = ns * k
     own_cols = m * first[:, None] + np.arange(m)[None, :]  # (P, 15 k)
-    last_cols = NODE_SIZE * (k * first[:, None] - 1) + np.arange(NODE_SIZE)[None, :]  # (P, 15)
+    last_cols = ns * (k * first[:, None] - 1) + np.arange(ns)[None, :]  # (P, 15)
     rows = np.arange(n_ext).reshape(-1, 2)
     s = sp.csr_matrix((np.concatenate((s_own[1:].ravel(), s_last[1:].ravel())),
                        (np.concatenate((np.broadcast_to(rows[:, :, None], s_own[1:].shape).ravel(),

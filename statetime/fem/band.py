@@ -22,14 +22,12 @@ import numpy as np
 import scipy.sparse as sp
 from numpy.typing import NDArray
 
-from statetime.models.rigid_body.state import NODE_SIZE
-
 SCATTER_ELEMENTS = 256  # elements per band-scatter sub-batch (its slab buffer stays in cache)
 
 
-def bandwidths(order: int) -> tuple[int, int]:
-    """(kl, ku) of the Jacobian for Lagrange degree ``order``."""
-    return NODE_SIZE * (order + 1) + NODE_SIZE - 1, NODE_SIZE * (order - 1) + NODE_SIZE - 1
+def bandwidths(order: int, node_size: int) -> tuple[int, int]:
+    """(kl, ku) of the Jacobian for Lagrange degree ``order`` and ``node_size`` values per node."""
+    return node_size * (order + 1) + node_size - 1, node_size * (order - 1) + node_size - 1
 
 
 @dataclass
@@ -86,9 +84,10 @@ class BandSink:
     batches; the entries that cross a batch boundary are kept and added by :meth:`finish`.
     """
 
-    def __init__(self, order: int, n_elements: int, n_unknowns: int, workspace: dict | None = None) -> None:
-        self.order, self.n_elements = order, n_elements
-        self.kl, self.ku = bandwidths(order)
+    def __init__(self, order: int, n_elements: int, n_unknowns: int, node_size: int,
+                 workspace: dict | None = None) -> None:  # fmt: skip
+        self.order, self.n_elements, self.node_size = order, n_elements, node_size
+        self.kl, self.ku = bandwidths(order, node_size)
         shape = (2 * self.kl + self.ku + 1, n_unknowns)
         work = workspace if workspace is not None else {}
         band = work.get("band")
@@ -99,7 +98,7 @@ class BandSink:
 
     def add_elements(self, elements: NDArray, je: NDArray) -> None:
         """Element Jacobians ``je`` (n, k+1, 15, k+1, 15) of consecutive ``elements``."""
-        head = _scatter(self.band, je, elements, self.order, self.kl, self.ku, self.n_elements)
+        head = _scatter(self.band, je, elements, self.order, self.kl, self.ku, self.n_elements, self.node_size)
         if head is not None:
             self._heads.append((int(elements[0]), head))  # list.append is atomic
 
@@ -109,9 +108,10 @@ class BandSink:
 
     def finish_elements(self) -> None:
         """Add the batch-boundary entries once every batch is written."""
-        slabs = self.band.T.reshape(self.n_elements, NODE_SIZE * self.order, -1)
+        ns = self.node_size
+        slabs = self.band.T.reshape(self.n_elements, ns * self.order, -1)
         for first, head in self._heads:
-            slabs[first - 1, NODE_SIZE * (self.order - 1) :] += head
+            slabs[first - 1, ns * (self.order - 1) :] += head
         self._heads.clear()
 
     def jacobian(self, low_rank) -> Jacobian:
@@ -119,7 +119,7 @@ class BandSink:
 
 
 @functools.cache
-def _slab_maps(k: int, kl: int, ku: int):
+def _slab_maps(k: int, kl: int, ku: int, ns: int):
     """Where each element-Jacobian entry (a, ci, b, cj) lands in band storage.
 
     In LAPACK's (Fortran-ordered) band, the columns of element e's nodes 1..k form one
@@ -129,17 +129,16 @@ def _slab_maps(k: int, kl: int, ku: int):
     element Jacobian and into the slab (own) or its last 15 columns (prev).
     """
     rows = 2 * kl + ku + 1
-    a, ci, b, cj = np.meshgrid(np.arange(k + 1), np.arange(NODE_SIZE), np.arange(k + 1), np.arange(NODE_SIZE),
-                               indexing="ij")  # fmt: skip
-    src = np.ravel_multi_index((a, ci, b, cj), (k + 1, NODE_SIZE, k + 1, NODE_SIZE))
-    band_row = kl + ku + NODE_SIZE * (a - b + 1) + ci - cj
+    a, ci, b, cj = np.meshgrid(np.arange(k + 1), np.arange(ns), np.arange(k + 1), np.arange(ns), indexing="ij")
+    src = np.ravel_multi_index((a, ci, b, cj), (k + 1, ns, k + 1, ns))
+    band_row = kl + ku + ns * (a - b + 1) + ci - cj
     own = b >= 1
-    own_dst = (NODE_SIZE * (b - 1) + cj) * rows + band_row
+    own_dst = (ns * (b - 1) + cj) * rows + band_row
     prev_dst = cj * rows + band_row
     return src[own], own_dst[own], src[~own], prev_dst[~own]
 
 
-def _scatter(band, je, elements, k, kl, ku, n_e):
+def _scatter(band, je, elements, k, kl, ku, n_e, ns):
     """Write element Jacobians (n, k+1, 15, k+1, 15) into band storage.
 
     Each element's own slab is written whole (assignment, its zeros included), so the band
@@ -150,12 +149,12 @@ def _scatter(band, je, elements, k, kl, ku, n_e):
     for element 0, whose node 0 is prescribed). The caller has zeroed the rows of the
     missing test N (last element, a = k).
     """
-    own_src, own_dst, prev_src, prev_dst = _slab_maps(k, kl, ku)
+    own_src, own_dst, prev_src, prev_dst = _slab_maps(k, kl, ku, ns)
     rows = band.shape[0]
-    slabs = band.T.reshape(n_e, NODE_SIZE * k, rows)  # a view: band is Fortran-ordered
+    slabs = band.T.reshape(n_e, ns * k, rows)  # a view: band is Fortran-ordered
     flat = je.reshape(len(elements), -1)
     step = SCATTER_ELEMENTS
-    own_buffer, prev_buffer = _slab_buffers(step, NODE_SIZE * k * rows, NODE_SIZE * rows)
+    own_buffer, prev_buffer = _slab_buffers(step, ns * k * rows, ns * rows)
     head = None
     for lo in range(0, len(elements), step):  # sub-batches small enough to stay in cache
         part = flat[lo : lo + step]
@@ -163,14 +162,14 @@ def _scatter(band, je, elements, k, kl, ku, n_e):
         e0 = elements[lo]
         own, prev = own_buffer[:n], prev_buffer[:n]
         own[:, own_dst] = part[:, own_src]
-        slabs[e0 : e0 + n] = own.reshape(n, NODE_SIZE * k, rows)
+        slabs[e0 : e0 + n] = own.reshape(n, ns * k, rows)
         prev[:, prev_dst] = part[:, prev_src]
-        blocks = prev.reshape(n, NODE_SIZE, rows)
+        blocks = prev.reshape(n, ns, rows)
         if lo == 0:
             head = None if e0 == 0 else blocks[0].copy()
             blocks = blocks[1:]
             e0 += 1
-        slabs[e0 - 1 : e0 - 1 + len(blocks), NODE_SIZE * (k - 1) :] += blocks
+        slabs[e0 - 1 : e0 - 1 + len(blocks), ns * (k - 1) :] += blocks
     return head
 
 

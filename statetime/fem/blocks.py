@@ -35,8 +35,6 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.models.rigid_body.state import NODE_SIZE, C
-
 # The sweep is a sequential recurrence over every element (135,360 at the paper's size): a
 # Python loop of NumPy calls costs ~5 us per element in call overhead alone. So the recurrence
 # is compiled, and the diagonal blocks (which do not depend on it) are factored beforehand, in
@@ -93,13 +91,15 @@ def _lu_apply(a, lo, hi, piv, x, swaps):  # pragma: no cover
 
 
 @functools.cache
-def block_layout(order: int, node_size: int = NODE_SIZE, poisson: bool = True) -> tuple[NDArray, NDArray, NDArray]:
+def block_layout(order: int, node_size: int, poisson: int | None = None) -> tuple[NDArray, NDArray, NDArray]:
     """The diagonal blocks' layout for groups of ``order`` nodes of ``node_size`` values, computed
     once (every march window asks): (the :func:`elimination_order` (m,), its inverse ``position``
     (natural index -> ordered index) (m,), and ``gather`` (m, m): where ordered entry (i, j) of A_e
-    lies in element e's flattened Jacobian je (slots k + 1, fields n_s, slots, fields)), read-only."""
-    # without the rigid body's Poisson structure (a generic model's block): the natural order, one dense LU
-    ordering = elimination_order(order, node_size) if poisson else np.arange(node_size * order, dtype=np.int64)
+    lies in element e's flattened Jacobian je (slots k + 1, fields n_s, slots, fields)), read-only.
+    ``poisson``: the first slot of the attitude C whose Poisson rows structure the block (the rigid body's);
+    None: a generic model's block, in the natural order, one dense LU."""
+    ordering = (elimination_order(order, node_size, poisson) if poisson is not None
+                else np.arange(node_size * order, dtype=np.int64))  # fmt: skip
     position = np.argsort(ordering)
     row_size = (order + 1) * node_size
     # ordered (i, j): test row order[i] (slot < k), trial column order[j] of the slots 1 .. k
@@ -109,10 +109,11 @@ def block_layout(order: int, node_size: int = NODE_SIZE, poisson: bool = True) -
     return ordering, position, gather
 
 
-def elimination_order(order: int, node_size: int = NODE_SIZE) -> NDArray:
+def elimination_order(order: int, node_size: int, attitude: int) -> NDArray:
     """The order in which a diagonal block's unknowns are eliminated, (n_s k,) int for a group
-    of k nodes of n_s values: the entries C[1, :], C[2, :], C[0, :] of every node (three blocks
-    of 3 k), then every other field (cG: x and q, the last 6 k; dG: x, v and w, the last 9 k).
+    of k nodes of n_s values whose attitude C (9 values, row-major) starts at slot ``attitude``: the
+    entries C[1, :], C[2, :], C[0, :] of every node (three blocks of 3 k), then every other field (cG:
+    x and q, the last 6 k; dG: x, v and w, the last 9 k).
 
     The Poisson rows of C[i, :] involve only C[i, :] and the rates (cG: C' - C [q' x]; dG:
     C' - C [w x]; row by row), so in this order the block is
@@ -125,8 +126,8 @@ def elimination_order(order: int, node_size: int = NODE_SIZE) -> NDArray:
     and :func:`_condense` eliminates the three D_i (each with partial pivoting) and then the
     Schur complement S = A - sum F_i D_i^-1 G_i (with partial pivoting): about 3,000 flops
     for k = 2 against 18,000 for a dense LU of the 30 x 30 block."""
-    c_rows = [np.arange(C.start + 3 * i, C.start + 3 * i + 3) for i in range(3)]  # C[i, :], row-major
-    rest = np.setdiff1d(np.arange(node_size), np.arange(C.start, C.stop))
+    c_rows = [np.arange(attitude + 3 * i, attitude + 3 * i + 3) for i in range(3)]  # C[i, :], row-major
+    rest = np.setdiff1d(np.arange(node_size), np.arange(attitude, attitude + 9))
     fields = [c_rows[1], c_rows[2], c_rows[0], rest]
     nodes = node_size * np.arange(order)
     return np.concatenate([(nodes[:, None] + f[None, :]).ravel() for f in fields]).astype(np.int64)
@@ -555,19 +556,19 @@ class BlockSweep:
     s_rows : tuple (s_own (P+1, 2, m), s_last (P+1, 2, n_s)) or None - the sliding model's
         S_j split into its action on U_{e0} and on the last node of U_{e0-1}.
     node_size : int - values per node n_s (15 cG, 18 dG).
-    poisson : bool - the blocks have the rigid body's Poisson structure (:func:`elimination_order`);
-        False: a generic model's, factored whole.
+    poisson : int or None - the first slot of the attitude C whose Poisson rows structure the blocks (the
+        rigid body's, :func:`elimination_order`); None: a generic model's, factored whole.
     shared_rows : bool - element e - 1's last test row belongs to group e (cG); False when each
         element's equations are its own (dG): B then acts on the last node of U_{e-1} only, C is zero.
     """
 
     def __init__(self, order: int, n_elements: int, element_interval: NDArray, interval_first_element: NDArray,
-                 s_rows=None, node_size: int = NODE_SIZE, shared_rows: bool = True,
-                 poisson: bool = True) -> None:  # fmt: skip
+                 s_rows=None, *, node_size: int, shared_rows: bool = True,
+                 poisson: int | None = None) -> None:  # fmt: skip
         self.k, self.n_elements, self.node_size = order, n_elements, node_size
         self.m = node_size * order
         self.b_first = 0 if shared_rows else self.m - node_size
-        self.poisson = 3 * order if poisson else 0  # the order of each Poisson block D_i (none: one LU)
+        self.poisson = 3 * order if poisson is not None else 0  # the order of each Poisson block D_i (none: one LU)
         # ordered index -> natural index, its inverse, and where A_e's entries lie in je
         self.order, self.position, self.gather = block_layout(order, node_size, poisson)
         self.interval = np.ascontiguousarray(element_interval, dtype=np.int64)

@@ -403,7 +403,7 @@ class FirstOrder:
     banded = False
     shared_rows = False  # every element's rows are its own
     pulse_inside = False  # a pulse sits on an element boundary
-    poisson_blocks = False
+    poisson_blocks = None
     style = {"nodes": ":o", "interior": ":o"}
     polynomial_slots: slice  # the node slots that carry the element polynomial (slot 0: the start value)
     unknowns_words: str  # unknowns per element in words, of n the state's size

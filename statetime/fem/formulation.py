@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 
 from statetime.models.rigid_body.analytic import closed_form, free_motion
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
+from statetime.models.rigid_body.state import C as RIGID_ATTITUDE
 from statetime.scenario.model import FORMULATIONS, formulation
 
 __all__ = ["FORMULATIONS", "Formulation", "closed_form_nodes", "formulation", "registered"]
@@ -57,7 +58,9 @@ class Formulation(abc.ABC):
     verify_levels: ClassVar[dict[int, list[int]]]  # elements per interval of statetime verify, per order
     verify_quick_levels: ClassVar[dict[int, list[int]]]
     verify_where: ClassVar[tuple[str, ...]]  # where verify measures: "nodes", "interior" (element midpoints)
-    poisson_blocks: ClassVar[bool] = True  # its diagonal blocks have the rigid body's Poisson structure
+    # the first slot of the attitude C whose Poisson rows structure its diagonal blocks (the rigid body's, C at
+    # the same slots in both its nodes); None: no such structure (the block sweep factors a block whole)
+    poisson_blocks: ClassVar[int | None] = RIGID_ATTITUDE.start
     style: ClassVar[dict[str, str]]  # matplotlib format of its refinement curves, per kinematics (or where)
 
     # -- capabilities derived from the attributes

@@ -83,8 +83,9 @@ class TemporalMesh:
         return formulation(self.formulation, self.model).shared_rows
 
     @property
-    def poisson_blocks(self) -> bool:
-        """Whether its diagonal blocks have the rigid body's Poisson structure (the block sweep's elimination)."""
+    def poisson_blocks(self) -> int | None:
+        """Where its diagonal blocks' Poisson structure starts (the rigid body's attitude C; the block sweep's
+        elimination), or None: no such structure."""
         return formulation(self.formulation, self.model).poisson_blocks
 
     @property

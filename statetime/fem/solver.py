@@ -157,7 +157,7 @@ class StateTimeSolver(Solver):
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
             quadrature_points=len(problem.tables.weights), formulation=mesh.formulation,
-            bandwidths=list(bandwidths(mesh.order)) if problem.formulation.banded else None,
+            bandwidths=list(bandwidths(mesh.order, mesh.node_size)) if problem.formulation.banded else None,
             newton_iterations=[r.iterations for r in solution.stages if r.converged],
             final_residual=(solution.stages[-1].residuals[-1] if solution.stages
                             else info["sweep"]["max_final_residual"]),
