@@ -21,7 +21,14 @@ PACKAGES = ("statetime", "numpy", "scipy", "numba", "llvmlite", "exudyn", "panda
 
 
 def versions(packages: tuple[str, ...] = PACKAGES) -> dict[str, str]:
-    """Installed versions of the packages that shape a result, and Python's."""
+    """Installed versions of the packages that shape a result, and Python's (a fresh dict each call)."""
+    return dict(_versions(packages))
+
+
+@functools.cache
+def _versions(packages: tuple[str, ...]) -> dict[str, str]:
+    # read once per process: what a process has imported does not change while it runs, and reading the
+    # metadata of nine packages cost 10 ms of every solve (a third of a compiled DOP853 on type200-3s)
     out = {"python": platform.python_version()}
     for name in packages:
         try:
