@@ -11,7 +11,7 @@ import pytest
 from conftest import scenario
 
 from statetime import ScenarioError
-from statetime.running.budget import WATCHDOG_GRACE
+from statetime.running.budget import WATCHDOG_GRACE, compile_seconds
 from statetime.solvers import Solver, States
 
 
@@ -39,13 +39,21 @@ def fresh_kernel():
     return fresh
 
 
+BUDGET_S = 0.2  # the wall time of the compiling solve: far above its own work, loaded or not
+
+
 class CompilesFirst(Solver):
-    """A solver whose first solve compiles a kernel (as a first dG or distributed run does)."""
+    """A solver whose first solve compiles kernels (as a first dG or distributed run does): fresh ones until
+    numba's compile clock has run three budgets, so that compiling outlasts the budget on any machine."""
 
     name, label, style = "compiles", "compiles", {}
 
     def _solve(self, run, info):
-        fresh_kernel()(np.ones(3))  # compiled now, inside the solve
+        before = compile_seconds()
+        for _ in range(200):  # bounded: were numba's compile events not counted, the test fails, not hangs
+            if compile_seconds() - before >= 3 * BUDGET_S:
+                break
+            fresh_kernel()(np.ones(3))  # compiled now, inside the solve
         run.budget.spend()  # the solver's own check, right after the compilation
         n = len(run.t)
         return States(x=np.zeros((n, 3)), v=np.zeros((n, 3)), omega=np.zeros((n, 3)), dcm=np.tile(np.eye(3), (n, 1, 1)))
@@ -64,15 +72,11 @@ def test_a_solver_that_never_returns_is_stopped_at_its_wall_time():
 
 
 def test_compilation_is_not_counted_against_the_budget():
-    # a budget half of what compiling the same kernel takes on this machine, numba's own start-up done
-    # (43 ms on one, where a fixed 0.05 s failed): the solve's own compilation outlasts it, loaded or not
-    fresh_kernel()(np.ones(3))
-    started = time.perf_counter()
-    fresh_kernel()(np.ones(3))
-    budget = (time.perf_counter() - started) / 2
-    traj = CompilesFirst().solve(limited(wall_time=budget))
+    # a budget measured against the machine's own compile time had failed under load (a twin compile slowed
+    # by the busy cores set the budget above the solve's own compile): the solve now compiles for three budgets
+    traj = CompilesFirst().solve(limited(wall_time=BUDGET_S))
     assert traj.ok, traj.message
-    assert traj.info["compile_s"] > budget and traj.info["wall_time_s"] < traj.info["compile_s"]
+    assert traj.info["compile_s"] > BUDGET_S and traj.info["wall_time_s"] < traj.info["compile_s"]
 
 
 def test_a_nan_law_fails_the_reference_at_once(monkeypatch):
