@@ -166,3 +166,21 @@ def test_the_key_table_reads_whole_at_1280_px(built_site, tmp_path):
     # drawn at most 1.4x smaller than their pixels (110 dpi, 8-9 pt labels): readable; two-panel work-precision
     # figures 1540 px wide in a 700 px column were drawn at 0.45
     assert int(found["images"]) >= 5 and float(found["smallest"]) >= 0.7, found
+
+
+def test_the_docs_figures_redraw_from_their_measured_tables(tmp_path):
+    """scripts/docs_figures.py draws each figure of docs/figures from its CSV in docs/bench with the bench's
+    own figure functions: every table is there, every function reads its columns (the gyrostat's panels
+    its fields'), and every figure the script names is in docs/figures."""
+    import sys
+
+    import pandas as pd
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import docs_figures
+
+    for figure, (table, draw) in docs_figures.FIGURES.items():
+        assert (ROOT / "docs" / "figures" / figure).exists(), figure
+        draw(pd.read_csv(ROOT / "docs" / "bench" / table), tmp_path / figure)
+        assert (tmp_path / figure).stat().st_size > 10_000, figure
+    assert "gyrostat-600s-work-precision.png" in docs_figures.FIGURES
