@@ -193,30 +193,22 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     formulation: a scenario's own (a dG one's) would otherwise run under a cG family's name."""
     base = scenario.statetime.elements_per_interval
     per_order = {1: (base // 2, base, 2 * base), 2: (base // 4, base // 2, base), 3: (base // 8, base // 4, base // 2)}
-    configs = []
-    for strategy in ("newton", "sweep"):
-        for order, levels in per_order.items():
-            for epi in levels[-2:] if quick else levels:
-                configs.append(Config("statetime", f"state-time {strategy} k={order}",
-                                      {"formulation": "cg", "order": order, "elements_per_interval": max(epi, 1),
-                                       "strategy": strategy}))  # fmt: skip
-    for epi in [e for e in (per_order[3][-2:] if quick else per_order[3]) if mesh_sequence_for(max(e, 1))]:
-        configs.append(Config("statetime", "state-time newton k=3 sequenced",
-                              {"formulation": "cg", "order": 3, "elements_per_interval": max(epi, 1),
-                               "strategy": "newton", "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
     # the second formulation on the same flights: dG(k) is O(h^(2k+1)) at the nodes, so the same
     # accuracy takes fewer elements than cG(k) (levels: base / 8 .. base for k = 2, 3)
     dg_levels = {2: (base // 8, base // 4, base // 2, base), 3: (base // 16, base // 8, base // 4, base // 2)}
-    for strategy in ("newton", "sweep"):
-        for order, levels in dg_levels.items():
-            for epi in levels[-2:] if quick else levels:
-                configs.append(Config("statetime", f"state-time dG {strategy} k={order}",
-                                      {"formulation": "dg", "order": order, "elements_per_interval": max(epi, 1),
-                                       "strategy": strategy}))  # fmt: skip
-    for epi in [e for e in (dg_levels[3][-2:] if quick else dg_levels[3]) if mesh_sequence_for(max(e, 1))]:
-        configs.append(Config("statetime", "state-time dG newton k=3 sequenced",
-                              {"formulation": "dg", "order": 3, "elements_per_interval": max(epi, 1),
-                               "strategy": "newton", "mesh_sequence": mesh_sequence_for(epi)}))  # fmt: skip
+    configs = []
+    for label, formulation, by_order in (("", "cg", per_order), ("dG ", "dg", dg_levels)):
+        for strategy in ("newton", "sweep"):
+            for order, levels in by_order.items():
+                configs += [Config("statetime", f"state-time {label}{strategy} k={order}",
+                                   {"formulation": formulation, "order": order, "elements_per_interval": max(epi, 1),
+                                    "strategy": strategy})
+                            for epi in (levels[-2:] if quick else levels)]  # fmt: skip
+        for epi in (max(e, 1) for e in (by_order[3][-2:] if quick else by_order[3])):
+            if sequence := mesh_sequence_for(epi):  # none at 1 per interval: no coarser mesh
+                configs.append(Config("statetime", f"state-time {label}newton k=3 sequenced",
+                                      {"formulation": formulation, "order": 3, "elements_per_interval": epi,
+                                       "strategy": "newton", "mesh_sequence": sequence}))  # fmt: skip
     # a tolerance instead of a mesh: the march, adapted from a starting mesh that resolves the rotation
     tolerances = (1e-7, 1e-8) if quick else (1e-6, 1e-7, 1e-8, 1e-9)
     for family, start in (

@@ -198,15 +198,11 @@ class Trajectory:
         """One column of :meth:`table` by its name (n,): a component of the state or a derived column."""
         if name not in self.columns:
             raise UsageError(f"model {self.model!r} has no column {name!r}; its columns: {', '.join(self.columns)}")
-        at, size = self.columns.index(name), self.layout.size
         # one column of t, side, y or derived: a view, not the whole table built for it
-        return (
-            self.t
-            if at == 0
-            else self.side
-            if at == 1
-            else (self.y[:, at - 2] if at < 2 + size else self.derived[:, at - 2 - size])
-        )
+        at, size = self.columns.index(name), self.layout.size
+        if at < 2:
+            return self.t if at == 0 else self.side
+        return self.y[:, at - 2] if at < 2 + size else self.derived[:, at - 2 - size]
 
     def _derived(self, name: str) -> NDArray:
         columns = model_columns(self.model)[2]
