@@ -9,8 +9,9 @@ For cG(3) 90 and dG(3) 45 per interval on the 15 s flight (and the 3 s flight wi
 - per element and window: the compiled block sweep and residual kernels (cProfile's own time of
   ``blocks._sweep`` and ``gauss ... integrate``: the kernels as the march calls them), the rest (Python:
   the Newton loop, the window's set-up, the predictor, natural terms, the Jacobians), and the floating-
-  point operations each kernel does per element, counted from its loops (``SWEEP_FLOPS``,
-  ``RESIDUAL_FLOPS``), with the rate they reach (GFlop/s).
+  point operations each kernel does per element, counted from its loops (:func:`sweep_flops`: over the
+  columns where a kept Jacobian's blocks can be non-zero, and over every column; :func:`residual_flops`),
+  with the rate they reach (GFlop/s).
 
     STATETIME_THREADS=1 taskset -c 0 .venv/bin/python scripts/march_floor.py [--short] [--rounds 3]
 """
@@ -26,6 +27,8 @@ import time
 import numpy as np
 
 import statetime
+from statetime.fem import assembly
+from statetime.fem.march import march
 from statetime.fem.problem import Problem
 from statetime.reports.runner.bench import warm_up
 
@@ -37,13 +40,28 @@ CASES = {"cG(3) 90": dict(order=3, elements_per_interval=90), "dG(3) 45": dict(f
 RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)  # the compiled DOP853's curve
 
 
-def sweep_flops(m: int, ns: int, b_first: int) -> int:
-    """Flops of ``blocks._sweep`` per element (not opening an interval): B's product (rows of the first
-    node from ``b_first`` on, the others on the last node only), C's (cG: b_first = 0) and the LU solve
-    of the m x m block (forward and back substitution, m^2 multiply-adds), 2 flops per multiply-add."""
-    b_product = ns * (m - b_first) + (m - ns) * ns
-    c_product = ns * ns if b_first == 0 else 0
-    return 2 * (b_product + c_product + m * m)
+def sweep_flops(problem, nodal) -> tuple[int, int]:
+    """Flops of ``blocks._sweep`` per element (not opening an interval), 2 per multiply-add: (over every
+    column the products may read, over the columns where a kept Jacobian's blocks can be non-zero, as
+    the march sweeps it again). B's product (:data:`statetime.fem.blocks.Pattern`), C's (cG), the
+    solves with the three Poisson blocks D_i and with the Schur complement (m_s^2 each), and the
+    products with F and W; the pattern is that of the middle window's Jacobian at the solution
+    ``nodal``."""
+    from statetime.fem.linear import BlockSweepSolver
+    from statetime.fem.system import DiscreteSystem
+
+    mesh = problem.mesh
+    middle = len(mesh.interval_first_element) // 2
+    window = slice(*mesh.interval_first_element[middle : middle + 2])
+    system = DiscreteSystem(problem, problem.aero(1.0), nodal, window, threads=1)
+    solver = BlockSweepSolver(keep=True)
+    solver.step(system, system.get(), system.residual())
+    sweep, chunks, _ = solver.kept
+    nc, ns = sweep.poisson, mesh.node_size
+    factored = 3 * nc * nc + (sweep.m - 3 * nc) ** 2 + (ns * ns if mesh.shared_rows else 0)
+    dense, kept = sweep.dense, chunks[0].blocks.pattern
+    return (2 * (factored + int(dense.a_count.sum()) + int(dense.b_count.sum())),
+            2 * (factored + int(kept.a_count.sum()) + int(kept.b_count.sum())))  # fmt: skip
 
 
 def residual_flops(formulation: str, points: int, k1: int, ns: int) -> int:
@@ -131,19 +149,21 @@ def main(argv=None) -> int:
         residual_s, residuals = kernel_seconds(stats, *KERNELS[mesh.formulation])
         windows = run.info["sweep"]["windows"]
         n_e = mesh.n_elements
-        m, ns = mesh.stride * mesh.node_size, mesh.node_size
-        b_first = 0 if mesh.formulation == "cg" else m - ns
+        ns = mesh.node_size
         k1 = mesh.order + 1
         points = run.info["quadrature_points"]
-        s_flops, r_flops = sweep_flops(m, ns, b_first), residual_flops(mesh.formulation, points, k1, ns)
+        st = case.statetime
+        nodal = assembly.nodal_values(problem, march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=1))
+        dense_flops, s_flops = sweep_flops(problem, nodal)
+        r_flops = residual_flops(mesh.formulation, points, k1, ns)
         per_sweep = sweep_s / sweeps / (n_e / windows)  # s per element per sweep
         per_residual = residual_s / residuals / (n_e / windows)
         rest = wall - sweep_s - residual_s
         print(f"  {label}: {n_e} elements, {windows} windows, {sweeps / windows:.2f} sweeps and "
               f"{residuals / windows:.2f} residuals per window, {run.info['sweep']['jacobians']} Jacobians, wall "
               f"{wall:.3f} s (profiled)")  # fmt: skip
-        print(f"    sweep    {per_sweep * 1e6:6.2f} us per element per call, {s_flops} flops: "
-              f"{s_flops / per_sweep / 1e9:.2f} GFlop/s; {sweep_s:.3f} s in all")  # fmt: skip
+        print(f"    sweep    {per_sweep * 1e6:6.2f} us per element per call, {s_flops} flops ({dense_flops} over "
+              f"every column): {s_flops / per_sweep / 1e9:.2f} GFlop/s; {sweep_s:.3f} s in all")  # fmt: skip
         print(f"    residual {per_residual * 1e6:6.2f} us per element per call, {r_flops} flops ({points} Gauss "
               f"points): {r_flops / per_residual / 1e9:.2f} GFlop/s; {residual_s:.3f} s in all")  # fmt: skip
         print(f"    the rest {rest:.3f} s ({rest / n_e * 1e6:.2f} us per element): Python around the kernels, "

@@ -228,6 +228,55 @@ def test_threaded_assembly_in_small_batches_is_identical(monkeypatch):
     assert (jac.low_rank[0] != j_ref.low_rank[0]).nnz == 0
 
 
+def test_a_swept_again_chunk_reads_the_rows_that_the_previous_chunk_joined():
+    """A kept chunk is swept again over the columns where its blocks can be non-zero (its pattern,
+    BlockSweep.sparsify), and those include the rows that the previous chunk's last element joined to
+    its first group: two chunks of one element, swept and swept again, solve as one chunk of two, to
+    the last bit. The second element's own rows of its first node see only the last node before it, so
+    a pattern taken before the join would lose the joined rows."""
+    from statetime.fem.blocks import BlockSweep
+    from statetime.models.rigid_body.state import NODE_SIZE, C
+
+    rng = np.random.default_rng(7)
+    n_e, k, m = 2, 2, 2 * NODE_SIZE
+    je = rng.standard_normal((n_e, k + 1, NODE_SIZE, k + 1, NODE_SIZE))
+    for slot in range(k):  # well-conditioned diagonal blocks: test slot a on trial slot a + 1
+        je[:, slot, :, slot + 1, :] += 10.0 * np.eye(NODE_SIZE)
+    rhs = rng.standard_normal((n_e, m))
+    sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]), node_size=NODE_SIZE, poisson=C.start)
+    whole = sweep.sweep(sweep.prepare(0, je, None), rhs)
+    assert np.all(np.isfinite(whole)) and np.abs(whole[1]).max() > 0.0
+    sweep = BlockSweep(k, n_e, np.zeros(n_e, dtype=np.int64), np.array([0]), node_size=NODE_SIZE, poisson=C.start)
+    chunks = [sweep.prepare(lo, je[lo : lo + 1], None) for lo in range(n_e)]
+    first = np.concatenate([sweep.sweep(chunk, rhs[chunk.lo : chunk.lo + 1]) for chunk in chunks])
+    assert np.array_equal(first, whole)
+    sweep.restart()
+    again = np.concatenate([sweep.sweep(sweep.sparsify(chunk), rhs[chunk.lo : chunk.lo + 1]) for chunk in chunks])
+    assert np.array_equal(again, whole)
+
+
+@pytest.mark.parametrize("formulation", ["cg", "dg"])
+def test_the_sweep_skips_only_zeros(formulation):
+    """A kept Jacobian is swept again over the columns where its blocks can be non-zero (W, F and B
+    are mostly zeros by structure): the same solution as over every column, to the last bit, with
+    fewer columns."""
+    from statetime.fem.linear import BlockSweepSolver
+    from statetime.fem.system import DiscreteSystem
+
+    sc = scenario("type200-reduced-spin").with_statetime(formulation=formulation, order=3)
+    problem = Problem.from_scenario(sc)
+    u = initial_guess(sc, problem)
+    system = DiscreteSystem(problem, problem.aero(1.0), assembly.nodal_values(problem, u), threads=1)
+    r = system.residual(u)
+    solver = BlockSweepSolver(keep=True)
+    x = solver.step(system, u, r)  # over every column
+    sweep, chunks, _ = solver.kept
+    for chunk in chunks:
+        pattern = chunk.blocks.pattern
+        assert pattern.a_count.sum() < sweep.dense.a_count.sum() and pattern.b_count.sum() < sweep.dense.b_count.sum()
+    assert np.array_equal(solver.step(system, u, r, refactor=False), x)
+
+
 @pytest.mark.parametrize("linearization", ["exact", "sliding"])
 @pytest.mark.parametrize("kinematics", ["galerkin", "paper"])
 @pytest.mark.parametrize("order", [1, 2, 3, 4])

@@ -27,6 +27,7 @@ structure (:func:`elimination_order`): three small Poisson blocks, then a Schur 
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from collections import namedtuple
 from dataclasses import dataclass
@@ -140,6 +141,17 @@ def _condense(a, piv, nc):  # pragma: no cover
     F_i kept, LU of S where A was. False if singular."""
     m = a.shape[0]
     s0 = 3 * nc
+    # the columns of each G_i that are not zero (the Poisson rows of C[i, :] see only the rates): W_i
+    # = D_i^-1 G_i is zero in the others, and the row operations below skip them
+    cols = np.empty((3, m - s0), dtype=np.int64)
+    count = np.zeros(3, dtype=np.int64)
+    for blk in range(3):
+        for j in range(s0, m):
+            for i in range(blk * nc, (blk + 1) * nc):
+                if a[i, j] != 0.0:
+                    cols[blk, count[blk]] = j
+                    count[blk] += 1
+                    break
     for blk in range(3):
         lo, hi = blk * nc, (blk + 1) * nc
         if not _lu_range(a, lo, hi, piv):
@@ -149,28 +161,36 @@ def _condense(a, piv, nc):  # pragma: no cover
         for i in range(lo, hi):
             for t in range(lo, i):
                 f = a[i, t]
-                for j in range(s0, m):
+                for q in range(count[blk]):
+                    j = cols[blk, q]
                     a[i, j] -= f * a[t, j]
         for i in range(hi - 1, lo - 1, -1):
             for t in range(i + 1, hi):
                 f = a[i, t]
-                for j in range(s0, m):
+                for q in range(count[blk]):
+                    j = cols[blk, q]
                     a[i, j] -= f * a[t, j]
             inv = 1.0 / a[i, i]
-            for j in range(s0, m):
+            for q in range(count[blk]):
+                j = cols[blk, q]
                 a[i, j] *= inv
     for r in range(s0, m):  # S = A - F W
         for t in range(s0):
             f = a[r, t]
             if f != 0.0:  # F is sparse by structure: each Newton row sees one C[i, :], Euler rows C11
-                for j in range(s0, m):
+                blk = t // nc
+                for q in range(count[blk]):
+                    j = cols[blk, q]
                     a[r, j] -= f * a[t, j]
     return _lu_range(a, s0, m, piv)
 
 
 @numba.njit(cache=True, nogil=True)
-def _solve_condensed(a, piv, x, nc):  # pragma: no cover
-    """x <- A^-1 x (ordered, (m,)) for a block factored by :func:`_condense`."""
+def _solve_condensed(a, piv, x, nc, count, cols):  # pragma: no cover
+    """x <- A^-1 x (ordered, (m,)) for a block factored by :func:`_condense`. The products with F
+    and W run over the columns ``cols[i, :count[i]]`` of each row i (:func:`_off_diagonal_pattern`:
+    every entry of those parts that can be non-zero, in increasing order, so that each product sums
+    the same terms in the same order as over the whole row)."""
     m = x.shape[0]
     s0 = 3 * nc
     for blk in range(3):  # y_i = D_i^-1 r_i
@@ -181,13 +201,15 @@ def _solve_condensed(a, piv, x, nc):  # pragma: no cover
             x[i], x[p] = x[p], x[i]
     for r in range(s0, m):
         acc = x[r]
-        for t in range(s0):
+        for q in range(count[r]):
+            t = cols[r, q]
             acc -= a[r, t] * x[t]
         x[r] = acc
     _lu_apply(a, s0, m, piv, x, False)
     for t in range(s0):  # C_i = y_i - W_i (x, q)
         acc = x[t]
-        for j in range(s0, m):
+        for q in range(count[t]):
+            j = cols[t, q]
             acc -= a[t, j] * x[j]
         x[t] = acc
 
@@ -199,6 +221,55 @@ def factor_blocks(a, piv, ok, nc):  # pragma: no cover
     kernels in other threads."""
     for e in range(a.shape[0]):
         ok[e] = _condense(a[e], piv[e], nc)
+
+
+@numba.njit(cache=True, nogil=True)
+def _columns(seen, count, cols):  # pragma: no cover
+    """A pattern from its mask ``seen`` (m, m): each row i's columns where it is True, increasing, into
+    cols[i, :count[i]]."""
+    m = seen.shape[0]
+    for i in range(m):
+        count[i] = 0
+        for j in range(m):
+            if seen[i, j]:
+                cols[i, count[i]] = j
+                count[i] += 1
+
+
+@numba.njit(cache=True, nogil=True)
+def _off_diagonal_pattern(lu, nc, count, cols):  # pragma: no cover
+    """Where the factored blocks lu (n, m, m) of a chunk (:func:`_condense`) can be non-zero off their
+    factored diagonal parts, for all n at once: row i < 3 nc of W (columns 3 nc .. m - 1), row i >=
+    3 nc of F (columns 0 .. 3 nc - 1), as the columns cols[i, :count[i]] (increasing) where any of the
+    n blocks has a non-zero. The Poisson rows of C[i, :] see only the rates, the Newton and Euler rows
+    only some entries of C: W and F are mostly zeros by structure (dG(4): 675 and 225 of 2,025), and
+    the sweep's products skip them (the zeros they skip add nothing: the same sums, term for term)."""
+    n, m = lu.shape[0], lu.shape[1]
+    s0 = 3 * nc
+    seen = np.zeros((m, m), dtype=np.bool_)
+    for e in range(n):  # one pass over the blocks, in memory order
+        for i in range(m):
+            lo, hi = (s0, m) if i < s0 else (0, s0)
+            for j in range(lo, hi):
+                if lu[e, i, j] != 0.0:
+                    seen[i, j] = True
+    _columns(seen, count, cols)
+
+
+@numba.njit(cache=True, nogil=True)
+def _coupling_pattern(b, b_first, ns, count, cols):  # pragma: no cover
+    """Where the blocks B (n, m, m) of a chunk can be non-zero: each row's columns cols[i, :count[i]]
+    (increasing) of the range that :func:`_sweep` reads (from ``b_first`` in the first node's rows, the
+    last node of U_{e-1} in the others) where any of the n blocks has a non-zero (dG's B is the upwind
+    value: one entry per row of the first node's tests)."""
+    n, m = b.shape[0], b.shape[1]
+    seen = np.zeros((m, m), dtype=np.bool_)
+    for e in range(n):  # one pass over the blocks, in memory order
+        for i in range(m):
+            for j in range(b_first if i < ns else m - ns, m):
+                if b[e, i, j] != 0.0:
+                    seen[i, j] = True
+    _columns(seen, count, cols)
 
 
 @numba.njit(cache=True, nogil=True)
@@ -216,12 +287,13 @@ def _first_block(a_first, e_own, s_own, order, piv, nc):  # pragma: no cover
 
 
 @numba.njit(cache=True, nogil=True)
-def _lu_solve_ordered(lu, piv, order, x, work, nc):  # pragma: no cover
-    """Overwrite x (m,) with the solution for a block factored by :func:`factor_blocks`."""
+def _lu_solve_ordered(lu, piv, order, x, work, nc, count, cols):  # pragma: no cover
+    """Overwrite x (m,) with the solution for a block factored by :func:`factor_blocks` (its
+    off-diagonal pattern ``count``, ``cols``: :func:`_solve_condensed`)."""
     m = x.shape[0]
     for i in range(m):
         work[i] = x[order[i]]
-    _solve_condensed(lu, piv, work, nc)
+    _solve_condensed(lu, piv, work, nc, count, cols)
     for i in range(m):
         x[order[i]] = work[i]
 
@@ -364,7 +436,32 @@ def _add_entries(a, b, lo, rows, cols, values, position, ns):  # pragma: no cove
 # ``poisson`` the order 3 k of each Poisson block D_i (:func:`_condense`), ``b_first`` the first
 # column of B that can be non-zero (0 when element e - 1's last test row is shared with group e, as in
 # cG; m - n_s when group e reads only the last node of U_{e-1}, as in dG, whose C is then zero);
-ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order poisson b_first a_first b c e_own e_prev")
+# ``pattern`` where the blocks' off-diagonal parts can be non-zero (:data:`Pattern`).
+ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order poisson b_first a_first b c e_own e_prev pattern")
+# the columns (m, m) that can be non-zero in each row (m,) of the factored blocks' W and F
+# (:func:`_off_diagonal_pattern`) and of B (:func:`_coupling_pattern`); ``dense_*`` every column of W
+# and F, for a block factored in the sweep (an interval's first, which gains the rank-2 E S);
+Pattern = namedtuple("Pattern", "a_count a_cols b_count b_cols dense_count dense_cols")
+
+
+def dense_pattern(m: int, poisson: int, node_size: int, b_first: int) -> Pattern:
+    """Every column that the sweep's products may read (:data:`Pattern`): W and F of ordered blocks of
+    size ``m`` with Poisson blocks of order ``poisson`` (:func:`_condense`), B from ``b_first`` in the
+    first node's rows and on the last node of U_{e-1} in the others."""
+    s0 = 3 * poisson
+    rows = np.arange(m)
+    a_count = np.where(rows < s0, m - s0, s0).astype(np.int64)
+    a_cols = np.zeros((m, m), dtype=np.int64)
+    a_cols[:s0, : m - s0] = np.arange(s0, m)
+    a_cols[s0:, :s0] = np.arange(s0)
+    b_start = np.where(rows < node_size, b_first, m - node_size)
+    b_count = (m - b_start).astype(np.int64)
+    b_cols = np.zeros((m, m), dtype=np.int64)
+    for i in range(m):
+        b_cols[i, : b_count[i]] = np.arange(b_start[i], m)
+    return Pattern(a_count, a_cols, b_count, b_cols, a_count, a_cols)
+
+
 # the sliding coupling of the chunk's groups: which open an interval, S_j on U_{e0} and on the
 # last node of U_{e0-1} (every interval), and each group's interval;
 Coupling = namedtuple("Coupling", "first s_own s_last interval")
@@ -383,7 +480,8 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
     solution rows: no temporary per element (the recurrence runs once per element and Newton
     step).
     """
-    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev, pattern = blocks
+    a_count, a_cols, b_count, b_cols, dense_count, dense_cols = pattern
     first, s_own, s_last, interval = coupling
     state, last_node, s_values = recurrence
     n, m = rhs.shape
@@ -397,11 +495,10 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
     for e in range(n):
         j = interval[e]
         x = out[e]
-        for i in range(m):  # r_e - B_e U_{e-1} (B's columns from b_first on: the others are zero)
+        for i in range(m):  # r_e - B_e U_{e-1}, over the columns where the chunk's B is non-zero
             acc = rhs[e, i]
-            # rows past the first node's see only the last node of U_{e-1} (their element's slot 0):
-            # in cG 44 % of B (k = 3) is structurally zero there, and B's product is half the sweep
-            for col in range(b_first if i < ns else tail, m):
+            for q in range(b_count[i]):
+                col = b_cols[i, q]
                 acc -= b[e, i, col] * state[col]
             x[i] = acc
         if b_first == 0:  # - C_e (last node of U_{e-2}), slot-0 rows only: rows shared with e - 1 (cG)
@@ -422,7 +519,7 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
                 x[i] -= e_own[e, i, 0] * s_tail[0] + e_own[e, i, 1] * s_tail[1]
             for i in range(ns):  # the pulse node's row: interval j - 1
                 x[i] -= e_prev[e, i, 0] * s_values[j - 1, 0] + e_prev[e, i, 1] * s_values[j - 1, 1]
-            _lu_solve_ordered(a_e, work_piv, order, x, work, nc)
+            _lu_solve_ordered(a_e, work_piv, order, x, work, nc, dense_count, dense_cols)
             for r in range(2):
                 acc = s_tail[r]
                 for col in range(m):
@@ -435,7 +532,7 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
                     x[i] -= e_own[e, i, 0] * s0 + e_own[e, i, 1] * s1
                 for i in range(ns):
                     x[i] -= e_prev[e, i, 0] * s0 + e_prev[e, i, 1] * s1
-            _lu_solve_ordered(lu[e], piv[e], order, x, work, nc)
+            _lu_solve_ordered(lu[e], piv[e], order, x, work, nc, a_count, a_cols)
         for col in range(ns):
             last_node[col] = state[tail + col]
         for col in range(m):
@@ -449,7 +546,7 @@ def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
     solution: the recurrence's ``state`` (m, R), ``last_node`` (15, R) and ``s_values``
     (P + 1, 2, R) are updated in place; ``rhs`` (n, m) enters column 0 only (the other columns
     carry the response to unit interface values: the propagator of a time slab)."""
-    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev, pattern = blocks
     first, s_own, s_last, interval = coupling
     state, last_node, s_values = recurrence
     n, m = rhs.shape
@@ -488,7 +585,7 @@ def _element_maps(blocks, coupling, rhs, opened_before, maps, offsets):  # pragm
     interval (2)): z_{e+1} = maps[e] z_e + offsets[e], for the n elements of one chunk
     (independent of each other: no recurrence). ``opened_before[e]``: the intervals the chunk
     opens before element e (the index into ``a_first``)."""
-    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev = blocks
+    lu, piv, order, nc, b_first, a_first, b, c, e_own, e_prev, pattern = blocks
     first, s_own, s_last, interval = coupling
     n, m = rhs.shape
     ns = c.shape[1]
@@ -580,6 +677,7 @@ class BlockSweep:
             s_rows = (np.zeros((p1, 2, self.m)), np.zeros((p1, 2, node_size)))
         self.s_own, self.s_last = (np.ascontiguousarray(s) for s in s_rows)
         self.s_values = np.zeros((p1, 2))
+        self.dense = dense_pattern(self.m, self.poisson, node_size, self.b_first)
         self.restart()
         self.carry = None  # element lo-1's slot-k rows: (je (15, k+1, 15), je_ext (15, 2) or None)
         self.pending: list[tuple[NDArray, NDArray, NDArray]] = []  # single entries (impulse terms)
@@ -627,11 +725,22 @@ class BlockSweep:
         if not np.all(ok | first):
             raise ZeroDivisionError("singular diagonal block")
         tail = (je[-1, k].copy(), None if je_ext is None else je_ext[-1, k].copy())
-        return PreparedChunk(
-            lo=lo,
-            blocks=ChunkBlocks(a, piv, self.order, self.poisson, self.b_first, a_first, b, c, e_own, e_prev),
-            tail=tail,
-        )
+        blocks = ChunkBlocks(a, piv, self.order, self.poisson, self.b_first, a_first, b, c, e_own, e_prev, self.dense)
+        return PreparedChunk(lo=lo, blocks=blocks, tail=tail)
+
+    def sparsify(self, chunk: PreparedChunk) -> PreparedChunk:
+        """The chunk, swept from now on over the columns where its blocks can be non-zero
+        (:data:`Pattern`), for a chunk that will be swept again (a kept Jacobian: a march window's
+        chord steps). Called after its first sweep, so that B includes the rows joined to it. A
+        chunk swept once is swept over every column: finding its pattern costs a pass over its blocks,
+        about what the products it saves cost."""
+        m, blocks = self.m, chunk.blocks
+        a_count, a_cols = np.empty(m, dtype=np.int64), np.empty((m, m), dtype=np.int64)
+        b_count, b_cols = np.empty(m, dtype=np.int64), np.empty((m, m), dtype=np.int64)
+        _off_diagonal_pattern(blocks.lu, self.poisson, a_count, a_cols)
+        _coupling_pattern(blocks.b, self.b_first, self.node_size, b_count, b_cols)
+        pattern = Pattern(a_count, a_cols, b_count, b_cols, self.dense.dense_count, self.dense.dense_cols)
+        return dataclasses.replace(chunk, blocks=blocks._replace(pattern=pattern))
 
     def join(self, chunk: PreparedChunk) -> PreparedChunk:
         """Add to a prepared chunk's first group the rows that the previous chunk's last

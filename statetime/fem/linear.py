@@ -251,8 +251,8 @@ class BlockSweepSolver(LinearBackend):
         kept = [] if self.keep else None
         out = self._sweep_chunks(sweep, chunks, rhs, elements, kept)
         self.factorizations += 1
-        if self.keep:
-            self.kept = (sweep, kept, elements)
+        if self.keep:  # swept again: over the columns where the blocks can be non-zero
+            self.kept = (sweep, [sweep.sparsify(chunk) for chunk in kept], elements)
         return out
 
     def resweep(self, rhs):

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -129,18 +130,18 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     round-off.
     """
 
-    def largest(*arrays) -> list[float]:  # the largest |entry| of each array; global in one reduce
-        local = [float(np.max(np.abs(x), initial=0.0)) for x in arrays]
+    def largest(*pairs) -> list[float]:  # the largest |x s| of each (x, s); global in one reduce
+        local = [scaled_max(x, s) for x, s in pairs]
         if reduce is None:
             return local
         ordered = np.array([v if np.isfinite(v) else np.inf for v in local])  # NaN has no order across ranks
         return [float(v) for v in reduce(ordered)]
 
     def scaled(r):
-        return largest(r * row_scale)[0]
+        return largest((r, row_scale))[0]
 
     def scaled_and_step(r, du):  # the residual's scaled norm and the step's, in one reduce
-        return largest(r * row_scale, du * col_scale)
+        return largest((r, row_scale), (du, col_scale))
 
     start = time.perf_counter()
     residual, step = _timed(residual, record, "residual_s", "residual_evaluations"), _timed(step, record, "step_s")
@@ -221,6 +222,21 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     record.converged = bool(res <= tol or record.at_floor)
     record.wall_s += time.perf_counter() - start
     return u
+
+
+@numba.njit(cache=True, nogil=True)
+def scaled_max(x, scale) -> float:  # pragma: no cover
+    """max_i |x_i scale_i| (0 for none), NaN if any entry is NaN: ``np.max(np.abs(x * scale),
+    initial=0.0)`` in one pass (a march window's Newton takes two per iteration, on a few thousand
+    values, where NumPy's three calls and two temporaries cost more than the arithmetic)."""
+    best = 0.0
+    for i in range(x.shape[0]):
+        v = abs(x[i] * scale[i])
+        if v > best:
+            best = v
+        elif v != v:
+            return v
+    return best
 
 
 def _timed(function, record: StageRecord, name: str, count: str | None = None):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import functools
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -158,13 +159,15 @@ MMAP_THRESHOLD = 32 * 2**20  # the largest glibc accepts on 64-bit; a 256-elemen
 TRIM_THRESHOLD = 2**31
 
 
+@functools.cache
 def keep_freed_memory() -> bool:
     """Ask the C allocator (glibc) to keep freed blocks for reuse instead of returning them
     to the system: the state-time solver allocates and frees the same few-MB arrays (a
     chunk's element Jacobians and blocks) thousands of times, and by default each one above
     glibc's mmap threshold is a fresh mapping whose pages fault on first touch; the peak
     resident memory does not grow (the blocks are reused, not added). Returns False where
-    there is no glibc (nothing is changed)."""
+    there is no glibc (nothing is changed). The setting is the process's: made once (finding
+    the C library runs ``ldconfig``, a millisecond a solve)."""
     try:
         libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6")
         mallopt = libc.mallopt
