@@ -444,10 +444,12 @@ ChunkBlocks = namedtuple("ChunkBlocks", "lu piv order poisson b_first a_first b 
 Pattern = namedtuple("Pattern", "a_count a_cols b_count b_cols dense_count dense_cols")
 
 
+@functools.cache
 def dense_pattern(m: int, poisson: int, node_size: int, b_first: int) -> Pattern:
     """Every column that the sweep's products may read (:data:`Pattern`): W and F of ordered blocks of
     size ``m`` with Poisson blocks of order ``poisson`` (:func:`_condense`), B from ``b_first`` in the
-    first node's rows and on the last node of U_{e-1} in the others."""
+    first node's rows and on the last node of U_{e-1} in the others. Computed once per layout (every
+    Jacobian of a march asks) and shared: never written."""
     s0 = 3 * poisson
     rows = np.arange(m)
     a_count = np.where(rows < s0, m - s0, s0).astype(np.int64)
@@ -734,6 +736,8 @@ class BlockSweep:
         chord steps). Called after its first sweep, so that B includes the rows joined to it. A
         chunk swept once is swept over every column: finding its pattern costs a pass over its blocks,
         about what the products it saves cost."""
+        if not chunk.joined:
+            raise ValueError("a chunk's pattern is taken after its first sweep, which joins the rows before it")
         m, blocks = self.m, chunk.blocks
         a_count, a_cols = np.empty(m, dtype=np.int64), np.empty((m, m), dtype=np.int64)
         b_count, b_cols = np.empty(m, dtype=np.int64), np.empty((m, m), dtype=np.int64)
