@@ -247,12 +247,11 @@ def _off_diagonal_pattern(lu, nc, count, cols):  # pragma: no cover
     n, m = lu.shape[0], lu.shape[1]
     s0 = 3 * nc
     seen = np.zeros((m, m), dtype=np.bool_)
-    for e in range(n):  # one pass over the blocks, in memory order
+    for e in range(n):  # one pass over the blocks, in memory order, without a branch per entry
         for i in range(m):
             lo, hi = (s0, m) if i < s0 else (0, s0)
             for j in range(lo, hi):
-                if lu[e, i, j] != 0.0:
-                    seen[i, j] = True
+                seen[i, j] |= lu[e, i, j] != 0.0
     _columns(seen, count, cols)
 
 
@@ -264,11 +263,10 @@ def _coupling_pattern(b, b_first, ns, count, cols):  # pragma: no cover
     value: one entry per row of the first node's tests)."""
     n, m = b.shape[0], b.shape[1]
     seen = np.zeros((m, m), dtype=np.bool_)
-    for e in range(n):  # one pass over the blocks, in memory order
+    for e in range(n):  # one pass over the blocks, in memory order, without a branch per entry
         for i in range(m):
             for j in range(b_first if i < ns else m - ns, m):
-                if b[e, i, j] != 0.0:
-                    seen[i, j] = True
+                seen[i, j] |= b[e, i, j] != 0.0
     _columns(seen, count, cols)
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from math import isfinite
 
 import numba
 import numpy as np
@@ -179,9 +180,10 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
         fresh = refactor or (polishing and not reuse)  # a full Newton step polishes quadratically
         du = -step(u, r, fresh)
         record.iterations += 1
-        r_new = residual(u + du)
+        trial = u + du  # the full step's point: the next iterate unless the step is cut
+        r_new = residual(trial)
         res_new, full_step = scaled_and_step(r_new, du)
-        if not (polishing or fresh or (np.isfinite(res_new) and res_new < res)):
+        if not (polishing or fresh or (isfinite(res_new) and res_new < res)):
             # a kept factorisation that no longer fits: rebuild it rather than backtrack on its step
             refactor = True
             record.steps.append(0.0)  # the step is not taken
@@ -193,30 +195,30 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
             record.polished = True
             polish_steps += 1
             record.steps.append(full_step)
-            if np.isfinite(res_new) and res_new <= tol:
-                u, r, res = u + du, r_new, res_new
+            if isfinite(res_new) and res_new <= tol:
+                u, r, res = trial, r_new, res_new
             record.residuals.append(res)
             if spend is not None:
                 spend()
             continue
         alpha = 1.0
-        if not (np.isfinite(res_new) and res_new < res):  # backtrack on the residual alone
+        if not (isfinite(res_new) and res_new < res):  # backtrack on the residual alone
             for _ in range(MAX_BACKTRACKS):
                 alpha *= 0.5
                 r_try = residual(u + alpha * du)
                 res_try = scaled(r_try)
-                if np.isfinite(res_try) and res_try < res:
+                if isfinite(res_try) and res_try < res:
                     r_new, res_new = r_try, res_try
                     break
             else:
                 alpha = 1.0  # no decrease found: keep the full step and let the count decide
         refactor = not reuse or not res_new <= REFACTOR_RATIO * res
         record.steps.append(alpha * full_step)  # alpha a power of two: exactly the largest |alpha du| scaled
-        u, r, res = u + alpha * du, r_new, res_new
+        u, r, res = trial if alpha == 1.0 else u + alpha * du, r_new, res_new
         record.residuals.append(res)
         if spend is not None:
             spend()
-        if not (np.isfinite(res) and res <= DIVERGED_RATIO * record.residuals[0]):
+        if not (isfinite(res) and res <= DIVERGED_RATIO * record.residuals[0]):
             record.abandoned = adapt_after is not None  # diverged: a shorter continuation step may not
             break
     record.converged = bool(res <= tol or record.at_floor)
