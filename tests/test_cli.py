@@ -92,8 +92,9 @@ def test_work_precision_runs_the_families_asked_for_beside_scipys_curve(tmp_path
     code = main(["bench", str(SCENARIOS / "torque-free-top.toml"), "--study", "work-precision", "--quick",
                  "--repeats", "1", "--family", "dG sweep", "--out", str(tmp_path)])  # fmt: skip
     frame = pd.read_csv(tmp_path / "work-precision.csv")
-    assert code == 0 and set(frame["family"]) == {"state-time dG sweep k=2", "state-time dG sweep k=3", "SciPy DOP853",
-                                                  "compiled DOP853", "compiled Dormand-Prince 5(4)"}  # fmt: skip
+    assert code == 0 and set(frame["family"]) == {"state-time dG sweep k=2", "state-time dG sweep k=3",
+                                                  "state-time dG sweep k=4", "SciPy DOP853", "compiled DOP853",
+                                                  "compiled Dormand-Prince 5(4)"}  # fmt: skip
     assert (frame["status"] == "converged").all()
     assert_priced_or_explained(frame)
 

@@ -192,16 +192,20 @@ def work_precision_configs(scenario, quick: bool = False) -> list[Config]:
     """The configurations of the study, around the scenario's own settings. Every state-time row names its
     formulation: a scenario's own (a dG one's) would otherwise run under a cG family's name."""
     base = scenario.statetime.elements_per_interval
-    per_order = {1: (base // 2, base, 2 * base), 2: (base // 4, base // 2, base), 3: (base // 8, base // 4, base // 2)}
+    # k = 4 (nodal order 8, DOP853's): the fewest elements at the march's errors, its fastest setting
+    per_order = {1: (base // 2, base, 2 * base), 2: (base // 4, base // 2, base), 3: (base // 8, base // 4, base // 2),
+                 4: (base // 16, base // 8, base // 4)}  # fmt: skip
     # the second formulation on the same flights: dG(k) is O(h^(2k+1)) at the nodes, so the same
     # accuracy takes fewer elements than cG(k) (levels: base / 8 .. base for k = 2, 3)
-    dg_levels = {2: (base // 8, base // 4, base // 2, base), 3: (base // 16, base // 8, base // 4, base // 2)}
+    dg_levels = {2: (base // 8, base // 4, base // 2, base), 3: (base // 16, base // 8, base // 4, base // 2),
+                 4: (base // 32, base // 16, base // 8, base // 4)}  # fmt: skip
     configs = []
     for label, formulation, by_order in (("", "cg", per_order), ("dG ", "dg", dg_levels)):
         for strategy in ("newton", "sweep"):
             for order, levels in by_order.items():
+                levels = sorted({max(epi, 1) for epi in levels})  # a small base: one element per interval once
                 configs += [Config("statetime", f"state-time {label}{strategy} k={order}",
-                                   {"formulation": formulation, "order": order, "elements_per_interval": max(epi, 1),
+                                   {"formulation": formulation, "order": order, "elements_per_interval": epi,
                                     "strategy": strategy})
                             for epi in (levels[-2:] if quick else levels)]  # fmt: skip
         for epi in (max(e, 1) for e in (by_order[3][-2:] if quick else by_order[3])):
