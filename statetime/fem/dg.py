@@ -152,9 +152,12 @@ def _kernel(tables, phi0, dmat, craft, aero, ye, h, jump, xi, phi_pulse, want_ja
                     yhat[W0 + i] += jump[e, 3 + i]
             for a in range(k1):
                 for fld in range(ns):
-                    acc = -phi0[a] * yhat[fld]
+                    # sum_b dmat[a, b] y_b - phi0[a] y^ on the differences y_b - y^ (sum_b dmat[a, b] =
+                    # phi0[a]): from the values themselves the rounding is eps |y|, the same from element to
+                    # element while y changes little, and it drifted the 15 s flight's height by 1e-9 m
+                    acc = 0.0
                     for b in range(k1):
-                        acc += dmat[a, b] * ye[e, 1 + b, fld]
+                        acc += dmat[a, b] * (ye[e, 1 + b, fld] - yhat[fld])
                     re[e, a, fld] = factor[fld] * acc
                 if want_jac:
                     for fld in range(ns):
