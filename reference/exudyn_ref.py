@@ -20,8 +20,8 @@ import numpy as np
 import statetime.running.resources as resources
 from statetime.errors import ResultError, SolverError
 from statetime.models import Field, StateLayout
+from statetime.models.frames import rotation_about_axis1
 from statetime.models.rigid_body.aero import expansion_point, model_for
-from statetime.models.rigid_body.frames import rotation_about_axis1
 from statetime.models.rigid_body.model import out_of_model_message
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 from statetime.reference.exudyn_common import ADAPTIVE, deferred_signals, simulation_settings, solve_segment

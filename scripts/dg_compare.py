@@ -26,7 +26,7 @@ import numpy as np
 
 from statetime.errors import StatetimeError
 from statetime.fem.solver import sample, solve_nodal
-from statetime.models.rigid_body.frames import orthogonality_defect
+from statetime.models.frames import orthogonality_defect
 from statetime.sampling import sample_grid
 from statetime.scenario.load import load_scenario, scenario_path
 from statetime.solvers import get_solver

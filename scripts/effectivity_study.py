@@ -22,7 +22,7 @@ import sys
 import time
 
 import statetime
-from statetime.fem.estimate import goal_error, reported_error
+from statetime.fem.rigid_body.estimate import goal_error, reported_error
 from statetime.fem.solver import solve_nodal
 
 OWN = (None, None, None)  # the scenario's own [statetime] settings

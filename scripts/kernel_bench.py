@@ -15,7 +15,7 @@ import time
 
 import statetime
 from statetime.fem import assembly
-from statetime.fem.problem import Problem
+from statetime.fem.rigid_body.problem import Problem
 from statetime.fem.solver import initial_guess
 
 CASES = {

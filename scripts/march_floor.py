@@ -29,7 +29,7 @@ import numpy as np
 import statetime
 from statetime.fem import assembly
 from statetime.fem.march import march
-from statetime.fem.problem import Problem
+from statetime.fem.rigid_body.problem import Problem
 from statetime.reports.runner.bench import warm_up
 
 # cG(3) 90 and dG(3) 45: the meshes; cG(4) 42 and dG(4) 27: the degree-4 meshes at about their errors

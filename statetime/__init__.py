@@ -11,7 +11,7 @@ from statetime.running.kernels import use_numba_cache_of_this_code
 use_numba_cache_of_this_code()  # before any kernel is compiled or loaded
 
 from statetime.errors import ConvergenceError, RunDataError, ScenarioError, SolverError, StatetimeError  # noqa: E402
-from statetime.results import events  # noqa: E402
+from statetime.models.rigid_body import events  # noqa: E402
 from statetime.results.trajectory import Trajectory  # noqa: E402
 from statetime.scenario.load import Scenario, load_scenario, scenario_from_dict  # noqa: E402
 

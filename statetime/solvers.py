@@ -267,7 +267,7 @@ class Solver:
         if not isinstance(scenario, Scenario):
             raise CallerError(f"{type(self).__name__}.solve takes a Scenario (statetime.load_scenario makes one), "
                             f"got {type(scenario).__name__}")  # fmt: skip
-        events = as_events(events)
+        events = as_events(events, model_class(scenario.model).events)
         run = self.resolve(scenario, options, progress, t_eval=t_eval, dense=dense_output or bool(events))
         info: dict = {"settings": {**self.settings(run), **run.options}, "solver_code": solver_code(self.name),
                       "compile_s": self.prepare(progress)}  # fmt: skip

@@ -10,9 +10,9 @@ from conftest import scenario
 from scipy.interpolate import CubicSpline
 
 from statetime import ScenarioError, scenario_from_dict
+from statetime.models.frames import cross_matrix, rotation_exp
 from statetime.models.rigid_body.aero import MODELS, POINT_SIZE, AeroModel, CoefficientLaw, model_for, paper_law
 from statetime.models.rigid_body.dynamics import DespunRHS, gravity_vector
-from statetime.models.rigid_body.frames import cross_matrix, rotation_exp
 from statetime.solvers import get_solver
 
 TABLE_C11 = np.linspace(0.5, 1.0, 11)  # a table's rows: every 0.05 of C11 over the paper model's range

@@ -54,9 +54,9 @@ GRAPH = project_imports()
 
 
 def test_the_graph_sees_the_project_by_its_installed_names():
-    assert {"statetime.models.rigid_body.aero", "statetime.fem.element", "statetime.reference.exudyn_ref",
+    assert {"statetime.models.rigid_body.aero", "statetime.fem.rigid_body.element", "statetime.reference.exudyn_ref",
             "statetime.reports.cli", "statetime.reports.compare.metrics"} <= set(GRAPH)  # fmt: skip
-    assert "statetime.models.rigid_body.aero" in GRAPH["statetime.fem.element"]
+    assert "statetime.models.rigid_body.aero" in GRAPH["statetime.fem.rigid_body.element"]
     into = {p: sum(t.startswith(p + ".") for targets in GRAPH.values() for t in targets)
             for p in ("statetime.reports", "statetime.reference")}  # fmt: skip
     assert into["statetime.reports"] > 20 and into["statetime.reference"] > 0, into  # 32 and 3 today
@@ -80,19 +80,21 @@ def test_the_core_contract_names_every_module_at_the_root():
     assert len(modules) <= 12, sorted(modules)  # the rooms are the sub-packages
 
 
-def test_the_generic_discretisation_contract_lists_every_module_that_imports_no_model():
-    """A module of statetime.fem that imports no model itself is in the contract (so the contract cannot
-    lag behind the code), and every model's package is forbidden to it; the others are the rigid body's own
-    discretisation, still under statetime.fem (issue: a model is a unit)."""
+def test_the_generic_discretisation_contract_names_every_module_of_statetime_fem():
+    """Every module of statetime.fem but the rigid body's own discretisation (statetime.fem.rigid_body) is in
+    the contract (so it cannot lag behind the code), which follows indirect imports too; every model's
+    package and the rigid body's discretisation are forbidden to it (issue: a model is a unit)."""
     contracts = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"]
     generic = next(c for c in contracts if c["name"].startswith("the generic discretisation"))
-    models = tuple(generic["forbidden_modules"])
     packages = {m for m in MODULES if m.startswith("statetime.models.") and MODULES[m].name == "__init__.py"}
-    assert packages == set(models)  # the rigid body and the gyrostat today
-    fem = {m for m in MODULES if m.startswith("statetime.fem.")}
-    generic_now = {m for m in fem if not any(t.startswith(models) for t in GRAPH[m])}
-    assert set(generic["source_modules"]) == generic_now
-    assert {"statetime.fem.first_order", "statetime.fem.march", "statetime.fem.newton"} <= generic_now
+    assert packages == {"statetime.models.rigid_body", "statetime.models.gyrostat"}
+    assert set(generic["forbidden_modules"]) == packages | {"statetime.fem.rigid_body"}
+    assert not generic.get("allow_indirect_imports", False)
+    fem = {m for m in MODULES if m.startswith("statetime.fem.") and not m.startswith("statetime.fem.rigid_body")}
+    assert set(generic["source_modules"]) == fem
+    assert {"statetime.fem.solver", "statetime.fem.march", "statetime.fem.formulation"} <= fem
+    # the rigid body's discretisation is the model's: it reads the rigid body (the contract has something to forbid)
+    assert "statetime.models.rigid_body.state" in GRAPH["statetime.fem.rigid_body.cg"]
 
 
 @pytest.mark.parametrize(
@@ -110,6 +112,9 @@ def test_the_generic_discretisation_contract_lists_every_module_that_imports_no_
         ("reports/compare/figures.py", "from statetime.fem.blocks import BlockSweep", "no module outside"),
         ("statetime/fem/newton.py", "from statetime.models.rigid_body import state", "the generic"),
         ("statetime/fem/basis.py", "import statetime.models.gyrostat.model", "the generic"),
+        ("statetime/fem/march.py", "from statetime.fem.rigid_body import cg", "the generic"),  # the rigid kernels
+        # a module of the core that the solver reads: the rigid body through it is an import all the same
+        ("statetime/results/trajectory.py", "import statetime.models.rigid_body.state", "the generic"),
     ],
 )
 def test_an_injected_forbidden_import_breaks_its_contract(tmp_path, module, breach, contract):
@@ -180,11 +185,12 @@ def test_bad_override_is_a_scenario_error_naming_the_key():
         get_solver("scipy").solve(sc, elements_per_interval=4)
 
 
-def test_every_aero_model_name_has_a_model():
-    from statetime.models.rigid_body.aero import MODELS
-    from statetime.scenario.model import AERO_MODELS
+def test_the_aero_sections_laws_are_the_rigid_bodys():
+    """[aero] model's choices are the rigid body's laws (its section): the built-ins first, then plugins'."""
+    from statetime.models.rigid_body.aero import MODELS, models
+    from statetime.scenario.model import aero_models
 
-    assert set(MODELS) == set(AERO_MODELS)
+    assert aero_models() == tuple(models()) and aero_models()[: len(MODELS)] == tuple(MODELS)
 
 
 def test_formulations_are_one_registry():
@@ -337,5 +343,5 @@ def test_no_state_layout_is_written_outside_the_models():
 )
 def test_an_injected_layout_constant_is_found(tmp_path, line):
     path = tmp_path / "gauss.py"
-    path.write_text((ROOT / "statetime/fem/gauss.py").read_text() + f"\n{line}\n")
-    assert len(layout_constants({"statetime.fem.gauss": path})) == 1
+    path.write_text((ROOT / "statetime/fem/rigid_body/gauss.py").read_text() + f"\n{line}\n")
+    assert len(layout_constants({"statetime.fem.rigid_body.gauss": path})) == 1

@@ -11,8 +11,8 @@ from conftest import scenario
 
 import statetime
 from statetime.errors import RunDataError, UsageError
+from statetime.models.rigid_body import events
 from statetime.reports.compare.metrics import error_statistics
-from statetime.results import events
 from statetime.results.trajectory import Trajectory
 from statetime.solvers import get_solver
 

@@ -8,11 +8,12 @@ import numpy as np
 import pytest
 from conftest import scenario, solved
 
-from statetime.fem import assembly, dg
+from statetime.fem import assembly
 from statetime.fem.formulation import formulation
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.mesh import TemporalMesh
-from statetime.fem.problem import Problem
+from statetime.fem.rigid_body import dg
+from statetime.fem.rigid_body.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.fem.system import DiscreteSystem
 from statetime.models.rigid_body.analytic import closed_form

@@ -15,9 +15,9 @@ from conftest import build, document, scenario
 import statetime
 from statetime.fem.adapt import adapted
 from statetime.fem.basis import lagrange, nodal_basis
-from statetime.fem.estimate import GOALS, goal_error, reported_error
 from statetime.fem.mesh import TemporalMesh
-from statetime.fem.problem import Problem
+from statetime.fem.rigid_body.estimate import goal_error, reported_error
+from statetime.fem.rigid_body.problem import Problem
 from statetime.fem.solver import solve_nodal
 from statetime.models.rigid_body.aero import model_for
 from statetime.models.rigid_body.dynamics import DespunRHS, despun_linearization
@@ -57,8 +57,18 @@ def test_the_nodal_basis_is_the_elements_lagrange_basis(order):
     np.testing.assert_allclose(nodal_basis(nodes, xi, 2), second, rtol=0, atol=1e-6)
 
 
-def test_the_goals_are_the_schemas():
-    assert tuple(GOALS) == TOLERANCE_GOALS
+def test_every_goal_of_the_schema_is_one_the_estimate_weighs():
+    """[statetime] tolerance_goal's choices (GOALS) each give the estimate its weights; another is refused."""
+    from statetime.fem.rigid_body.estimate import _goal
+
+    sc = scenario("type200-reduced-spin")
+    problem = Problem.from_scenario(sc)
+    nodal = problem.formulation.guess_nodes(sc, problem, slice(0, problem.mesh.n_nodes))
+    for goal in TOLERANCE_GOALS:
+        weights, t_goal, _, _ = _goal(problem, nodal, goal)
+        assert weights.shape[0] == 18 and 0.0 < t_goal <= sc.duration and np.any(weights)
+    with pytest.raises(ValueError, match="unknown goal"):
+        _goal(problem, nodal, "final_speed")
 
 
 @pytest.mark.parametrize("name", ["type200-3s", "type200-3s-sliding", "tumbling-brick"])

@@ -12,7 +12,7 @@ from conftest import scenario, solved
 from statetime.fem import assembly, band
 from statetime.fem.basis import lagrange, legendre_tests
 from statetime.fem.mesh import TemporalMesh
-from statetime.fem.problem import Problem
+from statetime.fem.rigid_body.problem import Problem
 from statetime.fem.solver import initial_guess
 from statetime.models.rigid_body.analytic import closed_form
 from statetime.quadrature import default_points, gauss_legendre

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 from statetime import load_scenario
 from statetime.errors import ScenarioError
 from statetime.fem import first_order
-from statetime.fem.problem import Problem
+from statetime.fem.problem import problem_for
 from statetime.fem.solver import sample, solve_nodal
 from statetime.models import MODELS
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
@@ -53,7 +53,7 @@ def marched_reference(sc) -> np.ndarray:
 @pytest.mark.parametrize("order", [1, 2, 3, 4])
 def test_the_generic_jacobian_is_the_residuals_derivative(pendulum, form, order):
     sc = pendulum.with_statetime(formulation=form, order=order, elements_per_interval=2)
-    problem = Problem.from_scenario(sc)
+    problem = problem_for(sc)
     assert isinstance(problem, first_order.FirstOrderProblem) and problem.mesh.node_size == 2
     rng = np.random.default_rng(order)
     nodal = first_order.guess(problem).reshape(-1, 2)

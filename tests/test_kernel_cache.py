@@ -41,9 +41,9 @@ def module_side_kernels() -> list[Path]:
 def test_every_kernel_of_the_package_goes_through_the_versioned_cache():
     """No statetime dispatcher keeps numba's own cache (beside its module, stamped by that module's time)."""
     import statetime.fem.blocks  # noqa: F401  the modules with kernels
-    import statetime.fem.dg  # noqa: F401
-    import statetime.fem.estimate  # noqa: F401
-    import statetime.fem.gauss  # noqa: F401
+    import statetime.fem.rigid_body.dg  # noqa: F401
+    import statetime.fem.rigid_body.estimate  # noqa: F401
+    import statetime.fem.rigid_body.gauss  # noqa: F401
     import statetime.models.rigid_body.analytic  # noqa: F401
 
     ours = [m for m in list(sys.modules.values()) if (getattr(m, "__name__", "") or "").startswith("statetime")]

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from statetime.models.rigid_body.frames import rotation_exp
+from statetime.models.frames import rotation_exp
 from statetime.reports.compare.metrics import NODAL_QUANTITIES, PAGE_QUANTITIES, QUANTITIES, error_statistics
 from statetime.reports.runner.verify import nodal_errors
 from statetime.results.trajectory import Trajectory

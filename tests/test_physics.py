@@ -6,8 +6,8 @@ import numpy as np
 from conftest import scenario
 from scipy.integrate import solve_ivp
 
+from statetime.models.frames import dcm_from_tilt, orthogonality_defect, rotation_exp
 from statetime.models.rigid_body.analytic import closed_form
-from statetime.models.rigid_body.frames import dcm_from_tilt, orthogonality_defect, rotation_exp
 from statetime.models.rigid_body.torque_free import elliptic_rates
 
 

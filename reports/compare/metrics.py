@@ -17,7 +17,7 @@ import pandas as pd
 
 from statetime.errors import RunDataError
 from statetime.models import model_class
-from statetime.models.rigid_body.frames import symmetry_axis_angle
+from statetime.models.frames import symmetry_axis_angle
 from statetime.results.trajectory import RIGID_FIELDS
 from statetime.solvers import comparison_pairs, gate_pair
 

@@ -6,7 +6,6 @@ from pathlib import Path
 
 import numpy as np
 
-from statetime.fem.estimate import GOALS
 from statetime.models import model_class
 from statetime.reports.compare.figures import PAPER_TAG, caption, scenario_figures
 from statetime.reports.compare.metrics import evaluate_gates, scenario_metrics, verdict
@@ -14,7 +13,7 @@ from statetime.reports.compare.page import Code, Figure, Heading, Page, Paragrap
 from statetime.reports.compare.records import ScenarioSummary, load_runs, load_saved_scenario
 from statetime.reports.compare.render import write_page
 from statetime.running.outputs import write_csv_atomic
-from statetime.scenario.model import formulation
+from statetime.scenario.model import GOALS, formulation
 from statetime.solvers import gate_pair, solver_class
 
 COST_COLUMNS = ("solver", "status", "wall time [s]", "peak RSS [MiB]", "unknowns", "Newton iterations per stage",

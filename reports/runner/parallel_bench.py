@@ -149,7 +149,9 @@ def measure(path: Path, ranks: list[int]) -> tuple[pd.DataFrame, dict]:
     baselines["node_size"] = layout.node_size
     baselines["stride"] = layout.stride(scenario.statetime.order)
     # the part of the slab interface that the slabs exchange and compose (SlabSweep's n_a)
-    baselines["interface_size"] = len(active_interface(layout.node_size, baselines["stride"], layout.shared_rows))
+    baselines["interface_size"] = len(
+        active_interface(layout.node_size, baselines["stride"], layout.shared_rows, layout.sliding_size)
+    )
     baselines["intervals"] = scenario.pulses.count + 1
     baselines["flop_s"] = _flop_time()
     frame = pd.DataFrame(rows)

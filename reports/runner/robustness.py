@@ -24,10 +24,10 @@ import numpy as np
 import pandas as pd
 
 from statetime.fem.formulation import formulation
+from statetime.models.frames import dcm_from_tilt
 from statetime.models.rigid_body.analytic import transverse_rate
-from statetime.models.rigid_body.frames import dcm_from_tilt
+from statetime.models.rigid_body.checks import MAX_PHASE_ERROR
 from statetime.reports.compare.metrics import error_statistics
-from statetime.results.checks import MAX_PHASE_ERROR
 from statetime.results.trajectory import Trajectory
 from statetime.running.parallel import require_executor, task_pool, worker_count
 from statetime.running.workers import WorkerLost, imap_unordered

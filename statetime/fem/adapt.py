@@ -4,7 +4,8 @@ below ``[statetime] tolerance`` (goal ``tolerance_goal``).
 Each cycle solves the flight on the current mesh (the first on ``elements_per_interval``'s, every
 later one from the previous solution's polynomials: one Newton stage at full aerodynamics, or the
 march again), estimates the goal's error by the dual-weighted residual
-(:func:`statetime.fem.estimate.goal_error`) and, while the estimate is above the tolerance, re-draws
+(the formulation's :meth:`statetime.fem.formulation.Formulation.goal_error`; the rigid body's is
+:func:`statetime.fem.rigid_body.estimate.goal_error`) and, while the estimate is above the tolerance, re-draws
 every inter-pulse interval (every window of the march) with equal elements, as many as its share of
 the goal's error asks for (:func:`adapted`; a share falls as h^(p+1), p the nodal order: cG 2k, dG
 2k + 1; at most MAX_SPLIT times its elements per cycle): more where the shares are large, fewer where
@@ -16,15 +17,46 @@ rotation on them). Pulses stay element boundaries; the starting mesh's other bou
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import ConvergenceError, StatetimeError
-from statetime.fem.estimate import GOALS, GoalEstimate, goal_error
-from statetime.fem.problem import Problem
+from statetime.fem.problem import problem_for
 from statetime.running import resources
 from statetime.sampling import breakpoints, element_boundaries
+from statetime.scenario.model import GOALS
+
+
+@dataclass(frozen=True)
+class GoalEstimate:
+    """The estimated error of one goal of a state-time solution.
+
+    Attributes
+    ----------
+    goal : str - a key of :data:`statetime.scenario.model.GOALS`; every quantity below is in the goal's unit
+        (m, rad/s or rad).
+    value : float - the goal of the discrete solution, J(Y) (a vector goal: its norm; the attitude: the tilt).
+    estimate : float - the estimated error |J(y) - J(Y)|; for a scalar goal also signed in ``signed``.
+    signed : ndarray, shape (q,) - the estimated J(y) - J(Y) per goal component.
+    indicators : ndarray, shape (n_e,) - |eta_e|, each element's share: what refinement reads.
+    shares : ndarray, shape (n_e,) - eta_e with its sign (the first component's for a vector goal).
+    time : float - where the goal is taken (s): the final time or the apogee.
+    points : int - Gauss points per element of the residual and the adjoint.
+    seconds : float - wall time of the estimate.
+    """
+
+    goal: str
+    value: float
+    estimate: float
+    signed: NDArray
+    indicators: NDArray
+    shares: NDArray
+    time: float
+    points: int
+    seconds: float
+
 
 # The refined mesh aims at SAFETY x tolerance: its estimate is known only after it is solved.
 SAFETY = 0.5
@@ -98,11 +130,11 @@ def solve_adaptive(scenario, solve_mesh, info: dict, bytes_per_element: float = 
     previous = None
     for cycle in range(st.max_adapt_cycles):
         started = time.perf_counter()
-        problem = Problem.from_scenario(scenario, boundaries)
+        problem = problem_for(scenario, boundaries)
         cycle_info: dict = {}
         solution = solve_mesh(problem, previous, cycle_info)
         solved = time.perf_counter()
-        estimate = goal_error(problem, solution.nodal, st.tolerance_goal)
+        estimate = problem.formulation.goal_error(problem, solution.nodal, st.tolerance_goal)
         mesh = problem.mesh
         record["cycles"].append({
             "cycle": cycle, "elements": mesh.n_elements, "unknowns": mesh.n_unknowns,
@@ -185,7 +217,7 @@ def predicted_cost(scenario, seconds_per_element: float, solve_nodal, unknowns_p
     started = time.perf_counter()
     try:
         solution = solve_nodal(probe)
-        estimate = goal_error(solution.problem, solution.nodal, st.tolerance_goal)
+        estimate = solution.problem.formulation.goal_error(solution.problem, solution.nodal, st.tolerance_goal)
     except StatetimeError as error:
         return [f"tolerance: no prediction: the probe solve on {probe_m} elements per interval failed ({error})"]
     probe_s = time.perf_counter() - started

@@ -1,6 +1,6 @@
 """Global residual and Jacobian of the state-time system.
 
-The element kernels (:mod:`statetime.fem.element`) run over batches of elements, in
+The element kernels (:mod:`statetime.fem.rigid_body.element`) run over batches of elements, in
 threads; their residuals are summed into the nodal rows here and their Jacobians are handed
 to a *sink* that owns the storage (:class:`statetime.fem.band.BandSink` for the banded
 solvers), so that neither the kernels nor Newton know how the Jacobian is stored. The

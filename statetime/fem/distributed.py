@@ -50,17 +50,14 @@ from numpy.typing import NDArray
 from statetime.errors import BudgetError, SolverError, UsageError
 from statetime.fem import scan, sequencing
 from statetime.fem.blocks import BlockSweep
-from statetime.fem.formulation import closed_form_nodes
 from statetime.fem.linear import BACKENDS
 from statetime.fem.newton import newton_solve
-from statetime.fem.problem import Problem
+from statetime.fem.problem import problem_for
 from statetime.fem.solution import StateTimeSolution
 from statetime.fem.system import DiscreteSystem
-from statetime.models.rigid_body.aero import SLIDING_SIZE
 from statetime.running.parallel import time_slabs
 from statetime.running.runinfo import peak_rss_mb
 
-S_SIZE = SLIDING_SIZE  # the sliding increment (dV_h, dc_h) of an interval
 # Rank 0 has no incoming interface: per element and Newton step it assembles and sweeps one
 # column, the others also carry 15 k + 17 columns and sweep twice, so rank 0 takes more elements.
 # The ratio of the per-element costs measured on balanced slabs (type200-3s, 2 ranks, one thread
@@ -74,15 +71,15 @@ PREFIX_TAG = 18  # the tag of the parallel prefix's exchanges
 SINGULAR = "block sweep: a diagonal block of the Jacobian is singular; try more elements per interval"
 
 
-def active_interface(node_size: int, stride: int, shared_rows: bool) -> NDArray:
+def active_interface(node_size: int, stride: int, shared_rows: bool, sliding_size: int) -> NDArray:
     """The indices, in the slab interface z = (U_{lo-1} (n_s stride), the last node of U_{lo-2} (n_s),
-    the sliding increment (2)), of what a slab's sweep reads: all of z where element lo - 1's last test
-    rows join group lo (cG); else (dG) only the last node of U_{lo-1} and the increment (B acts on that
-    node alone and C is zero), 20 of dG(3)'s 92 values."""
+    the sliding increment (``sliding_size``: the rigid body's dV_h, dc_h)), of what a slab's sweep reads:
+    all of z where element lo - 1's last test rows join group lo (cG); else (dG) only the last node of
+    U_{lo-1} and the increment (B acts on that node alone and C is zero), 20 of dG(3)'s 92 values."""
     m = node_size * stride
     if shared_rows:
-        return np.arange(m + node_size + S_SIZE)
-    return np.concatenate((np.arange(m - node_size, m), m + node_size + np.arange(S_SIZE)))
+        return np.arange(m + node_size + sliding_size)
+    return np.concatenate((np.arange(m - node_size, m), m + node_size + np.arange(sliding_size)))
 
 
 def slab_interface(setting: str, ranks: int) -> str:
@@ -95,16 +92,17 @@ def slab_interface(setting: str, ranks: int) -> str:
 class SlabSweep:
     """One rank's part of every Newton step (steps 1-3 of the module docstring)."""
 
-    def __init__(self, comm, problem: Problem, slabs: list[tuple[int, int]], threads: int | None,
+    def __init__(self, comm, problem, slabs: list[tuple[int, int]], threads: int | None,
                  col_scale: NDArray, interface: str = "propagator") -> None:  # fmt: skip
         self.comm, self.problem, self.slabs, self.threads = comm, problem, slabs, threads
         self.interface = interface
         self.rank, self.size = comm.Get_rank(), comm.Get_size()
         self.ns = problem.mesh.node_size
         self.m = self.ns * problem.mesh.stride
-        self.n_z = self.m + self.ns + S_SIZE
+        self.n_slide = problem.formulation.sliding_size
+        self.n_z = self.m + self.ns + self.n_slide
         # the maps and the propagator columns are of the part of z the sweep reads (dG(3): 20 of 92 values)
-        self.active = active_interface(self.ns, problem.mesh.stride, problem.mesh.shared_rows)
+        self.active = active_interface(self.ns, problem.mesh.stride, problem.mesh.shared_rows, self.n_slide)
         self.n_a = len(self.active)
         self.seconds = {"assembly": 0.0, "sweep": 0.0, "interface": 0.0, "second_sweep": 0.0, "exchange": 0.0,
                         "residual": 0.0, "wait": 0.0}  # fmt: skip
@@ -235,7 +233,7 @@ class SlabSweep:
                     unit = np.zeros((self.n_z, 1 + self.n_a))  # the right-hand side, then a unit per active value
                     unit[self.active, 1 + np.arange(self.n_a)] = 1.0
                     state, last_node = unit[:m].copy(), unit[m : m + ns].copy()
-                    s_values = np.zeros((len(mesh.interval_first_element), S_SIZE, 1 + self.n_a))
+                    s_values = np.zeros((len(mesh.interval_first_element), self.n_slide, 1 + self.n_a))
                     s_values[j0 - 1] = unit[m + ns :]
                     for chunk in chunks:
                         a = chunk.lo - lo
@@ -329,7 +327,7 @@ class SlabSweep:
         col = self.col_scale
         return np.concatenate((col[m * (boundary - 1) : m * boundary],
                                col[m * (boundary - 1) - ns : m * (boundary - 1)] if boundary > 1
-                               else np.ones(ns), np.ones(S_SIZE)))[self.active]  # fmt: skip
+                               else np.ones(ns), np.ones(self.n_slide)))[self.active]  # fmt: skip
 
     def exchange(self, nodal: NDArray) -> None:
         """Send to the next rank what its ghost element reads: the nodes of this slab's last
@@ -368,13 +366,14 @@ def warm_slab_columns(solution: StateTimeSolution) -> None:
     system = DiscreteSystem(problem, problem.aero(1.0), solution.nodal.copy(), threads=1)
     sweep = BlockSweep.for_mesh(problem.mesh, s_rows=system.sliding_rows())
     chunk = next(system.jacobian_chunks(then=sweep.prepare))
-    columns = 1 + sweep.m + problem.mesh.node_size + S_SIZE
+    sliding = problem.formulation.sliding_size
+    columns = 1 + sweep.m + problem.mesh.node_size + sliding
     sweep.sweep_columns(
         chunk,
         np.zeros((chunk.n, sweep.m)),
         np.zeros((sweep.m, columns)),
         np.zeros((problem.mesh.node_size, columns)),
-        np.zeros((len(sweep.s_values), S_SIZE, columns)),
+        np.zeros((len(sweep.s_values), sliding, columns)),
     )
 
 
@@ -389,7 +388,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
         slabs_ok = ", ".join(name for name, cls in BACKENDS.items() if cls.ranges)
         raise UsageError(f"statetime.linear_solver: the distributed solve sweeps time slabs ({slabs_ok}), which "
                          f"{st.linear_solver!r} cannot")  # fmt: skip
-    problem = Problem.from_scenario(scenario)
+    problem = problem_for(scenario)
     mesh = problem.mesh
     k = mesh.stride
     interface = slab_interface(st.slab_interface, comm.Get_size())
@@ -407,7 +406,7 @@ def solve_distributed(scenario, comm, *, threads: int | None = None, info: dict,
 
     def closed_form_guess() -> NDArray:  # only this slab's nodes and the ghost element's are used
         nodal = np.zeros((mesh.n_nodes, mesh.node_size))
-        nodal[first : hi * k + 1] = closed_form_nodes(scenario, problem, slice(first, hi * k + 1), budget)
+        nodal[first : hi * k + 1] = problem.formulation.guess_nodes(scenario, problem, slice(first, hi * k + 1), budget)
         nodal[0] = problem.prescribed_node()
         return nodal
 

@@ -22,8 +22,8 @@ with the tables of :func:`tables`:
 Element e reads only its own nodes and one earlier node (slot 0: the previous element's end node), so
 its Jacobian is block lower bidiagonal in time and the whole-flight Newton, the block sweep, the march
 and sampling run it as they run the rigid body's kernels. The rigid body keeps kernels of its own
-(:mod:`statetime.fem.cg`, :mod:`statetime.fem.dg`: the despun frame, cG's second-order kinematics, the
-sliding loads); a model with a point law and no kernels of its own is solved by these.
+(:mod:`statetime.fem.rigid_body.cg`, :mod:`statetime.fem.rigid_body.dg`: the despun frame, cG's second-order
+kinematics, the sliding loads); a model with a point law and no kernels of its own is solved by these.
 """
 
 from __future__ import annotations
@@ -37,12 +37,14 @@ from numpy.typing import NDArray
 
 from statetime.errors import ScenarioError
 from statetime.fem.basis import lagrange, legendre_tests, nodal_basis
-from statetime.fem.cg import ContinuousGalerkin
-from statetime.fem.dg import DiscontinuousGalerkin, node_positions
+from statetime.fem.cg import CGFamily
+from statetime.fem.dg import DGFamily, node_positions
 from statetime.fem.dg import basis as dg_basis
+from statetime.fem.formulation import BOUNDARY_MATCH
 from statetime.fem.mesh import TemporalMesh
 from statetime.models import model_of
 from statetime.quadrature import default_points, gauss_legendre
+from statetime.solvers import States
 
 
 @dataclass(frozen=True)
@@ -192,7 +194,7 @@ class LawAtScale:
 @dataclass(frozen=True)
 class FirstOrderProblem:
     """Everything the generic kernels need besides the unknowns (the rigid body's is
-    :class:`statetime.fem.problem.Problem`).
+    :class:`statetime.fem.rigid_body.problem.Problem`).
 
     body : the scenario's model; law : its :class:`statetime.models.base.PointLaw`; y0 (n_y,) the initial
     state; y_ref (n_y,) each value's reference magnitude (Newton's scales, per field); duration s.
@@ -396,7 +398,8 @@ def window_nodes(problem: FirstOrderProblem, y_start: NDArray, times: NDArray) -
 
 class FirstOrder:
     """The hooks of a generic first-order formulation (the module docstring); the capabilities are its
-    rigid-body sibling's, bound to the model's state by :meth:`bound`."""
+    family's (:class:`statetime.fem.cg.CGFamily`, :class:`statetime.fem.dg.DGFamily`), bound to the
+    model's state by :meth:`bound`."""
 
     kinematics = ()
     backends = ("block",)  # the assembled storages are written for the rigid body's layouts
@@ -404,6 +407,7 @@ class FirstOrder:
     shared_rows = False  # every element's rows are its own
     pulse_inside = False  # a pulse sits on an element boundary
     poisson_blocks = None
+    indicator = "each field's jumps between an element's start value and the previous end "
     style = {"nodes": ":o", "interior": ":o"}
     polynomial_slots: slice  # the node slots that carry the element polynomial (slot 0: the start value)
     unknowns_words: str  # unknowns per element in words, of n the state's size
@@ -435,9 +439,6 @@ class FirstOrder:
 
     def prescribed_node(self, problem) -> NDArray:
         return problem.y0.copy()
-
-    def motion_nodes(self, x, v, q, omega, dcm) -> NDArray:
-        raise NotImplementedError("a generic model's nodes are its state y; it has no rigid-body motion")
 
     def element_terms(self, problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
         return element_terms(problem, model, nodal, elements, jacobian=jacobian)
@@ -493,8 +494,15 @@ class FirstOrder:
     def derive(self, solution):
         return None
 
-    def boundary_states(self, solution):
-        raise NotImplementedError("a generic model's boundary states are sample()'s")
+    def sample(self, solution, t: NDArray, side: NDArray) -> States:
+        """The model's states y at the rows (t, side): :func:`sample`."""
+        problem = solution.problem
+        return States(y=sample(problem, solution.nodal, t, side, BOUNDARY_MATCH * problem.mesh.boundaries[-1]))
+
+    def mesh_indicators(self, solution, elements: slice | None = None) -> dict:
+        """The largest jump of each field's components (:func:`field_jumps`), by field name."""
+        found, layout = field_jumps(solution.problem, solution.nodal), solution.problem.body.state
+        return {"field_jumps": {f.name: float(np.max(found[layout[f.name]])) for f in layout.fields}}
 
     def interpolate(self, problem, nodal: NDArray, times: NDArray) -> NDArray:
         return interpolate(problem, nodal, times)
@@ -516,7 +524,7 @@ class FirstOrder:
                 np.einsum("nsb,nbi->nsi", nodal_basis(nodes, xi, 1), z) / h)  # fmt: skip
 
 
-class FirstOrderCG(FirstOrder, ContinuousGalerkin):
+class FirstOrderCG(FirstOrder, CGFamily):
     """cG(k), k = 1-4, on a model's first-order law: nodal order 2k (Gauss collocation)."""
 
     verify_where = ("nodes",)
@@ -544,7 +552,7 @@ class FirstOrderCG(FirstOrder, ContinuousGalerkin):
         return np.concatenate(([boundaries[0]], own.ravel()))
 
 
-class FirstOrderDG(FirstOrder, DiscontinuousGalerkin):
+class FirstOrderDG(FirstOrder, DGFamily):
     """dG(k), k = 0-4, on a model's first-order law: nodal order 2k + 1 (Radau IIA)."""
 
     polynomial_slots = slice(1, None)  # the k + 1 own nodes; slot 0 is the upwind value

@@ -29,12 +29,14 @@ from typing import ClassVar
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.models.rigid_body.analytic import closed_form, free_motion
-from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
-from statetime.models.rigid_body.state import C as RIGID_ATTITUDE
+from statetime.errors import UsageError
 from statetime.scenario.model import FORMULATIONS, formulation
 
-__all__ = ["FORMULATIONS", "Formulation", "closed_form_nodes", "formulation", "registered"]
+__all__ = ["BOUNDARY_MATCH", "FORMULATIONS", "Formulation", "formulation", "registered"]
+
+# A sample time within this fraction of the final time of an element boundary is that
+# boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
+BOUNDARY_MATCH = 1e-12
 
 
 class Formulation(abc.ABC):
@@ -60,7 +62,9 @@ class Formulation(abc.ABC):
     verify_where: ClassVar[tuple[str, ...]]  # where verify measures: "nodes", "interior" (element midpoints)
     # the first slot of the attitude C whose Poisson rows structure its diagonal blocks (the rigid body's, C at
     # the same slots in both its nodes); None: no such structure (the block sweep factors a block whole)
-    poisson_blocks: ClassVar[int | None] = RIGID_ATTITUDE.start
+    poisson_blocks: ClassVar[int | None] = None
+    sliding_size: ClassVar[int] = 0  # the unknowns of an interval's sliding expansion point (0: it has none)
+    distributed: ClassVar[bool] = False  # time slabs over MPI ranks (statetime.fem.distributed) can solve it
     style: ClassVar[dict[str, str]]  # matplotlib format of its refinement curves, per kinematics (or where)
 
     # -- capabilities derived from the attributes
@@ -132,10 +136,6 @@ class Formulation(abc.ABC):
         """Node 0's values: the initial state in the layout, (n_s,)."""
 
     @abc.abstractmethod
-    def motion_nodes(self, x, v, q, omega, dcm) -> NDArray:
-        """Nodal values (n, n_s) of a motion given as x, v, q, omega (n, 3) and C (n, 3, 3)."""
-
-    @abc.abstractmethod
     def element_terms(self, problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
         """Residual (and Jacobian) of the elements ``elements``: re, je or None, je_ext or None."""
 
@@ -164,39 +164,42 @@ class Formulation(abc.ABC):
     def end_state(self, window) -> tuple[NDArray, ...]:
         """x, v-, q, omega-, C at a window's last node."""
 
-    # -- hooks of the march (statetime.fem.march): the rigid body's here, a generic model's in its module
+    # -- hooks of the march (statetime.fem.march) and the first guess
 
     @property
+    @abc.abstractmethod
     def problem_type(self):
-        """The discretisation record it solves (:class:`statetime.fem.problem.Problem`, the rigid body's)."""
-        from statetime.fem.problem import Problem
+        """The discretisation record it solves: a class with ``from_scenario(scenario, boundaries)``
+        (:func:`statetime.fem.problem.problem_for`)."""
 
-        return Problem
-
+    @abc.abstractmethod
     def first_guess(self, scenario, problem, budget=None) -> NDArray:
-        """The whole flight's first guess at the unknowns (n_s N,): the unforced closed form
-        (:func:`closed_form_nodes`); ``budget`` is spent while it is built."""
-        return closed_form_nodes(scenario, problem, slice(1, problem.mesh.n_nodes), budget).ravel()
+        """The whole flight's first guess at the unknowns (n_s N,); ``budget`` is spent while it is built."""
 
+    def guess_nodes(self, scenario, problem, nodes: slice, budget=None) -> NDArray:
+        """The first guess at the nodes ``nodes`` alone (a time slab's), (n, n_s). The default: the whole
+        flight's, cut."""
+        whole = self.first_guess(scenario, problem, budget).reshape(-1, problem.mesh.node_size)
+        return np.vstack((problem.prescribed_node()[None], whole))[nodes]
+
+    @abc.abstractmethod
     def march_start(self, problem):
         """The state the march's first window starts from (what :meth:`window_guess` reads)."""
-        return (problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
 
+    @abc.abstractmethod
     def window_guess(self, problem, state, tau: NDArray) -> NDArray:
         """A window's first guess at its unknown nodes, (n, n_s), from ``state`` at its start and the node
-        times ``tau`` (s after its start): the closed-form motion (gravity and pulses, no aerodynamics)."""
-        x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
-        return self.motion_nodes(x, v, q, w, dcm)
+        times ``tau`` (s after its start)."""
 
+    @abc.abstractmethod
     def window_end(self, window, pulse: int | None):
         """The state the next window starts from: ``window``'s end state, and the jump of pulse ``pulse``
         (None: the window ends the flight) where it ends."""
-        problem = window.problem
-        x_e, v_e, q_e, w_e, c_e = window.end_state()
-        if pulse is not None:
-            v_e = v_e + velocity_jump(c_e, problem.linear_impulse[pulse], problem.mass)
-            w_e = w_e + rate_jump(problem.angular_impulse[pulse], problem.inertia)
-        return (x_e, v_e, q_e, w_e, c_e)
+
+    def goal_error(self, problem, nodal: NDArray, goal: str):
+        """The estimated error of ``goal`` (a key of :data:`statetime.scenario.model.GOALS`) of a nodal
+        solution: a :class:`statetime.fem.adapt.GoalEstimate`. The default: it has no estimate."""
+        raise UsageError(f"formulation {self.name!r} of model {problem.mesh.model!r} has no error estimate")
 
     # -- hooks of the nodal solution's reading
 
@@ -205,12 +208,21 @@ class Formulation(abc.ABC):
         return None
 
     @abc.abstractmethod
-    def node_sides(self, mesh) -> NDArray | None:
-        """Which one-sided limit each node takes at a boundary (n_nodes,), or None: either alike."""
+    def sample(self, solution, t: NDArray, side: NDArray):
+        """The states (:class:`statetime.solvers.States`) at sample rows (t, side) of a nodal ``solution``."""
 
     @abc.abstractmethod
-    def boundary_states(self, solution):
-        """x (n_e+1, 3), C (n_e+1, 3, 3) and v, omega as (pre, post) pairs at the element boundaries."""
+    def mesh_indicators(self, solution, elements: slice | None = None) -> dict:
+        """The run record's error indicators of the mesh over ``elements`` (default: the solution's own),
+        by name (``info["mesh"]``): what the a-posteriori checks read."""
+
+    def diagnostics(self, states) -> dict:
+        """What the run record adds about the sampled ``states`` (by name; the default: nothing)."""
+        return {}
+
+    @abc.abstractmethod
+    def node_sides(self, mesh) -> NDArray | None:
+        """Which one-sided limit each node takes at a boundary (n_nodes,), or None: either alike."""
 
     @abc.abstractmethod
     def interpolate(self, problem, nodal: NDArray, times: NDArray):
@@ -252,13 +264,3 @@ def _span(orders) -> str:
     """``0-3`` for consecutive orders, else the list."""
     consecutive = list(orders) == list(range(min(orders), max(orders) + 1)) and len(orders) > 2
     return f"{min(orders)}-{max(orders)}" if consecutive else _listed(orders)
-
-
-def closed_form_nodes(scenario, problem, nodes: slice, budget=None) -> NDArray:
-    """The unforced closed form (no gravity, no aerodynamics, pulses) at the nodes ``nodes`` of
-    ``problem``'s mesh, in its formulation's layout: (n, n_s). ``budget`` is spent while it is built."""
-    mesh, form = problem.mesh, problem.formulation
-    sides = form.node_sides(mesh)
-    cf = closed_form(scenario, mesh.node_times[nodes], None if sides is None else sides[nodes], gravity=False,
-                     inertia=problem.inertia, budget=budget)  # fmt: skip
-    return form.motion_nodes(cf.x, cf.v, cf.q, cf.omega, cf.dcm)

@@ -1,4 +1,4 @@
-"""The converged nodal solution of a state-time solve, and its recovered boundary rates."""
+"""The converged nodal solution of a state-time solve."""
 
 from __future__ import annotations
 
@@ -8,7 +8,6 @@ from dataclasses import dataclass
 from numpy.typing import NDArray
 
 from statetime.fem.newton import StageRecord
-from statetime.fem.problem import Problem
 
 
 @dataclass(frozen=True)
@@ -16,7 +15,7 @@ class StateTimeSolution:
     """Converged nodal solution: ``nodal`` (N + 1, n_s) in the formulation's layout (cG: x, q, C;
     dG: the marching state y)."""
 
-    problem: Problem
+    problem: object  # the formulation's discretisation record (statetime.fem.problem.problem_for)
     nodal: NDArray
     stages: list[StageRecord]
     linear_stats: dict
@@ -29,8 +28,3 @@ class StateTimeSolution:
         """What the formulation derives once from this solution for its reading (cG: the recovered
         boundary rates of ``elements``; :meth:`statetime.fem.formulation.Formulation.derive`)."""
         return self.problem.formulation.derive(self)
-
-    def boundary_states(self):
-        """Element-boundary states: x (n_e+1, 3), C (n_e+1, 3, 3), and v, omega as (pre, post)
-        pairs of shape (n_e+1, 3) each, as the formulation reads them."""
-        return self.problem.formulation.boundary_states(self)

@@ -20,24 +20,18 @@ from statetime.errors import ScenarioError, UsageError
 from statetime.fem import adapt, assembly, sequencing
 from statetime.fem.band import bandwidths
 from statetime.fem.distributed import solve_distributed, warm_slab_columns
-from statetime.fem.formulation import formulation
+from statetime.fem.formulation import BOUNDARY_MATCH, formulation
 from statetime.fem.linear import BACKENDS, BlockSweepSolver, make_linear_solver
 from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
-from statetime.fem.problem import Problem
+from statetime.fem.problem import problem_for
 from statetime.fem.solution import StateTimeSolution
-from statetime.models import Model
-from statetime.models.rigid_body.frames import orthogonality_defect
-from statetime.models.rigid_body.state import MARCHING
+from statetime.models import Model, model_class
 from statetime.results.continuous import ELEMENT_POLYNOMIALS
 from statetime.running.parallel import world
 from statetime.sampling import sample_grid
 from statetime.scenario.studies import order_study
 from statetime.solvers import Run, Solver, States
-
-# A sample time within this fraction of the final time of an element boundary is that
-# boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
-BOUNDARY_MATCH = 1e-12
 
 
 class StateTimeSolver(Solver):
@@ -135,9 +129,9 @@ class StateTimeSolver(Solver):
         started = time.perf_counter()
         noise = (run.options.get("guess_noise", 0.0), run.options.get("guess_seed"))
         comm = world()
-        generic = formulation(run.scenario.statetime.formulation, run.scenario.model).problem_type is not Problem
-        if comm is not None and generic:
-            raise UsageError(f"model {run.scenario.model!r}: the generic first-order kernels are solved serially; "
+        form = formulation(run.scenario.statetime.formulation, run.scenario.model)
+        if comm is not None and not form.distributed:
+            raise UsageError(f"model {run.scenario.model!r}: its {form.label} discretisation is solved serially; "
                              "run it without mpiexec")  # fmt: skip
         if comm is not None:  # mpiexec -n P: time slabs over the ranks
             if run.scenario.statetime.strategy != "newton":
@@ -152,7 +146,7 @@ class StateTimeSolver(Solver):
         if comm is not None:
             states, jumps = sample_slabs(solution, run.t, run.side, comm, info["distributed"]["per_rank"])
         else:
-            states, jumps = sample(solution, run.t, run.side), None if generic else recovery_jumps(solution)
+            states, jumps = sample(solution, run.t, run.side), form.mesh_indicators(solution)
         info.update(
             threads=assembly.resolve_threads(threads),
             unknowns=mesh.n_unknowns, elements=mesh.n_elements, nodes=mesh.n_nodes,
@@ -174,17 +168,10 @@ class StateTimeSolver(Solver):
                 f"linear_solver 'scan': {swept} Newton steps swept instead (their element maps amplify rounding by "
                 f"{solution.linear_stats['scan_amplification']:.3g} when composed)"
             )
-        if not generic:
-            info["max_orth_defect"] = float(np.max(orthogonality_defect(states.dcm)))
+        info.update(form.diagnostics(states))
         info["mesh"] = {"order": mesh.order, "formulation": mesh.formulation, "elements": mesh.n_elements,
                         "element_length": float(np.max(mesh.lengths))}  # fmt: skip
-        if jumps is not None:
-            info["mesh"].update(velocity_jump=jumps[0], rate_jump=jumps[1])
-        if generic:  # the generic kernels' indicator: the largest of each field's components
-            from statetime.fem.first_order import field_jumps
-
-            found, layout = field_jumps(problem, solution.nodal), problem.body.state
-            info["mesh"]["field_jumps"] = {f.name: float(np.max(found[layout[f.name]])) for f in layout.fields}
+        info["mesh"].update(jumps)
         if run.scenario.statetime.tolerance:  # an adapted mesh: its rotation is judged on its own lengths
             info["mesh"]["phase_length"] = phase_length(mesh)
         info.setdefault("breakdown", {}).update(solve_s=solved - started, sampling_s=time.perf_counter() - solved)
@@ -200,7 +187,7 @@ def phase_length(mesh) -> float:
     return float(np.mean((mesh.lengths / mesh.lengths.max()) ** power) ** (1.0 / power) * mesh.lengths.max())
 
 
-def initial_guess(scenario, problem: Problem, budget=None) -> NDArray:
+def initial_guess(scenario, problem, budget=None) -> NDArray:
     """Unknowns (n_s N,) of the formulation's first guess (the rigid body's: the unforced closed form, no
     gravity, no aerodynamics, pulses); ``budget`` is spent while it is built (a flight of many pulses)."""
     return problem.formulation.first_guess(scenario, problem, budget)
@@ -233,10 +220,10 @@ def solve_nodal(scenario, *, threads: int | None = None, info: dict | None = Non
             return solve_problem(scenario, problem, info=cycle_info, previous=previous, **options)
 
         return solve_adaptive(scenario, solve_mesh, info, memory_per_element(scenario.statetime, scenario.model))[0]
-    return solve_problem(scenario, Problem.from_scenario(scenario), info=info, **options)
+    return solve_problem(scenario, problem_for(scenario), info=info, **options)
 
 
-def solve_problem(scenario, problem: Problem, *, threads: int | None = None, info: dict, budget=None,
+def solve_problem(scenario, problem, *, threads: int | None = None, info: dict, budget=None,
                   guess_noise: tuple[float, int | None] = (0.0, None), previous=None,
                   polish: bool = True) -> StateTimeSolution:  # fmt: skip
     """:func:`solve_nodal` on the discretisation ``problem`` of ``scenario`` (its mesh the scenario's or
@@ -293,7 +280,7 @@ def solve_problem(scenario, problem: Problem, *, threads: int | None = None, inf
     return StateTimeSolution(problem=problem, nodal=nodal, stages=records, linear_stats=linear.stats())
 
 
-def closed_form_guess(scenario, problem: Problem, budget=None,
+def closed_form_guess(scenario, problem, budget=None,
                       guess_noise: tuple[float, int | None] = (0.0, None)) -> NDArray:  # fmt: skip
     """:func:`initial_guess`, perturbed by ``guess_noise`` (see :func:`solve_nodal`)."""
     u = initial_guess(scenario, problem, budget)
@@ -306,7 +293,7 @@ def closed_form_guess(scenario, problem: Problem, budget=None,
     return u
 
 
-def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:
+def residual_floor(problem, u: NDArray, info: dict) -> float:
     """The scaled residual's round-off floor at the initial guess (recorded in run.json as
     ``residual_floor``): Newton accepts a residual stalled within a few times it (newton_solve)."""
     from statetime.fem.system import DiscreteSystem
@@ -316,18 +303,9 @@ def residual_floor(problem: Problem, u: NDArray, info: dict) -> float:
     return floor
 
 
-def recovery_jumps(solution: StateTimeSolution, elements: slice | None = None) -> tuple[float, float]:
-    """Error indicators (m/s, rad/s) over ``elements`` (default: the solution's own): cG the
-    largest difference between the recovered velocity and rates at an element's end and the
-    derivatives of the interpolant there (O(h^k), the interpolant's error; the recovered values
-    are O(h^2k)); dG the largest jump between an element's start value and its upwind value
-    (O(h^(k+1)); the end values are O(h^(2k+1)))."""
-    return solution.problem.formulation.indicators(solution, elements)
-
-
 def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
-                 per_rank: list[dict]) -> tuple[States, tuple[float, float]]:  # fmt: skip
-    """:func:`sample` and :func:`recovery_jumps` spread over the ranks of a distributed solve
+                 per_rank: list[dict]) -> tuple[States, dict]:  # fmt: skip
+    """:func:`sample` and the mesh's indicators spread over the ranks of a distributed solve
     (every rank holds the whole nodal solution): rank p recovers the rates of its slab's
     elements and of the element before it, samples the rows from its slab's start (a row on the
     boundary included: its post-pulse rate is the slab's first element's) to the next slab's,
@@ -342,52 +320,23 @@ def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
     rows = (t >= start) & (t < stop)
     part = dataclasses.replace(solution, elements=slice(max(lo - 1, 0), hi))
     mine = sample(part, t[rows], side[rows])
-    jumps = recovery_jumps(part, slice(lo, hi))  # the slab's own elements, from the rates just recovered
+    # the slab's own elements, from the rates just recovered
+    jumps = solution.problem.formulation.mesh_indicators(part, slice(lo, hi))
     parts = comm.allgather((mine.x, mine.v, mine.omega, mine.dcm))
     x, v, omega, dcm = (np.concatenate(field) for field in zip(*parts, strict=True))
     states = States(x=x, v=v, omega=omega, dcm=dcm, expansions=mine.expansions)  # the intervals': on every rank
-    return states, (comm.allreduce(jumps[0], op=MPI.MAX), comm.allreduce(jumps[1], op=MPI.MAX))
+    return states, {name: comm.allreduce(value, op=MPI.MAX) for name, value in jumps.items()}
 
 
 def states_at(solution: StateTimeSolution, t: NDArray, side: NDArray) -> NDArray:
     """The model's states (n, n_y) at rows (t, side): the continuous solution of a state-time run."""
-    problem = solution.problem
-    return sample(solution, t, side).rows(problem.body.state if not isinstance(problem, Problem) else MARCHING)
+    return sample(solution, t, side).rows(model_class(solution.problem.mesh.model).state)
 
 
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:
-    """States at sample rows (t, side): boundary rows from the nodes and the recovered
-    one-sided rates, rows inside elements from the interpolant (a model solved by the generic kernels:
-    :func:`statetime.fem.first_order.sample`, its states y)."""
-    problem, mesh = solution.problem, solution.problem.mesh
-    if not isinstance(problem, Problem):
-        from statetime.fem import first_order
-
-        return States(y=first_order.sample(problem, solution.nodal, t, side, BOUNDARY_MATCH * mesh.boundaries[-1]))
-    x_b, c_b, (v_pre, v_post), (w_pre, w_post) = solution.boundary_states()
-    boundary = np.searchsorted(mesh.boundaries, t)
-    at_boundary = (boundary < len(mesh.boundaries)) & np.isclose(
-        mesh.boundaries[np.minimum(boundary, len(mesh.boundaries) - 1)],
-        t,
-        rtol=0,
-        atol=BOUNDARY_MATCH * mesh.boundaries[-1],
-    )
-    x, v, omega, dcm = problem.formulation.interpolate(problem, solution.nodal, t)
-    b = boundary[at_boundary]
-    post = side[at_boundary] >= 0
-    x[at_boundary], dcm[at_boundary] = x_b[b], c_b[b]
-    v[at_boundary] = np.where(post[:, None], v_post[b], v_pre[b])
-    omega[at_boundary] = np.where(post[:, None], w_post[b], w_pre[b])
-    # ordinary boundaries: both recovered limits agree at convergence; report their mean
-    plain = side[at_boundary] == 0
-    v[np.flatnonzero(at_boundary)[plain]] = 0.5 * (v_pre[b[plain]] + v_post[b[plain]])
-    omega[np.flatnonzero(at_boundary)[plain]] = 0.5 * (w_pre[b[plain]] + w_post[b[plain]])
-    expansions = None
-    model = problem.aero(1.0)
-    if model.sliding_active:
-        v_h, c_h, _ = problem.formulation.expansion_points(problem, model, solution.nodal)
-        expansions = np.column_stack((v_h, c_h))
-    return States(x=x, v=v, omega=omega, dcm=dcm, expansions=expansions)
+    """States at sample rows (t, side), as the formulation reads its nodal solution
+    (:meth:`statetime.fem.formulation.Formulation.sample`)."""
+    return solution.problem.formulation.sample(solution, t, side)
 
 
 # Measured seconds per element of one state-time solve on 2 cores (type200-15s, k = 2: 135,360

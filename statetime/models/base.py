@@ -39,6 +39,15 @@ from numpy.typing import NDArray
 from statetime.errors import UsageError
 from statetime.running.plugins import PluginError, plugins
 
+# What the a-posteriori checks of every model share (statetime.results.checks and a model's own checks).
+# Rates (rad/s) and speeds (m/s) below these are round-off, not motion to resolve or to judge.
+NEGLIGIBLE_RATE = 1e-6
+NEGLIGIBLE_SPEED = 1e-6
+# An error indicator of the mesh (the run record's "mesh") above this fraction of the largest value of what it
+# measures is warned of. Calibrated on the bundled flights: at most 9.2e-3 on their meshes (type200-3s, whose
+# rates are within 4 %); type200-3s at 96 elements per interval gives 3.7e-2 with rates 60 % off (the
+# indicator underestimates: it is a warning, not an error bound).
+WARN_JUMP = 2e-2
 # the first-order discretisations of the state-time formulations, generic over a model's point law
 GENERIC_FORMULATIONS = {"cg": "statetime.fem.first_order:FirstOrderCG", "dg": "statetime.fem.first_order:FirstOrderDG"}
 ROLES = ("position", "velocity", "attitude", "rate", "angle", "other")  # what a field is to the reports
@@ -163,6 +172,8 @@ class Model(abc.ABC):
     # the field whose final error matches runs of different solvers in the work-precision study (what a
     # run's cost is read off the marchers' curves at); None: the first field of the state
     matched_field: ClassVar[str | None] = None
+    # the events its runs take by name (statetime.results.events): name -> g(t, y)
+    events: ClassVar[dict[str, Callable]] = {}
     # formulation name -> its discretisation for this model; None: the registry's own (the rigid body's)
     formulations: ClassVar[dict[str, str] | None] = GENERIC_FORMULATIONS
 
@@ -224,6 +235,33 @@ class Model(abc.ABC):
     def outside(self, t: float, y: NDArray) -> str | None:
         """Why the state ``y`` (n_y,) at ``t`` (s) lies outside the model's range of validity, or None
         (the default: a model valid everywhere)."""
+        return None
+
+    def first_outside(self, t: NDArray, y: NDArray) -> str | None:
+        """Why the first of the rows (t (n,), y (n, n_y)) outside the model's range of validity lies
+        outside it, or None. The default asks :meth:`outside` row by row (none where it is not overridden)."""
+        if type(self).outside is Model.outside:  # valid everywhere: nothing to ask row by row
+            return None
+        for t_row, y_row in zip(t, y, strict=True):  # a model's own check of one state at a time
+            reason = self.outside(float(t_row), y_row)
+            if reason is not None:
+                return reason
+        return None
+
+    def initial_outside(self) -> str | None:
+        """Why the initial state is outside the model's range of validity (``statetime check``), or None."""
+        reason = self.outside(0.0, self.initial_state())
+        return None if reason is None else f"the initial state is outside the model's range of validity: {reason}"
+
+    def resolution(self, trajectory, mesh: dict, form) -> tuple[str | None, list[str]]:
+        """Why a state-time ``mesh`` (the run record's: order, formulation, elements, element length,
+        its indicators) of formulation ``form`` does not resolve this model's ``trajectory``, or None, and
+        the warnings of its indicators. The default: nothing beyond the checks every model shares."""
+        return None, []
+
+    def predicted_resolution(self, form) -> str | None:
+        """:meth:`resolution` before any solve (``statetime check``) on the scenario's own mesh of ``form``;
+        None where nothing is predicted (the default)."""
         return None
 
     def spin_rate(self) -> float | None:

@@ -1,7 +1,9 @@
 """Events as SciPy's ``solve_ivp`` has them, located on a run's continuous solution.
 
 An event is a function ``g(t, y) -> float`` of the time (s) and the model's state y (n_y,), in its
-fields' order (:attr:`Trajectory.y`; the rigid body's: x, v, C row-major, omega, 18 values), with
+fields' order (:attr:`Trajectory.y`; the rigid body's: x, v, C row-major, omega, 18 values), or the
+name of one of its model's (:attr:`statetime.models.Model.events`; the lightcraft's are
+:mod:`statetime.models.rigid_body.events`), with
 optional attributes ``terminal`` (bool, or the number of occurrences after which the flight
 ends) and ``direction`` (> 0: only g rising through zero, < 0: only falling, 0: both). An
 occurrence is a root of g along the flight between pulses: g is evaluated at the continuous
@@ -24,66 +26,25 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import CallerError, UsageError
-from statetime.models.rigid_body.state import Y_V, Y_X, C
 from statetime.sampling import with_pulse_sides
 
 EPS = np.finfo(float).eps
 
 
-def apogee(t: float, y) -> float:
-    """The vertical velocity v1 falling through zero: the top of a climb."""
-    return y[Y_V.start]
-
-
-apogee.direction = -1
-
-
-def touchdown(t: float, y) -> float:
-    """The height x1 falling through zero: the craft back on the ground; ends the flight."""
-    return y[Y_X.start]
-
-
-touchdown.direction, touchdown.terminal = -1, True
-
-
-def height_crossing(height: float, direction: int = 0, terminal: bool | int = False) -> Callable:
-    """An event at the height x1 = ``height`` (m)."""
-
-    def crossing(t: float, y) -> float:
-        return y[Y_X.start] - height
-
-    crossing.__name__ = f"height_{height:g}m"
-    crossing.direction, crossing.terminal = direction, terminal
-    return crossing
-
-
-def tilt_threshold(c11: float, terminal: bool | int = False) -> Callable:
-    """An event when the tilt's cosine C11 = n1 . d1 falls through ``c11`` (the symmetry axis
-    tilting past arccos(c11) from the vertical)."""
-
-    def tilt(t: float, y) -> float:
-        return y[C.start] - c11
-
-    tilt.__name__ = f"tilt_c11_{c11:g}"
-    tilt.direction, tilt.terminal = -1, terminal
-    return tilt
-
-
-NAMED = {"apogee": apogee, "touchdown": touchdown}  # the lightcraft's named events
-
-
-def as_events(events) -> list[Callable]:
-    """``events`` (one function, a name of :data:`NAMED`, or a sequence of them) as functions;
-    UsageError for anything else."""
+def as_events(events, named: dict[str, Callable] | None = None) -> list[Callable]:
+    """``events`` (one function, a name of ``named``: the model's :attr:`statetime.models.Model.events`, or
+    a sequence of them) as functions; UsageError for anything else."""
     if events is None:
         return []
+    named = named or {}
     items = [events] if callable(events) or isinstance(events, str) else list(events)
     out = []
     for item in items:
         if isinstance(item, str):
-            if item not in NAMED:
-                raise UsageError(f"no event named {item!r}; named events: {', '.join(NAMED)}")
-            item = NAMED[item]
+            if item not in named:
+                words = f"named events: {', '.join(named)}" if named else "its model names none"
+                raise UsageError(f"no event named {item!r}; {words}")
+            item = named[item]
         if not callable(item):
             raise UsageError(f"an event is a function g(t, y) or the name of one, got {type(item).__name__}")
         out.append(item)

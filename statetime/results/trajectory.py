@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 
 from statetime.errors import RunDataError, UsageError
 from statetime.models import DEFAULT, model_class
-from statetime.models.rigid_body.frames import orthogonality_defect
+from statetime.models.frames import orthogonality_defect
 from statetime.results.interpolate import evaluation_rows, sampled_table
 from statetime.running.outputs import file_digest, prepare_folder, read_json_object, write_atomic, write_text_atomic
 

@@ -21,8 +21,7 @@ import numpy as np
 import statetime.scenario.model as scenario_model
 from statetime.errors import ScenarioError, UsageError, did_you_mean
 from statetime.models import model_class
-from statetime.models.rigid_body.aero import MIN_TABLE_ROWS
-from statetime.models.rigid_body.frames import dcm_from_tilt
+from statetime.models.frames import dcm_from_tilt
 from statetime.quadrature import minimum_points
 from statetime.sampling import MAX_ROWS as MAX_SAMPLE_ROWS  # the 30 s flight at 1e-5 s is 3e6
 from statetime.scenario.model import (  # noqa: F401  (re-exported: the public names of the model)
@@ -324,8 +323,8 @@ def _aero(t: Table, base_dir: Path) -> Aero:
 
 def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, float], ...]:
     """``[aero] table``: a CSV file (header ``c11,lift,drag,moment``, relative to the scenario
-    file) or inline rows [[C11, cL, cD, cM], ...]; C11 strictly increasing inside [-1, 1], at
-    least MIN_TABLE_ROWS rows."""
+    file) or inline rows [[C11, cL, cD, cM], ...]; C11 strictly increasing inside [-1, 1] (how many rows
+    the law needs is the rigid body's to say: :meth:`statetime.models.rigid_body.model.RigidBody.validate`)."""
     value = t.raw("table", required=True)
     if isinstance(value, str):
         rows = read_number_table(t, "table", base_dir / value, TABLE_COLUMNS, MAX_TABLE_ROWS, "aerodynamic table")
@@ -338,13 +337,11 @@ def _aero_table(t: Table, base_dir: Path) -> tuple[tuple[float, float, float, fl
             "table", f"must be a CSV file name or a list of [c11, lift, drag, moment] rows, got {type(value).__name__}"
         )
     c = [row[0] for row in rows]
-    if len(rows) < MIN_TABLE_ROWS:
-        t.fail("table", f"needs at least {MIN_TABLE_ROWS} rows (a cubic spline), got {len(rows)}")
     if not all(math.isfinite(v) for row in rows for v in row):
         t.fail("table", "every entry must be finite")
     if any(b <= a for a, b in zip(c, c[1:], strict=False)):
         t.fail("table", "C11 (the first column) must be strictly increasing")
-    if c[0] < -1.0 or c[-1] > 1.0:
+    if c and (c[0] < -1.0 or c[-1] > 1.0):
         t.fail("table", f"C11 is a cosine: the rows must lie in [-1, 1], got [{c[0]:g}, {c[-1]:g}]")
     return tuple(tuple(float(v) for v in row) for row in rows)
 

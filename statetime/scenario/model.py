@@ -20,9 +20,7 @@ from statetime.errors import ScenarioError, UsageError, did_you_mean
 from statetime.models import DEFAULT as DEFAULT_MODEL
 from statetime.models import model_class
 from statetime.models import registered as model_names
-from statetime.models.rigid_body.aero import MODELS, models
 
-AERO_MODELS = tuple(MODELS)  # the built-in coefficient laws: "none", "paper", "table"
 LINEARIZATIONS = ("exact", "sliding")
 KINEMATICS = ("galerkin", "paper")
 # block: block forward substitution (default); direct: LAPACK banded LU; splu: SuperLU; gmres: GMRES-ILU
@@ -36,7 +34,10 @@ SLAB_INTERFACES = ("auto", "pipeline", "propagator", "prefix")
 # [statetime] formulation -> "module:Class", a statetime.fem.formulation.Formulation: the one registry of
 # formulations. A class is imported when it is first asked for (as a solver is, statetime.solvers), so
 # the model does not import the discretisation; a third formulation is one module and one line here.
-FORMULATIONS = {"cg": "statetime.fem.cg:ContinuousGalerkin", "dg": "statetime.fem.dg:DiscontinuousGalerkin"}
+FORMULATIONS = {
+    "cg": "statetime.fem.rigid_body.cg:ContinuousGalerkin",
+    "dg": "statetime.fem.rigid_body.dg:DiscontinuousGalerkin",
+}
 # Exudyn's DynamicSolverType names that the reference accepts (explicit and implicit).
 EXUDYN_INTEGRATORS = (
     "RK44",
@@ -65,8 +66,10 @@ def formulations() -> tuple[str, ...]:
 
 
 def aero_models() -> tuple[str, ...]:
-    """The coefficient laws a scenario may name: the built-ins and the installed plugins' (``[aero] model``)."""
-    return tuple(models())
+    """The coefficient laws a scenario may name (``[aero] model``): the rigid body's, whose section ``[aero]``
+    is (:meth:`statetime.models.rigid_body.model.RigidBody.aero_laws`: the built-ins and the installed
+    plugins'); the model is found by its registry name, as every model is."""
+    return model_class(DEFAULT_MODEL).aero_laws()
 
 
 # a pulse's impulse: one triple for every pulse, or one triple per pulse
@@ -107,7 +110,18 @@ MAX_QUADRATURE_POINTS = 64  # Gauss, exact to degree 127: the integrands are deg
 MAX_STEPS = 10**12
 MAX_MESH_LEVELS = 8  # [statetime] mesh_sequence entries
 MAX_ADAPT_CYCLES = 30  # [statetime] max_adapt_cycles
-TOLERANCE_GOALS = ("final_height", "final_position", "apogee", "final_rates", "final_attitude")  # estimate.GOALS
+# [statetime] tolerance_goal: the goals whose error the rigid body's estimate (statetime.fem.rigid_body.estimate)
+# bounds, each in words and its unit
+GOALS = {
+    "final_height": ("the height at the final time", "m"),
+    "final_position": ("the position at the final time (the norm of its error)", "m"),
+    "apogee": ("the greatest height of the flight", "m"),
+    "final_rates": ("the angular rates at the final time (the norm of their error; the body's and the despun "
+                    "frame's differ by the constant spin)", "rad/s"),
+    "final_attitude": ("the attitude at the final time (the angle of its error, |dC|_F / sqrt(2) to first "
+                       "order)", "rad"),
+}  # fmt: skip
+TOLERANCE_GOALS = tuple(GOALS)
 MIN_RTOL = 100 * 2.0**-52  # the references' relative tolerances (SciPy's own floor)
 SCIPY_METHODS = ("DOP853", "RK45", "Radau", "LSODA", "BDF")
 

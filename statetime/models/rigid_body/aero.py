@@ -17,7 +17,7 @@ A model is two things, each written once, in compiled point form:
 
 Every other form is derived from these two: the vectorised ones (:meth:`CoefficientLaw.__call__`,
 :meth:`AeroModel.loads`, :meth:`AeroModel.quantities`, :meth:`AeroModel.expansion_values`) are
-compiled loops over them, the state-time kernels (:mod:`statetime.fem.element`) and the
+compiled loops over them, the state-time kernels (:mod:`statetime.fem.rigid_body.element`) and the
 despun right-hand side of the marching references (:mod:`statetime.models.rigid_body.dynamics`) call them point
 by point, and Exudyn's load functions call :meth:`AeroModel.point_loads`. A new law is one
 builder returning a :class:`CoefficientLaw` and one line in :data:`MODELS`; no solver changes.

@@ -148,7 +148,7 @@ def _axisymmetric(tau, x_s, v_s, q_s, w_s, c_s, g, lam, series):  # pragma: no c
 
 @numba.njit(cache=True, nogil=True)
 def _rodrigues(p0, p1, p2, out):  # pragma: no cover
-    """out <- exp([phi x]) for phi = (p0, p1, p2): :func:`statetime.models.rigid_body.frames.rotation_exp` for one
+    """out <- exp([phi x]) for phi = (p0, p1, p2): :func:`statetime.models.frames.rotation_exp` for one
     vector (the tests hold them equal), with the same small-angle series."""
     angle = np.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
     if angle < 1e-6:

@@ -6,7 +6,7 @@
 
 :func:`point_law` is their one statement at a point, compiled, with its derivatives
 (:func:`point_law_derivatives`): the state-time kernels evaluate it at every Gauss point
-(:mod:`statetime.fem.gauss`) and :func:`despun_derivative`, the time-marching references' right-hand
+(:mod:`statetime.fem.rigid_body.gauss`) and :func:`despun_derivative`, the time-marching references' right-hand
 side, at every step (integrators call it hundreds of thousands of times with a single 18-vector, and
 NumPy's per-call overhead on 3-vectors would cost far more than the arithmetic). The loads come from
 :func:`statetime.models.rigid_body.aero.loads_at`, the same point form for every solver.
@@ -45,8 +45,8 @@ def gravity_vector(gravity: float) -> NDArray:
 def point_law(
     om, cq, mass, inertia, spin, gravity, has_loads, force, moment, wx, hv, gyro, f, poisson
 ):  # pragma: no cover
-    """The rigid-body law at one point, the one statement that both formulations' kernels (statetime.fem.gauss)
-    and the marching right-hand side (:func:`despun_derivative`) evaluate: from
+    """The rigid-body law at one point, the one statement that both formulations' kernels
+    (statetime.fem.rigid_body.gauss) and the marching right-hand side (:func:`despun_derivative`) evaluate: from
     the despun rates om (3,), C row-major cq (9,) and the D-frame loads ``force``, ``moment`` (read
     when ``has_loads``), fill [om x] ``wx`` (3, 3), h = I om + I1 s d1 ``hv`` (3,), the Euler term
     ``gyro`` = om x h - M_D (3,), the Newton force ``f`` = m g_N + C F_D (3,) and the Poisson term

@@ -9,10 +9,13 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.errors import ScenarioError
 from statetime.models.base import Model
-from statetime.models.rigid_body.aero import MAX_SPEED, expansion_point, model_for
+from statetime.models.frames import orthogonality_defect
+from statetime.models.rigid_body import checks
+from statetime.models.rigid_body.aero import MAX_SPEED, MIN_TABLE_ROWS, expansion_point, model_for, models
 from statetime.models.rigid_body.dynamics import DespunRHS
-from statetime.models.rigid_body.frames import orthogonality_defect
+from statetime.models.rigid_body.events import NAMED as NAMED_EVENTS
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 from statetime.models.rigid_body.state import MARCHING, Y_C, Y_V, Y_W
 from statetime.sampling import interval_index
@@ -37,6 +40,7 @@ class RigidBody(Model):
     record_size = 4  # the expansion point (v, C11)
     sections = ("craft", "initial", "environment", "aero")
     quantities = ("height", "velocity", "drag", "rates")
+    events = NAMED_EVENTS  # apogee, touchdown
     # its own kernels are the registry's formulations (statetime.scenario.model.FORMULATIONS: the despun
     # frame, cG's second-order kinematics, the sliding loads)
     formulations = None
@@ -47,6 +51,19 @@ class RigidBody(Model):
         self.mass = float(scenario.craft.mass)
         self.inertia = np.asarray(scenario.craft.inertia, dtype=float)
         self._times, self.linear_impulse, self.angular_impulse = scenario.pulses.arrays()
+
+    @classmethod
+    def validate(cls, scenario) -> None:
+        """Refuse an ``[aero] table`` too short for the law's cubic spline."""
+        rows = scenario.aero.table
+        if scenario.aero.model == "table" and len(rows) < MIN_TABLE_ROWS:
+            raise ScenarioError(scenario.source, "aero.table", f"needs at least {MIN_TABLE_ROWS} rows (a cubic "
+                                f"spline), got {len(rows)}")  # fmt: skip
+
+    @classmethod
+    def aero_laws(cls) -> tuple[str, ...]:
+        """The coefficient laws its ``[aero] model`` may name: the built-ins, then the installed plugins'."""
+        return tuple(models())
 
     def initial_state(self) -> NDArray:
         init = self.scenario.initial
@@ -81,6 +98,33 @@ class RigidBody(Model):
         if self.aero.in_range(speed, c11):
             return None
         return out_of_model_message(t, c11, speed)
+
+    def first_outside(self, t: NDArray, y: NDArray) -> str | None:
+        """The first row whose speed or C11 leaves the aerodynamic law's range, at once over the rows."""
+        y = np.asarray(y, dtype=float)
+        speed, c11 = np.linalg.norm(y[:, Y_V], axis=1), y[:, Y_C.start]
+        outside = self.aero.out_of_range(speed, c11)
+        if not outside.any():
+            return None
+        i = int(np.argmax(outside))
+        return out_of_model_message(float(t[i]), float(c11[i]), float(speed[i]))
+
+    def initial_outside(self) -> str | None:
+        y0 = self.initial_state()
+        if self.outside(0.0, y0) is None:
+            return None
+        speed, c11 = float(np.linalg.norm(y0[Y_V])), float(y0[Y_C.start])
+        return (f"the initial state is outside the aerodynamic model's range (C11 = {c11:.4g}, speed = {speed:.4g} "
+                f"m/s; {self.range_words()}): change initial.tilt_deg or initial.dcm, or initial.velocity")  # fmt: skip
+
+    def resolution(self, trajectory, mesh: dict, form) -> tuple[str | None, list[str]]:
+        """The rotation, the attitude's orthogonality and the mesh's indicators (:func:`.checks.resolution`)."""
+        return checks.resolution(self.scenario, trajectory, mesh, form)
+
+    def predicted_resolution(self, form) -> str | None:
+        """The rotation of the unforced closed form's rates on the scenario's mesh
+        (:func:`.checks.predicted_unresolved`)."""
+        return checks.predicted_unresolved(self.scenario, form)
 
     def range_words(self) -> str:
         """Where the aerodynamic law holds, in words."""

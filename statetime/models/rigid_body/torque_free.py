@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.special import ellipj, ellipkinc
 
-from statetime.models.rigid_body.frames import rotation_exp
+from statetime.models.frames import rotation_exp
 
 DEGENERATE = 1e-14  # relative size below which a transverse amplitude counts as zero
 

@@ -15,7 +15,7 @@ The kernels do not know how their blocks are stored: that is the assembly's busi
 
 The kernel (numba, ``nogil``) integrates residual and Jacobian element by element, so that no
 (n, G, ...) temporaries are built and nothing is scattered into the blocks' sparse structure: the
-Gauss-point terms are the one point law's (:mod:`statetime.fem.gauss`, specialised for this layout:
+Gauss-point terms are the one point law's (:mod:`statetime.fem.rigid_body.gauss`, specialised for this layout:
 the fields interpolated at each Gauss point, the loads of :func:`statetime.models.rigid_body.aero.loads_at`,
 the law and its derivatives), the linear stiffness and C' terms are added here from the element
 tables. Per element (k = 2, one thread) about 3.5 us for residual and Jacobian, 0.9 us for the
@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.fem.gauss import (
+from statetime.fem.rigid_body.gauss import (
     GENERATORS,
     KernelTables,
     Layout,

@@ -31,28 +31,20 @@ from __future__ import annotations
 
 import time
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.fem.adapt import GoalEstimate
 from statetime.fem.assembly import resolve_threads
 from statetime.models.rigid_body.dynamics import KernelCraft, despun_linearization
 from statetime.models.rigid_body.pulses import velocity_jump
 from statetime.models.rigid_body.state import Y_C, Y_SIZE, Y_V, Y_W, Y_X
 from statetime.quadrature import gauss_legendre
+from statetime.scenario.model import GOALS
 
 # goal -> (what it measures, its unit)
-GOALS = {
-    "final_height": ("the height at the final time", "m"),
-    "final_position": ("the position at the final time (the norm of its error)", "m"),
-    "apogee": ("the greatest height of the flight", "m"),
-    "final_rates": ("the angular rates at the final time (the norm of their error; the body's and the despun "
-                    "frame's differ by the constant spin)", "rad/s"),
-    "final_attitude": ("the attitude at the final time (the angle of its error, |dC|_F / sqrt(2) to first "
-                       "order)", "rad"),
-}  # fmt: skip
 CHUNK_ELEMENTS = 1024  # elements per batched collocation (about 30 MB of (15 s)^2 systems at s = 4), per thread
 # Gauss points per element beyond the degree k: k + 1 points would integrate lambda . r exactly where
 # the Galerkin residual is orthogonal to it (the estimate vanishes: measured 1e-4 of the error for cG(3)
@@ -64,34 +56,6 @@ CHUNK_ELEMENTS = 1024  # elements per batched collocation (about 30 MB of (15 s)
 EXTRA_POINTS = 2
 MIN_POINTS = 3
 _C0, _V0 = Y_C.start, Y_V.start  # the compiled recurrence's offsets
-
-
-@dataclass(frozen=True)
-class GoalEstimate:
-    """The estimated error of one goal of a state-time solution.
-
-    Attributes
-    ----------
-    goal : str - a key of :data:`GOALS`; every quantity below is in the goal's unit (m, rad/s or rad).
-    value : float - the goal of the discrete solution, J(Y) (a vector goal: its norm; the attitude: the tilt).
-    estimate : float - the estimated error |J(y) - J(Y)|; for a scalar goal also signed in ``signed``.
-    signed : ndarray, shape (q,) - the estimated J(y) - J(Y) per goal component.
-    indicators : ndarray, shape (n_e,) - |eta_e|, each element's share: what refinement reads.
-    shares : ndarray, shape (n_e,) - eta_e with its sign (the first component's for a vector goal).
-    time : float - where the goal is taken (s): the final time or the apogee.
-    points : int - Gauss points per element of the residual and the adjoint.
-    seconds : float - wall time of the estimate.
-    """
-
-    goal: str
-    value: float
-    estimate: float
-    signed: NDArray
-    indicators: NDArray
-    shares: NDArray
-    time: float
-    points: int
-    seconds: float
 
 
 def reported_error(goal: str, run, reference) -> float:

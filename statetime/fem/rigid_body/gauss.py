@@ -26,6 +26,7 @@ from collections import namedtuple
 import numba
 import numpy as np
 
+from statetime.models.frames import cross_matrix
 from statetime.models.rigid_body.aero import (
     DQ_ROWS,
     LAW_SIZE,
@@ -43,7 +44,6 @@ from statetime.models.rigid_body.aero import (
     loads_at,
 )  # fmt: skip
 from statetime.models.rigid_body.dynamics import KernelCraft, point_law, point_law_derivatives  # noqa: F401 (KernelCraft: the kernels')
-from statetime.models.rigid_body.frames import cross_matrix
 from statetime.models.rigid_body.state import C11, C
 
 GENERATORS = cross_matrix(np.eye(3))  # E_k = [e_k x], shape (3, 3, 3)

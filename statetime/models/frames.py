@@ -1,4 +1,6 @@
-"""Frames and rotations: N (inertial, n1 up), D (despun), B (body).
+"""Rotations, as the models, the references and the comparisons read them (geometry, not a model of its
+own): the direction cosine matrices, their exponential, their orthogonality defect, and the frames of a
+spinning body, N (inertial, n1 up), D (despun), B (body).
 
 C = ^N C^D maps D components to N components. The body B turns about d1 relative to D by
 the angle spin_rate * t, so with R1(theta) the rotation about the first axis,
