@@ -7,6 +7,7 @@ import functools
 import shutil
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -16,6 +17,20 @@ from statetime import load_scenario, scenario_from_dict
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "scenarios"
 NESC = ROOT / "tests" / "data" / "nesc"  # NASA NESC check case 2, vendored with its licence (README there)
+
+
+def wait_for(predicate, timeout: float = 300.0, what=None, process: subprocess.Popen | None = None) -> None:
+    """Poll ``predicate`` until it holds; fail (AssertionError, saying ``what()``) after ``timeout`` s, or as
+    soon as ``process`` has exited without it. The deadline is generous: a loaded machine (CI's may be)
+    slows the processes these tests wait on by several times, and a wait that gave up early would let a
+    test go on at the wrong moment."""
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if process is not None and process.poll() is not None and not predicate():
+            raise AssertionError(f"the process exited ({process.returncode}) first: {what() if what else ''}")
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out after {timeout:g} s: {what() if what else ''}")
+        time.sleep(0.02)
 
 
 def scenario(name: str):

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import SCENARIOS, STATETIME, one_line_exit_2, scenario
+from conftest import SCENARIOS, STATETIME, one_line_exit_2, scenario, wait_for
 
 from statetime.errors import RunDataError, UsageError
 from statetime.reports.cli import main
@@ -104,10 +104,7 @@ def test_two_concurrent_runs_into_one_folder(tmp_path):
     out = tmp_path / "both"
     cmd = [STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "scipy", "--out", str(out)]
     first = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
-    for _ in range(200):  # wait for the first to take the lock
-        if (out / LOCK).exists():
-            break
-        time.sleep(0.02)
+    wait_for(lambda: (out / LOCK).exists(), process=first)  # the first has taken the lock
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert first.wait(timeout=120) == 0
     assert second.returncode == 2 and "another statetime process" in second.stderr
@@ -216,10 +213,7 @@ def test_an_interrupted_suite_leaves_only_complete_runs(tmp_path):
     cmd = [STATETIME, "suite", *paths, "--solvers", "statetime", "scipy", "--out", str(out)]
     process = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     done = out / "torque-free-top" / "scipy" / "run.json"
-    for _ in range(600):
-        if done.exists():
-            break
-        time.sleep(0.05)
+    wait_for(done.exists, process=process, what=lambda: sorted(out.glob("*/*/run.json")))
     time.sleep(0.5)  # into the type200-3s state-time solve (about 7 s)
     process.send_signal(signal.SIGKILL)
     process.wait()

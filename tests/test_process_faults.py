@@ -13,7 +13,7 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import SCENARIOS
+from conftest import SCENARIOS, wait_for
 
 from statetime.results.trajectory import Trajectory
 from statetime.running.outputs import LOCK
@@ -25,14 +25,6 @@ LONG = SCENARIOS / "scale" / "type200-15s.toml"  # 7-15 s of solving: time to lo
 
 def debris(folder: Path) -> list[Path]:
     return [p for p in folder.rglob(".*") if p.name == LOCK or p.name.endswith(".partial")]
-
-
-def wait_for(predicate, timeout: float = 120.0, what=None) -> None:
-    deadline = time.monotonic() + timeout
-    while not predicate():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out: {what() if what else ''}")
-        time.sleep(0.05)
 
 
 def launch(ranks: int, out: Path, *args) -> subprocess.Popen:

@@ -10,7 +10,7 @@ import subprocess
 import time
 from pathlib import Path
 
-from conftest import SCENARIOS, STATETIME
+from conftest import SCENARIOS, STATETIME, wait_for
 
 from statetime.running.outputs import LOCK
 
@@ -19,10 +19,7 @@ def test_sigterm_cleans_up_like_an_interrupt(tmp_path):
     out = tmp_path / "run"
     cmd = [STATETIME, "run", str(SCENARIOS / "type200-3s.toml"), "--solver", "scipy", "--out", str(out)]
     process = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True)
-    for _ in range(300):  # until it owns the folder
-        if (out / LOCK).exists():
-            break
-        time.sleep(0.02)
+    wait_for(lambda: (out / LOCK).exists(), process=process)  # until it owns the folder
     time.sleep(1.0)
     process.send_signal(signal.SIGTERM)
     err = process.communicate(timeout=60)[1]
@@ -51,12 +48,8 @@ def _suite_with_workers(tmp_path):
     cmd = [STATETIME, "suite", str(SCENARIOS / "type200-3s.toml"), str(SCENARIOS / "type200-reduced-spin.toml"),
            "--solvers", "scipy", "exudyn", "--jobs", "2", "--out", str(tmp_path / "s")]  # fmt: skip
     parent = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    for _ in range(500):
-        workers = _children(parent.pid)
-        if len(workers) >= 2:
-            return parent, workers
-        time.sleep(0.02)
-    raise AssertionError("the suite started no workers")
+    wait_for(lambda: len(_children(parent.pid)) >= 2, process=parent, what=lambda: "the suite started no workers")
+    return parent, _children(parent.pid)
 
 
 def test_sigterm_on_a_suite_ends_its_workers_too(tmp_path):
@@ -65,11 +58,7 @@ def test_sigterm_on_a_suite_ends_its_workers_too(tmp_path):
     parent.send_signal(signal.SIGTERM)
     _, err = parent.communicate(timeout=60)
     assert parent.returncode == 143 and "Traceback" not in err
-    for _ in range(100):
-        if not any(_alive(w) for w in workers):
-            break
-        time.sleep(0.05)
-    assert not any(_alive(w) for w in workers)
+    wait_for(lambda: not any(_alive(w) for w in workers), 60, lambda: [w for w in workers if _alive(w)])
     assert not (tmp_path / "s" / LOCK).exists()
 
 
@@ -103,10 +92,8 @@ def test_ctrl_c_inside_exudyn_is_an_interrupt_and_resume_finishes_the_suite(tmp_
     args = [STATETIME, "suite", str(SCENARIOS / "ballistic-pulses.toml"), str(SCENARIOS / "type200-3s.toml"),
             "--solvers", "scipy", "exudyn", "--allow-incomplete", "--out", str(tmp_path / "s")]  # fmt: skip
     suite = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    for _ in range(600):  # until the ballistic runs are done and type200-3s is being solved
-        if (tmp_path / "s" / "ballistic-pulses" / "exudyn" / "run.json").exists():
-            break
-        time.sleep(0.02)
+    # until the ballistic runs are done and type200-3s is being solved
+    wait_for((tmp_path / "s" / "ballistic-pulses" / "exudyn" / "run.json").exists, process=suite)
     time.sleep(2.0)
     suite.send_signal(signal.SIGINT)
     out, err = suite.communicate(timeout=120)

@@ -2,9 +2,11 @@
 discontinuous Galerkin in time, behind one interface, so that the discrete system, Newton with
 continuation, the block sweep, the march, the time slabs, sampling and the checks run either.
 
-A formulation is a subclass of :class:`Formulation` in a module of its own (:mod:`statetime.fem.cg`,
-:mod:`statetime.fem.dg`) and one line in :data:`statetime.scenario.model.FORMULATIONS` (name ->
-``"module:Class"``). It meets this contract:
+A formulation is a subclass of :class:`Formulation` in a module of its own (the rigid body's
+:mod:`statetime.fem.rigid_body.cg` and :mod:`statetime.fem.rigid_body.dg`, on the capabilities every cG and dG
+shares, :mod:`statetime.fem.cg` and :mod:`statetime.fem.dg`; a point law's :mod:`statetime.fem.first_order`)
+and one line in :data:`statetime.scenario.model.FORMULATIONS` (name -> ``"module:Class"``) or in its model's
+:attr:`statetime.models.Model.formulations`. It meets this contract:
 
 1. Its capabilities are class attributes: the node layout (:attr:`node_size`, :meth:`stride`,
    :meth:`node_times`), the orders it takes, the linear backends that can solve it, whether a pulse
@@ -12,12 +14,13 @@ A formulation is a subclass of :class:`Formulation` in a module of its own (:mod
    of h its errors follow, the words of its checks, its verification levels, its label and style.
    The scenario's validation, the a-posteriori checks, the reports and the verification read these;
    nothing outside the registry asks a formulation its name.
-2. Its hooks are methods: the element tables, the element kernel, the prescribed node 0, Newton's
-   scales, the sliding expansion points, a window's end state, the closed-form guess on its nodes,
-   and its reading of a nodal solution (boundary states, interpolant, error indicators, prolongation).
+2. Its hooks are methods: the record it solves, the element tables, the element kernel, the prescribed
+   node 0, Newton's scales, the sliding expansion points, the first guesses (the whole flight's, a slab's
+   nodes', a window's) and a window's end state, its goal estimate, and its reading of a nodal solution
+   (the sampled states, interpolant, error indicators, prolongation).
 3. It owns its data: what it precomputes for a discretisation (:meth:`prepare`, kept on the
-   :class:`statetime.fem.problem.Problem` as ``prepared``) and what it derives once from a nodal
-   solution (:meth:`derive`, kept on the solution as ``derived``). Shared records carry no member
+   discretisation record, :func:`statetime.fem.problem.problem_for`, as ``prepared``) and what it derives
+   once from a nodal solution (:meth:`derive`, kept on the solution as ``derived``). Shared records carry no member
    of one formulation.
 """
 

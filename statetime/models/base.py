@@ -14,7 +14,10 @@ meets this contract:
    a scenario it cannot state is refused when it is loaded (:meth:`Model.validate`).
 3. It names what its results add to the state (:attr:`Model.derived_columns`, :meth:`Model.derived`)
    and the error quantities its reports and gates compare (:attr:`Model.quantities`, keys of
-   ``statetime.reports.compare.metrics.QUANTITIES``).
+   ``statetime.reports.compare.metrics.QUANTITIES``);
+   the events its runs take by name (:attr:`Model.events`); and what its results must show before they
+   are read, beyond finite states (:meth:`Model.first_outside`, its range on every row;
+   :meth:`Model.resolution`, a state-time mesh that resolves it: the rigid body's rotation).
 
 4. For the state-time solver it gives its compiled point law (:meth:`Model.point_law`, a
    :class:`PointLaw`: f(t, y; p), df/dy, the pulse map's increment and its derivative, numba-compiled),
