@@ -240,6 +240,11 @@ class FirstOrderProblem:
         return LawAtScale(parameters=self.law.at_scale(scale), enabled=bool(self.law.continued))
 
     @property
+    def state(self):
+        """The model's state layout (its :attr:`statetime.models.Model.state`)."""
+        return self.body.state
+
+    @property
     def formulation(self):
         return formulation_of(self.mesh)
 

@@ -29,7 +29,6 @@ from __future__ import annotations
 import abc
 from typing import ClassVar
 
-import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import UsageError
@@ -67,7 +66,9 @@ class Formulation(abc.ABC):
     # the same slots in both its nodes); None: no such structure (the block sweep factors a block whole)
     poisson_blocks: ClassVar[int | None] = None
     sliding_size: ClassVar[int] = 0  # the unknowns of an interval's sliding expansion point (0: it has none)
-    distributed: ClassVar[bool] = False  # time slabs over MPI ranks (statetime.fem.distributed) can solve it
+    # time slabs over MPI ranks (statetime.fem.distributed) can solve it; it then gives guess_nodes(scenario,
+    # problem, nodes, budget), a slab's first guess at its nodes alone (n, n_s)
+    distributed: ClassVar[bool] = False
     style: ClassVar[dict[str, str]]  # matplotlib format of its refinement curves, per kinematics (or where)
 
     # -- capabilities derived from the attributes
@@ -178,12 +179,6 @@ class Formulation(abc.ABC):
     @abc.abstractmethod
     def first_guess(self, scenario, problem, budget=None) -> NDArray:
         """The whole flight's first guess at the unknowns (n_s N,); ``budget`` is spent while it is built."""
-
-    def guess_nodes(self, scenario, problem, nodes: slice, budget=None) -> NDArray:
-        """The first guess at the nodes ``nodes`` alone (a time slab's), (n, n_s). The default: the whole
-        flight's, cut."""
-        whole = self.first_guess(scenario, problem, budget).reshape(-1, problem.mesh.node_size)
-        return np.vstack((problem.prescribed_node()[None], whole))[nodes]
 
     @abc.abstractmethod
     def march_start(self, problem):

@@ -4,8 +4,8 @@ Each formulation names its record (:attr:`statetime.fem.formulation.Formulation.
 rigid body's :class:`statetime.fem.rigid_body.problem.Problem`, a point law's
 :class:`statetime.fem.first_order.FirstOrderProblem`. Either holds the mesh (``mesh``), the element tables
 (``tables``), the flight's duration and what the formulation's kernels read, and answers ``formulation``,
-``prepared``, ``aero(scale)`` (the law at a continuation scale) and ``prescribed_node()``; the generic
-discretisation reads a record only through these.
+``prepared``, ``state`` (the model's state layout), ``aero(scale)`` (the law at a continuation scale) and
+``prescribed_node()``; the generic discretisation reads a record only through these.
 """
 
 from __future__ import annotations

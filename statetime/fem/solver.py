@@ -26,7 +26,7 @@ from statetime.fem.march import march
 from statetime.fem.newton import newton_stage
 from statetime.fem.problem import problem_for
 from statetime.fem.solution import StateTimeSolution
-from statetime.models import Model, model_class
+from statetime.models import Model
 from statetime.results.continuous import ELEMENT_POLYNOMIALS
 from statetime.running.parallel import world
 from statetime.sampling import sample_grid
@@ -330,7 +330,7 @@ def sample_slabs(solution: StateTimeSolution, t: NDArray, side: NDArray, comm,
 
 def states_at(solution: StateTimeSolution, t: NDArray, side: NDArray) -> NDArray:
     """The model's states (n, n_y) at rows (t, side): the continuous solution of a state-time run."""
-    return sample(solution, t, side).rows(model_class(solution.problem.mesh.model).state)
+    return sample(solution, t, side).rows(solution.problem.state)
 
 
 def sample(solution: StateTimeSolution, t: NDArray, side: NDArray) -> States:

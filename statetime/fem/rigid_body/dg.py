@@ -102,6 +102,7 @@ def _kernel(tables, phi0, dmat, craft, aero, ye, h, jump, xi, phi_pulse, want_ja
     n, k1, ns = ye.shape[0], phi0.shape[0], ye.shape[2]
     has_ext = aero[1]
     yhat = np.empty(ns)
+    rel = np.empty((k1, ns))  # an element's own values less its upwind value
     factor = np.ones(ns)  # each row's coefficient of y': 1 (x, C), m (v), I (w)
     for i in range(3):
         factor[V0 + i] = mass
@@ -127,14 +128,17 @@ def _kernel(tables, phi0, dmat, craft, aero, ye, h, jump, xi, phi_pulse, want_ja
                         acc += ye[e, 0, C0 + 3 * i + j] * jump[e, j]
                     yhat[V0 + i] += acc
                     yhat[W0 + i] += jump[e, 3 + i]
+            # sum_b dmat[a, b] y_b - phi0[a] y^ on the differences y_b - y^ (sum_b dmat[a, b] = phi0[a]): from
+            # the values themselves the rounding is eps |y|, the same from element to element while y changes
+            # little, and it drifted the 15 s flight's height by 1e-9 m
+            for b in range(k1):
+                for fld in range(ns):
+                    rel[b, fld] = ye[e, 1 + b, fld] - yhat[fld]
             for a in range(k1):
                 for fld in range(ns):
-                    # sum_b dmat[a, b] y_b - phi0[a] y^ on the differences y_b - y^ (sum_b dmat[a, b] =
-                    # phi0[a]): from the values themselves the rounding is eps |y|, the same from element to
-                    # element while y changes little, and it drifted the 15 s flight's height by 1e-9 m
                     acc = 0.0
                     for b in range(k1):
-                        acc += dmat[a, b] * (ye[e, 1 + b, fld] - yhat[fld])
+                        acc += dmat[a, b] * rel[b, fld]
                     re[e, a, fld] = factor[fld] * acc
                 if want_jac:
                     for fld in range(ns):

@@ -12,6 +12,7 @@ from statetime.fem.basis import ElementTables
 from statetime.fem.mesh import TemporalMesh
 from statetime.models.rigid_body.aero import AeroModel, model_for
 from statetime.models.rigid_body.dynamics import gravity_vector
+from statetime.models.rigid_body.state import MARCHING
 from statetime.quadrature import default_points
 from statetime.scenario.model import formulation
 
@@ -75,6 +76,11 @@ class Problem:
     def aero(self, scale: float) -> AeroModel:
         """The aerodynamic model with every coefficient scaled by ``scale`` (continuation)."""
         return self.model.scaled(scale)
+
+    @property
+    def state(self):
+        """The model's state layout (:data:`statetime.models.rigid_body.state.MARCHING`), what sampling returns."""
+        return MARCHING
 
     @property
     def formulation(self):
