@@ -7,7 +7,7 @@ For cG(3) 90 and dG(3) 45 per interval on the 15 s flight (and the 3 s flight wi
   DOP853's time at the same error (log-log between the two rtols that bracket it): the ratio the issue
   asks for;
 - per element and window: the compiled block sweep and residual kernels (cProfile's own time of
-  ``blocks._sweep`` and ``gauss ... integrate``: the kernels as the march calls them), the rest (Python:
+  ``blocks.sweep_recurrence`` and ``gauss ... integrate``: the kernels as the march calls them), the rest (Python:
   the Newton loop, the window's set-up, the predictor, natural terms, the Jacobians), and the floating-
   point operations each kernel does per element, counted from its loops (:func:`sweep_flops`: over the
   columns where a kept Jacobian's blocks can be non-zero, and over every column; :func:`residual_flops`),
@@ -41,7 +41,7 @@ RTOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9)  # the compiled DOP853's curve
 
 
 def sweep_flops(problem, nodal) -> tuple[int, int]:
-    """Flops of ``blocks._sweep`` per element (not opening an interval), 2 per multiply-add: (over every
+    """Flops of ``blocks.sweep_recurrence`` per element (not opening an interval), 2 per multiply-add: (over every
     column the products may read, over the columns where a kept Jacobian's blocks can be non-zero, as
     the march sweeps it again). B's product (:data:`statetime.fem.blocks.Pattern`), C's (cG), the
     solves with the three Poisson blocks D_i and with the Schur complement (m_s^2 each), and the
@@ -145,7 +145,7 @@ def main(argv=None) -> int:
         profile.disable()
         stats = pstats.Stats(profile)
         wall = run.info["wall_time_s"]
-        sweep_s, sweeps = kernel_seconds(stats, "_sweep", "fem/blocks.py")
+        sweep_s, sweeps = kernel_seconds(stats, "sweep_recurrence", "fem/blocks.py")
         residual_s, residuals = kernel_seconds(stats, *KERNELS[mesh.formulation])
         windows = run.info["sweep"]["windows"]
         n_e = mesh.n_elements

@@ -258,7 +258,7 @@ def _off_diagonal_pattern(lu, nc, count, cols):  # pragma: no cover
 @numba.njit(cache=True, nogil=True)
 def _coupling_pattern(b, b_first, ns, count, cols):  # pragma: no cover
     """Where the blocks B (n, m, m) of a chunk can be non-zero: each row's columns cols[i, :count[i]]
-    (increasing) of the range that :func:`_sweep` reads (from ``b_first`` in the first node's rows, the
+    (increasing) of the range that :func:`sweep_recurrence` reads (from ``b_first`` in the first node's rows, the
     last node of U_{e-1} in the others) where any of the n blocks has a non-zero (dG's B is the upwind
     value: one entry per row of the first node's tests)."""
     n, m = b.shape[0], b.shape[1]
@@ -412,7 +412,7 @@ def _split(je, je_ext, has_ext, interval, gather, a, b, c, e_own, e_prev):  # pr
 def _add_entries(a, b, lo, rows, cols, values, position, ns):  # pragma: no cover
     """Add single entries (global rows and columns, all in groups lo .. lo + n - 1) into the ordered
     diagonal blocks A (n, m, m) or into B (n, m, m); False (nothing added past the first bad
-    entry) for an entry that neither holds or that lies where :func:`_sweep` does not read B."""
+    entry) for an entry that neither holds or that lies where :func:`sweep_recurrence` does not read B."""
     m = a.shape[1]
     for t in range(rows.shape[0]):
         group, col_group = rows[t] // m, cols[t] // m
@@ -471,7 +471,7 @@ Recurrence = namedtuple("Recurrence", "state last_node s_values")
 
 
 @numba.njit(cache=True, nogil=True)
-def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
+def sweep_recurrence(blocks, coupling, rhs, recurrence):  # pragma: no cover
     """Block forward substitution over one chunk (compiled; the packed arguments above).
 
     The recurrence's ``state`` (m,) is U_{lo-1} on entry and U_{hi-1} on exit; ``last_node``
@@ -542,7 +542,7 @@ def _sweep(blocks, coupling, rhs, recurrence):  # pragma: no cover
 
 @numba.njit(cache=True, nogil=True)
 def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
-    """The recurrence of :func:`_sweep` carried for R columns at once, without keeping the
+    """The recurrence of :func:`sweep_recurrence` carried for R columns at once, without keeping the
     solution: the recurrence's ``state`` (m, R), ``last_node`` (15, R) and ``s_values``
     (P + 1, 2, R) are updated in place; ``rhs`` (n, m) enters column 0 only (the other columns
     carry the response to unit interface values: the propagator of a time slab)."""
@@ -580,7 +580,7 @@ def _sweep_columns(blocks, coupling, rhs, recurrence):  # pragma: no cover
 
 @numba.njit(cache=True, nogil=True)
 def _element_maps(blocks, coupling, rhs, opened_before, maps, offsets):  # pragma: no cover
-    """Each element's step of the recurrence of :func:`_sweep` as an affine map of the interface
+    """Each element's step of the recurrence of :func:`sweep_recurrence` as an affine map of the interface
     z = (U_{e-1} (m), the last node of U_{e-2} (n_s), the sliding increment of U_{e-1}'s
     interval (2)): z_{e+1} = maps[e] z_e + offsets[e], for the n elements of one chunk
     (independent of each other: no recurrence). ``opened_before[e]``: the intervals the chunk
@@ -770,7 +770,7 @@ class BlockSweep:
         ``last_node``, ``s_values``) carries over from the previous chunk."""
         self.join(chunk)
         recurrence = Recurrence(self.state, self.last_node, self.s_values)
-        return _sweep(chunk.blocks, self._coupling(chunk), np.ascontiguousarray(rhs), recurrence)
+        return sweep_recurrence(chunk.blocks, self._coupling(chunk), np.ascontiguousarray(rhs), recurrence)
 
     def sweep_columns(self, chunk: PreparedChunk, rhs: NDArray, state: NDArray, last_node: NDArray,
                       s_values: NDArray) -> None:  # fmt: skip

@@ -448,6 +448,12 @@ class FirstOrder:
     def element_terms(self, problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
         return element_terms(problem, model, nodal, elements, jacobian=jacobian)
 
+    def element_kernel(self, problem, model, elements: slice) -> None:
+        """None: the march's chord steps stay on the Python path. The kernel takes the model's point law as
+        values (its compiled functions), and numba would compile a chord loop on them again in every process
+        (seconds per model), where the rigid body's specialisations are cached."""
+        return None
+
     def natural_terms(self, problem, nodal, rows, elements: slice) -> None:
         return None  # the initial state and the pulses are inside the kernel (slot 0's start value)
 

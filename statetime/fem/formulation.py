@@ -27,6 +27,7 @@ and one line in :data:`statetime.scenario.model.FORMULATIONS` (name -> ``"module
 from __future__ import annotations
 
 import abc
+from collections import namedtuple
 from typing import ClassVar
 
 from numpy.typing import NDArray
@@ -39,6 +40,13 @@ __all__ = ["BOUNDARY_MATCH", "FORMULATIONS", "Formulation", "formulation", "regi
 # A sample time within this fraction of the final time of an element boundary is that
 # boundary (sample grids and meshes are built from the same breakpoints: they differ by ulps)
 BOUNDARY_MATCH = 1e-12
+
+# A formulation's compiled element residual (:meth:`Formulation.element_kernel`) as the march's compiled
+# chord steps take it: ``residual`` and ``chord``, its specialisations of statetime.fem.chord's
+# window_residual and chord_steps (cached numba functions that name its kernel, which writes the residual
+# re (n, s + 1, n_s) of n elements from their nodal values ye (n, s + 1, n_s) as
+# :meth:`Formulation.element_terms` does), and the kernel's other arguments ``args`` (a tuple).
+ElementKernel = namedtuple("ElementKernel", "residual chord args")
 
 
 class Formulation(abc.ABC):
@@ -150,6 +158,15 @@ class Formulation(abc.ABC):
 
     def impulse_jacobian(self, problem, sink, elements: slice | None = None) -> None:
         """Add the Jacobian of :meth:`natural_terms` to ``sink``; none when it has none."""
+        return None
+
+    def element_kernel(self, problem, model, elements: slice) -> ElementKernel | None:
+        """The compiled residual of the range ``elements``' rows with ``model`` (at its scale), for the march's
+        compiled chord steps (:mod:`statetime.fem.chord`): an :data:`ElementKernel` whose kernel equals
+        :meth:`element_terms`'s on the elements whose tests reach those rows
+        (:func:`statetime.fem.chord.reaching`), given only where the range's :meth:`natural_terms` do not
+        depend on its unknowns (its nodes lo s + 1 .. hi s). None (the default): the window's steps are the
+        Python path's."""
         return None
 
     @abc.abstractmethod

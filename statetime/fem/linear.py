@@ -29,6 +29,7 @@ import time
 from contextlib import contextmanager
 from typing import ClassVar
 
+import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -36,6 +37,7 @@ from scipy.linalg import lapack
 
 from statetime.errors import SolverError
 from statetime.fem.blocks import BlockSweep
+from statetime.fem.chord import pack_kept
 
 ILU_DROP_TOL = 1e-6  # incomplete-LU drop tolerance for the gmres option
 ILU_FILL_FACTOR = 20  # incomplete-LU fill bound for the gmres option
@@ -234,6 +236,8 @@ class BlockSweepSolver(LinearBackend):
         self.seconds = {"assembly": 0.0, "solve": 0.0}
         self.keep = keep
         self.kept = None
+        self.packed = None  # the kept Jacobian as the compiled chord steps take it (kept_sweep)
+        self.chunk_type = None  # and the numba type of its chunks' blocks, the same for every Jacobian
 
     def step(self, system, u, rhs, *, refactor: bool = True):
         if not refactor and self.kept is not None:
@@ -253,7 +257,20 @@ class BlockSweepSolver(LinearBackend):
         self.factorizations += 1
         if self.keep:  # swept again: over the columns where the blocks can be non-zero
             self.kept = (sweep, [sweep.sparsify(chunk) for chunk in kept], elements)
+            self.packed = None
         return out
+
+    def kept_sweep(self):
+        """The kept Jacobian packed for the compiled chord steps (:func:`statetime.fem.chord.pack_kept`),
+        once per Jacobian."""
+        if self.kept is None:
+            raise ValueError("no Jacobian is kept: sweep with keep first")
+        if self.packed is None:
+            sweep, chunks, elements = self.kept
+            if self.chunk_type is None:
+                self.chunk_type = numba.typeof(chunks[0].blocks)
+            self.packed = pack_kept(sweep, chunks, elements, self.chunk_type)
+        return self.packed
 
     def resweep(self, rhs):
         """x with the kept Jacobian (:meth:`sweep_range` with ``keep``) for another ``rhs``."""
@@ -262,7 +279,7 @@ class BlockSweepSolver(LinearBackend):
         return self._sweep_chunks(sweep, iter(chunks), rhs, elements, None)
 
     def release(self) -> None:
-        self.kept = None
+        self.kept = self.packed = None
 
     def _sweep_chunks(self, sweep, chunks, rhs, elements: slice, kept: list | None):
         m = sweep.m

@@ -34,6 +34,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import ConvergenceError
+from statetime.fem.chord import CompiledWindow
 from statetime.fem.linear import BlockSweepSolver
 from statetime.fem.newton import StageRecord, newton_solve
 from statetime.fem.system import DiscreteSystem
@@ -47,10 +48,13 @@ JACOBIAN_COST = 4.0
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
-          budget=None) -> NDArray:  # fmt: skip
+          budget=None, compiled: bool = True) -> NDArray:  # fmt: skip
     """Solve R = 0 window by window (one inter-pulse interval each); returns the unknowns
     (n_s N,). ``info`` receives the windows' Newton iterations; ``budget`` counts every
-    window's Newton iterations. Raises ConvergenceError naming the window that fails."""
+    window's Newton iterations. Raises ConvergenceError naming the window that fails.
+    ``compiled``: a window's residual and chord steps in compiled code where its formulation gives a
+    compiled element kernel and it is assembled on one thread (:mod:`statetime.fem.chord`: the same
+    steps); False: every step through the Python path."""
     mesh = problem.mesh
     k = mesh.stride
     model = problem.aero(1.0)
@@ -61,7 +65,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     state = form.march_start(problem)
     scaling = form.scales(problem)
     linear = BlockSweepSolver(keep=True)
-    iterations, worst = [], 0.0
+    iterations, worst, compiled_windows = [], 0.0, 0
     aged = True  # the kept Jacobian (none yet) must be rebuilt by the next window
     cycle = [0, 0]  # windows and their Newton iterations since the kept Jacobian was built
     previous = None  # the last window's (tau, deviation of its solution from its closed form)
@@ -84,6 +88,12 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         def step(u, rhs, refactor, window=window):
             return linear.step(window, u, rhs, refactor=refactor)
 
+        fast = CompiledWindow.of(window) if compiled and window.threads == 1 else None
+        residual, chord = window.residual, None
+        if fast is not None:
+            residual, chord = fast.residual, fast.chord(linear, window.row_scale, window.col_scale)
+            compiled_windows += 1
+
         start = window.get()
 
         def floor(window=window, start=start):  # asked for only if the window's Newton stagnates
@@ -93,10 +103,10 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
             return estimate
 
         built = linear.factorizations
-        u = newton_solve(window.residual, step, start, row_scale=window.row_scale,
+        u = newton_solve(residual, step, start, row_scale=window.row_scale,
                          col_scale=window.col_scale, tol=tol, max_iter=max_iter, record=record,
                          reuse=True, polish=True, spend=spend, floor=floor,
-                         refactor_first=not keep_jacobian)  # fmt: skip
+                         refactor_first=not keep_jacobian, chord=chord)  # fmt: skip
         if linear.factorizations > built:  # a Jacobian built in this window: a new cycle
             cycle = [0, 0]
         cycle = [cycle[0] + 1, cycle[1] + record.iterations]
@@ -118,7 +128,8 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         counts = np.bincount(iterations)
         info["sweep"] = {"windows": len(iterations), "newton_iterations_total": int(sum(iterations)),
                          "iterations_histogram": {int(i): int(c) for i, c in enumerate(counts) if c},
-                         "jacobians": linear.factorizations, "max_final_residual": worst}  # fmt: skip
+                         "jacobians": linear.factorizations, "max_final_residual": worst,
+                         "compiled_windows": compiled_windows}  # fmt: skip
     return nodal[1:].ravel()
 
 

@@ -106,7 +106,7 @@ def newton_stage(problem, u: NDArray, scale: float, linear, *, tol: float, max_i
 def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: NDArray, tol: float, max_iter: int,
                  record: StageRecord, reuse: bool = False, polish: bool = False,
                  adapt_after: int | None = None, spend=None, reduce=None, floor=None,
-                 refactor_first: bool = True) -> NDArray:  # fmt: skip
+                 refactor_first: bool = True, chord=None) -> NDArray:  # fmt: skip
     """Newton-Raphson with backtracking on the scaled residual; returns the last iterate.
 
     ``residual(u) -> r`` and ``step(u, r, refactor) -> x`` with J(u) x = r. ``record``
@@ -129,7 +129,16 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     the floor that has stopped falling is as small as double precision allows for this mesh; the
     stage then counts as converged (``record.at_floor``) instead of spending its iterations on
     round-off.
+
+    ``chord``: the same chord steps compiled (:func:`statetime.fem.chord.chord_steps` with the residual and
+    the kept factorisation bound, as :meth:`statetime.fem.chord.CompiledWindow.chord` binds them), taken
+    for every step on a kept factorisation with ``reuse`` (neither ``adapt_after`` nor ``reduce``): a run
+    of them is one call, back here for a fresh step, the floor's test or the end; ``spend`` is then called
+    once per step it took, so a budget raises at the same step (after at most one run's few extra steps of
+    work). A run's time is recorded as linear steps' (its residuals are not timed apart).
     """
+    if chord is not None and not (reuse and adapt_after is None and reduce is None):
+        raise ValueError("compiled chord steps are the modified Newton of one process without continuation")
 
     def largest(*pairs) -> list[float]:  # the largest |x s| of each (x, s); global in one reduce
         local = [scaled_max(x, s) for x, s in pairs]
@@ -178,6 +187,13 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     while wanted():
         polishing = res <= tol
         fresh = refactor or (polishing and not reuse)  # a full Newton step polishes quadratically
+        if chord is not None and not fresh:
+            u, r, res, refactor, polish_steps, diverged = _chord_run(chord, u, r, res, refactor, polish_steps, record,
+                                                                     (tol, max_iter, polish, floor is not None),
+                                                                     spend)  # fmt: skip
+            if diverged:
+                break
+            continue
         du = -step(u, r, fresh)
         record.iterations += 1
         trial = u + du  # the full step's point: the next iterate unless the step is cut
@@ -224,6 +240,33 @@ def newton_solve(residual, step, u: NDArray, *, row_scale: NDArray, col_scale: N
     record.converged = bool(res <= tol or record.at_floor)
     record.wall_s += time.perf_counter() - start
     return u
+
+
+def _chord_run(chord, u, r, res, refactor, polish_steps, record: StageRecord, tests: tuple, spend):
+    """One run of compiled chord steps (:func:`newton_solve`'s ``chord``), its norms and counts added to
+    ``record`` and each step spent; returns (u, r, res, refactor, polish_steps, diverged)."""
+    tol, max_iter, polish, watch_floor = tests
+    # a solve takes at most max_iter steps above tol and CHORD_POLISH_STEPS below: room for every norm
+    size = len(record.residuals) + max_iter + CHORD_POLISH_STEPS + 2
+    residuals, steps = np.empty(size), np.empty(size)
+    n_res, n_steps = len(record.residuals), len(record.steps)
+    residuals[:n_res], steps[:n_steps] = record.residuals, record.steps
+    limits = (tol, max_iter, polish, watch_floor, REFACTOR_RATIO, DIVERGED_RATIO, STALL_RATIO, CHORD_POLISH_STEPS,
+              CHORD_POLISH_SKIP, POLISH_SKIP)  # fmt: skip
+    before = record.iterations
+    started = time.perf_counter()
+    (u, r, res, refactor, polish_steps, record.iterations, n_res_after, n_steps_after, polished, evaluations,
+     _, outcome) = chord((u, r, res, refactor, polish_steps, record.iterations), (residuals, n_res, steps, n_steps),
+                         limits)  # fmt: skip
+    record.step_s += time.perf_counter() - started
+    record.residual_evaluations += evaluations
+    record.residuals.extend(residuals[n_res:n_res_after].tolist())
+    record.steps.extend(steps[n_steps:n_steps_after].tolist())
+    record.polished = record.polished or polished
+    if spend is not None:
+        for _ in range(record.iterations - before):
+            spend()
+    return u, r, res, refactor, polish_steps, outcome != 0
 
 
 @numba.njit(cache=True, nogil=True)

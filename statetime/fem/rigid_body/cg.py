@@ -21,9 +21,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.fem import assembly, sequencing
+from statetime.fem import assembly, chord, sequencing
 from statetime.fem.basis import element_tables, lagrange, nodal_basis
 from statetime.fem.cg import CGFamily
+from statetime.fem.formulation import ElementKernel
 from statetime.fem.rigid_body import element
 from statetime.fem.rigid_body.formulation import RigidFormulation
 from statetime.fem.system import reference_rates
@@ -85,6 +86,21 @@ class ContinuousGalerkin(RigidFormulation, CGFamily):
         points = None if interval_points is None else interval_points[mesh.element_interval[elements]]
         ye, lengths = nodal[mesh.element_nodes[elements]], mesh.lengths[elements]
         return element.element_terms(problem, model, ye, lengths, points, jacobian=jacobian)
+
+    def element_kernel(self, problem, model, elements: slice):
+        """:func:`statetime.fem.rigid_body.element.residual_kernel` for ``elements``; none for the sliding model
+        (its expansion points move with the unknowns) or where a pulse node lies among the range's unknown
+        nodes (its impulse term reads C there)."""
+        k, pulse_nodes = problem.mesh.order, problem.mesh.pulse_nodes
+        inside = np.searchsorted(pulse_nodes, elements.stop * k) - np.searchsorted(pulse_nodes, elements.start * k,
+                                                                                   side="right")  # fmt: skip
+        if model.sliding_active or inside:
+            return None
+        args = element.kernel_arguments(problem, model, problem.mesh.lengths[chord.reaching(problem.mesh, elements)],
+                                        None)  # fmt: skip
+        return ElementKernel(
+            element.window_residual, element.chord_steps, (*args, np.empty((1, 1, 1, 1, 1)), np.empty((1, 1, 1, 1)))
+        )
 
     def natural_terms(self, problem, nodal, rows, elements: slice) -> None:
         """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node among the nodes lo k ..

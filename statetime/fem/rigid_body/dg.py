@@ -30,8 +30,10 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.fem import chord
 from statetime.fem.basis import nodal_basis
 from statetime.fem.dg import DGFamily, basis, node_positions
+from statetime.fem.formulation import ElementKernel
 from statetime.fem.rigid_body.formulation import RigidFormulation
 from statetime.fem.rigid_body.gauss import (
     GENERATORS,
@@ -187,24 +189,54 @@ def element_pulses(problem) -> tuple[NDArray, NDArray, NDArray]:
     return jumps, xi, basis(mesh.order, xi)[0]
 
 
-def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: NDArray | None, elements: slice, *,
-                  jacobian: bool):  # fmt: skip
-    """Residual (and Jacobian) of the dG elements ``elements``: re (n, k+2, 18); je
-    (n, k+2, 18, k+2, 18) or None; je_ext (n, k+2, 18, 2) or None (sliding)."""
+def kernel_arguments(problem, model: AeroModel, interval_points: NDArray | None, elements: slice) -> tuple:
+    """What :func:`_kernel` takes besides the nodal values and the outputs, for ``elements``: (tables,
+    phi0, dmat, craft, aero, lengths, jumps, xi, phi_pulse)."""
     mesh, tb = problem.mesh, problem.tables
-    ye = np.ascontiguousarray(nodal[mesh.element_nodes[elements]], dtype=float)
-    n, s1 = ye.shape[0], ye.shape[1]
-    sliding = model.sliding_active
-    points = interval_points[mesh.element_interval[elements]] if sliding else None
-    re = np.empty((n, s1, DG_NODE_SIZE))
-    je = np.empty((n, s1, DG_NODE_SIZE, s1, DG_NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
-    je_ext = np.empty((n, s1, DG_NODE_SIZE, 2) if jacobian and sliding else (1, 1, 1, 1))
+    points = interval_points[mesh.element_interval[elements]] if model.sliding_active else None
     no_matrix = np.zeros((1, 1))  # dG's linear terms are its kernel's own (dmat, the upwind value)
     tables = KernelTables(tb.weights, tb.phi, tb.dphi, tb.phi, no_matrix, no_matrix, GENERATORS)  # Poisson tests: phi
     craft, aero = point_inputs(problem, model, points)
     jumps, xi, phi_pulse = (np.ascontiguousarray(a[elements]) for a in problem.prepared)
-    _kernel(tables, tb.phi_start, tb.dmat, craft, aero, ye, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi,
-            phi_pulse, jacobian, re, je, je_ext)  # fmt: skip
+    return (tables, tb.phi_start, tb.dmat, craft, aero, np.ascontiguousarray(mesh.lengths[elements]), jumps, xi,
+            phi_pulse)  # fmt: skip
+
+
+@numba.njit(cache=True, nogil=True)
+def residual_kernel(args, ye, re):  # pragma: no cover - compiled
+    """The residual re (n, k+2, 18) of n elements from their nodal values ye (n, k+2, 18): the compiled form
+    of :func:`element_terms` (its :data:`statetime.fem.formulation.ElementKernel`); ``args`` is
+    :func:`kernel_arguments`' and the unused Jacobian and sliding columns."""
+    tables, phi0, dmat, craft, aero, h, jumps, xi, phi_pulse, je, je_ext = args
+    _kernel(tables, phi0, dmat, craft, aero, ye, h, jumps, xi, phi_pulse, False, re, je, je_ext)
+
+
+@numba.njit(cache=True, nogil=True)
+def window_residual(rows, u, out):  # pragma: no cover - compiled
+    """:func:`statetime.fem.chord.window_residual` on :func:`residual_kernel` (its cached specialisation)."""
+    chord.window_residual(residual_kernel, rows, u, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def chord_steps(rows, chunks, kept, scales, start, history, tests):  # pragma: no cover - compiled
+    """:func:`statetime.fem.chord.chord_steps` on :func:`residual_kernel` (its cached specialisation)."""
+    return chord.chord_steps(residual_kernel, rows, chunks, kept, scales, start, history, tests)
+
+
+def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: NDArray | None, elements: slice, *,
+                  jacobian: bool):  # fmt: skip
+    """Residual (and Jacobian) of the dG elements ``elements``: re (n, k+2, 18); je
+    (n, k+2, 18, k+2, 18) or None; je_ext (n, k+2, 18, 2) or None (sliding)."""
+    mesh = problem.mesh
+    ye = np.ascontiguousarray(nodal[mesh.element_nodes[elements]], dtype=float)
+    n, s1 = ye.shape[0], ye.shape[1]
+    sliding = model.sliding_active
+    re = np.empty((n, s1, DG_NODE_SIZE))
+    je = np.empty((n, s1, DG_NODE_SIZE, s1, DG_NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
+    je_ext = np.empty((n, s1, DG_NODE_SIZE, 2) if jacobian and sliding else (1, 1, 1, 1))
+    tables, phi0, dmat, craft, aero, h, jumps, xi, phi_pulse = kernel_arguments(problem, model, interval_points,
+                                                                                elements)  # fmt: skip
+    _kernel(tables, phi0, dmat, craft, aero, ye, h, jumps, xi, phi_pulse, jacobian, re, je, je_ext)
     if not jacobian:
         return re, None, None
     return re, je, je_ext if sliding else None
@@ -366,6 +398,14 @@ class DiscontinuousGalerkin(RigidFormulation, DGFamily):
 
     def element_terms(self, problem, model, nodal, interval_points, elements: slice, *, jacobian: bool):
         return element_terms(problem, model, nodal, interval_points, elements, jacobian=jacobian)
+
+    def element_kernel(self, problem, model, elements: slice):
+        """:func:`residual_kernel` for ``elements``; none for the sliding model (its expansion points move with
+        the unknowns). The pulses are inside the kernel: dG has no natural terms."""
+        if model.sliding_active:
+            return None
+        args = kernel_arguments(problem, model, None, elements)
+        return ElementKernel(window_residual, chord_steps, (*args, np.empty((1, 1, 1, 1, 1)), np.empty((1, 1, 1, 1))))
 
     def scales(self, problem) -> tuple[NDArray, NDArray]:
         return scales(problem)

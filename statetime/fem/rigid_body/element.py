@@ -24,9 +24,11 @@ residual alone.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
+from statetime.fem import chord
 from statetime.fem.rigid_body.gauss import (
     GENERATORS,
     KernelTables,
@@ -49,6 +51,35 @@ LAYOUT = Layout(newton=X0, euler=Q0, poisson=C0, kinematics=-1, velocity=X0, rat
 # the kernel: every term of cG's element equations is the integrator's (its linear ones from the exact
 # matrices of the second-order form)
 _residual_kernel, _jacobian_kernel = gauss_point_integrator(LAYOUT, False), gauss_point_integrator(LAYOUT, True)
+
+
+@numba.njit(cache=True, nogil=True)
+def residual_kernel(args, ye, re):  # pragma: no cover - compiled
+    """The residual re (n, k+1, 15) of n elements from their nodal values ye (n, k+1, 15): the compiled
+    form of :func:`element_terms` (its :data:`statetime.fem.formulation.ElementKernel`); ``args`` is
+    (tables, craft, aero, lengths (n,), unused Jacobian, unused sliding columns) as it packs them."""
+    tables, craft, aero, lengths, je, je_ext = args
+    _residual_kernel(tables, craft, aero, ye, lengths, re, je, je_ext)
+
+
+@numba.njit(cache=True, nogil=True)
+def window_residual(rows, u, out):  # pragma: no cover - compiled
+    """:func:`statetime.fem.chord.window_residual` on :func:`residual_kernel` (its cached specialisation)."""
+    chord.window_residual(residual_kernel, rows, u, out)
+
+
+@numba.njit(cache=True, nogil=True)
+def chord_steps(rows, chunks, kept, scales, start, history, tests):  # pragma: no cover - compiled
+    """:func:`statetime.fem.chord.chord_steps` on :func:`residual_kernel` (its cached specialisation)."""
+    return chord.chord_steps(residual_kernel, rows, chunks, kept, scales, start, history, tests)
+
+
+def kernel_arguments(problem, model: AeroModel, lengths: NDArray, points: NDArray | None) -> tuple:
+    """What :func:`residual_kernel` takes besides the nodal values, for elements of ``lengths`` (n,) s."""
+    tb = problem.tables
+    tables = KernelTables(tb.weights, tb.psi, tb.dpsi, tb.tests, tb.stiff, tb.mass_t, GENERATORS)
+    craft, aero = point_inputs(problem, model, points)
+    return tables, craft, aero, np.ascontiguousarray(lengths, dtype=float)
 
 
 def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, points: NDArray | None, *,
@@ -76,10 +107,9 @@ def element_terms(problem, model: AeroModel, ye: NDArray, lengths: NDArray, poin
     re = np.empty((n, k1, NODE_SIZE))
     je = np.empty((n, k1, NODE_SIZE, k1, NODE_SIZE) if jacobian else (1, 1, 1, 1, 1))
     je_ext = np.empty((n, k1, NODE_SIZE, 2) if jacobian and sliding else (1, 1, 1, 1))
-    tables = KernelTables(tb.weights, tb.psi, tb.dpsi, tb.tests, tb.stiff, tb.mass_t, GENERATORS)
-    craft, aero = point_inputs(problem, model, points)
+    tables, craft, aero, lengths = kernel_arguments(problem, model, lengths, points)
     kernel = _jacobian_kernel if jacobian else _residual_kernel
-    kernel(tables, craft, aero, ye, np.ascontiguousarray(lengths, dtype=float), re, je, je_ext)
+    kernel(tables, craft, aero, ye, lengths, re, je, je_ext)
     if not jacobian:
         return re, None, None
     return re, je, je_ext if sliding else None

@@ -1,0 +1,281 @@
+"""A march window's chord steps in compiled code: the residual, the sweep on the kept Jacobian and Newton's
+tests, one call per run of chord steps instead of a Python round trip per step.
+
+A march window (:mod:`statetime.fem.march`) takes most of its Newton steps on a Jacobian kept from earlier
+windows: each is a block sweep on the kept factorisation and a residual, a few microseconds of arithmetic per
+element, and on a window of 27-90 elements the Python around them (the assembly's batching, the kernels'
+argument packing, the sweep's chunks, Newton's bookkeeping) cost as much again. :func:`chord_steps` runs those
+steps and the tests that decide the next one (convergence, the polish, the kept factorisation's contraction,
+divergence) in one compiled loop, and returns to Python for what needs it: a fresh Jacobian (its assembly and
+factorisation, and the backtracking of its step), the round-off floor when the residual stagnates, and the
+budget (Python spends the run's steps one by one after it, and raises at the same step).
+
+The loop is generic over the model: the element residual is the formulation's compiled kernel
+(:meth:`statetime.fem.formulation.Formulation.element_kernel`, a numba function and its arguments), the rows
+are summed from it as :func:`statetime.fem.assembly.residual_rows` sums them, and the natural and impulse
+terms, which do not depend on the window's unknowns, are the formulation's own, once per window. The sums are
+the same, term for term, as the Python path's (:func:`statetime.fem.newton.newton_solve` with the window's
+:class:`statetime.fem.system.DiscreteSystem`), so the march takes the same steps to the last bit.
+"""
+
+from __future__ import annotations
+
+from collections import namedtuple
+
+import numba
+import numpy as np
+from numba.typed import List
+from numpy.typing import NDArray
+
+from statetime.errors import SolverError
+from statetime.fem.blocks import sweep_recurrence
+
+# What the compiled residual takes besides the formulation's element kernel ``function(args, ye, re)``, packed
+# (numba passes a tuple as one typed argument): the kernel's ``args``; the shared nodal array (N + 1, n_s); the
+# nodes (n, s + 1) of the elements whose tests reach the window's rows (the window's, and the one before
+# it where rows are shared: ``skip`` = 1, else 0) and the window's first unknown node; the stride s;
+# ``natural`` (n_w s n_s,) the natural and impulse terms to subtract; the kernel's buffers ye and re.
+WindowRows = namedtuple("WindowRows", "args nodal element_nodes skip first_node stride natural ye re")
+# The kept Jacobian's sweep besides its prepared chunks (a typed list of their blocks): each chunk's first
+# group in the range it was built on, that range's first element, the sweep's ``first`` and ``interval``
+# (n_e,), S_j's rows, and the recurrence state (:class:`statetime.fem.blocks.BlockSweep`).
+# The kernel and the chunks are arguments of their own: numba's dispatch types a tuple that holds either
+# in Python, element by element, at about 250 us a call (measured on a dG(4) window of 27 elements).
+KeptSweep = namedtuple("KeptSweep", "starts lo first interval s_own s_last state last_node s_values")
+
+# the outcome of a run of chord steps (:func:`chord_steps`)
+CONTINUE, DIVERGED = 0, 1
+
+
+@numba.njit(nogil=True, inline="always")
+def window_residual(function, rows, u, out):  # pragma: no cover - compiled
+    """The window's residual ``out`` (n_w s n_s,) at its unknowns ``u`` (n_w s n_s,), which are written into
+    the shared nodal array first (as :meth:`statetime.fem.system.DiscreteSystem.residual` does): the element
+    kernel over the elements whose tests reach the window's rows, summed into the rows in the order of
+    :func:`statetime.fem.assembly.residual_rows` (each row its element's own test first, then the test of
+    the element before), less the natural and impulse terms."""
+    args, nodal, element_nodes, skip, first_node, stride, natural, ye, re = rows
+    n_s = nodal.shape[1]
+    for i in range(u.shape[0] // n_s):
+        for f in range(n_s):
+            nodal[first_node + i, f] = u[i * n_s + f]
+    n, slots = element_nodes.shape
+    for e in range(n):
+        for b in range(slots):
+            node = element_nodes[e, b]
+            for f in range(n_s):
+                ye[e, b, f] = nodal[node, f]
+    function(args, ye, re)
+    for e in range(skip, n):
+        for s in range(stride):
+            row = ((e - skip) * stride + s) * n_s
+            for f in range(n_s):
+                out[row + f] = 0.0 + re[e, s, f]  # 0.0 + : the Python path's rows start from zeros
+    for e in range(max(skip, 1), n):
+        row = (e - skip) * stride * n_s
+        for f in range(n_s):
+            out[row + f] += re[e - 1, stride, f]
+    for i in range(out.shape[0]):
+        out[i] -= natural[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def kept_sweep(chunks, kept, rhs, out):  # pragma: no cover - compiled
+    """x = J^-1 rhs on the kept Jacobian (:meth:`statetime.fem.linear.BlockSweepSolver.resweep`): the
+    recurrence restarted, then every chunk swept in time order; ``rhs`` and ``out`` (n m,)."""
+    starts, lo, first, interval, s_own, s_last, state, last_node, s_values = kept
+    m = state.shape[0]
+    state[:] = 0.0
+    last_node[:] = 0.0
+    s_values[:] = 0.0
+    groups = rhs.reshape(-1, m)
+    solution = out.reshape(-1, m)
+    for c in range(len(chunks)):
+        blocks = chunks[c]
+        start = starts[c]
+        n = blocks[0].shape[0]
+        g = lo + start
+        coupling = (first[g : g + n], s_own, s_last, interval[g : g + n])
+        rhs_chunk = np.ascontiguousarray(groups[start : start + n])
+        solution[start : start + n] = sweep_recurrence(blocks, coupling, rhs_chunk, (state, last_node, s_values))
+
+
+@numba.njit(cache=True, nogil=True)
+def scaled_max(x, scale) -> float:  # pragma: no cover - compiled
+    """max_i |x_i scale_i|, NaN if any is NaN (:func:`statetime.fem.newton.scaled_max`)."""
+    best = 0.0
+    for i in range(x.shape[0]):
+        v = abs(x[i] * scale[i])
+        if v > best:
+            best = v
+        elif v != v:
+            return v
+    return best
+
+
+@numba.njit(nogil=True, inline="always")
+def chord_steps(function, rows, chunks, kept, scales, start, history, tests):  # pragma: no cover - compiled
+    """Chord steps of :func:`statetime.fem.newton.newton_solve` (``reuse`` and ``polish`` as the march calls it,
+    no continuation, one process) on the kept Jacobian (``chunks``, ``kept``: :func:`pack_kept`) with the
+    window's residual (``function``, ``rows``: :func:`window_residual`) and Newton's row and column
+    ``scales``, from the solve's state ``start`` = (u, r, res, refactor, polish_steps, iterations), the next
+    step known to be a chord step.
+
+    Stops before a step that Python takes or decides (a fresh Jacobian, a test of the round-off floor),
+    when Newton's tests end the solve, or when it diverges.
+    ``history`` = (residuals, n_residuals, steps, n_steps): the record's scaled norms so far, appended to in
+    place. ``tests``: (tol, max_iter, polish, floor given, REFACTOR_RATIO, DIVERGED_RATIO, STALL_RATIO,
+    CHORD_POLISH_STEPS, CHORD_POLISH_SKIP, POLISH_SKIP). Returns (u, r, res, refactor, polish_steps,
+    iterations, n_residuals, n_steps, polished, residual evaluations, sweeps, CONTINUE or DIVERGED); the
+    shared nodal array holds the last point evaluated, as on the Python path.
+
+    Inlined into each formulation's own compiled function (as :func:`window_residual`), which names its
+    kernel: a kernel passed in from Python would make numba compile the loop again in every process.
+    """
+    u, r, res, refactor, polish_steps, iterations = start
+    residuals, n_residuals, steps, n_steps = history
+    row_scale, col_scale = scales
+    tol, max_iter, polish, watch_floor, refactor_ratio, diverged_ratio, stall_ratio = tests[:7]
+    polish_most, polish_skip, full_skip = tests[7:]
+    evaluations, sweeps, polished = 0, 0, False
+    du = np.empty_like(u)
+    r_new = np.empty_like(r)
+    while True:
+        polishing = res <= tol
+        kept_sweep(chunks, kept, r, du)
+        sweeps += 1
+        for i in range(du.shape[0]):
+            du[i] = -du[i]
+        iterations += 1
+        trial = u + du
+        window_residual(function, rows, trial, r_new)
+        evaluations += 1
+        res_new, full_step = scaled_max(r_new, row_scale), scaled_max(du, col_scale)
+        if not (polishing or (np.isfinite(res_new) and res_new < res)):
+            refactor = True  # the kept factorisation no longer fits: Python rebuilds it
+            steps[n_steps] = 0.0
+            residuals[n_residuals] = res
+            n_steps += 1
+            n_residuals += 1
+        elif polishing:
+            polished = True
+            polish_steps += 1
+            steps[n_steps] = full_step
+            n_steps += 1
+            if np.isfinite(res_new) and res_new <= tol:
+                u, r, res = trial, r_new.copy(), res_new
+            residuals[n_residuals] = res
+            n_residuals += 1
+        else:
+            refactor = not res_new <= refactor_ratio * res
+            steps[n_steps] = full_step
+            n_steps += 1
+            u, r, res = trial, r_new.copy(), res_new
+            residuals[n_residuals] = res
+            n_residuals += 1
+            if not (np.isfinite(res) and res <= diverged_ratio * residuals[0]):
+                return (u, r, res, refactor, polish_steps, iterations, n_residuals, n_steps, polished, evaluations,
+                        sweeps, DIVERGED)  # fmt: skip
+        # newton_solve's test of whether to go on, without what only Python decides
+        if res > tol:
+            if watch_floor and n_residuals >= 3 and not residuals[n_residuals - 1] < stall_ratio * residuals[
+                    n_residuals - 3]:  # fmt: skip
+                break  # stagnating: Python asks for the round-off floor
+            go_on = iterations < max_iter
+        else:
+            last = steps[n_steps - 1] if n_steps else np.inf
+            go_on = polish and polish_steps < polish_most and last > full_skip
+            if polish_steps and n_steps >= 2:
+                rate = last / steps[n_steps - 2] if steps[n_steps - 2] > 0 else 0.0
+                if rate < 1.0 and rate * last <= polish_skip:
+                    go_on = False
+        if not go_on or refactor or n_steps >= steps.shape[0]:
+            break
+    return (u, r, res, refactor, polish_steps, iterations, n_residuals, n_steps, polished, evaluations, sweeps,
+            CONTINUE)  # fmt: skip
+
+
+class CompiledWindow:
+    """A march window's residual and chord steps in compiled code, for a
+    :class:`statetime.fem.system.DiscreteSystem` ``window`` whose formulation gives a compiled element
+    kernel (:meth:`statetime.fem.formulation.Formulation.element_kernel`); :meth:`of` returns None where it
+    gives none (the window's steps are then the Python path's).
+
+    A formulation's kernel comes with its two specialisations of this module's loops, each a cached numba
+    function that names the kernel (``element_residual`` below is the formulation's)::
+
+        @numba.njit(cache=True, nogil=True)
+        def window_residual(rows, u, out):
+            chord.window_residual(element_residual, rows, u, out)
+
+        @numba.njit(cache=True, nogil=True)
+        def chord_steps(rows, chunks, kept, scales, start, history, tests):
+            return chord.chord_steps(element_residual, rows, chunks, kept, scales, start, history, tests)
+    """
+
+    def __init__(self, window, kernel) -> None:
+        problem, mesh = window.problem, window.problem.mesh
+        lo, hi, k, n_s = window.lo, window.hi, mesh.stride, mesh.node_size
+        self.window = window
+        first = reaching(mesh, window.elements).start
+        # the natural and impulse terms of the window's rows, from the formulation itself (their values, to
+        # subtract): they do not depend on its unknowns where it gives a kernel
+        terms = np.zeros(((hi - first) * k + 1, n_s))
+        problem.formulation.natural_terms(problem, window.nodal, terms, window.elements)
+        offset = (lo - first) * k
+        natural = -terms[offset : offset + (hi - lo) * k].ravel()
+        buffers = (np.empty((hi - first, mesh.element_nodes.shape[1], n_s)) for _ in range(2))
+        self.kernel = kernel
+        self.rows = WindowRows(kernel.args, window.nodal, np.ascontiguousarray(mesh.element_nodes[first:hi]),
+                               lo - first, lo * k + 1, k, natural, *buffers)  # fmt: skip
+
+    @classmethod
+    def of(cls, window) -> CompiledWindow | None:
+        kernel = window.problem.formulation.element_kernel(window.problem, window.model, window.elements)
+        return None if kernel is None else cls(window, kernel)
+
+    def residual(self, u: NDArray) -> NDArray:
+        """The window's residual at ``u`` (:meth:`DiscreteSystem.residual`, the same sums)."""
+        out = np.empty(u.shape[0])
+        self.kernel.residual(self.rows, np.ascontiguousarray(u, dtype=float), out)
+        return out
+
+    def chord(self, linear, row_scale: NDArray, col_scale: NDArray):
+        """:func:`statetime.fem.newton.newton_solve`'s ``chord`` for this window: :func:`chord_steps` on the
+        Jacobian that ``linear`` (:class:`statetime.fem.linear.BlockSweepSolver` with ``keep``) keeps when it
+        is called, with Newton's row and column scales of the window."""
+        run_steps, rows, scales = self.kernel.chord, self.rows, (row_scale, col_scale)
+
+        def steps(start, history, tests):
+            try:
+                run = run_steps(rows, *linear.kept_sweep(), scales, start, history, tests)
+            except ZeroDivisionError:
+                raise SolverError("block sweep: a diagonal block of the Jacobian is singular; try linear_solver = "
+                                  "'direct'") from None  # fmt: skip
+            linear.solves += run[10]
+            return run
+
+        return steps
+
+
+def reaching(mesh, elements: slice) -> slice:
+    """The elements whose tests reach the rows of ``elements`` (lo .. hi - 1): from lo - 1 where element lo - 1's
+    last test row is the range's first (cG's shared rows), as :func:`statetime.fem.assembly.residual_rows`
+    runs them."""
+    return slice(max(elements.start - 1, 0) if mesh.shared_rows else elements.start, elements.stop)
+
+
+def pack_kept(sweep, chunks, elements: slice, chunk_type=None) -> tuple[List, KeptSweep]:
+    """A kept Jacobian (:attr:`statetime.fem.linear.BlockSweepSolver.kept`: its sweep, prepared chunks and
+    range) packed for :func:`kept_sweep`: the range it was built on (an earlier window of the same node
+    times, for a march) with its own coupling rows, as
+    :meth:`statetime.fem.linear.BlockSweepSolver.resweep` sweeps it."""
+    # numba types a list's items in Python when it is built from them (1 ms for a chunk's 17 arrays): with the
+    # type given (``chunk_type``, numba.typeof of a chunk's blocks, the same for every chunk of a layout) only
+    # the compiled appends run
+    packed = List.empty_list(chunk_type or numba.typeof(chunks[0].blocks))
+    for chunk in chunks:
+        packed.append(chunk.blocks)
+    starts = np.array([chunk.lo - elements.start for chunk in chunks], dtype=np.int64)
+    return packed, KeptSweep(starts, elements.start, sweep.first, sweep.interval, sweep.s_own, sweep.s_last,
+                     sweep.state, sweep.last_node, sweep.s_values)  # fmt: skip
