@@ -76,7 +76,8 @@ def residual_flops(formulation: str, points: int, k1: int, ns: int) -> int:
     return points * (2 * 15 * k1 + 170 + 40 * k1) + 2 * ns * k1 * (k1 + 1) + ns * k1
 
 
-KERNELS = {"cg": ("integrate", "fem/gauss.py"), "dg": ("_kernel", "fem/dg.py")}  # each one's residual kernel
+# each one's residual kernel
+KERNELS = {"cg": ("integrate", "rigid_body/gauss.py"), "dg": ("_kernel", "rigid_body/dg.py")}
 
 
 def kernel_seconds(stats: pstats.Stats, name: str, where: str) -> tuple[float, int]:
@@ -134,40 +135,47 @@ def main(argv=None) -> int:
         matched = matched_time([errors[d] for d in dop], [median[d] for d in dop], errors[label])
         print(f"  march {label:8s} {median[label]:.3f} s   error {errors[label]:.2e} m   compiled DOP853 at that "
               f"error {matched:.4f} s   ratio {median[label] / matched:.1f}x")  # fmt: skip
-    print("per element (one profiled march each):")
+    print("per element (one profiled march each, its steps on the Python path: the kernels apart; the compiled "
+          "chord steps run the same kernels inlined):")  # fmt: skip
     for label, options in cases.items():
         case = scenario.with_statetime(**{k: v for k, v in options.items() if k != "threads"})
         problem = Problem.from_scenario(case)
         mesh = problem.mesh
+        st = case.statetime
+        info = {}
+        started = time.perf_counter()
+        march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=1)
+        compiled_s = time.perf_counter() - started
         profile = cProfile.Profile()
         profile.enable()
-        run = statetime.solve(case, threads=1, throw=True)
+        started = time.perf_counter()
+        nodal = assembly.nodal_values(problem, march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=1,
+                                                     info=info, compiled=False))  # fmt: skip
+        wall = time.perf_counter() - started
         profile.disable()
         stats = pstats.Stats(profile)
-        wall = run.info["wall_time_s"]
+        run = {"sweep": info["sweep"], "quadrature_points": problem.tables.weights.shape[0]}
         sweep_s, sweeps = kernel_seconds(stats, "sweep_recurrence", "fem/blocks.py")
         residual_s, residuals = kernel_seconds(stats, *KERNELS[mesh.formulation])
-        windows = run.info["sweep"]["windows"]
+        windows = run["sweep"]["windows"]
         n_e = mesh.n_elements
         ns = mesh.node_size
         k1 = mesh.order + 1
-        points = run.info["quadrature_points"]
-        st = case.statetime
-        nodal = assembly.nodal_values(problem, march(problem, tol=st.newton_tol, max_iter=st.max_newton, threads=1))
+        points = run["quadrature_points"]
         dense_flops, s_flops = sweep_flops(problem, nodal)
         r_flops = residual_flops(mesh.formulation, points, k1, ns)
         per_sweep = sweep_s / sweeps / (n_e / windows)  # s per element per sweep
         per_residual = residual_s / residuals / (n_e / windows)
         rest = wall - sweep_s - residual_s
         print(f"  {label}: {n_e} elements, {windows} windows, {sweeps / windows:.2f} sweeps and "
-              f"{residuals / windows:.2f} residuals per window, {run.info['sweep']['jacobians']} Jacobians, wall "
-              f"{wall:.3f} s (profiled)")  # fmt: skip
+              f"{residuals / windows:.2f} residuals per window, {run['sweep']['jacobians']} Jacobians, wall "
+              f"{wall:.3f} s (Python path, profiled), {compiled_s:.3f} s compiled (not profiled)")  # fmt: skip
         print(f"    sweep    {per_sweep * 1e6:6.2f} us per element per call, {s_flops} flops ({dense_flops} over "
               f"every column): {s_flops / per_sweep / 1e9:.2f} GFlop/s; {sweep_s:.3f} s in all")  # fmt: skip
         print(f"    residual {per_residual * 1e6:6.2f} us per element per call, {r_flops} flops ({points} Gauss "
               f"points): {r_flops / per_residual / 1e9:.2f} GFlop/s; {residual_s:.3f} s in all")  # fmt: skip
         print(f"    the rest {rest:.3f} s ({rest / n_e * 1e6:.2f} us per element): Python around the kernels, "
-              "the Jacobians, sampling")  # fmt: skip
+              "the Jacobians")  # fmt: skip
         flops = (sweeps * s_flops + residuals * r_flops) * n_e / windows
         print(f"    kernels' arithmetic {flops / 1e9:.2f} GFlop in all; at the kernels' own rates "
               f"{sweep_s + residual_s:.3f} s, with nothing else")  # fmt: skip

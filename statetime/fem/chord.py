@@ -4,7 +4,8 @@ tests, one call per run of chord steps instead of a Python round trip per step.
 A march window (:mod:`statetime.fem.march`) takes most of its Newton steps on a Jacobian kept from earlier
 windows: each is a block sweep on the kept factorisation and a residual, a few microseconds of arithmetic per
 element, and on a window of 27-90 elements the Python around them (the assembly's batching, the kernels'
-argument packing, the sweep's chunks, Newton's bookkeeping) cost as much again. :func:`chord_steps` runs those
+argument packing, the sweep's chunks, Newton's bookkeeping) added a tenth to a fifth of the march's time
+(docs/performance.md, "The chord steps compiled"). :func:`chord_steps` runs those
 steps and the tests that decide the next one (convergence, the polish, the kept factorisation's contraction,
 divergence) in one compiled loop, and returns to Python for what needs it: a fresh Jacobian (its assembly and
 factorisation, and the backtracking of its step), the round-off floor when the residual stagnates, and the
