@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from statetime.errors import SolverError
 from statetime.fem.blocks import sweep_recurrence
+from statetime.fem.newton import scaled_max
 
 # What the compiled residual takes besides the formulation's element kernel ``function(args, ye, re)``, packed
 # (numba passes a tuple as one typed argument): the kernel's ``args``; the shared nodal array (N + 1, n_s); the
@@ -99,19 +100,6 @@ def kept_sweep(chunks, kept, rhs, out):  # pragma: no cover - compiled
         coupling = (first[g : g + n], s_own, s_last, interval[g : g + n])
         rhs_chunk = np.ascontiguousarray(groups[start : start + n])
         solution[start : start + n] = sweep_recurrence(blocks, coupling, rhs_chunk, (state, last_node, s_values))
-
-
-@numba.njit(cache=True, nogil=True)
-def scaled_max(x, scale) -> float:  # pragma: no cover - compiled
-    """max_i |x_i scale_i|, NaN if any is NaN (:func:`statetime.fem.newton.scaled_max`)."""
-    best = 0.0
-    for i in range(x.shape[0]):
-        v = abs(x[i] * scale[i])
-        if v > best:
-            best = v
-        elif v != v:
-            return v
-    return best
 
 
 @numba.njit(nogil=True, inline="always")
