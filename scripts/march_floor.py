@@ -1,25 +1,28 @@
 """The march's cost per element against its arithmetic (issue 41, item 1), and the march against the
 compiled DOP853 at matched final-height error, one thread, timed alternately in one process.
 
-For cG(3) 90 and dG(3) 45 per interval on the 15 s flight (and the 3 s flight with ``--short``):
+For cG(3) 90, dG(3) 45, cG(4) 42 and dG(4) 27 per interval on the 15 s flight (the 3 s flight with ``--short``):
 
 - the march's wall time and its final-height error against SciPy DOP853 at rtol 1e-13, and the compiled
   DOP853's time at the same error (log-log between the two rtols that bracket it): the ratio the issue
-  asks for;
-- per element and window: the compiled block sweep and residual kernels (cProfile's own time of
-  ``blocks.sweep_recurrence`` and ``gauss ... integrate``: the kernels as the march calls them), the rest (Python:
-  the Newton loop, the window's set-up, the predictor, natural terms, the Jacobians), and the floating-
-  point operations each kernel does per element, counted from its loops (:func:`sweep_flops`: over the
-  columns where a kept Jacobian's blocks can be non-zero, and over every column; :func:`residual_flops`),
-  with the rate they reach (GFlop/s).
+  asks for, from the median and from the fastest of the rounds; with ``--python-path`` each march twice,
+  its chord steps compiled and on the Python path (``march(compiled=False)``, the same steps);
+- per element and window, from one march on the Python path: the compiled block sweep and residual kernels
+  (cProfile's own time of ``blocks.sweep_recurrence`` and ``gauss ... integrate``: the kernels as the march
+  calls them), the rest (Python: the Newton loop, the window's set-up, the predictor, natural terms, the
+  Jacobians), and the floating-point operations each kernel does per element, counted from its loops
+  (:func:`sweep_flops`: over the columns where a kept Jacobian's blocks can be non-zero, and over every
+  column; :func:`residual_flops`), with the rate they reach (GFlop/s).
 
-    STATETIME_THREADS=1 taskset -c 0 .venv/bin/python scripts/march_floor.py [--short] [--rounds 3]
+    STATETIME_THREADS=1 taskset -c 0 .venv/bin/python scripts/march_floor.py [--short] [--rounds 3] [--python-path]
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import cProfile
+import functools
 import pstats
 import sys
 import time
@@ -27,7 +30,7 @@ import time
 import numpy as np
 
 import statetime
-from statetime.fem import assembly
+from statetime.fem import assembly, solver
 from statetime.fem.march import march
 from statetime.fem.rigid_body.problem import Problem
 from statetime.reports.runner.bench import warm_up
@@ -100,41 +103,66 @@ def matched_time(errors: list[float], seconds: list[float], target: float) -> fl
     return float(np.exp(np.interp(np.log(target), e, s)))
 
 
+@contextlib.contextmanager
+def chord_steps(compiled: bool):
+    """The solver's march with its chord steps compiled (the default) or on the Python path, for a solve."""
+    original = solver.march
+    solver.march = functools.partial(original, compiled=compiled)
+    try:
+        yield
+    finally:
+        solver.march = original
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--short", action="store_true", help="type200-3s instead of scale/type200-15s")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--python-path",
+        action="store_true",
+        help="also time each march with its chord steps on the Python path (march(compiled=False))",
+    )
     args = parser.parse_args(argv)
     name = "type200-3s" if args.short else "scale/type200-15s"
     scenario = statetime.load_scenario(name)
     warm_up(("statetime", "dop853", "scipy"))
     reference = statetime.solve(scenario, "scipy", rtol=1e-13, throw=True)
     cases = {label: {**options, "strategy": "sweep", "threads": 1} for label, options in CASES.items()}
-    times = {label: [] for label in [*cases, *(f"dop853 {r:g}" for r in RTOLS)]}
+    paths = (True, False) if args.python_path else (True,)
+    labels = [label if compiled else f"{label} py" for label in cases for compiled in paths]
+    times = {label: [] for label in [*labels, *(f"dop853 {r:g}" for r in RTOLS)]}
     errors = {}
     for label, options in cases.items():  # once each before timing: the kernels' first calls
-        errors[label] = final_height_error(statetime.solve(scenario, **options, throw=True), reference)
+        for compiled in paths:
+            with chord_steps(compiled):
+                errors[label if compiled else f"{label} py"] = final_height_error(
+                    statetime.solve(scenario, **options, throw=True), reference)  # fmt: skip
     for rtol in RTOLS:
         errors[f"dop853 {rtol:g}"] = final_height_error(statetime.solve(scenario, "dop853", rtol=rtol, throw=True),
                                                         reference)  # fmt: skip
     for _ in range(args.rounds):  # alternately: a shared machine's drift falls on every entry alike
         for label, options in cases.items():
-            started = time.perf_counter()
-            statetime.solve(scenario, **options, throw=True)
-            times[label].append(time.perf_counter() - started)
+            for compiled in paths:
+                with chord_steps(compiled):
+                    started = time.perf_counter()
+                    statetime.solve(scenario, **options, throw=True)
+                    times[label if compiled else f"{label} py"].append(time.perf_counter() - started)
         for rtol in RTOLS:
             started = time.perf_counter()
             statetime.solve(scenario, "dop853", rtol=rtol, throw=True)
             times[f"dop853 {rtol:g}"].append(time.perf_counter() - started)
-    median = {label: float(np.median(seconds)) for label, seconds in times.items()}
     dop = [f"dop853 {r:g}" for r in RTOLS]
-    print(f"{name}, one thread, median of {args.rounds} rounds (alternately)")
-    for label in dop:
-        print(f"  {label:14s} {median[label]:.4f} s   final-height error {errors[label]:.2e} m")
-    for label in cases:
-        matched = matched_time([errors[d] for d in dop], [median[d] for d in dop], errors[label])
-        print(f"  march {label:8s} {median[label]:.3f} s   error {errors[label]:.2e} m   compiled DOP853 at that "
-              f"error {matched:.4f} s   ratio {median[label] / matched:.1f}x")  # fmt: skip
+    # the median, and the fastest round: on a shared machine noise only adds, so the fastest is the stabler
+    for reading, pick in (("median", np.median), ("fastest", np.min)):
+        seconds = {label: float(pick(values)) for label, values in times.items()}
+        print(f"{name}, one thread, {reading} of {args.rounds} rounds (alternately)")
+        for label in dop:
+            print(f"  {label:14s} {seconds[label]:.4f} s   final-height error {errors[label]:.2e} m")
+        for label in labels:
+            matched = matched_time([errors[d] for d in dop], [seconds[d] for d in dop], errors[label])
+            print(f"  march {label:11s} {seconds[label]:.3f} s   error {errors[label]:.2e} m   compiled DOP853 at "
+                  f"that error {matched:.4f} s   ratio {seconds[label] / matched:.2f}x")  # fmt: skip
     print("per element (one profiled march each, its steps on the Python path: the kernels apart; the compiled "
           "chord steps run the same kernels inlined):")  # fmt: skip
     for label, options in cases.items():
