@@ -42,7 +42,7 @@ WindowRows = namedtuple("WindowRows", "args nodal element_nodes skip first_node 
 # group in the range it was built on, that range's first element, the sweep's ``first`` and ``interval``
 # (n_e,), S_j's rows, and the recurrence state (:class:`statetime.fem.blocks.BlockSweep`).
 # The kernel and the chunks are arguments of their own: numba's dispatch types a tuple that holds either
-# in Python, element by element, at about 250 us a call (measured on a dG(4) window of 27 elements).
+# in Python, element by element: 324 us a call against 64 us (a dG(4) window of 27 elements).
 KeptSweep = namedtuple("KeptSweep", "starts lo first interval s_own s_last state last_node s_values")
 
 # the outcome of a run of chord steps (:func:`chord_steps`)
