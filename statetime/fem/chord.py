@@ -152,14 +152,16 @@ def chord_steps(function, rows, chunks, kept, scales, start, history, tests):  #
             steps[n_steps] = full_step
             n_steps += 1
             if np.isfinite(res_new) and res_new <= tol:
-                u, r, res = trial, r_new.copy(), res_new
+                u, res = trial, res_new
+                r, r_new = r_new, r  # the accepted residual; the old buffer takes the next trial's
             residuals[n_residuals] = res
             n_residuals += 1
         else:
             refactor = not res_new <= refactor_ratio * res
             steps[n_steps] = full_step
             n_steps += 1
-            u, r, res = trial, r_new.copy(), res_new
+            u, res = trial, res_new
+            r, r_new = r_new, r
             residuals[n_residuals] = res
             n_residuals += 1
             if not (np.isfinite(res) and res <= diverged_ratio * residuals[0]):
@@ -205,7 +207,6 @@ class CompiledWindow:
     def __init__(self, window, kernel) -> None:
         problem, mesh = window.problem, window.problem.mesh
         lo, hi, k, n_s = window.lo, window.hi, mesh.stride, mesh.node_size
-        self.window = window
         first = reaching(mesh, window.elements).start
         # the natural and impulse terms of the window's rows, from the formulation itself (their values, to
         # subtract): they do not depend on its unknowns where it gives a kernel
@@ -254,7 +255,7 @@ def reaching(mesh, elements: slice) -> slice:
     return slice(max(elements.start - 1, 0) if mesh.shared_rows else elements.start, elements.stop)
 
 
-def pack_kept(sweep, chunks, elements: slice, chunk_type=None) -> tuple[List, KeptSweep]:
+def pack_kept(sweep, chunks, elements: slice, chunk_type) -> tuple[List, KeptSweep]:
     """A kept Jacobian (:attr:`statetime.fem.linear.BlockSweepSolver.kept`: its sweep, prepared chunks and
     range) packed for :func:`kept_sweep`: the range it was built on (an earlier window of the same node
     times, for a march) with its own coupling rows, as
@@ -262,7 +263,7 @@ def pack_kept(sweep, chunks, elements: slice, chunk_type=None) -> tuple[List, Ke
     # numba types a list's items in Python when it is built from them (1 ms for a chunk's 17 arrays): with the
     # type given (``chunk_type``, numba.typeof of a chunk's blocks, the same for every chunk of a layout) only
     # the compiled appends run
-    packed = List.empty_list(chunk_type or numba.typeof(chunks[0].blocks))
+    packed = List.empty_list(chunk_type)
     for chunk in chunks:
         packed.append(chunk.blocks)
     starts = np.array([chunk.lo - elements.start for chunk in chunks], dtype=np.int64)

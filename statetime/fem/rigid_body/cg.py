@@ -96,11 +96,9 @@ class ContinuousGalerkin(RigidFormulation, CGFamily):
                                                                                    side="right")  # fmt: skip
         if model.sliding_active or inside:
             return None
-        args = element.kernel_arguments(problem, model, problem.mesh.lengths[chord.reaching(problem.mesh, elements)],
-                                        None)  # fmt: skip
-        return ElementKernel(
-            element.window_residual, element.chord_steps, (*args, np.empty((1, 1, 1, 1, 1)), np.empty((1, 1, 1, 1)))
-        )
+        lengths = problem.mesh.lengths[chord.reaching(problem.mesh, elements)]
+        return ElementKernel(element.window_residual, element.chord_steps,
+                             element.kernel_arguments(problem, model, lengths, None))  # fmt: skip
 
     def natural_terms(self, problem, nodal, rows, elements: slice) -> None:
         """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node among the nodes lo k ..

@@ -206,9 +206,10 @@ def kernel_arguments(problem, model: AeroModel, interval_points: NDArray | None,
 def residual_kernel(args, ye, re):  # pragma: no cover - compiled
     """The residual re (n, k+2, 18) of n elements from their nodal values ye (n, k+2, 18): the compiled form
     of :func:`element_terms` (its :data:`statetime.fem.formulation.ElementKernel`); ``args`` is
-    :func:`kernel_arguments`' and the unused Jacobian and sliding columns."""
-    tables, phi0, dmat, craft, aero, h, jumps, xi, phi_pulse, je, je_ext = args
-    _kernel(tables, phi0, dmat, craft, aero, ye, h, jumps, xi, phi_pulse, False, re, je, je_ext)
+    :func:`kernel_arguments`'."""
+    tables, phi0, dmat, craft, aero, h, jumps, xi, phi_pulse = args
+    _kernel(tables, phi0, dmat, craft, aero, ye, h, jumps, xi, phi_pulse, False, re, np.empty((1, 1, 1, 1, 1)),
+            np.empty((1, 1, 1, 1)))  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True)
@@ -404,8 +405,7 @@ class DiscontinuousGalerkin(RigidFormulation, DGFamily):
         the unknowns). The pulses are inside the kernel: dG has no natural terms."""
         if model.sliding_active:
             return None
-        args = kernel_arguments(problem, model, None, elements)
-        return ElementKernel(window_residual, chord_steps, (*args, np.empty((1, 1, 1, 1, 1)), np.empty((1, 1, 1, 1))))
+        return ElementKernel(window_residual, chord_steps, kernel_arguments(problem, model, None, elements))
 
     def scales(self, problem) -> tuple[NDArray, NDArray]:
         return scales(problem)

@@ -57,9 +57,9 @@ _residual_kernel, _jacobian_kernel = gauss_point_integrator(LAYOUT, False), gaus
 def residual_kernel(args, ye, re):  # pragma: no cover - compiled
     """The residual re (n, k+1, 15) of n elements from their nodal values ye (n, k+1, 15): the compiled
     form of :func:`element_terms` (its :data:`statetime.fem.formulation.ElementKernel`); ``args`` is
-    (tables, craft, aero, lengths (n,), unused Jacobian, unused sliding columns) as it packs them."""
-    tables, craft, aero, lengths, je, je_ext = args
-    _residual_kernel(tables, craft, aero, ye, lengths, re, je, je_ext)
+    :func:`kernel_arguments`' (tables, craft, aero, lengths (n,))."""
+    tables, craft, aero, lengths = args
+    _residual_kernel(tables, craft, aero, ye, lengths, re, np.empty((1, 1, 1, 1, 1)), np.empty((1, 1, 1, 1)))
 
 
 @numba.njit(cache=True, nogil=True)
