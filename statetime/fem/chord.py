@@ -174,16 +174,115 @@ def chord_steps(function, rows, chunks, kept, scales, start, history, tests):  #
                 break  # stagnating: Python asks for the round-off floor
             go_on = iterations < max_iter
         else:
-            last = steps[n_steps - 1] if n_steps else np.inf
-            go_on = polish and polish_steps < polish_most and last > full_skip
-            if polish_steps and n_steps >= 2:
-                rate = last / steps[n_steps - 2] if steps[n_steps - 2] > 0 else 0.0
-                if rate < 1.0 and rate * last <= polish_skip:
-                    go_on = False
+            go_on = polish_wanted(polish, polish_steps, steps, n_steps, polish_most, polish_skip, full_skip)
         if not go_on or refactor or n_steps >= steps.shape[0]:
             break
     return (u, r, res, refactor, polish_steps, iterations, n_residuals, n_steps, polished, evaluations, sweeps,
             CONTINUE)  # fmt: skip
+
+
+@numba.njit(nogil=True, inline="always")
+def polish_wanted(polish, polish_steps, steps, n_steps, polish_most, polish_skip, full_skip):  # pragma: no cover
+    """:func:`statetime.fem.newton.newton_solve`'s test, below the tolerance, of one more polishing step on the
+    kept factorisation, from the record's scaled ``steps`` (their first ``n_steps``)."""
+    last = steps[n_steps - 1] if n_steps else np.inf
+    go_on = polish and polish_steps < polish_most and last > full_skip
+    if polish_steps and n_steps >= 2:
+        rate = last / steps[n_steps - 2] if steps[n_steps - 2] > 0 else 0.0
+        if rate < 1.0 and rate * last <= polish_skip:
+            go_on = False
+    return go_on
+
+
+@numba.njit(nogil=True, inline="always")
+def window_run(function, window_args, natural, guess, end, data, mesh, nodal, chunks, kept, carry, tests,
+               run):  # fmt: skip  # pragma: no cover - compiled
+    """Consecutive march windows (:func:`statetime.fem.march.march`) on the kept Jacobian, each from its guess
+    to its converged unknowns and its end state, in one compiled loop: the windows that Python's march would
+    solve on the kept Jacobian with chord steps alone, step for step the same.
+
+    The formulation's compiled hooks, each a numba function (:data:`statetime.fem.formulation.WindowKernel`):
+    ``function(args, ye, re)`` its element kernel; ``window_args(data, first, hi)`` the kernel's arguments
+    for elements first .. hi - 1; ``natural(data, nodal, lo, hi, first, out)`` the natural and impulse terms
+    of window lo .. hi - 1's rows, the values to subtract (n_w s n_s,); ``guess(data, state, tau, out)`` the
+    window's guess (n_w s, n_s) from the march state at its start; ``end(data, nodal, lo, hi, pulse, state)``
+    the next window's start state, in place, after pulse ``pulse`` (-1: none). ``data``: their arguments.
+
+    ``mesh`` = (window starts (n_windows + 1,), node times (N + 1,), element nodes (n_e, s + 1), stride s,
+    rows shared with the element before (1 or 0), whether each window may run here (n_windows,), Newton's row
+    and column scales (n_s N,) each). ``chunks``, ``kept``: the kept Jacobian (:func:`pack_kept`), built on a
+    window of the node times ``carry``'s. ``carry`` = (state, deviation, tau): the march state at the first
+    window's start, the last window's deviation from its guess (n_w s n_s,), its node times after its start
+    (n_w s,), updated in place. ``tests``: :func:`chord_steps`' followed by the first window, the most windows
+    to run, the Jacobian's cost, the node times' match, and the kept Jacobian's cycle (windows, iterations).
+    ``run`` = (iterations, final scaled residuals) (at most the most windows,), written per window run.
+
+    A window runs here when it has the last one's node times and the formulation's leave, and its chord steps
+    converge without asking for a fresh Jacobian, a test of the round-off floor or more steps than
+    ``max_iter``: anything else (and a diverged window) leaves it to Python, which solves it again from the
+    same guess and takes the same steps up to that point. The run ends after the window whose cost ages the
+    kept Jacobian (:func:`statetime.fem.march.renew`). Returns (windows run, the cycle's windows and
+    iterations, whether the last window aged the Jacobian, residual evaluations, sweeps).
+    """
+    starts, node_times, element_nodes, stride, shared, covered, row_scale, col_scale = mesh
+    state, deviation, tau_before = carry
+    j, most, jacobian_cost, tau_match, cycle_windows, cycle_total = tests[10:]
+    tol, max_iter, polish_most = tests[0], tests[1], tests[7]
+    n_s = nodal.shape[1]
+    size = tau_before.shape[0]  # unknown nodes per window
+    n_u = size * n_s
+    n_windows = starts.shape[0] - 1
+    tau, closed = np.empty(size), np.empty((size, n_s))
+    closed_flat = closed.reshape(n_u)
+    natural_rows, r = np.empty(n_u), np.empty(n_u)
+    residuals, steps = np.empty(max_iter + polish_most + 3), np.empty(max_iter + polish_most + 3)
+    iterations_run, final_run = run
+    done, aged, evaluations, sweeps = 0, False, 0, 0
+    while done < most and j < n_windows and covered[j]:
+        lo, hi = starts[j], starts[j + 1]
+        if (hi - lo) * stride != size:
+            break
+        base = node_times[lo * stride]
+        apart = 0.0
+        for i in range(size):
+            tau[i] = node_times[lo * stride + 1 + i] - base
+            apart = max(apart, abs(tau_before[i] - tau[i]))
+        if not apart <= tau_match * tau[size - 1]:  # march.same_node_times
+            break
+        first = max(lo - shared, 0)
+        guess(data, state, tau, closed)
+        u = closed_flat + deviation  # march.predictor
+        natural(data, nodal, lo, hi, first, natural_rows)
+        slots = element_nodes.shape[1]
+        rows = (window_args(data, first, hi), nodal, element_nodes[first:hi], lo - first, lo * stride + 1, stride,
+                natural_rows, np.empty((hi - first, slots, n_s)), np.empty((hi - first, slots, n_s)))  # fmt: skip
+        window_residual(function, rows, u, r)
+        evaluations += 1
+        scales = (row_scale[lo * stride * n_s : hi * stride * n_s], col_scale[lo * stride * n_s : hi * stride * n_s])
+        residuals[0] = scaled_max(r, scales[0])
+        (u_end, _, res, refactor, polish_steps, iterations, _, n_steps, _, window_evaluations, window_sweeps,
+         outcome) = chord_steps(function, rows, chunks, kept, scales, (u, r, residuals[0], False, 0, 0),
+                                (residuals, 1, steps, 0), tests[:10])  # fmt: skip
+        evaluations += window_evaluations
+        sweeps += window_sweeps
+        if outcome != CONTINUE or not res <= tol:
+            break  # diverged, or above tol: a fresh Jacobian, the floor's test or the iteration limit
+        if polish_wanted(tests[2], polish_steps, steps, n_steps, polish_most, tests[8], tests[9]):
+            break  # the polish goes on with a fresh Jacobian
+        for i in range(size):
+            for f in range(n_s):
+                nodal[lo * stride + 1 + i, f] = u_end[i * n_s + f]  # the window's solution (DiscreteSystem.set)
+        for i in range(n_u):
+            deviation[i] = u_end[i] - closed_flat[i]
+        tau_before[:] = tau
+        iterations_run[done], final_run[done] = iterations, res
+        cycle_windows, cycle_total = cycle_windows + 1, cycle_total + iterations
+        aged = iterations > (jacobian_cost + cycle_total) / cycle_windows  # march.renew
+        end(data, nodal, lo, hi, j if j < n_windows - 1 else -1, state)
+        done, j = done + 1, j + 1
+        if aged:
+            break
+    return done, cycle_windows, cycle_total, aged, evaluations, sweeps
 
 
 class CompiledWindow:

@@ -47,6 +47,11 @@ BOUNDARY_MATCH = 1e-12
 # re (n, s + 1, n_s) of n elements from their nodal values ye (n, s + 1, n_s) as
 # :meth:`Formulation.element_terms` does), and the kernel's other arguments ``args`` (a tuple).
 ElementKernel = namedtuple("ElementKernel", "residual chord args")
+# A formulation's march windows in compiled code (:meth:`Formulation.window_kernel`): ``run`` its cached
+# specialisation of :func:`statetime.fem.chord.window_run` (a numba function that names its element kernel and
+# its window hooks), ``data`` the hooks' arguments (a tuple), ``covered`` (n_windows,) bool: whether each
+# window may run there.
+WindowKernel = namedtuple("WindowKernel", "run data covered")
 
 
 class Formulation(abc.ABC):
@@ -167,6 +172,14 @@ class Formulation(abc.ABC):
         (:func:`statetime.fem.chord.reaching`), given only where the range's :meth:`natural_terms` do not
         depend on its unknowns (its nodes lo s + 1 .. hi s). None (the default): the window's steps are the
         Python path's."""
+        return None
+
+    def window_kernel(self, problem, model, windows: NDArray) -> WindowKernel | None:
+        """The march's windows (first elements ``windows`` (n_windows + 1,), the last entry n_e) with ``model``
+        in compiled code, whole runs of them on a kept Jacobian (:func:`statetime.fem.chord.window_run`): a
+        :data:`WindowKernel` whose hooks equal, to the last bit, :meth:`element_kernel`'s residual,
+        :meth:`window_guess`, :meth:`natural_terms` and :meth:`window_end` on the windows it covers; the march
+        state then an array. None (the default): every window is marched from Python."""
         return None
 
     @abc.abstractmethod

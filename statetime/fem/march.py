@@ -33,11 +33,20 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.errors import ConvergenceError
+from statetime.errors import ConvergenceError, SolverError
 from statetime.fem.chord import CompiledWindow
 from statetime.fem.linear import BlockSweepSolver
-from statetime.fem.newton import StageRecord, newton_solve
-from statetime.fem.system import DiscreteSystem
+from statetime.fem.newton import (
+    CHORD_POLISH_SKIP,
+    CHORD_POLISH_STEPS,
+    DIVERGED_RATIO,
+    POLISH_SKIP,
+    REFACTOR_RATIO,
+    STALL_RATIO,
+    StageRecord,
+    newton_solve,
+)
+from statetime.fem.system import DiscreteSystem, single_threaded
 
 # Two windows' node times (s after each window's start) count as the same to this relative
 # difference: the meshes' node times are sums of element lengths, equal up to rounding.
@@ -45,6 +54,9 @@ TAU_MATCH = 1e-9
 # A window's Jacobian (element kernel, block split, factorisation), counted in the Newton iterations
 # (sweep and residual) it costs: measured 3.6 for cG(3) 90, 5 for dG(3) 45 on the 15 s flight.
 JACOBIAN_COST = 4.0
+# The most windows one compiled run solves before it returns (:class:`WindowRuns`): the budget is spent, and
+# can stop the march, between runs.
+MAX_RUN_WINDOWS = 64
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
@@ -52,25 +64,50 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     """Solve R = 0 window by window (one inter-pulse interval each); returns the unknowns
     (n_s N,). ``info`` receives the windows' Newton iterations; ``budget`` counts every
     window's Newton iterations. Raises ConvergenceError naming the window that fails.
-    ``compiled``: a window's residual and chord steps in compiled code where its formulation gives a
-    compiled element kernel and it is assembled on one thread (:mod:`statetime.fem.chord`: the same
-    steps); False: every step through the Python path."""
+    ``compiled``: where the formulation gives compiled windows (:meth:`Formulation.window_kernel`) and a window
+    is assembled on one thread, the windows on a kept Jacobian run in compiled code, many per call
+    (:func:`statetime.fem.chord.window_run`), and the other windows' chord steps too where it gives a compiled
+    element kernel (:mod:`statetime.fem.chord`): the same steps; False: every window and step from Python."""
     mesh = problem.mesh
     k = mesh.stride
     model = problem.aero(1.0)
     nodal = np.zeros((mesh.n_nodes, mesh.node_size))
     nodal[0] = problem.prescribed_node()
-    starts = [*mesh.interval_first_element.tolist(), mesh.n_elements]
+    starts = np.array([*mesh.interval_first_element.tolist(), mesh.n_elements], dtype=np.int64)
+    n_windows = len(starts) - 1
     form = problem.formulation
     state = form.march_start(problem)
     scaling = form.scales(problem)
     linear = BlockSweepSolver(keep=True)
-    iterations, worst, compiled_windows = [], 0.0, 0
+    runs = WindowRuns.of(problem, model, starts, scaling, nodal, linear) if compiled else None
+    iterations, worst, compiled_windows, run_windows = [], 0.0, 0, 0
     aged = True  # the kept Jacobian (none yet) must be rebuilt by the next window
     cycle = [0, 0]  # windows and their Newton iterations since the kept Jacobian was built
     previous = None  # the last window's (tau, deviation of its solution from its closed form)
-    for j in range(len(starts) - 1):
-        lo, hi = starts[j], starts[j + 1]
+
+    def spend_for(j):
+        if budget is None:
+            return None
+        t_window = float(mesh.boundaries[starts[j]])
+        return lambda: budget.spend(t=t_window, where=f"marching window {j + 1} of {n_windows}")
+
+    j = 0
+    while j < n_windows:
+        lo, hi = int(starts[j]), int(starts[j + 1])
+        if runs is not None and not aged and previous is not None and single_threaded(threads, hi - lo):
+            done, cycle, aged, previous, finals = runs.run(j, state, previous, cycle, tol, max_iter)
+            iterations.extend(done)
+            worst = max([worst, *finals])
+            for i, count in enumerate(done):
+                spend = spend_for(j + i)
+                for _ in range(count if spend is not None else 0):
+                    spend()
+            j += len(done)
+            compiled_windows += len(done)
+            run_windows += len(done)
+            if len(done) == MAX_RUN_WINDOWS or j == n_windows:
+                continue  # the next run; else window j is Python's
+            lo, hi = int(starts[j]), int(starts[j + 1])
         window = DiscreteSystem(problem, model, nodal, slice(lo, hi), scaling=scaling, threads=threads)
         tau = mesh.node_times[window.nodes] - mesh.node_times[lo * k]
         closed_form = form.window_guess(problem, state, tau).ravel()
@@ -78,12 +115,6 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         # the kept Jacobian is the last window's: it fits this one only on the same node times
         keep_jacobian = not aged and same_node_times(tau, previous[0])
         record = StageRecord(scale=1.0)
-        spend = None
-        if budget is not None:
-            t_window = float(mesh.boundaries[lo])
-
-            def spend(j=j, t_window=t_window):
-                budget.spend(t=t_window, where=f"marching window {j + 1} of {len(starts) - 1}")
 
         def step(u, rhs, refactor, window=window):
             return linear.step(window, u, rhs, refactor=refactor)
@@ -105,7 +136,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
         built = linear.factorizations
         u = newton_solve(residual, step, start, row_scale=window.row_scale,
                          col_scale=window.col_scale, tol=tol, max_iter=max_iter, record=record,
-                         reuse=True, polish=True, spend=spend, floor=floor,
+                         reuse=True, polish=True, spend=spend_for(j), floor=floor,
                          refactor_first=not keep_jacobian, chord=chord)  # fmt: skip
         if linear.factorizations > built:  # a Jacobian built in this window: a new cycle
             cycle = [0, 0]
@@ -122,15 +153,54 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
                 f"{record.residuals[-1]:.3g} > newton_tol {tol:g} after {record.iterations} iterations. "
                 "Try more elements per interval or a larger max_newton."
             )
-        state = form.window_end(window, j if j < len(starts) - 2 else None)
+        state = form.window_end(window, j if j < n_windows - 1 else None)
+        j += 1
     linear.release()
     if info is not None:
         counts = np.bincount(iterations)
         info["sweep"] = {"windows": len(iterations), "newton_iterations_total": int(sum(iterations)),
                          "iterations_histogram": {int(i): int(c) for i, c in enumerate(counts) if c},
                          "jacobians": linear.factorizations, "max_final_residual": worst,
-                         "compiled_windows": compiled_windows}  # fmt: skip
+                         "compiled_windows": compiled_windows, "run_windows": run_windows}  # fmt: skip
     return nodal[1:].ravel()
+
+
+class WindowRuns:
+    """Runs of march windows in compiled code (:func:`statetime.fem.chord.window_run`) for :func:`march`, on
+    the Jacobian that ``linear`` keeps, with the formulation's :data:`statetime.fem.formulation.WindowKernel`;
+    :meth:`of` returns None where it gives none."""
+
+    def __init__(self, kernel, problem, starts: NDArray, scaling, nodal: NDArray, linear) -> None:
+        mesh = problem.mesh
+        self.kernel, self.nodal, self.linear = kernel, nodal, linear
+        self.mesh = (starts, mesh.node_times, np.ascontiguousarray(mesh.element_nodes, dtype=np.int64),
+                     int(mesh.stride), int(mesh.shared_rows), kernel.covered, *scaling)  # fmt: skip
+
+    @classmethod
+    def of(cls, problem, model, starts: NDArray, scaling, nodal: NDArray, linear) -> WindowRuns | None:
+        kernel = problem.formulation.window_kernel(problem, model, starts)
+        return None if kernel is None else cls(kernel, problem, starts, scaling, nodal, linear)
+
+    def run(self, j: int, state: NDArray, previous: tuple[NDArray, NDArray], cycle: list[int], tol: float,
+            max_iter: int):  # fmt: skip
+        """The windows from window ``j`` that run here: the march ``state`` at its start (updated in place to
+        the next Python window's), the last window's ``previous`` (tau, deviation) and the kept Jacobian's
+        ``cycle`` (windows, iterations). Returns (each window's iterations, the new cycle, whether it aged the
+        Jacobian, the last window's (tau, deviation), each window's final scaled residual)."""
+        tau, deviation = (np.array(a, dtype=float) for a in previous)
+        tests = (tol, max_iter, True, True, REFACTOR_RATIO, DIVERGED_RATIO, STALL_RATIO, CHORD_POLISH_STEPS,
+                 CHORD_POLISH_SKIP, POLISH_SKIP, j, MAX_RUN_WINDOWS, JACOBIAN_COST, TAU_MATCH, *cycle)  # fmt: skip
+        iterations, finals = np.empty(MAX_RUN_WINDOWS, dtype=np.int64), np.empty(MAX_RUN_WINDOWS)
+        chunks, kept = self.linear.kept_sweep()
+        try:
+            done, windows, total, aged, _, sweeps = self.kernel.run(self.kernel.data, self.mesh, self.nodal, chunks,
+                                                                     kept, (state, deviation, tau), tests,
+                                                                     (iterations, finals))  # fmt: skip
+        except ZeroDivisionError:
+            raise SolverError("block sweep: a diagonal block of the Jacobian is singular; try linear_solver = "
+                              "'direct'") from None  # fmt: skip
+        self.linear.solves += sweeps
+        return iterations[:done].tolist(), [windows, total], bool(aged), (tau, deviation), finals[:done].tolist()
 
 
 def predictor(closed_form: NDArray, tau: NDArray, previous: tuple[NDArray, NDArray] | None) -> NDArray:

@@ -37,6 +37,12 @@ def reference_rates(problem) -> tuple[float, float]:
     return float(v_ref), float(w_ref)
 
 
+def single_threaded(threads: int | None, n_elements: int) -> bool:
+    """Whether a range of ``n_elements`` elements is assembled on one thread with ``threads`` asked for (a short
+    range always is)."""
+    return threads == 1 or n_elements < MIN_THREADED_ELEMENTS
+
+
 class DiscreteSystem:
     """The equations and unknowns of elements ``elements`` (default all) of ``problem`` with
     aerodynamic model ``model`` (at its continuation scale), on the shared nodal array
@@ -50,7 +56,7 @@ class DiscreteSystem:
         self.problem, self.model, self.nodal = problem, model, nodal
         self.elements = elements or slice(0, mesh.n_elements)
         self.lo, self.hi = self.elements.start, self.elements.stop
-        self.threads = threads if self.hi - self.lo >= MIN_THREADED_ELEMENTS else 1
+        self.threads = 1 if single_threaded(threads, self.hi - self.lo) else threads
         k, ns = mesh.stride, mesh.node_size
         self.nodes = slice(self.lo * k + 1, self.hi * k + 1)
         rows = slice(ns * self.lo * k, ns * self.hi * k)

@@ -18,6 +18,7 @@ positions; x' of the interpolant is a whole order k worse.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -27,8 +28,10 @@ from statetime.fem.cg import CGFamily
 from statetime.fem.formulation import ElementKernel
 from statetime.fem.rigid_body import element
 from statetime.fem.rigid_body.formulation import RigidFormulation
+from statetime.fem.rigid_body.window import Slots, add_pulse, window_guess
 from statetime.fem.system import reference_rates
 from statetime.models.rigid_body.aero import TINY_SPEED
+from statetime.models.rigid_body.pulses import impulse_in_n, impulses_in_n
 from statetime.models.rigid_body.state import C11, NODE_SIZE, Y_C, Y_SIZE, Y_V, Y_W, Y_X, C, Q, X
 
 
@@ -36,6 +39,7 @@ class ContinuousGalerkin(RigidFormulation, CGFamily):
     """The rigid body's cG(k), k = 1-4: nodal orders 2k (docs/formulation.md, sections 2-4)."""
 
     node_size = NODE_SIZE
+    slots = Slots(x=X.start, v=-1, q=Q.start, w=-1, c=C.start)  # the march's guess (no rates at the nodes)
     unknowns_formula = "15 k"
     shared_rows = True
     banded = True
@@ -100,6 +104,14 @@ class ContinuousGalerkin(RigidFormulation, CGFamily):
         return ElementKernel(element.window_residual, element.chord_steps,
                              element.kernel_arguments(problem, model, lengths, None))  # fmt: skip
 
+    def compiled_windows(self, problem, model, windows: NDArray) -> tuple:
+        """The windows without a pulse node among their unknown nodes (:meth:`element_kernel`'s test)."""
+        mesh = problem.mesh
+        k, pulse_nodes = mesh.order, mesh.pulse_nodes
+        inside = np.searchsorted(pulse_nodes, windows[1:] * k) - np.searchsorted(pulse_nodes, windows[:-1] * k,
+                                                                                 side="right")  # fmt: skip
+        return window_run, element.kernel_arguments(problem, model, mesh.lengths, None), inside == 0
+
     def natural_terms(self, problem, nodal, rows, elements: slice) -> None:
         """-m v0, -I w0 at node 0 and -C G_h, -H_h at each pulse node among the nodes lo k ..
         hi k - 1 of ``elements``, into ``rows`` (the rows of the nodes from max(lo - 1, 0) k on)."""
@@ -113,8 +125,10 @@ class ContinuousGalerkin(RigidFormulation, CGFamily):
         nodes = pulse_nodes[inside]
         if not len(nodes):
             return
-        c_pulse = nodal[nodes, C].reshape(-1, 3, 3)
-        rows[nodes - offset, X] -= np.einsum("hij,hj->hi", c_pulse, problem.linear_impulse[inside])
+        c_pulse = np.ascontiguousarray(nodal[nodes, C].reshape(-1, 3, 3))
+        impulses = np.empty((len(nodes), 3))  # C G: the compiled windows' product (its bits)
+        impulses_in_n(c_pulse, np.ascontiguousarray(problem.linear_impulse[inside]), impulses)
+        rows[nodes - offset, X] -= impulses
         rows[nodes - offset, Q] -= problem.angular_impulse[inside]
 
     def impulse_jacobian(self, problem, sink, elements: slice | None = None) -> None:
@@ -291,3 +305,70 @@ def boundary_rates(problem, nodal: NDArray, scale: float = 1.0,
     out = np.full((4, mesh.n_elements, 3), np.nan)
     out[:, elements] = re[:, 0, X] / m, re[:, 0, Q] / inertia, -re[:, k, X] / m, -re[:, k, Q] / inertia
     return out[0], out[1], out[2], out[3]
+
+
+# -- the march's compiled windows (statetime.fem.chord.window_run)
+
+X0, Q0, C0 = X.start, Q.start, C.start
+
+
+@numba.njit(cache=True, nogil=True)
+def window_arguments(data, first, hi):  # pragma: no cover - compiled
+    """:func:`statetime.fem.rigid_body.element.kernel_arguments` of elements first .. hi - 1 from every
+    element's (``data.args``): the march's compiled windows' ``window_args``."""
+    tables, craft, aero, lengths = data.args
+    return tables, craft, aero, lengths[first:hi]
+
+
+@numba.njit(cache=True, nogil=True)
+def window_natural_terms(data, nodal, lo, hi, first, out):  # pragma: no cover - compiled
+    """The values to subtract from window lo .. hi - 1's rows (the nodes lo k .. hi k - 1), (n_w k 15,):
+    :meth:`ContinuousGalerkin.natural_terms`, the same arithmetic (-m v0, -I w0 at node 0, -C G_h and -H_h
+    at each pulse node), negated."""
+    k = data.stride
+    terms = np.zeros(((hi - lo) * k, nodal.shape[1]))
+    motion = data.motion
+    if lo == 0:
+        for c in range(3):
+            terms[0, X0 + c] -= motion.mass * data.v0[c]
+            terms[0, Q0 + c] -= motion.inertia[c] * data.w0[c]
+    product = np.empty(3)
+    for h in range(np.searchsorted(data.pulse_nodes, lo * k), np.searchsorted(data.pulse_nodes, hi * k)):
+        row = data.pulse_nodes[h] - lo * k
+        impulse_in_n(np.ascontiguousarray(nodal[data.pulse_nodes[h], C0 : C0 + 9]).reshape((3, 3)),
+                     motion.linear_impulse[h], product)  # fmt: skip
+        for c in range(3):
+            terms[row, X0 + c] -= product[c]
+            terms[row, Q0 + c] -= motion.angular_impulse[h, c]
+    flat = terms.reshape(out.shape[0])
+    for i in range(out.shape[0]):
+        out[i] = -flat[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def window_end(data, nodal, lo, hi, pulse, state):  # pragma: no cover - compiled
+    """The march state (21,) after window lo .. hi - 1, in place: x, q, C of its last node and v-, omega-
+    recovered from its last element's end test row (:meth:`ContinuousGalerkin.end_state`, the same
+    arithmetic), then the jumps of pulse ``pulse`` (-1: none)."""
+    k = data.stride
+    ye = np.empty((1, k + 1, nodal.shape[1]))
+    for b in range(k + 1):
+        ye[0, b] = nodal[(hi - 1) * k + b]
+    re = np.empty_like(ye)
+    element.residual_kernel(window_arguments(data, hi - 1, hi), ye, re)
+    y = nodal[hi * k]
+    for c in range(3):
+        state[c], state[3 + c] = y[X0 + c], -re[0, k, X0 + c] / data.motion.mass
+        state[6 + c], state[9 + c] = y[Q0 + c], -re[0, k, Q0 + c] / data.motion.inertia[c]
+    for c in range(9):
+        state[12 + c] = y[C0 + c]
+    if pulse >= 0:
+        add_pulse(data.motion, pulse, state)
+
+
+@numba.njit(cache=True, nogil=True)
+def window_run(data, mesh, nodal, chunks, kept, carry, tests, run):  # pragma: no cover - compiled
+    """:func:`statetime.fem.chord.window_run` on the cG element kernel and cG's window hooks (its cached
+    specialisation)."""
+    return chord.window_run(element.residual_kernel, window_arguments, window_natural_terms, window_guess,
+                            window_end, data, mesh, nodal, chunks, kept, carry, tests, run)  # fmt: skip

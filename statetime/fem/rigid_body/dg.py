@@ -42,6 +42,7 @@ from statetime.fem.rigid_body.gauss import (
     gauss_point_integrator,
     point_inputs,
 )
+from statetime.fem.rigid_body.window import Slots, add_pulse, no_natural_terms, window_guess
 from statetime.fem.system import reference_rates
 from statetime.models.rigid_body.aero import TINY_SPEED, AeroModel
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
@@ -224,6 +225,35 @@ def chord_steps(rows, chunks, kept, scales, start, history, tests):  # pragma: n
     return chord.chord_steps(residual_kernel, rows, chunks, kept, scales, start, history, tests)
 
 
+@numba.njit(cache=True, nogil=True)
+def window_arguments(data, first, hi):  # pragma: no cover - compiled
+    """:func:`kernel_arguments` of elements first .. hi - 1 from every element's (``data.args``): the march's
+    compiled windows' ``window_args``."""
+    tables, phi0, dmat, craft, aero, h, jumps, xi, phi_pulse = data.args
+    return tables, phi0, dmat, craft, aero, h[first:hi], jumps[first:hi], xi[first:hi], phi_pulse[first:hi]
+
+
+@numba.njit(cache=True, nogil=True)
+def window_end(data, nodal, lo, hi, pulse, state):  # pragma: no cover - compiled
+    """The march state (21,) after window lo .. hi - 1, in place: x, v-, q = 0, omega-, C of its last node
+    (:meth:`DiscontinuousGalerkin.end_state`), then the jumps of pulse ``pulse`` (-1: none)."""
+    y = nodal[hi * data.stride]
+    for c in range(3):
+        state[c], state[3 + c], state[6 + c], state[9 + c] = y[X0 + c], y[V0 + c], 0.0, y[W0 + c]
+    for c in range(9):
+        state[12 + c] = y[C0 + c]
+    if pulse >= 0:
+        add_pulse(data.motion, pulse, state)
+
+
+@numba.njit(cache=True, nogil=True)
+def window_run(data, mesh, nodal, chunks, kept, carry, tests, run):  # pragma: no cover - compiled
+    """:func:`statetime.fem.chord.window_run` on :func:`residual_kernel` and dG's window hooks (its cached
+    specialisation)."""
+    return chord.window_run(residual_kernel, window_arguments, no_natural_terms, window_guess, window_end, data,
+                            mesh, nodal, chunks, kept, carry, tests, run)  # fmt: skip
+
+
 def element_terms(problem, model: AeroModel, nodal: NDArray, interval_points: NDArray | None, elements: slice, *,
                   jacobian: bool):  # fmt: skip
     """Residual (and Jacobian) of the dG elements ``elements``: re (n, k+2, 18); je
@@ -370,6 +400,7 @@ class DiscontinuousGalerkin(RigidFormulation, DGFamily):
     at the element ends, k + 1 between them (docs/formulation.md, section 6)."""
 
     node_size = DG_NODE_SIZE
+    slots = Slots(x=X.start, v=V.start, q=-1, w=W.start, c=C.start)  # the march's guess (no angle unknowns)
     unknowns_formula = "18 (k + 1)"
     shared_rows = False
     banded = False
@@ -406,6 +437,11 @@ class DiscontinuousGalerkin(RigidFormulation, DGFamily):
         if model.sliding_active:
             return None
         return ElementKernel(window_residual, chord_steps, kernel_arguments(problem, model, None, elements))
+
+    def compiled_windows(self, problem, model, windows: NDArray) -> tuple:
+        """Every window: the pulses are inside the kernel."""
+        arguments = kernel_arguments(problem, model, None, slice(0, problem.mesh.n_elements))
+        return window_run, arguments, np.ones(len(windows) - 1, dtype=bool)
 
     def scales(self, problem) -> tuple[NDArray, NDArray]:
         return scales(problem)

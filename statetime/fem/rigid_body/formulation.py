@@ -9,13 +9,21 @@ import abc
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.fem.formulation import BOUNDARY_MATCH
+from statetime.fem.formulation import BOUNDARY_MATCH, WindowKernel
 from statetime.fem.rigid_body.estimate import goal_error
 from statetime.fem.rigid_body.problem import Problem
+from statetime.fem.rigid_body.window import (
+    RigidData,
+    add_pulse,
+    axisymmetric,
+    free_motion_nodes,
+    march_state,
+    motion_of,
+    unpack,
+)
 from statetime.models.frames import orthogonality_defect
 from statetime.models.rigid_body.aero import SLIDING_SIZE
 from statetime.models.rigid_body.analytic import closed_form, free_motion
-from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
 from statetime.models.rigid_body.state import C
 from statetime.solvers import States
 
@@ -49,21 +57,51 @@ class RigidFormulation:
     def guess_nodes(self, scenario, problem, nodes: slice, budget=None) -> NDArray:
         return closed_form_nodes(scenario, problem, nodes, budget)
 
-    def march_start(self, problem):
-        return (problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
+    def march_start(self, problem) -> NDArray:
+        """The initial state as the march carries it (:func:`statetime.fem.rigid_body.window.march_state`)."""
+        return march_state(problem.x0, problem.v0, np.zeros(3), problem.w0, problem.c0)
 
-    def window_guess(self, problem, state, tau: NDArray) -> NDArray:
-        """The closed-form motion (gravity and pulses, no aerodynamics) from ``state`` (x, v, q, omega, C)."""
-        x, v, q, w, dcm = free_motion(tau, *state, problem.gravity, problem.inertia, problem.spin_rate)
+    def window_guess(self, problem, state: NDArray, tau: NDArray) -> NDArray:
+        """The closed-form motion (gravity and pulses, no aerodynamics) from the march ``state`` (21,): the
+        compiled form that the march's compiled windows take (:mod:`statetime.fem.rigid_body.window`), the
+        elliptic one for a triaxial body."""
+        if axisymmetric(problem):
+            out = np.empty((len(tau), self.node_size))
+            free_motion_nodes(motion_of(problem), self.slots, state, np.ascontiguousarray(tau, dtype=float), out)
+            return out
+        x, v, q, w, dcm = free_motion(tau, *unpack(state), problem.gravity, problem.inertia, problem.spin_rate)
         return self.motion_nodes(x, v, q, w, dcm)
 
-    def window_end(self, window, pulse: int | None):
-        problem = window.problem
-        x_e, v_e, q_e, w_e, c_e = window.end_state()
+    def window_end(self, window, pulse: int | None) -> NDArray:
+        """The window's end state (:meth:`end_state`) as the march carries it, after pulse ``pulse``."""
+        state = march_state(*window.end_state())
         if pulse is not None:
-            v_e = v_e + velocity_jump(c_e, problem.linear_impulse[pulse], problem.mass)
-            w_e = w_e + rate_jump(problem.angular_impulse[pulse], problem.inertia)
-        return (x_e, v_e, q_e, w_e, c_e)
+            add_pulse(motion_of(window.problem), pulse, state)
+        return state
+
+    @abc.abstractmethod
+    def compiled_windows(self, problem, model, windows: NDArray) -> tuple:
+        """The layout's part of :meth:`window_kernel`: its specialisation of
+        :func:`statetime.fem.chord.window_run`, its element kernel's arguments for every element, and the
+        windows it covers (n_windows,)."""
+
+    def window_kernel(self, problem, model, windows: NDArray) -> WindowKernel | None:
+        """The march's windows compiled (:mod:`statetime.fem.rigid_body.window`); none for the sliding model
+        (its expansion points move with the unknowns) or a triaxial body (its closed form is elliptic)."""
+        if model.sliding_active or not axisymmetric(problem):
+            return None
+        run, args, covered = self.compiled_windows(problem, model, windows)
+        mesh = problem.mesh
+        data = RigidData(
+            args,
+            motion_of(problem),
+            self.slots,
+            int(mesh.stride),
+            np.ascontiguousarray(mesh.pulse_nodes, dtype=np.int64),
+            np.ascontiguousarray(problem.v0, dtype=float),
+            np.ascontiguousarray(problem.w0, dtype=float),
+        )
+        return WindowKernel(run, data, np.ascontiguousarray(covered, dtype=np.bool_))
 
     def goal_error(self, problem, nodal: NDArray, goal: str):
         return goal_error(problem, nodal, goal)
