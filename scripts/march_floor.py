@@ -5,8 +5,9 @@ For cG(3) 90, dG(3) 45, cG(4) 42 and dG(4) 27 per interval on the 15 s flight (t
 
 - the march's wall time and its final-height error against SciPy DOP853 at rtol 1e-13, and the compiled
   DOP853's time at the same error (log-log between the two rtols that bracket it): the ratio the issue
-  asks for, from the median and from the fastest of the rounds; with ``--python-path`` each march twice,
-  its chord steps compiled and on the Python path (``march(compiled=False)``, the same steps);
+  asks for, from the median and from the fastest of the rounds; with ``--python-path`` each march three
+  times: its windows compiled, its windows from Python with their chord steps compiled (``march(runs=False)``,
+  " steps") and every step from Python (``march(compiled=False)``, " py"), the same steps each;
 - per element and window, from one march on the Python path: the compiled block sweep and residual kernels
   (cProfile's own time of ``blocks.sweep_recurrence`` and ``gauss ... integrate``: the kernels as the march
   calls them), the rest (Python: the Newton loop, the window's set-up, the predictor, natural terms, the
@@ -103,11 +104,16 @@ def matched_time(errors: list[float], seconds: list[float], target: float) -> fl
     return float(np.exp(np.interp(np.log(target), e, s)))
 
 
+# the march's paths that --python-path times: its windows compiled (the default), each window's chord steps
+# compiled and the windows from Python, every step from Python; each a label's suffix and march's options
+PATHS = {"": {}, " steps": {"runs": False}, " py": {"compiled": False}}
+
+
 @contextlib.contextmanager
-def chord_steps(compiled: bool):
-    """The solver's march with its chord steps compiled (the default) or on the Python path, for a solve."""
+def march_path(suffix: str):
+    """The solver's march on the path of ``suffix`` (:data:`PATHS`), for a solve."""
     original = solver.march
-    solver.march = functools.partial(original, compiled=compiled)
+    solver.march = functools.partial(original, **PATHS[suffix])
     try:
         yield
     finally:
@@ -121,7 +127,8 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--python-path",
         action="store_true",
-        help="also time each march with its chord steps on the Python path (march(compiled=False))",
+        help="also time each march with its windows from Python (march(runs=False), ' steps') and every step "
+        "from Python (march(compiled=False), ' py')",
     )
     args = parser.parse_args(argv)
     name = "type200-3s" if args.short else "scale/type200-15s"
@@ -129,25 +136,25 @@ def main(argv=None) -> int:
     warm_up(("statetime", "dop853", "scipy"))
     reference = statetime.solve(scenario, "scipy", rtol=1e-13, throw=True)
     cases = {label: {**options, "strategy": "sweep", "threads": 1} for label, options in CASES.items()}
-    paths = (True, False) if args.python_path else (True,)
-    labels = [label if compiled else f"{label} py" for label in cases for compiled in paths]
+    paths = tuple(PATHS) if args.python_path else ("",)
+    labels = [f"{label}{path}" for label in cases for path in paths]
     times = {label: [] for label in [*labels, *(f"dop853 {r:g}" for r in RTOLS)]}
     errors = {}
     for label, options in cases.items():  # once each before timing: the kernels' first calls
-        for compiled in paths:
-            with chord_steps(compiled):
-                errors[label if compiled else f"{label} py"] = final_height_error(
-                    statetime.solve(scenario, **options, throw=True), reference)  # fmt: skip
+        for path in paths:
+            with march_path(path):
+                errors[f"{label}{path}"] = final_height_error(statetime.solve(scenario, **options, throw=True),
+                                                              reference)  # fmt: skip
     for rtol in RTOLS:
         errors[f"dop853 {rtol:g}"] = final_height_error(statetime.solve(scenario, "dop853", rtol=rtol, throw=True),
                                                         reference)  # fmt: skip
     for _ in range(args.rounds):  # alternately: a shared machine's drift falls on every entry alike
         for label, options in cases.items():
-            for compiled in paths:
-                with chord_steps(compiled):
+            for path in paths:
+                with march_path(path):
                     started = time.perf_counter()
                     statetime.solve(scenario, **options, throw=True)
-                    times[label if compiled else f"{label} py"].append(time.perf_counter() - started)
+                    times[f"{label}{path}"].append(time.perf_counter() - started)
         for rtol in RTOLS:
             started = time.perf_counter()
             statetime.solve(scenario, "dop853", rtol=rtol, throw=True)
@@ -161,7 +168,7 @@ def main(argv=None) -> int:
             print(f"  {label:14s} {seconds[label]:.4f} s   final-height error {errors[label]:.2e} m")
         for label in labels:
             matched = matched_time([errors[d] for d in dop], [seconds[d] for d in dop], errors[label])
-            print(f"  march {label:11s} {seconds[label]:.3f} s   error {errors[label]:.2e} m   compiled DOP853 at "
+            print(f"  march {label:14s} {seconds[label]:.3f} s   error {errors[label]:.2e} m   compiled DOP853 at "
                   f"that error {matched:.4f} s   ratio {seconds[label] / matched:.2f}x")  # fmt: skip
     print("per element (one profiled march each, its steps on the Python path: the kernels apart; the compiled "
           "chord steps run the same kernels inlined):")  # fmt: skip

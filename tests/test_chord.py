@@ -51,18 +51,23 @@ MESHES = [("type200-3s", {}), ("type200-3s-dg", {}), ("type200-3s", {"order": 4,
 
 @pytest.mark.parametrize(("name", "options"), MESHES)
 def test_the_compiled_chord_steps_take_the_python_paths_steps(name, options):
-    """Every window compiled, the same Newton iterations and Jacobians (the same tests on the same norms),
-    and the same unknowns (measured: equal to the last bit)."""
+    """Every window compiled (in runs of windows, or each window's chord steps alone), the same Newton
+    iterations and Jacobians (the same tests on the same norms), and the same unknowns (measured: equal to the
+    last bit)."""
     _, run = marched(name, **options)
-    fast_info, slow_info = {}, {}
-    fast, slow = run(info=fast_info), run(info=slow_info, compiled=False)
-    fast_info, slow_info = fast_info["sweep"], slow_info["sweep"]
-    assert fast_info["compiled_windows"] == fast_info["windows"] and slow_info["compiled_windows"] == 0
+    fast_info, steps_info, slow_info = {}, {}, {}
+    slow = run(info=slow_info, compiled=False)
+    fast, steps = run(info=fast_info), run(info=steps_info, runs=False)
+    fast_info, steps_info, slow_info = fast_info["sweep"], steps_info["sweep"], slow_info["sweep"]
+    assert fast_info["compiled_windows"] == steps_info["compiled_windows"] == fast_info["windows"]
+    assert slow_info["compiled_windows"] == 0
     # the windows on a kept Jacobian ran in compiled runs: all but those that built one
-    assert fast_info["run_windows"] == fast_info["windows"] - fast_info["jacobians"] and slow_info["run_windows"] == 0
+    assert fast_info["run_windows"] == fast_info["windows"] - fast_info["jacobians"]
+    assert steps_info["run_windows"] == slow_info["run_windows"] == 0
     for key in ("newton_iterations_total", "iterations_histogram", "jacobians"):
-        assert fast_info[key] == slow_info[key], key
-    assert np.abs(fast - slow).max() <= 1e-12 * np.abs(slow).max()
+        assert fast_info[key] == steps_info[key] == slow_info[key], key
+    for got in (fast, steps):
+        assert np.abs(got - slow).max() <= 1e-12 * np.abs(slow).max()
 
 
 @pytest.mark.parametrize("name", ["type200-3s-sliding", "gyrostat-nutation"])

@@ -60,14 +60,15 @@ MAX_RUN_WINDOWS = 64
 
 
 def march(problem, *, tol: float, max_iter: int, threads: int | None = None, info: dict | None = None,
-          budget=None, compiled: bool = True) -> NDArray:  # fmt: skip
+          budget=None, compiled: bool = True, runs: bool = True) -> NDArray:  # fmt: skip
     """Solve R = 0 window by window (one inter-pulse interval each); returns the unknowns
     (n_s N,). ``info`` receives the windows' Newton iterations; ``budget`` counts every
     window's Newton iterations. Raises ConvergenceError naming the window that fails.
     ``compiled``: where the formulation gives compiled windows (:meth:`Formulation.window_kernel`) and a window
     is assembled on one thread, the windows on a kept Jacobian run in compiled code, many per call
     (:func:`statetime.fem.chord.window_run`), and the other windows' chord steps too where it gives a compiled
-    element kernel (:mod:`statetime.fem.chord`): the same steps; False: every window and step from Python."""
+    element kernel (:mod:`statetime.fem.chord`): the same steps; False: every window and step from Python.
+    ``runs`` False (with ``compiled``): each window's chord steps compiled, the windows from Python."""
     mesh = problem.mesh
     k = mesh.stride
     model = problem.aero(1.0)
@@ -79,7 +80,7 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     state = form.march_start(problem)
     scaling = form.scales(problem)
     linear = BlockSweepSolver(keep=True)
-    runs = WindowRuns.of(problem, model, starts, scaling, nodal, linear) if compiled else None
+    window_runs = WindowRuns.of(problem, model, starts, scaling, nodal, linear) if compiled and runs else None
     iterations, worst, compiled_windows, run_windows = [], 0.0, 0, 0
     aged = True  # the kept Jacobian (none yet) must be rebuilt by the next window
     cycle = [0, 0]  # windows and their Newton iterations since the kept Jacobian was built
@@ -94,8 +95,8 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
     j = 0
     while j < n_windows:
         lo, hi = int(starts[j]), int(starts[j + 1])
-        if runs is not None and not aged and previous is not None and single_threaded(threads, hi - lo):
-            done, cycle, aged, previous, finals = runs.run(j, state, previous, cycle, tol, max_iter)
+        if window_runs is not None and not aged and previous is not None and single_threaded(threads, hi - lo):
+            done, cycle, aged, previous, finals = window_runs.run(j, state, previous, cycle, tol, max_iter)
             iterations.extend(done)
             worst = max([worst, *finals])
             for i, count in enumerate(done):

@@ -28,7 +28,7 @@ from statetime.fem.cg import CGFamily
 from statetime.fem.formulation import ElementKernel
 from statetime.fem.rigid_body import element
 from statetime.fem.rigid_body.formulation import RigidFormulation
-from statetime.fem.rigid_body.window import Slots, add_pulse, window_guess
+from statetime.fem.rigid_body.window import SC, SQ, SV, SW, SX, Slots, add_pulse, window_guess
 from statetime.fem.system import reference_rates
 from statetime.models.rigid_body.aero import TINY_SPEED
 from statetime.models.rigid_body.pulses import impulse_in_n, impulses_in_n
@@ -358,10 +358,10 @@ def window_end(data, nodal, lo, hi, pulse, state):  # pragma: no cover - compile
     element.residual_kernel(window_arguments(data, hi - 1, hi), ye, re)
     y = nodal[hi * k]
     for c in range(3):
-        state[c], state[3 + c] = y[X0 + c], -re[0, k, X0 + c] / data.motion.mass
-        state[6 + c], state[9 + c] = y[Q0 + c], -re[0, k, Q0 + c] / data.motion.inertia[c]
+        state[SX + c], state[SV + c] = y[X0 + c], -re[0, k, X0 + c] / data.motion.mass
+        state[SQ + c], state[SW + c] = y[Q0 + c], -re[0, k, Q0 + c] / data.motion.inertia[c]
     for c in range(9):
-        state[12 + c] = y[C0 + c]
+        state[SC + c] = y[C0 + c]
     if pulse >= 0:
         add_pulse(data.motion, pulse, state)
 

@@ -3,9 +3,10 @@ pulse at its end, the parts of :func:`statetime.fem.chord.window_run` that the c
 (each adds its kernel's arguments for a window, its natural terms and its reading of the window's end).
 
 The march's state is one array (21,): x (m, N), v (m/s, N), q (rad), omega (rad/s, D) and C row-major
-(:data:`STATE`), so that the compiled run and the Python path carry the same values. The Python path takes
-these same compiled functions (:meth:`statetime.fem.rigid_body.formulation.RigidFormulation.window_guess`,
-``window_end``): both give a window the same guess and the same start state, to the last bit.
+(:data:`statetime.models.rigid_body.state.WINDOW_START`), so that the compiled run and the Python path carry
+the same values. The Python path takes these same compiled functions
+(:meth:`statetime.fem.rigid_body.formulation.RigidFormulation.window_guess`, ``window_end``): both give a
+window the same guess and the same start state, to the last bit.
 """
 
 from __future__ import annotations
@@ -16,12 +17,12 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from statetime.models.rigid_body.analytic import _axisymmetric
+from statetime.models.rigid_body.analytic import axisymmetric_motion
 from statetime.models.rigid_body.pulses import impulse_in_n
+from statetime.models.rigid_body.state import S_C, S_Q, S_V, S_W, S_X
 
-# the march's state (21,): its fields' slots
-STATE_X, STATE_V, STATE_Q, STATE_W, STATE_C = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12), slice(12, 21)
-STATE_SIZE = 21
+# the first slot of each field of the march's state, for the compiled functions
+SX, SV, SQ, SW, SC = S_X.start, S_V.start, S_Q.start, S_W.start, S_C.start
 
 # What the compiled guess and pulse read of the body: gravity (3,) m/s^2 in N, the principal inertia (3,)
 # kg m^2, the spin rate (rad/s), the mass (kg), and the pulses' impulses G, H (P, 3) in D components
@@ -37,7 +38,7 @@ def march_state(x: NDArray, v: NDArray, q: NDArray, w: NDArray, dcm: NDArray) ->
 
 def unpack(state: NDArray) -> tuple[NDArray, ...]:
     """x, v, q, omega (3,) and C (3, 3) of a march state (21,) (views)."""
-    return state[STATE_X], state[STATE_V], state[STATE_Q], state[STATE_W], state[STATE_C].reshape(3, 3)
+    return state[S_X], state[S_V], state[S_Q], state[S_W], state[S_C].reshape(3, 3)
 
 
 def motion_of(problem) -> Motion:
@@ -60,19 +61,12 @@ def axisymmetric(problem) -> bool:
 def free_motion_nodes(motion, slots, state, tau, out):  # pragma: no cover - compiled
     """A window's closed-form guess (gravity and pulses, no aerodynamics) from the march ``state`` (21,) at
     its start: the axisymmetric body's motion
-    (:func:`statetime.models.rigid_body.analytic.free_motion`, the same arithmetic) at the node times ``tau``
-    (n,) s after the start, written into ``out`` (n, n_s) at the layout's ``slots``."""
-    inertia = motion.inertia
-    w_s = state[9:12]
-    lam = ((inertia[0] - inertia[1]) * w_s[0] + inertia[0] * motion.spin_rate) / inertia[1]
-    largest = 0.0
-    for i in range(tau.shape[0]):
-        largest = max(largest, abs(tau[i]))
-    # below this phase the exact (e^{i lam tau} - 1) / (i lam) loses digits (analytic._motion's test)
-    series = abs(lam) * max(largest, 1e-300) < 1e-8
-    c_s = np.ascontiguousarray(state[12:21]).reshape((3, 3))
-    x, v, q, omega, dcm = _axisymmetric(tau, state[0:3], state[3:6], state[6:9], w_s, c_s, motion.gravity, lam,
-                                        series)  # fmt: skip
+    (:func:`statetime.models.rigid_body.analytic.axisymmetric_motion`, :func:`free_motion`'s) at the node times
+    ``tau`` (n,) s after the start, written into ``out`` (n, n_s) at the layout's ``slots``."""
+    c_s = np.ascontiguousarray(state[SC : SC + 9]).reshape((3, 3))
+    x, v, q, omega, dcm = axisymmetric_motion(tau, state[SX : SX + 3], state[SV : SV + 3], state[SQ : SQ + 3],
+                                              state[SW : SW + 3], c_s, motion.gravity, motion.inertia,
+                                              motion.spin_rate)  # fmt: skip
     for i in range(tau.shape[0]):
         for c in range(3):
             out[i, slots.x + c] = x[i, c]
@@ -92,10 +86,10 @@ def add_pulse(motion, pulse, state):  # pragma: no cover - compiled
     """The jumps of pulse ``pulse`` added to the march ``state`` (21,) in place: v += C G / m, omega += H / I
     (:func:`statetime.models.rigid_body.pulses.velocity_jump` and ``rate_jump``, the same arithmetic)."""
     jump = np.empty(3)
-    impulse_in_n(np.ascontiguousarray(state[12:21]).reshape((3, 3)), motion.linear_impulse[pulse], jump)
+    impulse_in_n(np.ascontiguousarray(state[SC : SC + 9]).reshape((3, 3)), motion.linear_impulse[pulse], jump)
     for c in range(3):
-        state[3 + c] += jump[c] / motion.mass
-        state[9 + c] += motion.angular_impulse[pulse, c] / motion.inertia[c]
+        state[SV + c] += jump[c] / motion.mass
+        state[SW + c] += motion.angular_impulse[pulse, c] / motion.inertia[c]
 
 
 # What the rigid formulations' compiled window hooks read (:meth:`RigidFormulation.window_kernel`): the element

@@ -46,7 +46,8 @@ class ClosedForm:
     dcm: NDArray
 
 
-def transverse_rate(omega1: float, inertia: NDArray, spin_rate: float) -> float:
+@numba.njit(cache=True, nogil=True)
+def transverse_rate(omega1: float, inertia: NDArray, spin_rate: float) -> float:  # pragma: no cover - compiled
     """lambda, rad/s: turning rate of (omega2, omega3) in D for a torque-free axisymmetric body."""
     i1, i2 = inertia[0], inertia[1]
     return ((i1 - i2) * omega1 + i1 * spin_rate) / i2
@@ -112,11 +113,21 @@ def _motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):
     tau = np.ascontiguousarray(np.atleast_1d(tau), dtype=float)
     if inertia[1] != inertia[2]:
         return _motion_triaxial(tau, x_s, v_s, q_s, w_s, c_s, g, inertia)
+    state = [np.ascontiguousarray(a, dtype=float) for a in (x_s, v_s, q_s, w_s, c_s, g, inertia)]
+    return axisymmetric_motion(tau, *state, float(spin_rate))
+
+
+@numba.njit(cache=True, nogil=True)
+def axisymmetric_motion(tau, x_s, v_s, q_s, w_s, c_s, g, inertia, spin_rate):  # pragma: no cover - compiled
+    """The axisymmetric body's closed form over one segment (:func:`free_motion`'s, I2 = I3), compiled: the
+    march's compiled windows take it as their guess (:mod:`statetime.fem.rigid_body.window`)."""
     lam = transverse_rate(w_s[0], inertia, spin_rate)
+    largest = 0.0
+    for i in range(tau.shape[0]):
+        largest = max(largest, abs(tau[i]))
     # below this phase the exact (e^{i lam tau} - 1) / (i lam) loses digits: its series instead
-    series = abs(lam) * max(np.max(np.abs(tau), initial=0.0), 1e-300) < 1e-8
-    state = [np.ascontiguousarray(a, dtype=float) for a in (x_s, v_s, q_s, w_s, c_s, g)]
-    return _axisymmetric(tau, *state, float(lam), series)
+    series = abs(lam) * max(largest, 1e-300) < 1e-8
+    return _axisymmetric(tau, x_s, v_s, q_s, w_s, c_s, g, lam, series)
 
 
 @numba.njit(cache=True, nogil=True)

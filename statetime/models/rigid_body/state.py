@@ -7,6 +7,8 @@
 - The *nodal state* of cG's state-time discretisation (15 per node, :data:`CG_NODE`): position x,
   the angle unknowns q with q' = w, and C row-major (formulation.md, section 3). Velocities are not
   unknowns there: they are x' and q'.
+- The state-time march's state between its windows (21, :data:`WINDOW_START`): x, v, q, w and C, what a
+  window's closed-form guess starts from (:mod:`statetime.fem.rigid_body.window`).
 
 Index with the names below, derived from the layouts, never with bare ranges.
 """
@@ -22,7 +24,9 @@ _C = Field(
 _V = Field("v", 3, "m/s", "velocity", "mass-centre velocity in N")
 _W = Field("w", 3, "rad/s", "rate", "angular velocity of the despun frame D, D components")
 MARCHING = StateLayout((_X, _V, _C, _W))
-CG_NODE = StateLayout((_X, Field("q", 3, "rad", "angle", "angle unknowns with q' = w"), _C))
+_Q = Field("q", 3, "rad", "angle", "angle unknowns with q' = w")
+CG_NODE = StateLayout((_X, _Q, _C))
+WINDOW_START = StateLayout((_X, _V, _Q, _W, _C))
 
 # marching state y = (x, v, C, w)
 Y_SIZE = MARCHING.size
@@ -39,3 +43,7 @@ C11 = C.start  # the entry C11 = n1 . d1 (cosine of the tilt) in the nodal state
 DG_NODE_SIZE = Y_SIZE
 V, W = Y_V, Y_W
 assert Y_C == C and Y_X == X  # the slots shared by both nodal layouts
+
+# the march's state at a window's start (x, v, q, w, C)
+WINDOW_START_SIZE = WINDOW_START.size
+S_X, S_V, S_Q, S_W, S_C = (WINDOW_START[name] for name in ("x", "v", "q", "w", "C"))
