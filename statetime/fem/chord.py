@@ -354,17 +354,33 @@ def reaching(mesh, elements: slice) -> slice:
     return slice(max(elements.start - 1, 0) if mesh.shared_rows else elements.start, elements.stop)
 
 
-def pack_kept(sweep, chunks, elements: slice, chunk_type) -> tuple[List, KeptSweep]:
+def pack_kept(sweep, chunks, elements: slice) -> tuple[List, KeptSweep]:
     """A kept Jacobian (:attr:`statetime.fem.linear.BlockSweepSolver.kept`: its sweep, prepared chunks and
     range) packed for :func:`kept_sweep`: the range it was built on (an earlier window of the same node
     times, for a march) with its own coupling rows, as
     :meth:`statetime.fem.linear.BlockSweepSolver.resweep` sweeps it."""
-    # numba types a list's items in Python when it is built from them (1 ms for a chunk's 17 arrays): with the
-    # type given (``chunk_type``, numba.typeof of a chunk's blocks, the same for every chunk of a layout) only
-    # the compiled appends run
-    packed = List.empty_list(chunk_type)
-    for chunk in chunks:
-        packed.append(chunk.blocks)
+    packed = chunk_list(chunks[0].blocks)
+    for chunk in chunks[1:]:
+        append_chunk(packed, chunk.blocks)
     starts = np.array([chunk.lo - elements.start for chunk in chunks], dtype=np.int64)
     return packed, KeptSweep(starts, elements.start, sweep.first, sweep.interval, sweep.s_own, sweep.s_last,
                      sweep.state, sweep.last_node, sweep.s_values)  # fmt: skip
+
+
+# The typed list of a kept Jacobian's chunks is built in compiled code: a typed list's methods called from
+# Python are compiled in every process, not cached (0.7 s on a first march, numba's typedlist.append), and a
+# list built from its items types the first in Python (1 ms a Jacobian)
+
+
+@numba.njit(cache=True, nogil=True)
+def chunk_list(blocks):  # pragma: no cover - compiled
+    """A typed list of one chunk's ``blocks``."""
+    chunks = List()
+    chunks.append(blocks)
+    return chunks
+
+
+@numba.njit(cache=True, nogil=True)
+def append_chunk(chunks, blocks):  # pragma: no cover - compiled
+    """``blocks`` appended to a typed list of chunks."""
+    chunks.append(blocks)

@@ -29,7 +29,6 @@ import time
 from contextlib import contextmanager
 from typing import ClassVar
 
-import numba
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
@@ -237,7 +236,6 @@ class BlockSweepSolver(LinearBackend):
         self.keep = keep
         self.kept = None
         self.packed = None  # the kept Jacobian as the compiled chord steps take it (kept_sweep)
-        self.chunk_type = None  # and the numba type of its chunks' blocks, the same for every Jacobian
 
     def step(self, system, u, rhs, *, refactor: bool = True):
         if not refactor and self.kept is not None:
@@ -266,10 +264,7 @@ class BlockSweepSolver(LinearBackend):
         if self.kept is None:
             raise ValueError("no Jacobian is kept: sweep with keep first")
         if self.packed is None:
-            sweep, chunks, elements = self.kept
-            if self.chunk_type is None:
-                self.chunk_type = numba.typeof(chunks[0].blocks)
-            self.packed = pack_kept(sweep, chunks, elements, self.chunk_type)
+            self.packed = pack_kept(*self.kept)
         return self.packed
 
     def resweep(self, rhs):
