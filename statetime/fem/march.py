@@ -99,9 +99,9 @@ def march(problem, *, tol: float, max_iter: int, threads: int | None = None, inf
             done, cycle, aged, previous, finals = window_runs.run(j, state, previous, cycle, tol, max_iter)
             iterations.extend(done)
             worst = max([worst, *finals])
-            for i, count in enumerate(done):
+            for i, count in enumerate(done if budget is not None else ()):  # each step spent, window by window
                 spend = spend_for(j + i)
-                for _ in range(count if spend is not None else 0):
+                for _ in range(count):
                     spend()
             j += len(done)
             compiled_windows += len(done)
