@@ -196,15 +196,41 @@ def test_matched_cost_leaves_errors_at_round_off_unpriced_with_the_reason():
         "final_height_floor": [floor] * 6,
     })  # fmt: skip
     priced = matched_cost(frame)
-    assert priced["matched_s"].isna().all() and not np.isinf(priced["vs_matched"]).any()  # no log(0), no curve
+    assert priced["matched_s"].iloc[[1, 2, 4]].isna().all() and not np.isinf(priced["vs_matched"]).any()  # no log(0)
     notes = priced["price_note"]
     assert notes.iloc[1].startswith("at round-off") and notes.iloc[2].startswith("at round-off")
     assert notes.iloc[4].startswith("at round-off")
-    assert "1 point(s) above round-off" in notes.iloc[3] and "1 point(s)" in notes.iloc[0]
+    # SciPy's curve reaches down to the floor through its cheapest run at round-off (2 s): 1e-7 m is a sixth of
+    # the way from 1e-6 m to the floor in log error
+    assert priced["matched_s"].iloc[3] == pytest.approx(2.0 ** (1 / 6))
+    # with a point above round-off only, and none at it, there is no curve
+    alone = matched_cost(frame.iloc[[0, 3]])
+    assert alone["matched_s"].isna().all() and "curve has 1 point(s)" in alone["price_note"].iloc[1]
     # with a curve above round-off, the rows above the floor are priced and those below are not
     frame.loc[1, "final_height_err"] = 1e-8
     priced = matched_cost(frame)
     assert priced["matched_s"].iloc[[0, 1, 3, 5]].notna().all() and priced["matched_s"].iloc[[2, 4]].isna().all()
+
+
+@pytest.mark.parametrize("tightest", [0.97e-11, 1.2e-11])
+def test_the_fastest_marcher_is_priced_to_the_floor_whatever_the_last_bits_of_its_tightest_run(tightest):
+    """The compiled DOP853's tightest run lands just below or just above the floor (its last bits, from one
+    machine to the next): a row between its two tightest runs is priced against it either way, never
+    against a slower marcher whose curve happens to reach lower (measured: 0.63x against the compiled
+    Dormand-Prince 5(4), where the compiled DOP853 gave 1.4x)."""
+    import pandas as pd
+
+    from statetime.reports.runner.bench import matched_cost
+
+    frame = pd.DataFrame({
+        "family": ["compiled DOP853"] * 2 + ["compiled Dormand-Prince 5(4)"] * 2 + ["state-time dG sweep k=4"],
+        "wall_s": [0.25, 0.42, 0.3, 1.2, 0.388],
+        "final_height_err": [1.13e-9, tightest, 1e-8, 1e-11, 4.25e-10],
+        "final_height_floor": [1e-11] * 5,
+    })  # fmt: skip
+    priced = matched_cost(frame)
+    assert priced["fastest"].iloc[4] == "compiled DOP853"
+    assert priced["vs_fastest"].iloc[4] == pytest.approx(1.39, abs=0.01)
 
 
 def test_version_check_set_and_solvers(tmp_path):

@@ -288,10 +288,14 @@ def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY, marchers: tu
     ``marchers`` measured in this run at that error (each read off its own curve, where the error lies
     inside it).
 
+    A curve is a family's points above round-off and, where the family also reached round-off, its
+    cheapest such point at the floor (its error is at most the floor: a bound, where the value's last bits
+    would decide whether the curve reaches a row's error, and so which marcher is the fastest there).
+
     A row is left unpriced, with its reason, when its run failed, when its error is at or below
     its ``final_<matched>_floor`` (round-off: :func:`roundoff_floor`; rows without that column have
-    a floor of 0), when it lies outside the range of ``family``'s curve, or when fewer than two
-    of ``family``'s points lie above round-off (no curve to read)."""
+    a floor of 0), when it lies outside the range of ``family``'s curve, or when ``family``'s curve has
+    fewer than two points (no curve to read)."""
     frame = frame.copy()
     column, floor_column, words = f"final_{matched}_err", f"final_{matched}_floor", matched.replace("_", " ")
     if column not in frame:  # nothing converged
@@ -300,23 +304,23 @@ def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY, marchers: tu
         frame[floor_column] = 0.0
     error, floor = frame[column], frame[floor_column].fillna(0.0)
     measured = error.gt(floor) & error.gt(0)
-    curve = frame[(frame["family"] == family) & measured].sort_values(column)
+    curve_errors, _ = _curve(frame, family, measured, column, floor)
     frame["matched_s"] = np.nan
     note = pd.Series("", index=frame.index, dtype=object)
     note[error.isna()] = "no error measured (the run failed)"
     at_roundoff = error.notna() & ~measured
     note[at_roundoff] = [f"at round-off: final {words} error {e:.2g} {unit} <= floor {f:.2g} {unit}"
                          for e, f in zip(error[at_roundoff], floor[at_roundoff], strict=True)]  # fmt: skip
-    if len(curve) >= 2:
-        frame["matched_s"] = _curve_price(frame, family, measured, column)
+    if len(curve_errors) >= 2:
+        frame["matched_s"] = _curve_price(frame, family, measured, column, floor)
         outside = measured & frame["matched_s"].isna()
-        note[outside] = (f"outside {family}'s curve ({curve[column].iloc[0]:.2g} .. "
-                         f"{curve[column].iloc[-1]:.2g} {unit}): not extrapolated")  # fmt: skip
+        note[outside] = (f"outside {family}'s curve ({np.exp(curve_errors[0]):.2g} .. "
+                         f"{np.exp(curve_errors[-1]):.2g} {unit}): not extrapolated")  # fmt: skip
     else:
-        note[measured] = f"{family} has {len(curve)} point(s) above round-off: no curve to price against"
+        note[measured] = f"{family}'s curve has {len(curve_errors)} point(s): no curve to price against"
     frame["vs_matched"] = frame["wall_s"] / frame["matched_s"]
     frame["price_note"] = note
-    prices = pd.DataFrame({name: _curve_price(frame, name, measured, column) for name in marchers},
+    prices = pd.DataFrame({name: _curve_price(frame, name, measured, column, floor) for name in marchers},
                           index=frame.index)  # fmt: skip
     priced = prices.notna().any(axis=1)
     frame["fastest_s"] = prices.min(axis=1, skipna=True).where(priced)
@@ -325,14 +329,29 @@ def matched_cost(frame: pd.DataFrame, family: str = MATCHED_FAMILY, marchers: tu
     return frame
 
 
-def _curve_price(frame: pd.DataFrame, family: str, measured: pd.Series, column: str) -> pd.Series:
+def _curve(frame: pd.DataFrame, family: str, measured: pd.Series, column: str, floor: pd.Series):
+    """``family``'s work-precision curve, (log errors, log wall times) in increasing error: its points above
+    round-off (``measured``), and its cheapest point at round-off placed at its floor, where it has one
+    below them (:func:`matched_cost`)."""
+    rows = frame["family"] == family
+    points = frame.loc[rows & measured, [column, "wall_s"]]
+    at_roundoff = frame[rows & ~measured & frame[column].notna() & floor.gt(0)]
+    if len(at_roundoff):
+        cheapest = at_roundoff["wall_s"].idxmin()
+        if points.empty or floor[cheapest] < points[column].min():
+            points = pd.concat([points, pd.DataFrame({column: [floor[cheapest]],
+                                                      "wall_s": [frame.at[cheapest, "wall_s"]]})])  # fmt: skip
+    points = points.sort_values(column)
+    return np.log(points[column].to_numpy(dtype=float)), np.log(points["wall_s"].to_numpy(dtype=float))
+
+
+def _curve_price(frame: pd.DataFrame, family: str, measured: pd.Series, column: str, floor: pd.Series) -> pd.Series:
     """The wall time of ``family`` at each measured row's error in ``column`` (log-log interpolation on
-    its curve, NaN outside it or where it has fewer than two points above round-off)."""
-    curve = frame[(frame["family"] == family) & measured].sort_values(column)
+    its curve, :func:`_curve`; NaN outside it or where it has fewer than two points)."""
+    errors, walls = _curve(frame, family, measured, column, floor)
     price = pd.Series(np.nan, index=frame.index)
-    if len(curve) < 2:
+    if len(errors) < 2:
         return price
-    errors, walls = np.log(curve[column].to_numpy()), np.log(curve["wall_s"].to_numpy())
     target = np.log(frame[column].where(measured))
     inside = target.between(errors[0], errors[-1])
     price[inside] = np.exp(np.interp(target[inside], errors, walls))
