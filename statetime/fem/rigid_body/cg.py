@@ -28,7 +28,7 @@ from statetime.fem.cg import CGFamily
 from statetime.fem.formulation import ElementKernel
 from statetime.fem.rigid_body import element
 from statetime.fem.rigid_body.formulation import RigidFormulation
-from statetime.fem.rigid_body.window import SC, SQ, SV, SW, SX, Slots, add_pulse, window_guess
+from statetime.fem.rigid_body.window import SQ, SV, SW, SX, Slots, end_attitude, window_guess
 from statetime.fem.system import reference_rates
 from statetime.models.rigid_body.aero import TINY_SPEED
 from statetime.models.rigid_body.pulses import impulse_in_n, impulses_in_n
@@ -360,10 +360,7 @@ def window_end(data, nodal, lo, hi, pulse, state):  # pragma: no cover - compile
     for c in range(3):
         state[SX + c], state[SV + c] = y[X0 + c], -re[0, k, X0 + c] / data.motion.mass
         state[SQ + c], state[SW + c] = y[Q0 + c], -re[0, k, Q0 + c] / data.motion.inertia[c]
-    for c in range(9):
-        state[SC + c] = y[C0 + c]
-    if pulse >= 0:
-        add_pulse(data.motion, pulse, state)
+    end_attitude(data, y, pulse, state)
 
 
 @numba.njit(cache=True, nogil=True)

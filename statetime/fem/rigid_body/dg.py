@@ -42,7 +42,7 @@ from statetime.fem.rigid_body.gauss import (
     gauss_point_integrator,
     point_inputs,
 )
-from statetime.fem.rigid_body.window import SC, SQ, SV, SW, SX, Slots, add_pulse, no_natural_terms, window_guess
+from statetime.fem.rigid_body.window import SQ, SV, SW, SX, Slots, end_attitude, no_natural_terms, window_guess
 from statetime.fem.system import reference_rates
 from statetime.models.rigid_body.aero import TINY_SPEED, AeroModel
 from statetime.models.rigid_body.pulses import rate_jump, velocity_jump
@@ -240,10 +240,7 @@ def window_end(data, nodal, lo, hi, pulse, state):  # pragma: no cover - compile
     y = nodal[hi * data.stride]
     for c in range(3):
         state[SX + c], state[SV + c], state[SQ + c], state[SW + c] = y[X0 + c], y[V0 + c], 0.0, y[W0 + c]
-    for c in range(9):
-        state[SC + c] = y[C0 + c]
-    if pulse >= 0:
-        add_pulse(data.motion, pulse, state)
+    end_attitude(data, y, pulse, state)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -82,6 +82,16 @@ def free_motion_nodes(motion, slots, state, tau, out):  # pragma: no cover - com
 
 
 @numba.njit(cache=True, nogil=True)
+def end_attitude(data, y, pulse, state):  # pragma: no cover - compiled
+    """The last part of a window's end state, in place: C from its last node's values ``y`` (n_s,), at the
+    layout's slots, then the jumps of pulse ``pulse`` (-1: none)."""
+    for c in range(9):
+        state[SC + c] = y[data.slots.c + c]
+    if pulse >= 0:
+        add_pulse(data.motion, pulse, state)
+
+
+@numba.njit(cache=True, nogil=True)
 def add_pulse(motion, pulse, state):  # pragma: no cover - compiled
     """The jumps of pulse ``pulse`` added to the march ``state`` (21,) in place: v += C G / m, omega += H / I
     (:func:`statetime.models.rigid_body.pulses.velocity_jump` and ``rate_jump``, the same arithmetic)."""
