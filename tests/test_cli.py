@@ -233,6 +233,36 @@ def test_the_fastest_marcher_is_priced_to_the_floor_whatever_the_last_bits_of_it
     assert priced["vs_fastest"].iloc[4] == pytest.approx(1.39, abs=0.01)
 
 
+def test_the_work_precision_repeats_are_rounds_over_every_configuration(monkeypatch):
+    """Each round runs every configuration once, in turn (a machine's drift falls on every row alike); a
+    configuration that fails leaves the later rounds with its row as it failed; each wall time is the median
+    of its rounds."""
+    from types import SimpleNamespace
+
+    from statetime.reports.runner import bench
+
+    calls = []
+
+    class Solver:
+        def solve(self, scenario, *, tag):
+            calls.append(tag)
+            ok = tag != "broken"
+            return SimpleNamespace(ok=ok, status="converged" if ok else "failed", info={"wall_time_s": len(calls)})
+
+    configs = [bench.Config("fake", family, {"tag": family}) for family in ("a", "broken", "b")]
+    monkeypatch.setattr(bench, "work_precision_configs", lambda scenario, quick: configs)
+    monkeypatch.setattr(bench, "solver_class", lambda name: Solver)
+    monkeypatch.setattr(bench, "get_solver", lambda name: SimpleNamespace(solve=lambda *a, **k: None))
+    monkeypatch.setattr(bench, "_errors", lambda traj, reference: {"final_height_err": 1e-6})
+    monkeypatch.setattr(bench, "roundoff_floor", lambda reference: 0.0)
+    frame = bench.work_precision(load_scenario(SCENARIOS / "torque-free-top.toml"), repeats=3)
+    assert calls == ["a", "broken", "b", "a", "b", "a", "b"]
+    assert frame["wall_s"].tolist()[0::2] == [4.0, 5.0] and np.isnan(
+        frame["wall_s"].iloc[1]
+    )  # medians of 1, 4, 6 / 3, 5, 7
+    assert frame["status"].tolist() == ["converged", "failed", "converged"] and frame["repeats"].tolist() == [3, 0, 3]
+
+
 def test_version_check_set_and_solvers(tmp_path):
     import statetime
     from statetime import scenario_from_dict

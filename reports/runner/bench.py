@@ -363,36 +363,42 @@ def work_precision(scenario, *, repeats: int = 3, quick: bool = False,
     """Every configuration (or those whose family contains one of ``families``; SciPy's, the
     matched curve, always): median wall time over ``repeats`` and its errors against a tight
     SciPy run on the same sample rows (the state-time mesh changes the rows, so the
-    reference is solved once per mesh)."""
+    reference is solved once per mesh). The repeats are rounds: every configuration once per round, in
+    turn, so that a shared machine's drift (its speed moves by a quarter within minutes) falls on every row
+    alike rather than on the rows that happened to run in a slow spell."""
     references: dict = {}
-    rows = []
     known = measures(scenario.model)
     unit = known.quantities[known.matched].unit
     configs = work_precision_configs(scenario, quick)
     if families:
         configs = [c for c in configs if c.family in KEPT_FAMILIES or any(f in c.family for f in families)]
+    plan = []  # each configuration's solver class, the scenario it solves and its reference's key
     for config in configs:
-        cls = solver_class(config.solver)
         mesh = {k: v for k, v in config.options.items() if k in ("elements_per_interval",)}
         grid = scenario.with_statetime(**mesh) if mesh else scenario
         key = mesh.get("elements_per_interval")
         if key not in references:
             references[key] = get_solver("scipy").solve(grid, rtol=REFERENCE_RTOL, throw=True)
-        walls, traj = [], None
-        for _ in range(max(repeats, 1)):
-            traj = cls().solve(grid if config.solver != "statetime" else scenario, **config.options)
-            if not traj.ok:
-                break
-            walls.append(traj.info["wall_time_s"])
-        row = {"solver": config.solver, "family": config.family, "options": _describe(config.options),
-               "status": traj.status, "wall_s": statistics.median(walls) if walls else np.nan,
-               "repeats": len(walls), "unknowns": traj.info.get("unknowns", np.nan),
-               "newton_iterations": str(traj.info.get("newton_iterations", "-"))}  # fmt: skip
-        row.update(_errors(traj, references[key]) if traj.ok else {})
-        row[f"final_{known.matched}_floor"] = roundoff_floor(references[key])
-        rows.append(row)
-        print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  final {known.matched} error "
-              f"{row.get(f'final_{known.matched}_err', np.nan):.2e} {unit}", flush=True)  # fmt: skip
+        plan.append((solver_class(config.solver), grid if config.solver != "statetime" else scenario, key))
+    walls, rows = [[] for _ in configs], [None] * len(configs)
+    rounds = max(repeats, 1)
+    for round_ in range(rounds):
+        for i, (config, (cls, solved, key)) in enumerate(zip(configs, plan, strict=True)):
+            if rows[i] is not None:  # failed in an earlier round
+                continue
+            traj = cls().solve(solved, **config.options)
+            if traj.ok:
+                walls[i].append(traj.info["wall_time_s"])
+            if traj.ok and round_ < rounds - 1:
+                continue
+            row = rows[i] = {"solver": config.solver, "family": config.family, "options": _describe(config.options),
+                             "status": traj.status, "wall_s": statistics.median(walls[i]) if walls[i] else np.nan,
+                             "repeats": len(walls[i]), "unknowns": traj.info.get("unknowns", np.nan),
+                             "newton_iterations": str(traj.info.get("newton_iterations", "-"))}  # fmt: skip
+            row.update(_errors(traj, references[key]) if traj.ok else {})
+            row[f"final_{known.matched}_floor"] = roundoff_floor(references[key])
+            print(f"  {config.family:28s} {row['options']:40s} {row['wall_s']:8.2f} s  final {known.matched} "
+                  f"error {row.get(f'final_{known.matched}_err', np.nan):.2e} {unit}", flush=True)  # fmt: skip
     return matched_cost(pd.DataFrame(rows), matched=known.matched, unit=unit)
 
 
