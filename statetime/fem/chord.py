@@ -243,11 +243,9 @@ def window_run(function, window_args, natural, guess, end, data, mesh, nodal, ch
         if (hi - lo) * stride != size:
             break
         base = node_times[lo * stride]
-        apart = 0.0
         for i in range(size):
             tau[i] = node_times[lo * stride + 1 + i] - base
-            apart = max(apart, abs(tau_before[i] - tau[i]))
-        if not apart <= tau_match * tau[size - 1]:  # march.same_node_times
+        if not node_times_match(tau, tau_before, tau_match):
             break
         first = max(lo - shared, 0)
         guess(data, state, tau, closed)
@@ -277,12 +275,30 @@ def window_run(function, window_args, natural, guess, end, data, mesh, nodal, ch
         tau_before[:] = tau
         iterations_run[done], final_run[done] = iterations, res
         cycle_windows, cycle_total = cycle_windows + 1, cycle_total + iterations
-        aged = iterations > (jacobian_cost + cycle_total) / cycle_windows  # march.renew
+        aged = renews(iterations, cycle_windows, cycle_total, jacobian_cost)
         end(data, nodal, lo, hi, j if j < n_windows - 1 else -1, state)
         done, j = done + 1, j + 1
         if aged:
             break
     return done, cycle_windows, cycle_total, aged, evaluations, sweeps
+
+
+@numba.njit(cache=True, nogil=True)
+def renews(iterations, windows, total, cost):  # pragma: no cover - compiled
+    """The march's renewal rule (:func:`statetime.fem.march.renew`): the last window's ``iterations`` on the
+    kept Jacobian cost more than the average of the ``windows`` windows since it was built (``total``
+    iterations, and the Jacobian's ``cost`` in iterations)."""
+    return iterations > (cost + total) / windows
+
+
+@numba.njit(cache=True, nogil=True)
+def node_times_match(tau, tau_before, match):  # pragma: no cover - compiled
+    """Whether two windows' node times (n,) each, s after each window's start and increasing, agree to
+    ``match`` relative to the last (the largest) (:func:`statetime.fem.march.same_node_times`)."""
+    apart = 0.0
+    for i in range(tau.shape[0]):
+        apart = max(apart, abs(tau_before[i] - tau[i]))
+    return apart <= match * tau[tau.shape[0] - 1]
 
 
 class CompiledWindow:

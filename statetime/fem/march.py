@@ -34,18 +34,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from statetime.errors import ConvergenceError, SolverError
-from statetime.fem.chord import CompiledWindow
+from statetime.fem.chord import CompiledWindow, node_times_match, renews
 from statetime.fem.linear import BlockSweepSolver
-from statetime.fem.newton import (
-    CHORD_POLISH_SKIP,
-    CHORD_POLISH_STEPS,
-    DIVERGED_RATIO,
-    POLISH_SKIP,
-    REFACTOR_RATIO,
-    STALL_RATIO,
-    StageRecord,
-    newton_solve,
-)
+from statetime.fem.newton import StageRecord, chord_tests, newton_solve
 from statetime.fem.system import DiscreteSystem, single_threaded
 
 # Two windows' node times (s after each window's start) count as the same to this relative
@@ -189,8 +180,7 @@ class WindowRuns:
         ``cycle`` (windows, iterations). Returns (each window's iterations, the new cycle, whether it aged the
         Jacobian, the last window's (tau, deviation), each window's final scaled residual)."""
         tau, deviation = (np.array(a, dtype=float) for a in previous)
-        tests = (tol, max_iter, True, True, REFACTOR_RATIO, DIVERGED_RATIO, STALL_RATIO, CHORD_POLISH_STEPS,
-                 CHORD_POLISH_SKIP, POLISH_SKIP, j, MAX_RUN_WINDOWS, JACOBIAN_COST, TAU_MATCH, *cycle)  # fmt: skip
+        tests = (*chord_tests(tol, max_iter, True, True), j, MAX_RUN_WINDOWS, JACOBIAN_COST, TAU_MATCH, *cycle)
         iterations, finals = np.empty(MAX_RUN_WINDOWS, dtype=np.int64), np.empty(MAX_RUN_WINDOWS)
         chunks, kept = self.linear.kept_sweep()
         try:
@@ -222,12 +212,11 @@ def renew(iterations: int, windows: int, total: int) -> bool:
     ``total`` iterations, and the Jacobian's :data:`JACOBIAN_COST`). The kept Jacobian ages (its
     chord steps contract less and a window takes more of them), so this is the classic replacement
     rule: renew when the running cost exceeds the cycle's average, which minimises the average cost
-    per window."""
-    return iterations > (JACOBIAN_COST + total) / windows
+    per window. The rule is :func:`statetime.fem.chord.renews`, which the compiled runs take too."""
+    return bool(renews(iterations, windows, total, JACOBIAN_COST))
 
 
 def same_node_times(tau: NDArray, tau_before: NDArray) -> bool:
     """Whether two windows' node times (s after each window's start, increasing) are the same to
-    :data:`TAU_MATCH` relative."""
-    # tau increases from its first node on: its last entry is its largest
-    return tau_before.shape == tau.shape and np.max(np.abs(tau_before - tau)) <= TAU_MATCH * tau[-1]
+    :data:`TAU_MATCH` relative (:func:`statetime.fem.chord.node_times_match`, the compiled runs' test)."""
+    return tau_before.shape == tau.shape and bool(node_times_match(tau, tau_before, TAU_MATCH))

@@ -251,8 +251,7 @@ def _chord_run(chord, u, r, res, refactor, polish_steps, record: StageRecord, te
     residuals, steps = np.empty(size), np.empty(size)
     n_res, n_steps = len(record.residuals), len(record.steps)
     residuals[:n_res], steps[:n_steps] = record.residuals, record.steps
-    limits = (tol, max_iter, polish, watch_floor, REFACTOR_RATIO, DIVERGED_RATIO, STALL_RATIO, CHORD_POLISH_STEPS,
-              CHORD_POLISH_SKIP, POLISH_SKIP)  # fmt: skip
+    limits = chord_tests(tol, max_iter, polish, watch_floor)
     before = record.iterations
     started = time.perf_counter()
     (u, r, res, refactor, polish_steps, record.iterations, n_res_after, n_steps_after, polished, evaluations,
@@ -267,6 +266,13 @@ def _chord_run(chord, u, r, res, refactor, polish_steps, record: StageRecord, te
         for _ in range(record.iterations - before):
             spend()
     return u, r, res, refactor, polish_steps, outcome != 0
+
+
+def chord_tests(tol: float, max_iter: int, polish: bool, watch_floor: bool) -> tuple:
+    """The tests of :func:`statetime.fem.chord.chord_steps` (its ``tests``): the solve's ``tol``, ``max_iter``,
+    ``polish`` and whether a floor is watched, then this module's ratios and polish limits."""
+    return (tol, max_iter, polish, watch_floor, REFACTOR_RATIO, DIVERGED_RATIO, STALL_RATIO, CHORD_POLISH_STEPS,
+            CHORD_POLISH_SKIP, POLISH_SKIP)  # fmt: skip
 
 
 @numba.njit(cache=True, nogil=True)
